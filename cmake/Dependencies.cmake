@@ -1,0 +1,29 @@
+# Every third-party dependency, found once. All come from Debian 12 packages
+# installed by tools/install-deps.sh.
+
+find_package(Threads REQUIRED)
+find_package(OpenEXR 3.1 REQUIRED CONFIG)      # libopenexr-dev
+find_package(embree 3.13 REQUIRED CONFIG)       # libembree-dev
+find_package(TBB REQUIRED CONFIG)               # libtbb-dev
+find_package(TinyGLTF REQUIRED CONFIG)          # libtinygltf-dev (Debian ships it as a shared library)
+find_package(nlohmann_json 3 REQUIRED CONFIG)   # nlohmann-json3-dev
+find_package(PNG REQUIRED)                      # libpng-dev
+
+# GLM: header-only; Debian 12's glm ships a CMake config, but the headers are all we need.
+find_path(GLM_INCLUDE_DIR glm/glm.hpp REQUIRED)
+add_library(deepref_glm INTERFACE)
+target_include_directories(deepref_glm SYSTEM INTERFACE ${GLM_INCLUDE_DIR})
+target_compile_definitions(deepref_glm INTERFACE GLM_FORCE_CXX17 GLM_ENABLE_EXPERIMENTAL)
+
+# OpenSubdiv 3.5: Debian's CMake config references targets that are not
+# installed, so find the CPU library and the headers directly.
+find_path(OSD_INCLUDE_DIR opensubdiv/far/topologyRefiner.h REQUIRED)
+find_library(OSD_CPU_LIBRARY NAMES osdCPU REQUIRED)
+add_library(deepref_opensubdiv INTERFACE)
+target_include_directories(deepref_opensubdiv SYSTEM INTERFACE ${OSD_INCLUDE_DIR})
+target_link_libraries(deepref_opensubdiv INTERFACE ${OSD_CPU_LIBRARY})
+
+if(DEEPREF_BUILD_TESTS)
+  find_package(GTest REQUIRED CONFIG)           # libgtest-dev
+  include(GoogleTest)
+endif()

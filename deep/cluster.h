@@ -1,0 +1,36 @@
+// Sample collapsing (DigiPro 2015): the fragments of one pixel (every hit of
+// its 8x8 x raysPerCell rays) become a few masked deep samples. Unclustered
+// mode turns every fragment into its own sample, which flattens to exactly what
+// the rays saw. See docs/clustering.md.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "deep/fragment.h"
+#include "deep/sample.h"
+
+namespace deepref::deep {
+
+struct ClusterSettings {
+  bool enabled = true;            ///< false: one sample per fragment (the naive output)
+  int raysPerCell = 1;            ///< rays traced in each of the 64 cells
+  float depthTolerance = 0.05f;   ///< relative: |dz| <= depthTolerance * z joins
+  float normalAngleDegrees = 30;  ///< largest angle between normals that join
+  float colorTolerance = 0.05f;   ///< largest difference of premultiplied RGBA that joins
+  int maxSamples = 0;             ///< cap on samples per pixel, 0 = no cap
+};
+
+struct ClusteredPixel {
+  std::vector<DeepSample> samples;    ///< sorted by (z, zBack)
+  std::vector<uint32_t> objectIds;    ///< one per sample
+  void clear() { samples.clear(); objectIds.clear(); }
+};
+
+/// Turns one pixel's fragments into masked samples. Fragments may come in any
+/// order. Thread safe; the result depends only on the fragments and settings.
+void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings,
+                  ClusteredPixel& out);
+
+}  // namespace deepref::deep

@@ -1,0 +1,101 @@
+// Reading and writing deep OpenEXR files in the deepref file contract
+// (docs/deep-format.md section 1), and flat EXR files. This module is the only
+// code in deepref that includes OpenEXR and the only one that knows channel
+// names and types. It reads deep scanline and deep tiled files, any part of a
+// multi-part file, the older OpenDCX channel names (spmask.1/2/flags), HALF or
+// FLOAT colour and depth, UINT ID channels, and plain OpenEXR 2.0 files without
+// masks. Every write goes through AtomicOutputFile.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "deep/flat_image.h"
+#include "deep/image.h"
+
+namespace deepref::deep::exr {
+
+enum class PixelType { kUint, kHalf, kFloat };
+enum class Compression { kNone, kRle, kZips };
+
+struct ChannelInfo {
+  std::string name;
+  PixelType type = PixelType::kFloat;
+};
+
+/// What a file's header says, for `deepref info` and for tests.
+struct DeepFileInfo {
+  std::string path;
+  int partCount = 1;
+  int partIndex = 0;
+  std::vector<std::string> partNames;   ///< name of every part ("" when unnamed)
+  std::string partType;                 ///< "deepscanline" or "deeptile"
+  Box2i dataWindow, displayWindow;
+  std::vector<ChannelInfo> channels;    ///< as stored, in file order
+  std::string compression;              ///< e.g. "zips"
+  std::string lineOrder;                ///< "increasing_y", "decreasing_y", "random_y"
+  int tileWidth = 0, tileHeight = 0;    ///< deep tiled files only
+  std::string deepImageState;           ///< "" when absent, else "messy", "sorted", "non_overlapping", "tidy"
+  std::string maskChannels;             ///< "deepabuf.sp1/sp2", "spmask.1/2" or "" (legacy)
+  std::string flagsChannel;             ///< "deepmeta.flags", "spmask.flags" or ""
+  std::map<std::string, std::string> attributes;  ///< every header attribute, printed as text
+};
+
+struct ReadOptions {
+  /// Part to read from a multi-part file: its name or its index as text. Empty:
+  /// the only deep part; an error naming the parts when there are several.
+  std::string part;
+  /// Refuse files whose total sample count exceeds this (hostile headers).
+  size_t maxTotalSamples = size_t{1} << 31;
+};
+
+struct WriteOptions {
+  Compression compression = Compression::kZips;
+  bool halfColor = false;        ///< R G B as HALF (A, Z, ZBack and the mask words stay FLOAT)
+  bool writeMaskAndFlags = true; ///< false writes a plain OpenEXR 2.0 file (the legacy export)
+  bool writeZBack = true;
+  /// Extra string attributes for the header (version and render settings).
+  std::map<std::string, std::string> attributes;
+};
+
+/// Reads the header of the chosen deep part. Throws deepref::Error naming the file.
+DeepFileInfo readDeepInfo(const std::string& path, const ReadOptions& options = {});
+
+/// Reads the whole chosen deep part. Missing channels read as 0 (mask, flags,
+/// colour) or as Z (ZBack). Throws deepref::Error naming the file and problem
+/// for any unreadable, truncated, hostile or non-deep input.
+DeepImage readDeep(const std::string& path, const ReadOptions& options = {}, DeepFileInfo* info = nullptr);
+
+/// Writes a deep scanline file atomically. Header gets deepImageState TIDY when image.tidy().
+void writeDeep(const std::string& path, const DeepImage& image, const WriteOptions& options = {});
+
+/// Streams a deep scanline file band by band (increasing Y), so a renderer's
+/// memory stays proportional to a band. The file appears at `path` only after
+/// finish(); destroying the writer before that leaves nothing behind.
+class DeepScanlineWriter {
+ public:
+  DeepScanlineWriter(const std::string& path, const Box2i& dataWindow, const Box2i& displayWindow,
+                     const ChannelLayout& layout, const WriteOptions& options = {}, bool tidy = false,
+                     const DeepImage::IdManifest& manifest = {});
+  ~DeepScanlineWriter();
+  DeepScanlineWriter(const DeepScanlineWriter&) = delete;
+  DeepScanlineWriter& operator=(const DeepScanlineWriter&) = delete;
+
+  /// Writes the rows of `band`, whose data window must span the full width and
+  /// start at the next unwritten row.
+  void writeRows(const DeepImage& band);
+  /// Closes the file and renames it into place; every row must have been written.
+  void finish();
+
+ private:
+  struct Impl;
+  Impl* impl_;
+};
+
+/// Reads a flat (non-deep) scanline or tiled EXR: every channel as FLOAT.
+FlatImage readFlat(const std::string& path);
+/// Writes a flat scanline EXR atomically, every channel FLOAT.
+void writeFlat(const std::string& path, const FlatImage& image, Compression compression = Compression::kZips);
+
+}  // namespace deepref::deep::exr

@@ -1,0 +1,41 @@
+// Flattening: turning a deep pixel into one RGBA value. `flattenPixel` is the
+// exact masked flattener of docs/deep-format.md section 5 (per subpixel,
+// points / log volumes / linear hard surfaces, matte holdout, additive and
+// coincident-sample merging). `flattenPixelLegacy` is the plain in-order
+// "over" of OpenEXR's CompositeDeepScanLine and `oiiotool --flatten`, kept as
+// the reference that shows what the masks fix. Pure functions, thread safe.
+#pragma once
+
+#include <cstddef>
+#include <limits>
+
+#include "deep/flat_image.h"
+#include "deep/image.h"
+#include "deep/sample.h"
+
+namespace deepref::deep {
+
+struct FlatPixel {
+  float r = 0.0f, g = 0.0f, b = 0.0f, a = 0.0f;
+  /// Nearest Z of any non-matte sample with alpha > 0; +infinity when there is none.
+  float z = std::numeric_limits<float>::infinity();
+};
+
+enum class FlattenMode {
+  kExact,   ///< the contract's masked flattener
+  kLegacy,  ///< plain "over" in (Z) order; masks and flags ignored, as a mask-unaware reader does
+};
+
+/// Exact flattening of one pixel. Samples may be in any order; NaN depths are
+/// dropped and alphas clamped to [0,1] on a private copy (the input is not modified).
+FlatPixel flattenPixel(const DeepSample* samples, size_t count);
+
+/// Legacy flattening of one pixel: stable sort by Z, then front-to-back "over",
+/// masks and flags ignored.
+FlatPixel flattenPixelLegacy(const DeepSample* samples, size_t count);
+
+/// Flattens every pixel. The result has the deep image's windows and channels
+/// R, G, B, A, Z. Deterministic and independent of thread count.
+FlatImage flattenImage(const DeepImage& image, FlattenMode mode = FlattenMode::kExact);
+
+}  // namespace deepref::deep

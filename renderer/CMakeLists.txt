@@ -1,0 +1,13 @@
+# renderer: each third-party library behind one module.
+#   scene/      tinygltf + nlohmann_json (glTF loader, render settings)
+#   tessellate/ OpenSubdiv
+#   accel/      Embree
+#   (top)       camera, sampler, shading, film, render loop (TBB)
+deepref_module_library(deepref_scene ${CMAKE_CURRENT_SOURCE_DIR}/scene
+  DEPS deepref_deep deepref_glm TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+deepref_module_library(deepref_tessellate ${CMAKE_CURRENT_SOURCE_DIR}/tessellate
+  DEPS deepref_scene deepref_opensubdiv)
+deepref_module_library(deepref_accel ${CMAKE_CURRENT_SOURCE_DIR}/accel
+  DEPS deepref_scene embree)
+deepref_module_library(deepref_renderer ${CMAKE_CURRENT_SOURCE_DIR}
+  DEPS deepref_deep deepref_scene deepref_tessellate deepref_accel TBB::tbb)

@@ -1,0 +1,155 @@
+// Plain scene data: what the glTF loader (gltf_loader.h) and the render
+// settings (settings.h) produce and what the tracer consumes. No tinygltf and
+// no Embree types here. Units: scene units (metres in glTF), radians, seconds
+// for animation time; colours linear. Object space -> world via node transforms.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+#include <glm/gtc/quaternion.hpp>
+
+namespace deepref::renderer {
+
+struct Texture {
+  std::string name;
+  int width = 0, height = 0;
+  std::vector<glm::vec4> texels;    ///< linear RGBA, rows top to bottom (glTF image order)
+  enum class Wrap { kRepeat, kClamp, kMirror } wrapS = Wrap::kRepeat, wrapT = Wrap::kRepeat;
+  bool nearest = false;             ///< magFilter NEAREST; otherwise bilinear
+};
+
+struct Material {
+  std::string name;
+  glm::vec4 baseColorFactor{1.0f};  ///< linear RGBA
+  int baseColorTexture = -1;        ///< index into Scene::textures, or -1
+  int baseColorTexCoord = 0;        ///< which UV set
+  glm::vec3 emissiveFactor{0.0f};
+  int emissiveTexture = -1;
+  int emissiveTexCoord = 0;
+  enum class AlphaMode { kOpaque, kMask, kBlend } alphaMode = AlphaMode::kOpaque;
+  float alphaCutoff = 0.5f;
+  bool doubleSided = false;
+};
+
+/// How a mesh is subdivided (renderer/tessellate). Off unless settings or glTF extras ask.
+struct SubdivisionSettings {
+  bool enabled = false;
+  enum class Scheme { kCatmark, kLoop } scheme = Scheme::kCatmark;
+  enum class Boundary { kEdgeOnly, kEdgeAndCorner } boundary = Boundary::kEdgeAndCorner;
+  int level = -1;                   ///< fixed refinement level, or -1: chosen from the shading rate
+  float shadingRate = 1.0f;         ///< target micropolygon edge length in pixels
+  float displacementAmplitude = 0;  ///< along the normal, scene units; 0 = none
+  float displacementFrequency = 1;  ///< procedural noise frequency (1/scene units)
+  int displacementTexture = -1;     ///< texture index whose red channel displaces, or -1 for noise
+};
+
+/// One glTF primitive (or a polygon mesh from elsewhere), in object space.
+struct Mesh {
+  std::string name;
+  std::vector<glm::vec3> positions;
+  std::vector<glm::vec3> normals;   ///< per vertex, or empty (flat shading from the geometry)
+  std::vector<glm::vec2> uv0, uv1;  ///< per vertex, or empty
+  std::vector<glm::vec4> colors;    ///< per vertex linear RGBA (COLOR_0), or empty
+  std::vector<uint32_t> indices;    ///< faceSizes.empty(): triangles, 3 per face; else polygon vertex lists
+  std::vector<uint32_t> faceSizes;  ///< vertices per face, empty for a pure triangle list
+  /// Optional edge creases for subdivision: pairs of vertex indices and a sharpness each.
+  std::vector<uint32_t> creaseEdges;
+  std::vector<float> creaseWeights;
+  int material = -1;                ///< index into Scene::materials, -1 = default grey
+  SubdivisionSettings subdivision;
+};
+
+enum class Interpolation { kLinear, kStep, kCubicSpline };
+
+/// Keyframes of one node property (translation, rotation or scale).
+struct AnimationChannel {
+  enum class Path { kTranslation, kRotation, kScale } path = Path::kTranslation;
+  Interpolation interpolation = Interpolation::kLinear;
+  std::vector<float> times;         ///< seconds, increasing
+  /// Values: vec4 per key (xyz for T/S, quaternion xyzw for R). For cubic
+  /// spline, 3 per key: in-tangent, value, out-tangent (glTF order).
+  std::vector<glm::vec4> values;
+};
+
+struct Node {
+  std::string name;
+  int parent = -1;
+  glm::vec3 translation{0.0f};
+  glm::quat rotation{1.0f, 0.0f, 0.0f, 0.0f};  ///< w, x, y, z (GLM order)
+  glm::vec3 scale{1.0f};
+  bool hasMatrix = false;           ///< glTF "matrix" form: static, not animatable
+  glm::mat4 matrix{1.0f};
+  std::vector<AnimationChannel> animation;
+};
+
+/// A mesh placed in the world by a node. One instance = one object id.
+struct Instance {
+  std::string name;                 ///< node name, or "node<N>"
+  int mesh = -1;                    ///< index into Scene::meshes
+  int node = -1;                    ///< index into Scene::nodes (its world transform, animated)
+  uint32_t objectId = 0;            ///< 1-based; 0 means "no object"
+  bool matte = false;               ///< a holdout: written with the matte flag
+};
+
+struct Camera {
+  std::string name;
+  enum class Type { kPerspective, kOrthographic } type = Type::kPerspective;
+  float yfov = 0.8f;                ///< radians (perspective)
+  float aspectRatio = 0.0f;         ///< 0 = from the resolution
+  float xmag = 1.0f, ymag = 1.0f;   ///< half extents (orthographic)
+  float znear = 0.01f, zfar = 1e6f;
+  int node = -1;                    ///< camera's node (looks down its -Z), or -1 with `transform`
+  glm::mat4 transform{1.0f};        ///< camera-to-world when node == -1
+  float apertureRadius = 0.0f;      ///< thin lens radius, scene units; 0 = pinhole
+  float focusDistance = 1.0f;       ///< along the view axis
+};
+
+struct Light {
+  std::string name;
+  enum class Type { kDirectional, kPoint, kSpot } type = Type::kDirectional;
+  glm::vec3 color{1.0f};
+  float intensity = 1.0f;
+  float range = 0.0f;               ///< 0 = infinite
+  float innerConeAngle = 0.0f, outerConeAngle = 0.7853982f;
+  int node = -1;                    ///< light's node (points down its -Z), or -1 with `transform`
+  glm::mat4 transform{1.0f};
+};
+
+/// A homogeneous volume (from the render settings; glTF has none).
+struct Volume {
+  std::string name;
+  enum class Shape { kBox, kSphere } shape = Shape::kBox;
+  glm::vec3 boxMin{-1.0f}, boxMax{1.0f};  ///< world space (box)
+  glm::vec3 center{0.0f};                 ///< world space (sphere)
+  float radius = 1.0f;
+  float density = 1.0f;             ///< extinction per scene unit: alpha over length L is 1 - exp(-density L)
+  glm::vec3 color{1.0f};            ///< emitted/scattered colour per unit alpha (unlit)
+  uint32_t objectId = 0;
+  bool matte = false;
+};
+
+struct Scene {
+  std::string sourcePath;           ///< file it was loaded from, for messages
+  std::vector<Texture> textures;
+  std::vector<Material> materials;
+  std::vector<Mesh> meshes;
+  std::vector<Node> nodes;
+  std::vector<Instance> instances;
+  std::vector<Camera> cameras;
+  std::vector<Light> lights;
+  std::vector<Volume> volumes;
+  std::vector<std::string> warnings; ///< one per ignored feature, already de-duplicated
+
+  /// World transform of `node` at animation time `t` (seconds): parents first,
+  /// each node's animated TRS (or static matrix). Implemented in animation.cpp.
+  glm::mat4 worldTransform(int node, float t) const;
+  /// True if `node` or any ancestor is animated (so it needs motion blur).
+  bool isAnimated(int node) const;
+  /// The [start, end] time range of all animation channels ({0,0} if none).
+  glm::vec2 animationRange() const;
+};
+
+}  // namespace deepref::renderer

@@ -1,0 +1,63 @@
+// Shared helpers for the test suite: where the shared test data and the
+// scratch folder are, and how to run the deepref command from a test.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+namespace deepref::testing {
+
+/// Absolute path of a file under ../shared/testdata.
+inline std::string testdata(const std::string& relative) {
+  return std::string(DEEPREF_TESTDATA_DIR) + "/" + relative;
+}
+
+/// A fresh, empty scratch folder for one test (under the build tree).
+inline std::string scratchDir(const std::string& name) {
+  namespace fs = std::filesystem;
+  fs::path dir = fs::path(DEEPREF_TEST_SCRATCH) / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+struct CommandResult {
+  int exitCode = -1;
+  std::string output;  ///< stdout and stderr together
+};
+
+/// Runs a shell command line, capturing stdout+stderr and the exit code.
+inline CommandResult runCommand(const std::string& commandLine) {
+  CommandResult result;
+  FILE* pipe = popen((commandLine + " 2>&1").c_str(), "r");
+  if (!pipe) return result;
+  char buffer[4096];
+  size_t n;
+  while ((n = fread(buffer, 1, sizeof buffer, pipe)) > 0) result.output.append(buffer, n);
+  const int status = pclose(pipe);
+  result.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return result;
+}
+
+/// Runs the built `deepref` executable with the given arguments.
+inline CommandResult runDeepref(const std::string& args) {
+  return runCommand(std::string("'") + DEEPREF_CLI + "' " + args);
+}
+
+/// True if `program` is on PATH.
+inline bool haveProgram(const std::string& program) {
+  return runCommand("command -v " + program + " >/dev/null").exitCode == 0;
+}
+
+}  // namespace deepref::testing
+
+/// Skips the current test with a clear message when the shared test data is absent.
+#define DEEPREF_REQUIRE_TESTDATA(relative)                                              \
+  do {                                                                                  \
+    if (!std::filesystem::exists(::deepref::testing::testdata(relative)))               \
+      GTEST_SKIP() << "shared test data not found: " << ::deepref::testing::testdata(relative); \
+  } while (0)
