@@ -1,0 +1,291 @@
+#include "renderer/accel/accel.h"
+
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+
+#include "deep/error.h"
+
+namespace deepref::renderer {
+
+namespace {
+
+const char* errorName(RTCError code) {
+  switch (code) {
+    case RTC_ERROR_NONE: return "no error";
+    case RTC_ERROR_UNKNOWN: return "unknown error";
+    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
+    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
+    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
+    case RTC_ERROR_UNSUPPORTED_CPU: return "unsupported CPU";
+    case RTC_ERROR_CANCELLED: return "cancelled";
+  }
+  return "unrecognised error";
+}
+
+// The context Embree hands back to the filter callback: RTCIntersectContext
+// must come first so the callback can cast its argument back.
+struct QueryContext {
+  RTCIntersectContext base;
+  const HitClassifier* classifier = nullptr;  // null: accept every candidate
+  std::vector<AccelHit>* hits = nullptr;
+  uint64_t candidates = 0;
+};
+
+void intersectFilter(const RTCFilterFunctionNArguments* args) {
+  auto* ctx = reinterpret_cast<QueryContext*>(args->context);
+  if (ctx->classifier == nullptr) return;
+  const unsigned n = args->N;
+  for (unsigned i = 0; i < n; ++i) {
+    if (args->valid[i] != -1) continue;
+    AccelHit hit;
+    hit.t = RTCRayN_tfar(args->ray, n, i);  // Embree sets tfar to the candidate's distance
+    hit.instance = RTCHitN_instID(args->hit, n, i, 0);
+    hit.prim = RTCHitN_primID(args->hit, n, i);
+    hit.u = RTCHitN_u(args->hit, n, i);
+    hit.v = RTCHitN_v(args->hit, n, i);
+    ++ctx->candidates;
+    const HitKind kind = ctx->classifier->classify(hit);
+    if (kind == HitKind::kIgnore) {
+      args->valid[i] = 0;
+      continue;
+    }
+    ctx->hits->push_back(hit);
+    if (kind == HitKind::kTransparent) args->valid[i] = 0;  // reject: traversal goes on behind it
+  }
+}
+
+bool hitLess(const AccelHit& a, const AccelHit& b) {
+  if (a.t != b.t) return a.t < b.t;
+  if (a.instance != b.instance) return a.instance < b.instance;
+  return a.prim < b.prim;
+}
+
+}  // namespace
+
+struct Accel::Impl {
+  RTCDevice device = nullptr;
+  RTCScene top = nullptr;
+  std::vector<RTCScene> prototypes;
+  std::vector<size_t> prototypeFaces;
+  std::vector<RTCGeometry> instances;
+  bool committed = false;
+  std::mutex errorMutex;
+  std::string firstError;
+
+  static void onError(void* user, RTCError code, const char* message) {
+    auto* self = static_cast<Impl*>(user);
+    std::lock_guard<std::mutex> lock(self->errorMutex);
+    if (self->firstError.empty())
+      self->firstError = std::string(errorName(code)) + (message ? std::string(": ") + message : "");
+  }
+  void check(const std::string& what) {
+    std::string message;
+    {
+      std::lock_guard<std::mutex> lock(errorMutex);
+      message.swap(firstError);
+    }
+    const RTCError code = rtcGetDeviceError(device);
+    if (message.empty() && code != RTC_ERROR_NONE) message = errorName(code);
+    if (!message.empty()) throw Error("embree: " + what + ": " + message);
+  }
+  void initContext(QueryContext& ctx) const { rtcInitIntersectContext(&ctx.base); }
+
+  ~Impl() {
+    for (RTCGeometry g : instances) rtcReleaseGeometry(g);
+    if (top) rtcReleaseScene(top);
+    for (RTCScene s : prototypes) rtcReleaseScene(s);
+    if (device) rtcReleaseDevice(device);
+  }
+};
+
+Accel::Accel(int threads) : impl_(std::make_unique<Impl>()) {
+  const std::string config = threads > 0 ? "threads=" + std::to_string(threads) : std::string();
+  impl_->device = rtcNewDevice(config.empty() ? nullptr : config.c_str());
+  if (!impl_->device) throw Error(std::string("embree: cannot create a device: ") + errorName(rtcGetDeviceError(nullptr)));
+  rtcSetDeviceErrorFunction(impl_->device, &Impl::onError, impl_.get());
+  impl_->top = rtcNewScene(impl_->device);
+  rtcSetSceneFlags(impl_->top, RTC_SCENE_FLAG_ROBUST);
+  impl_->check("creating the scene");
+}
+
+Accel::~Accel() = default;
+
+int Accel::addMesh(const AccelMesh& mesh) {
+  const std::string where = "mesh '" + mesh.name + "'";
+  if (impl_->committed) throw Error("accel: " + where + " added after commit()");
+  if (mesh.verticesPerFace != 3 && mesh.verticesPerFace != 4)
+    throw Error(where + ": " + std::to_string(mesh.verticesPerFace) + " vertices per face (3 or 4 expected)");
+  if (mesh.vertexCount > 0xFFFFFFFFull || mesh.faceCount > 0x7FFFFFFFull)
+    throw Error(where + ": too many vertices or faces for Embree");
+  for (size_t i = 0; i < mesh.vertexCount; ++i) {
+    const glm::vec3& p = mesh.positions[i];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+      throw Error(where + ": vertex " + std::to_string(i) + " is not finite (" + std::to_string(p.x) + ", " +
+                  std::to_string(p.y) + ", " + std::to_string(p.z) + ")");
+  }
+  const size_t indexCount = mesh.faceCount * static_cast<size_t>(mesh.verticesPerFace);
+  for (size_t i = 0; i < indexCount; ++i)
+    if (mesh.indices[i] >= mesh.vertexCount)
+      throw Error(where + ": index " + std::to_string(i) + " = " + std::to_string(mesh.indices[i]) +
+                  " is out of range (" + std::to_string(mesh.vertexCount) + " vertices)");
+
+  const bool quads = mesh.verticesPerFace == 4;
+  RTCGeometry geom = rtcNewGeometry(impl_->device, quads ? RTC_GEOMETRY_TYPE_QUAD : RTC_GEOMETRY_TYPE_TRIANGLE);
+  impl_->check("creating the geometry of " + where);
+  auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), std::max<size_t>(mesh.vertexCount, 1)));
+  auto* indices = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_INDEX, 0, quads ? RTC_FORMAT_UINT4 : RTC_FORMAT_UINT3,
+      mesh.verticesPerFace * sizeof(uint32_t), mesh.faceCount));
+  impl_->check("allocating the buffers of " + where);
+  if (mesh.vertexCount == 0) vertices[0] = vertices[1] = vertices[2] = 0.0f;
+  for (size_t i = 0; i < mesh.vertexCount; ++i) {
+    vertices[3 * i + 0] = mesh.positions[i].x;
+    vertices[3 * i + 1] = mesh.positions[i].y;
+    vertices[3 * i + 2] = mesh.positions[i].z;
+  }
+  std::copy(mesh.indices, mesh.indices + indexCount, indices);
+  rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
+  rtcCommitGeometry(geom);
+  RTCScene scene = rtcNewScene(impl_->device);
+  rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
+  rtcAttachGeometryByID(scene, geom, 0);
+  rtcReleaseGeometry(geom);  // the scene holds it now
+  rtcCommitScene(scene);
+  impl_->prototypes.push_back(scene);
+  impl_->prototypeFaces.push_back(mesh.faceCount);
+  impl_->check("building the BVH of " + where);
+  return static_cast<int>(impl_->prototypes.size() - 1);
+}
+
+uint32_t Accel::addInstance(int mesh, const std::vector<glm::mat4>& transforms) {
+  if (impl_->committed) throw Error("accel: instance added after commit()");
+  if (mesh < 0 || static_cast<size_t>(mesh) >= impl_->prototypes.size())
+    throw Error("accel: instance of unknown mesh " + std::to_string(mesh));
+  if (transforms.empty()) throw Error("accel: instance without a transform");
+  for (size_t s = 0; s < transforms.size(); ++s)
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r)
+        if (!std::isfinite(transforms[s][c][r]))
+          throw Error("accel: instance transform " + std::to_string(s) + " of mesh " + std::to_string(mesh) +
+                      " is not finite");
+  RTCGeometry inst = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_INSTANCE);
+  rtcSetGeometryInstancedScene(inst, impl_->prototypes[static_cast<size_t>(mesh)]);
+  rtcSetGeometryTimeStepCount(inst, static_cast<unsigned>(transforms.size()));
+  for (size_t s = 0; s < transforms.size(); ++s)
+    rtcSetGeometryTransform(inst, static_cast<unsigned>(s), RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR, &transforms[s][0][0]);
+  rtcCommitGeometry(inst);
+  const auto id = static_cast<uint32_t>(impl_->instances.size());
+  rtcAttachGeometryByID(impl_->top, inst, id);
+  impl_->instances.push_back(inst);  // keeps our reference for instanceTransform()
+  impl_->check("adding instance " + std::to_string(id));
+  return id;
+}
+
+void Accel::commit() {
+  rtcCommitScene(impl_->top);
+  impl_->committed = true;
+  impl_->check("building the top-level BVH");
+}
+
+size_t Accel::instanceCount() const { return impl_->instances.size(); }
+
+size_t Accel::faceCount(int mesh) const { return impl_->prototypeFaces.at(static_cast<size_t>(mesh)); }
+
+glm::mat4 Accel::instanceTransform(uint32_t instance, float time) const {
+  glm::mat4 m(1.0f);
+  rtcGetGeometryTransform(impl_->instances.at(instance), time, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR, &m[0][0]);
+  return m;
+}
+
+namespace {
+
+void fillRay(const AccelRay& in, RTCRayHit& rh) {
+  rh.ray.org_x = in.origin.x;
+  rh.ray.org_y = in.origin.y;
+  rh.ray.org_z = in.origin.z;
+  rh.ray.dir_x = in.direction.x;
+  rh.ray.dir_y = in.direction.y;
+  rh.ray.dir_z = in.direction.z;
+  rh.ray.tnear = in.tnear;
+  rh.ray.tfar = in.tfar;
+  rh.ray.time = in.time;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+}
+
+}  // namespace
+
+bool Accel::closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counters) const {
+  QueryContext ctx;
+  impl_->initContext(ctx);
+  RTCRayHit rh;
+  fillRay(ray, rh);
+  rtcIntersect1(impl_->top, &ctx.base, &rh);
+  if (counters) ++counters->queries;
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+  hit.t = rh.ray.tfar;
+  hit.instance = rh.hit.instID[0];
+  hit.prim = rh.hit.primID;
+  hit.u = rh.hit.u;
+  hit.v = rh.hit.v;
+  return true;
+}
+
+bool Accel::allHits(const AccelRay& ray, const HitClassifier& classifier, std::vector<AccelHit>& hits,
+                    AccelCounters* counters) const {
+  hits.clear();
+  QueryContext ctx;
+  impl_->initContext(ctx);
+  ctx.classifier = &classifier;
+  ctx.hits = &hits;
+  RTCRayHit rh;
+  fillRay(ray, rh);
+  rtcIntersect1(impl_->top, &ctx.base, &rh);
+  if (counters) {
+    ++counters->queries;
+    counters->candidates += ctx.candidates;
+  }
+  const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+  std::sort(hits.begin(), hits.end(), hitLess);
+  // Keep what lies strictly in front of the accepted opaque hit, then that hit
+  // (the first of equal ones in (t, instance, prim) order), so the result does
+  // not depend on the order in which Embree visited the candidates.
+  size_t kept = 0;
+  bool placedOpaque = false;
+  for (size_t i = 0; i < hits.size() && !placedOpaque; ++i) {
+    AccelHit h = hits[i];
+    if (opaque && h.t >= rh.ray.tfar) {
+      if (h.t > rh.ray.tfar) break;
+      if (classifier.classify(h) != HitKind::kOpaque) continue;
+      placedOpaque = true;
+    }
+    // A duplicate: the same instance at nearly the same distance (a face found
+    // twice, or a ray through an edge shared by two faces of one mesh).
+    bool duplicate = false;
+    for (size_t k = kept; k-- > 0;) {
+      const float tolerance = 1e-6f * std::max(1.0f, std::fabs(h.t));
+      if (h.t - hits[k].t > tolerance) break;
+      if (hits[k].instance == h.instance) duplicate = true;
+    }
+    if (duplicate && !placedOpaque) continue;
+    if (duplicate && placedOpaque) {
+      // The opaque hit supersedes a transparent twin of itself just in front of it.
+      while (kept > 0 && hits[kept - 1].instance == h.instance &&
+             h.t - hits[kept - 1].t <= 1e-6f * std::max(1.0f, std::fabs(h.t)))
+        --kept;
+    }
+    hits[kept++] = h;
+  }
+  hits.resize(kept);
+  return opaque && placedOpaque;
+}
+
+}  // namespace deepref::renderer

@@ -1,0 +1,109 @@
+// Ray queries against the scene's triangles and quads: the only code in deepref
+// that talks to Embree. A device is created with its error callback installed
+// before anything else, so every Embree failure becomes a deepref::Error. Each
+// mesh gets its own BVH (a prototype); prototypes are placed by instances whose
+// transform may move over the shutter (time steps, so Embree does transform
+// motion blur). Queries: the closest hit, and every hit along a ray front to
+// back, where a caller-supplied classifier decides per candidate hit whether it
+// is ignored (a MASK cut-out), seen through (BLEND) or stops the ray (opaque).
+// One traversal per query: the classifier runs inside Embree's filter callback.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+namespace deepref::renderer {
+
+/// A mesh in its own (object) space, as Embree takes it: triangles or quads.
+struct AccelMesh {
+  std::string name;                 ///< for error messages
+  const glm::vec3* positions = nullptr;
+  size_t vertexCount = 0;
+  const uint32_t* indices = nullptr;  ///< verticesPerFace indices per face
+  size_t faceCount = 0;
+  int verticesPerFace = 3;          ///< 3 (triangles) or 4 (quads)
+};
+
+/// One ray: origin, direction (not necessarily unit), parametric range, time in [0,1] over the shutter.
+struct AccelRay {
+  glm::vec3 origin{0.0f};
+  glm::vec3 direction{0.0f, 0.0f, -1.0f};
+  float tnear = 0.0f;
+  float tfar = 1e30f;
+  float time = 0.0f;
+};
+
+/// One intersection: parametric distance, which instance and face, the face's own coordinates.
+struct AccelHit {
+  float t = 0.0f;
+  uint32_t instance = 0;   ///< index returned by addInstance()
+  uint32_t prim = 0;       ///< face index inside the instance's mesh
+  float u = 0.0f, v = 0.0f;  ///< Embree barycentrics (triangles) or quad parameters
+};
+
+/// What a candidate hit means for an all-hits query.
+enum class HitKind {
+  kIgnore,       ///< not a hit at all (alpha-mask cut-out): the ray passes untouched
+  kTransparent,  ///< recorded, and the ray continues behind it
+  kOpaque,       ///< recorded, and nothing behind it is seen
+};
+
+/// Decides what each candidate hit is. Called from Embree's traversal, possibly
+/// several times for the same face; must be thread safe for concurrent queries.
+class HitClassifier {
+ public:
+  virtual ~HitClassifier() = default;
+  virtual HitKind classify(const AccelHit& hit) const = 0;
+};
+
+/// Counts what queries did (per thread; sum them yourself).
+struct AccelCounters {
+  uint64_t queries = 0;
+  uint64_t candidates = 0;   ///< filter invocations
+};
+
+class Accel {
+ public:
+  /// Creates the Embree device (error callback first). `threads` 0 = Embree's default.
+  explicit Accel(int threads = 0);
+  ~Accel();
+  Accel(const Accel&) = delete;
+  Accel& operator=(const Accel&) = delete;
+
+  /// Builds a BVH for `mesh` (object space); returns its prototype index. The
+  /// data is copied. Throws deepref::Error naming the mesh for non-finite
+  /// positions, out-of-range indices or a bad face size.
+  int addMesh(const AccelMesh& mesh);
+  /// Places prototype `mesh` with object-to-world transforms evenly spaced over
+  /// the shutter (one transform = static). Returns the instance index (0, 1, ...).
+  uint32_t addInstance(int mesh, const std::vector<glm::mat4>& transformsOverShutter);
+  /// Builds the top-level BVH. Call once, after every addInstance(), before any query.
+  void commit();
+
+  size_t instanceCount() const;
+  /// The object-to-world transform of `instance` at shutter time `time` in [0,1],
+  /// interpolated exactly as Embree does for its traversal.
+  glm::mat4 instanceTransform(uint32_t instance, float time) const;
+  /// Number of faces of prototype `mesh`.
+  size_t faceCount(int mesh) const;
+
+  /// The closest hit in (tnear, tfar) with every candidate accepted. Thread safe after commit().
+  bool closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counters = nullptr) const;
+  /// Every hit in [tnear, tfar) front to back, up to and including the first
+  /// opaque one, as `classifier` decides; duplicates (same instance and face at
+  /// nearly the same t) removed. Order is deterministic: (t, instance, prim).
+  /// Returns true if the ray ended on an opaque hit. Thread safe after commit().
+  bool allHits(const AccelRay& ray, const HitClassifier& classifier, std::vector<AccelHit>& hits,
+               AccelCounters* counters = nullptr) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace deepref::renderer
