@@ -1,0 +1,177 @@
+// The per-pixel drivers of flatten.h: sanitising and ordering a pixel's
+// samples, grouping its 64 subpixels by the set of samples covering them, the
+// legacy in-order "over", and the parallel loop over an image.
+#include "deep/flatten.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "deep/flatten_detail.h"
+
+namespace deepref::deep {
+namespace detail {
+namespace {
+
+/// A strict weak order on doubles that tolerates NaN (NaN sorts last, equal to NaN).
+int compareTotal(double a, double b) {
+  const bool na = std::isnan(a), nb = std::isnan(b);
+  if (na || nb) return na == nb ? 0 : (na ? 1 : -1);
+  return a < b ? -1 : (b < a ? 1 : 0);
+}
+
+/// The canonical order: depth range first, then every other field, so that the
+/// result cannot depend on the order samples were stored in, and coincident
+/// additive samples of one kind are adjacent.
+bool canonicalLess(const PreparedSample& x, const PreparedSample& y) {
+  if (int c = compareTotal(x.z, y.z)) return c < 0;
+  if (int c = compareTotal(x.zBack, y.zBack)) return c < 0;
+  if (x.kind != y.kind) return x.kind < y.kind;
+  if (x.matte != y.matte) return x.matte < y.matte;
+  if (x.additive != y.additive) return x.additive < y.additive;
+  if (x.flags != y.flags) return x.flags < y.flags;
+  if (int c = compareTotal(x.alpha, y.alpha)) return c < 0;
+  for (int i = 0; i < 3; ++i)
+    if (int c = compareTotal(x.emit[i], y.emit[i])) return c < 0;
+  return x.mask < y.mask;
+}
+
+FlattenScratch& threadScratch() {
+  thread_local FlattenScratch scratch;
+  return scratch;
+}
+
+}  // namespace
+
+float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scratch) {
+  std::vector<PreparedSample>& out = scratch.prepared;
+  out.clear();
+  float depth = std::numeric_limits<float>::infinity();
+  for (size_t i = 0; i < count; ++i) {
+    const DeepSample& s = samples[i];
+    if (std::isnan(s.z)) continue;
+    PreparedSample p;
+    p.z = s.z;
+    p.alpha = s.a > 0.0f ? std::min(1.0, static_cast<double>(s.a)) : 0.0;  // NaN -> 0
+    p.matte = s.flags.matte();
+    p.additive = s.flags.additive();
+    p.flags = s.flags.bits();
+    p.mask = s.mask.bits();
+    // A NaN or infinite end leaves only z as a place: a point there.
+    const bool point = s.isPoint() || !std::isfinite(s.z) || !std::isfinite(s.zBack);
+    p.kind = point ? SampleKind::kPoint : (s.flags.hardSurface() ? SampleKind::kHard : SampleKind::kVolume);
+    p.zBack = point ? p.z : static_cast<double>(s.zBack);
+    if (!p.matte) {
+      p.emit[0] = s.r;
+      p.emit[1] = s.g;
+      p.emit[2] = s.b;
+      p.emit[3] = p.alpha;
+      if (p.alpha > 0.0) depth = std::min(depth, s.z);
+    }
+    out.push_back(p);
+  }
+  std::sort(out.begin(), out.end(), canonicalLess);
+  return depth;
+}
+
+}  // namespace detail
+
+FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
+  detail::FlattenScratch& scratch = detail::threadScratch();
+  FlatPixel result;
+  result.z = detail::preparePixel(samples, count, scratch);
+  const std::vector<detail::PreparedSample>& prepared = scratch.prepared;
+  if (prepared.empty()) return result;
+
+  // Partition the 64 subpixels into groups covered by the same samples: each
+  // partial mask splits every group in two. All masks full or 0: one group.
+  uint64_t groups[SubpixelMask::kBits];
+  size_t groupCount = 1;
+  groups[0] = ~uint64_t{0};
+  uint64_t lastMask = 0;
+  for (const detail::PreparedSample& p : prepared) {
+    if (p.mask == 0 || p.mask == ~uint64_t{0} || p.mask == lastMask) continue;
+    lastMask = p.mask;
+    const size_t before = groupCount;
+    for (size_t g = 0; g < before; ++g) {
+      const uint64_t inside = groups[g] & p.mask, outside = groups[g] & ~p.mask;
+      if (inside != 0 && outside != 0) {
+        groups[g] = inside;
+        groups[groupCount++] = outside;
+      }
+    }
+  }
+
+  double sum[4] = {0.0, 0.0, 0.0, 0.0};
+  for (size_t g = 0; g < groupCount; ++g) {
+    const int bit = __builtin_ctzll(groups[g]);
+    scratch.subset.clear();
+    for (const detail::PreparedSample& p : prepared)
+      if (p.mask == 0 || ((p.mask >> bit) & 1u)) scratch.subset.push_back(p);
+    if (scratch.subset.empty()) continue;
+    const detail::SubpixelResult r = detail::flattenSubset(scratch);
+    const double weight = static_cast<double>(__builtin_popcountll(groups[g])) / SubpixelMask::kBits;
+    for (int c = 0; c < 4; ++c) sum[c] += weight * r.rgba[c];
+  }
+  result.r = static_cast<float>(sum[0]);
+  result.g = static_cast<float>(sum[1]);
+  result.b = static_cast<float>(sum[2]);
+  result.a = static_cast<float>(sum[3]);
+  return result;
+}
+
+FlatPixel flattenPixelLegacy(const DeepSample* samples, size_t count) {
+  thread_local std::vector<DeepSample> sorted;
+  sorted.clear();
+  for (size_t i = 0; i < count; ++i)
+    if (!std::isnan(samples[i].z)) sorted.push_back(samples[i]);
+  std::stable_sort(sorted.begin(), sorted.end(),
+                   [](const DeepSample& x, const DeepSample& y) { return x.z < y.z; });
+  FlatPixel result;
+  double rgba[4] = {0.0, 0.0, 0.0, 0.0};
+  double transmittance = 1.0;
+  for (const DeepSample& s : sorted) {
+    const double alpha = s.a > 0.0f ? std::min(1.0, static_cast<double>(s.a)) : 0.0;
+    if (alpha > 0.0) result.z = std::min(result.z, s.z);
+    if (transmittance <= 0.0) continue;
+    rgba[0] += transmittance * s.r;
+    rgba[1] += transmittance * s.g;
+    rgba[2] += transmittance * s.b;
+    rgba[3] += transmittance * alpha;
+    transmittance *= 1.0 - alpha;
+  }
+  result.r = static_cast<float>(rgba[0]);
+  result.g = static_cast<float>(rgba[1]);
+  result.b = static_cast<float>(rgba[2]);
+  result.a = static_cast<float>(rgba[3]);
+  return result;
+}
+
+FlatImage flattenImage(const DeepImage& image, FlattenMode mode) {
+  FlatImage flat(image.dataWindow(), image.displayWindow(), {"R", "G", "B", "A", "Z"});
+  const int width = image.width();
+  tbb::parallel_for(tbb::blocked_range<int>(0, image.height()), [&](const tbb::blocked_range<int>& rows) {
+    for (int row = rows.begin(); row != rows.end(); ++row) {
+      for (int col = 0; col < width; ++col) {
+        const size_t index = static_cast<size_t>(row) * width + col;
+        const ConstPixelRef px = image.pixel(index);
+        const FlatPixel p = mode == FlattenMode::kExact ? flattenPixel(px.samples, px.count)
+                                                        : flattenPixelLegacy(px.samples, px.count);
+        float* out = flat.data.data() + index * 5;
+        out[0] = p.r;
+        out[1] = p.g;
+        out[2] = p.b;
+        out[3] = p.a;
+        out[4] = p.z;
+      }
+    }
+  });
+  return flat;
+}
+
+}  // namespace deepref::deep

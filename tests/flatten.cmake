@@ -1,0 +1,2 @@
+# The exact and legacy flatteners (deep/flatten.h) and validate() (deep/validate.h).
+deepref_test(flatten_vectors_test SOURCES flatten_vectors_test.cpp LIBS deepref_deep LABEL unit)
