@@ -1,3 +1,4 @@
 # The compositing toolset: merge, holdout, edit, defocus, compare (deep/) and
 # their `deepref` subcommands.
 deepref_test(merge_test SOURCES merge_test.cpp LIBS deepref_deep LABEL unit)
+deepref_test(holdout_test SOURCES holdout_test.cpp LIBS deepref_deep LABEL unit)

@@ -8,12 +8,26 @@ namespace deepref::cli {
 
 // Entry points (cmd_*.cpp). Each parses its own arguments with CommandLine.
 int runVersionInfo(const std::vector<std::string>& args);
+int runFlatten(const std::vector<std::string>& args);
+int runInfo(const std::vector<std::string>& args);
+int runInspect(const std::vector<std::string>& args);
+int runCheck(const std::vector<std::string>& args);
+int runTestcase(const std::vector<std::string>& args);
 int runMerge(const std::vector<std::string>& args);
+int runHoldout(const std::vector<std::string>& args);
+int runLegacy(const std::vector<std::string>& args);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
       {"version", "print the version and the libraries deepref was built with", runVersionInfo},
+      {"flatten", "deep file to a flat RGBA+Z EXR or an sRGB PNG (exact, or --legacy)", runFlatten},
+      {"info", "header, channels and sample statistics of a deep file (--json)", runInfo},
+      {"inspect", "every sample of one pixel, masks drawn as 8x8 grids, flattened values", runInspect},
+      {"check", "validate a deep file: exit 0 \"ok\" or 1 with the problems", runCheck},
+      {"testcase", "write the contract's synthetic cases (--list, --all DIR with expected.json)", runTestcase},
       {"merge", "merge deep files (union of windows and channels, sorted, optional --tidy)", runMerge},
+      {"holdout", "hold a deep file out by another (matte samples, or --destructive cut)", runHoldout},
+      {"legacy", "plain OpenEXR 2.0 form: coverage folded into alpha, masks and flags dropped", runLegacy},
   };
   return table;
 }

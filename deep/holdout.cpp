@@ -1,0 +1,199 @@
+#include "deep/holdout.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "deep/error.h"
+#include "deep/merge.h"
+#include "deep/pixel_work.h"
+
+namespace deepref::deep {
+
+namespace {
+
+// Cumulative alpha of sample h in front of depth z (docs/deep-format.md section 5).
+double alphaBefore(const DeepSample& h, double z) {
+  if (h.isPoint()) return z >= h.z ? h.a : 0.0;
+  const double x = std::clamp((z - h.z) / (static_cast<double>(h.zBack) - h.z), 0.0, 1.0);
+  if (h.flags.hardSurface()) return h.a * x;
+  if (h.a >= 1.0f) return x > 0.0 ? 1.0 : 0.0;
+  return -std::expm1(x * std::log1p(-static_cast<double>(h.a)));
+}
+
+struct Holdout {
+  const DeepSample* samples = nullptr;
+  std::vector<uint32_t> members;  // holdout samples covering this group of subpixels
+
+  double transmission(double z) const {
+    double t = 1.0;
+    for (uint32_t h : members) t *= 1.0 - alphaBefore(samples[h], z);
+    return t;
+  }
+};
+
+// 8-point Gauss-Legendre nodes and weights on [0,1].
+constexpr double kNodes[8] = {0.019855071751231856, 0.101666761293186630, 0.237233795041835507,
+                              0.408282678752175098, 0.591717321247824902, 0.762766204958164493,
+                              0.898333238706813370, 0.980144928248768144};
+constexpr double kWeights[8] = {0.050614268145188130, 0.111190517226687235, 0.156853322938943644,
+                                0.181341891689180991, 0.181341891689180991, 0.156853322938943644,
+                                0.111190517226687235, 0.050614268145188130};
+
+// Average of T over [z0, z1) weighted by the opacity density of sample s (its
+// own interpolation) on that range; T is smooth between holdout boundaries, so
+// the range is cut at every boundary inside it and each part integrated by GL8.
+double averageTransmission(const DeepSample& s, double z0, double z1, const Holdout& hold,
+                           const std::vector<double>& bounds) {
+  const bool log = s.flags.volumetric() && s.a > 0.0f;
+  const double u = log ? -std::log1p(-std::min(static_cast<double>(s.a), 1.0 - 1e-12)) : 0.0;
+  const double span = static_cast<double>(s.zBack) - s.z;
+  if (log && u * (z1 - z0) / span > 30.0) return hold.transmission(z0);  // opaque within the first sliver
+  std::vector<double> cuts{z0};
+  for (double b : bounds)
+    if (b > z0 && b < z1) cuts.push_back(b);
+  cuts.push_back(z1);
+  double num = 0.0, den = 0.0;
+  for (size_t i = 0; i + 1 < cuts.size(); ++i) {
+    const double a = cuts[i], len = cuts[i + 1] - cuts[i];
+    for (int k = 0; k < 8; ++k) {
+      const double z = a + kNodes[k] * len;
+      const double w = kWeights[k] * len * (log ? std::exp(-u * (z - s.z) / span) : 1.0);
+      num += w * hold.transmission(z);
+      den += w;
+    }
+  }
+  return den > 0.0 ? num / den : hold.transmission(z0);
+}
+
+DeepSample scaled(DeepSample s, double t) {
+  s.r = static_cast<float>(s.r * t);
+  s.g = static_cast<float>(s.g * t);
+  s.b = static_cast<float>(s.b * t);
+  s.a = static_cast<float>(s.a * t);
+  return s;
+}
+
+// The piece of log volume s over [z0, z1).
+DeepSample logPiece(const DeepSample& s, double z0, double z1) {
+  DeepSample p = s;
+  p.z = static_cast<float>(z0);
+  p.zBack = static_cast<float>(z1);
+  const double x = (z1 - z0) / (static_cast<double>(s.zBack) - s.z);
+  if (s.a <= 0.0f) return scaled(p, x);
+  if (s.a >= 1.0f) return p;
+  const double alpha = -std::expm1(x * std::log1p(-static_cast<double>(s.a)));
+  p = scaled(p, alpha / s.a);
+  p.a = static_cast<float>(alpha);
+  return p;
+}
+
+struct Counts {
+  size_t removed = 0, split = 0;
+};
+
+void cutPixel(ConstPixelRef in, const DeepSample* hold, size_t holdCount, PixelWork& out, Counts& counts) {
+  std::map<std::vector<uint32_t>, uint64_t> groups;
+  for (int bit = 0; bit < SubpixelMask::kBits; ++bit) {
+    std::vector<uint32_t> members;
+    for (size_t h = 0; h < holdCount; ++h)
+      if (hold[h].mask.covers(bit)) members.push_back(static_cast<uint32_t>(h));
+    groups[members] |= uint64_t{1} << bit;
+  }
+  for (const auto& [members, bits] : groups) {
+    Holdout holdout{hold, members};
+    std::vector<double> bounds;
+    for (uint32_t h : members) {
+      bounds.push_back(hold[h].z);
+      if (!hold[h].isPoint()) bounds.push_back(hold[h].zBack);
+    }
+    std::sort(bounds.begin(), bounds.end());
+    for (size_t j = 0; j < in.count; ++j) {
+      const DeepSample& s = in.samples[j];
+      const uint64_t covered = (s.mask.isEmpty() ? ~uint64_t{0} : s.mask.bits()) & bits;
+      if (covered == 0) continue;
+      std::vector<DeepSample> pieces;
+      if (members.empty()) {
+        pieces.push_back(s);
+      } else if (s.isPoint()) {
+        pieces.push_back(scaled(s, holdout.transmission(s.z)));
+      } else if (s.flags.hardSurface() || s.flags.additive()) {
+        pieces.push_back(scaled(s, averageTransmission(s, s.z, s.zBack, holdout, bounds)));
+      } else {
+        std::vector<double> cuts{s.z};
+        for (double b : bounds)
+          if (b > s.z && b < s.zBack && b > cuts.back()) cuts.push_back(b);
+        cuts.push_back(s.zBack);
+        if (cuts.size() > 2) ++counts.split;
+        for (size_t i = 0; i + 1 < cuts.size(); ++i) {
+          const DeepSample piece = logPiece(s, cuts[i], cuts[i + 1]);
+          pieces.push_back(scaled(piece, averageTransmission(s, cuts[i], cuts[i + 1], holdout, bounds)));
+        }
+      }
+      for (DeepSample& p : pieces) {
+        const bool wasEmpty = s.a == 0.0f && s.r == 0.0f && s.g == 0.0f && s.b == 0.0f;
+        if (!wasEmpty && p.a == 0.0f && p.r == 0.0f && p.g == 0.0f && p.b == 0.0f) {
+          ++counts.removed;
+          continue;
+        }
+        if (bits != ~uint64_t{0}) p.mask = SubpixelMask(covered);
+        out.push(p, in.extras + j * in.extraCount, in.ids + j * in.idCount);
+      }
+    }
+  }
+  out.sort();
+}
+
+}  // namespace
+
+DeepImage markMatte(const DeepImage& holdout) {
+  DeepImage out = holdout;
+  for (DeepSample& s : out.allSamples()) s.flags = s.flags.withMatte(true);
+  return out;
+}
+
+DeepImage holdoutImage(const DeepImage& image, const DeepImage& holdout, HoldoutMode mode, HoldoutStats* stats) {
+  HoldoutStats local;
+  local.inputSamples = image.totalSamples();
+  DeepImage out;
+  if (mode == HoldoutMode::kMatte) {
+    const DeepImage matte = markMatte(holdout);
+    out = mergeImages({&image, &matte}, {}, {"image", "holdout"});
+  } else {
+    DeepImage sortedHoldout = holdout;
+    sortSamples(sortedHoldout, "holdout");
+    DeepImage sortedImage = image;
+    sortSamples(sortedImage, "image");
+    std::vector<PixelWork> work(image.pixelCount(),
+                                PixelWork(image.layout().extraChannels.size(), image.layout().idChannels.size()));
+    std::vector<Counts> counts(image.pixelCount());
+    const Box2i& w = image.dataWindow();
+    tbb::parallel_for(size_t{0}, image.pixelCount(), [&](size_t i) {
+      const int x = w.minX + static_cast<int>(i % static_cast<size_t>(image.width()));
+      const int y = w.minY + static_cast<int>(i / static_cast<size_t>(image.width()));
+      const ConstPixelRef in = std::as_const(sortedImage).pixel(i);
+      if (!sortedHoldout.dataWindow().contains(x, y) || sortedHoldout.sampleCount(x, y) == 0) {
+        work[i].pushPixel(in);
+        return;
+      }
+      const ConstPixelRef h = std::as_const(sortedHoldout).pixel(x, y);
+      cutPixel(in, h.samples, h.count, work[i], counts[i]);
+    });
+    out = assemble(image, work);
+    for (const Counts& c : counts) {
+      local.removedSamples += c.removed;
+      local.splitSamples += c.split;
+    }
+    out.setTidy(image.tidy() && isNonOverlapping(out));
+  }
+  local.outputSamples = out.totalSamples();
+  if (stats) *stats = local;
+  return out;
+}
+
+}  // namespace deepref::deep

@@ -1,0 +1,132 @@
+// Tests of deep/holdout.h. Expected values are hand-derived (comments) or the
+// contract's table (docs/deep-format.md section 6); the exact flattener, which
+// holdout does not use, turns the results into pixels.
+#include "deep/holdout.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "deep/flatten.h"
+#include "test_support.h"
+
+namespace deepref::deep {
+namespace {
+
+DeepSample sample(float z, float zBack, float a, float c, SubpixelMask mask = {}, uint32_t flags = 0) {
+  DeepSample s;
+  s.z = z, s.zBack = zBack, s.a = a, s.r = c, s.g = c, s.b = c, s.mask = mask, s.flags = SampleFlags(flags);
+  return s;
+}
+
+DeepImage onePixel(std::vector<DeepSample> samples) {
+  return DeepImage::fromPixels(Box2i::fromSize(1, 1), {std::move(samples)});
+}
+
+FlatPixel flat(const DeepImage& image) {
+  const ConstPixelRef p = image.pixel(0, 0);
+  return flattenPixel(p.samples, p.count);
+}
+
+TEST(HoldoutImage, MatteSampleHoldsOutExactlyWhatItCovers) {
+  // The contract's "matte" case with the matte on the left half only: white opaque
+  // surface at z = 2, opaque holdout at z = 1 over the left four columns -> 0.5.
+  const DeepImage in = onePixel({sample(2, 2, 1, 1, SubpixelMask::full(), 1)});
+  const DeepImage hold = onePixel({sample(1, 1, 1, 0, kLeftHalfMask, 1)});
+  const DeepImage matte = holdoutImage(in, hold, HoldoutMode::kMatte);
+  ASSERT_EQ(matte.sampleCount(0, 0), 2u);
+  EXPECT_TRUE(matte.pixel(0, 0).samples[0].flags.matte());
+  EXPECT_EQ(matte.pixel(0, 0).samples[0].a, 1.0f);  // alpha kept: it still holds out
+  FlatPixel f = flat(matte);
+  EXPECT_NEAR(f.r, 0.5, 1e-6);
+  EXPECT_NEAR(f.a, 0.5, 1e-6);
+
+  HoldoutStats stats;
+  const DeepImage cut = holdoutImage(in, hold, HoldoutMode::kDestructive, &stats);
+  ASSERT_EQ(cut.sampleCount(0, 0), 1u);  // only the right half of the white sample is left
+  EXPECT_EQ(cut.pixel(0, 0).samples[0].mask, kRightHalfMask);
+  EXPECT_EQ(stats.removedSamples, 1u);
+  f = flat(cut);
+  EXPECT_NEAR(f.r, 0.5, 1e-6);
+  EXPECT_NEAR(f.a, 0.5, 1e-6);
+}
+
+TEST(HoldoutImage, PartialHoldoutAttenuatesByItsTransmission) {
+  // Holdout alpha 0.5 in front of opaque white: 1 * (1 - 0.5) = 0.5 either way.
+  const DeepImage in = onePixel({sample(2, 2, 1, 1, {}, 1)});
+  const DeepImage hold = onePixel({sample(1, 1, 0.5f, 0.5f)});
+  const DeepImage cut = holdoutImage(in, hold, HoldoutMode::kDestructive);
+  ASSERT_EQ(cut.sampleCount(0, 0), 1u);
+  EXPECT_NEAR(cut.pixel(0, 0).samples[0].a, 0.5, 1e-7);
+  EXPECT_NEAR(cut.pixel(0, 0).samples[0].r, 0.5, 1e-7);
+  EXPECT_NEAR(flat(holdoutImage(in, hold, HoldoutMode::kMatte)).r, 0.5, 1e-6);
+}
+
+TEST(HoldoutImage, HoldoutBehindTheImageChangesNothing) {
+  const DeepImage in = onePixel({sample(1, 1, 0.75f, 0.5f, kLeftHalfMask, 1)});
+  const DeepImage hold = onePixel({sample(3, 3, 1, 0, {}, 1)});
+  const DeepImage cut = holdoutImage(in, hold, HoldoutMode::kDestructive);
+  ASSERT_EQ(cut.sampleCount(0, 0), 1u);
+  const DeepSample& s = cut.pixel(0, 0).samples[0];
+  EXPECT_EQ(s.a, 0.75f);
+  EXPECT_EQ(s.r, 0.5f);
+  EXPECT_EQ(s.mask, kLeftHalfMask);
+}
+
+TEST(HoldoutImage, DestructiveSplitsAVolumeAtTheHoldoutDepth) {
+  // Red log volume (1,3) alpha 0.75, opaque holdout point at 2 (the contract's log split
+  // with the blue point as a holdout): the front half has alpha 1 - 0.25^0.5 = 0.5 and
+  // colour 0.5; the back half is held out completely. Flattened: (0.5, 0.5).
+  DeepSample red = sample(1, 3, 0.75f, 0);
+  red.r = 0.75f;
+  const DeepImage in = onePixel({red});
+  const DeepImage hold = onePixel({sample(2, 2, 1, 0, {}, 1)});
+  HoldoutStats stats;
+  const DeepImage cut = holdoutImage(in, hold, HoldoutMode::kDestructive, &stats);
+  ASSERT_EQ(cut.sampleCount(0, 0), 1u);
+  EXPECT_EQ(cut.pixel(0, 0).samples[0].zBack, 2.0f);
+  EXPECT_NEAR(cut.pixel(0, 0).samples[0].a, 0.5, 1e-6);
+  EXPECT_NEAR(cut.pixel(0, 0).samples[0].r, 0.5, 1e-6);
+  EXPECT_EQ(stats.splitSamples, 1u);
+  const FlatPixel m = flat(holdoutImage(in, hold, HoldoutMode::kMatte));
+  EXPECT_NEAR(m.r, 0.5, 1e-6);
+  EXPECT_NEAR(m.a, 0.5, 1e-6);
+}
+
+TEST(HoldoutImage, PartialVolumeHoldoutInsideAVolumeMatchesTheAnalyticIntegral) {
+  // Grey log volume (1,3) alpha 0.75 (colour/alpha = 1), holdout log volume (2,4) alpha 0.5.
+  // Densities per unit depth: ln 2 and ln 2 / 2. Visible alpha =
+  //   (1 - 2^-1) + 2^-1 * (1 - 2^-1.5) / 1.5 = 0.5 + (1 - 0.35355339)/3 = 0.71548220.
+  const double expected = 0.5 + (1.0 - std::pow(2.0, -1.5)) / 3.0;
+  const DeepImage in = onePixel({sample(1, 3, 0.75f, 0.75f)});
+  const DeepImage hold = onePixel({sample(2, 4, 0.5f, 0)});
+  const FlatPixel cut = flat(holdoutImage(in, hold, HoldoutMode::kDestructive));
+  EXPECT_NEAR(cut.a, expected, 1e-6);
+  EXPECT_NEAR(cut.r, expected, 1e-6);
+  const FlatPixel matte = flat(holdoutImage(in, hold, HoldoutMode::kMatte));
+  EXPECT_NEAR(matte.a, expected, 1e-6);
+  EXPECT_NEAR(matte.r, expected, 1e-6);
+}
+
+TEST(HoldoutImage, DestructiveBakesTheCutForTwoSamplesBehindAPartialHoldout) {
+  // The documented limit of baking: holdout alpha 0.5 at z = 1, then (a 0.5, c 0.5) at 2
+  // and opaque white at 3. Exact (matte): 0.5*0.5 + 0.5*0.5*1 = 0.5. Destructive scales
+  // both samples by 0.5, so the back one is seen through alpha 0.25 instead of 0.5:
+  // 0.25 + 0.75 * 0.5 = 0.625.
+  const DeepImage in = onePixel({sample(2, 2, 0.5f, 0.5f), sample(3, 3, 1, 1)});
+  const DeepImage hold = onePixel({sample(1, 1, 0.5f, 0)});
+  EXPECT_NEAR(flat(holdoutImage(in, hold, HoldoutMode::kMatte)).r, 0.5, 1e-6);
+  EXPECT_NEAR(flat(holdoutImage(in, hold, HoldoutMode::kDestructive)).r, 0.625, 1e-6);
+}
+
+TEST(HoldoutImage, MatteModeUnitesWindowsAndKeepsTheHoldoutFlags) {
+  const DeepImage in = DeepImage::fromPixels(Box2i{0, 0, 0, 0}, {{sample(2, 2, 1, 1, {}, 1)}});
+  const DeepImage hold = DeepImage::fromPixels(Box2i{1, 0, 1, 0}, {{sample(1, 2, 0.5f, 0)}});
+  const DeepImage out = holdoutImage(in, hold, HoldoutMode::kMatte);
+  EXPECT_EQ(out.dataWindow(), (Box2i{0, 0, 1, 0}));
+  ASSERT_EQ(out.sampleCount(1, 0), 1u);
+  EXPECT_EQ(out.pixel(1, 0).samples[0].flags.bits(), SampleFlags::kMatte);  // volumetric matte = 2
+}
+
+}  // namespace
+}  // namespace deepref::deep
