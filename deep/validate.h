@@ -2,6 +2,15 @@
 // depths (Z <= ZBack or a point, no NaN), known flag bits, and the claimed sort
 // order when the image says it is tidy. Used by tests, by `deepref check`, and
 // after every read in debug builds.
+//
+// Decisions: every depth must be finite, ZBack included. OpenDCX writes
+// ZBack = +inf only in its flattened output (a known bug), never in samples, and
+// an infinitely thick volume has no depth at which its opacity lies (the
+// flattener treats one as a point at Z). A point is stored with ZBack == Z;
+// ZBack < Z is reported. "Non-overlapping" (tidy) is judged per subpixel, as
+// masks make it: two samples overlap when their masks share a subpixel (a mask
+// of 0 covers all) and the later one starts before the earlier one ends
+// (OpenEXR's rule Z_next >= ZBack_prev).
 #pragma once
 
 #include <cstddef>

@@ -1,0 +1,219 @@
+// Properties of the exact flattener that must hold for any input: invariance
+// to sample order, exactness of splitting a sample in two, alpha bounds and
+// the closed-form total alpha, matte holdout, the subpixel grouping against a
+// plain per-subpixel loop, and determinism across thread counts.
+#include <gtest/gtest.h>
+
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "deep/flatten.h"
+#include "tests/test_support.h"
+
+namespace {
+
+using deepref::deep::Box2i;
+using deepref::deep::DeepImage;
+using deepref::deep::DeepSample;
+using deepref::deep::FlatPixel;
+using deepref::deep::flattenImage;
+using deepref::deep::flattenPixel;
+using deepref::deep::SampleFlags;
+using deepref::deep::SubpixelMask;
+
+/// A random pixel of points, volumes and hard surfaces, some masked, some
+/// coincident, with alphas including 0 and 1. `withFlags` adds matte and additive samples.
+std::vector<DeepSample> randomPixel(std::mt19937& rng, bool withFlags, bool withMasks) {
+  std::uniform_int_distribution<int> count(1, 7), kind(0, 2), depthStep(0, 6), choice(0, 9);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  const uint64_t masks[] = {0, ~uint64_t{0}, 0x0F0F0F0F0F0F0F0Full, 0xF0F0F0F0F0F0F0F0ull, 0x00000000FFFFFFFFull,
+                            0x5555555555555555ull, 0x8000000000000001ull};
+  std::vector<DeepSample> v(static_cast<size_t>(count(rng)));
+  for (DeepSample& s : v) {
+    s.z = 1.0f + 0.5f * depthStep(rng);  // a coarse grid, so coincidences happen
+    const int k = kind(rng);
+    s.zBack = k == 0 ? s.z : s.z + 0.5f * (1 + depthStep(rng));
+    const int c = choice(rng);
+    s.a = c == 0 ? 0.0f : (c == 1 ? 1.0f : unit(rng));
+    s.r = s.a * unit(rng);
+    s.g = s.a * unit(rng);
+    s.b = c == 0 ? 0.2f : s.a * unit(rng);  // an emissive zero-alpha sample now and then
+    uint32_t flags = k == 2 ? SampleFlags::kHardSurface : 0;
+    if (withFlags && choice(rng) == 0) flags |= SampleFlags::kMatte;
+    if (withFlags && choice(rng) < 2) flags |= SampleFlags::kAdditive;
+    s.flags = SampleFlags(flags);
+    if (withMasks) s.mask = SubpixelMask(masks[std::uniform_int_distribution<int>(0, 6)(rng)]);
+  }
+  return v;
+}
+
+FlatPixel flatten(const std::vector<DeepSample>& v) { return flattenPixel(v.data(), v.size()); }
+
+TEST(FlattenPixel, IsInvariantToSampleOrder) {
+  std::mt19937 rng(20150808);
+  for (int trial = 0; trial < 500; ++trial) {
+    std::vector<DeepSample> v = randomPixel(rng, true, true);
+    const FlatPixel before = flatten(v);
+    std::shuffle(v.begin(), v.end(), rng);
+    const FlatPixel after = flatten(v);
+    // The canonical order makes the result bit-identical, not merely close.
+    EXPECT_EQ(before.r, after.r) << "trial " << trial;
+    EXPECT_EQ(before.g, after.g) << "trial " << trial;
+    EXPECT_EQ(before.b, after.b) << "trial " << trial;
+    EXPECT_EQ(before.a, after.a) << "trial " << trial;
+    EXPECT_EQ(before.z, after.z) << "trial " << trial;
+  }
+}
+
+/// Splits volume or hard sample s at depth zMid into two adjacent samples that
+/// together have the same a(z) and c(z) (derivation in the test below).
+std::pair<DeepSample, DeepSample> split(const DeepSample& s, float zMid) {
+  const double x = (static_cast<double>(zMid) - s.z) / (static_cast<double>(s.zBack) - s.z);
+  double a1, a2, scale1, scale2;  // colour scales: c1 = c * scale1, c2 = c * scale2
+  if (s.flags.hardSurface()) {
+    a1 = s.a * x;
+    a2 = s.a * (1 - x) / (1 - a1);
+    scale1 = x;
+    scale2 = (1 - x) / (1 - a1);
+  } else {
+    a1 = -std::expm1(x * std::log1p(-static_cast<double>(s.a)));
+    a2 = -std::expm1((1 - x) * std::log1p(-static_cast<double>(s.a)));
+    scale1 = a1 / s.a;
+    scale2 = (1 - scale1) / (1 - a1);
+  }
+  DeepSample front = s, back = s;
+  front.zBack = back.z = zMid;
+  front.a = static_cast<float>(a1);
+  back.a = static_cast<float>(a2);
+  front.r = static_cast<float>(s.r * scale1);
+  back.r = static_cast<float>(s.r * scale2);
+  front.g = front.b = back.g = back.b = 0.0f;
+  return {front, back};
+}
+
+TEST(FlattenPixel, SplittingASampleInTwoChangesNothing) {
+  // Front piece over [Z, Zm]: its a and c are the original's at Zm (volume: 1-(1-a)^x,
+  // c a1/a; hard: a x, c x). The back piece must give 1 - a(z) = (1 - a1)(1 - a2(z)) and
+  // c(z) = c1 + (1 - a1) c2(z): volume a2 = 1-(1-a)^(1-x); hard a2 = a(1-x)/(1-a x), which is
+  // linear again in the back piece's own fraction, so both splits are exact.
+  const uint32_t kinds[] = {0, SampleFlags::kHardSurface};
+  for (uint32_t kind : kinds) {
+    DeepSample s;
+    s.z = 1.0f;
+    s.zBack = 3.0f;
+    s.a = 0.7f;
+    s.r = 0.6f;
+    s.flags = SampleFlags(kind);
+    DeepSample crossing;  // overlaps both pieces, of the other kind
+    crossing.z = 1.5f;
+    crossing.zBack = 4.0f;
+    crossing.a = 0.8f;
+    crossing.b = 0.5f;
+    crossing.flags = SampleFlags(kind ^ SampleFlags::kHardSurface);
+    DeepSample inside;  // a point inside the back piece
+    inside.z = inside.zBack = 2.5f;
+    inside.a = 0.4f;
+    inside.g = 0.3f;
+    const auto [front, back] = split(s, 1.75f);
+    const FlatPixel whole = flatten({s, crossing, inside});
+    const FlatPixel halves = flatten({front, back, crossing, inside});
+    EXPECT_NEAR(whole.r, halves.r, 2e-7) << "kind " << kind;
+    EXPECT_NEAR(whole.g, halves.g, 2e-7) << "kind " << kind;
+    EXPECT_NEAR(whole.b, halves.b, 2e-7) << "kind " << kind;
+    EXPECT_NEAR(whole.a, halves.a, 2e-7) << "kind " << kind;
+  }
+}
+
+TEST(FlattenPixel, AlphaStaysInTheUnitIntervalAndEqualsOneMinusTheProduct) {
+  std::mt19937 rng(64);
+  for (int trial = 0; trial < 500; ++trial) {
+    const std::vector<DeepSample> v = randomPixel(rng, false, true);
+    const FlatPixel p = flatten(v);
+    EXPECT_GE(p.a, 0.0f);
+    EXPECT_LE(p.a, 1.0f);
+    // Without matte or additive samples, each subpixel's A is 1 - prod (1 - alpha_k)
+    // over the samples covering it (section 5); the pixel averages the 64 subpixels.
+    double expected = 0.0;
+    for (int bit = 0; bit < 64; ++bit) {
+      double t = 1.0;
+      for (const DeepSample& s : v)
+        if (s.mask.covers(bit)) t *= 1.0 - s.a;
+      expected += (1.0 - t) / 64.0;
+    }
+    EXPECT_NEAR(p.a, expected, 1e-6) << "trial " << trial;
+  }
+}
+
+TEST(FlattenPixel, MatteCoveringEverythingGivesZero) {
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 100; ++trial) {
+    std::vector<DeepSample> v = randomPixel(rng, true, true);
+    DeepSample matte;
+    matte.z = matte.zBack = 0.5f;  // in front of every random sample (z >= 1)
+    matte.a = 1.0f;
+    matte.r = matte.g = matte.b = 0.7f;  // a matte's own colour never shows
+    matte.flags = SampleFlags(SampleFlags::kMatte | SampleFlags::kHardSurface);
+    v.push_back(matte);
+    const FlatPixel p = flatten(v);
+    EXPECT_EQ(p.r, 0.0f);
+    EXPECT_EQ(p.g, 0.0f);
+    EXPECT_EQ(p.b, 0.0f);
+    EXPECT_EQ(p.a, 0.0f);
+  }
+}
+
+TEST(FlattenPixel, GroupedSubpixelsEqualAPlainLoopOverAll64) {
+  std::mt19937 rng(8);
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::vector<DeepSample> v = randomPixel(rng, true, true);
+    double expected[4] = {0, 0, 0, 0};
+    for (int bit = 0; bit < 64; ++bit) {
+      std::vector<DeepSample> covering;
+      for (DeepSample s : v) {
+        if (!s.mask.covers(bit)) continue;
+        s.mask = SubpixelMask::full();
+        covering.push_back(s);
+      }
+      const FlatPixel q = flatten(covering);
+      expected[0] += q.r / 64.0;
+      expected[1] += q.g / 64.0;
+      expected[2] += q.b / 64.0;
+      expected[3] += q.a / 64.0;
+    }
+    const FlatPixel p = flatten(v);
+    EXPECT_NEAR(p.r, expected[0], 1e-6) << "trial " << trial;
+    EXPECT_NEAR(p.g, expected[1], 1e-6) << "trial " << trial;
+    EXPECT_NEAR(p.b, expected[2], 1e-6) << "trial " << trial;
+    EXPECT_NEAR(p.a, expected[3], 1e-6) << "trial " << trial;
+  }
+}
+
+TEST(FlattenImage, IsBitIdenticalWhateverTheThreadCount) {
+  std::mt19937 rng(2026);
+  const int w = 37, h = 23;
+  std::vector<std::vector<DeepSample>> pixels;
+  for (int i = 0; i < w * h; ++i) pixels.push_back(randomPixel(rng, true, true));
+  const DeepImage image = DeepImage::fromPixels(Box2i{5, -3, 5 + w - 1, -3 + h - 1}, pixels);
+  std::vector<float> single;
+  {
+    tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+    single = flattenImage(image).data;
+  }
+  const deepref::deep::FlatImage many = flattenImage(image);
+  ASSERT_EQ(many.channels, (std::vector<std::string>{"R", "G", "B", "A", "Z"}));
+  EXPECT_EQ(many.dataWindow, image.dataWindow());
+  ASSERT_EQ(single.size(), many.data.size());
+  EXPECT_EQ(0, std::memcmp(single.data(), many.data.data(), single.size() * sizeof(float)));
+  // And each pixel is flattenPixel's answer.
+  const FlatPixel p = flatten(pixels[w + 3]);
+  EXPECT_EQ(many.at(5 + 3, -2, 0), p.r);
+  EXPECT_EQ(many.at(5 + 3, -2, 3), p.a);
+}
+
+}  // namespace
