@@ -1,0 +1,138 @@
+// `deepref info`: what is in a deep file, at a glance or as JSON: the header
+// (parts, type, windows, compression, line order, tiles, deepImageState,
+// attributes), the channels with their types, and sample statistics (counts,
+// samples-per-pixel histogram, depth range, masks, flags).
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "deep/exr/deep_exr.h"
+#include "tools/deepref/command_line.h"
+#include "tools/deepref/image_stats.h"
+
+namespace deepref::cli {
+
+namespace {
+
+using nlohmann::ordered_json;
+
+const char* typeName(deep::exr::PixelType t) {
+  switch (t) {
+    case deep::exr::PixelType::kUint: return "uint";
+    case deep::exr::PixelType::kHalf: return "half";
+    case deep::exr::PixelType::kFloat: return "float";
+  }
+  return "?";
+}
+
+std::string boxText(const deep::Box2i& b) {
+  std::ostringstream out;
+  out << "(" << b.minX << "," << b.minY << ")-(" << b.maxX << "," << b.maxY << ") " << b.width() << "x" << b.height();
+  return out.str();
+}
+
+ordered_json boxJson(const deep::Box2i& b) {
+  return {{"minX", b.minX}, {"minY", b.minY}, {"maxX", b.maxX}, {"maxY", b.maxY}, {"width", b.width()},
+          {"height", b.height()}};
+}
+
+ordered_json toJson(const deep::exr::DeepFileInfo& info, const ImageStats& s) {
+  ordered_json j;
+  j["file"] = info.path;
+  j["parts"] = {{"count", info.partCount}, {"index", info.partIndex}, {"names", info.partNames}};
+  j["type"] = info.partType;
+  j["dataWindow"] = boxJson(info.dataWindow);
+  j["displayWindow"] = boxJson(info.displayWindow);
+  j["compression"] = info.compression;
+  j["lineOrder"] = info.lineOrder;
+  j["tiles"] = info.tileWidth > 0 ? ordered_json{{"width", info.tileWidth}, {"height", info.tileHeight}} : ordered_json();
+  j["deepImageState"] = info.deepImageState.empty() ? ordered_json() : ordered_json(info.deepImageState);
+  j["maskChannels"] = info.maskChannels;
+  j["flagsChannel"] = info.flagsChannel;
+  ordered_json channels = ordered_json::array();
+  for (const deep::exr::ChannelInfo& c : info.channels) channels.push_back({{"name", c.name}, {"type", typeName(c.type)}});
+  j["channels"] = channels;
+  j["attributes"] = info.attributes;
+
+  ordered_json histogram;
+  for (size_t i = 0; i < ImageStats::kBuckets; ++i) histogram[ImageStats::kBucketLabels[i]] = s.histogram[i];
+  j["samples"] = {{"total", s.totalSamples}, {"pixels", s.pixels},       {"minPerPixel", s.minPerPixel},
+                  {"meanPerPixel", s.meanPerPixel}, {"maxPerPixel", s.maxPerPixel}, {"histogram", histogram},
+                  {"points", s.pointSamples},  {"volumes", s.volumeSamples}};
+  j["depth"] = {{"zMin", s.haveZ ? ordered_json(s.zMin) : ordered_json()},
+                {"zMax", s.haveZ ? ordered_json(s.zMax) : ordered_json()},
+                {"zBackMin", s.haveZBack ? ordered_json(s.zBackMin) : ordered_json()},
+                {"zBackMax", s.haveZBack ? ordered_json(s.zBackMax) : ordered_json()},
+                {"nonFinite", s.nonFiniteDepths}};
+  j["masks"] = {{"empty", s.maskEmpty}, {"nonEmpty", s.maskNonEmpty}, {"full", s.maskFull}};
+  j["flags"] = {{"hardSurface", s.hardSurface}, {"volumetric", s.volumetric}, {"matte", s.matte},
+                {"additive", s.additive},       {"partial", s.partial},       {"unknownBits", s.unknownFlags}};
+  return j;
+}
+
+void printText(std::ostream& out, const deep::exr::DeepFileInfo& info, const ImageStats& s) {
+  out << info.path << "\n";
+  out << "  part:            " << info.partIndex << " of " << info.partCount;
+  if (info.partIndex >= 0 && static_cast<size_t>(info.partIndex) < info.partNames.size() &&
+      !info.partNames[info.partIndex].empty())
+    out << " (\"" << info.partNames[info.partIndex] << "\")";
+  out << "\n  type:            " << info.partType;
+  if (info.tileWidth > 0) out << ", tiles " << info.tileWidth << "x" << info.tileHeight;
+  out << "\n  data window:     " << boxText(info.dataWindow) << "\n";
+  out << "  display window:  " << boxText(info.displayWindow) << "\n";
+  out << "  compression:     " << info.compression << "\n";
+  out << "  line order:      " << info.lineOrder << "\n";
+  out << "  deepImageState:  " << (info.deepImageState.empty() ? "(absent)" : info.deepImageState) << "\n";
+  out << "  masks:           " << (info.maskChannels.empty() ? "(none: legacy file)" : info.maskChannels) << "\n";
+  out << "  flags:           " << (info.flagsChannel.empty() ? "(none)" : info.flagsChannel) << "\n";
+  out << "  channels (" << info.channels.size() << "):";
+  for (const deep::exr::ChannelInfo& c : info.channels) out << " " << c.name << ":" << typeName(c.type);
+  out << "\n  attributes:\n";
+  for (const auto& kv : info.attributes) out << "    " << kv.first << " = " << kv.second << "\n";
+
+  out << "samples\n";
+  out << "  total:           " << s.totalSamples << " in " << s.pixels << " pixels (" << s.pointSamples
+      << " points, " << s.volumeSamples << " volumes)\n";
+  out << "  per pixel:       min " << s.minPerPixel << ", mean " << std::fixed << std::setprecision(3)
+      << s.meanPerPixel << std::defaultfloat << ", max " << s.maxPerPixel << "\n";
+  out << "  histogram:      ";
+  for (size_t i = 0; i < ImageStats::kBuckets; ++i) out << " " << ImageStats::kBucketLabels[i] << ":" << s.histogram[i];
+  out << "\n  Z range:         ";
+  if (s.haveZ) out << s.zMin << " .. " << s.zMax;
+  else out << "(no finite Z)";
+  out << "\n  ZBack range:     ";
+  if (s.haveZBack) out << s.zBackMin << " .. " << s.zBackMax;
+  else out << "(no finite ZBack)";
+  if (s.nonFiniteDepths) out << "  (" << s.nonFiniteDepths << " samples with a non-finite depth)";
+  out << "\n  masks:           " << s.maskNonEmpty << " with bits set (" << s.maskFull << " full), " << s.maskEmpty
+      << " empty (cover all)\n";
+  out << "  flags:           " << s.hardSurface << " hard surface, " << s.volumetric << " volumetric, " << s.matte
+      << " matte, " << s.additive << " additive, " << s.partial << " partial coverage";
+  if (s.unknownFlags) out << ", " << s.unknownFlags << " with unknown bits";
+  out << "\n";
+}
+
+}  // namespace
+
+int runInfo(const std::vector<std::string>& args) {
+  CommandLine cl("info", "IN.exr [--json] [--part NAME]",
+                 "Prints a deep file's header, channels and sample statistics.");
+  cl.positional("IN.exr", "deep OpenEXR file (scanline or tiled)")
+      .flag("--json", "print the same as one JSON object")
+      .option("--part", "NAME", "part of a multi-part file, by name or index");
+  if (!cl.parse(args)) return 0;
+  deep::exr::ReadOptions read;
+  read.part = cl.get("--part");
+  deep::exr::DeepFileInfo info;
+  const deep::DeepImage image = deep::exr::readDeep(cl.positionals()[0], read, &info);
+  const ImageStats stats = computeStats(image);
+  if (cl.has("--json")) std::cout << toJson(info, stats).dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
+  else printText(std::cout, info, stats);
+  return 0;
+}
+
+}  // namespace deepref::cli

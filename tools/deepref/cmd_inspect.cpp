@@ -1,0 +1,128 @@
+// `deepref inspect`: everything about one pixel, for the moment a composite
+// looks wrong: every sample with depths, colour, ids and AOVs, its mask as
+// hex words and as an 8x8 picture, its flags in words, and what the pixel
+// flattens to exactly and with the legacy in-order "over".
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "deep/error.h"
+#include "deep/exr/deep_exr.h"
+#include "deep/flatten.h"
+#include "tools/deepref/command_line.h"
+
+namespace deepref::cli {
+
+namespace {
+
+int parseCoordinate(const std::string& name, const std::string& text) {
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || errno == ERANGE || v < -1000000000L || v > 1000000000L)
+    throw UsageError("'deepref inspect' wants a whole number for " + name + ", not '" + text + "'");
+  return static_cast<int>(v);
+}
+
+std::string hex(uint64_t v, int digits) {
+  std::ostringstream out;
+  out << "0x" << std::hex << std::uppercase << std::setw(digits) << std::setfill('0') << v;
+  return out.str();
+}
+
+/// "hard surface, matte, additive weight 0.5 (flags 32775)".
+std::string flagsText(deep::SampleFlags f) {
+  std::string text = f.hardSurface() ? "hard surface" : "volumetric";
+  if (f.matte()) text += ", matte";
+  if (f.additive()) text += ", additive";
+  if (f.coverageCount() > 0) {
+    std::ostringstream w;
+    w << (f.additive() ? " weight " : ", weight ") << f.coverageWeight() << " (" << f.coverageCount() << "/256)";
+    text += w.str();
+  }
+  if (f.bits() & ~deep::SampleFlags::kKnownBits) text += ", unknown bits " + hex(f.bits() & ~deep::SampleFlags::kKnownBits, 8);
+  std::ostringstream value;
+  value << " (flags " << f.bits() << ")";
+  return text + value.str();
+}
+
+void printMask(std::ostream& out, deep::SubpixelMask mask) {
+  out << "    mask   " << hex(mask.bits(), 16) << " (sp1 " << hex(mask.lowWord(), 8) << ", sp2 "
+      << hex(mask.highWord(), 8) << "), ";
+  if (mask.isEmpty()) {
+    out << "(no mask: covers all)\n";
+    return;
+  }
+  out << mask.count() << "/64 subpixels\n";
+  for (int sy = deep::SubpixelMask::kSize - 1; sy >= 0; --sy) {  // row 7 (top of the pixel) first
+    std::string row;
+    for (int sx = 0; sx < deep::SubpixelMask::kSize; ++sx) row += mask.test(sx, sy) ? '#' : '.';
+    out << "      " << row << "\n";
+  }
+}
+
+void printFlat(std::ostream& out, const char* label, const deep::FlatPixel& p) {
+  out << "  " << label << " R " << p.r << "  G " << p.g << "  B " << p.b << "  A " << p.a << "  Z " << p.z << "\n";
+}
+
+}  // namespace
+
+int runInspect(const std::vector<std::string>& args) {
+  CommandLine cl("inspect", "IN.exr X Y [--part NAME]",
+                 "Prints every sample of pixel (X, Y) (absolute coordinates, as in the data window) with its\n"
+                 "mask drawn as an 8x8 grid (top row first; '#' set, '.' clear), its flags in words, and the\n"
+                 "pixel's exact and legacy flattened values.");
+  cl.positional("IN.exr", "deep OpenEXR file")
+      .positional("X", "column, absolute")
+      .positional("Y", "row, absolute (y down, as OpenEXR's data window)")
+      .option("--part", "NAME", "part of a multi-part file, by name or index");
+  if (!cl.parse(args)) return 0;
+  const std::string path = cl.positionals()[0];
+  const int x = parseCoordinate("X", cl.positionals()[1]);
+  const int y = parseCoordinate("Y", cl.positionals()[2]);
+  deep::exr::ReadOptions read;
+  read.part = cl.get("--part");
+  const deep::DeepImage image = deep::exr::readDeep(path, read);
+  const deep::Box2i& w = image.dataWindow();
+  if (!w.contains(x, y)) {
+    throw Error(path + ": pixel (" + std::to_string(x) + "," + std::to_string(y) + ") is outside the data window (" +
+                std::to_string(w.minX) + "," + std::to_string(w.minY) + ")-(" + std::to_string(w.maxX) + "," +
+                std::to_string(w.maxY) + ")");
+  }
+  const deep::ConstPixelRef p = image.pixel(x, y);
+  const deep::ChannelLayout& layout = image.layout();
+  std::ostream& out = std::cout;
+  out << std::setprecision(9);
+  out << path << " pixel (" << x << "," << y << "): " << p.count << (p.count == 1 ? " sample" : " samples") << "\n";
+  for (size_t i = 0; i < p.count; ++i) {
+    const deep::DeepSample& s = p.samples[i];
+    out << "  sample " << i << "\n";
+    out << "    Z " << s.z << "  ZBack " << s.zBack << (s.isPoint() ? "  (point)" : "  (range)") << "\n";
+    out << "    RGBA " << s.r << " " << s.g << " " << s.b << " " << s.a << "\n";
+    for (size_t k = 0; k < p.idCount && k < layout.idChannels.size(); ++k) {
+      const uint32_t id = p.ids[i * p.idCount + k];
+      out << "    " << layout.idChannels[k] << " " << id;
+      const auto manifest = image.idManifest().find(layout.idChannels[k]);
+      if (manifest != image.idManifest().end()) {
+        const auto name = manifest->second.find(id);
+        if (name != manifest->second.end()) out << " (" << name->second << ")";
+      }
+      out << "\n";
+    }
+    for (size_t k = 0; k < p.extraCount && k < layout.extraChannels.size(); ++k)
+      out << "    " << layout.extraChannels[k] << " " << p.extras[i * p.extraCount + k] << "\n";
+    out << "    flags  " << flagsText(s.flags) << "\n";
+    printMask(out, s.mask);
+  }
+  out << "flattened\n";
+  printFlat(out, "exact: ", deep::flattenPixel(p.samples, p.count));
+  printFlat(out, "legacy:", deep::flattenPixelLegacy(p.samples, p.count));
+  return 0;
+}
+
+}  // namespace deepref::cli
