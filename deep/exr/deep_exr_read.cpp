@@ -1,0 +1,348 @@
+// Reading deep scanline and deep tiled parts into a DeepImage, following the
+// channel contract of docs/deep-format.md section 1. The file is read in bands
+// of rows (scanline) or rows of tiles (tiled): first every band's sample counts
+// (so a hostile header fails before anything large is allocated), then every
+// band's samples, with pointer arrays no larger than one band.
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfDeepFrameBuffer.h>
+#include <OpenEXR/ImfDeepImageStateAttribute.h>
+#include <OpenEXR/ImfDeepScanLineInputPart.h>
+#include <OpenEXR/ImfDeepTiledInputPart.h>
+#include <OpenEXR/ImfMultiPartInputFile.h>
+#include <OpenEXR/ImfPartType.h>
+#include <OpenEXR/ImfStandardAttributes.h>
+#include <OpenEXR/ImfStringAttribute.h>
+
+#include <algorithm>
+#include <cstddef>
+#include <cstring>
+#include <memory>
+
+#include "deep/exr/deep_exr.h"
+#include "deep/exr/exr_support.h"
+
+namespace deepref::deep::exr {
+
+namespace {
+
+using detail::sliceBase;
+
+constexpr int kBandRows = 32;
+
+std::string partTypeOf(const Imf::Header& h) {
+  if (h.hasType()) return h.type();
+  return h.hasTileDescription() ? Imf::TILEDIMAGE : Imf::SCANLINEIMAGE;
+}
+
+/// Picks the part to read; throws when the request matches nothing or is ambiguous.
+int choosePart(const std::string& path, const Imf::MultiPartInputFile& file, const std::string& request,
+               std::vector<std::string>& names) {
+  std::vector<int> deepParts;
+  names.clear();
+  for (int i = 0; i < file.parts(); ++i) {
+    const Imf::Header& h = file.header(i);
+    names.push_back(h.hasName() ? h.name() : "");
+    if (Imf::isDeepData(partTypeOf(h))) deepParts.push_back(i);
+  }
+  auto listParts = [&] {
+    std::string list;
+    for (size_t i = 0; i < names.size(); ++i) {
+      list += (i ? ", " : "") + std::to_string(i) + ":'" + names[i] + "' (" + partTypeOf(file.header(int(i))) + ")";
+    }
+    return list;
+  };
+  int chosen = -1;
+  if (request.empty()) {
+    if (deepParts.empty()) throw Error(path + ": not a deep image (parts: " + listParts() + ")");
+    if (deepParts.size() > 1) {
+      throw Error(path + ": " + std::to_string(deepParts.size()) +
+                  " deep parts, choose one by name or index: " + listParts());
+    }
+    chosen = deepParts.front();
+  } else {
+    const bool numeric = request.find_first_not_of("0123456789") == std::string::npos && request.size() < 9;
+    for (int i = 0; i < file.parts() && chosen < 0; ++i) {
+      if (names[i] == request || (numeric && std::stoi(request) == i)) chosen = i;
+    }
+    if (chosen < 0) throw Error(path + ": no part '" + request + "' (parts: " + listParts() + ")");
+    if (!Imf::isDeepData(partTypeOf(file.header(chosen)))) {
+      throw Error(path + ": part '" + request + "' is " + partTypeOf(file.header(chosen)) + ", not a deep image");
+    }
+  }
+  return chosen;
+}
+
+/// Which stored channel plays which role.
+struct ChannelMap {
+  std::string r, g, b, a, z, zBack, sp1, sp2, flags;
+  ChannelLayout layout;
+};
+
+ChannelMap mapChannels(const std::string& path, const Imf::ChannelList& channels) {
+  ChannelMap map;
+  auto has = [&](const char* n) { return channels.findChannel(n) != nullptr; };
+  if (has("deepabuf.sp1") || has("deepabuf.sp2")) {
+    map.sp1 = "deepabuf.sp1";
+    map.sp2 = "deepabuf.sp2";
+  } else if (has("spmask.1") || has("spmask.2")) {
+    map.sp1 = "spmask.1";
+    map.sp2 = "spmask.2";
+  }
+  if (!map.sp1.empty() && (!has(map.sp1.c_str()) || !has(map.sp2.c_str()))) {
+    throw Error(path + ": mask channel " + (has(map.sp1.c_str()) ? map.sp2 : map.sp1) +
+                " is missing (both words of the subpixel mask are needed)");
+  }
+  if (has("deepmeta.flags")) map.flags = "deepmeta.flags";
+  else if (has("spmask.flags")) map.flags = "spmask.flags";
+
+  struct Role { const char* name; std::string* slot; };
+  const Role roles[] = {{"R", &map.r}, {"G", &map.g}, {"B", &map.b}, {"A", &map.a}, {"Z", &map.z}, {"ZBack", &map.zBack}};
+  for (auto it = channels.begin(); it != channels.end(); ++it) {
+    const std::string name = it.name();
+    const Imf::Channel& c = it.channel();
+    if (c.xSampling != 1 || c.ySampling != 1) {
+      throw Error(path + ": channel " + name + " is subsampled (" + std::to_string(c.xSampling) + "x" +
+                  std::to_string(c.ySampling) + "), which deep images do not allow");
+    }
+    bool claimed = false;
+    for (const Role& role : roles) {
+      if (name != role.name) continue;
+      if (c.type == Imf::UINT) throw Error(path + ": channel " + name + " is UINT; it must be HALF or FLOAT");
+      *role.slot = name;
+      claimed = true;
+    }
+    if (name == map.sp1 || name == map.sp2) {
+      if (c.type != Imf::FLOAT) {
+        throw Error(path + ": mask channel " + name + " is " + detail::pixelTypeName(detail::fromImfPixelType(c.type)) +
+                    "; subpixel mask words must be FLOAT (raw 32-bit patterns)");
+      }
+      claimed = true;
+    }
+    if (name == map.flags) claimed = true;
+    if (claimed) continue;
+    if (c.type == Imf::UINT) map.layout.idChannels.push_back(name);
+    else map.layout.extraChannels.push_back(name);
+  }
+  if (map.z.empty()) throw Error(path + ": deep image has no Z channel (depth is required)");
+  return map;
+}
+
+/// An open file with its chosen part, its header and the resolved channels.
+struct OpenPart {
+  std::unique_ptr<Imf::MultiPartInputFile> file;
+  int index = 0;
+  std::vector<std::string> names;
+  ChannelMap map;
+};
+
+OpenPart openPart(const std::string& path, const ReadOptions& options) {
+  OpenPart p;
+  p.file = std::make_unique<Imf::MultiPartInputFile>(path.c_str(), detail::kExrThreads, true);
+  p.index = choosePart(path, *p.file, options.part, p.names);
+  const Imf::Header& h = p.file->header(p.index);
+  detail::checkedPixelCount(path, h.dataWindow());
+  p.map = mapChannels(path, h.channels());
+  return p;
+}
+
+DeepFileInfo describe(const std::string& path, const OpenPart& p) {
+  const Imf::Header& h = p.file->header(p.index);
+  DeepFileInfo info;
+  info.path = path;
+  info.partCount = p.file->parts();
+  info.partIndex = p.index;
+  info.partNames = p.names;
+  info.partType = partTypeOf(h);
+  info.dataWindow = detail::fromImath(h.dataWindow());
+  info.displayWindow = detail::fromImath(h.displayWindow());
+  for (auto it = h.channels().begin(); it != h.channels().end(); ++it)
+    info.channels.push_back({it.name(), detail::fromImfPixelType(it.channel().type)});
+  info.compression = detail::compressionName(h.compression());
+  info.lineOrder = detail::lineOrderName(h.lineOrder());
+  if (h.hasTileDescription()) {
+    info.tileWidth = static_cast<int>(h.tileDescription().xSize);
+    info.tileHeight = static_cast<int>(h.tileDescription().ySize);
+  }
+  if (Imf::hasDeepImageState(h)) info.deepImageState = detail::attributeText(Imf::deepImageStateAttribute(h));
+  if (!p.map.sp1.empty()) info.maskChannels = p.map.sp1 == "deepabuf.sp1" ? "deepabuf.sp1/sp2" : "spmask.1/2";
+  info.flagsChannel = p.map.flags;
+  for (auto it = h.begin(); it != h.end(); ++it) info.attributes[it.name()] = detail::attributeText(it.attribute());
+  return info;
+}
+
+/// Reads counts and samples of one deep part, band by band, hiding scanline vs tiled.
+class BandReader {
+ public:
+  BandReader(Imf::MultiPartInputFile& file, int index, const std::string& type, const Imath::Box2i& dw) {
+    if (type == Imf::DEEPTILE) {
+      tiled_ = std::make_unique<Imf::DeepTiledInputPart>(file, index);
+      for (int ty = 0; ty < tiled_->numYTiles(0); ++ty) {
+        const Imath::Box2i t = tiled_->dataWindowForTile(0, ty, 0);
+        bands_.push_back({t.min.y, t.max.y});
+      }
+    } else {
+      scan_ = std::make_unique<Imf::DeepScanLineInputPart>(file, index);
+      for (int y = dw.min.y; y <= dw.max.y; y += kBandRows)
+        bands_.push_back({y, std::min(dw.max.y, y + kBandRows - 1)});
+    }
+  }
+  const std::vector<std::pair<int, int>>& bands() const { return bands_; }
+  void setFrameBuffer(const Imf::DeepFrameBuffer& fb) {
+    if (tiled_) tiled_->setFrameBuffer(fb);
+    else scan_->setFrameBuffer(fb);
+  }
+  void readCounts(size_t band) {
+    if (tiled_) tiled_->readPixelSampleCounts(0, tiled_->numXTiles(0) - 1, int(band), int(band), 0, 0);
+    else scan_->readPixelSampleCounts(bands_[band].first, bands_[band].second);
+  }
+  void readSamples(size_t band) {
+    if (tiled_) tiled_->readTiles(0, tiled_->numXTiles(0) - 1, int(band), int(band), 0, 0);
+    else scan_->readPixels(bands_[band].first, bands_[band].second);
+  }
+
+ private:
+  std::unique_ptr<Imf::DeepScanLineInputPart> scan_;
+  std::unique_ptr<Imf::DeepTiledInputPart> tiled_;
+  std::vector<std::pair<int, int>> bands_;
+};
+
+void insertCounts(Imf::DeepFrameBuffer& fb, const uint32_t* rowStart, int minX, int y0, int width) {
+  const size_t xs = sizeof(uint32_t), ys = xs * static_cast<size_t>(width);
+  fb.insertSampleCountSlice(Imf::Slice(Imf::UINT, sliceBase(rowStart, minX, y0, xs, ys), xs, ys));
+}
+
+DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart& p) {
+  const Imf::Header& h = p.file->header(p.index);
+  const Imath::Box2i dw = h.dataWindow();
+  const Box2i window = detail::fromImath(dw);
+  const int width = window.width();
+  BandReader reader(*p.file, p.index, partTypeOf(h), dw);
+
+  // Phase one: counts, band by band, summed in 64 bits against the limit.
+  std::vector<uint32_t> counts;
+  uint64_t total = 0;
+  for (size_t band = 0; band < reader.bands().size(); ++band) {
+    const auto [y0, y1] = reader.bands()[band];
+    std::vector<uint32_t> bandCounts(static_cast<size_t>(y1 - y0 + 1) * width, 0);
+    Imf::DeepFrameBuffer fb;
+    insertCounts(fb, bandCounts.data(), dw.min.x, y0, width);
+    reader.setFrameBuffer(fb);
+    reader.readCounts(band);
+    for (uint32_t c : bandCounts) {
+      if (c > (1u << 30)) throw Error(path + ": absurd sample count " + std::to_string(c) + " in rows " + std::to_string(y0) + ".." + std::to_string(y1));
+      total += c;
+    }
+    if (total > options.maxTotalSamples) {
+      throw Error(path + ": more than " + std::to_string(options.maxTotalSamples) + " samples (limit reached by row " +
+                  std::to_string(y1) + ")");
+    }
+    counts.insert(counts.end(), bandCounts.begin(), bandCounts.end());
+  }
+
+  DeepImage image(window, detail::fromImath(h.displayWindow()), p.map.layout);
+  image.setSampleCounts(counts);
+  const ChannelLayout& layout = image.layout();
+  const size_t ne = layout.extraChannels.size(), ni = layout.idChannels.size();
+  const bool hasMask = !p.map.sp1.empty(), hasFlags = !p.map.flags.empty();
+
+  // Phase two: samples. Fixed channels go straight into DeepSample fields; mask
+  // and flag words land in float buffers first and are then bit-copied.
+  struct Direct { std::string name; size_t offset; };
+  std::vector<Direct> direct;
+  const std::pair<const std::string*, size_t> fixed[] = {
+      {&p.map.r, offsetof(DeepSample, r)}, {&p.map.g, offsetof(DeepSample, g)}, {&p.map.b, offsetof(DeepSample, b)},
+      {&p.map.a, offsetof(DeepSample, a)}, {&p.map.z, offsetof(DeepSample, z)}, {&p.map.zBack, offsetof(DeepSample, zBack)}};
+  for (const auto& [name, offset] : fixed)
+    if (!name->empty()) direct.push_back({*name, offset});
+
+  for (size_t band = 0; band < reader.bands().size(); ++band) {
+    const auto [y0, y1] = reader.bands()[band];
+    const size_t p0 = image.pixelIndex(window.minX, y0);
+    const size_t bandPixels = static_cast<size_t>(y1 - y0 + 1) * width;
+    const size_t s0 = image.firstSample(p0);
+    const size_t bandSamples = (p0 + bandPixels < image.pixelCount() ? image.firstSample(p0 + bandPixels) : image.totalSamples()) - s0;
+    const size_t wordSlices = (hasMask ? 2 : 0) + (hasFlags ? 1 : 0);
+    std::vector<float> words(bandSamples * wordSlices);
+    const size_t sliceCount = direct.size() + wordSlices + ne + ni;
+    std::vector<char*> pointers(sliceCount * bandPixels);
+    // OpenEXR forgets the counts when the frame buffer changes, so they are read
+    // again into a copy and must match the first pass.
+    std::vector<uint32_t> bandCounts(bandPixels, 0);
+    Imf::DeepFrameBuffer fb;
+    insertCounts(fb, bandCounts.data(), dw.min.x, y0, width);
+    const size_t xs = sizeof(char*), ys = xs * static_cast<size_t>(width);
+    size_t slot = 0;
+    auto addSlice = [&](const std::string& name, Imf::PixelType type, size_t sampleStride, auto&& firstValue) {
+      char** ptrs = pointers.data() + slot++ * bandPixels;
+      for (size_t i = 0; i < bandPixels; ++i) ptrs[i] = reinterpret_cast<char*>(firstValue(p0 + i));
+      fb.insert(name, Imf::DeepSlice(type, sliceBase(ptrs, dw.min.x, y0, xs, ys), xs, ys, sampleStride));
+    };
+    DeepSample* samples = image.allSamples().data();
+    for (const Direct& d : direct) {
+      addSlice(d.name, Imf::FLOAT, sizeof(DeepSample),
+               [&](size_t px) { return reinterpret_cast<char*>(samples + image.firstSample(px)) + d.offset; });
+    }
+    std::vector<std::string> wordNames;
+    if (hasMask) wordNames = {p.map.sp1, p.map.sp2};
+    if (hasFlags) wordNames.push_back(p.map.flags);
+    for (size_t w = 0; w < wordNames.size(); ++w) {
+      float* base = words.data() + w * bandSamples;
+      addSlice(wordNames[w], Imf::FLOAT, sizeof(float), [&](size_t px) { return base + (image.firstSample(px) - s0); });
+    }
+    for (size_t e = 0; e < ne; ++e) {
+      float* extras = image.allExtras().data();
+      addSlice(layout.extraChannels[e], Imf::FLOAT, ne * sizeof(float),
+               [&](size_t px) { return extras + image.firstSample(px) * ne + e; });
+    }
+    for (size_t k = 0; k < ni; ++k) {
+      uint32_t* ids = image.allIds().data();
+      addSlice(layout.idChannels[k], Imf::UINT, ni * sizeof(uint32_t),
+               [&](size_t px) { return ids + image.firstSample(px) * ni + k; });
+    }
+    reader.setFrameBuffer(fb);
+    reader.readCounts(band);
+    if (!std::equal(bandCounts.begin(), bandCounts.end(), image.sampleCounts().begin() + p0)) {
+      throw Error(path + ": sample counts of rows " + std::to_string(y0) + ".." + std::to_string(y1) +
+                  " changed between two reads");
+    }
+    reader.readSamples(band);
+
+    const float* sp1 = hasMask ? words.data() : nullptr;
+    const float* sp2 = hasMask ? words.data() + bandSamples : nullptr;
+    const float* flags = hasFlags ? words.data() + (hasMask ? 2 : 0) * bandSamples : nullptr;
+    for (size_t i = 0; i < bandSamples; ++i) {
+      DeepSample& s = samples[s0 + i];
+      if (p.map.zBack.empty()) s.zBack = s.z;
+      if (sp1) s.mask = SubpixelMask::fromFloats(sp1[i], sp2[i]);
+      if (flags) s.flags = SampleFlags::fromFloat(flags[i]);
+    }
+  }
+
+  if (Imf::hasDeepImageState(h)) image.setTidy(Imf::deepImageState(h) == Imf::DIS_TIDY);
+  for (auto it = h.begin(); it != h.end(); ++it) {
+    const std::string name = it.name();
+    if (name == "type" || name == "name") continue;
+    if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute())) image.attributes()[name] = s->value();
+  }
+  image.idManifest() = detail::readIdManifest(h);
+  return image;
+}
+
+}  // namespace
+
+DeepFileInfo readDeepInfo(const std::string& path, const ReadOptions& options) {
+  return detail::guarded(path, [&] {
+    OpenPart p = openPart(path, options);
+    return describe(path, p);
+  });
+}
+
+DeepImage readDeep(const std::string& path, const ReadOptions& options, DeepFileInfo* info) {
+  return detail::guarded(path, [&] {
+    OpenPart p = openPart(path, options);
+    if (info) *info = describe(path, p);
+    return readPart(path, options, p);
+  });
+}
+
+}  // namespace deepref::deep::exr

@@ -1,0 +1,220 @@
+#include "deep/exr/exr_support.h"
+
+#include <OpenEXR/ImfBoxAttribute.h>
+#include <OpenEXR/ImfChannelListAttribute.h>
+#include <OpenEXR/ImfCompressionAttribute.h>
+#include <OpenEXR/ImfDeepImageStateAttribute.h>
+#include <OpenEXR/ImfDoubleAttribute.h>
+#include <OpenEXR/ImfFloatAttribute.h>
+#include <OpenEXR/ImfFloatVectorAttribute.h>
+#include <OpenEXR/ImfIDManifest.h>
+#include <OpenEXR/ImfIDManifestAttribute.h>
+#include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfLineOrderAttribute.h>
+#include <OpenEXR/ImfMatrixAttribute.h>
+#include <OpenEXR/ImfRationalAttribute.h>
+#include <OpenEXR/ImfStandardAttributes.h>
+#include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfStringVectorAttribute.h>
+#include <OpenEXR/ImfTileDescriptionAttribute.h>
+#include <OpenEXR/ImfVecAttribute.h>
+
+#include <sstream>
+
+namespace deepref::deep::exr::detail {
+
+PixelType fromImfPixelType(Imf::PixelType type) {
+  switch (type) {
+    case Imf::UINT: return PixelType::kUint;
+    case Imf::HALF: return PixelType::kHalf;
+    default: return PixelType::kFloat;
+  }
+}
+
+const char* pixelTypeName(PixelType type) {
+  switch (type) {
+    case PixelType::kUint: return "uint";
+    case PixelType::kHalf: return "half";
+    default: return "float";
+  }
+}
+
+Imf::Compression toImfCompression(Compression c) {
+  switch (c) {
+    case Compression::kNone: return Imf::NO_COMPRESSION;
+    case Compression::kRle: return Imf::RLE_COMPRESSION;
+    default: return Imf::ZIPS_COMPRESSION;
+  }
+}
+
+std::string compressionName(Imf::Compression c) {
+  switch (c) {
+    case Imf::NO_COMPRESSION: return "none";
+    case Imf::RLE_COMPRESSION: return "rle";
+    case Imf::ZIPS_COMPRESSION: return "zips";
+    case Imf::ZIP_COMPRESSION: return "zip";
+    case Imf::PIZ_COMPRESSION: return "piz";
+    case Imf::PXR24_COMPRESSION: return "pxr24";
+    case Imf::B44_COMPRESSION: return "b44";
+    case Imf::B44A_COMPRESSION: return "b44a";
+    case Imf::DWAA_COMPRESSION: return "dwaa";
+    case Imf::DWAB_COMPRESSION: return "dwab";
+    default: return "unknown(" + std::to_string(static_cast<int>(c)) + ")";
+  }
+}
+
+std::string lineOrderName(int lineOrder) {
+  switch (lineOrder) {
+    case Imf::INCREASING_Y: return "increasing_y";
+    case Imf::DECREASING_Y: return "decreasing_y";
+    case Imf::RANDOM_Y: return "random_y";
+    default: return "unknown(" + std::to_string(lineOrder) + ")";
+  }
+}
+
+namespace {
+
+const char* deepStateName(Imf::DeepImageState s) {
+  switch (s) {
+    case Imf::DIS_MESSY: return "messy";
+    case Imf::DIS_SORTED: return "sorted";
+    case Imf::DIS_NON_OVERLAPPING: return "non_overlapping";
+    case Imf::DIS_TIDY: return "tidy";
+    default: return "unknown";
+  }
+}
+
+template <class M>
+void printMatrix(std::ostringstream& out, const M& m, int n) {
+  out << "(";
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) out << (i || j ? " " : "") << m[i][j];
+  out << ")";
+}
+
+}  // namespace
+
+std::string attributeText(const Imf::Attribute& a) {
+  std::ostringstream out;
+  if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&a)) return s->value();
+  if (auto* i = dynamic_cast<const Imf::IntAttribute*>(&a)) {
+    out << i->value();
+  } else if (auto* f = dynamic_cast<const Imf::FloatAttribute*>(&a)) {
+    out << f->value();
+  } else if (auto* d = dynamic_cast<const Imf::DoubleAttribute*>(&a)) {
+    out << d->value();
+  } else if (auto* b = dynamic_cast<const Imf::Box2iAttribute*>(&a)) {
+    const auto& v = b->value();
+    out << "(" << v.min.x << " " << v.min.y << ") - (" << v.max.x << " " << v.max.y << ")";
+  } else if (auto* bf = dynamic_cast<const Imf::Box2fAttribute*>(&a)) {
+    const auto& v = bf->value();
+    out << "(" << v.min.x << " " << v.min.y << ") - (" << v.max.x << " " << v.max.y << ")";
+  } else if (auto* v2i = dynamic_cast<const Imf::V2iAttribute*>(&a)) {
+    out << "(" << v2i->value().x << " " << v2i->value().y << ")";
+  } else if (auto* v2f = dynamic_cast<const Imf::V2fAttribute*>(&a)) {
+    out << "(" << v2f->value().x << " " << v2f->value().y << ")";
+  } else if (auto* v3f = dynamic_cast<const Imf::V3fAttribute*>(&a)) {
+    out << "(" << v3f->value().x << " " << v3f->value().y << " " << v3f->value().z << ")";
+  } else if (auto* m44 = dynamic_cast<const Imf::M44fAttribute*>(&a)) {
+    printMatrix(out, m44->value(), 4);
+  } else if (auto* m33 = dynamic_cast<const Imf::M33fAttribute*>(&a)) {
+    printMatrix(out, m33->value(), 3);
+  } else if (auto* c = dynamic_cast<const Imf::CompressionAttribute*>(&a)) {
+    out << compressionName(c->value());
+  } else if (auto* lo = dynamic_cast<const Imf::LineOrderAttribute*>(&a)) {
+    out << lineOrderName(lo->value());
+  } else if (auto* ds = dynamic_cast<const Imf::DeepImageStateAttribute*>(&a)) {
+    out << deepStateName(ds->value());
+  } else if (auto* r = dynamic_cast<const Imf::RationalAttribute*>(&a)) {
+    out << r->value().n << "/" << r->value().d;
+  } else if (auto* t = dynamic_cast<const Imf::TileDescriptionAttribute*>(&a)) {
+    const auto& v = t->value();
+    out << v.xSize << "x" << v.ySize << (v.mode == Imf::ONE_LEVEL ? " one_level" : " multi_level");
+  } else if (auto* cl = dynamic_cast<const Imf::ChannelListAttribute*>(&a)) {
+    bool first = true;
+    for (auto it = cl->value().begin(); it != cl->value().end(); ++it) {
+      out << (first ? "" : " ") << it.name() << ":"
+          << pixelTypeName(fromImfPixelType(it.channel().type));
+      first = false;
+    }
+  } else if (auto* sv = dynamic_cast<const Imf::StringVectorAttribute*>(&a)) {
+    bool first = true;
+    for (const auto& s : sv->value()) {
+      out << (first ? "" : ", ") << "\"" << s << "\"";
+      first = false;
+    }
+  } else if (auto* fv = dynamic_cast<const Imf::FloatVectorAttribute*>(&a)) {
+    bool first = true;
+    for (float x : fv->value()) {
+      out << (first ? "" : " ") << x;
+      first = false;
+    }
+  } else {
+    out << "<" << a.typeName() << ">";
+  }
+  return out.str();
+}
+
+size_t checkedPixelCount(const std::string& path, const Imath::Box2i& box) {
+  const int64_t w = int64_t{box.max.x} - box.min.x + 1;
+  const int64_t h = int64_t{box.max.y} - box.min.y + 1;
+  if (w <= 0 || h <= 0) return 0;
+  if (w > int64_t(kMaxPixels) || h > int64_t(kMaxPixels) || w * h > int64_t(kMaxPixels)) {
+    throw Error(path + ": data window (" + std::to_string(box.min.x) + " " + std::to_string(box.min.y) +
+                ") - (" + std::to_string(box.max.x) + " " + std::to_string(box.max.y) + ") is " +
+                std::to_string(w) + "x" + std::to_string(h) + " pixels, more than the limit of " +
+                std::to_string(kMaxPixels));
+  }
+  return static_cast<size_t>(w * h);
+}
+
+Box2i fromImath(const Imath::Box2i& b) { return Box2i{b.min.x, b.min.y, b.max.x, b.max.y}; }
+
+Imath::Box2i toImath(const Box2i& b) {
+  return Imath::Box2i(Imath::V2i(b.minX, b.minY), Imath::V2i(b.maxX, b.maxY));
+}
+
+DeepImage::IdManifest readIdManifest(const Imf::Header& header) {
+  DeepImage::IdManifest result;
+  if (!Imf::hasIDManifest(header)) return result;
+  const Imf::IDManifest manifest(Imf::idManifestAttribute(header).value());
+  for (size_t g = 0; g < manifest.size(); ++g) {
+    const Imf::IDManifest::ChannelGroupManifest& group = manifest[g];
+    const std::vector<std::string>& components = group.getComponents();
+    // "id2" groups split 64-bit ids over two channels: the first channel name
+    // (sorted) holds the low word, the second the high word.
+    const bool split = group.getEncodingScheme() == Imf::IDManifest::ID2_SCHEME && group.getChannels().size() == 2;
+    int word = 0;
+    for (const std::string& channel : group.getChannels()) {
+      std::map<uint32_t, std::string>& table = result[channel];
+      for (auto it = group.begin(); it != group.end(); ++it) {
+        std::string text;
+        const std::vector<std::string>& parts = it.text();
+        for (size_t i = 0; i < parts.size(); ++i) {
+          if (parts.size() > 1 && i < components.size()) text += (i ? ", " : "") + components[i] + "=" + parts[i];
+          else text += (i ? ", " : "") + parts[i];
+        }
+        const uint64_t id = it.id();
+        table.emplace(static_cast<uint32_t>(split && word == 1 ? id >> 32 : id), text);
+      }
+      ++word;
+    }
+  }
+  return result;
+}
+
+void writeIdManifest(Imf::Header& header, const DeepImage::IdManifest& manifest) {
+  if (manifest.empty()) return;
+  Imf::IDManifest out;
+  for (const auto& [channel, table] : manifest) {
+    Imf::IDManifest::ChannelGroupManifest& group = out.add(channel);
+    group.setComponent(channel);
+    group.setEncodingScheme(Imf::IDManifest::ID_SCHEME);
+    group.setHashScheme(Imf::IDManifest::NOTHASHED);
+    group.setLifetime(Imf::IDManifest::LIFETIME_FRAME);
+    for (const auto& [id, text] : table) group.insert(id, text);
+  }
+  Imf::addIDManifest(header, Imf::CompressedIDManifest(out));
+}
+
+}  // namespace deepref::deep::exr::detail

@@ -1,0 +1,82 @@
+// Internal helpers shared by the deep and flat EXR readers and writers: turning
+// OpenEXR's exceptions into deepref::Error, naming enums as text, printing
+// header attributes, converting the ID manifest, and the one place that picks
+// OpenEXR's thread count. Private to deep/exr (not installed, not included
+// from outside this folder), so OpenEXR types may appear here.
+#pragma once
+
+#include <OpenEXR/ImfCompression.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfPixelType.h>
+
+#include <cstdint>
+#include <exception>
+#include <new>
+#include <string>
+#include <utility>
+
+#include "deep/error.h"
+#include "deep/exr/deep_exr.h"
+
+namespace deepref::deep::exr::detail {
+
+/// OpenEXR's own worker threads for every file we open. Zero: each file is
+/// decoded and encoded on the calling thread, so results never depend on a
+/// global pool shared with other users (callers parallelise across files or tiles).
+inline constexpr int kExrThreads = 0;
+
+/// Largest data window (in pixels) any reader accepts before allocating.
+inline constexpr size_t kMaxPixels = size_t{1} << 28;
+/// Largest flat image (pixels x channels) readFlat accepts before allocating.
+inline constexpr size_t kMaxFlatValues = size_t{1} << 30;
+
+/// Runs `body`; deepref::Error passes through, any other exception (Iex,
+/// std::bad_alloc, ...) becomes deepref::Error("<path>: <what>").
+template <class Body>
+auto guarded(const std::string& path, Body&& body) -> decltype(body()) {
+  try {
+    return body();
+  } catch (const Error&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw Error(path + ": out of memory while reading or writing the file");
+  } catch (const std::exception& e) {
+    throw Error(path + ": " + e.what());
+  }
+}
+
+/// Our pixel type for an OpenEXR one.
+PixelType fromImfPixelType(Imf::PixelType type);
+/// "uint", "half" or "float".
+const char* pixelTypeName(PixelType type);
+/// OpenEXR compression for ours.
+Imf::Compression toImfCompression(Compression c);
+/// Lower-case name of any OpenEXR compression, e.g. "zips", "piz".
+std::string compressionName(Imf::Compression c);
+/// "increasing_y", "decreasing_y" or "random_y".
+std::string lineOrderName(int lineOrder);
+/// Text of one header attribute, e.g. "(0 0) - (3 3)" for a box2i; unknown
+/// types print as "<typeName>".
+std::string attributeText(const Imf::Attribute& attribute);
+/// Pixel count of a box, 64-bit; throws Error naming `path` when it exceeds kMaxPixels.
+size_t checkedPixelCount(const std::string& path, const Imath::Box2i& box);
+/// The slice base pointer OpenEXR wants: base + y*yStride + x*xStride equals
+/// `origin` at pixel (x0, y0). Computed on integers, as OpenEXR itself does.
+inline char* sliceBase(const void* origin, int x0, int y0, size_t xStride, size_t yStride) {
+  const intptr_t offset = intptr_t{y0} * static_cast<intptr_t>(yStride) + intptr_t{x0} * static_cast<intptr_t>(xStride);
+  return reinterpret_cast<char*>(reinterpret_cast<intptr_t>(origin) - offset);
+}
+/// Our box for an Imath one.
+Box2i fromImath(const Imath::Box2i& box);
+/// An Imath box for ours.
+Imath::Box2i toImath(const Box2i& box);
+
+/// Reads the header's idManifest attribute (if any) into our per-channel map.
+/// Entries with several components read as "model=a, material=b". In an "id2"
+/// group (64-bit ids over two channels) the first channel maps the low words, the second the high.
+DeepImage::IdManifest readIdManifest(const Imf::Header& header);
+/// Adds an idManifest attribute describing `manifest` (one group per channel,
+/// "id" encoding, not hashed). Does nothing for an empty manifest.
+void writeIdManifest(Imf::Header& header, const DeepImage::IdManifest& manifest);
+
+}  // namespace deepref::deep::exr::detail
