@@ -2,3 +2,4 @@
 # their `deepref` subcommands.
 deepref_test(merge_test SOURCES merge_test.cpp LIBS deepref_deep LABEL unit)
 deepref_test(holdout_test SOURCES holdout_test.cpp LIBS deepref_deep LABEL unit)
+deepref_test(edit_test SOURCES edit_test.cpp LIBS deepref_deep LABEL unit)

@@ -15,6 +15,9 @@ int runCheck(const std::vector<std::string>& args);
 int runTestcase(const std::vector<std::string>& args);
 int runMerge(const std::vector<std::string>& args);
 int runHoldout(const std::vector<std::string>& args);
+int runSurfaceType(const std::vector<std::string>& args);
+int runMatte(const std::vector<std::string>& args);
+int runPremult(const std::vector<std::string>& args);
 int runLegacy(const std::vector<std::string>& args);
 
 const std::vector<Command>& commands() {
@@ -27,6 +30,9 @@ const std::vector<Command>& commands() {
       {"testcase", "write the contract's synthetic cases (--list, --all DIR with expected.json)", runTestcase},
       {"merge", "merge deep files (union of windows and channels, sorted, optional --tidy)", runMerge},
       {"holdout", "hold a deep file out by another (matte samples, or --destructive cut)", runHoldout},
+      {"surface-type", "mark samples hard-surface or volumetric (optionally by id)", runSurfaceType},
+      {"matte", "set or clear the matte flag of samples (optionally by id)", runMatte},
+      {"premult", "fold mask coverage into colour and alpha (--by-coverage) or back (--inverse)", runPremult},
       {"legacy", "plain OpenEXR 2.0 form: coverage folded into alpha, masks and flags dropped", runLegacy},
   };
   return table;

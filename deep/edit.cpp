@@ -1,0 +1,183 @@
+#include "deep/edit.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+
+#include "deep/error.h"
+
+namespace deepref::deep {
+
+namespace {
+
+// Index of the selector's ID channel in the image's layout, or -1 for "every sample".
+long selectorChannel(const SampleSelector& where, const DeepImage& image) {
+  if (where.channel.empty()) return -1;
+  const std::vector<std::string>& ids = image.layout().idChannels;
+  const auto it = std::find(ids.begin(), ids.end(), where.channel);
+  if (it == ids.end()) {
+    std::string known;
+    for (const std::string& n : ids) known += (known.empty() ? "" : ", ") + n;
+    throw Error("--where " + where.channel + "=...: the image has no ID channel '" + where.channel + "' (it has: " +
+                (known.empty() ? "none" : known) + ")");
+  }
+  return it - ids.begin();
+}
+
+template <typename Edit>
+size_t forSelected(DeepImage& image, const SampleSelector& where, Edit edit) {
+  const long channel = selectorChannel(where, image);
+  const size_t ni = image.layout().idChannels.size();
+  size_t selected = 0;
+  std::vector<DeepSample>& samples = image.allSamples();
+  for (size_t i = 0; i < samples.size(); ++i) {
+    if (channel >= 0) {
+      const uint32_t id = image.allIds()[i * ni + static_cast<size_t>(channel)];
+      if (std::find(where.values.begin(), where.values.end(), id) == where.values.end()) continue;
+    }
+    edit(i, samples[i]);
+    ++selected;
+  }
+  return selected;
+}
+
+// Returns a copy of `image` with a different channel layout, AOV values moved by name (new ones 0).
+DeepImage relayout(const DeepImage& image, const ChannelLayout& layout) {
+  DeepImage out(image.dataWindow(), image.displayWindow(), layout);
+  out.setSampleCounts(image.sampleCounts());
+  out.allSamples() = image.allSamples();
+  out.allIds() = image.allIds();
+  const std::vector<std::string>& from = image.layout().extraChannels;
+  const size_t nf = from.size(), nt = layout.extraChannels.size();
+  for (size_t c = 0; c < nt; ++c) {
+    const auto it = std::find(from.begin(), from.end(), layout.extraChannels[c]);
+    if (it == from.end()) continue;
+    const size_t src = static_cast<size_t>(it - from.begin());
+    for (size_t i = 0; i < image.totalSamples(); ++i) out.allExtras()[i * nt + c] = image.allExtras()[i * nf + src];
+  }
+  out.attributes() = image.attributes();
+  out.idManifest() = image.idManifest();
+  out.setTidy(image.tidy());
+  return out;
+}
+
+long extraIndex(const DeepImage& image, const char* name) {
+  const std::vector<std::string>& e = image.layout().extraChannels;
+  const auto it = std::find(e.begin(), e.end(), name);
+  return it == e.end() ? -1 : it - e.begin();
+}
+
+}  // namespace
+
+SampleSelector SampleSelector::parse(const std::string& text, const DeepImage& image) {
+  const size_t eq = text.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == text.size())
+    throw Error("--where '" + text + "': expected CHANNEL=ID[,ID...], e.g. objectid=3,7");
+  SampleSelector s;
+  s.channel = text.substr(0, eq);
+  selectorChannel(s, image);
+  const auto manifest = image.idManifest().find(s.channel);
+  size_t start = eq + 1;
+  while (start <= text.size()) {
+    const size_t comma = std::min(text.find(',', start), text.size());
+    const std::string value = text.substr(start, comma - start);
+    char* end = nullptr;
+    errno = 0;
+    const unsigned long v = std::strtoul(value.c_str(), &end, 10);
+    if (!value.empty() && *end == '\0' && errno == 0 && v <= 0xFFFFFFFFul && value[0] != '-') {
+      s.values.push_back(static_cast<uint32_t>(v));
+    } else {
+      bool found = false;
+      if (manifest != image.idManifest().end())
+        for (const auto& [id, name] : manifest->second)
+          if (name == value) s.values.push_back(id), found = true;
+      if (!found)
+        throw Error("--where '" + text + "': '" + value + "' is neither a number nor a name in the id manifest of " +
+                    s.channel);
+    }
+    start = comma + 1;
+  }
+  return s;
+}
+
+size_t setSurfaceType(DeepImage& image, bool hard, const SampleSelector& where) {
+  return forSelected(image, where, [&](size_t, DeepSample& s) { s.flags = s.flags.withHardSurface(hard); });
+}
+
+size_t setMatte(DeepImage& image, bool matte, const SampleSelector& where) {
+  return forSelected(image, where, [&](size_t, DeepSample& s) { s.flags = s.flags.withMatte(matte); });
+}
+
+PremultStats premultiplyByCoverage(DeepImage& image, const SampleSelector& where) {
+  selectorChannel(where, image);  // reject a bad selector before changing anything
+  if (extraIndex(image, kPremultMaskSp1) < 0 || extraIndex(image, kPremultMaskSp2) < 0) {
+    ChannelLayout layout = image.layout();
+    for (const char* name : {kPremultMaskSp1, kPremultMaskSp2})
+      if (extraIndex(image, name) < 0) layout.extraChannels.push_back(name);
+    image = relayout(image, layout);
+  }
+  const size_t ne = image.layout().extraChannels.size();
+  const size_t c1 = static_cast<size_t>(extraIndex(image, kPremultMaskSp1));
+  const size_t c2 = static_cast<size_t>(extraIndex(image, kPremultMaskSp2));
+  PremultStats stats;
+  forSelected(image, where, [&](size_t i, DeepSample& s) {
+    const int n = s.mask.count();
+    if (s.mask.coversAll()) return;
+    if (s.flags.additive()) {
+      ++stats.skipped;
+      return;
+    }
+    const double w = n / 64.0;
+    s.r = static_cast<float>(s.r * w);
+    s.g = static_cast<float>(s.g * w);
+    s.b = static_cast<float>(s.b * w);
+    s.a = static_cast<float>(s.a * w);
+    image.allExtras()[i * ne + c1] = s.mask.sp1();
+    image.allExtras()[i * ne + c2] = s.mask.sp2();
+    s.mask = SubpixelMask::empty();
+    s.flags = s.flags.withCoverageCount(4 * n);
+    ++stats.changed;
+  });
+  image.setTidy(false);
+  return stats;
+}
+
+PremultStats unpremultiplyByCoverage(DeepImage& image) {
+  PremultStats stats;
+  const long c1 = extraIndex(image, kPremultMaskSp1), c2 = extraIndex(image, kPremultMaskSp2);
+  const size_t ne = image.layout().extraChannels.size();
+  for (size_t i = 0; i < image.totalSamples(); ++i) {
+    DeepSample& s = image.allSamples()[i];
+    const int count = s.flags.coverageCount();
+    if (count == 0) continue;
+    const SubpixelMask stored =
+        c1 < 0 || c2 < 0 ? SubpixelMask()
+                         : SubpixelMask::fromFloats(image.allExtras()[i * ne + static_cast<size_t>(c1)],
+                                                    image.allExtras()[i * ne + static_cast<size_t>(c2)]);
+    const int n = stored.count();
+    if (!s.mask.isEmpty() || n == 0 || n == 64 || 4 * n != count) {
+      ++stats.skipped;
+      continue;
+    }
+    const double w = n / 64.0;
+    s.r = static_cast<float>(s.r / w);
+    s.g = static_cast<float>(s.g / w);
+    s.b = static_cast<float>(s.b / w);
+    s.a = static_cast<float>(std::min(1.0, s.a / w));
+    s.mask = stored;
+    s.flags = s.flags.withCoverageCount(0);
+    ++stats.changed;
+  }
+  if (c1 >= 0 || c2 >= 0) {
+    ChannelLayout layout = image.layout();
+    layout.extraChannels.erase(std::remove_if(layout.extraChannels.begin(), layout.extraChannels.end(),
+                                              [](const std::string& n) {
+                                                return n == kPremultMaskSp1 || n == kPremultMaskSp2;
+                                              }),
+                               layout.extraChannels.end());
+    image = relayout(image, layout);
+  }
+  return stats;
+}
+
+}  // namespace deepref::deep

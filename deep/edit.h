@@ -1,0 +1,61 @@
+// Per-sample edits of a deep image, the paper's DeepSurfaceType, DeepMatte and
+// DeepPremult nodes as library functions: switching samples between hard
+// surface and volumetric interpolation, setting or clearing the matte flag
+// (optionally only for samples with given ids), and folding subpixel-mask
+// coverage into colour and alpha (a legacy-style sample that any plain OpenEXR
+// flattener composites correctly on its own) and back again.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "deep/image.h"
+
+namespace deepref::deep {
+
+/// Which samples an edit touches: every sample, or those whose ID channel
+/// `channel` (full name) holds one of `values`.
+struct SampleSelector {
+  std::string channel;           ///< empty: every sample
+  std::vector<uint32_t> values;  ///< ids to select
+
+  /// Parses "CHANNEL=V1,V2,..." where each V is a number or a name listed for
+  /// CHANNEL in the image's id manifest. Throws deepref::Error naming `text` when
+  /// the channel is not an ID channel of `image` or a value is unknown.
+  static SampleSelector parse(const std::string& text, const DeepImage& image);
+};
+
+/// Sets (hard = true) or clears the hard-surface flag of the selected samples.
+/// Returns how many samples were selected. Throws when the selector's channel is missing.
+size_t setSurfaceType(DeepImage& image, bool hard, const SampleSelector& where = {});
+
+/// Sets or clears the matte flag of the selected samples; colour and alpha are
+/// kept (a matte still holds out by its alpha). Returns the selected count.
+size_t setMatte(DeepImage& image, bool matte, const SampleSelector& where = {});
+
+/// AOV channels in which premultiplyByCoverage() keeps each folded sample's mask words.
+inline constexpr const char* kPremultMaskSp1 = "deepref.premult.sp1";
+inline constexpr const char* kPremultMaskSp2 = "deepref.premult.sp2";
+
+struct PremultStats {
+  size_t changed = 0;  ///< samples folded (or unfolded)
+  size_t skipped = 0;  ///< samples that could not be: see each function
+};
+
+/// Folds coverage into every selected sample whose mask is partial (1..63 bits)
+/// and that carries no ADDITIVE flag: colour and alpha times n/64, mask cleared
+/// (covers the pixel), flags get ADDITIVE with coverage count 4n (weight n/64,
+/// docs/deep-format.md section 3), and the old mask words go to the AOV channels
+/// kPremultMaskSp1/2 (added to the layout). Full, empty and additive samples
+/// are unchanged (additive ones counted as skipped).
+PremultStats premultiplyByCoverage(DeepImage& image, const SampleSelector& where = {});
+
+/// The inverse: every sample with a coverage count 4n and a stored mask of n
+/// bits gets colour and alpha divided by n/64, its mask back and the ADDITIVE
+/// flag and count cleared; the two AOV channels are removed. Samples with a
+/// coverage count but no matching stored mask are left as they are (skipped).
+PremultStats unpremultiplyByCoverage(DeepImage& image);
+
+}  // namespace deepref::deep
