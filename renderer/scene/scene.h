@@ -19,6 +19,7 @@ struct Texture {
   std::vector<glm::vec4> texels;    ///< linear RGBA, rows top to bottom (glTF image order)
   enum class Wrap { kRepeat, kClamp, kMirror } wrapS = Wrap::kRepeat, wrapT = Wrap::kRepeat;
   bool nearest = false;             ///< magFilter NEAREST; otherwise bilinear
+  bool srgb = false;                ///< texels were decoded from sRGB (a colour texture)
 };
 
 struct Material {
@@ -26,7 +27,7 @@ struct Material {
   glm::vec4 baseColorFactor{1.0f};  ///< linear RGBA
   int baseColorTexture = -1;        ///< index into Scene::textures, or -1
   int baseColorTexCoord = 0;        ///< which UV set
-  glm::vec3 emissiveFactor{0.0f};
+  glm::vec3 emissiveFactor{0.0f};   ///< linear, KHR_materials_emissive_strength already folded in
   int emissiveTexture = -1;
   int emissiveTexCoord = 0;
   enum class AlphaMode { kOpaque, kMask, kBlend } alphaMode = AlphaMode::kOpaque;
@@ -60,6 +61,8 @@ struct Mesh {
   std::vector<float> creaseWeights;
   int material = -1;                ///< index into Scene::materials, -1 = default grey
   SubdivisionSettings subdivision;
+  int sourceMesh = -1;              ///< glTF mesh index it came from, or -1
+  int sourcePrimitive = -1;         ///< primitive index within that glTF mesh, or -1
 };
 
 enum class Interpolation { kLinear, kStep, kCubicSpline };
@@ -133,6 +136,7 @@ struct Volume {
 
 struct Scene {
   std::string sourcePath;           ///< file it was loaded from, for messages
+  std::string sceneName;            ///< the glTF scene chosen (name, or "scene<N>")
   std::vector<Texture> textures;
   std::vector<Material> materials;
   std::vector<Mesh> meshes;
@@ -150,6 +154,15 @@ struct Scene {
   bool isAnimated(int node) const;
   /// The [start, end] time range of all animation channels ({0,0} if none).
   glm::vec2 animationRange() const;
+  /// Local (parent-relative) transform of `node` at time `t`: its animated TRS or its matrix.
+  glm::mat4 localTransform(int node, float t) const;
+  /// World-space axis-aligned bounds of every instance at time `t`; returns false
+  /// (and leaves lo/hi alone) when the scene has no vertices.
+  bool worldBounds(float t, glm::vec3& lo, glm::vec3& hi) const;
 };
+
+/// Value of one animation channel at time `t` (seconds), per the glTF spec:
+/// clamped to the first/last key outside the keys; rotations are unit quaternions (xyzw).
+glm::vec4 sampleChannel(const AnimationChannel& channel, float t);
 
 }  // namespace deepref::renderer

@@ -1,0 +1,157 @@
+// glTF textures and materials to Scene textures and materials. Images come
+// decoded by tinygltf (its stb_image loader, expanded to RGBA, 8 or 16 bits per
+// channel); colour textures (base colour, emissive) are converted from sRGB to
+// linear with the exact IEC 61966-2-1 transfer function.
+#include <cmath>
+#include <set>
+
+#include "renderer/scene/gltf_context.h"
+
+namespace deepref::renderer::gltf {
+namespace {
+
+float srgbToLinear(float c) {
+  return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+
+Texture::Wrap wrapMode(const Context& ctx, int mode, int sampler) {
+  switch (mode) {
+    case TINYGLTF_TEXTURE_WRAP_REPEAT: return Texture::Wrap::kRepeat;
+    case TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE: return Texture::Wrap::kClamp;
+    case TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT: return Texture::Wrap::kMirror;
+  }
+  ctx.fail("sampler " + std::to_string(sampler) + ": invalid wrap mode " + std::to_string(mode));
+}
+
+void checkTextureInfo(const Context& ctx, const tinygltf::TextureInfo& info, const std::string& where) {
+  if (info.index < 0) return;
+  if (size_t(info.index) >= ctx.model.textures.size())
+    ctx.fail(where + ": texture " + std::to_string(info.index) + " does not exist (" +
+             std::to_string(ctx.model.textures.size()) + " textures)");
+  if (info.texCoord < 0 || info.texCoord > 1)
+    ctx.fail(where + ": texCoord " + std::to_string(info.texCoord) + " is not supported (only 0 and 1)");
+}
+
+std::string materialLabel(const Context& ctx, size_t m) {
+  const std::string& name = ctx.model.materials[m].name;
+  return name.empty() ? "material " + std::to_string(m) : "material " + std::to_string(m) + " '" + name + "'";
+}
+
+}  // namespace
+
+void loadTextures(Context& ctx, Scene& scene) {
+  const tinygltf::Model& model = ctx.model;
+  std::set<int> colour;
+  for (size_t m = 0; m < model.materials.size(); ++m) {
+    const tinygltf::Material& mat = model.materials[m];
+    checkTextureInfo(ctx, mat.pbrMetallicRoughness.baseColorTexture, materialLabel(ctx, m) + " baseColorTexture");
+    checkTextureInfo(ctx, mat.emissiveTexture, materialLabel(ctx, m) + " emissiveTexture");
+    if (mat.pbrMetallicRoughness.baseColorTexture.index >= 0)
+      colour.insert(mat.pbrMetallicRoughness.baseColorTexture.index);
+    if (mat.emissiveTexture.index >= 0) colour.insert(mat.emissiveTexture.index);
+  }
+
+  for (size_t t = 0; t < model.textures.size(); ++t) {
+    const tinygltf::Texture& gt = model.textures[t];
+    const std::string who = "texture " + std::to_string(t);
+    Texture tex;
+    tex.name = gt.name;
+    if (gt.sampler >= 0) {
+      if (size_t(gt.sampler) >= model.samplers.size())
+        ctx.fail(who + ": sampler " + std::to_string(gt.sampler) + " does not exist");
+      const tinygltf::Sampler& s = model.samplers[size_t(gt.sampler)];
+      tex.wrapS = wrapMode(ctx, s.wrapS, gt.sampler);
+      tex.wrapT = wrapMode(ctx, s.wrapT, gt.sampler);
+      tex.nearest = s.magFilter == TINYGLTF_TEXTURE_FILTER_NEAREST;
+    }
+    if (gt.source < 0) {
+      // A texture whose image comes only from an extension (e.g. KHR_texture_basisu).
+      ctx.warnings.add(who, who + " has no image we can decode; it is ignored (treated as white)");
+      tex.width = tex.height = 1;
+      tex.texels.assign(1, glm::vec4(1.0f));
+      scene.textures.push_back(std::move(tex));
+      continue;
+    }
+    if (size_t(gt.source) >= model.images.size())
+      ctx.fail(who + ": image " + std::to_string(gt.source) + " does not exist (" +
+               std::to_string(model.images.size()) + " images)");
+    const tinygltf::Image& img = model.images[size_t(gt.source)];
+    const std::string iwho = "image " + std::to_string(gt.source) + (img.uri.empty() || img.uri.rfind("data:", 0) == 0
+                                                                        ? std::string()
+                                                                        : " ('" + img.uri + "')");
+    if (tex.name.empty()) tex.name = img.name.empty() ? "texture" + std::to_string(t) : img.name;
+    if (img.width <= 0 || img.height <= 0 || img.image.empty())
+      ctx.fail(iwho + ": could not be decoded (no pixel data)");
+    const int comps = img.component;
+    const int bytesPer = img.bits == 16 ? 2 : img.bits == 8 ? 1 : 0;
+    if (comps < 1 || comps > 4 || bytesPer == 0)
+      ctx.fail(iwho + ": unsupported pixel layout (" + std::to_string(comps) + " channels, " +
+               std::to_string(img.bits) + " bits)");
+    const size_t pixels = size_t(img.width) * size_t(img.height);
+    if (img.image.size() < pixels * size_t(comps * bytesPer))
+      ctx.fail(iwho + ": pixel data is shorter than " + std::to_string(img.width) + "x" +
+               std::to_string(img.height) + "x" + std::to_string(comps));
+    tex.width = img.width;
+    tex.height = img.height;
+    tex.srgb = colour.count(int(t)) != 0;
+    tex.texels.resize(pixels);
+    const float maxValue = bytesPer == 2 ? 65535.0f : 255.0f;
+    for (size_t i = 0; i < pixels; ++i) {
+      float ch[4] = {0, 0, 0, 1};
+      for (int c = 0; c < comps; ++c) {
+        const size_t at = (i * size_t(comps) + size_t(c)) * size_t(bytesPer);
+        const unsigned v = bytesPer == 2 ? unsigned(img.image[at]) | (unsigned(img.image[at + 1]) << 8)
+                                         : unsigned(img.image[at]);
+        ch[c] = float(v) / maxValue;
+      }
+      if (comps == 1 || comps == 2) {  // grey (+ alpha)
+        const float a = comps == 2 ? ch[1] : 1.0f;
+        ch[1] = ch[2] = ch[0];
+        ch[3] = a;
+      }
+      if (tex.srgb)
+        for (int c = 0; c < 3; ++c) ch[c] = srgbToLinear(ch[c]);
+      tex.texels[i] = glm::vec4(ch[0], ch[1], ch[2], ch[3]);
+    }
+    scene.textures.push_back(std::move(tex));
+  }
+}
+
+void loadMaterials(Context& ctx, Scene& scene) {
+  for (size_t m = 0; m < ctx.model.materials.size(); ++m) {
+    const tinygltf::Material& gm = ctx.model.materials[m];
+    const std::string who = materialLabel(ctx, m);
+    Material mat;
+    mat.name = gm.name.empty() ? "material" + std::to_string(m) : gm.name;
+    const auto& pbr = gm.pbrMetallicRoughness;
+    if (pbr.baseColorFactor.size() != 4) ctx.fail(who + ": baseColorFactor must have 4 numbers");
+    for (int c = 0; c < 4; ++c) mat.baseColorFactor[c] = float(pbr.baseColorFactor[size_t(c)]);
+    mat.baseColorTexture = pbr.baseColorTexture.index;
+    mat.baseColorTexCoord = pbr.baseColorTexture.texCoord;
+    if (!gm.emissiveFactor.empty()) {
+      if (gm.emissiveFactor.size() != 3) ctx.fail(who + ": emissiveFactor must have 3 numbers");
+      for (int c = 0; c < 3; ++c) mat.emissiveFactor[c] = float(gm.emissiveFactor[size_t(c)]);
+    }
+    auto strength = gm.extensions.find("KHR_materials_emissive_strength");
+    if (strength != gm.extensions.end() && strength->second.Has("emissiveStrength")) {
+      const tinygltf::Value& v = strength->second.Get("emissiveStrength");
+      if (!v.IsNumber() || v.GetNumberAsDouble() < 0)
+        ctx.fail(who + ": KHR_materials_emissive_strength emissiveStrength must be a number >= 0");
+      mat.emissiveFactor *= float(v.GetNumberAsDouble());
+    }
+    mat.emissiveTexture = gm.emissiveTexture.index;
+    mat.emissiveTexCoord = gm.emissiveTexture.texCoord;
+    if (gm.alphaMode == "OPAQUE") mat.alphaMode = Material::AlphaMode::kOpaque;
+    else if (gm.alphaMode == "MASK") mat.alphaMode = Material::AlphaMode::kMask;
+    else if (gm.alphaMode == "BLEND") mat.alphaMode = Material::AlphaMode::kBlend;
+    else ctx.fail(who + ": unknown alphaMode '" + gm.alphaMode + "'");
+    mat.alphaCutoff = float(gm.alphaCutoff);
+    if (!(mat.alphaCutoff >= 0.0f)) ctx.fail(who + ": alphaCutoff must be >= 0");
+    mat.doubleSided = gm.doubleSided;
+    for (int c = 0; c < 4; ++c)
+      if (!std::isfinite(mat.baseColorFactor[c])) ctx.fail(who + ": baseColorFactor is not finite");
+    scene.materials.push_back(std::move(mat));
+  }
+}
+
+}  // namespace deepref::renderer::gltf

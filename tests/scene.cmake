@@ -1,0 +1,4 @@
+# renderer/scene: glTF loader, animation evaluation, render settings.
+deepref_test(scene_test
+  SOURCES scene_gltf_test.cpp scene_broken_test.cpp
+  LIBS deepref_scene LABEL unit)

@@ -1,0 +1,143 @@
+// Broken and special glTF files (tests/data/scenes, see its README.md): every
+// one must give a deepref::Error naming the file and the element, or load with
+// exactly the warnings the format asks for. Also a .glb written by tinygltf's
+// own writer from Box.gltf must load like the original.
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <tiny_gltf.h>
+
+#include "deep/error.h"
+#include "renderer/scene/gltf_loader.h"
+#include "tests/test_support.h"
+
+namespace {
+
+using deepref::renderer::Scene;
+using deepref::renderer::loadGltf;
+
+std::string sceneFile(const std::string& name) {
+  return std::string(DEEPREF_SOURCE_DIR) + "/tests/data/scenes/" + name;
+}
+
+/// The message of the deepref::Error that loading `name` throws ("" if none).
+std::string loadError(const std::string& name) {
+  try {
+    loadGltf(sceneFile(name));
+  } catch (const deepref::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+void expectError(const std::string& name, const std::string& fragment) {
+  const std::string message = loadError(name);
+  ASSERT_FALSE(message.empty()) << name << " loaded without an error";
+  EXPECT_NE(message.find(name), std::string::npos) << "message does not name the file: " << message;
+  EXPECT_NE(message.find(fragment), std::string::npos) << "expected '" << fragment << "' in: " << message;
+}
+
+TEST(GltfLoaderErrors, ValidTriangleLoads) {
+  const Scene s = loadGltf(sceneFile("triangle.gltf"));
+  ASSERT_EQ(s.meshes.size(), 1u);
+  EXPECT_EQ(s.meshes[0].positions.size(), 3u);
+  EXPECT_EQ(s.instances[0].name, "tri");
+  EXPECT_TRUE(s.warnings.empty());
+}
+
+TEST(GltfLoaderErrors, RejectsBadJson) { expectError("bad_json.gltf", "bad_json.gltf"); }
+
+TEST(GltfLoaderErrors, RejectsMissingFile) { expectError("no_such_file.gltf", "cannot open"); }
+
+TEST(GltfLoaderErrors, RejectsMissingBufferFile) { expectError("missing_buffer.gltf", "missing_triangle.bin"); }
+
+TEST(GltfLoaderErrors, RejectsBufferShorterThanDeclared) { expectError("buffer_too_short.gltf", "short_triangle.bin"); }
+
+TEST(GltfLoaderErrors, RejectsBufferViewBeyondBuffer) {
+  // bufferView 1 spans bytes [8, 56) of a 44-byte buffer.
+  expectError("bufferview_beyond_buffer.gltf", "bufferView 1");
+}
+
+TEST(GltfLoaderErrors, RejectsAccessorBeyondBufferView) {
+  // accessor 1 claims 4 VEC3 floats (48 bytes) in a 36-byte view.
+  expectError("accessor_beyond_view.gltf", "accessor 1: needs bytes [0, 48)");
+}
+
+TEST(GltfLoaderErrors, RejectsMissingAccessor) { expectError("accessor_missing.gltf", "accessor 9 does not exist"); }
+
+TEST(GltfLoaderErrors, RejectsIndexOutOfRange) {
+  expectError("index_out_of_range.gltf", "accessor 0: index 7 out of range (3 vertices)");
+}
+
+TEST(GltfLoaderErrors, RejectsNanVertex) {
+  expectError("nan_vertex.gltf", "accessor 1: element 1 of POSITION is not finite (nan)");
+}
+
+TEST(GltfLoaderErrors, RejectsUnsupportedRequiredExtension) {
+  expectError("extension_required.gltf", "extension 'KHR_draco_mesh_compression_x' is required");
+}
+
+TEST(GltfLoaderErrors, RejectsNodeCycle) { expectError("node_cycle.gltf", "cycle"); }
+
+TEST(GltfLoaderWarnings, WarnsOnceForAnUnknownUsedExtension) {
+  const Scene s = loadGltf(sceneFile("extension_used.gltf"));
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("EXT_unknown_thing"), std::string::npos);
+  EXPECT_EQ(s.meshes.size(), 1u);
+}
+
+TEST(GltfLoaderWarnings, SkipsPointsAndLinesWithOneWarningEach) {
+  // One TRIANGLES primitive, then LINES, POINTS, LINES.
+  const Scene s = loadGltf(sceneFile("points_and_lines.gltf"));
+  ASSERT_EQ(s.meshes.size(), 1u);
+  ASSERT_EQ(s.warnings.size(), 2u);
+  EXPECT_NE(s.warnings[0].find("LINES"), std::string::npos);
+  EXPECT_NE(s.warnings[0].find("(2 times)"), std::string::npos);
+  EXPECT_NE(s.warnings[1].find("POINTS"), std::string::npos);
+}
+
+TEST(GltfLoaderWarnings, RefusesSkinsAndMorphTargetsWithAWarningEach) {
+  const Scene s = loadGltf(sceneFile("skin_and_morph.gltf"));
+  ASSERT_EQ(s.meshes.size(), 1u);
+  ASSERT_EQ(s.warnings.size(), 2u);
+  EXPECT_NE(s.warnings[0].find("morph targets are not supported; mesh 'Triangle'"), std::string::npos);
+  EXPECT_NE(s.warnings[1].find("skins are not supported; mesh 'Triangle' rendered in bind pose"),
+            std::string::npos);
+}
+
+TEST(GltfLoader, LoadsGlbWrittenByTinygltf) {
+  DEEPREF_REQUIRE_TESTDATA("gltf/Box.gltf");
+  tinygltf::Model model;
+  tinygltf::TinyGLTF io;
+  std::string err, warn;
+  ASSERT_TRUE(io.LoadASCIIFromFile(&model, &err, &warn, deepref::testing::testdata("gltf/Box.gltf"))) << err;
+  const std::string dir = deepref::testing::scratchDir("gltf_glb");
+  const std::string glb = dir + "/Box.glb";
+  ASSERT_TRUE(io.WriteGltfSceneToFile(&model, glb, true, true, false, true));
+  // A binary glTF starts with the magic "glTF" and version 2.
+  std::FILE* f = std::fopen(glb.c_str(), "rb");
+  ASSERT_NE(f, nullptr);
+  unsigned char header[8] = {};
+  ASSERT_EQ(std::fread(header, 1, 8, f), 8u);
+  std::fclose(f);
+  EXPECT_EQ(std::string(reinterpret_cast<char*>(header), 4), "glTF");
+  EXPECT_EQ(header[4], 2);
+
+  const Scene s = loadGltf(glb);
+  ASSERT_EQ(s.meshes.size(), 1u);
+  EXPECT_EQ(s.meshes[0].positions.size(), 24u);
+  EXPECT_EQ(s.meshes[0].indices.size(), 36u);
+  EXPECT_FLOAT_EQ(s.materials[0].baseColorFactor.r, 0.8f);
+
+  // A truncated .glb is refused with the file named.
+  std::filesystem::resize_file(glb, 100);
+  try {
+    loadGltf(glb);
+    FAIL() << "truncated glb loaded";
+  } catch (const deepref::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("Box.glb"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
