@@ -1,1 +1,2 @@
 deepref_module_library(deepref_exr ${CMAKE_CURRENT_SOURCE_DIR} DEPS deepref_deep OpenEXR::OpenEXR)
+target_compile_definitions(deepref_exr PRIVATE DEEPREF_VERSION="${PROJECT_VERSION}")
