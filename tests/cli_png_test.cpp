@@ -3,42 +3,18 @@
 // sRGB(0.5) = 1.055 * 0.5^(1/2.4) - 0.055 = 0.735357, * 255 = 187.5 -> 188;
 // sRGB(0.25) = 0.537099 -> 136.96 -> 137; sRGB(1) = 255; sRGB(0) = 0.
 #include <gtest/gtest.h>
-#include <png.h>
 
-#include <cstdio>
 #include <filesystem>
 
 #include "deep/error.h"
-#include "tests/test_support.h"
+#include "tests/cli_test_support.h"
 #include "tools/common/png.h"
 
 namespace deepref::cli {
 namespace {
 
-struct DecodedPng {
-  int width = 0, height = 0, channels = 0;
-  std::vector<uint8_t> pixels;
-};
-
-DecodedPng readPng(const std::string& path) {
-  png_image image;
-  std::memset(&image, 0, sizeof image);
-  image.version = PNG_IMAGE_VERSION;
-  DecodedPng out;
-  if (!png_image_begin_read_from_file(&image, path.c_str())) {
-    ADD_FAILURE() << "libpng cannot read " << path << ": " << image.message;
-    return out;
-  }
-  const bool alpha = image.format & PNG_FORMAT_FLAG_ALPHA;
-  image.format = alpha ? PNG_FORMAT_RGBA : PNG_FORMAT_RGB;
-  out.width = static_cast<int>(image.width);
-  out.height = static_cast<int>(image.height);
-  out.channels = alpha ? 4 : 3;
-  out.pixels.resize(PNG_IMAGE_SIZE(image));
-  if (!png_image_finish_read(&image, nullptr, out.pixels.data(), 0, nullptr))
-    ADD_FAILURE() << "libpng cannot decode " << path << ": " << image.message;
-  return out;
-}
+using testing::DecodedPng;
+using testing::readPng;
 
 deep::FlatImage twoByOne() {
   // Pixel 0: premultiplied (0.25, 0.5, 0, 0.5) -> straight (0.5, 1, 0), alpha 0.5.
@@ -98,6 +74,25 @@ TEST(PngWriter, CoversTheDisplayWindowTransparentOutsideData) {
   expected[(1 * 3 + 1) * 4 + 0] = 255;  // pixel (1,1): opaque red
   expected[(1 * 3 + 1) * 4 + 3] = 255;
   EXPECT_EQ(png.pixels, expected);
+}
+
+TEST(PngWriter, ZoomRepeatsEachPixelAsABlock) {
+  const std::string dir = testing::scratchDir("png_zoom");
+  PngOptions options;
+  options.zoom = 3;
+  writePngSrgb(dir + "/zoom.png", twoByOne(), options);
+  const DecodedPng png = readPng(dir + "/zoom.png");
+  ASSERT_EQ(png.width, 6);
+  ASSERT_EQ(png.height, 3);
+  // Columns 0..2 repeat pixel 0 (188,255,0,128), columns 3..5 pixel 1 (188,137,255,255), on every row.
+  for (int y = 0; y < 3; ++y)
+    for (int x = 0; x < 6; ++x) {
+      const uint8_t* p = &png.pixels[(y * 6 + x) * 4];
+      EXPECT_EQ(p[1], x < 3 ? 255 : 137) << x << "," << y;
+      EXPECT_EQ(p[3], x < 3 ? 128 : 255) << x << "," << y;
+    }
+  options.zoom = 0;
+  EXPECT_THROW(writePngSrgb(dir + "/bad.png", twoByOne(), options), Error);
 }
 
 TEST(PngWriter, WritesRawBuffersUnchanged) {

@@ -112,6 +112,10 @@ void writePngSrgb(const std::string& path, const deep::FlatImage& image, const P
   const deep::Box2i& win = options.displayWindow && !image.displayWindow.isEmpty() ? image.displayWindow
                                                                                   : image.dataWindow;
   checkSize(path, win.width(), win.height());
+  if (options.zoom < 1 || options.zoom > kMaxPngZoom)
+    throw Error(path + ": PNG zoom " + std::to_string(options.zoom) + " is outside 1.." + std::to_string(kMaxPngZoom));
+  checkSize(path, static_cast<int>(std::min<long>(long{win.width()} * options.zoom, kMaxPngSide + 1L)),
+            static_cast<int>(std::min<long>(long{win.height()} * options.zoom, kMaxPngSide + 1L)));
   if (image.data.size() != static_cast<size_t>(image.width()) * image.height() * image.channelCount())
     throw Error(path + ": flat image holds " + std::to_string(image.data.size()) + " values, not width*height*channels");
   const bool keepAlpha = options.alpha == PngAlpha::kKeep && ai >= 0;
@@ -138,7 +142,18 @@ void writePngSrgb(const std::string& path, const deep::FlatImage& image, const P
       }
     }
   }
-  writePngRgba8(path, win.width(), win.height(), pixels);
+  if (options.zoom == 1) {
+    writePngRgba8(path, win.width(), win.height(), pixels);
+    return;
+  }
+  const int zoom = options.zoom;
+  const int width = win.width() * zoom, height = win.height() * zoom;
+  std::vector<uint8_t> zoomed(static_cast<size_t>(width) * height * channels);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x)
+      std::memcpy(&zoomed[(static_cast<size_t>(y) * width + x) * channels],
+                  &pixels[(static_cast<size_t>(y / zoom) * win.width() + x / zoom) * channels], channels);
+  writePngRgba8(path, width, height, zoomed);
 }
 
 std::array<uint8_t, 3> heatColor(float t) {

@@ -31,7 +31,12 @@ struct PngOptions {
   /// true: the PNG covers the display window (pixels outside the data window
   /// are transparent / background); false: exactly the data window.
   bool displayWindow = true;
+  /// Nearest-neighbour magnification, 1..kMaxPngZoom: each pixel becomes a
+  /// zoom x zoom block (for looking at 4x4 test cases).
+  int zoom = 1;
 };
+
+inline constexpr int kMaxPngZoom = 256;
 
 /// The sRGB transfer function (IEC 61966-2-1) of a linear value; input clamped
 /// to [0,1], NaN treated as 0.
