@@ -1,0 +1,71 @@
+#include "renderer/camera.h"
+
+#include <cmath>
+#include <string>
+
+#include "deep/error.h"
+#include "renderer/sampler.h"
+
+namespace deepref::renderer {
+
+CameraModel::CameraModel(const Scene& scene, const Camera& camera, int width, int height, glm::vec2 shutter)
+    : scene_(scene), camera_(camera), width_(width), height_(height), shutter_(shutter) {
+  const std::string where = "camera '" + camera.name + "'";
+  if (width <= 0 || height <= 0)
+    throw Error(where + ": image size " + std::to_string(width) + "x" + std::to_string(height) + " is not positive");
+  if (!(shutter.y >= shutter.x) || !std::isfinite(shutter.x) || !std::isfinite(shutter.y))
+    throw Error(where + ": shutter [" + std::to_string(shutter.x) + ", " + std::to_string(shutter.y) +
+                "] is not an interval");
+  if (camera.type == Camera::Type::kPerspective) {
+    if (!(camera.yfov > 0.0f && camera.yfov < 3.14159f))
+      throw Error(where + ": yfov " + std::to_string(camera.yfov) + " is not in (0, pi)");
+    tanY_ = std::tan(0.5f * camera.yfov);
+    // Square pixels: the horizontal extent follows the image's aspect ratio.
+    tanX_ = tanY_ * static_cast<float>(width) / static_cast<float>(height);
+  } else if (!(camera.xmag > 0.0f && camera.ymag > 0.0f)) {
+    throw Error(where + ": orthographic xmag/ymag " + std::to_string(camera.xmag) + "/" +
+                std::to_string(camera.ymag) + " must be positive");
+  }
+  if (!(camera.apertureRadius >= 0.0f) || (camera.apertureRadius > 0.0f && !(camera.focusDistance > 0.0f)))
+    throw Error(where + ": aperture " + std::to_string(camera.apertureRadius) + " / focus distance " +
+                std::to_string(camera.focusDistance) + " are not valid");
+  animated_ = camera.node >= 0 && scene.isAnimated(camera.node);
+  staticTransform_ = camera.node >= 0 ? scene.worldTransform(camera.node, shutter.x) : camera.transform;
+}
+
+glm::mat4 CameraModel::cameraToWorld(float time) const {
+  if (!animated_) return staticTransform_;
+  return scene_.worldTransform(camera_.node, animationTime(time));
+}
+
+CameraRay CameraModel::generate(float rasterX, float rasterY, float lensU, float lensV, float time) const {
+  const float ndcX = 2.0f * rasterX / static_cast<float>(width_) - 1.0f;
+  const float ndcY = 1.0f - 2.0f * rasterY / static_cast<float>(height_);
+  glm::vec3 origin(0.0f), direction(0.0f, 0.0f, -1.0f);
+  if (camera_.type == Camera::Type::kPerspective) {
+    direction = glm::vec3(ndcX * tanX_, ndcY * tanY_, -1.0f);
+    if (camera_.apertureRadius > 0.0f) {
+      // Thin lens: every lens point sees the point on the focus plane sharp.
+      float dx, dy;
+      squareToDisk(lensU, lensV, dx, dy);
+      origin = glm::vec3(dx * camera_.apertureRadius, dy * camera_.apertureRadius, 0.0f);
+      const glm::vec3 focus = direction * camera_.focusDistance;
+      direction = (focus - origin) / camera_.focusDistance;  // keeps z = -1
+    }
+  } else {
+    origin = glm::vec3(ndcX * camera_.xmag, ndcY * camera_.ymag, 0.0f);
+  }
+  const glm::mat4 m = cameraToWorld(time);
+  const glm::mat3 linear(m);
+  CameraRay ray;
+  ray.origin = glm::vec3(m * glm::vec4(origin, 1.0f));
+  ray.direction = linear * direction;
+  const glm::vec3 forward = glm::normalize(linear * glm::vec3(0.0f, 0.0f, -1.0f));
+  ray.depthPerT = glm::dot(ray.direction, forward);
+  if (!(ray.depthPerT > 0.0f)) ray.depthPerT = 1e-30f;
+  ray.tnear = std::fmax(camera_.znear, 0.0f) / ray.depthPerT;
+  ray.tfar = camera_.zfar > 0.0f && std::isfinite(camera_.zfar) ? camera_.zfar / ray.depthPerT : 1e30f;
+  return ray;
+}
+
+}  // namespace deepref::renderer

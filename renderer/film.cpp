@@ -1,0 +1,142 @@
+#include "renderer/film.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "deep/error.h"
+
+namespace deepref::renderer {
+
+namespace {
+
+bool isVolumePiece(const deep::Fragment& f) { return !f.flags.hardSurface() && f.z < f.zBack; }
+
+}  // namespace
+
+RayComposite compositeRay(const deep::Fragment* fragments, size_t count) {
+  RayComposite out;
+  double transmittance = 1.0;
+  size_t i = 0;
+  while (i < count) {
+    const deep::Fragment& f = fragments[i];
+    // Coincident volume pieces (overlapping volumes over the same depth range).
+    size_t end = i + 1;
+    if (isVolumePiece(f))
+      while (end < count && isVolumePiece(fragments[end]) && fragments[end].z == f.z &&
+             fragments[end].zBack == f.zBack)
+        ++end;
+    const bool visible = [&] {
+      for (size_t k = i; k < end; ++k)
+        if (!fragments[k].flags.matte() && fragments[k].a > 0.0f) return true;
+      return false;
+    }();
+    if (visible && !out.hasZ) {
+      out.z = f.z;
+      out.hasZ = true;
+    }
+    if (end == i + 1) {
+      const double a = std::clamp(static_cast<double>(f.a), 0.0, 1.0);
+      if (!f.flags.matte()) {
+        out.r += transmittance * f.r;
+        out.g += transmittance * f.g;
+        out.b += transmittance * f.b;
+        out.a += transmittance * a;
+      }
+      transmittance *= 1.0 - a;
+    } else {
+      // Homogeneous volumes over one range: total alpha 1 - prod(1 - a_k); each
+      // contributes its share u_k / U of it (u_k = -log(1 - a_k), its optical depth).
+      double opticalDepth = 0.0, visibleDepth = 0.0, keep = 1.0;
+      double cr = 0.0, cg = 0.0, cb = 0.0;
+      for (size_t k = i; k < end; ++k) {
+        const deep::Fragment& v = fragments[k];
+        const double a = std::clamp(static_cast<double>(v.a), 0.0, 1.0 - 1e-12);
+        const double u = -std::log1p(-a);
+        opticalDepth += u;
+        keep *= 1.0 - a;
+        if (v.flags.matte() || a <= 0.0) continue;
+        visibleDepth += u;
+        cr += v.r / a * u;
+        cg += v.g / a * u;
+        cb += v.b / a * u;
+      }
+      const double alpha = 1.0 - keep;
+      if (opticalDepth > 0.0) {
+        const double share = alpha / opticalDepth;
+        out.r += transmittance * cr * share;
+        out.g += transmittance * cg * share;
+        out.b += transmittance * cb * share;
+        out.a += transmittance * visibleDepth * share;
+      }
+      transmittance *= keep;
+    }
+    i = end;
+  }
+  return out;
+}
+
+void PixelFilm::begin() {
+  fragments_.clear();
+  sum_[0] = sum_[1] = sum_[2] = sum_[3] = 0.0;
+  hasZ_ = false;
+  nearest_ = std::numeric_limits<float>::infinity();
+}
+
+void PixelFilm::endRay(size_t firstOfRay) {
+  if (firstOfRay > fragments_.size()) throw Error("film: ray starts after the end of the fragment list");
+  const RayComposite c = compositeRay(fragments_.data() + firstOfRay, fragments_.size() - firstOfRay);
+  sum_[0] += c.r;
+  sum_[1] += c.g;
+  sum_[2] += c.b;
+  sum_[3] += c.a;
+  if (c.hasZ) {
+    nearest_ = hasZ_ ? std::min(nearest_, c.z) : c.z;
+    hasZ_ = true;
+  }
+}
+
+void PixelFilm::finish(int rayCount, FilmPixel& out) {
+  const double n = rayCount > 0 ? static_cast<double>(rayCount) : 1.0;
+  for (int c = 0; c < 4; ++c) out.beauty[c] = static_cast<float>(sum_[c] / n);
+  out.beauty[4] = hasZ_ ? nearest_ : std::numeric_limits<float>::infinity();
+  out.fragmentCount = fragments_.size();
+  out.deep.clear();
+  deep::clusterPixel(fragments_.data(), fragments_.size(), settings_, out.deep);
+}
+
+deep::ChannelLayout renderChannelLayout() {
+  deep::ChannelLayout layout;
+  layout.idChannels = {"objectid"};
+  return layout;
+}
+
+deep::DeepImage makeDeepBand(const std::vector<FilmPixel>& pixels, int width, int y0, int rows,
+                             const deep::Box2i& displayWindow) {
+  const size_t expected = static_cast<size_t>(width) * static_cast<size_t>(rows);
+  if (pixels.size() < expected)
+    throw Error("film: band of " + std::to_string(width) + "x" + std::to_string(rows) + " needs " +
+                std::to_string(expected) + " pixels, got " + std::to_string(pixels.size()));
+  deep::Box2i window{displayWindow.minX, y0, displayWindow.minX + width - 1, y0 + rows - 1};
+  deep::DeepImage band(window, displayWindow, renderChannelLayout());
+  std::vector<uint32_t> counts(expected);
+  for (size_t i = 0; i < expected; ++i) {
+    const deep::ClusteredPixel& p = pixels[i].deep;
+    if (p.objectIds.size() != p.samples.size())
+      throw Error("film: pixel " + std::to_string(i) + " of band at row " + std::to_string(y0) + " has " +
+                  std::to_string(p.samples.size()) + " samples but " + std::to_string(p.objectIds.size()) +
+                  " object ids");
+    counts[i] = static_cast<uint32_t>(p.samples.size());
+  }
+  band.setSampleCounts(counts);
+  for (size_t i = 0; i < expected; ++i) {
+    deep::PixelRef ref = band.pixel(i);
+    const deep::ClusteredPixel& p = pixels[i].deep;
+    std::copy(p.samples.begin(), p.samples.end(), ref.samples);
+    if (ref.idCount == 1) std::copy(p.objectIds.begin(), p.objectIds.end(), ref.ids);
+  }
+  return band;
+}
+
+}  // namespace deepref::renderer

@@ -1,0 +1,72 @@
+// Everything one primary ray sees, as fragments (deep/fragment.h), front to
+// back: each surface hit (OPAQUE stops the ray, BLEND lets it continue with
+// alpha = base colour alpha, MASK cuts out below its cutoff), and the
+// homogeneous volumes it crosses, as pieces over [z, zBack] whose alpha
+// 1 - exp(-density * length) stays below 0.5. Volume pieces are split at every
+// surface hit and at every volume boundary, so surfaces interleave with them
+// by depth and overlapping volumes give coincident pieces. Depth is camera
+// depth (distance along the view axis), not ray t. Fragment colours are
+// premultiplied by their alpha. Tracing stops after `maxLayers` surface hits or
+// once the ray's transmittance falls below kMinTransmittance (what lies behind
+// cannot change the pixel by more than that).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "deep/fragment.h"
+#include "renderer/camera.h"
+#include "renderer/shade.h"
+#include "renderer/trace_scene.h"
+
+namespace deepref::renderer {
+
+constexpr float kMinTransmittance = 1e-7f;  ///< below this a ray is treated as fully covered
+constexpr int kMaxFragmentsPerRay = 4096;   ///< hard cap (fragment hit indices are 16-bit)
+
+struct RayTraceSettings {
+  int maxLayers = 32;              ///< surface hits per ray at most
+  float maxVolumePieceAlpha = 0.5f;  ///< volume pieces are split below this alpha
+};
+
+/// Per-thread counters; summed by the render loop.
+struct RayCounters {
+  uint64_t primaryRays = 0;
+  uint64_t shadowRays = 0;
+  uint64_t fragments = 0;
+  uint64_t candidates = 0;
+};
+
+/// Per-thread scratch space, so that tracing allocates nothing per ray once warm.
+struct RayScratch {
+  std::vector<AccelHit> hits;
+  std::vector<AccelHit> shadowHits;
+  std::vector<float> cuts;
+  std::vector<int> active;
+  std::vector<float> volumeT0, volumeT1;
+};
+
+class RayFragmentTracer {
+ public:
+  /// All references must outlive the tracer. Volumes are world space and static.
+  RayFragmentTracer(const TraceScene& scene, const Shader& shader, const std::vector<Volume>& volumes,
+                    RayTraceSettings settings);
+
+  /// Traces `ray` at shutter time `time` in [0,1] and appends its fragments,
+  /// with `cell` and `rayIndex` filled in and hit = 0, 1, ... in depth order.
+  /// Returns the number of fragments appended. Thread safe (scratch per thread).
+  size_t trace(const CameraRay& ray, float time, int cell, int rayIndex, RayScratch& scratch,
+               std::vector<deep::Fragment>& out, RayCounters& counters) const;
+
+ private:
+  const TraceScene& scene_;
+  const Shader& shader_;
+  const std::vector<Volume>& volumes_;
+  RayTraceSettings settings_;
+};
+
+/// Where a ray (origin + t*direction) is inside `volume`: writes [t0, t1] and
+/// returns true when the intersection is non-empty. Pure.
+bool intersectVolume(const Volume& volume, const glm::vec3& origin, const glm::vec3& direction, float& t0, float& t1);
+
+}  // namespace deepref::renderer

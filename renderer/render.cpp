@@ -1,0 +1,212 @@
+#include "renderer/render.h"
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/info.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include "deep/error.h"
+#include "deep/exr/deep_exr.h"
+#include "deep/flatten.h"
+#include "renderer/camera.h"
+#include "renderer/film.h"
+#include "renderer/ray_fragments.h"
+#include "renderer/sampler.h"
+#include "renderer/trace_scene.h"
+
+namespace deepref::renderer {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+void checkOptions(const RenderOptions& o) {
+  if (o.width < 1 || o.height < 1 || o.width > 65536 || o.height > 65536)
+    throw Error("render: resolution " + std::to_string(o.width) + "x" + std::to_string(o.height) +
+                " is not in 1x1 .. 65536x65536");
+  if (o.raysPerCell < 1 || o.raysPerCell > 255)
+    throw Error("render: rays per cell " + std::to_string(o.raysPerCell) + " is not in 1..255");
+  if (o.tileSize < 1 || o.tileSize > 4096) throw Error("render: tile size " + std::to_string(o.tileSize) + " is not in 1..4096");
+  if (o.threads < 0) throw Error("render: thread count " + std::to_string(o.threads) + " is negative");
+  if (o.maxLayers < 1) throw Error("render: max layers " + std::to_string(o.maxLayers) + " must be at least 1");
+  if (!std::isfinite(o.shutter.x) || !std::isfinite(o.shutter.y) || o.shutter.y < o.shutter.x)
+    throw Error("render: shutter [" + std::to_string(o.shutter.x) + ", " + std::to_string(o.shutter.y) +
+                "] is not an interval");
+}
+
+deep::DeepImage::IdManifest objectManifest(const Scene& scene) {
+  std::map<uint32_t, std::string> names;
+  for (const Instance& inst : scene.instances)
+    if (inst.objectId != 0) names[inst.objectId] = inst.name;
+  for (const Volume& v : scene.volumes)
+    if (v.objectId != 0) names[v.objectId] = v.name;
+  deep::DeepImage::IdManifest manifest;
+  if (!names.empty()) manifest["objectid"] = names;
+  return manifest;
+}
+
+struct ThreadState {
+  explicit ThreadState(const deep::ClusterSettings& cs) : film(cs) {}
+  PixelFilm film;
+  RayScratch scratch;
+  RayCounters counters;
+};
+
+std::string formatProgress(size_t done, size_t total, double elapsed) {
+  char line[160];
+  const double percent = total ? 100.0 * static_cast<double>(done) / static_cast<double>(total) : 100.0;
+  if (done < total && done > 0) {
+    const double eta = elapsed * static_cast<double>(total - done) / static_cast<double>(done);
+    std::snprintf(line, sizeof line, "render: %.0f%% (%zu/%zu tiles) %.1f s elapsed, ETA %.1f s", percent, done, total,
+                  elapsed, eta);
+  } else {
+    std::snprintf(line, sizeof line, "render: %.0f%% (%zu/%zu tiles) %.1f s elapsed", percent, done, total, elapsed);
+  }
+  return line;
+}
+
+}  // namespace
+
+RenderResult render(const Scene& scene, const Camera& camera, const RenderOptions& options,
+                    const RenderOutputs& outputs) {
+  checkOptions(options);
+  const int threads = options.threads > 0 ? options.threads : std::max(1, tbb::info::default_concurrency());
+  const int width = options.width, height = options.height, tile = options.tileSize;
+  const deep::Box2i display = deep::Box2i::fromSize(width, height);
+
+  // The output first: an unwritable path fails before any work is done.
+  std::unique_ptr<deep::exr::DeepScanlineWriter> writer;
+  if (!outputs.deepPath.empty()) {
+    deep::exr::WriteOptions wo;
+    wo.attributes = outputs.attributes;
+    writer = std::make_unique<deep::exr::DeepScanlineWriter>(outputs.deepPath, display, display, renderChannelLayout(),
+                                                             wo, false, objectManifest(scene));
+  }
+
+  RenderResult result;
+  RenderStats& stats = result.stats;
+  stats.threads = threads;
+  const CameraModel cameraModel(scene, camera, width, height, options.shutter);
+
+  const Clock::time_point buildStart = Clock::now();
+  TraceScene traceScene(scene, options.shutter, threads, options.motionSteps);
+  traceScene.addSceneInstances();
+  traceScene.commit();
+  stats.buildSeconds = secondsSince(buildStart);
+  stats.triangles = traceScene.faceCount();
+
+  const Shader shader(traceScene, options.shading, options.shutter);
+  RayTraceSettings traceSettings;
+  traceSettings.maxLayers = options.maxLayers;
+  const RayFragmentTracer tracer(traceScene, shader, scene.volumes, traceSettings);
+  deep::ClusterSettings cluster = options.cluster;
+  cluster.raysPerCell = options.raysPerCell;
+  const int raysPerPixel = 64 * options.raysPerCell;
+
+  result.beauty = deep::FlatImage(display, display, {"R", "G", "B", "A", "Z"});
+  stats.samplesPerPixel.assign(kHistogramBins, 0);
+
+  tbb::task_arena arena(threads);
+  tbb::enumerable_thread_specific<ThreadState> states{ThreadState(cluster)};
+  const int tilesX = (width + tile - 1) / tile;
+  const int bands = (height + tile - 1) / tile;
+  const size_t totalTiles = static_cast<size_t>(tilesX) * static_cast<size_t>(bands);
+  std::vector<FilmPixel> band(static_cast<size_t>(width) * static_cast<size_t>(tile));
+  std::vector<std::array<float, 4>> flat(band.size());
+  double integritySum = 0.0;
+
+  auto renderPixel = [&](int x, int y, ThreadState& st, FilmPixel& out, std::array<float, 4>& flatOut) {
+    const PixelSampler sampler(x, y, options.raysPerCell, options.seed);
+    st.film.begin();
+    for (int cell = 0; cell < 64; ++cell)
+      for (int r = 0; r < options.raysPerCell; ++r) {
+        const SubpixelSample s = sampler.sample(cell, r);
+        const CameraRay ray = cameraModel.generate(static_cast<float>(x) + s.fx, static_cast<float>(y) + s.fy,
+                                                   s.lensU, s.lensV, s.time);
+        const size_t first = st.film.fragments().size();
+        tracer.trace(ray, s.time, cell, r, st.scratch, st.film.fragments(), st.counters);
+        st.film.endRay(first);
+      }
+    st.film.finish(raysPerPixel, out);
+    const deep::FlatPixel f = deep::flattenPixel(out.deep.samples.data(), out.deep.samples.size());
+    flatOut = {f.r, f.g, f.b, f.a};
+  };
+
+  const Clock::time_point traceStart = Clock::now();
+  Clock::time_point lastReport = traceStart;
+  double writeSeconds = 0.0;
+  for (int b = 0; b < bands; ++b) {
+    const int y0 = b * tile, rows = std::min(tile, height - y0);
+    arena.execute([&] {
+      tbb::parallel_for(0, tilesX, 1, [&](int tx) {
+        ThreadState& st = states.local();
+        const int x0 = tx * tile, x1 = std::min(width, x0 + tile);
+        for (int y = 0; y < rows; ++y)
+          for (int x = x0; x < x1; ++x) {
+            const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
+            renderPixel(x, y0 + y, st, band[i], flat[i]);
+          }
+      });
+    });
+    // In pixel order, on this thread: deterministic sums.
+    static const char* kChannels[4] = {"R", "G", "B", "A"};
+    for (int y = 0; y < rows; ++y)
+      for (int x = 0; x < width; ++x) {
+        const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
+        const FilmPixel& p = band[i];
+        for (int c = 0; c < 5; ++c) result.beauty.at(x, y0 + y, static_cast<size_t>(c)) = p.beauty[c];
+        const size_t n = p.deep.samples.size();
+        stats.deepSamples += n;
+        stats.samplesPerPixel[std::min<size_t>(n, kHistogramBins - 1)]++;
+        stats.maxSamplesInPixel = std::max(stats.maxSamplesInPixel, static_cast<int>(n));
+        for (int c = 0; c < 4; ++c) {
+          const double d = std::fabs(static_cast<double>(flat[i][static_cast<size_t>(c)]) - p.beauty[c]);
+          integritySum += d;
+          if (stats.integrityMaxX < 0 || d > stats.integrityMaxAbs) {
+            stats.integrityMaxAbs = d;
+            stats.integrityMaxX = x;
+            stats.integrityMaxY = y0 + y;
+            stats.integrityMaxChannel = kChannels[c];
+          }
+        }
+      }
+    if (writer) {
+      const Clock::time_point writeStart = Clock::now();
+      writer->writeRows(makeDeepBand(band, width, y0, rows, display));
+      writeSeconds += secondsSince(writeStart);
+    }
+    const size_t done = static_cast<size_t>(b + 1) * static_cast<size_t>(tilesX);
+    if (outputs.progress && (b + 1 == bands || std::chrono::duration<double>(Clock::now() - lastReport).count() >= 0.3)) {
+      lastReport = Clock::now();
+      outputs.progress(formatProgress(done, totalTiles, secondsSince(traceStart)));
+    }
+  }
+  if (writer) {
+    const Clock::time_point writeStart = Clock::now();
+    writer->finish();
+    writeSeconds += secondsSince(writeStart);
+  }
+  stats.writeSeconds = writeSeconds;
+  stats.traceSeconds = std::max(0.0, secondsSince(traceStart) - writeSeconds);
+  for (const ThreadState& st : states) {
+    stats.primaryRays += st.counters.primaryRays;
+    stats.shadowRays += st.counters.shadowRays;
+    stats.fragments += st.counters.fragments;
+  }
+  const double values = 4.0 * static_cast<double>(width) * static_cast<double>(height);
+  stats.integrityMeanAbs = integritySum / values;
+  return result;
+}
+
+}  // namespace deepref::renderer

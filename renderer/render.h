@@ -1,0 +1,83 @@
+// The render loop: builds the tracer's scene (Embree BVHs), then traces the
+// image in 16x16 tiles on a TBB task arena of the requested thread count.
+// Each pixel's 64 x raysPerCell rays are traced, their fragments clustered into
+// deep samples and composited into the beauty; finished rows are assembled
+// band by band and streamed to the deep EXR writer in order, so memory grows
+// with a band, not with the image (the flat beauty is kept whole: 5 floats a
+// pixel). Every random number is a hash of the pixel and sample index, so the
+// output is bit-identical for any thread count and tile order. As it goes the
+// loop flattens each pixel's deep samples (deep::flattenPixel) and compares
+// them with the beauty: the integrity error of the report.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "deep/cluster.h"
+#include "deep/flat_image.h"
+#include "renderer/scene/scene.h"
+#include "renderer/shade.h"
+
+namespace deepref::renderer {
+
+struct RenderOptions {
+  int width = 320, height = 240;
+  int raysPerCell = 1;               ///< rays per subpixel cell (64 x this per pixel), 1..255
+  uint32_t seed = 0;
+  glm::vec2 shutter{0.0f, 0.0f};     ///< [open, close] in animation seconds; equal = no motion blur
+  ShadingMode shading = ShadingMode::kLambert;
+  int threads = 0;                   ///< 0 = every core
+  int maxLayers = 32;                ///< surface hits per ray
+  int tileSize = 16;
+  int motionSteps = 9;               ///< transform time steps of an animated instance over the shutter
+  deep::ClusterSettings cluster;     ///< raysPerCell is taken from above
+};
+
+/// What the render loop measured.
+struct RenderStats {
+  double buildSeconds = 0.0;         ///< Embree BVH construction
+  double traceSeconds = 0.0;         ///< tracing, shading, clustering (excluding writing)
+  double writeSeconds = 0.0;         ///< streaming deep bands to the file
+  uint64_t primaryRays = 0, shadowRays = 0;
+  uint64_t fragments = 0, deepSamples = 0;
+  uint64_t triangles = 0;            ///< faces given to Embree
+  int threads = 1;
+  /// histogram[k] = pixels with k deep samples; the last bin counts every pixel with more.
+  std::vector<uint64_t> samplesPerPixel;
+  int maxSamplesInPixel = 0;
+  // Integrity: flatten(deep) against the beauty, over R G B A of every pixel.
+  double integrityMeanAbs = 0.0;
+  double integrityMaxAbs = 0.0;
+  int integrityMaxX = -1, integrityMaxY = -1;
+  std::string integrityMaxChannel;
+};
+
+/// Progress lines ("render: 45% (12/27 tiles) 3.2 s elapsed, ETA 4.0 s"), a few per second at most.
+using ProgressCallback = std::function<void(const std::string& line)>;
+
+struct RenderOutputs {
+  std::string deepPath;              ///< deep scanline EXR, streamed; empty = no deep file
+  std::map<std::string, std::string> attributes;  ///< extra header attributes for the deep file
+  ProgressCallback progress;         ///< may be empty
+};
+
+struct RenderResult {
+  deep::FlatImage beauty;            ///< R G B A Z over the image (Z = nearest visible depth, +inf when empty)
+  RenderStats stats;
+};
+
+/// Renders `scene` through `camera`. Throws deepref::Error for bad options, bad
+/// geometry (naming the mesh), or an unwritable deep path (before tracing).
+/// No file is left behind on failure.
+RenderResult render(const Scene& scene, const Camera& camera, const RenderOptions& options,
+                    const RenderOutputs& outputs);
+
+/// Number of bins of RenderStats::samplesPerPixel (0 .. kHistogramBins-2, then "more").
+constexpr int kHistogramBins = 65;
+
+}  // namespace deepref::renderer

@@ -1,0 +1,116 @@
+#include "renderer/sampler.h"
+
+#include <cmath>
+
+#include "deep/error.h"
+
+namespace deepref::renderer {
+
+namespace {
+
+// Dimensions of the hash, so that no two uses share a stream.
+enum Dimension : uint32_t {
+  kJitterX = 1,
+  kJitterY,
+  kTimeJitter,
+  kLensJitterU,
+  kLensJitterV,
+  kTimePermutation,
+  kLensPermutation,
+};
+
+uint32_t mix32(uint32_t h) {
+  // "lowbias32" finaliser (Chris Wellons' hash prospector): good avalanche, cheap.
+  h ^= h >> 16;
+  h *= 0x7feb352dU;
+  h ^= h >> 15;
+  h *= 0x846ca68bU;
+  h ^= h >> 16;
+  return h;
+}
+
+// Fisher-Yates with hashed choices: a permutation of 0..n-1 for this pixel and dimension.
+std::vector<uint16_t> permutation(int n, int x, int y, uint32_t dimension, uint32_t seed) {
+  std::vector<uint16_t> p(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) p[static_cast<size_t>(i)] = static_cast<uint16_t>(i);
+  for (int i = n - 1; i > 0; --i) {
+    const uint32_t h = sampleHash(static_cast<uint32_t>(x), static_cast<uint32_t>(y), 0xFFFFu,
+                                  static_cast<uint32_t>(i), dimension, seed);
+    const int j = static_cast<int>((static_cast<uint64_t>(h) * static_cast<uint64_t>(i + 1)) >> 32);
+    std::swap(p[static_cast<size_t>(i)], p[static_cast<size_t>(j)]);
+  }
+  return p;
+}
+
+}  // namespace
+
+uint32_t sampleHash(uint32_t a, uint32_t b, uint32_t c, uint32_t d, uint32_t e, uint32_t seed) {
+  uint32_t h = mix32(seed ^ 0x9e3779b9U);
+  h = mix32(h ^ a);
+  h = mix32(h ^ (b * 0x85ebca6bU));
+  h = mix32(h ^ (c * 0xc2b2ae35U));
+  h = mix32(h ^ (d * 0x27d4eb2fU));
+  h = mix32(h ^ (e * 0x165667b1U));
+  return h;
+}
+
+float sampleHashFloat(uint32_t a, uint32_t b, uint32_t c, uint32_t d, uint32_t e, uint32_t seed) {
+  return static_cast<float>(sampleHash(a, b, c, d, e, seed) >> 8) * (1.0f / 16777216.0f);
+}
+
+PixelSampler::PixelSampler(int pixelX, int pixelY, int raysPerCell, uint32_t seed)
+    : x_(pixelX), y_(pixelY), raysPerCell_(raysPerCell), seed_(seed) {
+  if (raysPerCell < 1 || raysPerCell > 255)
+    throw Error("sampler: rays per cell must be in [1, 255], got " + std::to_string(raysPerCell));
+  timeStrata_ = permutation(rayCount(), x_, y_, kTimePermutation, seed_);
+  lensStrata_ = permutation(rayCount(), x_, y_, kLensPermutation, seed_);
+}
+
+SubpixelSample PixelSampler::sample(int cell, int ray) const {
+  SubpixelSample s;
+  s.cell = cell;
+  s.ray = ray;
+  const auto ux = static_cast<uint32_t>(x_), uy = static_cast<uint32_t>(y_);
+  const auto uc = static_cast<uint32_t>(cell), ur = static_cast<uint32_t>(ray);
+  const int sx = cell % 8, sy = cell / 8;
+  // Raster y points down while sy counts from the bottom: row 7 - sy of the pixel.
+  s.fx = (static_cast<float>(sx) + sampleHashFloat(ux, uy, uc, ur, kJitterX, seed_)) * 0.125f;
+  s.fy = (static_cast<float>(7 - sy) + sampleHashFloat(ux, uy, uc, ur, kJitterY, seed_)) * 0.125f;
+  // Keep the jittered position inside its cell despite float rounding.
+  s.fx = std::fmin(s.fx, std::nextafter((sx + 1) * 0.125f, 0.0f));
+  s.fy = std::fmin(s.fy, std::nextafter((8 - sy) * 0.125f, 0.0f));
+
+  const size_t index = static_cast<size_t>(cell) * static_cast<size_t>(raysPerCell_) + static_cast<size_t>(ray);
+  const float n = static_cast<float>(rayCount());
+  s.time = (static_cast<float>(timeStrata_[index]) + sampleHashFloat(ux, uy, uc, ur, kTimeJitter, seed_)) / n;
+  s.time = std::fmin(s.time, std::nextafter(1.0f, 0.0f));
+  // Lens strata: an 8 x (8*raysPerCell) grid over the unit square.
+  const int stratum = lensStrata_[index];
+  const float rows = static_cast<float>(8 * raysPerCell_);
+  s.lensU = (static_cast<float>(stratum % 8) + sampleHashFloat(ux, uy, uc, ur, kLensJitterU, seed_)) * 0.125f;
+  s.lensV = (static_cast<float>(stratum / 8) + sampleHashFloat(ux, uy, uc, ur, kLensJitterV, seed_)) / rows;
+  s.lensU = std::fmin(s.lensU, std::nextafter(1.0f, 0.0f));
+  s.lensV = std::fmin(s.lensV, std::nextafter(1.0f, 0.0f));
+  return s;
+}
+
+void squareToDisk(float u, float v, float& x, float& y) {
+  const float a = 2.0f * u - 1.0f, b = 2.0f * v - 1.0f;
+  if (a == 0.0f && b == 0.0f) {
+    x = y = 0.0f;
+    return;
+  }
+  constexpr float kQuarterPi = 0.78539816339744831f;
+  float r, phi;
+  if (std::fabs(a) > std::fabs(b)) {
+    r = a;
+    phi = kQuarterPi * (b / a);
+  } else {
+    r = b;
+    phi = 2.0f * kQuarterPi - kQuarterPi * (a / b);
+  }
+  x = r * std::cos(phi);
+  y = r * std::sin(phi);
+}
+
+}  // namespace deepref::renderer

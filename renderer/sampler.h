@@ -1,0 +1,53 @@
+// Stratified, stateless sampling of one pixel's 8x8 subpixel cells. Every
+// number is a hash of (pixel x, pixel y, cell, ray index, dimension, seed), so
+// a ray's position, time and lens sample do not depend on which thread traced
+// it or in which order tiles ran: renders are bit-identical for any thread
+// count. Times over the shutter and lens positions are stratified over the
+// pixel's 64 x raysPerCell rays through a per-pixel permutation of the strata,
+// so motion blur and defocus spread evenly over the subpixel mask.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace deepref::renderer {
+
+/// A 32-bit hash of five integers and a seed (a finaliser-quality mix); pure.
+uint32_t sampleHash(uint32_t a, uint32_t b, uint32_t c, uint32_t d, uint32_t e, uint32_t seed);
+/// The hash as a float uniformly in [0, 1) (24 random bits).
+float sampleHashFloat(uint32_t a, uint32_t b, uint32_t c, uint32_t d, uint32_t e, uint32_t seed);
+
+/// Where and when one ray of a pixel looks.
+struct SubpixelSample {
+  int cell = 0;        ///< SubpixelMask bit index: sy*8 + sx, sy counted from the BOTTOM
+  int ray = 0;         ///< index of the ray inside its cell
+  float fx = 0.5f;     ///< raster position inside the pixel, [0,1), x to the right
+  float fy = 0.5f;     ///< raster position inside the pixel, [0,1), y DOWN (image rows)
+  float time = 0.5f;   ///< shutter time in [0,1)
+  float lensU = 0.5f;  ///< lens position in [0,1)^2 (mapped to the aperture disk by the camera)
+  float lensV = 0.5f;
+};
+
+/// The samples of one pixel. Build one per pixel (cheap: one permutation of
+/// 64 x raysPerCell strata per dimension); const methods are thread safe.
+class PixelSampler {
+ public:
+  /// `raysPerCell` in [1, 255]; `seed` changes every random number.
+  PixelSampler(int pixelX, int pixelY, int raysPerCell, uint32_t seed);
+
+  int raysPerCell() const { return raysPerCell_; }
+  int rayCount() const { return 64 * raysPerCell_; }
+  /// Ray `ray` of cell `cell`: jittered uniformly inside the cell; time and lens stratified.
+  SubpixelSample sample(int cell, int ray) const;
+
+ private:
+  int x_, y_, raysPerCell_;
+  uint32_t seed_;
+  std::vector<uint16_t> timeStrata_;  ///< stratum of sample index cell*raysPerCell+ray
+  std::vector<uint16_t> lensStrata_;
+};
+
+/// Concentric (Shirley-Chiu) map of [0,1)^2 onto the unit disk; writes x, y in [-1,1].
+void squareToDisk(float u, float v, float& x, float& y);
+
+}  // namespace deepref::renderer

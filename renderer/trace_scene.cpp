@@ -1,0 +1,334 @@
+#include "renderer/trace_scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "deep/error.h"
+
+namespace deepref::renderer {
+
+struct TraceScene::MeshRecord {
+  Mesh mesh;                      // attributes (positions, normals, uv, colours, material)
+  std::vector<uint32_t> indices;  // as given to Embree
+  int verticesPerFace = 3;
+  int accelMesh = -1;
+  size_t faceCount = 0;
+};
+
+struct TraceScene::InstanceRecord {
+  int mesh = -1;
+  uint32_t objectId = 0;
+  bool matte = false;
+  bool animated = false;
+  glm::mat4 transform{1.0f};      // static instances: object to world
+  glm::mat3 normalMatrix{1.0f};   // static instances: inverse transpose of its linear part
+};
+
+struct TraceScene::Classifier : HitClassifier {
+  const TraceScene* owner = nullptr;
+  HitKind classify(const AccelHit& hit) const override {
+    switch (owner->alphaMode(hit)) {
+      case Material::AlphaMode::kOpaque: return HitKind::kOpaque;
+      case Material::AlphaMode::kMask: return owner->hitAlpha(hit) > 0.5f ? HitKind::kOpaque : HitKind::kIgnore;
+      case Material::AlphaMode::kBlend: {
+        const float a = owner->hitAlpha(hit);
+        if (!(a > 0.0f)) return HitKind::kIgnore;
+        return a >= 1.0f ? HitKind::kOpaque : HitKind::kTransparent;
+      }
+    }
+    return HitKind::kOpaque;
+  }
+};
+
+TraceScene::TraceScene(const Scene& scene, glm::vec2 shutter, int threads, int motionSteps)
+    : scene_(scene), shutter_(shutter), motionSteps_(std::max(2, motionSteps)),
+      accel_(std::make_unique<Accel>(threads)), classifier_(std::make_unique<Classifier>()) {
+  classifier_->owner = this;
+  defaultMaterial_.name = "default";
+  defaultMaterial_.baseColorFactor = glm::vec4(0.8f, 0.8f, 0.8f, 1.0f);
+}
+
+TraceScene::~TraceScene() = default;
+
+const HitClassifier& TraceScene::classifier() const { return *classifier_; }
+
+int TraceScene::addMesh(const Mesh& mesh) {
+  const std::string where = "mesh '" + mesh.name + "'";
+  const size_t nv = mesh.positions.size();
+  auto checkSize = [&](size_t n, const char* what) {
+    if (n != 0 && n != nv)
+      throw Error(where + ": " + std::to_string(n) + " " + what + " for " + std::to_string(nv) + " vertices");
+  };
+  checkSize(mesh.normals.size(), "normals");
+  checkSize(mesh.uv0.size(), "TEXCOORD_0 values");
+  checkSize(mesh.uv1.size(), "TEXCOORD_1 values");
+  checkSize(mesh.colors.size(), "COLOR_0 values");
+  if (mesh.material >= 0 && static_cast<size_t>(mesh.material) >= scene_.materials.size())
+    throw Error(where + ": material " + std::to_string(mesh.material) + " does not exist (" +
+                std::to_string(scene_.materials.size()) + " materials)");
+  auto record = std::make_unique<MeshRecord>();
+  record->mesh = mesh;
+  if (mesh.faceSizes.empty()) {
+    if (mesh.indices.size() % 3 != 0)
+      throw Error(where + ": " + std::to_string(mesh.indices.size()) + " triangle indices is not a multiple of 3");
+    record->indices = mesh.indices;
+  } else {
+    size_t total = 0;
+    bool allQuads = true;
+    for (size_t f = 0; f < mesh.faceSizes.size(); ++f) {
+      if (mesh.faceSizes[f] < 3)
+        throw Error(where + ": face " + std::to_string(f) + " has " + std::to_string(mesh.faceSizes[f]) + " vertices");
+      total += mesh.faceSizes[f];
+      allQuads = allQuads && mesh.faceSizes[f] == 4;
+    }
+    if (total != mesh.indices.size())
+      throw Error(where + ": face sizes add up to " + std::to_string(total) + " but there are " +
+                  std::to_string(mesh.indices.size()) + " indices");
+    if (allQuads) {
+      record->indices = mesh.indices;
+      record->verticesPerFace = 4;
+    } else {
+      size_t start = 0;  // fans: (v0, vi, vi+1)
+      for (uint32_t size : mesh.faceSizes) {
+        for (uint32_t i = 1; i + 1 < size; ++i) {
+          record->indices.push_back(mesh.indices[start]);
+          record->indices.push_back(mesh.indices[start + i]);
+          record->indices.push_back(mesh.indices[start + i + 1]);
+        }
+        start += size;
+      }
+    }
+  }
+  for (size_t i = 0; i < nv; ++i) {
+    if (!mesh.normals.empty() && !std::isfinite(glm::dot(mesh.normals[i], mesh.normals[i])))
+      throw Error(where + ": normal " + std::to_string(i) + " is not finite");
+  }
+  record->faceCount = record->indices.size() / static_cast<size_t>(record->verticesPerFace);
+  if (record->faceCount > 0) {
+    AccelMesh am;
+    am.name = mesh.name;
+    am.positions = mesh.positions.data();
+    am.vertexCount = nv;
+    am.indices = record->indices.data();
+    am.faceCount = record->faceCount;
+    am.verticesPerFace = record->verticesPerFace;
+    record->accelMesh = accel_->addMesh(am);
+  }
+  meshes_.push_back(std::move(record));
+  return static_cast<int>(meshes_.size() - 1);
+}
+
+void TraceScene::addInstance(int meshIndex, const Instance& instance) {
+  if (meshIndex < 0 || static_cast<size_t>(meshIndex) >= meshes_.size())
+    throw Error("instance '" + instance.name + "': unknown mesh " + std::to_string(meshIndex));
+  const MeshRecord& mesh = *meshes_[static_cast<size_t>(meshIndex)];
+  if (mesh.accelMesh < 0) return;  // nothing to hit
+  if (instance.node >= static_cast<int>(scene_.nodes.size()))
+    throw Error("instance '" + instance.name + "': node " + std::to_string(instance.node) + " does not exist");
+  InstanceRecord rec;
+  rec.mesh = meshIndex;
+  rec.objectId = instance.objectId;
+  rec.matte = instance.matte;
+  rec.animated = instance.node >= 0 && scene_.isAnimated(instance.node) && shutter_.y > shutter_.x;
+  std::vector<glm::mat4> steps;
+  const int count = rec.animated ? motionSteps_ : 1;
+  for (int s = 0; s < count; ++s) {
+    const float f = count > 1 ? static_cast<float>(s) / static_cast<float>(count - 1) : 0.0f;
+    const float t = shutter_.x + f * (shutter_.y - shutter_.x);
+    steps.push_back(instance.node >= 0 ? scene_.worldTransform(instance.node, t) : glm::mat4(1.0f));
+  }
+  rec.transform = steps.front();
+  rec.normalMatrix = glm::transpose(glm::inverse(glm::mat3(rec.transform)));
+  const uint32_t id = accel_->addInstance(mesh.accelMesh, steps);
+  if (id != instances_.size()) throw Error("accel: instance numbering out of step");
+  instances_.push_back(rec);
+}
+
+void TraceScene::addSceneInstances(const std::vector<bool>& skipMeshes) {
+  std::vector<int> meshIndex(scene_.meshes.size(), -1);
+  for (const Instance& inst : scene_.instances) {
+    if (inst.mesh < 0 || static_cast<size_t>(inst.mesh) >= scene_.meshes.size())
+      throw Error("instance '" + inst.name + "': mesh " + std::to_string(inst.mesh) + " does not exist");
+    const auto m = static_cast<size_t>(inst.mesh);
+    if (m < skipMeshes.size() && skipMeshes[m]) continue;
+    if (meshIndex[m] < 0) meshIndex[m] = addMesh(scene_.meshes[m]);
+    addInstance(meshIndex[m], inst);
+  }
+}
+
+void TraceScene::commit() { accel_->commit(); }
+
+size_t TraceScene::faceCount() const {
+  size_t n = 0;
+  for (const auto& m : meshes_) n += m->faceCount;
+  return n;
+}
+
+const Material& TraceScene::materialOf(const MeshRecord& mesh) const {
+  return mesh.mesh.material >= 0 ? scene_.materials[static_cast<size_t>(mesh.mesh.material)] : defaultMaterial_;
+}
+
+void TraceScene::interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const {
+  const uint32_t* face = &mesh.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(mesh.verticesPerFace)];
+  const float u = hit.u, v = hit.v;
+  if (mesh.verticesPerFace == 3) {
+    n = 3;
+    idx[0] = face[0], idx[1] = face[1], idx[2] = face[2];
+    w[0] = 1.0f - u - v, w[1] = u, w[2] = v;
+    return;
+  }
+  // Embree quads: triangles (v0,v1,v3) and (v2,v3,v1); u, v span the quad with
+  // v0 at (0,0), v1 at (1,0), v2 at (1,1), v3 at (0,1).
+  n = 3;
+  if (u + v <= 1.0f) {
+    idx[0] = face[0], idx[1] = face[1], idx[2] = face[3];
+    w[0] = 1.0f - u - v, w[1] = u, w[2] = v;
+  } else {
+    idx[0] = face[2], idx[1] = face[3], idx[2] = face[1];
+    w[0] = u + v - 1.0f, w[1] = 1.0f - u, w[2] = 1.0f - v;
+  }
+}
+
+glm::vec4 TraceScene::baseColor(const MeshRecord& rec, const uint32_t idx[4], const float w[4], int n) const {
+  const Material& mat = materialOf(rec);
+  glm::vec4 c = mat.baseColorFactor;
+  const Mesh& m = rec.mesh;
+  if (!m.colors.empty()) {
+    glm::vec4 vc(0.0f);
+    for (int i = 0; i < n; ++i) vc += w[i] * m.colors[idx[i]];
+    c *= vc;
+  }
+  if (mat.baseColorTexture >= 0 && static_cast<size_t>(mat.baseColorTexture) < scene_.textures.size()) {
+    const std::vector<glm::vec2>& uvs = mat.baseColorTexCoord == 1 ? m.uv1 : m.uv0;
+    glm::vec2 uv(0.0f);
+    if (!uvs.empty())
+      for (int i = 0; i < n; ++i) uv += w[i] * uvs[idx[i]];
+    c *= sampleTexture(scene_.textures[static_cast<size_t>(mat.baseColorTexture)], uv);
+  }
+  return c;
+}
+
+Material::AlphaMode TraceScene::alphaMode(const AccelHit& hit) const {
+  return materialOf(*meshes_[static_cast<size_t>(instances_[hit.instance].mesh)]).alphaMode;
+}
+
+float TraceScene::hitAlpha(const AccelHit& hit) const {
+  const MeshRecord& rec = *meshes_[static_cast<size_t>(instances_[hit.instance].mesh)];
+  const Material& mat = materialOf(rec);
+  if (mat.alphaMode == Material::AlphaMode::kOpaque) return 1.0f;
+  uint32_t idx[4];
+  float w[4];
+  int n = 0;
+  interpolate(rec, hit, idx, w, n);
+  const float a = std::clamp(baseColor(rec, idx, w, n).a, 0.0f, 1.0f);
+  if (mat.alphaMode == Material::AlphaMode::kMask) return a >= mat.alphaCutoff ? 1.0f : 0.0f;
+  return a;
+}
+
+SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const {
+  const InstanceRecord& inst = instances_[hit.instance];
+  const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
+  const Mesh& m = rec.mesh;
+  glm::mat4 xf = inst.transform;
+  glm::mat3 nm = inst.normalMatrix;
+  if (inst.animated) {
+    xf = accel_->instanceTransform(hit.instance, ray.time);
+    nm = glm::transpose(glm::inverse(glm::mat3(xf)));
+  }
+  uint32_t idx[4];
+  float w[4];
+  int n = 0;
+  interpolate(rec, hit, idx, w, n);
+  glm::vec3 p(0.0f);
+  for (int i = 0; i < n; ++i) p += w[i] * m.positions[idx[i]];
+
+  const uint32_t* face = &rec.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(rec.verticesPerFace)];
+  glm::vec3 ng;
+  if (rec.verticesPerFace == 3)
+    ng = glm::cross(m.positions[face[1]] - m.positions[face[0]], m.positions[face[2]] - m.positions[face[0]]);
+  else
+    ng = glm::cross(m.positions[face[2]] - m.positions[face[0]], m.positions[face[3]] - m.positions[face[1]]);
+
+  SurfacePoint sp;
+  sp.position = glm::vec3(xf * glm::vec4(p, 1.0f));
+  sp.geometricNormal = nm * ng;
+  const float len = glm::length(sp.geometricNormal);
+  sp.geometricNormal = len > 0.0f && std::isfinite(len) ? sp.geometricNormal / len : -glm::normalize(ray.direction);
+  sp.shadingNormal = sp.geometricNormal;
+  if (!m.normals.empty()) {
+    glm::vec3 ns(0.0f);
+    for (int i = 0; i < n; ++i) ns += w[i] * m.normals[idx[i]];
+    ns = nm * ns;
+    const float l = glm::length(ns);
+    if (l > 0.0f && std::isfinite(l)) sp.shadingNormal = ns / l;
+  }
+  // Back faces are rendered (glTF makes culling optional) and lit as seen:
+  // both normals turn to face the ray, for single- and double-sided materials alike.
+  if (glm::dot(sp.geometricNormal, ray.direction) > 0.0f) {
+    sp.backFace = true;
+    sp.geometricNormal = -sp.geometricNormal;
+    sp.shadingNormal = -sp.shadingNormal;
+  }
+  if (glm::dot(sp.shadingNormal, sp.geometricNormal) < 0.0f) sp.shadingNormal = sp.geometricNormal;
+
+  const Material& mat = materialOf(rec);
+  sp.baseColor = baseColor(rec, idx, w, n);
+  sp.baseColor = glm::clamp(sp.baseColor, glm::vec4(0.0f), glm::vec4(std::numeric_limits<float>::max()));
+  sp.baseColor.a = std::min(sp.baseColor.a, 1.0f);
+  if (mat.alphaMode == Material::AlphaMode::kOpaque) sp.baseColor.a = 1.0f;
+  if (mat.alphaMode == Material::AlphaMode::kMask) sp.baseColor.a = sp.baseColor.a >= mat.alphaCutoff ? 1.0f : 0.0f;
+  sp.emission = mat.emissiveFactor;
+  if (mat.emissiveTexture >= 0 && static_cast<size_t>(mat.emissiveTexture) < scene_.textures.size()) {
+    const std::vector<glm::vec2>& uvs = mat.emissiveTexCoord == 1 ? m.uv1 : m.uv0;
+    glm::vec2 uv(0.0f);
+    if (!uvs.empty())
+      for (int i = 0; i < n; ++i) uv += w[i] * uvs[idx[i]];
+    sp.emission *= glm::vec3(sampleTexture(scene_.textures[static_cast<size_t>(mat.emissiveTexture)], uv));
+  }
+  sp.objectId = inst.objectId;
+  sp.primId = hit.prim;
+  sp.matte = inst.matte;
+  return sp;
+}
+
+namespace {
+
+int wrapIndex(int i, int n, Texture::Wrap mode) {
+  switch (mode) {
+    case Texture::Wrap::kClamp: return std::clamp(i, 0, n - 1);
+    case Texture::Wrap::kMirror: {
+      const int period = 2 * n;
+      int k = ((i % period) + period) % period;
+      return k < n ? k : period - 1 - k;
+    }
+    case Texture::Wrap::kRepeat: break;
+  }
+  return ((i % n) + n) % n;
+}
+
+}  // namespace
+
+glm::vec4 sampleTexture(const Texture& texture, glm::vec2 uv) {
+  const int w = texture.width, h = texture.height;
+  if (w <= 0 || h <= 0 || texture.texels.size() < static_cast<size_t>(w) * static_cast<size_t>(h))
+    return glm::vec4(1.0f);
+  if (!std::isfinite(uv.x) || !std::isfinite(uv.y)) uv = glm::vec2(0.0f);
+  // Keep the coordinates small before converting to int (repeat is periodic anyway).
+  if (texture.wrapS != Texture::Wrap::kClamp) uv.x -= 2.0f * std::floor(uv.x * 0.5f);
+  if (texture.wrapT != Texture::Wrap::kClamp) uv.y -= 2.0f * std::floor(uv.y * 0.5f);
+  uv = glm::clamp(uv, glm::vec2(-4.0f), glm::vec2(4.0f));
+  auto texel = [&](int x, int y) {
+    return texture.texels[static_cast<size_t>(wrapIndex(y, h, texture.wrapT)) * static_cast<size_t>(w) +
+                          static_cast<size_t>(wrapIndex(x, w, texture.wrapS))];
+  };
+  const float x = uv.x * static_cast<float>(w) - 0.5f, y = uv.y * static_cast<float>(h) - 0.5f;
+  if (texture.nearest) return texel(static_cast<int>(std::floor(x + 0.5f)), static_cast<int>(std::floor(y + 0.5f)));
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  const float fx = x - static_cast<float>(x0), fy = y - static_cast<float>(y0);
+  return (1.0f - fy) * ((1.0f - fx) * texel(x0, y0) + fx * texel(x0 + 1, y0)) +
+         fy * ((1.0f - fx) * texel(x0, y0 + 1) + fx * texel(x0 + 1, y0 + 1));
+}
+
+}  // namespace deepref::renderer

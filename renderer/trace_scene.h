@@ -1,0 +1,93 @@
+// The scene as the tracer sees it: every instance's mesh in an Embree
+// acceleration structure (renderer/accel), with what a hit needs afterwards:
+// the mesh's faces as Embree took them, the material, the object id, the
+// object-to-world transform at the ray's time. It turns a raw hit into a
+// SurfacePoint (world position, normals facing the ray, texture coordinates,
+// base colour and emission after textures, factors and vertex colours), and it
+// is the HitClassifier that makes MASK materials cut out and BLEND ones
+// transparent. Meshes enter through addMesh(), which also takes meshes diced by
+// renderer/tessellate (object space, triangles or quads) beside the glTF ones.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "renderer/accel/accel.h"
+#include "renderer/scene/scene.h"
+
+namespace deepref::renderer {
+
+/// What shading needs to know about one surface hit (world space).
+struct SurfacePoint {
+  glm::vec3 position{0.0f};
+  glm::vec3 geometricNormal{0.0f, 0.0f, 1.0f};  ///< unit, flipped to face the ray's origin
+  glm::vec3 shadingNormal{0.0f, 0.0f, 1.0f};    ///< unit, interpolated, on the same side as geometricNormal
+  glm::vec4 baseColor{1.0f};   ///< linear RGBA: factor * texture * vertex colour
+  glm::vec3 emission{0.0f};    ///< linear
+  uint32_t objectId = 0;
+  uint32_t primId = 0;
+  bool matte = false;
+  bool backFace = false;       ///< the ray hit the face's back (before flipping the normals)
+};
+
+class TraceScene {
+ public:
+  /// Prepares (not yet builds) the tracer's view of `scene`, which must outlive
+  /// this object. `shutter` = [open, close] in animation seconds; animated
+  /// instances get `motionSteps` transforms over it (>= 2), static ones one.
+  TraceScene(const Scene& scene, glm::vec2 shutter, int threads = 0, int motionSteps = 9);
+  ~TraceScene();
+  TraceScene(const TraceScene&) = delete;
+  TraceScene& operator=(const TraceScene&) = delete;
+
+  /// Adds an object-space mesh (triangles, quads, or polygons split into fans);
+  /// returns its index for addInstance(). The mesh is copied. Throws
+  /// deepref::Error naming the mesh for bad indices, sizes or non-finite data.
+  int addMesh(const Mesh& mesh);
+  /// Places mesh `meshIndex` like `instance` (its node's world transform, object id, matte flag).
+  void addInstance(int meshIndex, const Instance& instance);
+  /// Adds every scene instance with its scene mesh; meshes listed in `skipMeshes`
+  /// (e.g. subdivided ones the caller dices itself) are left out.
+  void addSceneInstances(const std::vector<bool>& skipMeshes = {});
+  /// Builds the BVHs. Call once before tracing.
+  void commit();
+
+  const Accel& accel() const { return *accel_; }
+  const Scene& scene() const { return scene_; }
+  /// Classifier for primary rays: OPAQUE stops, MASK below cutoff is ignored, BLEND is transparent.
+  const HitClassifier& classifier() const;
+  /// Coverage alpha of a hit's material (factor * texture * vertex colour; MASK gives 0 or 1).
+  float hitAlpha(const AccelHit& hit) const;
+  /// Alpha mode of the material at a hit.
+  Material::AlphaMode alphaMode(const AccelHit& hit) const;
+  /// The full surface description of `hit` on `ray`. Thread safe.
+  SurfacePoint surface(const AccelRay& ray, const AccelHit& hit) const;
+  /// Total faces given to Embree.
+  size_t faceCount() const;
+
+ private:
+  struct MeshRecord;
+  struct InstanceRecord;
+  struct Classifier;
+  const Material& materialOf(const MeshRecord& mesh) const;
+  void interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const;
+  glm::vec4 baseColor(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n) const;
+
+  const Scene& scene_;
+  glm::vec2 shutter_;
+  int motionSteps_;
+  std::unique_ptr<Accel> accel_;
+  std::vector<std::unique_ptr<MeshRecord>> meshes_;
+  std::vector<InstanceRecord> instances_;
+  std::unique_ptr<Classifier> classifier_;
+  Material defaultMaterial_;
+};
+
+/// Bilinear (or nearest) lookup of `texture` at glTF UV (u, v) ((0,0) = top-left
+/// of the image) with its wrap modes; linear RGBA. Thread safe.
+glm::vec4 sampleTexture(const Texture& texture, glm::vec2 uv);
+
+}  // namespace deepref::renderer

@@ -1,0 +1,182 @@
+// Tests of renderer/accel: Embree closest-hit and classified all-hits queries,
+// instances with transform motion, and input validation. Expected distances are
+// hand-derived from the geometry stated in each test.
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "deep/error.h"
+#include "renderer/accel/accel.h"
+
+namespace {
+
+using deepref::renderer::Accel;
+using deepref::renderer::AccelHit;
+using deepref::renderer::AccelMesh;
+using deepref::renderer::AccelRay;
+using deepref::renderer::HitClassifier;
+using deepref::renderer::HitKind;
+
+// The square [-1,1]^2 in the plane z = 0, as two triangles.
+const std::vector<glm::vec3> kSquare = {{-1, -1, 0}, {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}};
+const std::vector<uint32_t> kSquareTriangles = {0, 1, 2, 0, 2, 3};
+const std::vector<uint32_t> kSquareQuad = {0, 1, 2, 3};
+
+AccelMesh squareMesh(bool quad) {
+  AccelMesh m;
+  m.name = quad ? "quad" : "square";
+  m.positions = kSquare.data();
+  m.vertexCount = kSquare.size();
+  m.indices = quad ? kSquareQuad.data() : kSquareTriangles.data();
+  m.faceCount = quad ? 1 : 2;
+  m.verticesPerFace = quad ? 4 : 3;
+  return m;
+}
+
+glm::mat4 translate(float x, float y, float z) {
+  glm::mat4 m(1.0f);
+  m[3] = glm::vec4(x, y, z, 1.0f);
+  return m;
+}
+
+AccelRay downZ(float x, float y, float time = 0.0f) {
+  AccelRay r;
+  r.origin = glm::vec3(x, y, 0.0f);
+  r.direction = glm::vec3(0.0f, 0.0f, -1.0f);
+  r.time = time;
+  return r;
+}
+
+// Classifies by instance: a fixed kind per instance index.
+struct ByInstance : HitClassifier {
+  std::vector<HitKind> kinds;
+  HitKind classify(const AccelHit& hit) const override { return kinds.at(hit.instance); }
+};
+
+// Three parallel squares at z = -2, -4, -6 (instances 0, 1, 2).
+void buildStack(Accel& accel) {
+  const int mesh = accel.addMesh(squareMesh(false));
+  for (int i = 0; i < 3; ++i) accel.addInstance(mesh, {translate(0, 0, -2.0f * (i + 1))});
+  accel.commit();
+}
+
+TEST(Accel, ClosestHitOfSquareAtKnownDistance) {
+  Accel accel(1);
+  const int mesh = accel.addMesh(squareMesh(false));
+  accel.addInstance(mesh, {translate(0, 0, -5)});
+  accel.commit();
+  AccelHit hit;
+  ASSERT_TRUE(accel.closestHit(downZ(0.25f, 0.5f), hit));
+  EXPECT_FLOAT_EQ(hit.t, 5.0f);  // origin at z = 0, square at z = -5, unit direction
+  EXPECT_EQ(hit.instance, 0u);
+  EXPECT_FALSE(accel.closestHit(downZ(1.5f, 0.0f), hit));  // outside the square
+}
+
+TEST(Accel, QuadMeshIsHitLikeItsTriangles) {
+  Accel accel(1);
+  const int mesh = accel.addMesh(squareMesh(true));
+  accel.addInstance(mesh, {translate(0, 0, -3)});
+  accel.commit();
+  AccelHit hit;
+  ASSERT_TRUE(accel.closestHit(downZ(-0.5f, 0.75f), hit));
+  EXPECT_FLOAT_EQ(hit.t, 3.0f);
+  EXPECT_EQ(hit.prim, 0u);
+}
+
+TEST(Accel, AllHitsComeFrontToBackThroughTransparentLayers) {
+  Accel accel(1);
+  buildStack(accel);
+  ByInstance c;
+  c.kinds = {HitKind::kTransparent, HitKind::kTransparent, HitKind::kTransparent};
+  std::vector<AccelHit> hits;
+  EXPECT_FALSE(accel.allHits(downZ(0.1f, 0.2f), c, hits));
+  ASSERT_EQ(hits.size(), 3u);
+  EXPECT_FLOAT_EQ(hits[0].t, 2.0f);
+  EXPECT_FLOAT_EQ(hits[1].t, 4.0f);
+  EXPECT_FLOAT_EQ(hits[2].t, 6.0f);
+  EXPECT_EQ(hits[0].instance, 0u);
+  EXPECT_EQ(hits[2].instance, 2u);
+}
+
+TEST(Accel, OpaqueHitHidesEverythingBehindIt) {
+  Accel accel(1);
+  buildStack(accel);
+  ByInstance c;
+  c.kinds = {HitKind::kTransparent, HitKind::kOpaque, HitKind::kTransparent};
+  std::vector<AccelHit> hits;
+  EXPECT_TRUE(accel.allHits(downZ(-0.3f, 0.7f), c, hits));
+  ASSERT_EQ(hits.size(), 2u);
+  EXPECT_FLOAT_EQ(hits[0].t, 2.0f);
+  EXPECT_FLOAT_EQ(hits[1].t, 4.0f);
+}
+
+TEST(Accel, IgnoredHitsAreNotHitsAtAll) {
+  Accel accel(1);
+  buildStack(accel);
+  ByInstance c;
+  c.kinds = {HitKind::kIgnore, HitKind::kTransparent, HitKind::kOpaque};
+  std::vector<AccelHit> hits;
+  EXPECT_TRUE(accel.allHits(downZ(0.0f, 0.0f), c, hits));
+  ASSERT_EQ(hits.size(), 2u);
+  EXPECT_EQ(hits[0].instance, 1u);
+  EXPECT_EQ(hits[1].instance, 2u);
+}
+
+TEST(Accel, RayThroughSharedEdgeGivesOneHit) {
+  // The ray passes exactly through the diagonal (0,0)-(... ) shared by both triangles.
+  Accel accel(1);
+  const int mesh = accel.addMesh(squareMesh(false));
+  accel.addInstance(mesh, {translate(0, 0, -1)});
+  accel.commit();
+  ByInstance c;
+  c.kinds = {HitKind::kTransparent};
+  std::vector<AccelHit> hits;
+  accel.allHits(downZ(0.0f, 0.0f), c, hits);  // (0,0) lies on the diagonal from (-1,-1) to (1,1)
+  EXPECT_EQ(hits.size(), 1u);
+}
+
+TEST(Accel, MotionInstanceIsWhereItsTimeStepsPutIt) {
+  // The square moves from x = 0 (time 0) to x = 10 (time 1), linearly in 2 steps.
+  Accel accel(1);
+  const int mesh = accel.addMesh(squareMesh(false));
+  accel.addInstance(mesh, {translate(0, 0, -2), translate(10, 0, -2)});
+  accel.commit();
+  AccelHit hit;
+  EXPECT_FALSE(accel.closestHit(downZ(5.0f, 0.0f, 0.0f), hit));  // at time 0 it spans x in [-1, 1]
+  EXPECT_TRUE(accel.closestHit(downZ(5.0f, 0.0f, 0.5f), hit));   // at 0.5 it spans [4, 6]
+  EXPECT_TRUE(accel.closestHit(downZ(10.5f, 0.0f, 1.0f), hit));  // at 1 it spans [9, 11]
+  const glm::mat4 mid = accel.instanceTransform(0, 0.25f);
+  EXPECT_FLOAT_EQ(mid[3].x, 2.5f);
+  EXPECT_FLOAT_EQ(mid[3].z, -2.0f);
+}
+
+TEST(Accel, RejectsNonFiniteVertices) {
+  Accel accel(1);
+  std::vector<glm::vec3> p = kSquare;
+  p[2].y = std::nanf("");
+  AccelMesh m = squareMesh(false);
+  m.name = "broken";
+  m.positions = p.data();
+  try {
+    accel.addMesh(m);
+    FAIL() << "no error";
+  } catch (const deepref::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("mesh 'broken': vertex 2 is not finite"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Accel, RejectsOutOfRangeIndices) {
+  Accel accel(1);
+  const std::vector<uint32_t> bad = {0, 1, 7};
+  AccelMesh m = squareMesh(false);
+  m.indices = bad.data();
+  m.faceCount = 1;
+  try {
+    accel.addMesh(m);
+    FAIL() << "no error";
+  } catch (const deepref::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("index 2 = 7 is out of range (4 vertices)"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace

@@ -1,0 +1,2 @@
+deepref_test(accel_test SOURCES accel_test.cpp LIBS deepref_accel LABEL unit)
+deepref_test(sampler_test SOURCES sampler_test.cpp LIBS deepref_renderer LABEL unit)
