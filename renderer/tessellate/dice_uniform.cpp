@@ -1,0 +1,249 @@
+// Uniform dicing: Far::TopologyRefiner::RefineUniform, Far::PrimvarRefiner for
+// positions and UVs level by level, then Limit() on the last level. Each vertex's
+// Ptex location is tracked through the levels from which parent vertex, edge or
+// face it was born of.
+#include <cmath>
+#include <unordered_map>
+
+#include <opensubdiv/far/primvarRefiner.h>
+#include <opensubdiv/far/topologyRefiner.h>
+
+#include "deep/error.h"
+#include "renderer/tessellate/dicers.h"
+#include "renderer/tessellate/displace.h"
+
+namespace deepref::renderer::tessellate {
+namespace {
+
+namespace Far = OpenSubdiv::Far;
+
+struct Point3 {
+  float p[3];
+  void Clear(void* = nullptr) { p[0] = p[1] = p[2] = 0.0f; }
+  void AddWithWeight(const Point3& s, float w) {
+    p[0] += w * s.p[0];
+    p[1] += w * s.p[1];
+    p[2] += w * s.p[2];
+  }
+  glm::vec3 vec() const { return {p[0], p[1], p[2]}; }
+};
+
+struct Point2 {
+  float p[2];
+  void Clear(void* = nullptr) { p[0] = p[1] = 0.0f; }
+  void AddWithWeight(const Point2& s, float w) {
+    p[0] += w * s.p[0];
+    p[1] += w * s.p[1];
+  }
+};
+
+/// Per face of one level: its Ptex face and the (u,v) of each of its corners.
+struct LevelParams {
+  std::vector<uint32_t> ptex;
+  std::vector<int> offset;          // into corners, per face
+  std::vector<glm::vec2> corners;
+};
+
+bool isLoop(const Mesh& mesh) { return mesh.subdivision.scheme == SubdivisionSettings::Scheme::kLoop; }
+
+LevelParams baseParams(const Far::TopologyLevel& base, bool loop) {
+  LevelParams lp;
+  uint32_t ptex = 0;
+  for (int f = 0; f < base.GetNumFaces(); ++f) {
+    const int n = base.GetFaceVertices(f).size();
+    lp.ptex.push_back(ptex);
+    lp.offset.push_back(static_cast<int>(lp.corners.size()));
+    if (loop) {
+      lp.corners.insert(lp.corners.end(), {{0, 0}, {1, 0}, {0, 1}});
+    } else if (n == 4) {
+      lp.corners.insert(lp.corners.end(), {{0, 0}, {1, 0}, {1, 1}, {0, 1}});
+    } else {
+      for (int i = 0; i < n; ++i) lp.corners.emplace_back(0.0f);  // resolved per sub-face
+    }
+    ptex += (loop || n == 4) ? 1 : n;
+  }
+  return lp;
+}
+
+/// Parameters of level l+1 from level l: a child vertex born of a parent vertex
+/// keeps its corner's (u,v), of an edge takes the midpoint, of a face the centre.
+/// A non-quad base face's children are its Ptex sub-faces: origin at the corner
+/// vertex, u towards the next vertex, v towards the previous one.
+LevelParams childParams(const Far::TopologyLevel& parent, const Far::TopologyLevel& child,
+                        const LevelParams& lp, bool loop, bool fromBase) {
+  enum Kind : uint8_t { kVertex, kEdge, kFace };
+  std::vector<Kind> kind(child.GetNumVertices());
+  std::vector<int> source(child.GetNumVertices());
+  for (int v = 0; v < parent.GetNumVertices(); ++v) {
+    const int c = parent.GetVertexChildVertex(v);
+    if (c >= 0) kind[c] = kVertex, source[c] = v;
+  }
+  for (int e = 0; e < parent.GetNumEdges(); ++e) {
+    const int c = parent.GetEdgeChildVertex(e);
+    if (c >= 0) kind[c] = kEdge, source[c] = e;
+  }
+  if (!loop)
+    for (int f = 0; f < parent.GetNumFaces(); ++f) {
+      const int c = parent.GetFaceChildVertex(f);
+      if (c >= 0) kind[c] = kFace, source[c] = f;
+    }
+
+  LevelParams out;
+  out.ptex.resize(child.GetNumFaces());
+  out.offset.resize(child.GetNumFaces());
+  for (int cf = 0; cf < child.GetNumFaces(); ++cf) {
+    const int pf = child.GetFaceParentFace(cf);
+    const auto pVerts = parent.GetFaceVertices(pf);
+    const auto pEdges = parent.GetFaceEdges(pf);
+    const int n = pVerts.size();
+    const glm::vec2* pc = &lp.corners[lp.offset[pf]];
+    const bool subFaces = fromBase && !loop && n != 4;
+    const auto cVerts = child.GetFaceVertices(cf);
+    out.offset[cf] = static_cast<int>(out.corners.size());
+    out.ptex[cf] = lp.ptex[pf];
+    if (subFaces) {
+      // Which corner's sub-face: the child holding that corner's child vertex.
+      for (int i = 0; i < cVerts.size(); ++i)
+        if (kind[cVerts[i]] == kVertex)
+          for (int j = 0; j < n; ++j)
+            if (pVerts[j] == source[cVerts[i]]) out.ptex[cf] = lp.ptex[pf] + j;
+    }
+    const int corner = static_cast<int>(out.ptex[cf] - lp.ptex[pf]);
+    for (int i = 0; i < cVerts.size(); ++i) {
+      const int cv = cVerts[i];
+      glm::vec2 uv(0.0f);
+      if (kind[cv] == kFace) {
+        if (subFaces) {
+          uv = {1, 1};
+        } else {
+          for (int j = 0; j < n; ++j) uv += pc[j];
+          uv /= static_cast<float>(n);
+        }
+      } else {
+        for (int j = 0; j < n; ++j) {
+          if (kind[cv] == kVertex && pVerts[j] == source[cv]) uv = subFaces ? glm::vec2(0) : pc[j];
+          if (kind[cv] == kEdge && pEdges[j] == source[cv]) {
+            if (subFaces)
+              uv = j == corner ? glm::vec2(1, 0) : glm::vec2(0, 1);
+            else
+              uv = 0.5f * (pc[j] + pc[(j + 1) % n]);
+          }
+        }
+      }
+      out.corners.push_back(uv);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::size_t uniformMicropolygonCount(const Cage& cage, const Mesh& mesh, int level) {
+  size_t count = 0;
+  const bool loop = isLoop(mesh);
+  for (int n : cage.faceSizes) {
+    if (level == 0)
+      count += (loop || n == 4) ? 1 : static_cast<size_t>(n - 2);
+    else
+      count += (loop ? 4 : static_cast<size_t>(n)) << (2 * (level - 1));
+  }
+  return count;
+}
+
+DiceResult diceUniform(const Cage& cage, const Mesh& mesh, int level) {
+  auto refiner = createRefiner(cage, mesh);
+  const bool loop = isLoop(mesh);
+  if (level > 0) {
+    Far::TopologyRefiner::UniformOptions options(level);
+    options.fullTopologyInLastLevel = true;  // Limit() needs the last level's neighbourhoods
+    refiner->RefineUniform(options);
+  }
+  const Far::PrimvarRefiner primvar(*refiner);
+
+  // Positions through the levels, then the limit with its derivatives.
+  std::vector<Point3> points(refiner->GetNumVerticesTotal());
+  for (size_t i = 0; i < cage.points.size(); ++i)
+    points[i] = {{cage.points[i].x, cage.points[i].y, cage.points[i].z}};
+  Point3* src = points.data();
+  for (int l = 1; l <= level; ++l) {
+    Point3* dst = src + refiner->GetLevel(l - 1).GetNumVertices();
+    primvar.Interpolate(l, src, dst);
+    src = dst;
+  }
+  const Far::TopologyLevel& last = refiner->GetLevel(level);
+  std::vector<Point3> limit(last.GetNumVertices()), du(last.GetNumVertices()),
+      dv(last.GetNumVertices());
+  primvar.Limit(src, limit, du, dv);
+
+  // UVs as face-varying data.
+  const bool haveUV = !cage.faceUVIndices.empty();
+  std::vector<Point2> uvLimit;
+  if (haveUV) {
+    std::vector<Point2> uvs(refiner->GetNumFVarValuesTotal(0));
+    for (size_t i = 0; i < mesh.uv0.size(); ++i) uvs[i] = {{mesh.uv0[i].x, mesh.uv0[i].y}};
+    Point2* usrc = uvs.data();
+    for (int l = 1; l <= level; ++l) {
+      Point2* udst = usrc + refiner->GetLevel(l - 1).GetNumFVarValues(0);
+      primvar.InterpolateFaceVarying(l, usrc, udst);
+      usrc = udst;
+    }
+    uvLimit.resize(last.GetNumFVarValues(0));
+    primvar.LimitFaceVarying(usrc, uvLimit);
+  }
+
+  LevelParams params = baseParams(refiner->GetLevel(0), loop);
+  for (int l = 1; l <= level; ++l)
+    params = childParams(refiner->GetLevel(l - 1), refiner->GetLevel(l), params, loop, l == 1);
+
+  DiceResult result;
+  DicedMesh& out = result.mesh;
+  out.name = mesh.name;
+  out.level = level;
+  std::unordered_map<uint64_t, uint32_t> vertexOf;  // (point, uv value) -> output vertex
+  auto emit = [&](int face, int corner) -> uint32_t {
+    const int v = last.GetFaceVertices(face)[corner];
+    const int uvIndex = haveUV ? last.GetFaceFVarValues(face)[corner] : 0;
+    const uint64_t key = (static_cast<uint64_t>(v) << 32) | static_cast<uint32_t>(uvIndex);
+    auto [it, inserted] = vertexOf.emplace(key, static_cast<uint32_t>(out.positions.size()));
+    if (inserted) {
+      out.positions.push_back(limit[v].vec());
+      const glm::vec3 n = glm::cross(du[v].vec(), dv[v].vec());
+      const float len = glm::length(n);
+      out.normals.push_back(len > 0.0f && std::isfinite(len) ? n / len : glm::vec3(0.0f));
+      if (haveUV) out.uvs.emplace_back(uvLimit[uvIndex].p[0], uvLimit[uvIndex].p[1]);
+      // The Ptex location of this face's corner (a level-0 n-gon: sub-face `corner`).
+      const int size = last.GetFaceVertices(face).size();
+      const bool subFace = level == 0 && !loop && size != 4;
+      out.ptexFaces.push_back(params.ptex[face] + (subFace ? corner : 0));
+      out.ptexUVs.push_back(params.corners[params.offset[face] + corner]);
+      result.pointOf.push_back(static_cast<uint32_t>(v));
+    }
+    return it->second;
+  };
+
+  // Base face of each last-level face, through the parent chain.
+  std::vector<uint32_t> baseFace(last.GetNumFaces());
+  for (int f = 0; f < last.GetNumFaces(); ++f) {
+    int face = f;
+    for (int l = level; l > 0; --l) face = refiner->GetLevel(l).GetFaceParentFace(face);
+    baseFace[f] = static_cast<uint32_t>(face);
+  }
+  for (int f = 0; f < last.GetNumFaces(); ++f) {
+    const int n = last.GetFaceVertices(f).size();
+    if (n == 4) {
+      for (int i = 0; i < 4; ++i) out.quads.push_back(emit(f, i));
+      out.baseFaces.push_back(baseFace[f]);
+      continue;
+    }
+    // A triangle, or a fan of triangles for a level-0 n-gon.
+    for (int i = 1; i + 1 < n; ++i) {
+      const uint32_t a = emit(f, 0), b = emit(f, i), c = emit(f, i + 1);
+      out.quads.insert(out.quads.end(), {a, b, c, c});
+      out.baseFaces.push_back(baseFace[f]);
+    }
+  }
+  gridNormals(out, result.pointOf, true);
+  return result;
+}
+
+}  // namespace deepref::renderer::tessellate

@@ -1,0 +1,71 @@
+#include "renderer/tessellate/screen_measure.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace deepref::renderer {
+namespace tessellate {
+
+ScreenMeasure::ScreenMeasure(const DicingParams& params) : minDepth_(params.minDepth) {
+  for (const ShutterSample& s : params.shutter)
+    objectToRaster_.push_back(s.worldToRaster * s.objectToWorld);
+}
+
+float ScreenMeasure::edgePixels(const glm::vec3& a, const glm::vec3& b) const {
+  float longest = 0.0f;
+  for (const glm::mat4& m : objectToRaster_) {
+    glm::vec4 ca = m * glm::vec4(a, 1.0f);
+    glm::vec4 cb = m * glm::vec4(b, 1.0f);
+    if (ca.w < minDepth_ && cb.w < minDepth_) continue;
+    // Clip in homogeneous space, where the segment stays a straight line.
+    if (ca.w < minDepth_) ca = cb + (ca - cb) * ((cb.w - minDepth_) / (cb.w - ca.w));
+    if (cb.w < minDepth_) cb = ca + (cb - ca) * ((ca.w - minDepth_) / (ca.w - cb.w));
+    const glm::vec2 ra(ca.x / ca.w, ca.y / ca.w);
+    const glm::vec2 rb(cb.x / cb.w, cb.y / cb.w);
+    longest = std::max(longest, glm::length(ra - rb));
+  }
+  return longest;
+}
+
+}  // namespace tessellate
+
+float maxProjectedEdgePixels(const DicedMesh& diced, const DicingParams& params) {
+  const tessellate::ScreenMeasure measure(params);
+  if (measure.empty()) return 0.0f;
+  float longest = 0.0f;
+  for (size_t q = 0; q + 3 < diced.quads.size(); q += 4) {
+    for (int i = 0; i < 4; ++i) {
+      const uint32_t a = diced.quads[q + i], b = diced.quads[q + (i + 1) % 4];
+      if (a == b) continue;  // the repeated vertex of a triangle
+      longest = std::max(longest, measure.edgePixels(diced.positions[a], diced.positions[b]));
+    }
+  }
+  return longest;
+}
+
+glm::mat4 rasterFromCamera(const Camera& camera, const glm::mat4& cameraToWorld, int width,
+                           int height) {
+  const float w = static_cast<float>(width), h = static_cast<float>(height);
+  const float aspect = camera.aspectRatio > 0.0f ? camera.aspectRatio : w / h;
+  glm::mat4 proj(0.0f);  // camera space -> homogeneous raster; glm is m[column][row]
+  if (camera.type == Camera::Type::kPerspective) {
+    const float t = std::tan(0.5f * camera.yfov);
+    // x_r = W/2 (x / (-z t aspect) + 1), y_r = H/2 (1 - y / (-z t)), w = -z.
+    proj[0][0] = 0.5f * w / (t * aspect);
+    proj[2][0] = -0.5f * w;
+    proj[1][1] = -0.5f * h / t;
+    proj[2][1] = -0.5f * h;
+    proj[2][2] = -1.0f;
+    proj[2][3] = -1.0f;
+  } else {
+    proj[0][0] = 0.5f * w / camera.xmag;
+    proj[3][0] = 0.5f * w;
+    proj[1][1] = -0.5f * h / camera.ymag;
+    proj[3][1] = 0.5f * h;
+    proj[2][2] = -1.0f;
+    proj[3][3] = 1.0f;
+  }
+  return proj * glm::inverse(cameraToWorld);
+}
+
+}  // namespace deepref::renderer

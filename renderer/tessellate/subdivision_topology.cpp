@@ -1,0 +1,187 @@
+#include "renderer/tessellate/subdivision_topology.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <set>
+#include <tuple>
+#include <utility>
+
+#include <opensubdiv/far/topologyDescriptor.h>
+#include <opensubdiv/far/topologyRefinerFactory.h>
+
+#include "deep/error.h"
+
+namespace deepref::renderer::tessellate {
+namespace {
+
+using Key = std::tuple<uint32_t, uint32_t, uint32_t>;
+
+Key bitsOf(const glm::vec3& p) {
+  // +0 and -0 are the same point; compare the rest bit for bit.
+  const glm::vec3 q = p + glm::vec3(0.0f);
+  uint32_t x, y, z;
+  std::memcpy(&x, &q.x, 4);
+  std::memcpy(&y, &q.y, 4);
+  std::memcpy(&z, &q.z, 4);
+  return {x, y, z};
+}
+
+std::string where(const Mesh& mesh) { return "mesh '" + mesh.name + "'"; }
+
+}  // namespace
+
+Cage buildCage(const Mesh& mesh) {
+  Cage cage;
+  const size_t vertexCount = mesh.positions.size();
+  if (vertexCount == 0 || mesh.indices.empty())
+    throw Error(where(mesh) + ": no vertices or faces to subdivide");
+  const bool loop = mesh.subdivision.scheme == SubdivisionSettings::Scheme::kLoop;
+
+  // Faces.
+  if (mesh.faceSizes.empty()) {
+    if (mesh.indices.size() % 3 != 0)
+      throw Error(where(mesh) + ": " + std::to_string(mesh.indices.size()) +
+                  " triangle indices is not a multiple of 3");
+    cage.faceSizes.assign(mesh.indices.size() / 3, 3);
+  } else {
+    size_t total = 0;
+    for (size_t f = 0; f < mesh.faceSizes.size(); ++f) {
+      const uint32_t n = mesh.faceSizes[f];
+      if (n < 3 || n > 64)
+        throw Error(where(mesh) + ": face " + std::to_string(f) + " has " + std::to_string(n) +
+                    " vertices (3 to 64 allowed)");
+      if (loop && n != 3)
+        throw Error(where(mesh) + ": Loop subdivision needs triangles, face " +
+                    std::to_string(f) + " has " + std::to_string(n) + " vertices");
+      cage.faceSizes.push_back(static_cast<int>(n));
+      total += n;
+    }
+    if (total != mesh.indices.size())
+      throw Error(where(mesh) + ": face sizes add up to " + std::to_string(total) +
+                  " but there are " + std::to_string(mesh.indices.size()) + " indices");
+  }
+
+  // Weld bit-identical positions, in order of first use (deterministic).
+  std::map<Key, int> welded;
+  std::vector<int> pointOfVertex(vertexCount, -1);
+  for (size_t v = 0; v < vertexCount; ++v) {
+    const glm::vec3& p = mesh.positions[v];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+      throw Error(where(mesh) + ": vertex " + std::to_string(v) + " position is not finite");
+    auto [it, inserted] = welded.emplace(bitsOf(p), static_cast<int>(cage.points.size()));
+    if (inserted) cage.points.push_back(p);
+    pointOfVertex[v] = it->second;
+  }
+
+  const bool haveUV = !mesh.uv0.empty();
+  if (haveUV && mesh.uv0.size() != vertexCount)
+    throw Error(where(mesh) + ": " + std::to_string(mesh.uv0.size()) + " UVs for " +
+                std::to_string(vertexCount) + " vertices");
+  std::set<std::pair<int, int>> edges;
+  size_t corner = 0;
+  for (size_t f = 0; f < cage.faceSizes.size(); ++f) {
+    const int n = cage.faceSizes[f];
+    cage.ptexFaceCount += (loop || n == 4) ? 1 : n;
+    for (int i = 0; i < n; ++i) {
+      const uint32_t index = mesh.indices[corner + i];
+      if (index >= vertexCount)
+        throw Error(where(mesh) + ": face " + std::to_string(f) + " uses vertex " +
+                    std::to_string(index) + " of " + std::to_string(vertexCount));
+      cage.faceVertices.push_back(pointOfVertex[index]);
+      if (haveUV) cage.faceUVIndices.push_back(static_cast<int>(index));
+    }
+    const int* fv = cage.faceVertices.data() + corner;
+    for (int i = 0; i < n; ++i) {
+      const int a = fv[i], b = fv[(i + 1) % n];
+      if (a == b)
+        throw Error(where(mesh) + ": face " + std::to_string(f) +
+                    " has a zero-length edge (vertex " + std::to_string(a) + " twice)");
+      edges.emplace(std::min(a, b), std::max(a, b));
+    }
+    corner += n;
+  }
+  std::map<std::pair<int, int>, int> edgeIndex;
+  for (const auto& [a, b] : edges) {
+    edgeIndex[{a, b}] = static_cast<int>(cage.edgeVertexPairs.size() / 2);
+    cage.edgeVertexPairs.push_back(a);
+    cage.edgeVertexPairs.push_back(b);
+  }
+  corner = 0;
+  for (int n : cage.faceSizes) {
+    cage.faceOffsets.push_back(static_cast<int>(corner));
+    for (int i = 0; i < n; ++i) {
+      const int a = cage.faceVertices[corner + i], b = cage.faceVertices[corner + (i + 1) % n];
+      cage.faceEdges.push_back(edgeIndex.at({std::min(a, b), std::max(a, b)}));
+    }
+    corner += n;
+  }
+
+  // Creases, on welded points; each must be an edge of the cage.
+  if (mesh.creaseEdges.size() % 2 != 0 || mesh.creaseEdges.size() / 2 != mesh.creaseWeights.size())
+    throw Error(where(mesh) + ": " + std::to_string(mesh.creaseEdges.size()) +
+                " crease indices and " + std::to_string(mesh.creaseWeights.size()) +
+                " crease weights (need 2 indices per weight)");
+  for (size_t c = 0; c < mesh.creaseWeights.size(); ++c) {
+    const uint32_t a = mesh.creaseEdges[2 * c], b = mesh.creaseEdges[2 * c + 1];
+    const float w = mesh.creaseWeights[c];
+    if (a >= vertexCount || b >= vertexCount)
+      throw Error(where(mesh) + ": crease " + std::to_string(c) + " uses a vertex out of range");
+    if (!std::isfinite(w) || w < 0.0f)
+      throw Error(where(mesh) + ": crease " + std::to_string(c) + " has sharpness " +
+                  std::to_string(w) + " (need a finite value >= 0)");
+    const int pa = pointOfVertex[a], pb = pointOfVertex[b];
+    if (!edges.count({std::min(pa, pb), std::max(pa, pb)}))
+      throw Error(where(mesh) + ": crease " + std::to_string(c) + " (" + std::to_string(a) +
+                  ", " + std::to_string(b) + ") is not an edge of the mesh");
+    cage.creasePairs.push_back(pa);
+    cage.creasePairs.push_back(pb);
+    cage.creaseWeights.push_back(w);
+  }
+  return cage;
+}
+
+std::unique_ptr<OpenSubdiv::Far::TopologyRefiner> createRefiner(const Cage& cage,
+                                                                const Mesh& mesh) {
+  using namespace OpenSubdiv;
+  using Descriptor = Far::TopologyDescriptor;
+  const SubdivisionSettings& s = mesh.subdivision;
+
+  Sdc::Options options;
+  options.SetVtxBoundaryInterpolation(s.boundary == SubdivisionSettings::Boundary::kEdgeOnly
+                                          ? Sdc::Options::VTX_BOUNDARY_EDGE_ONLY
+                                          : Sdc::Options::VTX_BOUNDARY_EDGE_AND_CORNER);
+  options.SetFVarLinearInterpolation(Sdc::Options::FVAR_LINEAR_CORNERS_ONLY);
+
+  Descriptor desc;
+  desc.numVertices = static_cast<int>(cage.points.size());
+  desc.numFaces = static_cast<int>(cage.faceSizes.size());
+  desc.numVertsPerFace = cage.faceSizes.data();
+  desc.vertIndicesPerFace = cage.faceVertices.data();
+  desc.numCreases = static_cast<int>(cage.creaseWeights.size());
+  desc.creaseVertexIndexPairs = cage.creasePairs.data();
+  desc.creaseWeights = cage.creaseWeights.data();
+
+  Descriptor::FVarChannel uvChannel;
+  if (!cage.faceUVIndices.empty()) {
+    uvChannel.numValues = static_cast<int>(mesh.uv0.size());
+    uvChannel.valueIndices = cage.faceUVIndices.data();
+    desc.numFVarChannels = 1;
+    desc.fvarChannels = &uvChannel;
+  }
+
+  const Sdc::SchemeType scheme = s.scheme == SubdivisionSettings::Scheme::kLoop
+                                     ? Sdc::SCHEME_LOOP
+                                     : Sdc::SCHEME_CATMARK;
+  using Factory = Far::TopologyRefinerFactory<Descriptor>;
+  std::unique_ptr<Far::TopologyRefiner> refiner(
+      Factory::Create(desc, Factory::Options(scheme, options)));
+  if (!refiner)
+    throw Error("mesh '" + mesh.name + "': OpenSubdiv rejected the topology (" +
+                std::to_string(desc.numFaces) + " faces, " + std::to_string(desc.numVertices) +
+                " points)");
+  return refiner;
+}
+
+}  // namespace deepref::renderer::tessellate

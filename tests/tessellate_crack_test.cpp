@@ -1,0 +1,141 @@
+// Crack-freedom of adaptive dicing: faces of different rates meet without gaps.
+// Checked two ways on a closed cube diced with very different rates per edge:
+// topologically (every micropolygon edge is shared by exactly two micropolygons,
+// in opposite directions) and by rays aimed from outside at points just either side
+// of every diced edge, tested exactly against every diced triangle. A composite of
+// two uniform levels, which has real cracks, must fail both checks.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
+#include <utility>
+
+#include "tests/tessellate_meshes.h"
+
+namespace {
+
+using namespace deepref::renderer;
+using deepref::testing::cubeMesh;
+using deepref::testing::lookAtSample;
+using deepref::testing::weldedPoints;
+
+/// Undirected edges used other than once in each direction (0 for a closed manifold).
+int unmatchedEdges(const DicedMesh& d) {
+  const std::vector<uint32_t> id = weldedPoints(d);
+  std::map<std::pair<uint32_t, uint32_t>, int> directed;
+  for (size_t q = 0; q < d.quads.size(); q += 4)
+    for (int i = 0; i < 4; ++i) {
+      const uint32_t a = id[d.quads[q + i]], b = id[d.quads[q + (i + 1) % 4]];
+      if (a != b) ++directed[{a, b}];
+    }
+  int bad = 0;
+  for (const auto& [edge, count] : directed) {
+    const auto back = directed.find({edge.second, edge.first});
+    if (count != 1 || back == directed.end() || back->second != 1) ++bad;
+  }
+  return bad;
+}
+
+/// Möller-Trumbore in double, edges inclusive; returns t or -1.
+double hitTriangle(const glm::dvec3& o, const glm::dvec3& dir, const glm::dvec3& a,
+                   const glm::dvec3& b, const glm::dvec3& c) {
+  const glm::dvec3 e1 = b - a, e2 = c - a, p = glm::cross(dir, e2);
+  const double det = glm::dot(e1, p);
+  if (std::fabs(det) < 1e-30) return -1;
+  const glm::dvec3 s = o - a;
+  const double u = glm::dot(s, p) / det;
+  const glm::dvec3 q = glm::cross(s, e1);
+  const double v = glm::dot(dir, q) / det;
+  if (u < 0 || v < 0 || u + v > 1) return -1;
+  return glm::dot(e2, q) / det;
+}
+
+/// Rays from outside along -normal at points offset by +-eps across each diced edge
+/// (in the tangent plane); counts rays that find no triangle near their target.
+int missedRays(const DicedMesh& d, double eps) {
+  std::vector<std::array<glm::dvec3, 3>> tris;
+  for (size_t q = 0; q < d.quads.size(); q += 4) {
+    const uint32_t* v = &d.quads[q];
+    tris.push_back({glm::dvec3(d.positions[v[0]]), glm::dvec3(d.positions[v[1]]), glm::dvec3(d.positions[v[2]])});
+    if (v[3] != v[2])
+      tris.push_back({glm::dvec3(d.positions[v[0]]), glm::dvec3(d.positions[v[2]]), glm::dvec3(d.positions[v[3]])});
+  }
+  int missed = 0;
+  for (size_t q = 0; q < d.quads.size(); q += 4)
+    for (int i = 0; i < 4; ++i) {
+      const uint32_t ia = d.quads[q + i], ib = d.quads[q + (i + 1) % 4];
+      if (ia == ib) continue;
+      const glm::dvec3 a(d.positions[ia]), b(d.positions[ib]);
+      const glm::dvec3 n = glm::normalize(glm::dvec3(d.normals[ia]) + glm::dvec3(d.normals[ib]));
+      const glm::dvec3 across = glm::normalize(glm::cross(n, b - a));
+      for (double along : {0.25, 0.5, 0.75})
+        for (double side : {-eps, eps}) {
+          const glm::dvec3 target = a + along * (b - a) + side * across;
+          const glm::dvec3 origin = target + n;
+          bool hit = false;
+          for (const auto& t : tris) {
+            const double tt = hitTriangle(origin, -n, t[0], t[1], t[2]);
+            if (tt > 0.5 && tt < 1.5) { hit = true; break; }
+          }
+          missed += hit ? 0 : 1;
+        }
+    }
+  return missed;
+}
+
+DicedMesh adaptiveCube() {
+  // The eye close to one corner: near edges get many segments, far ones few.
+  DicingParams params;
+  params.mode = DicingParams::Mode::kAdaptive;
+  params.shutter = {lookAtSample({2.2f, 2.0f, 2.6f}, 40, 40, glm::mat4(1.0f), 1.2f)};
+  DicingBudget budget;
+  Mesh cube = cubeMesh();
+  cube.subdivision.shadingRate = 2.0f;
+  return dice(cube, params, budget);
+}
+
+TEST(DiceAdaptive, FacesUseDifferentRates) {
+  const DicedMesh d = adaptiveCube();
+  std::vector<size_t> perFace(6, 0);
+  for (uint32_t f : d.baseFaces) ++perFace[f];
+  const auto [lo, hi] = std::minmax_element(perFace.begin(), perFace.end());
+  EXPECT_GE(*hi, 4 * *lo) << "the test needs faces of very different rates";
+}
+
+TEST(DiceAdaptive, ClosedCubeHasNoCracksTopologically) {
+  EXPECT_EQ(unmatchedEdges(adaptiveCube()), 0);
+}
+
+TEST(DiceAdaptive, RaysThroughEveryDicedEdgeHit) {
+  const DicedMesh d = adaptiveCube();
+  EXPECT_EQ(missedRays(d, 1e-4), 0) << "of " << 6 * 4 * d.micropolygonCount() << " rays";
+}
+
+// The negative control: faces 0-2 at uniform level 1 next to faces 3-5 at level 3
+// leave T-junctions and real gaps along the seams; both checks must see them.
+TEST(DiceAdaptive, CheckDetectsCracksOfMixedLevels) {
+  Mesh cube = cubeMesh();
+  DicingParams params;
+  DicingBudget budget;
+  cube.subdivision.level = 1;
+  const DicedMesh coarse = dice(cube, params, budget);
+  cube.subdivision.level = 3;
+  const DicedMesh fine = dice(cube, params, budget);
+  DicedMesh mixed;
+  auto take = [&](const DicedMesh& from, bool low) {
+    const uint32_t base = uint32_t(mixed.positions.size());
+    mixed.positions.insert(mixed.positions.end(), from.positions.begin(), from.positions.end());
+    mixed.normals.insert(mixed.normals.end(), from.normals.begin(), from.normals.end());
+    for (size_t q = 0; q < from.micropolygonCount(); ++q)
+      if ((from.baseFaces[q] < 3) == low)
+        for (int i = 0; i < 4; ++i) mixed.quads.push_back(base + from.quads[4 * q + i]);
+  };
+  take(coarse, true);
+  take(fine, false);
+  EXPECT_GT(unmatchedEdges(mixed), 0);
+  EXPECT_GT(missedRays(mixed, 1e-4), 0);
+}
+
+}  // namespace
