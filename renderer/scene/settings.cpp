@@ -1,0 +1,310 @@
+// Reading the render-settings JSON file (docs/render-settings.md) with
+// nlohmann_json. Every object's keys are checked against the keys it may have,
+// every value's type and range is checked, and each message names the file and
+// the key path ("volumes[1].density").
+#include "renderer/scene/settings.h"
+
+#include <filesystem>
+#include <fstream>
+#include <initializer_list>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+namespace deepref::renderer {
+namespace {
+
+using nlohmann::json;
+
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void fail(const std::string& keyPath, const std::string& what) const {
+    throw Error(file_ + ": '" + keyPath + "' " + what);
+  }
+
+  static std::string join(const std::string& path, const std::string& key) {
+    return path.empty() ? key : path + "." + key;
+  }
+
+  void requireObject(const json& v, const std::string& path) const {
+    if (!v.is_object()) fail(path, std::string("must be an object (got ") + v.type_name() + ")");
+  }
+
+  /// Every key of object `v` must be one of `allowed`.
+  void checkKeys(const json& v, const std::string& path, std::initializer_list<const char*> allowed) const {
+    requireObject(v, path.empty() ? "(top level)" : path);
+    for (auto it = v.begin(); it != v.end(); ++it) {
+      bool known = false;
+      for (const char* a : allowed) known = known || it.key() == a;
+      if (!known) throw Error(file_ + ": unknown key '" + join(path, it.key()) + "'");
+    }
+  }
+
+  double number(const json& v, const std::string& path, double lo, double hi) const {
+    if (!v.is_number()) fail(path, std::string("must be a number (got ") + v.type_name() + ")");
+    const double d = v.get<double>();
+    if (!(d >= lo && d <= hi)) {
+      std::ostringstream s;
+      s << "must be in [" << lo << ", " << hi << "] (got " << d << ")";
+      fail(path, s.str());
+    }
+    return d;
+  }
+
+  long long integer(const json& v, const std::string& path, long long lo, long long hi) const {
+    if (!v.is_number_integer()) fail(path, std::string("must be an integer (got ") + v.type_name() + ")");
+    const long long i = v.get<long long>();
+    if (i < lo || i > hi)
+      fail(path, "must be in " + std::to_string(lo) + ".." + std::to_string(hi) + " (got " + std::to_string(i) + ")");
+    return i;
+  }
+
+  bool boolean(const json& v, const std::string& path) const {
+    if (!v.is_boolean()) fail(path, std::string("must be true or false (got ") + v.type_name() + ")");
+    return v.get<bool>();
+  }
+
+  std::string string(const json& v, const std::string& path) const {
+    if (!v.is_string()) fail(path, std::string("must be a string (got ") + v.type_name() + ")");
+    return v.get<std::string>();
+  }
+
+  /// An array of `minSize`..`maxSize` finite numbers into out[0..].
+  size_t numbers(const json& v, const std::string& path, size_t minSize, size_t maxSize, float* out) const {
+    const std::string shape = minSize == maxSize ? std::to_string(minSize) : std::to_string(minSize) + " or " +
+                                                                                  std::to_string(maxSize);
+    if (!v.is_array() || v.size() < minSize || v.size() > maxSize)
+      fail(path, "must be an array of " + shape + " numbers");
+    for (size_t i = 0; i < v.size(); ++i) {
+      if (!v[i].is_number()) fail(path, "must be an array of " + shape + " numbers");
+      out[i] = float(number(v[i], path + "[" + std::to_string(i) + "]", -1e30, 1e30));
+    }
+    return v.size();
+  }
+
+  glm::vec3 vec3(const json& v, const std::string& path) const {
+    float f[3];
+    numbers(v, path, 3, 3, f);
+    return glm::vec3(f[0], f[1], f[2]);
+  }
+
+  /// A path relative to the settings file's folder.
+  std::string resolve(const std::string& p) const {
+    namespace fs = std::filesystem;
+    if (p.empty() || fs::path(p).is_absolute()) return p;
+    const fs::path dir = fs::path(file_).parent_path();
+    return dir.empty() ? p : (dir / p).lexically_normal().string();
+  }
+
+ private:
+  std::string file_;
+};
+
+void readCamera(const Reader& r, const json& v, RenderSettings& s) {
+  if (v.is_string()) {
+    s.cameraName = v.get<std::string>();
+    if (s.cameraName.empty()) r.fail("camera", "must not be empty");
+  } else if (v.is_number_integer()) {
+    s.cameraIndex = int(r.integer(v, "camera", 0, 1 << 20));
+  } else if (v.is_object()) {
+    r.checkKeys(v, "camera", {"type", "position", "target", "up", "yfovDegrees", "ymag"});
+    CameraOverride& c = s.cameraOverride;
+    c.enabled = true;
+    if (v.contains("type")) {
+      const std::string t = r.string(v["type"], "camera.type");
+      if (t == "perspective") c.type = Camera::Type::kPerspective;
+      else if (t == "orthographic") c.type = Camera::Type::kOrthographic;
+      else r.fail("camera.type", "must be \"perspective\" or \"orthographic\" (got \"" + t + "\")");
+    }
+    if (v.contains("position")) c.position = r.vec3(v["position"], "camera.position");
+    if (v.contains("target")) c.target = r.vec3(v["target"], "camera.target");
+    if (v.contains("up")) c.up = r.vec3(v["up"], "camera.up");
+    if (v.contains("yfovDegrees")) c.yfovDegrees = float(r.number(v["yfovDegrees"], "camera.yfovDegrees", 0.01, 179));
+    if (v.contains("ymag")) c.ymag = float(r.number(v["ymag"], "camera.ymag", 1e-6, 1e9));
+    if (glm::length(c.target - c.position) == 0.0f) r.fail("camera.target", "must differ from camera.position");
+    if (glm::length(glm::cross(c.target - c.position, c.up)) == 0.0f)
+      r.fail("camera.up", "must not be parallel to the view direction");
+  } else {
+    r.fail("camera", std::string("must be a camera name, an index or an object (got ") + v.type_name() + ")");
+  }
+}
+
+Volume readVolume(const Reader& r, const json& v, const std::string& path) {
+  r.checkKeys(v, path, {"name", "shape", "min", "max", "center", "radius", "density", "color", "matte"});
+  Volume vol;
+  if (!v.contains("name")) r.fail(path + ".name", "is required");
+  vol.name = r.string(v["name"], path + ".name");
+  const std::string shape = v.contains("shape") ? r.string(v["shape"], path + ".shape") : "box";
+  if (shape == "box") {
+    vol.shape = Volume::Shape::kBox;
+    if (v.contains("center") || v.contains("radius")) r.fail(path, "is a box: use min and max, not center/radius");
+    if (v.contains("min")) vol.boxMin = r.vec3(v["min"], path + ".min");
+    if (v.contains("max")) vol.boxMax = r.vec3(v["max"], path + ".max");
+    if (!(vol.boxMin.x < vol.boxMax.x && vol.boxMin.y < vol.boxMax.y && vol.boxMin.z < vol.boxMax.z))
+      r.fail(path + ".max", "must be greater than min on every axis");
+  } else if (shape == "sphere") {
+    vol.shape = Volume::Shape::kSphere;
+    if (v.contains("min") || v.contains("max")) r.fail(path, "is a sphere: use center and radius, not min/max");
+    if (v.contains("center")) vol.center = r.vec3(v["center"], path + ".center");
+    if (v.contains("radius")) vol.radius = float(r.number(v["radius"], path + ".radius", 1e-9, 1e30));
+  } else {
+    r.fail(path + ".shape", "must be \"box\" or \"sphere\" (got \"" + shape + "\")");
+  }
+  if (v.contains("density")) vol.density = float(r.number(v["density"], path + ".density", 0, 1e30));
+  if (v.contains("color")) vol.color = r.vec3(v["color"], path + ".color");
+  if (v.contains("matte")) vol.matte = r.boolean(v["matte"], path + ".matte");
+  return vol;
+}
+
+ObjectSubdivision readSubdivision(const Reader& r, const json& v, const std::string& object, const std::string& path) {
+  r.checkKeys(v, path, {"scheme", "boundary", "level", "shadingRate", "displacement"});
+  ObjectSubdivision o;
+  o.object = object;
+  SubdivisionSettings& s = o.settings;
+  s.enabled = true;
+  if (v.contains("scheme")) {
+    const std::string scheme = r.string(v["scheme"], path + ".scheme");
+    if (scheme == "catmark") s.scheme = SubdivisionSettings::Scheme::kCatmark;
+    else if (scheme == "loop") s.scheme = SubdivisionSettings::Scheme::kLoop;
+    else r.fail(path + ".scheme", "must be \"catmark\" or \"loop\" (got \"" + scheme + "\")");
+  }
+  if (v.contains("boundary")) {
+    const std::string b = r.string(v["boundary"], path + ".boundary");
+    if (b == "edgeOnly") s.boundary = SubdivisionSettings::Boundary::kEdgeOnly;
+    else if (b == "edgeAndCorner") s.boundary = SubdivisionSettings::Boundary::kEdgeAndCorner;
+    else r.fail(path + ".boundary", "must be \"edgeOnly\" or \"edgeAndCorner\" (got \"" + b + "\")");
+  }
+  if (v.contains("level") && v.contains("shadingRate")) r.fail(path, "give level or shadingRate, not both");
+  if (v.contains("level")) s.level = int(r.integer(v["level"], path + ".level", 0, 10));
+  if (v.contains("shadingRate")) s.shadingRate = float(r.number(v["shadingRate"], path + ".shadingRate", 0.01, 1000));
+  if (v.contains("displacement")) {
+    const json& d = v["displacement"];
+    const std::string dp = path + ".displacement";
+    r.checkKeys(d, dp, {"amplitude", "frequency", "texture"});
+    if (d.contains("amplitude")) s.displacementAmplitude = float(r.number(d["amplitude"], dp + ".amplitude", -1e9, 1e9));
+    if (d.contains("frequency")) s.displacementFrequency = float(r.number(d["frequency"], dp + ".frequency", 0, 1e9));
+    if (d.contains("texture")) {
+      const json& t = d["texture"];
+      if (t.is_number_integer()) o.displacementTexture = std::to_string(r.integer(t, dp + ".texture", 0, 1 << 20));
+      else o.displacementTexture = r.string(t, dp + ".texture");
+    }
+  }
+  return o;
+}
+
+}  // namespace
+
+RenderSettings parseRenderSettings(const std::string& text, const std::string& path) {
+  json root;
+  try {
+    root = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw Error(path + ": invalid JSON: " + e.what());
+  }
+  const Reader r(path);
+  r.checkKeys(root, "", {"scene", "gltfScene", "resolution", "camera", "apertureRadius", "focusDistance", "shutter",
+                         "raysPerCell", "seed", "shading", "maxLayers", "matte", "volumes", "subdivision",
+                         "clustering", "outputs", "background"});
+  RenderSettings s;
+  s.settingsPath = path;
+  if (root.contains("scene")) s.scenePath = r.resolve(r.string(root["scene"], "scene"));
+  if (root.contains("gltfScene")) {
+    const json& g = root["gltfScene"];
+    s.gltfScene = g.is_number_integer() ? std::to_string(r.integer(g, "gltfScene", 0, 1 << 20)) : r.string(g, "gltfScene");
+  }
+  if (root.contains("resolution")) {
+    const json& v = root["resolution"];
+    if (!v.is_array() || v.size() != 2) r.fail("resolution", "must be an array of 2 integers [width, height]");
+    s.width = int(r.integer(v[0], "resolution[0]", 1, 16384));
+    s.height = int(r.integer(v[1], "resolution[1]", 1, 16384));
+  }
+  if (root.contains("camera")) readCamera(r, root["camera"], s);
+  if (root.contains("apertureRadius")) s.apertureRadius = float(r.number(root["apertureRadius"], "apertureRadius", 0, 1e9));
+  if (root.contains("focusDistance")) s.focusDistance = float(r.number(root["focusDistance"], "focusDistance", 0, 1e30));
+  if (root.contains("shutter")) {
+    const json& v = root["shutter"];
+    r.checkKeys(v, "shutter", {"open", "close"});
+    if (v.contains("open")) s.shutterOpen = float(r.number(v["open"], "shutter.open", -1e9, 1e9));
+    s.shutterClose = s.shutterOpen;
+    if (v.contains("close")) s.shutterClose = float(r.number(v["close"], "shutter.close", -1e9, 1e9));
+    if (s.shutterClose < s.shutterOpen) r.fail("shutter.close", "must not be before shutter.open");
+  }
+  if (root.contains("raysPerCell")) s.raysPerCell = int(r.integer(root["raysPerCell"], "raysPerCell", 1, 16));
+  s.clustering.raysPerCell = s.raysPerCell;
+  if (root.contains("seed")) s.seed = uint32_t(r.integer(root["seed"], "seed", 0, 4294967295LL));
+  if (root.contains("shading")) {
+    const std::string m = r.string(root["shading"], "shading");
+    bool found = false;
+    for (ShadingMode mode : {ShadingMode::kLambert, ShadingMode::kUnlit, ShadingMode::kNormals, ShadingMode::kIds})
+      if (m == shadingModeName(mode)) {
+        s.shading = mode;
+        found = true;
+      }
+    if (!found) r.fail("shading", "must be \"lambert\", \"unlit\", \"normals\" or \"ids\" (got \"" + m + "\")");
+  }
+  if (root.contains("maxLayers")) s.maxLayers = int(r.integer(root["maxLayers"], "maxLayers", 1, 4096));
+  if (root.contains("matte")) {
+    const json& v = root["matte"];
+    if (!v.is_array()) r.fail("matte", "must be an array of object names");
+    for (size_t i = 0; i < v.size(); ++i) s.matteObjects.push_back(r.string(v[i], "matte[" + std::to_string(i) + "]"));
+  }
+  if (root.contains("volumes")) {
+    const json& v = root["volumes"];
+    if (!v.is_array()) r.fail("volumes", "must be an array of volume objects");
+    for (size_t i = 0; i < v.size(); ++i) s.volumes.push_back(readVolume(r, v[i], "volumes[" + std::to_string(i) + "]"));
+  }
+  if (root.contains("subdivision")) {
+    const json& v = root["subdivision"];
+    r.requireObject(v, "subdivision");
+    for (auto it = v.begin(); it != v.end(); ++it)
+      s.subdivision.push_back(readSubdivision(r, it.value(), it.key(), "subdivision." + it.key()));
+  }
+  if (root.contains("clustering")) {
+    const json& v = root["clustering"];
+    r.checkKeys(v, "clustering", {"enabled", "depthTolerance", "normalAngleDegrees", "colorTolerance", "maxSamples"});
+    deep::ClusterSettings& c = s.clustering;
+    if (v.contains("enabled")) c.enabled = r.boolean(v["enabled"], "clustering.enabled");
+    if (v.contains("depthTolerance")) c.depthTolerance = float(r.number(v["depthTolerance"], "clustering.depthTolerance", 0, 1e9));
+    if (v.contains("normalAngleDegrees"))
+      c.normalAngleDegrees = float(r.number(v["normalAngleDegrees"], "clustering.normalAngleDegrees", 0, 180));
+    if (v.contains("colorTolerance")) c.colorTolerance = float(r.number(v["colorTolerance"], "clustering.colorTolerance", 0, 1e9));
+    if (v.contains("maxSamples")) c.maxSamples = int(r.integer(v["maxSamples"], "clustering.maxSamples", 0, 1 << 20));
+  }
+  if (root.contains("outputs")) {
+    const json& v = root["outputs"];
+    r.checkKeys(v, "outputs", {"deep", "beauty", "preview", "report"});
+    if (v.contains("deep")) s.outputs.deep = r.resolve(r.string(v["deep"], "outputs.deep"));
+    if (v.contains("beauty")) s.outputs.beauty = r.resolve(r.string(v["beauty"], "outputs.beauty"));
+    if (v.contains("preview")) s.outputs.preview = r.resolve(r.string(v["preview"], "outputs.preview"));
+    if (v.contains("report")) s.outputs.report = r.resolve(r.string(v["report"], "outputs.report"));
+  }
+  if (root.contains("background")) {
+    float f[4] = {0, 0, 0, 1};
+    r.numbers(root["background"], "background", 3, 4, f);
+    s.background = glm::vec4(f[0], f[1], f[2], f[3]);
+  }
+  return s;
+}
+
+RenderSettings loadRenderSettings(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot open settings file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw Error(path + ": cannot read settings file");
+  return parseRenderSettings(text.str(), path);
+}
+
+const char* shadingModeName(ShadingMode mode) {
+  switch (mode) {
+    case ShadingMode::kLambert: return "lambert";
+    case ShadingMode::kUnlit: return "unlit";
+    case ShadingMode::kNormals: return "normals";
+    case ShadingMode::kIds: return "ids";
+  }
+  return "lambert";
+}
+
+}  // namespace deepref::renderer

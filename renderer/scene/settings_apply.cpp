@@ -1,0 +1,193 @@
+// Applying render settings to a loaded Scene (matte objects, volumes,
+// subdivision per object) and choosing the camera, including the automatic
+// framing used when neither the settings nor the glTF file give one.
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "renderer/scene/settings.h"
+
+namespace deepref::renderer {
+namespace {
+
+std::string settingsName(const RenderSettings& s) {
+  return s.settingsPath.empty() ? std::string("render settings") : s.settingsPath;
+}
+
+std::string sceneName(const Scene& scene) {
+  return scene.sourcePath.empty() ? std::string("the scene") : scene.sourcePath;
+}
+
+/// Index into scene.cameras of the settings' camera choice, or -1 for none.
+int findCamera(const Scene& scene, const RenderSettings& s) {
+  if (!s.cameraName.empty()) {
+    for (size_t i = 0; i < scene.cameras.size(); ++i) {
+      const Camera& c = scene.cameras[i];
+      const bool nodeMatch = c.node >= 0 && size_t(c.node) < scene.nodes.size() &&
+                             scene.nodes[size_t(c.node)].name == s.cameraName;
+      if (c.name == s.cameraName || nodeMatch) return int(i);
+    }
+    throw Error(settingsName(s) + ": unknown camera '" + s.cameraName + "' (" + sceneName(scene) + " has " +
+                std::to_string(scene.cameras.size()) + " cameras)");
+  }
+  if (s.cameraIndex >= 0) {
+    if (size_t(s.cameraIndex) >= scene.cameras.size())
+      throw Error(settingsName(s) + ": camera " + std::to_string(s.cameraIndex) + " does not exist (" +
+                  sceneName(scene) + " has " + std::to_string(scene.cameras.size()) + " cameras)");
+    return s.cameraIndex;
+  }
+  return -1;
+}
+
+/// sRGB-encoded copy of a texture decoded to linear: the exact inverse transfer
+/// function, for data (displacement) use of a texture that is also a colour.
+Texture encodedCopy(const Texture& t) {
+  Texture out = t;
+  out.srgb = false;
+  auto encode = [](float c) { return c <= 0.0031308f ? c * 12.92f : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f; };
+  for (glm::vec4& v : out.texels) v = glm::vec4(encode(v.r), encode(v.g), encode(v.b), v.a);
+  out.name = t.name + " (data)";
+  return out;
+}
+
+int resolveTexture(Scene& scene, const RenderSettings& s, const ObjectSubdivision& o) {
+  const std::string& key = o.displacementTexture;
+  if (key.empty()) return -1;
+  int index = -1;
+  for (size_t i = 0; i < scene.textures.size(); ++i)
+    if (scene.textures[i].name == key) index = int(i);
+  if (index < 0 && key.find_first_not_of("0123456789") == std::string::npos && key.size() < 9 &&
+      size_t(std::stoi(key)) < scene.textures.size())
+    index = std::stoi(key);
+  if (index < 0)
+    throw Error(settingsName(s) + ": subdivision." + o.object + ".displacement.texture: unknown texture '" + key +
+                "' (" + sceneName(scene) + " has " + std::to_string(scene.textures.size()) + " textures)");
+  if (scene.textures[size_t(index)].srgb) {
+    scene.textures.push_back(encodedCopy(scene.textures[size_t(index)]));
+    index = int(scene.textures.size() - 1);
+  }
+  return index;
+}
+
+}  // namespace
+
+void applySettingsToScene(Scene& scene, const RenderSettings& s) {
+  findCamera(scene, s);  // throws for an unknown camera name or index
+
+  uint32_t nextId = 1;
+  for (const Instance& inst : scene.instances) nextId = std::max(nextId, inst.objectId + 1);
+  for (const Volume& v : s.volumes) {
+    for (const Instance& inst : scene.instances)
+      if (inst.name == v.name)
+        throw Error(settingsName(s) + ": volume '" + v.name + "' has the name of a node in " + sceneName(scene));
+    for (const Volume& existing : scene.volumes)
+      if (existing.name == v.name) throw Error(settingsName(s) + ": two volumes are named '" + v.name + "'");
+    Volume added = v;
+    added.objectId = nextId++;
+    scene.volumes.push_back(added);
+  }
+
+  for (const std::string& name : s.matteObjects) {
+    bool found = false;
+    for (Instance& inst : scene.instances)
+      if (inst.name == name) inst.matte = found = true;
+    for (Volume& v : scene.volumes)
+      if (v.name == name) v.matte = found = true;
+    if (!found)
+      throw Error(settingsName(s) + ": matte object '" + name + "' is neither a node with a mesh in " +
+                  sceneName(scene) + " nor a volume");
+  }
+
+  for (const ObjectSubdivision& o : s.subdivision) {
+    SubdivisionSettings settings = o.settings;
+    settings.displacementTexture = resolveTexture(scene, s, o);
+    std::vector<size_t> byNode;
+    for (size_t i = 0; i < scene.instances.size(); ++i)
+      if (scene.instances[i].name == o.object) byNode.push_back(i);
+    bool found = false;
+    if (!byNode.empty()) {
+      found = true;
+      // A mesh shared with instances not named here is copied, so only this node changes.
+      std::map<int, int> copies;
+      for (size_t i : byNode) {
+        Instance& inst = scene.instances[i];
+        bool shared = false;
+        for (const Instance& other : scene.instances)
+          shared = shared || (other.mesh == inst.mesh && other.name != o.object);
+        if (shared) {
+          auto it = copies.find(inst.mesh);
+          if (it == copies.end()) {
+            scene.meshes.push_back(scene.meshes[size_t(inst.mesh)]);
+            it = copies.emplace(inst.mesh, int(scene.meshes.size() - 1)).first;
+          }
+          inst.mesh = it->second;
+        }
+        scene.meshes[size_t(inst.mesh)].subdivision = settings;
+      }
+    } else {
+      for (Mesh& m : scene.meshes)
+        if (m.name == o.object) {
+          m.subdivision = settings;
+          found = true;
+        }
+    }
+    if (!found)
+      throw Error(settingsName(s) + ": subdivision: unknown object '" + o.object + "' (no node or mesh of that name in " +
+                  sceneName(scene) + ")");
+  }
+}
+
+Camera chooseCamera(const Scene& scene, const RenderSettings& s, int width, int height) {
+  if (width <= 0 || height <= 0)
+    throw Error(settingsName(s) + ": resolution " + std::to_string(width) + "x" + std::to_string(height) + " is empty");
+  const float aspect = float(width) / float(height);
+  const float t = s.shutterOpen;
+  Camera cam;
+  float autoFocus = 1.0f;
+  glm::vec3 lo, hi;
+  const bool haveBounds = scene.worldBounds(t, lo, hi);
+  const glm::vec3 centre = haveBounds ? 0.5f * (lo + hi) : glm::vec3(0.0f);
+
+  if (s.cameraOverride.enabled) {
+    const CameraOverride& o = s.cameraOverride;
+    cam.name = "settings";
+    cam.type = o.type;
+    cam.yfov = glm::radians(o.yfovDegrees);
+    cam.ymag = o.ymag;
+    cam.node = -1;
+    cam.transform = glm::inverse(glm::lookAt(o.position, o.target, o.up));
+    autoFocus = glm::length(o.target - o.position);
+    const float reach = haveBounds ? glm::length(centre - o.position) + 0.5f * glm::length(hi - lo) : autoFocus * 2;
+    cam.znear = 1e-3f * std::max(autoFocus, 1e-3f);
+    cam.zfar = std::max(reach * 2.0f, cam.znear * 10.0f);
+  } else if (const int index = findCamera(scene, s); index >= 0 || !scene.cameras.empty()) {
+    cam = scene.cameras[size_t(std::max(index, 0))];
+    if (haveBounds) {
+      const glm::mat4 m = cam.node >= 0 ? scene.worldTransform(cam.node, t) : cam.transform;
+      autoFocus = std::max(glm::length(centre - glm::vec3(m[3])), 1e-3f);
+    }
+  } else {
+    if (!haveBounds) throw Error(sceneName(scene) + ": nothing to frame (no meshes or volumes) and no camera");
+    const float radius = std::max(0.5f * glm::length(hi - lo), 1e-3f);
+    const float halfY = glm::radians(40.0f) * 0.5f;
+    const float halfX = std::atan(std::tan(halfY) * aspect);
+    const float distance = radius / std::sin(std::min(halfX, halfY));
+    cam.name = "auto";
+    cam.type = Camera::Type::kPerspective;
+    cam.yfov = glm::radians(40.0f);
+    cam.node = -1;
+    cam.transform = glm::translate(glm::mat4(1.0f), centre + glm::vec3(0.0f, 0.0f, distance));
+    cam.znear = std::max(distance - radius, distance * 1e-3f) * 0.5f;
+    cam.zfar = (distance + radius) * 2.0f;
+    autoFocus = distance;
+  }
+  cam.aspectRatio = aspect;
+  if (cam.type == Camera::Type::kOrthographic) cam.xmag = cam.ymag * aspect;
+  cam.apertureRadius = s.apertureRadius;
+  cam.focusDistance = s.focusDistance > 0.0f ? s.focusDistance : autoFocus;
+  return cam;
+}
+
+}  // namespace deepref::renderer

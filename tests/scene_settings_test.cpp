@@ -1,0 +1,215 @@
+// Render settings: strict parsing (unknown keys, wrong types, ranges), the
+// documented example in docs/render-settings.md, applying settings to a scene,
+// and camera choice including the automatic framing (numbers by hand).
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "renderer/scene/gltf_loader.h"
+#include "renderer/scene/settings.h"
+#include "tests/test_support.h"
+
+namespace {
+
+using namespace deepref::renderer;
+
+std::string dataScene(const std::string& name) {
+  return std::string(DEEPREF_SOURCE_DIR) + "/tests/data/scenes/" + name;
+}
+
+/// Writes `text` as <scratch>/<dir>/settings.json and returns its path.
+std::string writeSettings(const std::string& dir, const std::string& text) {
+  const std::string path = deepref::testing::scratchDir(dir) + "/settings.json";
+  std::ofstream(path) << text;
+  return path;
+}
+
+std::string errorOf(const std::string& text) {
+  const std::string path = writeSettings("settings_error", text);
+  try {
+    loadRenderSettings(path);
+  } catch (const deepref::Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("settings.json"), std::string::npos) << m;
+    return m;
+  }
+  return "";
+}
+
+TEST(RenderSettings, DefaultsFromAnEmptyObject) {
+  const RenderSettings s = parseRenderSettings("{}", "settings.json");
+  EXPECT_EQ(s.width, 320);
+  EXPECT_EQ(s.height, 240);
+  EXPECT_EQ(s.raysPerCell, 1);
+  EXPECT_EQ(s.shutterOpen, 0.0f);
+  EXPECT_EQ(s.shutterClose, 0.0f);
+  EXPECT_EQ(s.shading, ShadingMode::kLambert);
+  EXPECT_FALSE(s.cameraOverride.enabled);
+  EXPECT_TRUE(s.clustering.enabled);
+}
+
+TEST(RenderSettings, RejectsUnknownKeysNamingThem) {
+  EXPECT_NE(errorOf(R"({"resolutoin": [10, 10]})").find("unknown key 'resolutoin'"), std::string::npos);
+  EXPECT_NE(errorOf(R"({"volumes": [{"name": "fog", "densty": 2}]})").find("unknown key 'volumes[0].densty'"),
+            std::string::npos);
+  EXPECT_NE(errorOf(R"({"clustering": {"maxSample": 3}})").find("unknown key 'clustering.maxSample'"),
+            std::string::npos);
+}
+
+TEST(RenderSettings, RejectsWrongTypesAndRanges) {
+  EXPECT_NE(errorOf(R"({"resolution": "big"})").find("'resolution' must be"), std::string::npos);
+  EXPECT_NE(errorOf(R"({"resolution": [10, 2.5]})").find("'resolution[1]' must be an integer"), std::string::npos);
+  EXPECT_NE(errorOf(R"({"raysPerCell": 20})").find("'raysPerCell' must be in 1..16 (got 20)"), std::string::npos);
+  EXPECT_NE(errorOf(R"({"shutter": {"open": 1, "close": 0.5}})").find("'shutter.close'"), std::string::npos);
+  EXPECT_NE(errorOf(R"({"shading": "phong"})").find("'shading'"), std::string::npos);
+  EXPECT_NE(errorOf(R"({"volumes": [{"name": "v", "shape": "box", "radius": 1}]})").find("volumes[0]"),
+            std::string::npos);
+  EXPECT_NE(errorOf(R"({"subdivision": {"a": {"level": 2, "shadingRate": 1}}})").find("not both"), std::string::npos);
+  EXPECT_NE(errorOf(R"({"matte": "tri"})").find("'matte'"), std::string::npos);
+  EXPECT_NE(errorOf(R"({"camera": true})").find("'camera'"), std::string::npos);
+}
+
+TEST(RenderSettings, RejectsBadJsonAndMissingFile) {
+  EXPECT_NE(errorOf(R"({"resolution": [1, 2)").find("invalid JSON"), std::string::npos);
+  EXPECT_THROW(loadRenderSettings("/nonexistent/settings.json"), deepref::Error);
+}
+
+TEST(RenderSettings, ParsesTheDocumentedExample) {
+  // The ```json block of docs/render-settings.md must stay a valid, complete example.
+  std::ifstream doc(std::string(DEEPREF_SOURCE_DIR) + "/docs/render-settings.md");
+  ASSERT_TRUE(doc) << "docs/render-settings.md missing";
+  std::stringstream all;
+  all << doc.rdbuf();
+  const std::string text = all.str();
+  const size_t begin = text.find("```json\n");
+  ASSERT_NE(begin, std::string::npos);
+  const size_t end = text.find("```", begin + 8);
+  const std::string json = text.substr(begin + 8, end - begin - 8);
+  const RenderSettings s = parseRenderSettings(json, "/work/scenes/example.json");
+  EXPECT_EQ(s.scenePath, "/work/scenes/models/robot.gltf");  // relative to the settings file
+  EXPECT_EQ(s.width, 640);
+  EXPECT_EQ(s.height, 360);
+  EXPECT_EQ(s.cameraName, "shotCam");
+  EXPECT_FLOAT_EQ(s.shutterClose, 0.02f);
+  EXPECT_EQ(s.raysPerCell, 2);
+  EXPECT_EQ(s.clustering.raysPerCell, 2);
+  ASSERT_EQ(s.volumes.size(), 2u);
+  EXPECT_EQ(s.volumes[1].shape, Volume::Shape::kSphere);
+  ASSERT_EQ(s.subdivision.size(), 2u);
+  EXPECT_EQ(s.matteObjects, (std::vector<std::string>{"ground"}));
+  EXPECT_EQ(s.outputs.deep, "/work/scenes/out/robot.deep.exr");
+  EXPECT_FALSE(s.clustering.enabled == false);
+}
+
+TEST(RenderSettings, AppliesMatteVolumesAndSubdivision) {
+  Scene scene = loadGltf(dataScene("triangle.gltf"));
+  const RenderSettings s = parseRenderSettings(R"({
+    "matte": ["tri", "fog"],
+    "volumes": [{"name": "fog", "shape": "sphere", "center": [0, 0, -1], "radius": 0.5, "density": 2}],
+    "subdivision": {"Triangle": {"scheme": "loop", "level": 2,
+                                 "displacement": {"amplitude": 0.1, "frequency": 3}}}})",
+                                               "settings.json");
+  applySettingsToScene(scene, s);
+  EXPECT_TRUE(scene.instances[0].matte);
+  ASSERT_EQ(scene.volumes.size(), 1u);
+  EXPECT_EQ(scene.volumes[0].objectId, 2u);  // after the one instance (id 1)
+  EXPECT_TRUE(scene.volumes[0].matte);
+  EXPECT_FLOAT_EQ(scene.volumes[0].density, 2.0f);
+  const SubdivisionSettings& sub = scene.meshes[0].subdivision;
+  EXPECT_TRUE(sub.enabled);
+  EXPECT_EQ(sub.scheme, SubdivisionSettings::Scheme::kLoop);
+  EXPECT_EQ(sub.level, 2);
+  EXPECT_FLOAT_EQ(sub.displacementAmplitude, 0.1f);
+  EXPECT_EQ(sub.displacementTexture, -1);
+}
+
+TEST(RenderSettings, SubdividingOneNodeCopiesASharedMesh) {
+  DEEPREF_REQUIRE_TESTDATA("gltf/SimpleMeshes.gltf");
+  Scene scene = loadGltf(deepref::testing::testdata("gltf/SimpleMeshes.gltf"));
+  ASSERT_EQ(scene.meshes.size(), 1u);  // node0 and node1 share mesh 0
+  applySettingsToScene(scene, parseRenderSettings(R"({"subdivision": {"node1": {"level": 1}}})", "s.json"));
+  ASSERT_EQ(scene.meshes.size(), 2u);
+  EXPECT_EQ(scene.instances[0].mesh, 0);
+  EXPECT_EQ(scene.instances[1].mesh, 1);
+  EXPECT_FALSE(scene.meshes[0].subdivision.enabled);
+  EXPECT_TRUE(scene.meshes[1].subdivision.enabled);
+}
+
+TEST(RenderSettings, RejectsUnknownNamesNamingTheSettingsFile) {
+  const auto expectThrow = [](const std::string& text, const std::string& fragment) {
+    Scene scene = loadGltf(dataScene("triangle.gltf"));
+    const std::string path = writeSettings("settings_names", text);
+    try {
+      applySettingsToScene(scene, loadRenderSettings(path));
+      ADD_FAILURE() << "no error for " << text;
+    } catch (const deepref::Error& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("settings.json"), std::string::npos) << m;
+      EXPECT_NE(m.find(fragment), std::string::npos) << m;
+    }
+  };
+  expectThrow(R"({"camera": "hero"})", "unknown camera 'hero'");
+  expectThrow(R"({"camera": 3})", "camera 3 does not exist");
+  expectThrow(R"({"matte": ["nobody"]})", "matte object 'nobody'");
+  expectThrow(R"({"subdivision": {"nothing": {"level": 1}}})", "unknown object 'nothing'");
+  expectThrow(R"({"subdivision": {"tri": {"displacement": {"texture": "bumps"}}}})", "unknown texture 'bumps'");
+}
+
+TEST(ChooseCamera, UsesTheFilesCamerasByOrderIndexAndName) {
+  DEEPREF_REQUIRE_TESTDATA("gltf/Cameras.gltf");
+  const Scene scene = loadGltf(deepref::testing::testdata("gltf/Cameras.gltf"));
+  RenderSettings s;
+  const Camera first = chooseCamera(scene, s, 320, 240);
+  EXPECT_EQ(first.type, Camera::Type::kPerspective);
+  EXPECT_FLOAT_EQ(first.yfov, 0.7f);
+  EXPECT_FLOAT_EQ(first.aspectRatio, 320.0f / 240.0f);
+  EXPECT_EQ(first.node, 1);
+  s.cameraIndex = 1;
+  const Camera ortho = chooseCamera(scene, s, 200, 100);
+  EXPECT_EQ(ortho.type, Camera::Type::kOrthographic);
+  EXPECT_FLOAT_EQ(ortho.xmag, 2.0f);  // ymag 1 * aspect 2
+  s.cameraIndex = -1;
+  s.cameraName = "camera1";  // unnamed camera 1 on an unnamed node
+  EXPECT_EQ(chooseCamera(scene, s, 10, 10).type, Camera::Type::kOrthographic);
+}
+
+TEST(ChooseCamera, FramesTheBoundsWhenThereIsNoCamera) {
+  const Scene scene = loadGltf(dataScene("triangle.gltf"));
+  const Camera c = chooseCamera(scene, RenderSettings{}, 320, 240);
+  // Bounds (0,0,0)-(1,1,0): centre (0.5,0.5,0), sphere radius sqrt(2)/2 = 0.707107.
+  // Aspect 4:3 makes the vertical half angle (20 degrees) the tighter one:
+  // distance = 0.707107 / sin(20 deg) = 0.707107 / 0.342020 = 2.067442.
+  EXPECT_EQ(c.node, -1);
+  EXPECT_FLOAT_EQ(c.yfov, glm::radians(40.0f));
+  const glm::vec3 eye(c.transform[3]);
+  EXPECT_NEAR(eye.x, 0.5f, 1e-6f);
+  EXPECT_NEAR(eye.y, 0.5f, 1e-6f);
+  EXPECT_NEAR(eye.z, 2.067442f, 1e-5f);
+  // Looking down -Z: the camera's -Z axis is world -Z.
+  const glm::vec3 forward = -glm::vec3(c.transform[2]);
+  EXPECT_NEAR(forward.z, -1.0f, 1e-6f);
+  EXPECT_NEAR(c.focusDistance, 2.067442f, 1e-5f);
+  // A portrait image makes the horizontal half angle tighter:
+  // atan(tan(20 deg) * 0.5) = 10.3141 deg; distance = 0.707107 / sin(10.3141 deg) = 3.949337.
+  const Camera p = chooseCamera(scene, RenderSettings{}, 120, 240);
+  EXPECT_NEAR(p.transform[3].z, 3.949337f, 1e-5f);
+}
+
+TEST(ChooseCamera, BuildsTheOverrideLookAt) {
+  const Scene scene = loadGltf(dataScene("triangle.gltf"));
+  const RenderSettings s = parseRenderSettings(
+      R"({"camera": {"position": [3, 0, 0], "target": [0, 0, 0], "yfovDegrees": 30}, "apertureRadius": 0.05})",
+      "s.json");
+  const Camera c = chooseCamera(scene, s, 100, 100);
+  // From +X looking at the origin: camera -Z is world -X; up stays +Y.
+  EXPECT_NEAR(c.transform[3].x, 3.0f, 1e-6f);
+  EXPECT_NEAR(-c.transform[2].x, -1.0f, 1e-6f);
+  EXPECT_NEAR(c.transform[1].y, 1.0f, 1e-6f);
+  EXPECT_FLOAT_EQ(c.yfov, glm::radians(30.0f));
+  EXPECT_FLOAT_EQ(c.focusDistance, 3.0f);  // distance to the target
+  EXPECT_FLOAT_EQ(c.apertureRadius, 0.05f);
+}
+
+}  // namespace
