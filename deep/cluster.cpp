@@ -160,7 +160,12 @@ std::map<int, CellGroup> cellGroups(const Cluster& c, const Fragment* fragments,
   return groups;
 }
 
-void emitGroup(const Cluster& c, const CellGroup& g, int count, bool severalRays, ClusteredPixel& out) {
+/// Appends the sample of group g and records it for the members whose cell it covers.
+void emitGroup(const Cluster& c, const CellGroup& g, int count, bool severalRays, const Fragment* fragments,
+               ClusteredPixel& out) {
+  for (size_t m : c.members) {
+    if (g.mask.test(fragments[m].cell)) out.fragmentSample[m] = static_cast<int32_t>(out.samples.size());
+  }
   DeepSample s;
   s.z = g.zMin;
   s.zBack = g.zMax;
@@ -212,34 +217,63 @@ void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings
     addMember(clusters[best], f, i);
   }
 
+  // Coverage groups (= output samples) of each cluster; the cap counts those.
   std::vector<std::map<int, CellGroup>> groups;
-  auto regroup = [&] {
-    groups.clear();
-    size_t total = 0;
-    for (const Cluster& c : clusters) {
-      groups.push_back(cellGroups(c, fragments, shares));
-      total += groups.back().size();
-    }
-    return total;
-  };
-  size_t total = regroup();
+  size_t total = 0;
+  for (const Cluster& c : clusters) {
+    groups.push_back(cellGroups(c, fragments, shares));
+    total += groups.back().size();
+  }
   const size_t cap = settings.maxSamples > 0 ? static_cast<size_t>(settings.maxSamples) : 0;
-  while (cap > 0 && total > cap && clusters.size() > 1) {
-    size_t bestA = 0, bestB = 1;
-    double bestCost = kInfinity;
-    for (size_t a = 0; a < clusters.size(); ++a) {
-      for (size_t b = a + 1; b < clusters.size(); ++b) {
-        const double cost = mergeCost(clusters[a], clusters[b], settings);
-        if (cost < bestCost) bestCost = cost, bestA = a, bestB = b;
+  std::vector<bool> alive(clusters.size(), true);
+  size_t aliveCount = clusters.size();
+  if (cap > 0 && total > cap && aliveCount > 1) {
+    // Greedy merging of the cheapest pair, with each row's cheapest partner cached.
+    const size_t k = clusters.size();
+    std::vector<double> cost(k * k, kInfinity);
+    for (size_t a = 0; a < k; ++a)
+      for (size_t b = a + 1; b < k; ++b)
+        cost[a * k + b] = cost[b * k + a] = mergeCost(clusters[a], clusters[b], settings);
+    std::vector<size_t> rowBest(k, k);
+    auto refreshRow = [&](size_t i) {
+      rowBest[i] = k;
+      for (size_t j = 0; j < k; ++j) {
+        if (j != i && alive[j] && (rowBest[i] == k || cost[i * k + j] < cost[i * k + rowBest[i]])) rowBest[i] = j;
+      }
+    };
+    for (size_t i = 0; i < k; ++i) refreshRow(i);
+    while (total > cap && aliveCount > 1) {
+      size_t a = k;
+      for (size_t i = 0; i < k; ++i) {
+        if (alive[i] && rowBest[i] < k && (a == k || cost[i * k + rowBest[i]] < cost[a * k + rowBest[a]])) a = i;
+      }
+      size_t b = rowBest[a];
+      if (b < a) std::swap(a, b);  // the earlier cluster absorbs the later one
+      absorb(clusters[a], clusters[b]);
+      alive[b] = false;
+      --aliveCount;
+      total -= groups[a].size() + groups[b].size();
+      groups[a] = cellGroups(clusters[a], fragments, shares);
+      groups[b].clear();
+      total += groups[a].size();
+      for (size_t j = 0; j < k; ++j) {
+        if (j != a && alive[j]) cost[a * k + j] = cost[j * k + a] = mergeCost(clusters[a], clusters[j], settings);
+      }
+      for (size_t i = 0; i < k; ++i) {
+        if (!alive[i]) continue;
+        if (i == a || rowBest[i] == a || rowBest[i] == b) {
+          refreshRow(i);
+        } else if (cost[i * k + a] < cost[i * k + rowBest[i]]) {
+          rowBest[i] = a;
+        }
       }
     }
-    absorb(clusters[bestA], clusters[bestB]);
-    clusters.erase(clusters.begin() + static_cast<std::ptrdiff_t>(bestB));
-    total = regroup();
   }
 
   const bool severalRays = settings.raysPerCell > 1;
+  out.fragmentSample.assign(count, -1);
   for (size_t k = 0; k < clusters.size(); ++k) {
+    if (!alive[k]) continue;
     if (cap > 0 && total > cap) {
       // One cluster left and still more coverage groups than the cap: one sample of mean weight.
       CellGroup all;
@@ -249,10 +283,10 @@ void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings
         all.weight += g.weight, all.cells += g.cells;
         all.zMin = std::min(all.zMin, g.zMin), all.zMax = std::max(all.zMax, g.zMax);
       }
-      emitGroup(clusters[k], all, detail::coverageCountForShare(all.weight / all.cells), severalRays, out);
+      emitGroup(clusters[k], all, detail::coverageCountForShare(all.weight / all.cells), severalRays, fragments, out);
       continue;
     }
-    for (const auto& [c, g] : groups[k]) emitGroup(clusters[k], g, c, severalRays, out);
+    for (const auto& [c, g] : groups[k]) emitGroup(clusters[k], g, c, severalRays, fragments, out);
   }
 
   // Sort by (z, zBack); ties keep the deterministic construction order.
@@ -261,9 +295,15 @@ void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings
   std::stable_sort(idx.begin(), idx.end(),
                    [&](size_t x, size_t y) { return sampleDepthLess(out.samples[x], out.samples[y]); });
   ClusteredPixel sorted;
+  std::vector<int32_t> newIndex(idx.size());
   for (size_t i : idx) {
+    newIndex[i] = static_cast<int32_t>(sorted.samples.size());
     sorted.samples.push_back(out.samples[i]);
     sorted.objectIds.push_back(out.objectIds[i]);
+  }
+  sorted.fragmentSample = out.fragmentSample;
+  for (int32_t& s : sorted.fragmentSample) {
+    if (s >= 0) s = newIndex[static_cast<size_t>(s)];
   }
   out = std::move(sorted);
 }

@@ -25,7 +25,10 @@ struct ClusterSettings {
 struct ClusteredPixel {
   std::vector<DeepSample> samples;    ///< sorted by (z, zBack)
   std::vector<uint32_t> objectIds;    ///< one per sample
-  void clear() { samples.clear(); objectIds.clear(); }
+  /// For each input fragment (input order), the index of the output sample that
+  /// holds it, or -1 when it was dropped as invisible (hidden on every ray of its cell).
+  std::vector<int32_t> fragmentSample;
+  void clear() { samples.clear(); objectIds.clear(); fragmentSample.clear(); }
 };
 
 /// Turns one pixel's fragments into masked samples. Fragments may come in any

@@ -114,6 +114,7 @@ void unclusteredPixel(const Fragment* fragments, size_t count, const ClusterSett
       singleRay ? std::vector<double>() : cellShares(fragments, count, settings.raysPerCell);
   out.samples.reserve(count);
   out.objectIds.reserve(count);
+  out.fragmentSample.assign(count, -1);
   for (size_t i : order) {
     const Fragment& f = fragments[i];
     DeepSample s;
@@ -133,6 +134,7 @@ void unclusteredPixel(const Fragment* fragments, size_t count, const ClusterSett
       // of docs/clustering.md), never merge by OpenEXR's rule.
       s.flags = f.flags.withCoverageCount(coverageCountForShare(w)).withAdditive(true);
     }
+    out.fragmentSample[i] = static_cast<int32_t>(out.samples.size());
     out.samples.push_back(s);
     out.objectIds.push_back(f.objectId);
   }

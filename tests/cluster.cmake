@@ -1,0 +1,3 @@
+# Sample collapsing (deep/cluster.h) and the legacy export (deep/legacy.h).
+deepref_test(cluster_test SOURCES cluster_unclustered_test.cpp cluster_invariants_test.cpp
+  LIBS deepref_deep LABEL unit)
