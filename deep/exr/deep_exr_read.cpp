@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstring>
+#include <filesystem>
 #include <memory>
 
 #include "deep/exr/deep_exr.h"
@@ -211,6 +212,24 @@ void insertCounts(Imf::DeepFrameBuffer& fb, const uint32_t* rowStart, int minX, 
   fb.insertSampleCountSlice(Imf::Slice(Imf::UINT, sliceBase(rowStart, minX, y0, xs, ys), xs, ys));
 }
 
+/// Deflate expands at most 1032:1 and OpenEXR's RLE at most 64:1, so a file of
+/// N bytes cannot hold more than about 1032*N bytes of samples. A header whose
+/// counts claim more is hostile: refuse it before allocating the samples.
+void checkPlausibleTotal(const std::string& path, const Imf::Header& h, uint64_t total) {
+  uint64_t bytesPerSample = 0;
+  for (auto it = h.channels().begin(); it != h.channels().end(); ++it)
+    bytesPerSample += it.channel().type == Imf::HALF ? 2 : 4;
+  std::error_code ec;
+  const uint64_t fileSize = std::filesystem::file_size(path, ec);
+  if (ec) return;  // not a regular file we can measure: the sample limit alone applies
+  const uint64_t ratio = h.compression() == Imf::NO_COMPRESSION ? 1 : 1100;
+  const uint64_t claimed = total * bytesPerSample;
+  if (claimed / ratio > fileSize + 4096) {
+    throw Error(path + ": sample counts claim " + std::to_string(total) + " samples (" + std::to_string(claimed) +
+                " bytes), more than a " + std::to_string(fileSize) + "-byte file can hold");
+  }
+}
+
 DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart& p) {
   const Imf::Header& h = p.file->header(p.index);
   const Imath::Box2i dw = h.dataWindow();
@@ -229,7 +248,10 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
     reader.setFrameBuffer(fb);
     reader.readCounts(band);
     for (uint32_t c : bandCounts) {
-      if (c > (1u << 30)) throw Error(path + ": absurd sample count " + std::to_string(c) + " in rows " + std::to_string(y0) + ".." + std::to_string(y1));
+      if (c > (1u << 30)) {
+        throw Error(path + ": absurd sample count " + std::to_string(c) + " in rows " + std::to_string(y0) + ".." +
+                    std::to_string(y1));
+      }
       total += c;
     }
     if (total > options.maxTotalSamples) {
@@ -238,6 +260,7 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
     }
     counts.insert(counts.end(), bandCounts.begin(), bandCounts.end());
   }
+  checkPlausibleTotal(path, h, total);
 
   DeepImage image(window, detail::fromImath(h.displayWindow()), p.map.layout);
   image.setSampleCounts(counts);
