@@ -45,7 +45,7 @@ TEST(RenderSettings, DefaultsFromAnEmptyObject) {
   EXPECT_EQ(s.raysPerCell, 1);
   EXPECT_EQ(s.shutterOpen, 0.0f);
   EXPECT_EQ(s.shutterClose, 0.0f);
-  EXPECT_EQ(s.shading, ShadingMode::kLambert);
+  EXPECT_EQ(s.shading, "lambert");
   EXPECT_FALSE(s.cameraOverride.enabled);
   EXPECT_TRUE(s.clustering.enabled);
 }

@@ -237,11 +237,8 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
   if (root.contains("shading")) {
     const std::string m = r.string(root["shading"], "shading");
     bool found = false;
-    for (ShadingMode mode : {ShadingMode::kLambert, ShadingMode::kUnlit, ShadingMode::kNormals, ShadingMode::kIds})
-      if (m == shadingModeName(mode)) {
-        s.shading = mode;
-        found = true;
-      }
+    for (const char* name : kShadingModeNames) found = found || m == name;
+    s.shading = m;
     if (!found) r.fail("shading", "must be \"lambert\", \"unlit\", \"normals\" or \"ids\" (got \"" + m + "\")");
   }
   if (root.contains("maxLayers")) s.maxLayers = int(r.integer(root["maxLayers"], "maxLayers", 1, 4096));
@@ -295,16 +292,6 @@ RenderSettings loadRenderSettings(const std::string& path) {
   text << in.rdbuf();
   if (in.bad()) throw Error(path + ": cannot read settings file");
   return parseRenderSettings(text.str(), path);
-}
-
-const char* shadingModeName(ShadingMode mode) {
-  switch (mode) {
-    case ShadingMode::kLambert: return "lambert";
-    case ShadingMode::kUnlit: return "unlit";
-    case ShadingMode::kNormals: return "normals";
-    case ShadingMode::kIds: return "ids";
-  }
-  return "lambert";
 }
 
 }  // namespace deepref::renderer

@@ -16,7 +16,8 @@
 
 namespace deepref::renderer {
 
-enum class ShadingMode { kLambert, kUnlit, kNormals, kIds };
+/// The shading modes a settings file may name (renderer/shade.h parses them into its ShadingMode).
+inline const char* const kShadingModeNames[] = {"lambert", "unlit", "normals", "ids"};
 
 /// A camera given in the settings instead of one from the glTF file.
 struct CameraOverride {
@@ -36,7 +37,7 @@ struct ObjectSubdivision {
   std::string displacementTexture;  ///< glTF texture name or decimal index, "" = procedural noise
 };
 
-struct RenderOutputs {
+struct OutputPaths {
   std::string deep, beauty, preview, report;  ///< paths ("" = not written), relative paths resolved against the settings file
 };
 
@@ -53,13 +54,13 @@ struct RenderSettings {
   float shutterOpen = 0.0f, shutterClose = 0.0f;  ///< animation seconds; equal = no motion blur
   int raysPerCell = 1;              ///< 1..16 rays in each of the 64 subpixel cells
   uint32_t seed = 0;
-  ShadingMode shading = ShadingMode::kLambert;
+  std::string shading = "lambert";  ///< one of kShadingModeNames (checked when read)
   int maxLayers = 64;               ///< hits collected per ray at most
   std::vector<std::string> matteObjects;  ///< node (instance) or volume names
   std::vector<Volume> volumes;
   std::vector<ObjectSubdivision> subdivision;
   deep::ClusterSettings clustering; ///< its raysPerCell mirrors raysPerCell
-  RenderOutputs outputs;
+  OutputPaths outputs;
   glm::vec4 background{0.0f};       ///< linear premultiplied RGBA behind everything
 };
 
@@ -82,8 +83,5 @@ void applySettingsToScene(Scene& scene, const RenderSettings& settings);
 /// The result's aspectRatio is width/height (orthographic xmag = ymag * aspect)
 /// and carries the settings' aperture and focus distance.
 Camera chooseCamera(const Scene& scene, const RenderSettings& settings, int width, int height);
-
-/// The name used in docs and messages for a shading mode ("lambert", ...).
-const char* shadingModeName(ShadingMode mode);
 
 }  // namespace deepref::renderer
