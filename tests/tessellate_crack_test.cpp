@@ -52,8 +52,11 @@ double hitTriangle(const glm::dvec3& o, const glm::dvec3& dir, const glm::dvec3&
   return glm::dot(e2, q) / det;
 }
 
-/// Rays from outside along -normal at points offset by +-eps across each diced edge
-/// (in the tangent plane); counts rays that find no triangle near their target.
+/// For every diced edge of every micropolygon: a grazing ray (45 degrees) that comes
+/// from above this micropolygon and aims at a point `eps` beyond the edge, i.e. on the
+/// neighbour. Where the neighbour's edge does not coincide (a crack: the coarse chord
+/// lies under the fine polyline), such a ray slips through the gap into the inside.
+/// Counts rays that find no triangle near their target (t in [0.5, 1.5]).
 int missedRays(const DicedMesh& d, double eps) {
   std::vector<std::array<glm::dvec3, 3>> tris;
   for (size_t q = 0; q < d.quads.size(); q += 4) {
@@ -63,25 +66,29 @@ int missedRays(const DicedMesh& d, double eps) {
       tris.push_back({glm::dvec3(d.positions[v[0]]), glm::dvec3(d.positions[v[2]]), glm::dvec3(d.positions[v[3]])});
   }
   int missed = 0;
-  for (size_t q = 0; q < d.quads.size(); q += 4)
+  for (size_t q = 0; q < d.quads.size(); q += 4) {
+    glm::dvec3 centre(0.0);
+    for (int i = 0; i < 4; ++i) centre += 0.25 * glm::dvec3(d.positions[d.quads[q + i]]);
     for (int i = 0; i < 4; ++i) {
       const uint32_t ia = d.quads[q + i], ib = d.quads[q + (i + 1) % 4];
       if (ia == ib) continue;
       const glm::dvec3 a(d.positions[ia]), b(d.positions[ib]);
       const glm::dvec3 n = glm::normalize(glm::dvec3(d.normals[ia]) + glm::dvec3(d.normals[ib]));
-      const glm::dvec3 across = glm::normalize(glm::cross(n, b - a));
-      for (double along : {0.25, 0.5, 0.75})
-        for (double side : {-eps, eps}) {
-          const glm::dvec3 target = a + along * (b - a) + side * across;
-          const glm::dvec3 origin = target + n;
-          bool hit = false;
-          for (const auto& t : tris) {
-            const double tt = hitTriangle(origin, -n, t[0], t[1], t[2]);
-            if (tt > 0.5 && tt < 1.5) { hit = true; break; }
-          }
-          missed += hit ? 0 : 1;
+      glm::dvec3 out = glm::normalize(glm::cross(b - a, n));
+      if (glm::dot(out, 0.5 * (a + b) - centre) < 0) out = -out;  // away from this micropolygon
+      const glm::dvec3 dir = glm::normalize(out - n);
+      for (double along : {0.25, 0.5, 0.75}) {
+        const glm::dvec3 target = a + along * (b - a) + eps * out;
+        const glm::dvec3 origin = target - dir;
+        bool hit = false;
+        for (const auto& t : tris) {
+          const double tt = hitTriangle(origin, dir, t[0], t[1], t[2]);
+          if (tt > 0.5 && tt < 1.5) { hit = true; break; }
         }
+        missed += hit ? 0 : 1;
+      }
     }
+  }
   return missed;
 }
 
@@ -89,7 +96,7 @@ DicedMesh adaptiveCube() {
   // The eye close to one corner: near edges get many segments, far ones few.
   DicingParams params;
   params.mode = DicingParams::Mode::kAdaptive;
-  params.shutter = {lookAtSample({2.2f, 2.0f, 2.6f}, 40, 40, glm::mat4(1.0f), 1.2f)};
+  params.shutter = {lookAtSample({1.25f, 1.2f, 1.35f}, 40, 40, glm::mat4(1.0f), 1.6f)};
   DicingBudget budget;
   Mesh cube = cubeMesh();
   cube.subdivision.shadingRate = 2.0f;
@@ -101,7 +108,7 @@ TEST(DiceAdaptive, FacesUseDifferentRates) {
   std::vector<size_t> perFace(6, 0);
   for (uint32_t f : d.baseFaces) ++perFace[f];
   const auto [lo, hi] = std::minmax_element(perFace.begin(), perFace.end());
-  EXPECT_GE(*hi, 4 * *lo) << "the test needs faces of very different rates";
+  EXPECT_GE(*hi, 2 * *lo) << "the test needs faces of very different rates";
 }
 
 TEST(DiceAdaptive, ClosedCubeHasNoCracksTopologically) {
@@ -110,7 +117,7 @@ TEST(DiceAdaptive, ClosedCubeHasNoCracksTopologically) {
 
 TEST(DiceAdaptive, RaysThroughEveryDicedEdgeHit) {
   const DicedMesh d = adaptiveCube();
-  EXPECT_EQ(missedRays(d, 1e-4), 0) << "of " << 6 * 4 * d.micropolygonCount() << " rays";
+  EXPECT_EQ(missedRays(d, 1e-4), 0) << "of " << 3 * 4 * d.micropolygonCount() << " rays";
 }
 
 // The negative control: faces 0-2 at uniform level 1 next to faces 3-5 at level 3

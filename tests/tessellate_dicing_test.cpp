@@ -49,8 +49,9 @@ TEST_P(ShadingRate, KeepsEveryDicedEdgeWithinRateAtThreeDistances) {
       EXPECT_LE(measured, rate) << "distance " << distance << " rate " << rate;
       EXPECT_FLOAT_EQ(d.maxEdgePixels, measured);
       EXPECT_TRUE(budget.warnings.empty());
-      // Not wildly over-diced either: the longest edge is at least a third of the rate.
-      EXPECT_GT(measured, rate / 3.0f) << "distance " << distance;
+      // Not wildly over-diced either: one level less would have been enough only if
+      // the longest edge were under half the rate; allow the chord estimate a margin.
+      EXPECT_GT(measured, rate / 4.0f) << "distance " << distance;
       if (rate == 1.0f) {
         EXPECT_LT(d.micropolygonCount(), previous) << "farther should be coarser";
         previous = d.micropolygonCount();
@@ -66,7 +67,7 @@ TEST_P(ShadingRate, CoversMotionOverTheShutter) {
   params.mode = GetParam();
   const glm::vec3 eye(0.0f, 1.0f, 10.0f);
   params.shutter = {lookAtSample(eye, 64, 64, glm::mat4(1.0f)),
-                    lookAtSample(eye, 64, 64, glm::translate(glm::mat4(1.0f), {0, 0, 4}))};
+                    lookAtSample(eye, 64, 64, glm::translate(glm::mat4(1.0f), {0, 0, 7}))};
   DicingBudget budget;
   const DicedMesh moving = dice(cube, params, budget);
   EXPECT_LE(longestEdgePixels(moving, params.shutter), 1.0f);

@@ -98,6 +98,8 @@ DicedMesh diceAtLevel(Mesh mesh, int level, DicingParams::Mode mode = DicingPara
 }
 
 /// Worst distance between diced vertices and the patch-table limit at their Ptex location.
+/// With `isolation` at least the dicing level (and past any crease's sharpness), every
+/// diced vertex is a patch corner, where Gregory end caps interpolate the exact limit.
 double worstLimitError(const Mesh& mesh, const DicedMesh& d, int isolation) {
   const PatchTableLimit reference(mesh, isolation);
   double worst = 0;
@@ -151,36 +153,47 @@ TEST(DiceUniform, CubeMatchesPatchTableLimit) {
   for (int level : {1, 2, 3}) {
     const DicedMesh d = diceAtLevel(cube, level);
     EXPECT_EQ(d.micropolygonCount(), 6u << (2 * level));
-    EXPECT_LT(worstLimitError(cube, d, level), 1e-5) << "level " << level;
+    EXPECT_LT(worstLimitError(cube, d, 4), 1e-5) << "level " << level;
   }
 }
 
-// A cage with a pentagon, a triangle and a sharp crease: checks the Ptex sub-face
-// convention for non-quads and that creases reach OpenSubdiv.
-TEST(DiceUniform, PolygonsAndCreasesMatchPatchTableLimit) {
+// A cage with a pentagon, a triangle and a semi-sharp crease: checks the Ptex sub-face
+// convention for non-quads and that creases reach OpenSubdiv. Far's Limit() is exact
+// only after the crease (sharpness 2) has decayed, so dice() refines at least 2 levels.
+Mesh houseMesh(bool crease) {
   Mesh m;
   m.name = "house";
   m.positions = {{0, 0, 0}, {2, 0, 0}, {2, 2, 0.5f}, {1, 3, 1}, {0, 2, 0.5f}, {1, -1, 0.3f}};
   m.indices = {0, 1, 2, 3, 4, 1, 0, 5};
   m.faceSizes = {5, 3};
-  m.creaseEdges = {0, 1};
-  m.creaseWeights = {2.0f};
-  m.subdivision.enabled = true;
-  for (int level : {1, 2, 3}) {
-    const DicedMesh d = diceAtLevel(m, level);
-    EXPECT_EQ(d.micropolygonCount(), size_t(8) << (2 * (level - 1)));
-    EXPECT_LT(worstLimitError(m, d, level), 1e-5) << "level " << level;
+  if (crease) {
+    m.creaseEdges = {0, 1};
+    m.creaseWeights = {2.0f};
   }
-  // Level 0: corners of the Ptex sub-faces, still on the limit surface.
-  const DicedMesh d0 = diceAtLevel(m, 0);
-  EXPECT_EQ(d0.micropolygonCount(), 4u);  // the pentagon as a fan of 3, one triangle
-  EXPECT_LT(worstLimitError(m, d0, 1), 1e-5);
+  m.subdivision.enabled = true;
+  return m;
 }
 
-// Bfr (the adaptive path) against the patch table at the base-face corners and at
-// every other diced point: both are exact B-spline patches away from the extraordinary
-// vertices and Gregory approximations near them, so allow the difference between those
-// approximations there (measured, not assumed: printed).
+TEST(DiceUniform, PolygonsAndCreasesMatchPatchTableLimit) {
+  const Mesh m = houseMesh(true);
+  for (int level : {0, 1, 2, 3}) {
+    const DicedMesh d = diceAtLevel(m, level);
+    EXPECT_EQ(d.level, std::max(level, 2));
+    EXPECT_EQ(d.micropolygonCount(), size_t(8) << (2 * (d.level - 1)));
+    EXPECT_LT(worstLimitError(m, d, 4), 1e-5) << "level " << level;
+  }
+  // Without the crease, level 0: the pentagon as a fan of 3 triangles plus the
+  // triangle; its vertices are the corners of the Ptex sub-faces, on the limit surface.
+  const Mesh smooth = houseMesh(false);
+  const DicedMesh d0 = diceAtLevel(smooth, 0);
+  EXPECT_EQ(d0.micropolygonCount(), 4u);
+  EXPECT_LT(worstLimitError(smooth, d0, 4), 1e-5);
+}
+
+// Bfr (the adaptive path) against the patch table at every diced point, arbitrary
+// (u, v) included: both are exact B-spline patches away from the extraordinary
+// vertices and Gregory approximations near them, isolated 6 levels deep on both sides
+// (Bfr's approximation level is raised to 6 in dice_adaptive.cpp), so they agree.
 TEST(DiceAdaptive, CubeMatchesPatchTableLimit) {
   const Mesh cube = deepref::testing::cubeMesh();
   Mesh m = cube;
@@ -201,7 +214,7 @@ TEST(DiceAdaptive, CubeMatchesPatchTableLimit) {
   }
   std::printf("adaptive vs patch table: corners %.3g, all points %.3g\n", worstCorner, worstAll);
   EXPECT_LT(worstCorner, 1e-5);
-  EXPECT_LT(worstAll, 1e-3);
+  EXPECT_LT(worstAll, 1e-5);
 }
 
 TEST(Dice, RejectsBadMeshesNamingThem) {

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <sstream>
 
+#include <opensubdiv/sdc/crease.h>
+
 #include "deep/error.h"
 #include "renderer/tessellate/dicers.h"
 #include "renderer/tessellate/displace.h"
@@ -46,26 +48,41 @@ DicedMesh diceUniformMesh(const Cage& cage, const Mesh& mesh, const DicingParams
   if (fixed) {
     level = std::min(s.level, params.maxLevel);
   } else {
-    const std::vector<float> px = cageEdgePixels(cage, measure);
-    const float longest = px.empty() ? 0.0f : *std::max_element(px.begin(), px.end());
-    // Each uniform level halves every edge (Catmull-Clark and Loop alike).
+    // Measure the cage edges between their limit points (the surface is smaller than
+    // its cage); each uniform level halves every edge, Catmull-Clark and Loop alike.
+    const DiceResult limit = diceUniform(cage, mesh, 0);
+    std::vector<glm::vec3> onLimit(cage.points.size());
+    for (size_t v = 0; v < limit.pointOf.size(); ++v) onLimit[limit.pointOf[v]] = limit.mesh.positions[v];
+    float longest = 0.0f;
+    for (size_t e = 0; e < cage.edgeVertexPairs.size(); e += 2)
+      longest = std::max(longest, measure.edgePixels(onLimit[cage.edgeVertexPairs[e]],
+                                                     onLimit[cage.edgeVertexPairs[e + 1]]));
     if (longest > s.shadingRate)
       level = static_cast<int>(std::ceil(std::log2(longest / s.shadingRate)));
     level = std::clamp(level, 0, params.maxLevel);
   }
+  // Far's Limit() is exact only once semi-sharp creases have decayed (one unit of
+  // sharpness per level), so refine at least that far.
+  float sharpest = 0.0f;
+  for (float w : cage.creaseWeights)
+    if (w < OpenSubdiv::Sdc::Crease::SHARPNESS_INFINITE) sharpest = std::max(sharpest, w);
+  level = std::max(level, std::min(params.maxLevel, static_cast<int>(std::ceil(sharpest))));
   const int wanted = level;
   while (level > 0 && uniformMicropolygonCount(cage, mesh, level) > cap) --level;
+  if (level < wanted)
+    capNote = "level " + std::to_string(wanted) + " lowered to " + std::to_string(level);
   DiceResult r = diceUniform(cage, mesh, level);
   finish(r, mesh, params);
-  for (int refit = 0; !fixed && refit < kMaxRefits && level == wanted + refit; ++refit) {
-    if (r.mesh.maxEdgePixels <= s.shadingRate || level >= params.maxLevel ||
-        uniformMicropolygonCount(cage, mesh, level + 1) > cap)
+  // The estimate is a chord: refine while a diced edge is still too long on screen.
+  for (int refit = 0; !fixed && capNote.empty() && refit < kMaxRefits; ++refit) {
+    if (r.mesh.maxEdgePixels <= s.shadingRate || level >= params.maxLevel) break;
+    if (uniformMicropolygonCount(cage, mesh, level + 1) > cap) {
+      capNote = "level " + std::to_string(level + 1) + " needed, kept at " + std::to_string(level);
       break;
+    }
     r = diceUniform(cage, mesh, ++level);
     finish(r, mesh, params);
   }
-  if (level < wanted)
-    capNote = "level " + std::to_string(wanted) + " lowered to " + std::to_string(level);
   return std::move(r.mesh);
 }
 

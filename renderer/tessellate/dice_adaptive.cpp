@@ -19,6 +19,8 @@ namespace {
 namespace Bfr = OpenSubdiv::Bfr;
 using OpenSubdiv::Sdc::SchemeType;
 
+constexpr int kApproxLevelSmooth = 6;
+
 SchemeType schemeOf(const Mesh& mesh) {
   return mesh.subdivision.scheme == SubdivisionSettings::Scheme::kLoop ? OpenSubdiv::Sdc::SCHEME_LOOP
                                                                        : OpenSubdiv::Sdc::SCHEME_CATMARK;
@@ -53,7 +55,11 @@ std::size_t adaptiveMicropolygonCount(const Cage& cage, const Mesh& mesh, const 
 
 DiceResult diceAdaptive(const Cage& cage, const Mesh& mesh, const EdgeRates& rates) {
   auto refiner = createRefiner(cage, mesh);
-  Bfr::RefinerSurfaceFactory<> factory(*refiner);
+  // Irregular regions are approximated by Gregory patches after this many levels
+  // (Bfr's default is 2); higher is closer to the true limit surface.
+  Bfr::SurfaceFactory::Options factoryOptions;
+  factoryOptions.SetApproxLevelSmooth(kApproxLevelSmooth);
+  Bfr::RefinerSurfaceFactory<> factory(*refiner, factoryOptions);
   const bool haveUV = !cage.faceUVIndices.empty();
   const float* meshPoints = &cage.points[0].x;
   const float* meshUVs = haveUV ? &mesh.uv0[0].x : nullptr;
