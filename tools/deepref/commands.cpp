@@ -19,10 +19,12 @@ int runSurfaceType(const std::vector<std::string>& args);
 int runMatte(const std::vector<std::string>& args);
 int runPremult(const std::vector<std::string>& args);
 int runLegacy(const std::vector<std::string>& args);
+int runRender(const std::vector<std::string>& args);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
       {"version", "print the version and the libraries deepref was built with", runVersionInfo},
+      {"render", "ray trace a glTF scene (or settings JSON) to a deep EXR with subpixel masks + beauty, preview, report", runRender},
       {"flatten", "deep file to a flat RGBA+Z EXR or an sRGB PNG (exact, or --legacy)", runFlatten},
       {"info", "header, channels and sample statistics of a deep file (--json)", runInfo},
       {"inspect", "every sample of one pixel, masks drawn as 8x8 grids, flattened values", runInspect},
