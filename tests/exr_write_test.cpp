@@ -321,6 +321,38 @@ TEST(WriteDeep, IndependentToolsAcceptOurFiles) {
   if (!ranAny) GTEST_SKIP() << "neither exrheader nor oiiotool is installed";
 }
 
+/// The "Pixel (x, y): ..." lines of `oiiotool --dumpdata`, without the header line.
+std::vector<std::string> dumpedPixels(const std::string& path) {
+  const auto r = deepref::testing::runCommand("oiiotool --dumpdata '" + path + "'");
+  EXPECT_EQ(r.exitCode, 0) << r.output;
+  std::vector<std::string> lines;
+  size_t start = 0;
+  while (start < r.output.size()) {
+    size_t end = r.output.find('\n', start);
+    if (end == std::string::npos) end = r.output.size();
+    const std::string line = r.output.substr(start, end - start);
+    if (line.find("Pixel (") != std::string::npos) lines.push_back(line);
+    start = end + 1;
+  }
+  return lines;
+}
+
+TEST(WriteDeep, OiiotoolDecodesOurMaskWordsAsOpenDcxOnes) {
+  DEEPREF_REQUIRE_TESTDATA("opendcx/pattern.deep.exr");
+  if (!deepref::testing::haveProgram("oiiotool")) GTEST_SKIP() << "oiiotool is not installed";
+  // Re-write OpenDCX's mask-pattern file with our writer; an independent decoder
+  // must then print the same values (mask words as 1e-45, -0, -nan, ...) for both.
+  const std::string path = scratchDir("exr_write_pattern") + "/pattern.deep.exr";
+  exr::WriteOptions options;
+  options.halfColor = true;
+  exr::writeDeep(path, exr::readDeep(deepref::testing::testdata("opendcx/pattern.deep.exr")), options);
+  const std::vector<std::string> theirs = dumpedPixels(deepref::testing::testdata("opendcx/pattern.deep.exr"));
+  const std::vector<std::string> ours = dumpedPixels(path);
+  ASSERT_EQ(theirs.size(), 8u);
+  EXPECT_EQ(ours, theirs);
+  EXPECT_NE(ours[4].find("deepabuf.sp1=-nan"), std::string::npos) << ours[4];
+}
+
 TEST(WriteFlat, RoundTripWithOffsetWindow) {
   const std::string path = scratchDir("exr_flat") + "/flat.exr";
   FlatImage image(Box2i{3, 4, 5, 5}, Box2i::fromSize(8, 8), {"R", "G", "B", "A", "Z", "N.X"});
