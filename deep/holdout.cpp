@@ -35,6 +35,34 @@ struct Holdout {
     for (uint32_t h : members) t *= 1.0 - alphaBefore(samples[h], z);
     return t;
   }
+
+  // The share of point sample s that stays visible: the transmission strictly in
+  // front of it, times what is left of it after merging with coincident holdout
+  // points by OpenEXR's rule (docs/deep-format.md section 5), as the flattener does
+  // with matte samples (whose own emission is 0), folded in sorted order.
+  double pointShare(const DeepSample& s) const {
+    double t = 1.0, a1 = s.a, share = 1.0;
+    for (uint32_t h : members) {
+      const DeepSample& p = samples[h];
+      if (!(p.isPoint() && p.z == s.z)) {
+        t *= 1.0 - alphaBefore(p, s.z);
+        continue;
+      }
+      const double a2 = p.a;
+      const double alpha = a1 + a2 - a1 * a2;
+      if (a1 >= 1.0 && a2 >= 1.0) {
+        share *= 0.5;
+      } else if (a2 >= 1.0) {
+        share = 0.0;
+      } else if (a1 < 1.0) {
+        const double u1 = -std::log1p(-a1), u2 = -std::log1p(-a2);
+        const double v1 = a1 > 0.0 ? u1 / a1 : 1.0;
+        share *= (u1 + u2) > 0.0 ? v1 * alpha / (u1 + u2) : 1.0;
+      }
+      a1 = alpha;
+    }
+    return t * share;
+  }
 };
 
 // 8-point Gauss-Legendre nodes and weights on [0,1].
@@ -121,7 +149,7 @@ void cutPixel(ConstPixelRef in, const DeepSample* hold, size_t holdCount, PixelW
       if (members.empty()) {
         pieces.push_back(s);
       } else if (s.isPoint()) {
-        pieces.push_back(scaled(s, holdout.transmission(s.z)));
+        pieces.push_back(scaled(s, holdout.pointShare(s)));
       } else if (s.flags.hardSurface() || s.flags.additive()) {
         pieces.push_back(scaled(s, averageTransmission(s, s.z, s.zBack, holdout, bounds)));
       } else {

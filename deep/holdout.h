@@ -33,8 +33,9 @@ DeepImage markMatte(const DeepImage& holdout);
 /// merge's window and channel rules. kDestructive: the output has `image`'s
 /// windows and channels; per group of subpixels covered by the same holdout
 /// samples, each sample's colour and alpha are multiplied by the holdout
-/// transmission T(z) = prod_h (1 - a_h(z)) in front of it (a holdout sample at the
-/// same depth counts as in front); a volume's factor is T averaged over its
+/// transmission T(z) = prod_h (1 - a_h(z)) in front of it (a point meeting holdout
+/// points at its own depth merges with them by OpenEXR's rule, as the flattener
+/// does: opaque meets opaque keeps half); a volume's factor is T averaged over its
 /// depth range weighted by its own opacity, log volumes being split at the
 /// holdout's depth boundaries first. Samples attenuated to zero are dropped.
 /// Flattened alone, the destructive result equals the matte result exactly when

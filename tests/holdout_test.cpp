@@ -119,6 +119,22 @@ TEST(HoldoutImage, DestructiveBakesTheCutForTwoSamplesBehindAPartialHoldout) {
   EXPECT_NEAR(flat(holdoutImage(in, hold, HoldoutMode::kDestructive)).r, 0.625, 1e-6);
 }
 
+TEST(HoldoutImage, CoincidentPointsShareAsTheFlattenerMergesThem) {
+  // Opaque white point and an opaque holdout point at the same depth: OpenEXR's rule for
+  // two coincident alpha-1 points averages their colours, and the matte's is 0, so half
+  // of the white stays: 0.5. A holdout point of alpha 0.5 at the depth of a white point
+  // of alpha 0.5: alpha 0.75, u = ln 2 each, white keeps v1 * 0.75 / (2 ln 2) = 0.75 of
+  // itself: colour 0.375, alpha 0.375.
+  for (HoldoutMode mode : {HoldoutMode::kMatte, HoldoutMode::kDestructive}) {
+    FlatPixel f = flat(holdoutImage(onePixel({sample(2, 2, 1, 1, {}, 1)}), onePixel({sample(2, 2, 1, 0, {}, 1)}), mode));
+    EXPECT_NEAR(f.r, 0.5, 1e-6);
+    EXPECT_NEAR(f.a, 0.5, 1e-6);
+    f = flat(holdoutImage(onePixel({sample(2, 2, 0.5f, 0.5f)}), onePixel({sample(2, 2, 0.5f, 0)}), mode));
+    EXPECT_NEAR(f.r, 0.375, 1e-6);
+    EXPECT_NEAR(f.a, 0.375, 1e-6);
+  }
+}
+
 TEST(HoldoutImage, MatteModeUnitesWindowsAndKeepsTheHoldoutFlags) {
   const DeepImage in = DeepImage::fromPixels(Box2i{0, 0, 0, 0}, {{sample(2, 2, 1, 1, {}, 1)}});
   const DeepImage hold = DeepImage::fromPixels(Box2i{1, 0, 1, 0}, {{sample(1, 2, 0.5f, 0)}});

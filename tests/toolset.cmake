@@ -3,3 +3,4 @@
 deepref_test(merge_test SOURCES merge_test.cpp LIBS deepref_deep LABEL unit)
 deepref_test(holdout_test SOURCES holdout_test.cpp LIBS deepref_deep LABEL unit)
 deepref_test(edit_test SOURCES edit_test.cpp LIBS deepref_deep LABEL unit)
+deepref_test(compare_test SOURCES compare_test.cpp LIBS deepref_deep LABEL unit)

@@ -18,6 +18,7 @@ int runHoldout(const std::vector<std::string>& args);
 int runSurfaceType(const std::vector<std::string>& args);
 int runMatte(const std::vector<std::string>& args);
 int runPremult(const std::vector<std::string>& args);
+int runDiff(const std::vector<std::string>& args);
 int runLegacy(const std::vector<std::string>& args);
 int runRender(const std::vector<std::string>& args);
 
@@ -35,6 +36,7 @@ const std::vector<Command>& commands() {
       {"surface-type", "mark samples hard-surface or volumetric (optionally by id)", runSurfaceType},
       {"matte", "set or clear the matte flag of samples (optionally by id)", runMatte},
       {"premult", "fold mask coverage into colour and alpha (--by-coverage) or back (--inverse)", runPremult},
+      {"diff", "compare two deep files or their flattened results (exit 0 same, 1 warn, 2 fail)", runDiff},
       {"legacy", "plain OpenEXR 2.0 form: coverage folded into alpha, masks and flags dropped", runLegacy},
   };
   return table;
