@@ -50,7 +50,7 @@ std::array<float, 3> parseColour(const std::string& text) {
 }  // namespace
 
 int runFlatten(const std::vector<std::string>& args) {
-  CommandLine cl("flatten", "IN.exr -o OUT.(exr|png) [--legacy] [--part NAME] [--background R,G,B]",
+  CommandLine cl("flatten", "IN.exr -o OUT.(exr|png) [--legacy] [--part NAME] [--background R,G,B] [--zoom N]",
                  "Flattens every pixel of a deep file (the exact masked flattener of docs/deep-format.md\n"
                  "section 5, or with --legacy the plain in-order \"over\" that ignores masks and flags).\n"
                  "OUT.exr: flat FLOAT R, G, B, A, Z with the deep file's windows. OUT.png: 8-bit sRGB of the\n"
@@ -59,7 +59,8 @@ int runFlatten(const std::vector<std::string>& args) {
       .option("--output", "OUT", "output file: .exr or .png", "-o")
       .flag("--legacy", "plain in-order \"over\" (what OpenEXR's CompositeDeepScanLine does)")
       .option("--part", "NAME", "part of a multi-part file, by name or index")
-      .option("--background", "R,G,B", "PNG only: composite over this linear colour and drop alpha");
+      .option("--background", "R,G,B", "PNG only: composite over this linear colour and drop alpha")
+      .option("--zoom", "N", "PNG only: magnify each pixel to an NxN block (nearest neighbour)", "", "1");
   if (!cl.parse(args)) return 0;
   if (!cl.has("--output")) throw UsageError("'deepref flatten' needs -o OUT.exr or -o OUT.png");
   const std::string in = cl.positionals()[0];
@@ -71,6 +72,8 @@ int runFlatten(const std::vector<std::string>& args) {
     png.alpha = PngAlpha::kOverBackground;
     png.background = parseColour(cl.get("--background"));
   }
+  if (cl.has("--zoom") && kind != FlatOutput::kPng) throw UsageError("option --zoom applies to .png output only");
+  png.zoom = static_cast<int>(cl.getInt("--zoom", 1, 1, kMaxPngZoom));
   const deep::FlattenMode mode = cl.has("--legacy") ? deep::FlattenMode::kLegacy : deep::FlattenMode::kExact;
 
   deep::exr::ReadOptions read;
