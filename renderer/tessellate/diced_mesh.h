@@ -80,7 +80,8 @@ DicedMesh dice(const Mesh& mesh, const DicingParams& params, DicingBudget& budge
 float maxProjectedEdgePixels(const DicedMesh& diced, const DicingParams& params);
 
 /// World -> raster matrix for ShutterSample: `camera` (looking down its -Z) placed by
-/// `cameraToWorld`, an image of width x height pixels, y down, pixel centres at +0.5.
+/// `cameraToWorld`, an image of width x height pixels, y down (raster 0..width across),
+/// square pixels (the horizontal field follows width / height, as the tracer's camera).
 glm::mat4 rasterFromCamera(const Camera& camera, const glm::mat4& cameraToWorld, int width,
                            int height);
 

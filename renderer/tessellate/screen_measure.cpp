@@ -46,7 +46,7 @@ float maxProjectedEdgePixels(const DicedMesh& diced, const DicingParams& params)
 glm::mat4 rasterFromCamera(const Camera& camera, const glm::mat4& cameraToWorld, int width,
                            int height) {
   const float w = static_cast<float>(width), h = static_cast<float>(height);
-  const float aspect = camera.aspectRatio > 0.0f ? camera.aspectRatio : w / h;
+  const float aspect = w / h;  // square pixels, as renderer/camera.cpp traces them
   glm::mat4 proj(0.0f);  // camera space -> homogeneous raster; glm is m[column][row]
   if (camera.type == Camera::Type::kPerspective) {
     const float t = std::tan(0.5f * camera.yfov);
