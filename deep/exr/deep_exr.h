@@ -5,6 +5,9 @@
 // multi-part file, the older OpenDCX channel names (spmask.1/2/flags), HALF or
 // FLOAT colour and depth, UINT ID channels, and plain OpenEXR 2.0 files without
 // masks. Every write goes through AtomicOutputFile.
+//
+// OpenEXR decodes and encodes on the calling thread (no global pool), so results
+// never depend on a thread count; read or write several files in parallel instead.
 #pragma once
 
 #include <map>
@@ -64,10 +67,19 @@ DeepFileInfo readDeepInfo(const std::string& path, const ReadOptions& options = 
 
 /// Reads the whole chosen deep part. Missing channels read as 0 (mask, flags,
 /// colour) or as Z (ZBack). Throws deepref::Error naming the file and problem
-/// for any unreadable, truncated, hostile or non-deep input.
+/// for any unreadable, truncated, hostile or non-deep input: among others a data
+/// window over 2^28 pixels, more than options.maxTotalSamples samples, or counts
+/// claiming more sample bytes than the file could hold compressed.
+/// Deep tiled files: the full-resolution level. String header attributes (but
+/// "type" and "name") go to image.attributes(); the idManifest attribute to
+/// image.idManifest() (multi-component entries as "model=a, material=b"; in an
+/// "id2" group the first channel maps the low 32-bit words, the second the high).
+/// deepImageState TIDY sets image.tidy().
 DeepImage readDeep(const std::string& path, const ReadOptions& options = {}, DeepFileInfo* info = nullptr);
 
-/// Writes a deep scanline file atomically. Header gets deepImageState TIDY when image.tidy().
+/// Writes a deep scanline file atomically. Header gets deepImageState TIDY when
+/// image.tidy(), image.attributes() and options.attributes (options win on a
+/// clash; OpenEXR's own attribute names are refused) and "deepref/version".
 void writeDeep(const std::string& path, const DeepImage& image, const WriteOptions& options = {});
 
 /// Streams a deep scanline file band by band (increasing Y), so a renderer's
