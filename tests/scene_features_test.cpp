@@ -72,8 +72,8 @@ TEST(GltfLoaderFeatures, ReadsMaterialWithEmissiveStrength) {
 
 TEST(GltfLoaderFeatures, ReadsSpotLightOnChildNode) {
   const Scene s = features();
-  ASSERT_EQ(s.lights.size(), 1u);
-  const Light& l = s.lights[0];
+  ASSERT_GE(s.lights.size(), 1u);
+  const Light& l = s.lights[0];  // node 1 comes first
   EXPECT_EQ(l.type, Light::Type::kSpot);
   EXPECT_EQ(l.name, "spot");
   EXPECT_EQ(l.node, 1);
@@ -82,6 +82,28 @@ TEST(GltfLoaderFeatures, ReadsSpotLightOnChildNode) {
   EXPECT_FLOAT_EQ(l.innerConeAngle, 0.1f);
   EXPECT_FLOAT_EQ(l.outerConeAngle, 0.5f);
   EXPECT_TRUE(s.isAnimated(1));  // its parent moves
+}
+
+TEST(GltfLoaderFeatures, ReadsPointAndDirectionalLightsAndInfiniteCamera) {
+  const Scene s = features();
+  // Lights in node order: lamp (spot), sun (directional, light 2), bulbNode (point, light 1).
+  ASSERT_EQ(s.lights.size(), 3u);
+  EXPECT_EQ(s.lights[1].type, Light::Type::kDirectional);
+  EXPECT_EQ(s.lights[1].name, "sun");  // the light has no name: its node's
+  EXPECT_EQ(s.lights[1].color, glm::vec3(0.5f, 0.5f, 1.0f));
+  EXPECT_FLOAT_EQ(s.lights[1].intensity, 1.0f);  // spec default
+  // The sun's node turns -90 degrees about X: its -Z axis (the light direction) becomes -Y.
+  const glm::vec4 dir = s.worldTransform(s.lights[1].node, 0.0f) * glm::vec4(0, 0, -1, 0);
+  EXPECT_NEAR(dir.y, -1.0f, 1e-6f);
+  EXPECT_EQ(s.lights[2].type, Light::Type::kPoint);
+  EXPECT_EQ(s.lights[2].name, "bulb");
+  EXPECT_FLOAT_EQ(s.lights[2].range, 5.0f);
+  EXPECT_FLOAT_EQ(s.lights[2].intensity, 10.0f);
+  ASSERT_EQ(s.cameras.size(), 1u);
+  EXPECT_EQ(s.cameras[0].name, "cam");
+  EXPECT_FLOAT_EQ(s.cameras[0].aspectRatio, 0.0f);  // absent: from the resolution
+  EXPECT_TRUE(std::isinf(s.cameras[0].zfar));        // absent zfar: infinite projection
+  EXPECT_FLOAT_EQ(s.cameras[0].znear, 0.1f);
 }
 
 TEST(GltfLoaderFeatures, EvaluatesCubicSplineWithIntervalScaledTangents) {
