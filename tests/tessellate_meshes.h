@@ -77,3 +77,25 @@ inline std::vector<uint32_t> weldedPoints(const renderer::DicedMesh& d) {
 }
 
 }  // namespace deepref::testing
+
+namespace deepref::testing {
+
+/// The octahedron with vertices at +-1 on each axis: 8 outward triangles, Loop scheme.
+inline renderer::Mesh octahedronMesh() {
+  renderer::Mesh m;
+  m.name = "octahedron";
+  m.positions = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (int sx = 0; sx < 2; ++sx)
+    for (int sy = 0; sy < 2; ++sy)
+      for (int sz = 0; sz < 2; ++sz) {
+        const uint32_t x = sx, y = 2 + sy, z = 4 + sz;
+        // (+,+,+) ordered x, y, z is counter-clockwise from outside; each sign flip mirrors.
+        if ((sx + sy + sz) % 2 == 0) m.indices.insert(m.indices.end(), {x, y, z});
+        else m.indices.insert(m.indices.end(), {x, z, y});
+      }
+  m.subdivision.enabled = true;
+  m.subdivision.scheme = renderer::SubdivisionSettings::Scheme::kLoop;
+  return m;
+}
+
+}  // namespace deepref::testing
