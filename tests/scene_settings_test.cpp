@@ -90,6 +90,8 @@ TEST(RenderSettings, ParsesTheDocumentedExample) {
   const RenderSettings s = parseRenderSettings(json, "/work/scenes/example.json");
   EXPECT_EQ(s.scenePath, "/work/scenes/models/robot.gltf");  // relative to the settings file
   EXPECT_EQ(s.width, 640);
+  EXPECT_EQ(gltfLoadOptions(s).scene, "0");
+  EXPECT_EQ(gltfLoadOptions(s).animation, 0);
   EXPECT_EQ(s.height, 360);
   EXPECT_EQ(s.cameraName, "shotCam");
   EXPECT_FLOAT_EQ(s.shutterClose, 0.02f);

@@ -60,8 +60,10 @@ void loadNodes(Context& ctx, Scene& scene) {
       if (g.rotation.size() != 4) ctx.fail(who + ": rotation must have 4 numbers");
       glm::quat q(float(g.rotation[3]), float(g.rotation[0]), float(g.rotation[1]), float(g.rotation[2]));
       const float len = glm::length(q);
-      if (!(std::fabs(len - 1.0f) < 0.01f)) ctx.fail(who + ": rotation is not a unit quaternion (length " +
-                                                     std::to_string(len) + ")");
+      if (!(len > 1e-6f)) ctx.fail(who + ": rotation is a zero quaternion");
+      if (std::fabs(len - 1.0f) > 0.01f)
+        ctx.warnings.add("unnormalized rotation", who + ": rotation is not a unit quaternion (length " +
+                                                      std::to_string(len) + "); normalised");
       n.rotation = q / len;
     }
     if (!g.scale.empty()) {

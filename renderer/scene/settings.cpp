@@ -204,7 +204,7 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
     throw Error(path + ": invalid JSON: " + e.what());
   }
   const Reader r(path);
-  r.checkKeys(root, "", {"scene", "gltfScene", "resolution", "camera", "apertureRadius", "focusDistance", "shutter",
+  r.checkKeys(root, "", {"scene", "gltfScene", "gltfAnimation", "resolution", "camera", "apertureRadius", "focusDistance", "shutter",
                          "raysPerCell", "seed", "shading", "maxLayers", "matte", "volumes", "subdivision",
                          "clustering", "outputs", "background"});
   RenderSettings s;
@@ -214,6 +214,7 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
     const json& g = root["gltfScene"];
     s.gltfScene = g.is_number_integer() ? std::to_string(r.integer(g, "gltfScene", 0, 1 << 20)) : r.string(g, "gltfScene");
   }
+  if (root.contains("gltfAnimation")) s.gltfAnimation = int(r.integer(root["gltfAnimation"], "gltfAnimation", 0, 1 << 20));
   if (root.contains("resolution")) {
     const json& v = root["resolution"];
     if (!v.is_array() || v.size() != 2) r.fail("resolution", "must be an array of 2 integers [width, height]");
@@ -283,6 +284,13 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
     s.background = glm::vec4(f[0], f[1], f[2], f[3]);
   }
   return s;
+}
+
+GltfLoadOptions gltfLoadOptions(const RenderSettings& settings) {
+  GltfLoadOptions options;
+  options.scene = settings.gltfScene;
+  options.animation = settings.gltfAnimation;
+  return options;
 }
 
 RenderSettings loadRenderSettings(const std::string& path) {

@@ -12,6 +12,7 @@
 
 #include "deep/cluster.h"
 #include "deep/error.h"
+#include "renderer/scene/gltf_loader.h"
 #include "renderer/scene/scene.h"
 
 namespace deepref::renderer {
@@ -45,6 +46,7 @@ struct RenderSettings {
   std::string settingsPath;         ///< file the settings came from ("" = defaults), for messages
   std::string scenePath;            ///< the glTF file (resolved against the settings file's folder)
   std::string gltfScene;            ///< glTF scene name or index, "" = the file's default
+  int gltfAnimation = 0;            ///< which glTF animation plays
   int width = 320, height = 240;
   std::string cameraName;           ///< a camera (or camera node) name, or ""
   int cameraIndex = -1;             ///< index into Scene::cameras, or -1
@@ -71,6 +73,9 @@ RenderSettings loadRenderSettings(const std::string& path);
 
 /// Same from JSON text; `path` is used for messages and to resolve relative paths.
 RenderSettings parseRenderSettings(const std::string& jsonText, const std::string& path);
+
+/// The loader options the settings ask for (glTF scene and animation).
+GltfLoadOptions gltfLoadOptions(const RenderSettings& settings);
 
 /// Applies matte names, volumes (given object ids after the instances') and
 /// subdivision per object to `scene`, and checks the camera choice exists.
