@@ -1,2 +1,3 @@
 deepref_test(accel_test SOURCES accel_test.cpp LIBS deepref_accel LABEL unit)
 deepref_test(sampler_test SOURCES sampler_test.cpp LIBS deepref_renderer LABEL unit)
+deepref_test(render_trace_test SOURCES render_trace_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
