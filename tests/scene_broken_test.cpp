@@ -80,6 +80,16 @@ TEST(GltfLoaderErrors, RejectsUnsupportedRequiredExtension) {
 
 TEST(GltfLoaderErrors, RejectsNodeCycle) { expectError("node_cycle.gltf", "cycle"); }
 
+TEST(GltfLoaderErrors, RejectsInconsistentElements) {
+  expectError("attribute_count_mismatch.gltf", "NORMAL has 2 elements but POSITION has 3");
+  expectError("triangles_not_multiple_of_3.gltf", "TRIANGLES with 2 indices");
+  expectError("material_missing.gltf", "material 4 does not exist");
+  expectError("camera_bad_yfov.gltf", "camera 0: yfov");
+  expectError("texture_missing.gltf", "texture 3 does not exist");
+  expectError("position_wrong_type.gltf", "accessor 1: type VEC2 is not allowed for POSITION");
+  expectError("animation_count_mismatch.gltf", "2 output values for 1 keys");
+}
+
 TEST(GltfLoaderWarnings, WarnsOnceForAnUnknownUsedExtension) {
   const Scene s = loadGltf(sceneFile("extension_used.gltf"));
   ASSERT_EQ(s.warnings.size(), 1u);
