@@ -54,12 +54,29 @@ double fraction(const PreparedSample& p, double d) {
 /// For t in [0,1] over one depth interval: `all` = integral of
 /// e^(lambda t) prod_k g_k(t), and without[j] = the same without g_j, where
 /// g_k(t) = f0[k] + (f1[k] - f0[k]) t are the open hard samples' factors.
-/// With no hard factor this is expm1(lambda)/lambda in closed form; otherwise
-/// Gauss-Legendre on ceil(|lambda|/4) pieces (exact when lambda == 0).
+/// Closed form with none or one hard factor; otherwise Gauss-Legendre on
+/// ceil(|lambda|/4) pieces (exact when lambda == 0: a polynomial of degree <= 15).
 void integrateInterval(double lambda, size_t hardCount, const double* f0, const double* f1, double& all,
                        double* without, std::vector<double>& suffix) {
+  const double m0 = lambda == 0.0 ? 1.0 : std::expm1(lambda) / lambda;  // integral of e^(lambda t)
   if (hardCount == 0) {
-    all = lambda == 0.0 ? 1.0 : std::expm1(lambda) / lambda;
+    all = m0;
+    return;
+  }
+  if (hardCount == 1) {  // one linear factor: f0 m0 + (f1 - f0) m1, m1 = integral of t e^(lambda t)
+    double m1;
+    if (std::fabs(lambda) < 0.5) {  // series sum_n lambda^n / (n! (n + 2)): no cancellation
+      m1 = 0.0;
+      double power = 1.0;
+      for (int n = 0; n < 30 && std::fabs(power) > 1e-18; ++n) {
+        m1 += power / (n + 2);
+        power *= lambda / (n + 1);
+      }
+    } else {
+      m1 = (std::exp(lambda) * (lambda - 1.0) + 1.0) / (lambda * lambda);
+    }
+    all = f0[0] * m0 + (f1[0] - f0[0]) * m1;
+    without[0] = m0;
     return;
   }
   const GaussRule& rule = gaussRule();
@@ -72,7 +89,8 @@ void integrateInterval(double lambda, size_t hardCount, const double* f0, const 
   for (size_t piece = 0; piece < pieces; ++piece) {
     for (int q = 0; q < kGaussPoints; ++q) {
       const double t = (static_cast<double>(piece) + rule.node[q]) / static_cast<double>(pieces);
-      const double w = rule.weight[q] / static_cast<double>(pieces) * std::exp(lambda * t);
+      const double w =
+          rule.weight[q] / static_cast<double>(pieces) * (lambda == 0.0 ? 1.0 : std::exp(lambda * t));
       suffix[hardCount] = 1.0;
       for (size_t k = hardCount; k-- > 0;) suffix[k] = suffix[k + 1] * (f0[k] + (f1[k] - f0[k]) * t);
       all += w * suffix[0];

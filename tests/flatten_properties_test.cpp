@@ -55,6 +55,66 @@ std::vector<DeepSample> randomPixel(std::mt19937& rng, bool withFlags, bool with
 
 FlatPixel flatten(const std::vector<DeepSample>& v) { return flattenPixel(v.data(), v.size()); }
 
+TEST(FlattenPixel, MatchesADirectNumericalIntegrationOfTheDefinition) {
+  // Overlapping volumes and hard surfaces (no steps), integrated straight from section 5:
+  // C = sum_j int dc_j/dz prod_{k != j} (1 - a_k(z)) dz by the midpoint rule, 4000 steps a piece.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  for (int trial = 0; trial < 40; ++trial) {
+    std::vector<DeepSample> v(2 + trial % 4);
+    for (DeepSample& s : v) {
+      s.z = 1.0f + 2.0f * unit(rng);
+      s.zBack = s.z + 0.25f + 1.5f * unit(rng);
+      s.flags = SampleFlags(unit(rng) < 0.5f ? SampleFlags::kHardSurface : 0);
+      s.a = s.flags.hardSurface() && unit(rng) < 0.2f ? 1.0f : 0.05f + 0.9f * unit(rng);
+      s.r = s.a * unit(rng);
+      s.g = s.a * unit(rng);
+      s.b = s.a * unit(rng);
+    }
+    auto frac = [](const DeepSample& s, double z) { return std::clamp((z - s.z) / (s.zBack - s.z), 0.0, 1.0); };
+    auto cumAlpha = [&](const DeepSample& s, double z) {
+      const double x = frac(s, z);
+      return s.flags.hardSurface() ? s.a * x : 1.0 - std::pow(1.0 - s.a, x);
+    };
+    auto density = [&](const DeepSample& s, double z) {  // d a(z) / dz
+      if (z < s.z || z > s.zBack) return 0.0;
+      const double len = s.zBack - s.z;
+      if (s.flags.hardSurface()) return s.a / len;
+      return -std::log(1.0 - s.a) / len * std::pow(1.0 - s.a, frac(s, z));
+    };
+    // The integrand jumps at every Z and ZBack, so integrate piece by piece between them.
+    std::vector<double> cuts;
+    for (const DeepSample& s : v) {
+      cuts.push_back(s.z);
+      cuts.push_back(s.zBack);
+    }
+    std::sort(cuts.begin(), cuts.end());
+    double want[4] = {0, 0, 0, 0};
+    const int steps = 4000;
+    for (size_t piece = 0; piece + 1 < cuts.size(); ++piece) {
+      const double h = (cuts[piece + 1] - cuts[piece]) / steps;
+      for (int i = 0; i < steps; ++i) {
+        const double z = cuts[piece] + (i + 0.5) * h;
+        for (size_t j = 0; j < v.size(); ++j) {
+          double through = 1.0;
+          for (size_t k = 0; k < v.size(); ++k)
+            if (k != j) through *= 1.0 - cumAlpha(v[k], z);
+          const double da = density(v[j], z) * h * through;  // dc = (c/alpha) da for both kinds
+          want[0] += v[j].r / v[j].a * da;
+          want[1] += v[j].g / v[j].a * da;
+          want[2] += v[j].b / v[j].a * da;
+          want[3] += da;
+        }
+      }
+    }
+    const FlatPixel p = flattenPixel(v.data(), v.size());
+    EXPECT_NEAR(p.r, want[0], 3e-7) << "trial " << trial;
+    EXPECT_NEAR(p.g, want[1], 3e-7) << "trial " << trial;
+    EXPECT_NEAR(p.b, want[2], 3e-7) << "trial " << trial;
+    EXPECT_NEAR(p.a, want[3], 3e-7) << "trial " << trial;
+  }
+}
+
 TEST(FlattenPixel, IsInvariantToSampleOrder) {
   std::mt19937 rng(20150808);
   for (int trial = 0; trial < 500; ++trial) {
