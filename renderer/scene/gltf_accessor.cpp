@@ -146,7 +146,24 @@ AccessorValues readFloatAccessor(const Context& ctx, int index, const AccessorRu
   const size_t comps = size_t(out.components);
   const size_t compSize = size_t(tinygltf::GetComponentSizeInBytes(uint32_t(ct)));
   const size_t elementSize = comps * compSize;
-  if (a.count > (size_t(1) << 31) / comps) ctx.fail(who + ": count " + std::to_string(a.count) + " is too large");
+  // At most 2^27 values (512 MB of floats): a count beyond that is refused before allocating.
+  if (a.count > (size_t(1) << 27) / comps)
+    ctx.fail(who + ": count " + std::to_string(a.count) + " is too large (at most " +
+             std::to_string((size_t(1) << 27) / comps) + " elements)");
+  // Byte ranges first, so that nothing is allocated for an accessor that does not fit.
+  const unsigned char* dense = nullptr;
+  size_t denseStride = elementSize;
+  if (a.bufferView >= 0) {
+    size_t length = 0;
+    dense = viewBytes(ctx, a.bufferView, who, length);
+    const size_t declared = m.bufferViews[size_t(a.bufferView)].byteStride;
+    denseStride = declared ? declared : elementSize;
+    if (denseStride < elementSize)
+      ctx.fail(who + ": byteStride " + std::to_string(denseStride) + " of bufferView " +
+               std::to_string(a.bufferView) + " is smaller than one element (" +
+               std::to_string(elementSize) + " bytes)");
+    checkRange(ctx, who, a.byteOffset, denseStride, a.count, elementSize, length, a.bufferView);
+  }
   out.values.assign(a.count * comps, 0.0f);  // no bufferView: zeros (spec 3.6.2.3)
 
   auto readElements = [&](const unsigned char* base, size_t stride, size_t count, size_t firstOut,
@@ -158,18 +175,7 @@ AccessorValues readFloatAccessor(const Context& ctx, int index, const AccessorRu
     }
   };
 
-  if (a.bufferView >= 0) {
-    size_t length = 0;
-    const unsigned char* bytes = viewBytes(ctx, a.bufferView, who, length);
-    const size_t declared = m.bufferViews[size_t(a.bufferView)].byteStride;
-    const size_t stride = declared ? declared : elementSize;
-    if (stride < elementSize)
-      ctx.fail(who + ": byteStride " + std::to_string(stride) + " of bufferView " +
-               std::to_string(a.bufferView) + " is smaller than one element (" +
-               std::to_string(elementSize) + " bytes)");
-    checkRange(ctx, who, a.byteOffset, stride, a.count, elementSize, length, a.bufferView);
-    readElements(bytes + a.byteOffset, stride, a.count, 0, nullptr);
-  }
+  if (dense) readElements(dense + a.byteOffset, denseStride, a.count, 0, nullptr);
 
   if (a.sparse.isSparse) {
     const auto& sp = a.sparse;

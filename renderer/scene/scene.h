@@ -35,7 +35,7 @@ struct Material {
   bool doubleSided = false;
 };
 
-/// How a mesh is subdivided (renderer/tessellate). Off unless settings or glTF extras ask.
+/// How a mesh is subdivided (renderer/tessellate). Off unless the render settings ask.
 struct SubdivisionSettings {
   bool enabled = false;
   enum class Scheme { kCatmark, kLoop } scheme = Scheme::kCatmark;
