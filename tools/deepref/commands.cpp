@@ -19,7 +19,10 @@ int runSurfaceType(const std::vector<std::string>& args);
 int runMatte(const std::vector<std::string>& args);
 int runPremult(const std::vector<std::string>& args);
 int runDiff(const std::vector<std::string>& args);
+int runStats(const std::vector<std::string>& args);
+int runMask(const std::vector<std::string>& args);
 int runLegacy(const std::vector<std::string>& args);
+int runProve(const std::vector<std::string>& args);
 int runRender(const std::vector<std::string>& args);
 
 const std::vector<Command>& commands() {
@@ -37,7 +40,10 @@ const std::vector<Command>& commands() {
       {"matte", "set or clear the matte flag of samples (optionally by id)", runMatte},
       {"premult", "fold mask coverage into colour and alpha (--by-coverage) or back (--inverse)", runPremult},
       {"diff", "compare two deep files or their flattened results (exit 0 same, 1 warn, 2 fail)", runDiff},
+      {"stats", "samples-per-pixel statistics and a heatmap PNG with a legend", runStats},
+      {"mask", "picture of one pixel's samples as 8x8 mask tiles, flattened per subpixel", runMask},
       {"legacy", "plain OpenEXR 2.0 form: coverage folded into alpha, masks and flags dropped", runLegacy},
+      {"prove", "render the proof scenes; report.md with integrity, compositing and collapsing tables", runProve},
   };
   return table;
 }
