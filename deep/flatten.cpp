@@ -66,6 +66,7 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
     const bool point = s.isPoint() || !std::isfinite(s.z) || !std::isfinite(s.zBack);
     p.kind = point ? SampleKind::kPoint : (s.flags.hardSurface() ? SampleKind::kHard : SampleKind::kVolume);
     p.zBack = point ? p.z : static_cast<double>(s.zBack);
+    p.updateOpticalDepth();
     if (!p.matte) {
       p.emit[0] = s.r;
       p.emit[1] = s.g;

@@ -4,8 +4,10 @@
 // nothing outside deep/flatten*.cpp should include it.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "deep/sample.h"
@@ -31,6 +33,14 @@ struct PreparedSample {
   bool matte = false;
   uint64_t mask = 0;   ///< subpixel bits; 0 = covers every subpixel
   uint32_t flags = 0;  ///< raw flag bits, for the canonical order only
+  double u = 0.0;      ///< optical depth -log1p(-alpha) (+inf for alpha 1)
+  double v = 1.0;      ///< u / alpha (1 for alpha 0): a volume's colour weight per unit of da
+
+  /// Recomputes u and v after alpha changed.
+  void updateOpticalDepth() {
+    u = alpha < 1.0 ? -std::log1p(-alpha) : std::numeric_limits<double>::infinity();
+    v = alpha > 0.0 ? u / alpha : 1.0;
+  }
 };
 
 /// Scratch buffers reused across pixels (one set per thread): no heap

@@ -118,6 +118,7 @@ void sumAdditive(std::vector<PreparedSample>& v) {
         ++j;
       }
       cur.emit[3] = cur.matte ? 0.0 : cur.alpha;
+      cur.updateOpticalDepth();
     }
     v[out++] = cur;
     i = j;
@@ -223,7 +224,7 @@ SubpixelResult flattenSubset(FlattenScratch& s) {
       const PreparedSample& p = v[idx];
       const double x0 = fraction(p, d), x1 = fraction(p, d1);
       if (p.kind == SampleKind::kVolume) {
-        lambda += std::log1p(-p.alpha) * (x1 - x0);
+        lambda -= p.u * (x1 - x0);
       } else {
         s.hardF0.push_back(1.0 - p.alpha * x0);
         s.hardF1.push_back(1.0 - p.alpha * x1);
@@ -241,8 +242,7 @@ SubpixelResult flattenSubset(FlattenScratch& s) {
       double weight;
       if (p.kind == SampleKind::kVolume) {
         // dc = colour/alpha * da and da = u * dx * (own factor): weight u/alpha.
-        const double perAlpha = p.alpha > 0.0 ? -std::log1p(-p.alpha) / p.alpha : 1.0;
-        weight = perAlpha * dx * all;
+        weight = p.v * dx * all;
       } else {
         weight = dx * s.hardIntegrals[h++];
       }
