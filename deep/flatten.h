@@ -26,16 +26,20 @@ enum class FlattenMode {
   kLegacy,  ///< plain "over" in (Z) order; masks and flags ignored, as a mask-unaware reader does
 };
 
-/// Exact flattening of one pixel. Samples may be in any order; NaN depths are
-/// dropped and alphas clamped to [0,1] on a private copy (the input is not modified).
+/// Exact flattening of one pixel (docs/flattening.md). Samples may be in any order and
+/// the result is bit-identical for every order; NaN Z drops a sample, alpha is clamped
+/// to [0,1] (NaN -> 0), a NaN or infinite ZBack makes a point at Z, all on a private
+/// copy (the input is not modified). Thread safe; no heap allocation once warmed up.
 FlatPixel flattenPixel(const DeepSample* samples, size_t count);
 
-/// Legacy flattening of one pixel: stable sort by Z, then front-to-back "over",
-/// masks and flags ignored.
+/// Legacy flattening of one pixel: stable sort by Z, then front-to-back "over" of
+/// whole samples, masks, flags and ZBack ignored (z: nearest Z with alpha > 0, mattes
+/// included). Unlike OpenEXR's single-source CompositeDeepScanLine and `oiiotool
+/// --flatten`, which keep the stored order, it sorts first; on sorted files they agree.
 FlatPixel flattenPixelLegacy(const DeepSample* samples, size_t count);
 
-/// Flattens every pixel. The result has the deep image's windows and channels
-/// R, G, B, A, Z. Deterministic and independent of thread count.
+/// Flattens every pixel (tbb::parallel_for over rows). The result has the deep image's
+/// windows and channels R, G, B, A, Z. Bit-identical whatever the thread count.
 FlatImage flattenImage(const DeepImage& image, FlattenMode mode = FlattenMode::kExact);
 
 }  // namespace deepref::deep
