@@ -142,6 +142,33 @@ TEST(CliFlatten, MatchesOpenDcxWhereOpenDcxIsExact) {
   }
 }
 
+TEST(CliFlatten, SubpixelViewShowsEachMaskCell) {
+  const std::string dir = scratchDir("cli_subpixels");
+  ASSERT_EQ(runDeeprefSplit("testcase overlapB -o " + q(dir + "/b.exr")).exitCode, 0);
+  ASSERT_EQ(runDeeprefSplit("flatten " + q(dir + "/b.exr") + " --subpixels -o " + q(dir + "/b.sub.exr")).exitCode, 0);
+  const deep::FlatImage b = deep::exr::readFlat(dir + "/b.sub.exr");
+  ASSERT_EQ(b.width(), 32);
+  ASSERT_EQ(b.height(), 32);
+  // overlap B: the left four cell columns of every pixel see opaque red, the right four opaque blue.
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x) {
+      const bool left = x % 8 < 4;
+      EXPECT_EQ(b.at(x, y, b.channelIndex("R")), left ? 1.0f : 0.0f) << x << "," << y;
+      EXPECT_EQ(b.at(x, y, b.channelIndex("B")), left ? 0.0f : 1.0f) << x << "," << y;
+      EXPECT_EQ(b.at(x, y, b.channelIndex("A")), 1.0f) << x << "," << y;
+    }
+  // pattern pixel 0 holds bit 0 only: the lower-left cell (0, 7) of the 8x8 block is white, the rest empty.
+  ASSERT_EQ(runDeeprefSplit("testcase pattern -o " + q(dir + "/p.exr")).exitCode, 0);
+  ASSERT_EQ(runDeeprefSplit("flatten " + q(dir + "/p.exr") + " --subpixels -o " + q(dir + "/p.sub.exr")).exitCode, 0);
+  const deep::FlatImage p = deep::exr::readFlat(dir + "/p.sub.exr");
+  ASSERT_EQ(p.width(), 64);
+  ASSERT_EQ(p.height(), 8);
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 8; ++x)
+      EXPECT_EQ(p.at(x, y, p.channelIndex("A")), x == 0 && y == 7 ? 1.0f : 0.0f) << x << "," << y;
+  EXPECT_EQ(runDeeprefSplit("flatten " + q(dir + "/b.exr") + " --subpixels --legacy -o " + q(dir + "/x.exr")).exitCode, 2);
+}
+
 TEST(CliFlatten, UsageMistakesExitTwo) {
   const std::string dir = scratchDir("cli_flatten_usage");
   ASSERT_EQ(runDeeprefSplit("testcase overlapA -o " + q(dir + "/a.exr")).exitCode, 0);

@@ -19,16 +19,33 @@ written=()
 # half (B). Masked flattening gets both right; a legacy file, whose coverage
 # is folded into alpha, gives the same wrong purple for both.
 # ---------------------------------------------------------------------------
+bg=0.18,0.18,0.18  # linear grey behind the previews, so alpha shows
 for case in overlapA overlapB legacyA; do
   "$deepref" testcase "$case" -o "$out/$case.deep.exr" >/dev/null
   "$deepref" flatten "$out/$case.deep.exr" -o "$out/$case.flat.exr" >/dev/null
-  "$deepref" flatten "$out/$case.deep.exr" --zoom 32 --background 0.18,0.18,0.18 -o "$out/$case.png" >/dev/null
-  "$deepref" flatten "$out/$case.deep.exr" --legacy --zoom 32 --background 0.18,0.18,0.18 \
-    -o "$out/$case.legacy.png" >/dev/null
+  "$deepref" flatten "$out/$case.deep.exr" --zoom 32 --background "$bg" -o "$out/$case.png" >/dev/null
+  "$deepref" flatten "$out/$case.deep.exr" --legacy --zoom 32 --background "$bg" -o "$out/$case.legacy.png" >/dev/null
   written+=("$out/$case.deep.exr" "$out/$case.flat.exr" "$out/$case.png" "$out/$case.legacy.png")
 done
-echo "demo: overlap A, exact flatten (expected R G B A = 0.5 0 0 0.5):"
+for case in overlapA overlapB; do
+  "$deepref" flatten "$out/$case.deep.exr" --subpixels --zoom 16 --background "$bg" \
+    -o "$out/$case.subpixels.png" >/dev/null
+  written+=("$out/$case.subpixels.png")
+done
+echo "demo: overlap A, one pixel (expected exact R G B A = 0.5 0 0 0.5):"
 "$deepref" inspect "$out/overlapA.deep.exr" 0 0 | sed -n '/^flattened/,$p'
+
+# The README figure (docs/images/overlap.png), when oiiotool is there: rows
+# overlap A and B; columns: one pixel's 64 subpixels, the masked flatten, the
+# legacy file's flatten (the same for A and B).
+if command -v oiiotool >/dev/null 2>&1; then
+  for case in overlapA overlapB; do
+    oiiotool "$out/$case.subpixels.png" --crop 128x128+0+0 --origin +0+0 --fullpixels -o "$out/$case.pixel.png"
+  done
+  oiiotool "$out/overlapA.pixel.png" "$out/overlapA.png" "$out/legacyA.png" \
+    "$out/overlapB.pixel.png" "$out/overlapB.png" "$out/legacyA.png" --mosaic:pad=8 3x2 -o "$out/overlap_figure.png"
+  written+=("$out/overlap_figure.png")
+fi
 
 # ---------------------------------------------------------------------------
 # Section: rendered scene. (Reserved: the renderer's demo goes here.)

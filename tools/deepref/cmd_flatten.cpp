@@ -16,6 +16,7 @@
 #include "deep/flatten.h"
 #include "tools/common/png.h"
 #include "tools/deepref/command_line.h"
+#include "tools/deepref/subpixel_view.h"
 
 namespace deepref::cli {
 
@@ -50,7 +51,7 @@ std::array<float, 3> parseColour(const std::string& text) {
 }  // namespace
 
 int runFlatten(const std::vector<std::string>& args) {
-  CommandLine cl("flatten", "IN.exr -o OUT.(exr|png) [--legacy] [--part NAME] [--background R,G,B] [--zoom N]",
+  CommandLine cl("flatten", "IN.exr -o OUT.(exr|png) [--legacy] [--part NAME] [--subpixels] [--background R,G,B] [--zoom N]",
                  "Flattens every pixel of a deep file (the exact masked flattener of docs/deep-format.md\n"
                  "section 5, or with --legacy the plain in-order \"over\" that ignores masks and flags).\n"
                  "OUT.exr: flat FLOAT R, G, B, A, Z with the deep file's windows. OUT.png: 8-bit sRGB of the\n"
@@ -60,6 +61,7 @@ int runFlatten(const std::vector<std::string>& args) {
       .flag("--legacy", "plain in-order \"over\" (what OpenEXR's CompositeDeepScanLine does)")
       .option("--part", "NAME", "part of a multi-part file, by name or index")
       .option("--background", "R,G,B", "PNG only: composite over this linear colour and drop alpha")
+      .flag("--subpixels", "flatten every subpixel alone: an image 8x wider and taller (section 5's 64 passes)")
       .option("--zoom", "N", "PNG only: magnify each pixel to an NxN block (nearest neighbour)", "", "1");
   if (!cl.parse(args)) return 0;
   if (!cl.has("--output")) throw UsageError("'deepref flatten' needs -o OUT.exr or -o OUT.png");
@@ -75,16 +77,20 @@ int runFlatten(const std::vector<std::string>& args) {
   if (cl.has("--zoom") && kind != FlatOutput::kPng) throw UsageError("option --zoom applies to .png output only");
   png.zoom = static_cast<int>(cl.getInt("--zoom", 1, 1, kMaxPngZoom));
   const deep::FlattenMode mode = cl.has("--legacy") ? deep::FlattenMode::kLegacy : deep::FlattenMode::kExact;
+  const bool subpixels = cl.has("--subpixels");
+  if (subpixels && mode == deep::FlattenMode::kLegacy)
+    throw UsageError("--subpixels shows the masks; --legacy ignores them: use one or the other");
 
   deep::exr::ReadOptions read;
   read.part = cl.get("--part");
   { deep::AtomicOutputFile probe(out); }  // a missing or read-only folder fails before the work
   const deep::DeepImage image = deep::exr::readDeep(in, read);
-  const deep::FlatImage flat = deep::flattenImage(image, mode);
+  const deep::FlatImage flat = subpixels ? flattenSubpixels(image) : deep::flattenImage(image, mode);
   if (kind == FlatOutput::kExr) deep::exr::writeFlat(out, flat);
   else writePngSrgb(out, flat, png);
   std::cout << "wrote " << out << ": " << flat.width() << "x" << flat.height() << " from " << image.totalSamples()
-            << " samples, " << (mode == deep::FlattenMode::kLegacy ? "legacy" : "exact") << " flattening\n";
+            << " samples, " << (mode == deep::FlattenMode::kLegacy ? "legacy" : "exact")
+            << (subpixels ? " per-subpixel" : "") << " flattening\n";
   return 0;
 }
 
