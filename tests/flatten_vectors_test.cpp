@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "deep/flatten.h"
@@ -136,6 +137,49 @@ TEST(FlattenPixel, CoincidentPlainSamplesMergeByTheOpenExrRule) {
   // alpha = 0.75; equal u, so colour = (0.5 v + 0.5 v) * 0.75 / (2u) = 0.75 (v = u/alpha = 2u).
   expectRgba(flatten({sample(1, 1, 0.5f, 0.5f, 0, 0, kFull, 0), sample(1, 1, 0.5f, 0.5f, 0, 0, kFull, 0)}), 0.75, 0, 0,
              0.75);
+}
+
+TEST(FlattenPixel, AdditiveSamplesSumOnlyWhereTheirMasksMeet) {
+  // Left half: both cover it and sum to (1, alpha 1); right half: the full one alone (0.5, 0.5).
+  // Pixel: R = A = (1 + 0.5)/2 = 0.75.
+  const FlatPixel p =
+      flatten({sample(1, 1, 0.5f, 0.5f, 0, 0, kLeftHalfMask, 32772), sample(1, 1, 0.5f, 0.5f, 0, 0, kFull, 32772)});
+  expectRgba(p, 0.75, 0, 0, 0.75);
+}
+
+TEST(FlattenPixel, PointInsideAnOpaqueVolumeIsHidden) {
+  // The volume reaches alpha 1 just behind its front: nothing at z = 2 shows.
+  expectRgba(flatten({sample(1, 3, 1, 0.4f, 0, 0, kFull, 0), sample(2, 2, 0.5f, 0, 0, 0.5f, kFull, 0)}), 0.4, 0, 0, 1);
+}
+
+TEST(FlattenPixel, PointAtTheFrontOfAnOpaqueVolumeIsInFrontOfIt) {
+  // a_volume(1) = 0: the point shows whole, the volume behind it through 1 - 0.5.
+  const std::vector<DeepSample> v = {sample(1, 3, 1, 0, 0, 1, kFull, 0), sample(1, 1, 0.5f, 0.5f, 0, 0, kFull, 0)};
+  expectRgba(flatten(v), 0.5, 0, 0.5, 1);
+  // And it is the limit of a nearly opaque volume (alpha = 1 - 2^-20).
+  const float nearlyOne = 1.0f - 1.0f / (1 << 20);
+  const FlatPixel limit =
+      flatten({sample(1, 3, nearlyOne, 0, 0, nearlyOne, kFull, 0), sample(1, 1, 0.5f, 0.5f, 0, 0, kFull, 0)});
+  expectRgba(limit, 0.5, 0, 0.5, 1, 1e-5);
+}
+
+TEST(FlattenPixel, OpaqueVolumesStartingTogetherShareByDensity) {
+  // Both opaque from z = 1: in the limit alpha -> 1 each takes its share of optical depth
+  // per unit length, u/1 against u/2, so red gets 2/3 and blue 1/3.
+  expectRgba(flatten({sample(1, 2, 1, 1, 0, 0, kFull, 0), sample(1, 3, 1, 0, 0, 1, kFull, 0)}), 2.0 / 3.0, 0,
+             1.0 / 3.0, 1);
+  const float nearlyOne = 1.0f - 1.0f / (1 << 20);
+  expectRgba(flatten({sample(1, 2, nearlyOne, nearlyOne, 0, 0, kFull, 0),
+                      sample(1, 3, nearlyOne, 0, 0, nearlyOne, kFull, 0)}),
+             2.0 / 3.0, 0, 1.0 / 3.0, 1, 2e-5);
+}
+
+TEST(FlattenPixel, SanitisesNaNDepthAndOutOfRangeAlpha) {
+  // The NaN-depth sample is dropped; alpha 1.5 is clamped to 1 (an opaque white point).
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const FlatPixel p = flatten({sample(nan, nan, 1, 1, 0, 0, kFull, 0), sample(2, 2, 1.5f, 1, 1, 1, kFull, 0)});
+  expectRgba(p, 1, 1, 1, 1);
+  EXPECT_EQ(p.z, 2.0f);
 }
 
 TEST(FlattenPixel, EmptyPixelIsTransparentAtInfinity) {
