@@ -42,7 +42,7 @@ if command -v oiiotool >/dev/null 2>&1; then
   for case in overlapA overlapB; do
     oiiotool "$out/$case.subpixels.png" --crop 128x128+0+0 --origin +0+0 --fullpixels -o "$out/$case.pixel.png"
   done
-  oiiotool "$out/overlapA.pixel.png" "$out/overlapA.png" "$out/legacyA.png" \
+  oiiotool --nosoftwareattrib "$out/overlapA.pixel.png" "$out/overlapA.png" "$out/legacyA.png" \
     "$out/overlapB.pixel.png" "$out/overlapB.png" "$out/legacyA.png" --mosaic:pad=8 3x2 -o "$out/overlap_figure.png"
   written+=("$out/overlap_figure.png")
 fi
