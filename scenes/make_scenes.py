@@ -270,14 +270,14 @@ def demo():
     red, blue = g.material("red", RED), g.material("blue", BLUE)
     tilt = quat_axis_angle((0, 0, 1), EDGE_TILT)
     g.node("card_near", g.mesh("card_near", *rect(-0.5, 0.0, -0.6, 0.6), red), translation=(-2.2, 0.2, 0.3), rotation=tilt)
-    g.node("card_far", g.mesh("card_far", *rect(0.0, 0.5, -0.6, 0.6), blue), translation=(-2.2, 0.2, -0.3), rotation=tilt)
+    g.node("card_far", g.mesh("card_far", *rect(-0.25, 0.5, -0.6, 0.6), blue), translation=(-2.2, 0.2, -0.3), rotation=tilt)
     plane = rect(-0.7, 0.7, -0.5, 0.5)
     g.node("wing_a", g.mesh("wing_a", *plane, g.material("orange", (1, 0.5, 0.1, 1), double_sided=True)),
            translation=(-0.8, 0.1, 0), rotation=quat_axis_angle((0, 1, 0), 35))
     g.node("wing_b", g.mesh("wing_b", *plane, g.material("teal", (0.1, 0.7, 0.8, 1), double_sided=True)),
            translation=(-0.8, 0.1, 0), rotation=quat_axis_angle((0, 1, 0), -35))
     g.node("glass", g.mesh("glass", *sphere(0.45), g.material("glass", (0.4, 0.8, 1.0, 0.35), "BLEND", True)),
-           translation=(0.5, 0.0, 0.6))
+           translation=(-0.15, -0.1, 1.0))
     g.node("core", g.mesh("core", *sphere(0.3), g.material("core", (1, 0.8, 0.1, 1))), translation=(1.9, 0.1, 0))
     mover = g.node("mover", g.mesh("cube", *box(0.25, 0.25, 0.25), g.material("green", GREEN)),
                    translation=(0.0, -0.9, 0.2))

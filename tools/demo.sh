@@ -48,8 +48,18 @@ if command -v oiiotool >/dev/null 2>&1; then
 fi
 
 # ---------------------------------------------------------------------------
-# Section: rendered scene. (Reserved: the renderer's demo goes here.)
+# Section: rendered scene. scenes/demo.json (overlapping cards, intersecting
+# planes, a transparent sphere, a volume with an object inside, a motion-
+# blurred cube) ray traced to a deep EXR with subpixel masks, its beauty, an
+# sRGB preview and a JSON report; then the deep file flattened by `deepref
+# flatten`, which must reproduce the beauty (the report's integrity error).
 # ---------------------------------------------------------------------------
+"$deepref" render "$root/scenes/demo.json" -o "$out/demo.deep.exr" --beauty "$out/demo.beauty.exr" \
+  --preview "$out/demo.png" --report "$out/demo.report.json" >/dev/null
+"$deepref" flatten "$out/demo.deep.exr" -o "$out/demo.flat.png" >/dev/null
+written+=("$out/demo.deep.exr" "$out/demo.beauty.exr" "$out/demo.png" "$out/demo.report.json" "$out/demo.flat.png")
+echo "demo: rendered scenes/demo.json; integrity (flatten(deep) vs beauty):"
+grep -E '"(maxAbs|meanAbs)"' "$out/demo.report.json" | sed 's/^ */  /' || true
 
 echo
 echo "demo: wrote ${#written[@]} files under ${out#"$root"/}/:"
