@@ -1,0 +1,118 @@
+// Flat EXR I/O: a real HALF file from the shared test data (values printed by
+// `oiiotool --dumpdata`), a tiled file with HALF and UINT channels written with
+// OpenEXR directly, and the errors of readFlat and writeFlat.
+#include <gtest/gtest.h>
+
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfTiledOutputFile.h>
+#include <Imath/half.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "deep/error.h"
+#include "deep/exr/deep_exr.h"
+#include "tests/test_support.h"
+
+namespace {
+
+using deepref::Error;
+using deepref::deep::Box2i;
+using deepref::deep::FlatImage;
+namespace exr = deepref::deep::exr;
+using deepref::testing::scratchDir;
+using deepref::testing::testdata;
+
+TEST(ReadFlat, WetaCompositeHalfRgba) {
+  DEEPREF_REQUIRE_TESTDATA("openexr-images/v2/LowResLeftView/composited.exr");
+  const FlatImage image = exr::readFlat(testdata("openexr-images/v2/LowResLeftView/composited.exr"));
+  EXPECT_EQ(image.dataWindow, (Box2i{1, 1, 1022, 574}));
+  EXPECT_EQ(image.displayWindow, Box2i::fromSize(1024, 576));
+  EXPECT_EQ(image.channels, (std::vector<std::string>{"A", "B", "G", "R"}));
+  // oiiotool --dumpdata: pixel (500, 300) = 0.302978516 0.513183594 0.235229492 1 (R G B A).
+  EXPECT_NEAR(image.at(500, 300, image.channelIndex("R")), 0.302978516, 1e-9);
+  EXPECT_NEAR(image.at(500, 300, image.channelIndex("G")), 0.513183594, 1e-9);
+  EXPECT_NEAR(image.at(500, 300, image.channelIndex("B")), 0.235229492, 1e-9);
+  EXPECT_EQ(image.at(500, 300, image.channelIndex("A")), 1.0f);
+  // Pixel (1, 1) = 0.021652222 0.051086426 0.019699097 1.
+  EXPECT_NEAR(image.at(1, 1, image.channelIndex("R")), 0.021652222, 1e-9);
+}
+
+TEST(ReadFlat, TiledFileWithHalfAndUintChannels) {
+  const std::string path = scratchDir("exr_flat_tiled") + "/tiled.exr";
+  const Imath::Box2i dw(Imath::V2i(2, 3), Imath::V2i(11, 7));  // 10x5, tiles 4x4
+  Imf::Header header(Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(15, 15)), dw);
+  header.setTileDescription(Imf::TileDescription(4, 4, Imf::ONE_LEVEL));
+  header.channels().insert("Y", Imf::Channel(Imf::HALF));
+  header.channels().insert("id", Imf::Channel(Imf::UINT));
+  const int w = 10, h = 5;
+  std::vector<half> y(size_t(w) * h);
+  std::vector<unsigned> id(size_t(w) * h);
+  for (int i = 0; i < w * h; ++i) {
+    y[i] = half(0.1f * float(i % 7));
+    id[i] = 4000000000u - unsigned(i) * 256u;  // exactly representable as float (24-bit mantissa, x 256)
+  }
+  {
+    Imf::TiledOutputFile file(path.c_str(), header, 0);
+    Imf::FrameBuffer fb;
+    const ptrdiff_t origin = ptrdiff_t(dw.min.y) * w + dw.min.x;
+    fb.insert("Y", Imf::Slice(Imf::HALF, reinterpret_cast<char*>(y.data() - origin), sizeof(half), sizeof(half) * w));
+    fb.insert("id", Imf::Slice(Imf::UINT, reinterpret_cast<char*>(id.data() - origin), 4, 4 * size_t(w)));
+    file.setFrameBuffer(fb);
+    file.writeTiles(0, file.numXTiles() - 1, 0, file.numYTiles() - 1);
+  }
+  const FlatImage image = exr::readFlat(path);
+  ASSERT_EQ(image.dataWindow, (Box2i{2, 3, 11, 7}));
+  ASSERT_EQ(image.channels, (std::vector<std::string>{"Y", "id"}));
+  for (int yy = 3; yy <= 7; ++yy)
+    for (int xx = 2; xx <= 11; ++xx) {
+      const int i = (yy - 3) * w + (xx - 2);
+      EXPECT_EQ(image.at(xx, yy, 0), float(y[i]));
+      EXPECT_EQ(image.at(xx, yy, 1), float(id[i]));
+    }
+  EXPECT_EQ(image.at(2, 3, 1), 4000000000.0f);
+  EXPECT_EQ(image.at(3, 3, 0), 0.0999755859375f);  // half(0.1) = 0x2E66
+}
+
+TEST(ReadFlat, SubsampledChannelsAreRefused) {
+  const std::string path = scratchDir("exr_flat_subsampled") + "/sub.exr";
+  Imf::Header header(4, 4);
+  header.channels().insert("Y", Imf::Channel(Imf::FLOAT));
+  header.channels().insert("RY", Imf::Channel(Imf::FLOAT, 2, 2));
+  {
+    std::vector<float> full(16, 0.5f), sub(4, 0.25f);
+    Imf::OutputFile file(path.c_str(), header, 0);
+    Imf::FrameBuffer fb;
+    fb.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(full.data()), 4, 16));
+    fb.insert("RY", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(sub.data()), 4, 8, 2, 2));
+    file.setFrameBuffer(fb);
+    file.writePixels(4);
+  }
+  try {
+    exr::readFlat(path);
+    FAIL() << "no error for a subsampled channel";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("RY"), std::string::npos) << e.what();
+  }
+}
+
+TEST(WriteFlat, RejectsInconsistentImagesAndLeavesNothing) {
+  const std::string dir = scratchDir("exr_flat_bad");
+  FlatImage image(Box2i::fromSize(2, 2), Box2i::fromSize(2, 2), {"R", "R"});
+  EXPECT_THROW(exr::writeFlat(dir + "/dup.exr", image), Error);
+  FlatImage wrongSize(Box2i::fromSize(2, 2), Box2i::fromSize(2, 2), {"R"});
+  wrongSize.data.pop_back();
+  EXPECT_THROW(exr::writeFlat(dir + "/size.exr", wrongSize), Error);
+  EXPECT_THROW(exr::writeFlat(dir + "/empty.exr", FlatImage()), Error);
+  FlatImage ok(Box2i::fromSize(2, 2), Box2i::fromSize(2, 2), {"R"});
+  EXPECT_THROW(exr::writeFlat(dir + "/missing/ok.exr", ok), Error);
+  EXPECT_TRUE(std::filesystem::is_empty(dir));
+  exr::writeFlat(dir + "/ok.exr", ok, exr::Compression::kNone);
+  EXPECT_EQ(exr::readFlat(dir + "/ok.exr").channels, std::vector<std::string>{"R"});
+}
+
+}  // namespace
