@@ -54,8 +54,8 @@ double fraction(const PreparedSample& p, double d) {
 /// For t in [0,1] over one depth interval: `all` = integral of
 /// e^(lambda t) prod_k g_k(t), and without[j] = the same without g_j, where
 /// g_k(t) = f0[k] + (f1[k] - f0[k]) t are the open hard samples' factors.
-/// Closed form with none or one hard factor; otherwise Gauss-Legendre on
-/// ceil(|lambda|/4) pieces (exact when lambda == 0: a polynomial of degree <= 15).
+/// Closed form with none or one hard factor; otherwise 8-node Gauss-Legendre on
+/// pieces short enough for about 1e-13 (exact when lambda == 0 and degree <= 15).
 void integrateInterval(double lambda, size_t hardCount, const double* f0, const double* f1, double& all,
                        double* without, std::vector<double>& suffix) {
   const double m0 = lambda == 0.0 ? 1.0 : std::expm1(lambda) / lambda;  // integral of e^(lambda t)
@@ -80,9 +80,22 @@ void integrateInterval(double lambda, size_t hardCount, const double* f0, const 
     return;
   }
   const GaussRule& rule = gaussRule();
-  const size_t byExponent = static_cast<size_t>(std::ceil(std::fabs(lambda) / 4.0));
-  const size_t byDegree = (hardCount + 15) / 16;
-  const size_t pieces = std::max<size_t>({1, byExponent, byDegree});
+  // Pieces: the integrand is a polynomial (the hard factors) times e^(lambda t). What
+  // limits 8-node accuracy is how far its logarithm varies over a piece: |lambda| plus
+  // |log(f1/f0)| of each gently varying factor; a steep factor (ratio below 1/4, e.g. an
+  // opaque hard sample near its end) is a linear term the rule integrates exactly, so it
+  // only counts towards the degree (at most 7 such per piece).
+  double variation = std::fabs(lambda);
+  size_t steep = 0;
+  for (size_t k = 0; k < hardCount; ++k) {
+    const double lo = std::min(f0[k], f1[k]), hi = std::max(f0[k], f1[k]);
+    if (lo >= 0.25 * hi && lo > 0.0) {
+      variation += std::log(hi / lo);
+    } else {
+      ++steep;
+    }
+  }
+  const size_t pieces = std::max<size_t>({1, static_cast<size_t>(std::ceil(variation / 4.0)), (steep + 6) / 7});
   suffix.resize(hardCount + 1);
   all = 0.0;
   std::fill(without, without + hardCount, 0.0);

@@ -254,6 +254,35 @@ TEST(FlattenPixel, GroupedSubpixelsEqualAPlainLoopOverAll64) {
   }
 }
 
+TEST(FlattenPixel, SurvivesHostileValues) {
+  // Random bit patterns: NaN, infinities, denormals, huge and negative values everywhere.
+  std::mt19937 rng(666);
+  auto anyFloat = [&]() {
+    const uint32_t bits = static_cast<uint32_t>(rng());
+    float f;
+    std::memcpy(&f, &bits, sizeof f);
+    return f;
+  };
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::vector<DeepSample> v(1 + rng() % 6);
+    for (DeepSample& s : v) {
+      s.z = anyFloat();
+      s.zBack = rng() % 2 ? anyFloat() : s.z + std::fabs(anyFloat());
+      s.a = rng() % 2 ? anyFloat() : static_cast<float>(rng() % 1000) / 999.0f;
+      s.r = anyFloat();
+      s.g = 0.5f;
+      s.b = 0.25f;
+      s.mask = SubpixelMask((static_cast<uint64_t>(rng()) << 32) | rng());
+      s.flags = SampleFlags(static_cast<uint32_t>(rng()));
+    }
+    const FlatPixel p = flattenPixel(v.data(), v.size());
+    const FlatPixel legacy = deepref::deep::flattenPixelLegacy(v.data(), v.size());
+    EXPECT_TRUE(p.a >= 0.0f && p.a <= 1.0f) << "trial " << trial << " alpha " << p.a;
+    EXPECT_TRUE(legacy.a >= 0.0f && legacy.a <= 1.0f) << "trial " << trial << " alpha " << legacy.a;
+    EXPECT_FALSE(std::isnan(p.z)) << "trial " << trial;
+  }
+}
+
 TEST(FlattenImage, IsBitIdenticalWhateverTheThreadCount) {
   std::mt19937 rng(2026);
   const int w = 37, h = 23;
