@@ -2,7 +2,9 @@
 // expectations from the test data's READMEs and from the cases' definitions.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "deep/exr/deep_exr.h"
@@ -46,6 +48,37 @@ TEST(CliInfo, JsonTotalsOfBalls) {
   EXPECT_EQ(types["A"], "half");
   EXPECT_EQ(types["R"], "half");
   EXPECT_EQ(types["Z"], "float");
+}
+
+TEST(CliInfo, AgreesWithOiiotoolStatsOnATiledFile) {
+  // An independent reader: oiiotool --stats prints the total, the max per pixel,
+  // the per-count histogram and the depth range of a deep file.
+  DEEPREF_REQUIRE_TESTDATA("OpenImageIO/testsuite/oiiotool-deep/src/deepalpha.exr");
+  if (!haveProgram("oiiotool")) GTEST_SKIP() << "oiiotool not installed";
+  const std::string file = testdata("OpenImageIO/testsuite/oiiotool-deep/src/deepalpha.exr");
+  const CommandResult stats = runCommand("oiiotool --stats " + q(file));
+  ASSERT_EQ(stats.exitCode, 0) << stats.output;
+  std::map<std::string, long> oiio;  // "total", "max", and histogram rows "0".."4"
+  for (const std::string& line : lines(stats.output)) {
+    long value = 0;
+    if (std::sscanf(line.c_str(), " Total deep samples in all pixels: %ld", &value) == 1) oiio["total"] = value;
+    if (std::sscanf(line.c_str(), " Max deep samples in any pixel : %ld", &value) == 1) oiio["max"] = value;
+    int bucket = -1;
+    char colon = 0;
+    if (std::sscanf(line.c_str(), " %d %c %ld", &bucket, &colon, &value) == 3 && colon == ':' && bucket >= 0 &&
+        bucket <= 4)
+      oiio[std::to_string(bucket)] = value;
+  }
+  ASSERT_EQ(oiio.size(), 7u) << stats.output;
+  const SplitResult r = runDeeprefSplit("info --json " + q(file));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["type"], "deeptile");
+  EXPECT_EQ(j["tiles"]["width"], 64);
+  EXPECT_EQ(j["samples"]["total"].get<long>(), oiio["total"]);
+  EXPECT_EQ(j["samples"]["maxPerPixel"].get<long>(), oiio["max"]);
+  for (const char* bucket : {"0", "1", "2", "3", "4"})
+    EXPECT_EQ(j["samples"]["histogram"][bucket].get<long>(), oiio[bucket]) << "bucket " << bucket;
 }
 
 TEST(CliInfo, CountsMasksAndFlagsOfSyntheticCases) {

@@ -98,7 +98,7 @@ void printText(std::ostream& out, const deep::exr::DeepFileInfo& info, const Ima
   out << "  total:           " << s.totalSamples << " in " << s.pixels << " pixels (" << s.pointSamples
       << " points, " << s.volumeSamples << " volumes)\n";
   out << "  per pixel:       min " << s.minPerPixel << ", mean " << std::fixed << std::setprecision(3)
-      << s.meanPerPixel << std::defaultfloat << ", max " << s.maxPerPixel << "\n";
+      << s.meanPerPixel << std::defaultfloat << std::setprecision(7) << ", max " << s.maxPerPixel << "\n";
   out << "  histogram:      ";
   for (size_t i = 0; i < ImageStats::kBuckets; ++i) out << " " << ImageStats::kBucketLabels[i] << ":" << s.histogram[i];
   out << "\n  Z range:         ";
