@@ -306,6 +306,17 @@ TEST(ReadDeepBroken, CountsClaimingMoreThanTheFileHoldsAreRefused) {
   bytes.replace(at + 28, 8, reinterpret_cast<const char*>(cumulative), 8);
   writeBytes(dir + "/claims.exr", bytes);
   expectRejected(dir + "/claims.exr", "more than a");
+
+  // Same small uncompressed file, data window widened to 10000x2: the two rows
+  // (two chunks) still match, but 20000 raw 4-byte counts cannot fit in it.
+  std::string wide = readBytes(dir + "/small.exr");
+  const std::string windowKey = std::string("dataWindow\0box2i\0", 17);
+  const size_t w = wide.find(windowKey);
+  ASSERT_NE(w, std::string::npos);
+  const int32_t box[4] = {0, 0, 9999, 1};
+  wide.replace(w + windowKey.size() + 4, 16, reinterpret_cast<const char*>(box), 16);
+  writeBytes(dir + "/wide.exr", wide);
+  expectRejected(dir + "/wide.exr", "10000x2 data window");
 }
 
 TEST(ReadDeepBroken, SampleLimitIsEnforced) {

@@ -213,21 +213,24 @@ void insertCounts(Imf::DeepFrameBuffer& fb, const uint32_t* rowStart, int minX, 
 }
 
 /// Deflate expands at most 1032:1 and OpenEXR's RLE at most 64:1, so a file of
-/// N bytes cannot hold more than about 1032*N bytes of samples. A header whose
-/// counts claim more is hostile: refuse it before allocating the samples.
-void checkPlausibleTotal(const std::string& path, const Imf::Header& h, uint64_t total) {
-  uint64_t bytesPerSample = 0;
-  for (auto it = h.channels().begin(); it != h.channels().end(); ++it)
-    bytesPerSample += it.channel().type == Imf::HALF ? 2 : 4;
+/// N bytes cannot hold more than about 1100*N bytes of counts and samples (N
+/// bytes uncompressed). A header or count table claiming more is hostile:
+/// `what` (4-byte counts, or sample bytes) is refused before it is allocated.
+void checkPlausibleBytes(const std::string& path, const Imf::Header& h, uint64_t claimed, const std::string& what) {
   std::error_code ec;
   const uint64_t fileSize = std::filesystem::file_size(path, ec);
-  if (ec) return;  // not a regular file we can measure: the sample limit alone applies
+  if (ec) return;  // not a regular file we can measure: the other limits alone apply
   const uint64_t ratio = h.compression() == Imf::NO_COMPRESSION ? 1 : 1100;
-  const uint64_t claimed = total * bytesPerSample;
   if (claimed / ratio > fileSize + 4096) {
-    throw Error(path + ": sample counts claim " + std::to_string(total) + " samples (" + std::to_string(claimed) +
-                " bytes), more than a " + std::to_string(fileSize) + "-byte file can hold");
+    throw Error(path + ": " + what + " (" + std::to_string(claimed) + " bytes), more than a " +
+                std::to_string(fileSize) + "-byte file can hold");
   }
+}
+
+uint64_t bytesPerSample(const Imf::Header& h) {
+  uint64_t bytes = 0;
+  for (auto it = h.channels().begin(); it != h.channels().end(); ++it) bytes += it.channel().type == Imf::HALF ? 2 : 4;
+  return bytes;
 }
 
 DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart& p) {
@@ -235,6 +238,8 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
   const Imath::Box2i dw = h.dataWindow();
   const Box2i window = detail::fromImath(dw);
   const int width = window.width();
+  checkPlausibleBytes(path, h, uint64_t{4} * window.width() * window.height(),
+                     "a " + std::to_string(window.width()) + "x" + std::to_string(window.height()) + " data window");
   BandReader reader(*p.file, p.index, partTypeOf(h), dw);
 
   // Phase one: counts, band by band, summed in 64 bits against the limit.
@@ -260,7 +265,7 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
     }
     counts.insert(counts.end(), bandCounts.begin(), bandCounts.end());
   }
-  checkPlausibleTotal(path, h, total);
+  checkPlausibleBytes(path, h, total * bytesPerSample(h), "sample counts claim " + std::to_string(total) + " samples");
 
   DeepImage image(window, detail::fromImath(h.displayWindow()), p.map.layout);
   image.setSampleCounts(counts);
