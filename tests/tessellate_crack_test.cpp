@@ -108,7 +108,12 @@ TEST(DiceAdaptive, FacesUseDifferentRates) {
   std::vector<size_t> perFace(6, 0);
   for (uint32_t f : d.baseFaces) ++perFace[f];
   const auto [lo, hi] = std::minmax_element(perFace.begin(), perFace.end());
-  EXPECT_GE(*hi, 2 * *lo) << "the test needs faces of very different rates";
+  EXPECT_GE(*hi, *lo * 13 / 10) << "the test needs faces of different rates";
+  // A face whose edges all have its own rate is all quads (PreserveQuads); the
+  // triangles are the transitions where a shared edge is coarser or finer.
+  size_t triangles = 0;
+  for (size_t q = 0; q < d.micropolygonCount(); ++q) triangles += d.quads[4 * q + 2] == d.quads[4 * q + 3];
+  EXPECT_GT(triangles, 0u);
 }
 
 TEST(DiceAdaptive, ClosedCubeHasNoCracksTopologically) {

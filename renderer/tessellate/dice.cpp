@@ -17,22 +17,16 @@ namespace {
 
 using namespace tessellate;
 
-constexpr int kMaxRefits = 4;  ///< extra passes when a diced edge is still too long
+constexpr int kMaxRefits = 8;  ///< extra passes when a diced edge is still too long
+/// Adaptive rates aim this much finer than the edge lengths ask: the triangles that
+/// join an edge's points to a face's inner rows are longer than either spacing.
+constexpr float kTransitionMargin = 1.2f;
 
 std::string fmt(float v) {
   std::ostringstream s;
   s.precision(3);
   s << v;
   return s.str();
-}
-
-/// Longest cage edge on screen per edge, in pixels.
-std::vector<float> cageEdgePixels(const Cage& cage, const ScreenMeasure& measure) {
-  std::vector<float> px(cage.edgeVertexPairs.size() / 2);
-  for (size_t e = 0; e < px.size(); ++e)
-    px[e] = measure.edgePixels(cage.points[cage.edgeVertexPairs[2 * e]],
-                               cage.points[cage.edgeVertexPairs[2 * e + 1]]);
-  return px;
 }
 
 void finish(DiceResult& r, const Mesh& mesh, const DicingParams& params) {
@@ -48,15 +42,10 @@ DicedMesh diceUniformMesh(const Cage& cage, const Mesh& mesh, const DicingParams
   if (fixed) {
     level = std::min(s.level, params.maxLevel);
   } else {
-    // Measure the cage edges between their limit points (the surface is smaller than
-    // its cage); each uniform level halves every edge, Catmull-Clark and Loop alike.
-    const DiceResult limit = diceUniform(cage, mesh, 0);
-    std::vector<glm::vec3> onLimit(cage.points.size());
-    for (size_t v = 0; v < limit.pointOf.size(); ++v) onLimit[limit.pointOf[v]] = limit.mesh.positions[v];
-    float longest = 0.0f;
-    for (size_t e = 0; e < cage.edgeVertexPairs.size(); e += 2)
-      longest = std::max(longest, measure.edgePixels(onLimit[cage.edgeVertexPairs[e]],
-                                                     onLimit[cage.edgeVertexPairs[e + 1]]));
+    // Measure each edge's limit curve on screen; each uniform level halves every
+    // edge, Catmull-Clark and Loop alike.
+    const std::vector<float> px = limitEdgePixels(cage, mesh, measure);
+    const float longest = px.empty() ? 0.0f : *std::max_element(px.begin(), px.end());
     if (longest > s.shadingRate)
       level = static_cast<int>(std::ceil(std::log2(longest / s.shadingRate)));
     level = std::clamp(level, 0, params.maxLevel);
@@ -89,9 +78,9 @@ DicedMesh diceUniformMesh(const Cage& cage, const Mesh& mesh, const DicingParams
 DicedMesh diceAdaptiveMesh(const Cage& cage, const Mesh& mesh, const DicingParams& params,
                            const ScreenMeasure& measure, std::size_t cap, std::string& capNote) {
   const float rate = mesh.subdivision.shadingRate;
-  const std::vector<float> px = cageEdgePixels(cage, measure);
+  const std::vector<float> px = limitEdgePixels(cage, mesh, measure);
   const size_t faceCount = cage.faceSizes.size();
-  std::vector<float> faceScale(faceCount, 1.0f);  // grows where a diced edge came out too long
+  std::vector<float> faceScale(faceCount, kTransitionMargin);  // grows where a diced edge came out too long
   float capScale = 1.0f;                          // shrinks when the cap is hit
   EdgeRates rates;
   auto computeRates = [&]() {
@@ -133,7 +122,7 @@ DicedMesh diceAdaptiveMesh(const Cage& cage, const Mesh& mesh, const DicingParam
         w = std::max(w, measure.edgePixels(d.positions[a], d.positions[b]));
       }
     for (size_t f = 0; f < faceCount; ++f)
-      if (worst[f] > rate) faceScale[f] *= 1.05f * worst[f] / rate;
+      if (worst[f] > rate) faceScale[f] *= 1.1f * worst[f] / rate;
     fitCap();
     r = diceAdaptive(cage, mesh, rates);
     finish(r, mesh, params);

@@ -3,6 +3,7 @@
 // edges. A base edge has one rate, so both faces sharing it place the same
 // points on it; those points are evaluated once and shared by index, which makes
 // the diced mesh watertight by construction (no T-junctions, no cracks).
+#include <algorithm>
 #include <cmath>
 
 #include <opensubdiv/bfr/refinerSurfaceFactory.h>
@@ -32,10 +33,23 @@ Bfr::Tessellation::Options tessOptions() {
   return options;
 }
 
-/// Outer rates of face f from its edges.
+/// Rates of face f for Bfr::Tessellation: the outer rates of its edges, then explicit
+/// inner rates, the finer of each pair of opposite edges for a quad (u, v) and the
+/// finest edge otherwise, and never 1 unless the whole face is one micropolygon: an
+/// inner rate of 1 makes Bfr fan the face around its centre, with edges half a
+/// diagonal long however fine the outer rates are.
 std::vector<int> faceRates(const Cage& cage, const EdgeRates& rates, size_t f) {
-  std::vector<int> r(cage.faceSizes[f]);
-  for (int i = 0; i < cage.faceSizes[f]; ++i) r[i] = rates.rates[cage.faceEdges[cage.faceOffsets[f] + i]];
+  const int n = cage.faceSizes[f];
+  std::vector<int> r(n);
+  for (int i = 0; i < n; ++i) r[i] = rates.rates[cage.faceEdges[cage.faceOffsets[f] + i]];
+  const int finest = *std::max_element(r.begin(), r.end());
+  const int least = finest > 1 ? 2 : 1;
+  if (n == 4) {
+    r.push_back(std::max({r[0], r[2], least}));
+    r.push_back(std::max({r[1], r[3], least}));
+  } else {
+    r.push_back(std::max(finest, least));
+  }
   return r;
 }
 
@@ -51,6 +65,46 @@ std::size_t adaptiveMicropolygonCount(const Cage& cage, const Mesh& mesh, const 
     count += static_cast<size_t>(tess.GetNumFacets());
   }
   return count;
+}
+
+std::vector<float> limitEdgePixels(const Cage& cage, const Mesh& mesh, const ScreenMeasure& measure) {
+  constexpr int kSegments = 4;
+  auto refiner = createRefiner(cage, mesh);
+  Bfr::SurfaceFactory::Options factoryOptions;
+  factoryOptions.SetApproxLevelSmooth(kApproxLevelSmooth);
+  Bfr::RefinerSurfaceFactory<> factory(*refiner, factoryOptions);
+  const size_t edgeCount = cage.edgeVertexPairs.size() / 2;
+  std::vector<float> px(edgeCount, 0.0f);
+  std::vector<bool> done(edgeCount, false);
+  Bfr::Surface<float> surface;
+  std::vector<float> patchPoints;
+  float uv[2 * (kSegments + 1)];
+  for (size_t f = 0; f < cage.faceSizes.size(); ++f) {
+    const int n = cage.faceSizes[f];
+    bool needed = false;
+    for (int i = 0; i < n; ++i) needed = needed || !done[cage.faceEdges[cage.faceOffsets[f] + i]];
+    if (!needed || !factory.InitVertexSurface(static_cast<int>(f), &surface)) continue;
+    patchPoints.resize(static_cast<size_t>(surface.GetNumPatchPoints()) * 3);
+    surface.PreparePatchPoints(&cage.points[0].x, 3, patchPoints.data(), 3);
+    const Bfr::Tessellation tess(surface.GetParameterization(), kSegments, tessOptions());
+    for (int i = 0; i < n; ++i) {
+      const int e = cage.faceEdges[cage.faceOffsets[f] + i];
+      if (done[e]) continue;
+      done[e] = true;
+      tess.GetVertexCoord(i, uv);
+      tess.GetEdgeCoords(i, uv + 2);
+      tess.GetVertexCoord((i + 1) % n, uv + 2 * kSegments);
+      glm::vec3 previous(0.0f);
+      for (int k = 0; k <= kSegments; ++k) {
+        float P[3];
+        surface.Evaluate(uv + 2 * k, patchPoints.data(), 3, P);
+        const glm::vec3 p(P[0], P[1], P[2]);
+        if (k > 0) px[e] += measure.edgePixels(previous, p);
+        previous = p;
+      }
+    }
+  }
+  return px;
 }
 
 DiceResult diceAdaptive(const Cage& cage, const Mesh& mesh, const EdgeRates& rates) {
@@ -101,7 +155,7 @@ DiceResult diceAdaptive(const Cage& cage, const Mesh& mesh, const EdgeRates& rat
 
     const std::vector<int> r = faceRates(cage, rates, f);
     const Bfr::Parameterization param = surface.GetParameterization();
-    const Bfr::Tessellation tess(param, n, r.data(), tessOptions());
+    const Bfr::Tessellation tess(param, static_cast<int>(r.size()), r.data(), tessOptions());
     if (!tess.IsValid())
       throw Error("mesh '" + mesh.name + "': no tessellation for face " + std::to_string(f));
     coords.resize(static_cast<size_t>(tess.GetNumCoords()) * 2);

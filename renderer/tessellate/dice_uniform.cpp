@@ -3,6 +3,7 @@
 // Ptex location is tracked through the levels from which parent vertex, edge or
 // face it was born of.
 #include <cmath>
+#include <cstdint>
 #include <unordered_map>
 
 #include <opensubdiv/far/primvarRefiner.h>
@@ -199,13 +200,31 @@ DiceResult diceUniform(const Cage& cage, const Mesh& mesh, int level) {
   DicedMesh& out = result.mesh;
   out.name = mesh.name;
   out.level = level;
-  std::unordered_map<uint64_t, uint32_t> vertexOf;  // (point, uv value) -> output vertex
+  // Output vertex per (refined vertex, UV value): the first UV value a vertex meets
+  // is looked up directly; further ones (UV seams) go through a map.
+  std::vector<uint32_t> firstOut(last.GetNumVertices(), UINT32_MAX);
+  std::vector<int> firstUV(last.GetNumVertices(), -1);
+  std::unordered_map<uint64_t, uint32_t> seamVertices;
+  out.positions.reserve(last.GetNumVertices());
+  out.normals.reserve(last.GetNumVertices());
+  result.pointOf.reserve(last.GetNumVertices());
   auto emit = [&](int face, int corner) -> uint32_t {
     const int v = last.GetFaceVertices(face)[corner];
     const int uvIndex = haveUV ? last.GetFaceFVarValues(face)[corner] : 0;
+    if (firstOut[v] != UINT32_MAX && firstUV[v] == uvIndex) return firstOut[v];
     const uint64_t key = (static_cast<uint64_t>(v) << 32) | static_cast<uint32_t>(uvIndex);
-    auto [it, inserted] = vertexOf.emplace(key, static_cast<uint32_t>(out.positions.size()));
-    if (inserted) {
+    if (firstOut[v] != UINT32_MAX) {
+      const auto it = seamVertices.find(key);
+      if (it != seamVertices.end()) return it->second;
+    }
+    const uint32_t index = static_cast<uint32_t>(out.positions.size());
+    if (firstOut[v] == UINT32_MAX) {
+      firstOut[v] = index;
+      firstUV[v] = uvIndex;
+    } else {
+      seamVertices.emplace(key, index);
+    }
+    {
       out.positions.push_back(limit[v].vec());
       const glm::vec3 n = glm::cross(du[v].vec(), dv[v].vec());
       const float len = glm::length(n);
@@ -218,7 +237,7 @@ DiceResult diceUniform(const Cage& cage, const Mesh& mesh, int level) {
       out.ptexUVs.push_back(params.corners[params.offset[face] + corner]);
       result.pointOf.push_back(static_cast<uint32_t>(v));
     }
-    return it->second;
+    return index;
   };
 
   // Base face of each last-level face, through the parent chain.

@@ -31,6 +31,10 @@ struct EdgeRates {
   std::vector<int> rates;
 };
 
+/// Screen length (pixels, longest over the shutter) of each base edge's limit curve,
+/// measured as a 4-segment polyline of limit points evaluated with Bfr.
+std::vector<float> limitEdgePixels(const Cage& cage, const Mesh& mesh, const ScreenMeasure& measure);
+
 /// Micropolygons that diceAdaptive() will produce with `rates` (exact).
 std::size_t adaptiveMicropolygonCount(const Cage& cage, const Mesh& mesh, const EdgeRates& rates);
 

@@ -1,0 +1,128 @@
+// Dicing benchmark: time and micropolygon counts of renderer/tessellate for a
+// Catmull-Clark torus cage, per uniform level and per adaptive shading rate and
+// camera distance, with and without displacement. Prints a table; no
+// assertions. Usage: bench_dice [--quick]
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "deep/error.h"
+#include "renderer/tessellate/diced_mesh.h"
+
+namespace {
+
+using namespace deepref::renderer;
+using Clock = std::chrono::steady_clock;
+
+/// A torus of n x m quads (major radius 1, minor 0.35) around the y axis.
+Mesh torusCage(int n, int m) {
+  Mesh mesh;
+  mesh.name = "torus" + std::to_string(n) + "x" + std::to_string(m);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) {
+      const float a = 2.0f * float(M_PI) * i / n, b = 2.0f * float(M_PI) * j / m;
+      const float r = 1.0f + 0.35f * std::cos(b);
+      mesh.positions.emplace_back(r * std::cos(a), 0.35f * std::sin(b), r * std::sin(a));
+      mesh.uv0.emplace_back(float(i) / n, float(j) / m);
+    }
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) {
+      const uint32_t a = i * m + j, b = ((i + 1) % n) * m + j;
+      const uint32_t c = ((i + 1) % n) * m + (j + 1) % m, d = i * m + (j + 1) % m;
+      mesh.indices.insert(mesh.indices.end(), {a, d, c, b});
+      mesh.faceSizes.push_back(4);
+    }
+  mesh.subdivision.enabled = true;
+  return mesh;
+}
+
+ShutterSample cameraAt(float distance, int width, int height) {
+  Camera camera;
+  camera.yfov = 0.6f;
+  const glm::mat4 cameraToWorld =
+      glm::inverse(glm::lookAt(glm::vec3(0.0f, 0.8f * distance, distance), glm::vec3(0.0f), glm::vec3(0, 1, 0)));
+  ShutterSample s;
+  s.worldToRaster = rasterFromCamera(camera, cameraToWorld, width, height);
+  return s;
+}
+
+/// Best of `repeats` wall times (seconds) of dice(), and its result.
+double timeDice(const Mesh& mesh, const DicingParams& params, int repeats, DicedMesh& out,
+                std::vector<std::string>& warnings) {
+  double best = 1e30;
+  for (int r = 0; r < repeats; ++r) {
+    DicingBudget budget;
+    budget.sceneRemaining = params.maxMicropolygonsPerMesh;
+    const auto t0 = Clock::now();
+    out = dice(mesh, params, budget);
+    best = std::min(best, std::chrono::duration<double>(Clock::now() - t0).count());
+    warnings = budget.warnings;
+  }
+  return best;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const bool quick = argc > 1 && std::strcmp(argv[1], "--quick") == 0;
+  const int repeats = quick ? 1 : 3;
+  try {
+    const Mesh torus = torusCage(24, 12);
+    std::printf("bench_dice: cage %s, %zu faces; best of %d runs; 1 thread\n", torus.name.c_str(),
+                torus.faceSizes.size(), repeats);
+
+    std::printf("\nuniform (Far RefineUniform + PrimvarRefiner::Limit)\n");
+    std::printf("%6s %14s %10s %14s\n", "level", "micropolygons", "ms", "Mmpoly/s");
+    for (int level = 1; level <= (quick ? 4 : 6); ++level) {
+      Mesh m = torus;
+      m.subdivision.level = level;
+      DicingParams params;
+      params.mode = DicingParams::Mode::kUniform;
+      DicedMesh d;
+      std::vector<std::string> warnings;
+      const double s = timeDice(m, params, repeats, d, warnings);
+      std::printf("%6d %14zu %10.2f %14.2f\n", level, d.micropolygonCount(), 1e3 * s,
+                  d.micropolygonCount() / s * 1e-6);
+      std::fflush(stdout);
+    }
+
+    const int width = 640, height = 480;
+    for (auto mode : {DicingParams::Mode::kUniform, DicingParams::Mode::kAdaptive}) {
+      for (float amplitude : {0.0f, 0.05f}) {
+        std::printf("\n%s at a shading rate, %dx%d image, displacement %.2f\n",
+                    mode == DicingParams::Mode::kUniform ? "uniform level" : "adaptive (Bfr, per-edge rates)",
+                    width, height, amplitude);
+        std::printf("%9s %6s %14s %10s %14s %12s\n", "distance", "rate", "micropolygons", "ms", "Mmpoly/s",
+                    "max edge px");
+        for (float distance : {3.0f, 6.0f, 12.0f}) {
+          for (float rate : {1.0f, 4.0f}) {
+            Mesh m = torus;
+            m.subdivision.shadingRate = rate;
+            m.subdivision.displacementAmplitude = amplitude;
+            m.subdivision.displacementFrequency = 6.0f;
+            DicingParams params;
+            params.mode = mode;
+            params.shutter = {cameraAt(distance, width, height)};
+            DicedMesh d;
+            std::vector<std::string> warnings;
+            const double s = timeDice(m, params, repeats, d, warnings);
+            std::printf("%9.1f %6.1f %14zu %10.2f %14.2f %12.3f%s\n", distance, rate, d.micropolygonCount(),
+                        1e3 * s, d.micropolygonCount() / s * 1e-6, d.maxEdgePixels,
+                        warnings.empty() ? "" : "  (capped)");
+            std::fflush(stdout);
+            std::fprintf(stderr, "bench_dice: distance %.1f rate %.1f done\n", distance, rate);
+          }
+        }
+      }
+    }
+  } catch (const deepref::Error& e) {
+    std::fprintf(stderr, "bench_dice: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
