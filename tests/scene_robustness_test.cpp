@@ -144,4 +144,23 @@ TEST(GltfLoader, LoadsExternalBufferAndImageFiles) {
   EXPECT_NE(message.find("CesiumLogoFlat.png"), std::string::npos) << message;
 }
 
+TEST(GltfLoader, LoadsTexturedGlb) {
+  DEEPREF_REQUIRE_TESTDATA("gltf/BoxTextured.gltf");
+  tinygltf::Model model;
+  tinygltf::TinyGLTF io;
+  std::string err, warn;
+  ASSERT_TRUE(io.LoadASCIIFromFile(&model, &err, &warn, deepref::testing::testdata("gltf/BoxTextured.gltf")))
+      << err;
+  model.nodes[1].name = "empty";  // see LoadsExternalBufferAndImageFiles
+  const std::string glb = deepref::testing::scratchDir("gltf_textured_glb") + "/BoxTextured.glb";
+  // Embedded images: tinygltf re-encodes the decoded pixels as PNG (lossless).
+  ASSERT_TRUE(io.WriteGltfSceneToFile(&model, glb, true, true, false, true));
+  const Scene s = loadGltf(glb);
+  ASSERT_EQ(s.textures.size(), 1u);
+  EXPECT_EQ(s.textures[0].width, 211);
+  // oiiotool's (108, 173, 223) at (105, 30) again, sRGB-decoded (see DecodesTextureToLinear).
+  EXPECT_NEAR(s.textures[0].texels[30 * 211 + 105].b, 0.73791f, 2e-4f);
+  EXPECT_EQ(s.meshes[0].uv0.size(), 24u);
+}
+
 }  // namespace
