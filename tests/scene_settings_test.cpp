@@ -159,6 +159,23 @@ TEST(RenderSettings, RejectsUnknownNamesNamingTheSettingsFile) {
   expectThrow(R"({"subdivision": {"tri": {"displacement": {"texture": "bumps"}}}})", "unknown texture 'bumps'");
 }
 
+TEST(RenderSettings, DisplacementFromAColourTextureUsesItsStoredValues) {
+  DEEPREF_REQUIRE_TESTDATA("gltf/BoxTextured.gltf");
+  Scene scene = loadGltf(deepref::testing::testdata("gltf/BoxTextured.gltf"));
+  ASSERT_EQ(scene.textures.size(), 1u);
+  applySettingsToScene(scene, parseRenderSettings(
+      R"({"subdivision": {"Mesh": {"level": 1, "displacement": {"amplitude": 0.1, "texture": 0}}}})", "s.json"));
+  // The base colour texture is sRGB-decoded; displacement gets a re-encoded copy.
+  ASSERT_EQ(scene.textures.size(), 2u);
+  EXPECT_EQ(scene.meshes[0].subdivision.displacementTexture, 1);
+  EXPECT_FALSE(scene.textures[1].srgb);
+  // oiiotool: pixel (105, 30) is (108, 173, 223); stored values 108/255 = 0.423529 etc.
+  const glm::vec4 px = scene.textures[1].texels[30 * 211 + 105];
+  EXPECT_NEAR(px.r, 108.0f / 255.0f, 1e-5f);
+  EXPECT_NEAR(px.b, 223.0f / 255.0f, 1e-5f);
+  EXPECT_TRUE(scene.textures[0].srgb);  // the colour texture itself is unchanged
+}
+
 TEST(ChooseCamera, UsesTheFilesCamerasByOrderIndexAndName) {
   DEEPREF_REQUIRE_TESTDATA("gltf/Cameras.gltf");
   const Scene scene = loadGltf(deepref::testing::testdata("gltf/Cameras.gltf"));
@@ -212,6 +229,17 @@ TEST(ChooseCamera, BuildsTheOverrideLookAt) {
   EXPECT_FLOAT_EQ(c.yfov, glm::radians(30.0f));
   EXPECT_FLOAT_EQ(c.focusDistance, 3.0f);  // distance to the target
   EXPECT_FLOAT_EQ(c.apertureRadius, 0.05f);
+}
+
+TEST(ChooseCamera, BuildsAnOrthographicOverride) {
+  const Scene scene = loadGltf(dataScene("triangle.gltf"));
+  const Camera c = chooseCamera(
+      scene, parseRenderSettings(R"({"camera": {"type": "orthographic", "position": [0, 0, 4], "ymag": 2}})", "s.json"),
+      200, 100);
+  EXPECT_EQ(c.type, Camera::Type::kOrthographic);
+  EXPECT_FLOAT_EQ(c.ymag, 2.0f);
+  EXPECT_FLOAT_EQ(c.xmag, 4.0f);  // ymag * aspect 2
+  EXPECT_FLOAT_EQ(c.transform[3].z, 4.0f);
 }
 
 }  // namespace
