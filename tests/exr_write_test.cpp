@@ -124,6 +124,18 @@ TEST(WriteDeep, RoundTripIsBitForBit) {
   EXPECT_EQ(listDir(dir), std::vector<std::string>{"awkward.deep.exr"});
 }
 
+TEST(WriteDeep, RealFileWithIdsAndManifestRoundTrips) {
+  DEEPREF_REQUIRE_TESTDATA("openexr/src/test/bin/test_images/11.deep.exr");
+  // HALF colour and Z widen exactly to FLOAT, so a re-write must read back identical.
+  const DeepImage original = exr::readDeep(deepref::testing::testdata("openexr/src/test/bin/test_images/11.deep.exr"));
+  const std::string path = scratchDir("exr_write_ids") + "/11.deep.exr";
+  exr::writeDeep(path, original);
+  const DeepImage back = exr::readDeep(path);
+  expectBitIdentical(original, back);
+  EXPECT_EQ(back.idManifest(), original.idManifest());
+  EXPECT_TRUE(back.tidy());
+}
+
 TEST(WriteDeep, HalfColorKeepsAlphaDepthAndMasksFloat) {
   const std::string path = scratchDir("exr_write_half") + "/half.deep.exr";
   DeepImage image = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{sample(1, 1, 0.1f, 0.1f, 0x7FC00001FFFFFFFFull, 1)}});
