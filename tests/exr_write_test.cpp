@@ -45,6 +45,7 @@ DeepSample sample(float z, float zBack, float a, float r, uint64_t mask, uint32_
 /// A 3x2 image whose samples carry the awkward bit patterns of the contract:
 /// mask words that read as a denormal, -0, NaN and a NaN with payload, and colours
 /// that are denormal, -0 and NaN. One pixel is empty. One AOV, one id channel.
+/// The data window starts at negative coordinates.
 DeepImage awkwardImage() {
   std::vector<std::vector<DeepSample>> pixels(6);
   pixels[0] = {sample(1, 1, 1, 1, 0x0000000000000001ull, 1)};
@@ -56,7 +57,7 @@ DeepImage awkwardImage() {
   ChannelLayout layout;
   layout.extraChannels = {"N.X"};
   layout.idChannels = {"objectid"};
-  DeepImage image = DeepImage::fromPixels(Box2i{10, 20, 12, 21}, Box2i::fromSize(16, 32), pixels, layout);
+  DeepImage image = DeepImage::fromPixels(Box2i{-2, -1, 0, 0}, Box2i::fromSize(16, 32), pixels, layout);
   for (size_t i = 0; i < image.totalSamples(); ++i) {
     image.allExtras()[i] = floatOf(0x00000003u + static_cast<uint32_t>(i));  // denormals
     image.allIds()[i] = 0xFFFFFFF0u + static_cast<uint32_t>(i);
