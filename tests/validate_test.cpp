@@ -5,8 +5,10 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "deep/exr/deep_exr.h"
 #include "deep/validate.h"
 #include "tests/test_support.h"
 
@@ -136,6 +138,24 @@ TEST(Validate, KeepsAtMostMaxIssuesTextsButCountsAll) {
   ASSERT_EQ(r.issues.size(), 2u);
   EXPECT_EQ(r.issues[1].sample, 1);
   EXPECT_FALSE(r.ok());
+}
+
+TEST(Validate, AcceptsOpenExrsOwnTidyTestImageAndCatchesASwap) {
+  DEEPREF_REQUIRE_TESTDATA("openexr/src/test/bin/test_images/42.deep.exr");
+  DeepImage img = deepref::deep::exr::readDeep(deepref::testing::testdata("openexr/src/test/bin/test_images/42.deep.exr"));
+  ASSERT_TRUE(img.tidy());  // its header says deepImageState TIDY
+  EXPECT_TRUE(validate(img).ok());
+  // Swap the first two samples of the first pixel holding two at different depths.
+  for (size_t p = 0; p < img.pixelCount(); ++p) {
+    deepref::deep::PixelRef px = img.pixel(p);
+    if (px.count < 2 || px.samples[0].z == px.samples[1].z) continue;
+    std::swap(px.samples[0], px.samples[1]);
+    const ValidationReport r = validate(img);
+    ASSERT_EQ(r.issueCount, 1u);
+    EXPECT_NE(r.issues[0].message.find("not sorted"), std::string::npos) << r.issues[0].message;
+    return;
+  }
+  FAIL() << "no pixel with two samples";
 }
 
 }  // namespace
