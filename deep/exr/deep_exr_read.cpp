@@ -233,16 +233,11 @@ uint64_t bytesPerSample(const Imf::Header& h) {
   return bytes;
 }
 
-DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart& p) {
-  const Imf::Header& h = p.file->header(p.index);
+/// Phase one: every band's counts, summed in 64 bits against the limits.
+std::vector<uint32_t> readAllCounts(const std::string& path, const ReadOptions& options, const Imf::Header& h,
+                                    BandReader& reader) {
   const Imath::Box2i dw = h.dataWindow();
-  const Box2i window = detail::fromImath(dw);
-  const int width = window.width();
-  checkPlausibleBytes(path, h, uint64_t{4} * window.width() * window.height(),
-                     "a " + std::to_string(window.width()) + "x" + std::to_string(window.height()) + " data window");
-  BandReader reader(*p.file, p.index, partTypeOf(h), dw);
-
-  // Phase one: counts, band by band, summed in 64 bits against the limit.
+  const int width = dw.max.x - dw.min.x + 1;
   std::vector<uint32_t> counts;
   uint64_t total = 0;
   for (size_t band = 0; band < reader.bands().size(); ++band) {
@@ -266,6 +261,18 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
     counts.insert(counts.end(), bandCounts.begin(), bandCounts.end());
   }
   checkPlausibleBytes(path, h, total * bytesPerSample(h), "sample counts claim " + std::to_string(total) + " samples");
+  return counts;
+}
+
+DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart& p) {
+  const Imf::Header& h = p.file->header(p.index);
+  const Imath::Box2i dw = h.dataWindow();
+  const Box2i window = detail::fromImath(dw);
+  const int width = window.width();
+  checkPlausibleBytes(path, h, uint64_t{4} * window.width() * window.height(),
+                     "a " + std::to_string(window.width()) + "x" + std::to_string(window.height()) + " data window");
+  BandReader reader(*p.file, p.index, partTypeOf(h), dw);
+  const std::vector<uint32_t> counts = readAllCounts(path, options, h, reader);
 
   DeepImage image(window, detail::fromImath(h.displayWindow()), p.map.layout);
   image.setSampleCounts(counts);
@@ -288,7 +295,8 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
     const size_t p0 = image.pixelIndex(window.minX, y0);
     const size_t bandPixels = static_cast<size_t>(y1 - y0 + 1) * width;
     const size_t s0 = image.firstSample(p0);
-    const size_t bandSamples = (p0 + bandPixels < image.pixelCount() ? image.firstSample(p0 + bandPixels) : image.totalSamples()) - s0;
+    const size_t s1 = p0 + bandPixels < image.pixelCount() ? image.firstSample(p0 + bandPixels) : image.totalSamples();
+    const size_t bandSamples = s1 - s0;
     const size_t wordSlices = (hasMask ? 2 : 0) + (hasFlags ? 1 : 0);
     std::vector<float> words(bandSamples * wordSlices);
     const size_t sliceCount = direct.size() + wordSlices + ne + ni;
