@@ -82,9 +82,10 @@ void integrateInterval(double lambda, size_t hardCount, const double* f0, const 
   const GaussRule& rule = gaussRule();
   // Pieces: the integrand is a polynomial (the hard factors) times e^(lambda t). What
   // limits 8-node accuracy is how far its logarithm varies over a piece: |lambda| plus
-  // |log(f1/f0)| of each gently varying factor; a steep factor (ratio below 1/4, e.g. an
-  // opaque hard sample near its end) is a linear term the rule integrates exactly, so it
-  // only counts towards the degree (at most 7 such per piece).
+  // |log(f1/f0)| of each gently varying factor. A steep factor (ratio below 1/4, e.g. an
+  // opaque hard sample near its end) is better seen as a linear term, which the rule
+  // integrates exactly while the degree stays within 15; past 7 of them, shorter pieces
+  // shrink the error on the remaining high-degree part.
   double variation = std::fabs(lambda);
   size_t steep = 0;
   for (size_t k = 0; k < hardCount; ++k) {
