@@ -5,3 +5,5 @@ deepref_test(cli_png_test SOURCES cli_png_test.cpp LIBS deepref_toolcommon PNG::
 deepref_test(cli_commands_test
   SOURCES cli_flatten_test.cpp cli_info_test.cpp cli_errors_test.cpp
   LIBS deepref_exr deepref_deep PNG::PNG nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)
+deepref_test(cli_stats_test SOURCES cli_stats_test.cpp ${PROJECT_SOURCE_DIR}/tools/deepref/image_stats.cpp
+  LIBS deepref_deep LABEL unit)
