@@ -3,3 +3,5 @@ deepref_test(cluster_test SOURCES cluster_unclustered_test.cpp cluster_invariant
   LIBS deepref_deep LABEL unit)
 deepref_test(legacy_test SOURCES legacy_test.cpp
   LIBS deepref_deep deepref_exr LABEL tool NEEDS_CLI)
+deepref_test(prove_test SOURCES prove_quick_test.cpp
+  LIBS deepref_deep deepref_exr LABEL tool NEEDS_CLI)
