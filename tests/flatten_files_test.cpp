@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <ostream>
 #include <string>
 
 #include "deep/exr/deep_exr.h"
@@ -65,6 +66,9 @@ const DcxCase kDcxCases[] = {
     {"hardhard", false, {0.875, 0, 0.125, 1}},
     {"mixed", false, {0.75 - (1.0 - M_LN2) / (8.0 * M_LN2), 0, 0.25 + (1.0 - M_LN2) / (8.0 * M_LN2), 1}},
 };
+
+/// Names the case in test listings (instead of a byte dump).
+void PrintTo(const DcxCase& c, std::ostream* os) { *os << c.name; }
 
 class OpenDcxFile : public ::testing::TestWithParam<DcxCase> {};
 

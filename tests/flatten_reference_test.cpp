@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <ostream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -190,6 +191,9 @@ const RealFile kRealFiles[] = {
     {"openexr/src/test/bin/test_images/objectid.deep.exr", -1, true},
     {"OpenImageIO/testsuite/oiiotool-deep/src/deepalpha.exr", -1, false},
 };
+
+/// Names the file in test listings (instead of a byte dump).
+void PrintTo(const RealFile& f, std::ostream* os) { *os << f.path; }
 
 class RealDeepFile : public ::testing::TestWithParam<RealFile> {};
 
