@@ -21,6 +21,7 @@ int runPremult(const std::vector<std::string>& args);
 int runDiff(const std::vector<std::string>& args);
 int runStats(const std::vector<std::string>& args);
 int runMask(const std::vector<std::string>& args);
+int runDefocus(const std::vector<std::string>& args);
 int runLegacy(const std::vector<std::string>& args);
 int runProve(const std::vector<std::string>& args);
 int runRender(const std::vector<std::string>& args);
@@ -42,6 +43,7 @@ const std::vector<Command>& commands() {
       {"diff", "compare two deep files or their flattened results (exit 0 same, 1 warn, 2 fail)", runDiff},
       {"stats", "samples-per-pixel statistics and a heatmap PNG with a legend", runStats},
       {"mask", "picture of one pixel's samples as 8x8 mask tiles, flattened per subpixel", runMask},
+      {"defocus", "depth-correct deep camera defocus: per-sample circle of confusion, to .exr or .png", runDefocus},
       {"legacy", "plain OpenEXR 2.0 form: coverage folded into alpha, masks and flags dropped", runLegacy},
       {"prove", "render the proof scenes; report.md with integrity, compositing and collapsing tables", runProve},
   };

@@ -1,0 +1,191 @@
+#include "deep/defocus.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "deep/error.h"
+#include "deep/pixel_work.h"
+
+namespace deepref::deep {
+
+namespace {
+
+// One output sample bound for target pixel `target` (index in the output window).
+struct Splat {
+  size_t target;
+  DeepSample sample;
+  size_t source;  // index of the source sample in image.allSamples(), for AOVs and ids
+};
+
+// Number of lattice points (dx, dy) with dx^2 + dy^2 <= r2.
+long discCount(long reach, double r2) {
+  long n = 0;
+  for (long dy = -reach; dy <= reach; ++dy)
+    for (long dx = -reach; dx <= reach; ++dx)
+      if (static_cast<double>(dx * dx + dy * dy) <= r2) ++n;
+  return n;
+}
+
+// Splats sample `s` (source pixel (px, py), absolute) with subpixel radius R into `out`.
+void splatSample(const DeepSample& s, size_t sourceIndex, int px, int py, double radius, const Box2i& outWindow,
+                 std::vector<Splat>& out) {
+  const uint64_t bits = s.mask.isEmpty() ? ~uint64_t{0} : s.mask.bits();
+  // Subpixel lattice: absolute column X = 8*px + sx, row Y = 8*py + (7 - sy) (rows down).
+  const long reach = static_cast<long>(std::floor(radius));
+  const double r2 = radius * radius;
+  const long n = discCount(reach, r2);
+  // counts[tx][ty] over the target region [8px - reach, 8px + 7 + reach]^2, relative.
+  const long side = 8 + 2 * reach;
+  std::map<std::pair<int, int>, std::map<long, uint64_t>> groups;  // target pixel -> count -> mask
+  for (long ty = 0; ty < side; ++ty)
+    for (long tx = 0; tx < side; ++tx) {
+      const long cx = tx - reach, cy = ty - reach;  // relative to the source pixel's first subpixel
+      long count = 0;
+      for (long row = 0; row < 8; ++row) {  // source rows, top down
+        const long dy = row - cy;
+        const double rest = r2 - static_cast<double>(dy * dy);
+        if (rest < 0) continue;
+        const long half = static_cast<long>(std::floor(std::sqrt(rest) + 1e-9));
+        const long lo = std::max<long>(0, cx - half), hi = std::min<long>(7, cx + half);
+        if (lo > hi) continue;
+        const int sy = 7 - static_cast<int>(row);
+        const uint64_t rowBits = (bits >> (sy * 8)) & 0xFFu;
+        const uint64_t span = ((uint64_t{1} << (hi - lo + 1)) - 1) << lo;
+        count += __builtin_popcountll(rowBits & span);
+      }
+      if (count == 0) continue;
+      const long ax = 8L * px + cx, ay = 8L * py + cy;  // absolute subpixel column and row
+      const long tpx = ax >= 0 ? ax / 8 : -((-ax + 7) / 8), tpy = ay >= 0 ? ay / 8 : -((-ay + 7) / 8);
+      const int sx = static_cast<int>(ax - 8 * tpx), sy = 7 - static_cast<int>(ay - 8 * tpy);
+      groups[{static_cast<int>(tpy), static_cast<int>(tpx)}][count] |= uint64_t{1} << (sy * 8 + sx);
+    }
+  for (const auto& [pixel, byCount] : groups) {
+    const size_t target = static_cast<size_t>(pixel.first - outWindow.minY) * outWindow.width() +
+                          static_cast<size_t>(pixel.second - outWindow.minX);
+    for (const auto& [count, mask] : byCount) {
+      DeepSample d = s;
+      const double share = static_cast<double>(count) / static_cast<double>(n);
+      if (n == 1) {
+        d.mask = (s.mask.isEmpty() && mask == ~uint64_t{0}) ? s.mask : SubpixelMask(mask);
+      } else {
+        d.mask = SubpixelMask(mask);
+        d.r = static_cast<float>(s.r * share);
+        d.g = static_cast<float>(s.g * share);
+        d.b = static_cast<float>(s.b * share);
+        d.a = static_cast<float>(s.a * share);
+        const int c = static_cast<int>(std::lround(share * 256.0));
+        d.flags = share < 1.0 ? s.flags.withCoverageCount(std::clamp(c, 1, 255)) : s.flags.withAdditive(true);
+      }
+      out.push_back({target, d, sourceIndex});
+    }
+  }
+}
+
+// Moves the additive splats of one surface in a pixel to a common depth (see
+// LensSettings::surfaceTolerance). `w` is sorted by depth.
+void snapSurfaces(PixelWork& w, double tolerance) {
+  if (tolerance <= 0.0 || w.size() < 2) return;
+  auto kind = [](const DeepSample& s) {
+    return (s.isPoint() ? 0 : (s.flags.hardSurface() ? 1 : 2)) + (s.flags.matte() ? 3 : 0);
+  };
+  std::vector<bool> done(w.size(), false);
+  for (size_t i = 0; i < w.size(); ++i) {
+    const DeepSample lead = w.samples[i];
+    if (done[i] || !lead.flags.additive()) continue;
+    const double limit = tolerance * std::fabs(lead.z);
+    for (size_t k = i + 1; k < w.size() && w.samples[k].z - lead.z <= limit; ++k) {
+      DeepSample& s = w.samples[k];
+      if (done[k] || !s.flags.additive() || kind(s) != kind(lead)) continue;
+      if (!lead.isPoint() && std::fabs(s.zBack - lead.zBack) > limit) continue;
+      s.z = lead.z;
+      s.zBack = lead.zBack;
+      done[k] = true;
+    }
+  }
+  w.sort();
+}
+
+}  // namespace
+
+double cocDiameterPixels(const LensSettings& lens, double z, int displayWidth) {
+  const double f = lens.focalLengthMm, s = lens.focusDistance * lens.unitMm;
+  if (!(lens.fStop > 0) || !(f > 0) || !(lens.sensorWidthMm > 0) || !(lens.unitMm > 0) || displayWidth <= 0)
+    throw Error("defocus: f-stop, focal length, sensor width, unit and image width must be positive");
+  if (!(s > f)) throw Error("defocus: the focus distance must be beyond the focal length");
+  if (!(z > 0) || !std::isfinite(z)) throw Error("defocus: depth " + std::to_string(z) + " is not in front of the lens");
+  const double zm = z * lens.unitMm;
+  const double cocMm = f * f * std::fabs(zm - s) / (lens.fStop * zm * (s - f));
+  const double pixelMm = lens.sensorWidthMm / displayWidth;
+  return std::min(cocMm / pixelMm, std::max(0.0, lens.maxCocPixels));
+}
+
+DeepImage defocusImage(const DeepImage& image, const LensSettings& lens, DefocusStats* stats,
+                       const std::function<void(double)>& progress) {
+  const int displayWidth = image.displayWindow().width() > 0 ? image.displayWindow().width() : image.width();
+  cocDiameterPixels(lens, lens.focusDistance, displayWidth);  // validates the settings
+  const Box2i& in = image.dataWindow();
+  double largest = 0.0;
+  for (size_t p = 0; p < image.pixelCount(); ++p) {
+    const ConstPixelRef px = image.pixel(p);
+    for (size_t i = 0; i < px.count; ++i) {
+      const DeepSample& s = px.samples[i];
+      if (!(s.z > 0) || !std::isfinite(s.z)) {
+        const int x = in.minX + static_cast<int>(p % static_cast<size_t>(image.width()));
+        const int y = in.minY + static_cast<int>(p / static_cast<size_t>(image.width()));
+        throw Error("defocus: pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") sample " +
+                    std::to_string(i) + " has depth " + std::to_string(s.z) + ", not in front of the lens");
+      }
+      largest = std::max(largest, cocDiameterPixels(lens, s.z, displayWidth));
+    }
+  }
+  const double maxRadius = 4.0 * largest;  // subpixels
+  const int grow = maxRadius < 0.5 ? 0 : static_cast<int>(std::ceil(std::floor(maxRadius) / 8.0));
+  const Box2i out = in.isEmpty() ? in : Box2i{in.minX - grow, in.minY - grow, in.maxX + grow, in.maxY + grow};
+
+  std::vector<std::vector<Splat>> rows(static_cast<size_t>(image.height()));
+  std::atomic<int> done{0};
+  tbb::parallel_for(0, image.height(), [&](int row) {
+    const int y = in.minY + row;
+    for (int x = in.minX; x <= in.maxX; ++x) {
+      const size_t pixel = image.pixelIndex(x, y);
+      const ConstPixelRef px = image.pixel(pixel);
+      for (size_t i = 0; i < px.count; ++i) {
+        const double radius = 4.0 * cocDiameterPixels(lens, px.samples[i].z, displayWidth);  // subpixels
+        splatSample(px.samples[i], image.firstSample(pixel) + i, x, y, radius < 0.5 ? 0.0 : radius, out,
+                    rows[static_cast<size_t>(row)]);
+      }
+    }
+    const int finished = ++done;
+    if (progress && (finished % 16 == 0 || finished == image.height()))
+      progress(static_cast<double>(finished) / image.height());
+  });
+
+  const size_t ne = image.layout().extraChannels.size(), ni = image.layout().idChannels.size();
+  DeepImage shape(out, image.displayWindow(), image.layout());
+  std::vector<PixelWork> work(shape.pixelCount(), PixelWork(ne, ni));
+  for (const std::vector<Splat>& row : rows)
+    for (const Splat& s : row)
+      work[s.target].push(s.sample, ne ? image.allExtras().data() + s.source * ne : nullptr,
+                          ni ? image.allIds().data() + s.source * ni : nullptr);
+  tbb::parallel_for(size_t{0}, work.size(), [&](size_t i) {
+    work[i].sort();
+    snapSurfaces(work[i], lens.surfaceTolerance);
+  });
+  shape.attributes() = image.attributes();
+  shape.idManifest() = image.idManifest();
+  DeepImage result = assemble(shape, work);
+  if (stats) {
+    stats->inputSamples = image.totalSamples();
+    stats->outputSamples = result.totalSamples();
+    stats->largestCocPixels = largest;
+  }
+  return result;
+}
+
+}  // namespace deepref::deep

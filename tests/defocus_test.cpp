@@ -1,0 +1,148 @@
+// Tests of deep/defocus.h. Expected values are hand-derived (thin-lens formula,
+// disc areas, energy conservation); the exact flattener turns samples into pixels.
+#include "deep/defocus.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "deep/error.h"
+#include "deep/flatten.h"
+#include "deep/merge.h"
+#include "test_support.h"
+
+namespace deepref::deep {
+namespace {
+
+DeepSample sample(float z, float a, float c, SubpixelMask mask = SubpixelMask::full(), uint32_t flags = 1) {
+  DeepSample s;
+  s.z = s.zBack = z;
+  s.a = a, s.r = s.g = s.b = c, s.mask = mask, s.flags = SampleFlags(flags);
+  return s;
+}
+
+TEST(CocDiameterPixels, FollowsTheThinLensFormula) {
+  // f = 50 mm, N = 2, S = 1 m, z = 2 m: c = 50^2 * 1000 / (2 * 2000 * 950) = 0.6578947 mm
+  // on a 36 mm sensor 100 pixels wide (0.36 mm per pixel): 1.8274854 pixels.
+  LensSettings lens;
+  lens.fStop = 2, lens.focusDistance = 1, lens.focalLengthMm = 50;
+  EXPECT_NEAR(cocDiameterPixels(lens, 2.0, 100), 2500.0 * 1000.0 / (2.0 * 2000.0 * 950.0) / 0.36, 1e-9);
+  EXPECT_NEAR(cocDiameterPixels(lens, 2.0, 100), 1.8274854, 1e-6);
+  EXPECT_EQ(cocDiameterPixels(lens, 1.0, 100), 0.0);
+  lens.maxCocPixels = 1.0;
+  EXPECT_EQ(cocDiameterPixels(lens, 2.0, 100), 1.0);
+  EXPECT_THROW(cocDiameterPixels(lens, -1.0, 100), Error);
+  lens.focusDistance = 0.01;  // 10 mm: inside the focal length
+  EXPECT_THROW(cocDiameterPixels(lens, 2.0, 100), Error);
+}
+
+TEST(DefocusImage, AnInFocusImageIsTheIdentity) {
+  // Samples at the focus distance (CoC 0) and 1 mm off it at 1 m (CoC = 2500 * 1 /
+  // (2.8 * 1001 * 950) mm = 0.00094 mm = 0.026 px < 1/8 px): nothing moves.
+  LensSettings lens;
+  lens.focusDistance = 1.0;
+  const DeepImage in = DeepImage::fromPixels(
+      Box2i::fromSize(3, 1), Box2i::fromSize(100, 100),
+      {{sample(1, 1, 1, kLeftHalfMask)}, {sample(1.001f, 0.5f, 0.25f, {}, 0), sample(1, 1, 0.5f)}, {}});
+  DefocusStats stats;
+  const DeepImage out = defocusImage(in, lens, &stats);
+  DeepImage sorted = in;
+  sortSamples(sorted);
+  ASSERT_EQ(out.dataWindow(), in.dataWindow());
+  ASSERT_EQ(out.sampleCounts(), sorted.sampleCounts());
+  for (size_t i = 0; i < out.totalSamples(); ++i)
+    EXPECT_EQ(std::memcmp(&out.allSamples()[i], &sorted.allSamples()[i], sizeof(DeepSample)), 0) << i;
+  EXPECT_LT(stats.largestCocPixels, 0.125);
+}
+
+TEST(DefocusImage, APointSizedSampleSpreadsOverItsCircleOfConfusion) {
+  // One sample covering one subpixel, far out of focus, CoC clamped to exactly 4 px:
+  // radius 2 px = 16 subpixels. It must cover about pi * 16^2 = 804 subpixels
+  // (pi r^2 = 12.57 pixels; the lattice count differs by under 2%), all within 16
+  // subpixels of its own, and keep its energy: sum of alpha x covered subpixels = 1 * 1.
+  LensSettings lens;
+  lens.focusDistance = 10.0;
+  lens.fStop = 1.4;
+  lens.maxCocPixels = 4.0;
+  const DeepImage in = DeepImage::fromPixels(Box2i{5, 5, 5, 5}, Box2i::fromSize(100, 100),
+                                             {{sample(1, 1, 1, SubpixelMask::cell(4, 3))}});
+  DefocusStats stats;
+  const DeepImage out = defocusImage(in, lens, &stats);
+  EXPECT_EQ(stats.largestCocPixels, 4.0);
+  EXPECT_EQ(out.dataWindow(), (Box2i{3, 3, 7, 7}));  // grows by ceil(16 / 8) = 2 pixels
+  double covered = 0.0, energy = 0.0, maxDistance = 0.0;
+  const double cx = 8.0 * 5 + 4 + 0.5, cy = 8.0 * 5 + (7 - 3) + 0.5;  // source subpixel centre, rows down
+  for (int y = 3; y <= 7; ++y)
+    for (int x = 3; x <= 7; ++x) {
+      const ConstPixelRef p = out.pixel(x, y);
+      for (size_t i = 0; i < p.count; ++i) {
+        const DeepSample& s = p.samples[i];
+        covered += s.mask.count();
+        energy += static_cast<double>(s.a) * s.mask.count();
+        EXPECT_TRUE(s.flags.additive());
+        EXPECT_FLOAT_EQ(s.r, s.a);  // colour stays proportional to alpha
+        for (int bit = 0; bit < 64; ++bit)
+          if (s.mask.test(bit)) {
+            const double tx = 8.0 * x + bit % 8 + 0.5, ty = 8.0 * y + (7 - bit / 8) + 0.5;
+            maxDistance = std::max(maxDistance, std::hypot(tx - cx, ty - cy));
+          }
+      }
+    }
+  EXPECT_NEAR(covered, M_PI * 256.0, 0.02 * M_PI * 256.0);
+  EXPECT_NEAR(energy, 1.0, 1e-5);
+  EXPECT_LE(maxDistance, 16.0 + 1e-9);
+  EXPECT_GE(maxDistance, 15.0);
+}
+
+TEST(DefocusImage, AFrontoParallelOpaqueWallStaysOpaqueInside) {
+  // A 9x9 opaque white wall at one depth blurred by a CoC of 2 px: every subpixel of
+  // the centre pixel receives shares summing to exactly 1 from coincident ADDITIVE
+  // splats, which the flattener sums: the centre pixel stays (1, 1, 1, 1).
+  LensSettings lens;
+  lens.focusDistance = 10.0;
+  lens.fStop = 1.4;
+  lens.maxCocPixels = 2.0;
+  std::vector<std::vector<DeepSample>> pixels(81, {sample(1, 1, 1)});
+  const DeepImage in = DeepImage::fromPixels(Box2i::fromSize(9, 9), Box2i::fromSize(100, 100), pixels);
+  const DeepImage out = defocusImage(in, lens);
+  const ConstPixelRef centre = out.pixel(4, 4);
+  const FlatPixel f = flattenPixel(centre.samples, centre.count);
+  EXPECT_NEAR(f.a, 1.0, 1e-5);
+  EXPECT_NEAR(f.r, 1.0, 1e-5);
+  // A corner of the grown window sees only a little of the wall.
+  const ConstPixelRef corner = out.pixel(-1, -1);
+  EXPECT_LT(flattenPixel(corner.samples, corner.count).a, 0.2);
+}
+
+TEST(DefocusImage, ASlantedSurfaceStaysOpaqueWhenItsSplatsAreMadeCoincident) {
+  // A 9x9 opaque wall whose depth rises 0.1% per column (1.000 ... 1.008), CoC 2 px.
+  // With the default 1% surface tolerance its splats in the centre pixel share one
+  // depth and sum to alpha 1. With tolerance 0 they stay at their own depths and
+  // thin each other out with "over": alpha 1 - prod(1 - share) < 1 (the classic
+  // scatter-defocus artefact that the tolerance removes).
+  LensSettings lens;
+  lens.focusDistance = 10.0;
+  lens.fStop = 1.4;
+  lens.maxCocPixels = 2.0;
+  std::vector<std::vector<DeepSample>> pixels;
+  for (int y = 0; y < 9; ++y)
+    for (int x = 0; x < 9; ++x) pixels.push_back({sample(1.0f + 0.001f * x, 1, 1)});
+  const DeepImage in = DeepImage::fromPixels(Box2i::fromSize(9, 9), Box2i::fromSize(100, 100), pixels);
+  const DeepImage snapped = defocusImage(in, lens);
+  const ConstPixelRef c = snapped.pixel(4, 4);
+  EXPECT_NEAR(flattenPixel(c.samples, c.count).a, 1.0, 1e-5);
+  lens.surfaceTolerance = 0.0;
+  const DeepImage apart = defocusImage(in, lens);
+  const ConstPixelRef d = apart.pixel(4, 4);
+  EXPECT_LT(flattenPixel(d.samples, d.count).a, 0.9);
+}
+
+TEST(DefocusImage, RejectsSamplesBehindTheLens) {
+  LensSettings lens;
+  const DeepImage in = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{sample(-1, 1, 1)}});
+  EXPECT_THROW(defocusImage(in, lens), Error);
+}
+
+}  // namespace
+}  // namespace deepref::deep
