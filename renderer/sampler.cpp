@@ -29,17 +29,23 @@ uint32_t mix32(uint32_t h) {
   return h;
 }
 
-// Fisher-Yates with hashed choices: a permutation of 0..n-1 for this pixel and dimension.
+// Fisher-Yates with hashed choices: a permutation of 0..n-1 for this pixel and
+// dimension. The choice for element i is mix32 of the pixel's hash with i.
 std::vector<uint16_t> permutation(int n, int x, int y, uint32_t dimension, uint32_t seed) {
   std::vector<uint16_t> p(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) p[static_cast<size_t>(i)] = static_cast<uint16_t>(i);
+  const uint32_t pixel = sampleHash(static_cast<uint32_t>(x), static_cast<uint32_t>(y), 0xFFFFu, 0, dimension, seed);
   for (int i = n - 1; i > 0; --i) {
-    const uint32_t h = sampleHash(static_cast<uint32_t>(x), static_cast<uint32_t>(y), 0xFFFFu,
-                                  static_cast<uint32_t>(i), dimension, seed);
+    const uint32_t h = mix32(pixel ^ (static_cast<uint32_t>(i) * 0x9e3779b9U));
     const int j = static_cast<int>((static_cast<uint64_t>(h) * static_cast<uint64_t>(i + 1)) >> 32);
     std::swap(p[static_cast<size_t>(i)], p[static_cast<size_t>(j)]);
   }
   return p;
+}
+
+// The d-th number of one ray: its (pixel, cell, ray, seed) hash mixed with the dimension.
+float rayFloat(uint32_t rayHash, uint32_t dimension) {
+  return static_cast<float>(mix32(rayHash ^ (dimension * 0x632be5abU)) >> 8) * (1.0f / 16777216.0f);
 }
 
 }  // namespace
@@ -70,25 +76,25 @@ SubpixelSample PixelSampler::sample(int cell, int ray) const {
   SubpixelSample s;
   s.cell = cell;
   s.ray = ray;
-  const auto ux = static_cast<uint32_t>(x_), uy = static_cast<uint32_t>(y_);
-  const auto uc = static_cast<uint32_t>(cell), ur = static_cast<uint32_t>(ray);
+  const uint32_t rayHash = sampleHash(static_cast<uint32_t>(x_), static_cast<uint32_t>(y_), static_cast<uint32_t>(cell),
+                                      static_cast<uint32_t>(ray), 0, seed_);
   const int sx = cell % 8, sy = cell / 8;
   // Raster y points down while sy counts from the bottom: row 7 - sy of the pixel.
-  s.fx = (static_cast<float>(sx) + sampleHashFloat(ux, uy, uc, ur, kJitterX, seed_)) * 0.125f;
-  s.fy = (static_cast<float>(7 - sy) + sampleHashFloat(ux, uy, uc, ur, kJitterY, seed_)) * 0.125f;
+  s.fx = (static_cast<float>(sx) + rayFloat(rayHash, kJitterX)) * 0.125f;
+  s.fy = (static_cast<float>(7 - sy) + rayFloat(rayHash, kJitterY)) * 0.125f;
   // Keep the jittered position inside its cell despite float rounding.
   s.fx = std::fmin(s.fx, std::nextafter((sx + 1) * 0.125f, 0.0f));
   s.fy = std::fmin(s.fy, std::nextafter((8 - sy) * 0.125f, 0.0f));
 
   const size_t index = static_cast<size_t>(cell) * static_cast<size_t>(raysPerCell_) + static_cast<size_t>(ray);
   const float n = static_cast<float>(rayCount());
-  s.time = (static_cast<float>(timeStrata_[index]) + sampleHashFloat(ux, uy, uc, ur, kTimeJitter, seed_)) / n;
+  s.time = (static_cast<float>(timeStrata_[index]) + rayFloat(rayHash, kTimeJitter)) / n;
   s.time = std::fmin(s.time, std::nextafter(1.0f, 0.0f));
   // Lens strata: an 8 x (8*raysPerCell) grid over the unit square.
   const int stratum = lensStrata_[index];
   const float rows = static_cast<float>(8 * raysPerCell_);
-  s.lensU = (static_cast<float>(stratum % 8) + sampleHashFloat(ux, uy, uc, ur, kLensJitterU, seed_)) * 0.125f;
-  s.lensV = (static_cast<float>(stratum / 8) + sampleHashFloat(ux, uy, uc, ur, kLensJitterV, seed_)) / rows;
+  s.lensU = (static_cast<float>(stratum % 8) + rayFloat(rayHash, kLensJitterU)) * 0.125f;
+  s.lensV = (static_cast<float>(stratum / 8) + rayFloat(rayHash, kLensJitterV)) / rows;
   s.lensU = std::fmin(s.lensU, std::nextafter(1.0f, 0.0f));
   s.lensV = std::fmin(s.lensV, std::nextafter(1.0f, 0.0f));
   return s;

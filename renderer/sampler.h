@@ -28,7 +28,8 @@ struct SubpixelSample {
   float lensV = 0.5f;
 };
 
-/// The samples of one pixel. Build one per pixel (cheap: one permutation of
+/// The samples of one pixel: each ray hashes (pixel, cell, ray, seed) once and
+/// mixes that with the dimension for each number. Build one per pixel (cheap: one permutation of
 /// 64 x raysPerCell strata per dimension); const methods are thread safe.
 class PixelSampler {
  public:

@@ -114,6 +114,9 @@ int TraceScene::addMesh(const Mesh& mesh) {
     am.indices = record->indices.data();
     am.faceCount = record->faceCount;
     am.verticesPerFace = record->verticesPerFace;
+    const Material& material =
+        mesh.material >= 0 ? scene_.materials[static_cast<size_t>(mesh.material)] : defaultMaterial_;
+    am.alwaysOpaque = material.alphaMode == Material::AlphaMode::kOpaque;
     record->accelMesh = accel_->addMesh(am);
   }
   meshes_.push_back(std::move(record));

@@ -122,6 +122,27 @@ TEST(Accel, IgnoredHitsAreNotHitsAtAll) {
   EXPECT_EQ(hits[1].instance, 2u);
 }
 
+TEST(Accel, AlwaysOpaqueMeshEndsAllHitsQueryWithoutClassifier) {
+  // Transparent square at z = -2 (classified), always-opaque squares at -4 and -6 (never classified).
+  Accel accel(1);
+  const int classified = accel.addMesh(squareMesh(false));
+  AccelMesh solid = squareMesh(false);
+  solid.alwaysOpaque = true;
+  const int opaque = accel.addMesh(solid);
+  accel.addInstance(classified, {translate(0, 0, -2)});
+  accel.addInstance(opaque, {translate(0, 0, -4)});
+  accel.addInstance(opaque, {translate(0, 0, -6)});
+  accel.commit();
+  ByInstance c;
+  c.kinds = {HitKind::kTransparent};  // .at() would throw for instances 1 and 2
+  std::vector<AccelHit> hits;
+  EXPECT_TRUE(accel.allHits(downZ(0.2f, -0.4f), c, hits));
+  ASSERT_EQ(hits.size(), 2u);
+  EXPECT_FLOAT_EQ(hits[0].t, 2.0f);
+  EXPECT_FLOAT_EQ(hits[1].t, 4.0f);
+  EXPECT_EQ(hits[1].instance, 1u);
+}
+
 TEST(Accel, RayThroughSharedEdgeGivesOneHit) {
   // The ray passes exactly through the diagonal (0,0)-(... ) shared by both triangles.
   Accel accel(1);

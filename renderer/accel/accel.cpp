@@ -70,7 +70,9 @@ struct Accel::Impl {
   RTCScene top = nullptr;
   std::vector<RTCScene> prototypes;
   std::vector<size_t> prototypeFaces;
+  std::vector<bool> prototypeOpaque;
   std::vector<RTCGeometry> instances;
+  std::vector<int> instanceMesh;
   bool committed = false;
   std::mutex errorMutex;
   std::string firstError;
@@ -148,7 +150,7 @@ int Accel::addMesh(const AccelMesh& mesh) {
     vertices[3 * i + 2] = mesh.positions[i].z;
   }
   std::copy(mesh.indices, mesh.indices + indexCount, indices);
-  rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
+  if (!mesh.alwaysOpaque) rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
   rtcCommitGeometry(geom);
   RTCScene scene = rtcNewScene(impl_->device);
   rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
@@ -157,6 +159,7 @@ int Accel::addMesh(const AccelMesh& mesh) {
   rtcCommitScene(scene);
   impl_->prototypes.push_back(scene);
   impl_->prototypeFaces.push_back(mesh.faceCount);
+  impl_->prototypeOpaque.push_back(mesh.alwaysOpaque);
   impl_->check("building the BVH of " + where);
   return static_cast<int>(impl_->prototypes.size() - 1);
 }
@@ -181,6 +184,7 @@ uint32_t Accel::addInstance(int mesh, const std::vector<glm::mat4>& transforms) 
   const auto id = static_cast<uint32_t>(impl_->instances.size());
   rtcAttachGeometryByID(impl_->top, inst, id);
   impl_->instances.push_back(inst);  // keeps our reference for instanceTransform()
+  impl_->instanceMesh.push_back(mesh);
   impl_->check("adding instance " + std::to_string(id));
   return id;
 }
@@ -254,6 +258,16 @@ bool Accel::allHits(const AccelRay& ray, const HitClassifier& classifier, std::v
     counters->candidates += ctx.candidates;
   }
   const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+  if (opaque && impl_->prototypeOpaque[static_cast<size_t>(impl_->instanceMesh[rh.hit.instID[0]])]) {
+    // An always-opaque mesh ran no filter, so its hit is only in the ray.
+    AccelHit h;
+    h.t = rh.ray.tfar;
+    h.instance = rh.hit.instID[0];
+    h.prim = rh.hit.primID;
+    h.u = rh.hit.u;
+    h.v = rh.hit.v;
+    hits.push_back(h);
+  }
   std::sort(hits.begin(), hits.end(), hitLess);
   // Keep what lies strictly in front of the accepted opaque hit, then that hit
   // (the first of equal ones in (t, instance, prim) order), so the result does
@@ -264,7 +278,8 @@ bool Accel::allHits(const AccelRay& ray, const HitClassifier& classifier, std::v
     AccelHit h = hits[i];
     if (opaque && h.t >= rh.ray.tfar) {
       if (h.t > rh.ray.tfar) break;
-      if (classifier.classify(h) != HitKind::kOpaque) continue;
+      const bool alwaysOpaque = impl_->prototypeOpaque[static_cast<size_t>(impl_->instanceMesh[h.instance])];
+      if (!alwaysOpaque && classifier.classify(h) != HitKind::kOpaque) continue;
       placedOpaque = true;
     }
     // A duplicate: the same instance at nearly the same distance (a face found

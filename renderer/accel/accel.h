@@ -27,6 +27,9 @@ struct AccelMesh {
   const uint32_t* indices = nullptr;  ///< verticesPerFace indices per face
   size_t faceCount = 0;
   int verticesPerFace = 3;          ///< 3 (triangles) or 4 (quads)
+  /// Every hit on this mesh is opaque: its candidates skip the classifier (no
+  /// filter callback, Embree's fastest path) and all-hits queries end on it.
+  bool alwaysOpaque = false;
 };
 
 /// One ray: origin, direction (not necessarily unit), parametric range, time in [0,1] over the shutter.
