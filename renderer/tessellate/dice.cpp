@@ -114,13 +114,8 @@ DicedMesh diceAdaptiveMesh(const Cage& cage, const Mesh& mesh, const DicingParam
     // Grow the rate of every base face holding a too-long micropolygon edge.
     std::vector<float> worst(faceCount, 0.0f);
     const DicedMesh& d = r.mesh;
-    for (size_t q = 0; q < d.micropolygonCount(); ++q)
-      for (int i = 0; i < 4; ++i) {
-        const uint32_t a = d.quads[4 * q + i], b = d.quads[4 * q + (i + 1) % 4];
-        if (a == b) continue;
-        float& w = worst[d.baseFaces[q]];
-        w = std::max(w, measure.edgePixels(d.positions[a], d.positions[b]));
-      }
+    const std::vector<float> longest = measure.longestEdges(d.positions, d.quads);
+    for (size_t q = 0; q < longest.size(); ++q) worst[d.baseFaces[q]] = std::max(worst[d.baseFaces[q]], longest[q]);
     for (size_t f = 0; f < faceCount; ++f)
       if (worst[f] > rate) faceScale[f] *= 1.1f * worst[f] / rate;
     fitCap();

@@ -5,6 +5,8 @@
 // the diced mesh watertight by construction (no T-junctions, no cracks).
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <unordered_map>
 
 #include <opensubdiv/bfr/refinerSurfaceFactory.h>
 #include <opensubdiv/bfr/surface.h>
@@ -125,8 +127,9 @@ DiceResult diceAdaptive(const Cage& cage, const Mesh& mesh, const EdgeRates& rat
   std::vector<glm::vec3> pointP, pointN;
   std::vector<uint32_t> pointPtex;
   std::vector<glm::vec2> pointPtexUV;
-  // Output vertices per point: (uv, vertex) pairs, for splitting at UV seams.
-  std::vector<std::vector<std::pair<glm::vec2, uint32_t>>> vertsOfPoint;
+  // Output vertex of each point: the first one directly, more (UV seams) in a map.
+  std::vector<uint32_t> firstVertex;
+  std::unordered_map<int64_t, std::vector<uint32_t>> seamVertices;
 
   DiceResult result;
   DicedMesh& out = result.mesh;
@@ -196,7 +199,7 @@ DiceResult diceAdaptive(const Cage& cage, const Mesh& mesh, const EdgeRates& rat
       if (param.HasSubFaces()) subFace = param.ConvertCoordToNormalizedSubFace(&coords[2 * c], sub);
       pointPtex.push_back(facePtex + static_cast<uint32_t>(subFace));
       pointPtexUV.emplace_back(sub[0], sub[1]);
-      vertsOfPoint.emplace_back();
+      firstVertex.push_back(UINT32_MAX);
       return static_cast<int64_t>(pointP.size() - 1);
     };
     // Create missing points: corners, whole edges at once (in edge order), interior.
@@ -225,10 +228,17 @@ DiceResult diceAdaptive(const Cage& cage, const Mesh& mesh, const EdgeRates& rat
         uvSurface.Evaluate(&coords[2 * c], uvPatchPoints.data(), 2, st);
         uv = {st[0], st[1]};
       }
-      for (const auto& [seen, v] : vertsOfPoint[p])
-        if (!haveUV || glm::length(seen - uv) <= 1e-6f) return v;
+      auto same = [&](uint32_t v) { return !haveUV || glm::length(out.uvs[v] - uv) <= 1e-6f; };
+      if (firstVertex[p] != UINT32_MAX) {
+        if (same(firstVertex[p])) return firstVertex[p];
+        const auto it = seamVertices.find(p);
+        if (it != seamVertices.end())
+          for (uint32_t v : it->second)
+            if (same(v)) return v;
+      }
       const uint32_t v = static_cast<uint32_t>(out.positions.size());
-      vertsOfPoint[p].emplace_back(uv, v);
+      if (firstVertex[p] == UINT32_MAX) firstVertex[p] = v;
+      else seamVertices[p].push_back(v);
       out.positions.push_back(pointP[p]);
       out.normals.push_back(pointN[p]);
       if (haveUV) out.uvs.push_back(uv);

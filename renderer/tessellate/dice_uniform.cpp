@@ -205,9 +205,15 @@ DiceResult diceUniform(const Cage& cage, const Mesh& mesh, int level) {
   std::vector<uint32_t> firstOut(last.GetNumVertices(), UINT32_MAX);
   std::vector<int> firstUV(last.GetNumVertices(), -1);
   std::unordered_map<uint64_t, uint32_t> seamVertices;
-  out.positions.reserve(last.GetNumVertices());
-  out.normals.reserve(last.GetNumVertices());
-  result.pointOf.reserve(last.GetNumVertices());
+  const size_t vertexGuess = static_cast<size_t>(last.GetNumVertices());
+  out.positions.reserve(vertexGuess);
+  out.normals.reserve(vertexGuess);
+  out.ptexFaces.reserve(vertexGuess);
+  out.ptexUVs.reserve(vertexGuess);
+  if (haveUV) out.uvs.reserve(vertexGuess);
+  result.pointOf.reserve(vertexGuess);
+  out.quads.reserve(4 * static_cast<size_t>(last.GetNumFaces()));
+  out.baseFaces.reserve(static_cast<size_t>(last.GetNumFaces()));
   auto emit = [&](int face, int corner) -> uint32_t {
     const int v = last.GetFaceVertices(face)[corner];
     const int uvIndex = haveUV ? last.GetFaceFVarValues(face)[corner] : 0;

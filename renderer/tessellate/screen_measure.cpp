@@ -11,18 +11,44 @@ ScreenMeasure::ScreenMeasure(const DicingParams& params) : minDepth_(params.minD
     objectToRaster_.push_back(s.worldToRaster * s.objectToWorld);
 }
 
+float ScreenMeasure::clipLength(glm::vec4 ca, glm::vec4 cb) const {
+  if (ca.w < minDepth_ && cb.w < minDepth_) return 0.0f;
+  // Clip in homogeneous space, where the segment stays a straight line.
+  if (ca.w < minDepth_) ca = cb + (ca - cb) * ((cb.w - minDepth_) / (cb.w - ca.w));
+  if (cb.w < minDepth_) cb = ca + (cb - ca) * ((ca.w - minDepth_) / (ca.w - cb.w));
+  const glm::vec2 ra(ca.x / ca.w, ca.y / ca.w);
+  const glm::vec2 rb(cb.x / cb.w, cb.y / cb.w);
+  return glm::length(ra - rb);
+}
+
 float ScreenMeasure::edgePixels(const glm::vec3& a, const glm::vec3& b) const {
   float longest = 0.0f;
-  for (const glm::mat4& m : objectToRaster_) {
-    glm::vec4 ca = m * glm::vec4(a, 1.0f);
-    glm::vec4 cb = m * glm::vec4(b, 1.0f);
-    if (ca.w < minDepth_ && cb.w < minDepth_) continue;
-    // Clip in homogeneous space, where the segment stays a straight line.
-    if (ca.w < minDepth_) ca = cb + (ca - cb) * ((cb.w - minDepth_) / (cb.w - ca.w));
-    if (cb.w < minDepth_) cb = ca + (cb - ca) * ((ca.w - minDepth_) / (ca.w - cb.w));
-    const glm::vec2 ra(ca.x / ca.w, ca.y / ca.w);
-    const glm::vec2 rb(cb.x / cb.w, cb.y / cb.w);
-    longest = std::max(longest, glm::length(ra - rb));
+  for (const glm::mat4& m : objectToRaster_)
+    longest = std::max(longest, clipLength(m * glm::vec4(a, 1.0f), m * glm::vec4(b, 1.0f)));
+  return longest;
+}
+
+std::vector<glm::vec4> ScreenMeasure::project(const std::vector<glm::vec3>& points) const {
+  std::vector<glm::vec4> out;
+  out.reserve(points.size() * objectToRaster_.size());
+  for (const glm::mat4& m : objectToRaster_)
+    for (const glm::vec3& p : points) out.push_back(m * glm::vec4(p, 1.0f));
+  return out;
+}
+
+std::vector<float> ScreenMeasure::longestEdges(const std::vector<glm::vec3>& positions,
+                                               const std::vector<uint32_t>& quads) const {
+  std::vector<float> longest(quads.size() / 4, 0.0f);
+  const std::vector<glm::vec4> clip = project(positions);
+  for (size_t s = 0; s < objectToRaster_.size(); ++s) {
+    const glm::vec4* c = clip.data() + s * positions.size();
+    for (size_t q = 0; q < longest.size(); ++q) {
+      const uint32_t* v = &quads[4 * q];
+      for (int i = 0; i < 4; ++i) {
+        const uint32_t a = v[i], b = v[(i + 1) % 4];
+        if (a != b) longest[q] = std::max(longest[q], clipLength(c[a], c[b]));
+      }
+    }
   }
   return longest;
 }
@@ -31,16 +57,8 @@ float ScreenMeasure::edgePixels(const glm::vec3& a, const glm::vec3& b) const {
 
 float maxProjectedEdgePixels(const DicedMesh& diced, const DicingParams& params) {
   const tessellate::ScreenMeasure measure(params);
-  if (measure.empty()) return 0.0f;
-  float longest = 0.0f;
-  for (size_t q = 0; q + 3 < diced.quads.size(); q += 4) {
-    for (int i = 0; i < 4; ++i) {
-      const uint32_t a = diced.quads[q + i], b = diced.quads[q + (i + 1) % 4];
-      if (a == b) continue;  // the repeated vertex of a triangle
-      longest = std::max(longest, measure.edgePixels(diced.positions[a], diced.positions[b]));
-    }
-  }
-  return longest;
+  const std::vector<float> longest = measure.longestEdges(diced.positions, diced.quads);
+  return longest.empty() ? 0.0f : *std::max_element(longest.begin(), longest.end());
 }
 
 glm::mat4 rasterFromCamera(const Camera& camera, const glm::mat4& cameraToWorld, int width,

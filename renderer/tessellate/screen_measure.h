@@ -3,6 +3,8 @@
 // diced edges stay within the shading rate. Internal to renderer/tessellate.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -21,6 +23,18 @@ class ScreenMeasure {
   /// Longest raster length (pixels) of segment a-b (object space) over the shutter
   /// samples; the part behind minDepth is clipped away. Thread-safe.
   float edgePixels(const glm::vec3& a, const glm::vec3& b) const;
+
+  /// Clip-space (homogeneous raster) coordinates of every point at every sample:
+  /// sample s, point i at [s * points.size() + i].
+  std::vector<glm::vec4> project(const std::vector<glm::vec3>& points) const;
+  std::size_t sampleCount() const { return objectToRaster_.size(); }
+
+  /// Raster length of the segment between two projected points, clipped at minDepth.
+  float clipLength(glm::vec4 ca, glm::vec4 cb) const;
+
+  /// Per micropolygon of `quads`, its longest edge on screen over the samples.
+  std::vector<float> longestEdges(const std::vector<glm::vec3>& positions,
+                                  const std::vector<uint32_t>& quads) const;
 
  private:
   std::vector<glm::mat4> objectToRaster_;

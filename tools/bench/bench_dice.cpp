@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <string>
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -51,15 +52,19 @@ ShutterSample cameraAt(float distance, int width, int height) {
   return s;
 }
 
-/// Best of `repeats` wall times (seconds) of dice(), and its result.
+/// Best of `repeats` wall times (seconds) of dice(), its CPU time (the machine may
+/// be shared: CPU time is the steadier figure), and its result.
 double timeDice(const Mesh& mesh, const DicingParams& params, int repeats, DicedMesh& out,
-                std::vector<std::string>& warnings) {
+                std::vector<std::string>& warnings, double& cpuSeconds) {
   double best = 1e30;
+  cpuSeconds = 1e30;
   for (int r = 0; r < repeats; ++r) {
     DicingBudget budget;
     budget.sceneRemaining = params.maxMicropolygonsPerMesh;
     const auto t0 = Clock::now();
+    const std::clock_t c0 = std::clock();
     out = dice(mesh, params, budget);
+    cpuSeconds = std::min(cpuSeconds, double(std::clock() - c0) / CLOCKS_PER_SEC);
     best = std::min(best, std::chrono::duration<double>(Clock::now() - t0).count());
     warnings = budget.warnings;
   }
@@ -77,7 +82,7 @@ int main(int argc, char** argv) {
                 torus.faceSizes.size(), repeats);
 
     std::printf("\nuniform (Far RefineUniform + PrimvarRefiner::Limit)\n");
-    std::printf("%6s %14s %10s %14s\n", "level", "micropolygons", "ms", "Mmpoly/s");
+    std::printf("%6s %14s %10s %10s %14s\n", "level", "micropolygons", "wall ms", "cpu ms", "Mmpoly/cpu-s");
     for (int level = 1; level <= (quick ? 4 : 6); ++level) {
       Mesh m = torus;
       m.subdivision.level = level;
@@ -85,9 +90,10 @@ int main(int argc, char** argv) {
       params.mode = DicingParams::Mode::kUniform;
       DicedMesh d;
       std::vector<std::string> warnings;
-      const double s = timeDice(m, params, repeats, d, warnings);
-      std::printf("%6d %14zu %10.2f %14.2f\n", level, d.micropolygonCount(), 1e3 * s,
-                  d.micropolygonCount() / s * 1e-6);
+      double cpu = 0;
+      const double s = timeDice(m, params, repeats, d, warnings, cpu);
+      std::printf("%6d %14zu %10.2f %10.2f %14.2f\n", level, d.micropolygonCount(), 1e3 * s, 1e3 * cpu,
+                  d.micropolygonCount() / cpu * 1e-6);
       std::fflush(stdout);
     }
 
@@ -97,8 +103,8 @@ int main(int argc, char** argv) {
         std::printf("\n%s at a shading rate, %dx%d image, displacement %.2f\n",
                     mode == DicingParams::Mode::kUniform ? "uniform level" : "adaptive (Bfr, per-edge rates)",
                     width, height, amplitude);
-        std::printf("%9s %6s %14s %10s %14s %12s\n", "distance", "rate", "micropolygons", "ms", "Mmpoly/s",
-                    "max edge px");
+        std::printf("%9s %6s %14s %10s %10s %14s %12s\n", "distance", "rate", "micropolygons", "wall ms", "cpu ms",
+                    "Mmpoly/cpu-s", "max edge px");
         for (float distance : {3.0f, 6.0f, 12.0f}) {
           for (float rate : {1.0f, 4.0f}) {
             Mesh m = torus;
@@ -110,9 +116,10 @@ int main(int argc, char** argv) {
             params.shutter = {cameraAt(distance, width, height)};
             DicedMesh d;
             std::vector<std::string> warnings;
-            const double s = timeDice(m, params, repeats, d, warnings);
-            std::printf("%9.1f %6.1f %14zu %10.2f %14.2f %12.3f%s\n", distance, rate, d.micropolygonCount(),
-                        1e3 * s, d.micropolygonCount() / s * 1e-6, d.maxEdgePixels,
+            double cpu = 0;
+            const double s = timeDice(m, params, repeats, d, warnings, cpu);
+            std::printf("%9.1f %6.1f %14zu %10.2f %10.2f %14.2f %12.3f%s\n", distance, rate, d.micropolygonCount(),
+                        1e3 * s, 1e3 * cpu, d.micropolygonCount() / cpu * 1e-6, d.maxEdgePixels,
                         warnings.empty() ? "" : "  (capped)");
             std::fflush(stdout);
             std::fprintf(stderr, "bench_dice: distance %.1f rate %.1f done\n", distance, rate);
