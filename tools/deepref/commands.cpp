@@ -22,6 +22,7 @@ int runDiff(const std::vector<std::string>& args);
 int runStats(const std::vector<std::string>& args);
 int runMask(const std::vector<std::string>& args);
 int runDefocus(const std::vector<std::string>& args);
+int runRegress(const std::vector<std::string>& args);
 int runLegacy(const std::vector<std::string>& args);
 int runProve(const std::vector<std::string>& args);
 int runRender(const std::vector<std::string>& args);
@@ -44,6 +45,7 @@ const std::vector<Command>& commands() {
       {"stats", "samples-per-pixel statistics and a heatmap PNG with a legend", runStats},
       {"mask", "picture of one pixel's samples as 8x8 mask tiles, flattened per subpixel", runMask},
       {"defocus", "depth-correct deep camera defocus: per-sample circle of confusion, to .exr or .png", runDefocus},
+      {"regress", "run an external flattener on a suite and report its differences from ours", runRegress},
       {"legacy", "plain OpenEXR 2.0 form: coverage folded into alpha, masks and flags dropped", runLegacy},
       {"prove", "render the proof scenes; report.md with integrity, compositing and collapsing tables", runProve},
   };

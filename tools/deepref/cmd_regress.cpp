@@ -1,0 +1,177 @@
+// `deepref regress`: runs an external flattener on every case of a suite and
+// reports, per case, how far its result is from our exact flattening: a table
+// on stdout, a Markdown report and a PNG contact sheet.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "deep/compare.h"
+#include "deep/error.h"
+#include "deep/exr/deep_exr.h"
+#include "deep/flatten.h"
+#include "deep/testcases.h"
+#include "tools/deepref/command_line.h"
+#include "tools/deepref/regress_report.h"
+
+namespace deepref::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string shellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string substitute(std::string command, const std::string& in, const std::string& out) {
+  for (const auto& [key, value] : {std::pair<std::string, std::string>{"{in}", in}, {"{out}", out}}) {
+    for (size_t at = command.find(key); at != std::string::npos; at = command.find(key, at + value.size()))
+      command.replace(at, key.size(), shellQuote(value));
+  }
+  return command;
+}
+
+struct SuiteCase {
+  std::string name, description, testcase, file;
+  bool optional = false;
+};
+
+std::vector<SuiteCase> readSuite(const std::string& dir) {
+  const std::string path = (fs::path(dir) / "suite.json").string();
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot open the suite definition");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path + ": not valid JSON: " + e.what());
+  }
+  if (!j.is_object() || !j.contains("cases") || !j["cases"].is_array())
+    throw Error(path + ": expected an object with a \"cases\" array");
+  std::vector<SuiteCase> cases;
+  for (size_t i = 0; i < j["cases"].size(); ++i) {
+    const nlohmann::json& c = j["cases"][i];
+    const std::string where = path + ": cases[" + std::to_string(i) + "]";
+    if (!c.is_object()) throw Error(where + ": expected an object");
+    SuiteCase s;
+    if (c.contains("testcase") && c["testcase"].is_string()) {
+      s.testcase = c["testcase"];
+      s.name = s.testcase;
+    } else if (c.contains("file") && c["file"].is_string()) {
+      s.file = (fs::path(dir) / c["file"].get<std::string>()).lexically_normal().string();
+      s.name = fs::path(s.file).stem().stem().string();
+    } else {
+      throw Error(where + ": needs \"testcase\": NAME or \"file\": PATH");
+    }
+    if (c.contains("name")) {
+      if (!c["name"].is_string()) throw Error(where + ": \"name\" must be a string");
+      s.name = c["name"];
+    }
+    if (c.contains("optional")) s.optional = c["optional"].is_boolean() && c["optional"].get<bool>();
+    cases.push_back(s);
+  }
+  return cases;
+}
+
+}  // namespace
+
+int runRegress(const std::vector<std::string>& args) {
+  CommandLine cl("regress", "--compositor 'CMD {in} {out}' SUITE_DIR [--report DIR] [--threshold T]",
+                 "For each case of SUITE_DIR/suite.json (contract cases made on the fly like `deepref\n"
+                 "testcase`, and deep files, e.g. rendered scenes), runs the external command with {in}\n"
+                 "replaced by the deep file and {out} by a flat EXR to write, reads that output, and\n"
+                 "compares its R, G, B, A with deepref's exact flattening. Prints a table (case, max and\n"
+                 "mean absolute difference, worst pixel, verdict) and writes DIR/report.md and\n"
+                 "DIR/contact_sheet.png (ours | theirs | difference per case).\n"
+                 "Exit status: 0 when every case agrees within --threshold, 1 otherwise.\n"
+                 "Example: deepref regress --compositor 'oiiotool {in} --flatten -o {out}' suites/contract");
+  cl.positional("SUITE_DIR", "folder holding suite.json")
+      .option("--compositor", "CMD", "shell command with {in} and {out}")
+      .option("--report", "DIR", "where the report, contact sheet and intermediate files go", "", "regress-report")
+      .option("--threshold", "T", "largest absolute difference that still agrees", "", "1e-5");
+  if (!cl.parse(args)) return 0;
+  if (!cl.has("--compositor")) throw UsageError("'deepref regress' needs --compositor 'CMD {in} {out}'");
+  const std::string compositor = cl.get("--compositor");
+  if (compositor.find("{in}") == std::string::npos || compositor.find("{out}") == std::string::npos)
+    throw UsageError("--compositor must contain both {in} and {out}");
+  const double threshold = cl.getDouble("--threshold", 1e-5, 0.0, 1e30);
+  const std::string suiteDir = cl.positionals()[0];
+  const std::string reportDir = cl.get("--report", "regress-report");
+  const std::vector<SuiteCase> suite = readSuite(suiteDir);
+  const fs::path work = fs::path(reportDir) / "cases";
+  std::error_code ec;
+  fs::create_directories(work, ec);
+  if (ec) throw Error(work.string() + ": cannot create the report folder: " + ec.message());
+
+  std::vector<RegressCase> results;
+  for (size_t i = 0; i < suite.size(); ++i) {
+    const SuiteCase& s = suite[i];
+    RegressCase r;
+    r.name = s.name;
+    deep::DeepImage image;
+    if (!s.testcase.empty()) {
+      deep::TestCase tc = deep::makeTestCase(s.testcase);
+      r.description = tc.description;
+      r.input = (work / (s.name + ".deep.exr")).string();
+      deep::exr::WriteOptions options;
+      options.writeMaskAndFlags = !tc.plainOpenExr;
+      deep::exr::writeDeep(r.input, tc.image, options);
+      image = std::move(tc.image);
+    } else {
+      if (!fs::exists(s.file)) {
+        if (s.optional) {
+          std::cerr << "regress: skipping " << s.name << ": " << s.file << " not found (optional)\n";
+          continue;
+        }
+        throw Error(suiteDir + "/suite.json: case " + s.name + ": " + s.file + " not found");
+      }
+      r.input = s.file;
+      r.description = "deep file " + fs::path(s.file).filename().string();
+      image = deep::exr::readDeep(s.file);
+    }
+    std::cerr << "regress: [" << i + 1 << "/" << suite.size() << "] " << s.name << "\n";
+    r.ours = deep::flattenImage(image);
+    const std::string out = (work / (s.name + ".theirs.exr")).string();
+    fs::remove(out, ec);
+    const std::string command = substitute(compositor, r.input, out);
+    const int status = std::system((command + " >/dev/null 2>&1").c_str());
+    if (status != 0) {
+      r.error = "command exited with status " + std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : status) +
+                ": " + command;
+    } else {
+      try {
+        r.theirs = deep::exr::readFlat(out);
+        r.summary = deep::compareFlat(r.ours, r.theirs, {threshold, threshold}, {"R", "G", "B", "A"});
+        r.agrees = r.summary.maxAbs <= threshold && r.summary.onlyInA.empty();
+        if (!r.summary.onlyInA.empty()) r.error = "their output lacks channel " + r.summary.onlyInA.front();
+        for (int c = 0; c < 4; ++c) {
+          const int a = r.ours.channelIndex(std::string(1, "RGBA"[c])), b = r.theirs.channelIndex(std::string(1, "RGBA"[c]));
+          const int x = r.summary.worstX, y = r.summary.worstY;
+          r.oursAtWorst[c] = a >= 0 && r.ours.dataWindow.contains(x, y) ? r.ours.at(x, y, static_cast<size_t>(a)) : 0.0f;
+          r.theirsAtWorst[c] =
+              b >= 0 && r.theirs.dataWindow.contains(x, y) ? r.theirs.at(x, y, static_cast<size_t>(b)) : 0.0f;
+        }
+      } catch (const Error& e) {
+        r.error = e.what();
+      }
+    }
+    results.push_back(std::move(r));
+  }
+  const std::string sheet = "contact_sheet.png";
+  writeContactSheet((fs::path(reportDir) / sheet).string(), results);
+  writeRegressMarkdown((fs::path(reportDir) / "report.md").string(), compositor, suiteDir, results, threshold, sheet);
+  std::cout << regressTable(results, threshold) << "report: " << (fs::path(reportDir) / "report.md").string()
+            << ", contact sheet: " << (fs::path(reportDir) / sheet).string() << "\n";
+  for (const RegressCase& r : results)
+    if (!r.agrees) return 1;
+  return 0;
+}
+
+}  // namespace deepref::cli
