@@ -31,6 +31,9 @@ CameraModel::CameraModel(const Scene& scene, const Camera& camera, int width, in
                 std::to_string(camera.focusDistance) + " are not valid");
   animated_ = camera.node >= 0 && scene.isAnimated(camera.node);
   staticTransform_ = camera.node >= 0 ? scene.worldTransform(camera.node, shutter.x) : camera.transform;
+  staticForward_ = glm::normalize(glm::mat3(staticTransform_) * glm::vec3(0.0f, 0.0f, -1.0f));
+  if (!std::isfinite(glm::dot(staticForward_, staticForward_)))
+    throw Error(where + ": its transform is not finite or not invertible");
 }
 
 glm::mat4 CameraModel::cameraToWorld(float time) const {
@@ -55,12 +58,13 @@ CameraRay CameraModel::generate(float rasterX, float rasterY, float lensU, float
   } else {
     origin = glm::vec3(ndcX * camera_.xmag, ndcY * camera_.ymag, 0.0f);
   }
-  const glm::mat4 m = cameraToWorld(time);
+  const glm::mat4& m = animated_ ? scene_.worldTransform(camera_.node, animationTime(time)) : staticTransform_;
   const glm::mat3 linear(m);
   CameraRay ray;
   ray.origin = glm::vec3(m * glm::vec4(origin, 1.0f));
   ray.direction = linear * direction;
-  const glm::vec3 forward = glm::normalize(linear * glm::vec3(0.0f, 0.0f, -1.0f));
+  const glm::vec3 forward =
+      animated_ ? glm::normalize(linear * glm::vec3(0.0f, 0.0f, -1.0f)) : staticForward_;
   ray.depthPerT = glm::dot(ray.direction, forward);
   if (!(ray.depthPerT > 0.0f)) ray.depthPerT = 1e-30f;
   ray.tnear = std::fmax(camera_.znear, 0.0f) / ray.depthPerT;

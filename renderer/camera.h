@@ -46,6 +46,7 @@ class CameraModel {
   glm::vec2 shutter_;
   bool animated_ = false;
   glm::mat4 staticTransform_{1.0f};
+  glm::vec3 staticForward_{0.0f, 0.0f, -1.0f};  ///< unit view axis of the static transform
   float tanX_ = 1.0f, tanY_ = 1.0f;
 };
 

@@ -101,6 +101,31 @@ TEST(Render, MaskBelowCutoffIsNoHit) {
   EXPECT_FLOAT_EQ(result.beauty.at(0, 0, 4), 4.0f);
 }
 
+TEST(Render, MatteHoldsOutWithoutAddingColourOrAlpha) {
+  // A matte square over the left half in front of a white opaque square over the whole
+  // pixel: left half held out (0), right half white: beauty (0.5, 0.5, 0.5, 0.5).
+  renderer::Scene scene;
+  const size_t matte = addRect(scene, -5.0f, 0.0f, -5.0f, 5.0f, -2.0f, addMaterial(scene, glm::vec4(1, 0, 0, 1)));
+  scene.instances[matte].matte = true;
+  addRect(scene, -5.0f, 5.0f, -5.0f, 5.0f, -4.0f, addMaterial(scene, glm::vec4(1.0f)));
+  deep::DeepImage img;
+  const auto result = renderToFile(scene, orthoCamera(), tinyOptions(1, 1),
+                                   deepref::testing::scratchDir("render_matte") + "/matte.exr", &img);
+  for (int c = 0; c < 4; ++c) EXPECT_NEAR(result.beauty.at(0, 0, static_cast<size_t>(c)), 0.5f, 1e-6f) << c;
+  EXPECT_FLOAT_EQ(result.beauty.at(0, 0, 4), 4.0f);  // the matte is not the visible depth
+  size_t mattes = 0;
+  const deep::ConstPixelRef p = std::as_const(img).pixel(0, 0);
+  for (size_t i = 0; i < p.count; ++i)
+    if (p.samples[i].flags.matte()) {
+      ++mattes;
+      EXPECT_EQ(p.samples[i].flags.bits(), deep::SampleFlags::kHardSurface | deep::SampleFlags::kMatte);
+    }
+  EXPECT_EQ(mattes, 32u);
+  const deep::FlatPixel f = deep::flattenPixel(p.samples, p.count);
+  EXPECT_NEAR(f.r, 0.5f, 1e-6f);
+  EXPECT_NEAR(f.a, 0.5f, 1e-6f);
+}
+
 renderer::Volume slab(float zNear, float zFar, float density, glm::vec3 color) {
   renderer::Volume v;
   v.name = "slab";
