@@ -1,4 +1,5 @@
 deepref_test(tessellate_test
   SOURCES tessellate_limit_test.cpp tessellate_dicing_test.cpp tessellate_crack_test.cpp
           tessellate_displace_test.cpp tessellate_scene_test.cpp
+          tessellate_robustness_test.cpp
   LIBS deepref_tessellate LABEL unit)

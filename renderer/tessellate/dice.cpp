@@ -92,7 +92,8 @@ DicedMesh diceAdaptiveMesh(const Cage& cage, const Mesh& mesh, const DicingParam
       }
     rates.rates.resize(px.size());
     for (size_t e = 0; e < px.size(); ++e) {
-      const double want = std::ceil(double(px[e]) * edgeScale[e] * capScale / rate);
+      double want = std::ceil(double(px[e]) * edgeScale[e] * capScale / rate);
+      if (!(want >= 1.0)) want = 1.0;  // also NaN (a degenerate projection)
       rates.rates[e] = static_cast<int>(std::clamp(want, 1.0, double(params.maxEdgeRate)));
     }
   };

@@ -2,13 +2,24 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+
+#include "deep/error.h"
 
 namespace deepref::renderer {
 namespace tessellate {
 
 ScreenMeasure::ScreenMeasure(const DicingParams& params) : minDepth_(params.minDepth) {
-  for (const ShutterSample& s : params.shutter)
-    objectToRaster_.push_back(s.worldToRaster * s.objectToWorld);
+  if (!(params.minDepth > 0.0f) || !std::isfinite(params.minDepth))
+    throw Error("dicing: minDepth " + std::to_string(params.minDepth) + " must be a positive number");
+  for (size_t i = 0; i < params.shutter.size(); ++i) {
+    const glm::mat4 m = params.shutter[i].worldToRaster * params.shutter[i].objectToWorld;
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r)
+        if (!std::isfinite(m[c][r]))
+          throw Error("dicing: shutter sample " + std::to_string(i) + " has a non-finite transform");
+    objectToRaster_.push_back(m);
+  }
 }
 
 float ScreenMeasure::clipLength(glm::vec4 ca, glm::vec4 cb) const {

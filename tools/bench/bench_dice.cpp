@@ -1,7 +1,9 @@
 // Dicing benchmark: time and micropolygon counts of renderer/tessellate for a
 // Catmull-Clark torus cage, per uniform level and per adaptive shading rate and
-// camera distance, with and without displacement. Prints a table; no
-// assertions. Usage: bench_dice [--quick]
+// camera distance, with and without displacement; then a render of the same
+// torus displaced and motion-blurred (renderer::render dices it), for rays per
+// second over micropolygons. Prints tables; no assertions.
+// Usage: bench_dice [--quick] [--no-render]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -13,6 +15,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "deep/error.h"
+#include "renderer/render.h"
 #include "renderer/tessellate/diced_mesh.h"
 
 namespace {
@@ -71,10 +74,62 @@ double timeDice(const Mesh& mesh, const DicingParams& params, int repeats, Diced
   return best;
 }
 
+/// Renders the displaced torus crossing the frame during the shutter and prints
+/// what the render loop measured (it dices subdivision meshes itself).
+void benchRender(const Mesh& cage, int width, int height) {
+  Scene scene;
+  scene.meshes = {cage};
+  Mesh& m = scene.meshes[0];
+  m.subdivision.shadingRate = 1.0f;
+  m.subdivision.displacementAmplitude = 0.05f;
+  m.subdivision.displacementFrequency = 6.0f;
+  Node node;
+  node.name = "torus";
+  AnimationChannel move;
+  move.times = {0.0f, 1.0f};
+  move.values = {glm::vec4(-0.4f, 0, 0, 0), glm::vec4(0.4f, 0, 0, 0)};
+  node.animation = {move};
+  scene.nodes = {node};
+  scene.instances = {{"torus", 0, 0, 1, false}};
+  Light sun;
+  sun.transform = glm::inverse(glm::lookAt(glm::vec3(0), glm::vec3(-0.4f, -0.8f, -0.5f), glm::vec3(0, 1, 0)));
+  scene.lights = {sun};
+  Camera camera;
+  camera.yfov = 0.6f;
+  camera.transform = glm::inverse(glm::lookAt(glm::vec3(0, 2.4f, 3.0f), glm::vec3(0), glm::vec3(0, 1, 0)));
+  RenderOptions options;
+  options.width = width;
+  options.height = height;
+  options.shutter = {0.0f, 0.5f};
+  RenderOutputs outputs;
+  const auto t0 = Clock::now();
+  const RenderResult r = render(scene, camera, options, outputs);
+  const double total = std::chrono::duration<double>(Clock::now() - t0).count();
+  const RenderStats& s = r.stats;
+  std::printf("\nrender: displaced torus, shading rate 1, moving over the shutter, %dx%d, 64 rays/pixel, %d threads\n",
+              width, height, s.threads);
+  std::printf("  faces given to Embree %llu, build %.3f s, trace %.3f s, total %.3f s\n",
+              static_cast<unsigned long long>(s.triangles), s.buildSeconds, s.traceSeconds, total);
+  std::printf("  primary rays %llu, shadow rays %llu: %.0f primary rays/s, %.0f rays/s\n",
+              static_cast<unsigned long long>(s.primaryRays), static_cast<unsigned long long>(s.shadowRays),
+              s.primaryRays / s.traceSeconds, (s.primaryRays + s.shadowRays) / s.traceSeconds);
+  std::printf("  fragments %llu, deep samples %llu (%.2f per pixel), integrity max |flatten - beauty| %.3g\n",
+              static_cast<unsigned long long>(s.fragments), static_cast<unsigned long long>(s.deepSamples),
+              double(s.deepSamples) / (double(width) * height), s.integrityMaxAbs);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  const bool quick = argc > 1 && std::strcmp(argv[1], "--quick") == 0;
+  bool quick = false, renderToo = true;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--quick") == 0) quick = true;
+    else if (std::strcmp(argv[i], "--no-render") == 0) renderToo = false;
+    else {
+      std::fprintf(stderr, "usage: bench_dice [--quick] [--no-render]\n");
+      return 2;
+    }
+  }
   const int repeats = quick ? 1 : 3;
   try {
     const Mesh torus = torusCage(24, 12);
@@ -127,6 +182,7 @@ int main(int argc, char** argv) {
         }
       }
     }
+    if (renderToo) benchRender(torus, quick ? 160 : 320, quick ? 120 : 240);
   } catch (const deepref::Error& e) {
     std::fprintf(stderr, "bench_dice: error: %s\n", e.what());
     return 1;
