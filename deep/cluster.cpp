@@ -130,26 +130,36 @@ struct CellGroup {
   float zMin = std::numeric_limits<float>::infinity(), zMax = -std::numeric_limits<float>::infinity();
 };
 
-/// The samples of one cluster, keyed by coverage count: per cell, the members'
-/// shares summed (the cell's rays averaged), then cells of equal count averaged.
-std::map<int, CellGroup> cellGroups(const Cluster& c, const Fragment* fragments, const std::vector<double>& shares) {
+/// The samples of one cluster, keyed by coverage count. Per cell, each member
+/// f of ray r stands for H_r(f-)/n of the cell's rays; relative to what reaches
+/// the cluster's front in that cell (the rays' mean holdout there), the members
+/// sum to the cell's weight s (docs/clustering.md). With one ray per cell s = 1.
+/// Cells of equal count are then averaged into one sample.
+std::map<int, CellGroup> cellGroups(const Cluster& c, const Fragment* fragments, const detail::CellRays& rays) {
   struct Cell {
     double value[4] = {0, 0, 0, 0};
-    double weight = 0.0;
+    double weight = 0.0;  ///< sum of H_r(f-)/n over the cell's members
     float zMin = std::numeric_limits<float>::infinity(), zMax = -std::numeric_limits<float>::infinity();
   };
+  const bool oneRay = rays.raysPerCell() == 1;
   std::map<int, Cell> cells;
   for (size_t m : c.members) {
     const Fragment& f = fragments[m];
     Cell& cell = cells[f.cell];
-    const double w = shares[m];
+    const double w = oneRay ? 1.0 : rays.ownHoldout(m) / rays.raysPerCell();
     cell.value[0] += f.r * w, cell.value[1] += f.g * w, cell.value[2] += f.b * w;
     cell.value[3] += std::clamp(f.a, 0.0f, 1.0f) * w;
     cell.weight += w;
     cell.zMin = std::min(cell.zMin, f.z), cell.zMax = std::max(cell.zMax, f.zBack);
   }
   std::map<int, CellGroup> groups;
-  for (const auto& [index, cell] : cells) {
+  for (auto& [index, cell] : cells) {
+    if (!oneRay) {
+      const double front = rays.meanHoldout(index, cell.zMin);
+      const double scale = front > 0.0 ? 1.0 / front : 0.0;
+      for (double& v : cell.value) v *= scale;
+      cell.weight = std::min(1.0, cell.weight * scale);
+    }
     CellGroup& g = groups[detail::coverageCountForShare(cell.weight)];
     g.mask |= SubpixelMask(uint64_t{1} << index);
     for (int k = 0; k < 4; ++k) g.value[k] += cell.value[k];
@@ -190,10 +200,10 @@ void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings
     detail::unclusteredPixel(fragments, count, settings, out);
     return;
   }
-  const std::vector<double> shares = detail::cellShares(fragments, count, settings.raysPerCell);
+  const detail::CellRays rays(fragments, count, settings.raysPerCell);
   std::vector<size_t> order;
   for (size_t i = 0; i < count; ++i) {
-    if (shares[i] > 0.0) order.push_back(i);  // fragments hidden on every ray of their cell add nothing
+    if (rays.ownHoldout(i) > 0.0) order.push_back(i);  // hidden behind opaque hits of its own ray
   }
   std::sort(order.begin(), order.end(),
             [&](size_t x, size_t y) { return detail::fragmentLess(fragments[x], fragments[y]); });
@@ -221,7 +231,7 @@ void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings
   std::vector<std::map<int, CellGroup>> groups;
   size_t total = 0;
   for (const Cluster& c : clusters) {
-    groups.push_back(cellGroups(c, fragments, shares));
+    groups.push_back(cellGroups(c, fragments, rays));
     total += groups.back().size();
   }
   const size_t cap = settings.maxSamples > 0 ? static_cast<size_t>(settings.maxSamples) : 0;
@@ -253,7 +263,7 @@ void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings
       alive[b] = false;
       --aliveCount;
       total -= groups[a].size() + groups[b].size();
-      groups[a] = cellGroups(clusters[a], fragments, shares);
+      groups[a] = cellGroups(clusters[a], fragments, rays);
       groups[b].clear();
       total += groups[a].size();
       for (size_t j = 0; j < k; ++j) {

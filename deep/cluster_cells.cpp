@@ -96,6 +96,30 @@ std::vector<double> cellShares(const Fragment* fragments, size_t count, int rays
   return shares;
 }
 
+CellRays::CellRays(const Fragment* fragments, size_t count, int raysPerCell)
+    : fragments_(fragments), n_(static_cast<size_t>(raysPerCell)), lists_(64 * n_), own_(count, 1.0) {
+  for (size_t i = 0; i < count; ++i) lists_[fragments[i].cell * n_ + fragments[i].ray].push_back(i);
+  for (auto& list : lists_) {
+    std::sort(list.begin(), list.end(),
+              [&](size_t x, size_t y) { return rayOrderLess(fragments[x], fragments[y]); });
+    double h = 1.0;
+    for (size_t i : list) {
+      own_[i] = h;
+      h *= 1.0 - clampAlpha(fragments[i].a);
+    }
+  }
+}
+
+double CellRays::meanHoldout(int cell, double z) const {
+  double sum = 0.0;
+  for (size_t ray = 0; ray < n_; ++ray) {
+    double h = 1.0;
+    for (size_t p : lists_[static_cast<size_t>(cell) * n_ + ray]) h *= holdoutFactor(fragments_[p], z);
+    sum += h;
+  }
+  return sum / static_cast<double>(n_);
+}
+
 int coverageCountForShare(double share) {
   const long c = std::lround(share * 256.0);
   if (c >= 256) return 0;

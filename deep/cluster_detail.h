@@ -27,6 +27,26 @@ void checkFragments(const Fragment* fragments, size_t count, int raysPerCell);
 /// clear) at the same depth. s = 1 for n = 1; 0 when nothing is visible there.
 std::vector<double> cellShares(const Fragment* fragments, size_t count, int raysPerCell);
 
+/// The rays of a pixel's cells, for holdout queries: which fragments each ray
+/// of each cell holds, in its front-to-back order.
+class CellRays {
+ public:
+  CellRays(const Fragment* fragments, size_t count, int raysPerCell);
+  /// H_r(f-): the holdout transmittance of fragment i's own ray in front of it
+  /// (the product of (1 - alpha) of the ray's earlier hits).
+  double ownHoldout(size_t i) const { return own_[i]; }
+  /// Mean over the n rays of `cell` of their holdout transmittance strictly in
+  /// front of depth z (rays without hits count as clear).
+  double meanHoldout(int cell, double z) const;
+  int raysPerCell() const { return static_cast<int>(n_); }
+
+ private:
+  const Fragment* fragments_;
+  size_t n_;
+  std::vector<std::vector<size_t>> lists_;  ///< per cell * n + ray, in ray order
+  std::vector<double> own_;
+};
+
 /// The partial-coverage count c = round(256 s) for a share s, or 0 (no count,
 /// full coverage) when s rounds to 256. Never 0 for s > 0 that is partial.
 int coverageCountForShare(double share);

@@ -230,6 +230,32 @@ TEST(ClusterPixel, PartialCoverageWithFourRaysPerCell) {
   EXPECT_EQ(out.objectIds[1], 2u);
 }
 
+TEST(ClusterPixel, GivesFullWeightToACellWhoseRaysHitOneSurfaceAtDifferentDepths) {
+  // Four rays per cell all hit one opaque tilted plane, each at its own depth
+  // (z = 10 + 0.001 (4 cell + ray)). Every ray sees the plane: the cell is the
+  // plane's colour at alpha 1, so the one full sample must be (0.2, 0.4, 0.6, 1).
+  // (Summing the per-fragment chain shares 1/4 + 1/3 + 1/2 + 1 would give 2.08.)
+  std::vector<Fragment> fragments;
+  for (int cell = 0; cell < 64; ++cell) {
+    for (int ray = 0; ray < 4; ++ray) {
+      Fragment f;
+      f.cell = static_cast<uint8_t>(cell), f.ray = static_cast<uint8_t>(ray);
+      f.z = f.zBack = 10.0f + 0.001f * static_cast<float>(4 * (cell % 8) + ray);
+      f.r = 0.2f, f.g = 0.4f, f.b = 0.6f, f.a = 1.0f, f.nz = 1.0f, f.objectId = 4;
+      f.flags = SampleFlags(SampleFlags::kHardSurface);
+      fragments.push_back(f);
+    }
+  }
+  ClusteredPixel out;
+  clusterPixel(fragments.data(), fragments.size(), clustered(4), out);
+  ASSERT_EQ(out.samples.size(), 1u);
+  EXPECT_TRUE(out.samples[0].mask.isFull());
+  EXPECT_EQ(out.samples[0].flags.coverageCount(), 0);
+  EXPECT_NEAR(out.samples[0].r, 0.2, 1e-6);
+  EXPECT_NEAR(out.samples[0].b, 0.6, 1e-6);
+  EXPECT_NEAR(out.samples[0].a, 1.0, 1e-6);
+}
+
 TEST(ClusterPixel, FlagsMattesAndVolumesAndKeepsObjectsApart) {
   std::vector<Fragment> fragments;
   for (int cell = 0; cell < 64; ++cell) {
