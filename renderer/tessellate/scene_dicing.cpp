@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <sstream>
 
 #include "deep/error.h"
 
@@ -56,10 +57,20 @@ DicedScene diceScene(const Scene& scene, const Camera& camera, const SceneDicing
       out.warnings.push_back("mesh '" + mesh.name + "': marked for subdivision but not placed in the scene; not diced");
       continue;
     }
+    const auto meshStart = std::chrono::steady_clock::now();
     const DicedMesh diced = dice(mesh, params, budget);
     out.meshes[m] = toQuadMesh(diced, mesh);
     out.diced[m] = true;
     out.micropolygons += diced.micropolygonCount();
+    if (options.progress) {
+      std::ostringstream line;
+      line.precision(3);
+      line << "dice: mesh '" << mesh.name << "': " << diced.micropolygonCount() << " micropolygons ("
+           << (diced.level >= 0 ? "level " + std::to_string(diced.level) : std::string("adaptive"))
+           << ", longest edge " << diced.maxEdgePixels << " px, rate " << mesh.subdivision.shadingRate << ") in "
+           << std::chrono::duration<double>(std::chrono::steady_clock::now() - meshStart).count() << " s";
+      options.progress(line.str());
+    }
   }
   out.warnings.insert(out.warnings.end(), budget.warnings.begin(), budget.warnings.end());
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,8 @@ struct SceneDicingOptions {
   int timeSamples = 5;                   ///< object-motion samples over the shutter (>= 1)
   DicingParams dicing;                   ///< mode and caps; shutter is filled in here
   DicingBudget budget;                   ///< scene-wide cap (sceneRemaining)
+  /// Called after each diced mesh with a one-line summary (may be empty). The library prints nothing.
+  std::function<void(const std::string& line)> progress;
 };
 
 struct DicedScene {
