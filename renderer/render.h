@@ -2,8 +2,9 @@
 // image in 16x16 tiles on a TBB task arena of the requested thread count.
 // Each pixel's 64 x raysPerCell rays are traced, their fragments clustered into
 // deep samples and composited into the beauty; finished rows are assembled
-// band by band and streamed to the deep EXR writer in order, so memory grows
-// with a band, not with the image (the flat beauty is kept whole: 5 floats a
+// band by band and streamed to the deep EXR writer in order (band b-1 is
+// written on one extra thread while band b is traced), so memory grows with
+// two bands, not with the image (the flat beauty is kept whole: 5 floats a
 // pixel). Every random number is a hash of the pixel and sample index, so the
 // output is bit-identical for any thread count and tile order. As it goes the
 // loop flattens each pixel's deep samples (deep::flattenPixel) and compares
@@ -41,11 +42,14 @@ struct RenderOptions {
 /// What the render loop measured.
 struct RenderStats {
   double buildSeconds = 0.0;         ///< Embree BVH construction
-  double traceSeconds = 0.0;         ///< tracing, shading, clustering (excluding writing)
-  double writeSeconds = 0.0;         ///< streaming deep bands to the file
+  double traceSeconds = 0.0;         ///< wall time of the tracing, shading and clustering sections
+  double writeSeconds = 0.0;         ///< time spent writing deep bands (overlaps tracing, but the last band)
   uint64_t primaryRays = 0, shadowRays = 0;
   uint64_t fragments = 0, deepSamples = 0;
   uint64_t triangles = 0;            ///< faces given to Embree
+  uint64_t micropolygons = 0;        ///< faces diced from subdivision meshes (renderer/tessellate), part of triangles
+  double diceSeconds = 0.0;          ///< dicing them (part of buildSeconds)
+  std::vector<std::string> warnings; ///< from dicing: a micropolygon cap hit, naming the mesh
   int threads = 1;
   /// histogram[k] = pixels with k deep samples; the last bin counts every pixel with more.
   std::vector<uint64_t> samplesPerPixel;
