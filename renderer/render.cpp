@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <future>
 #include <memory>
 
 #include "deep/error.h"
@@ -143,35 +144,28 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
     flatOut = {f.r, f.g, f.b, f.a};
   };
 
-  const Clock::time_point traceStart = Clock::now();
-  Clock::time_point lastReport = traceStart;
+  // Band b is traced (in the arena) while band b-1 is accounted and written on
+  // one extra thread, in band order: two band buffers, output unchanged.
+  std::vector<FilmPixel> bandBuffers[2] = {std::move(band), {}};
+  std::vector<std::array<float, 4>> flatBuffers[2] = {std::move(flat), {}};
+  bandBuffers[1].resize(bandBuffers[0].size());
+  flatBuffers[1].resize(flatBuffers[0].size());
   double writeSeconds = 0.0;
-  for (int b = 0; b < bands; ++b) {
-    const int y0 = b * tile, rows = std::min(tile, height - y0);
-    arena.execute([&] {
-      tbb::parallel_for(0, tilesX, 1, [&](int tx) {
-        ThreadState& st = states.local();
-        const int x0 = tx * tile, x1 = std::min(width, x0 + tile);
-        for (int y = 0; y < rows; ++y)
-          for (int x = x0; x < x1; ++x) {
-            const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
-            renderPixel(x, y0 + y, st, band[i], flat[i]);
-          }
-      });
-    });
-    // In pixel order, on this thread: deterministic sums.
+  auto finishBand = [&](int slot, int y0, int rows) {
+    const std::vector<FilmPixel>& pixels = bandBuffers[slot];
+    const std::vector<std::array<float, 4>>& flattened = flatBuffers[slot];
     static const char* kChannels[4] = {"R", "G", "B", "A"};
     for (int y = 0; y < rows; ++y)
       for (int x = 0; x < width; ++x) {
         const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
-        const FilmPixel& p = band[i];
+        const FilmPixel& p = pixels[i];
         for (int c = 0; c < 5; ++c) result.beauty.at(x, y0 + y, static_cast<size_t>(c)) = p.beauty[c];
         const size_t n = p.deep.samples.size();
         stats.deepSamples += n;
         stats.samplesPerPixel[std::min<size_t>(n, kHistogramBins - 1)]++;
         stats.maxSamplesInPixel = std::max(stats.maxSamplesInPixel, static_cast<int>(n));
         for (int c = 0; c < 4; ++c) {
-          const double d = std::fabs(static_cast<double>(flat[i][static_cast<size_t>(c)]) - p.beauty[c]);
+          const double d = std::fabs(static_cast<double>(flattened[i][static_cast<size_t>(c)]) - p.beauty[c]);
           integritySum += d;
           if (stats.integrityMaxX < 0 || d > stats.integrityMaxAbs) {
             stats.integrityMaxAbs = d;
@@ -183,22 +177,46 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
       }
     if (writer) {
       const Clock::time_point writeStart = Clock::now();
-      writer->writeRows(makeDeepBand(band, width, y0, rows, display));
+      writer->writeRows(makeDeepBand(pixels, width, y0, rows, display));
       writeSeconds += secondsSince(writeStart);
     }
+  };
+
+  const Clock::time_point traceStart = Clock::now();
+  Clock::time_point lastReport = traceStart;
+  double traceSeconds = 0.0;
+  std::future<void> pending;  // destroyed (joined) before the buffers it reads
+  for (int b = 0; b < bands; ++b) {
+    const int y0 = b * tile, rows = std::min(tile, height - y0), slot = b % 2;
+    const Clock::time_point bandStart = Clock::now();
+    arena.execute([&] {
+      tbb::parallel_for(0, tilesX, 1, [&](int tx) {
+        ThreadState& st = states.local();
+        const int x0 = tx * tile, x1 = std::min(width, x0 + tile);
+        for (int y = 0; y < rows; ++y)
+          for (int x = x0; x < x1; ++x) {
+            const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
+            renderPixel(x, y0 + y, st, bandBuffers[slot][i], flatBuffers[slot][i]);
+          }
+      });
+    });
+    traceSeconds += secondsSince(bandStart);
+    if (pending.valid()) pending.get();  // band b-1 is written (rethrows its error)
+    pending = std::async(std::launch::async, finishBand, slot, y0, rows);
     const size_t done = static_cast<size_t>(b + 1) * static_cast<size_t>(tilesX);
     if (outputs.progress && (b + 1 == bands || std::chrono::duration<double>(Clock::now() - lastReport).count() >= 0.3)) {
       lastReport = Clock::now();
       outputs.progress(formatProgress(done, totalTiles, secondsSince(traceStart)));
     }
   }
+  if (pending.valid()) pending.get();
   if (writer) {
     const Clock::time_point writeStart = Clock::now();
     writer->finish();
     writeSeconds += secondsSince(writeStart);
   }
   stats.writeSeconds = writeSeconds;
-  stats.traceSeconds = std::max(0.0, secondsSince(traceStart) - writeSeconds);
+  stats.traceSeconds = traceSeconds;
   for (const ThreadState& st : states) {
     stats.primaryRays += st.counters.primaryRays;
     stats.shadowRays += st.counters.shadowRays;
