@@ -94,21 +94,27 @@ void snapSurfaces(PixelWork& w, double tolerance) {
   auto kind = [](const DeepSample& s) {
     return (s.isPoint() ? 0 : (s.flags.hardSurface() ? 1 : 2)) + (s.flags.matte() ? 3 : 0);
   };
-  std::vector<bool> done(w.size(), false);
-  for (size_t i = 0; i < w.size(); ++i) {
-    const DeepSample lead = w.samples[i];
-    if (done[i] || !lead.flags.additive()) continue;
-    const double limit = tolerance * std::fabs(lead.z);
-    for (size_t k = i + 1; k < w.size() && w.samples[k].z - lead.z <= limit; ++k) {
-      DeepSample& s = w.samples[k];
-      if (done[k] || !s.flags.additive() || kind(s) != kind(lead)) continue;
-      if (!lead.isPoint() && std::fabs(s.zBack - lead.zBack) > limit) continue;
-      s.z = lead.z;
-      s.zBack = lead.zBack;
-      done[k] = true;
+  // One sweep front to back: each kind's current lead takes the following splats
+  // within tolerance of its depth; the first one beyond starts a new lead.
+  long lead[6] = {-1, -1, -1, -1, -1, -1};
+  bool moved = false;
+  for (size_t k = 0; k < w.size(); ++k) {
+    DeepSample& s = w.samples[k];
+    if (!s.flags.additive()) continue;
+    const int kd = kind(s);
+    if (lead[kd] >= 0) {
+      const DeepSample& l = w.samples[static_cast<size_t>(lead[kd])];
+      const double limit = tolerance * std::fabs(l.z);
+      if (s.z - l.z <= limit && (l.isPoint() || std::fabs(s.zBack - l.zBack) <= limit)) {
+        moved = moved || s.z != l.z || s.zBack != l.zBack;
+        s.z = l.z;
+        s.zBack = l.zBack;
+        continue;
+      }
     }
+    lead[kd] = static_cast<long>(k);
   }
-  w.sort();
+  if (moved) w.sort();
 }
 
 }  // namespace
