@@ -20,6 +20,7 @@
 #include "renderer/film.h"
 #include "renderer/ray_fragments.h"
 #include "renderer/sampler.h"
+#include "renderer/tessellate/scene_dicing.h"
 #include "renderer/trace_scene.h"
 
 namespace deepref::renderer {
@@ -102,7 +103,28 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
 
   const Clock::time_point buildStart = Clock::now();
   TraceScene traceScene(scene, options.shutter, threads, options.motionSteps);
-  traceScene.addSceneInstances();
+  // Subdivision meshes become micropolygons at their shading rate (renderer/tessellate).
+  SceneDicingOptions dicing;
+  dicing.width = width;
+  dicing.height = height;
+  dicing.shutter = options.shutter;
+  const bool cameraMoves = camera.node >= 0 && scene.isAnimated(camera.node) && options.shutter.y > options.shutter.x;
+  const int cameraSteps = cameraMoves ? std::max(2, options.motionSteps) : 1;
+  for (int s = 0; s < cameraSteps; ++s)
+    dicing.cameraToWorld.push_back(cameraModel.cameraToWorld(cameraSteps > 1 ? float(s) / float(cameraSteps - 1) : 0.0f));
+  dicing.timeSamples = std::max(2, options.motionSteps);
+  dicing.progress = outputs.progress;
+  const DicedScene diced = diceScene(scene, camera, dicing);
+  traceScene.addSceneInstances(diced.diced);
+  for (size_t m = 0; m < diced.meshes.size(); ++m) {
+    if (!diced.diced[m]) continue;
+    const int index = traceScene.addMesh(diced.meshes[m]);
+    for (const Instance& inst : scene.instances)
+      if (inst.mesh == static_cast<int>(m)) traceScene.addInstance(index, inst);
+  }
+  stats.micropolygons = diced.micropolygons;
+  stats.diceSeconds = diced.seconds;
+  stats.warnings = diced.warnings;
   traceScene.commit();
   stats.buildSeconds = secondsSince(buildStart);
   stats.triangles = traceScene.faceCount();

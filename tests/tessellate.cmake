@@ -3,3 +3,5 @@ deepref_test(tessellate_test
           tessellate_displace_test.cpp tessellate_scene_test.cpp
           tessellate_robustness_test.cpp
   LIBS deepref_tessellate LABEL unit)
+deepref_test(tessellate_render_test SOURCES tessellate_render_test.cpp
+  LIBS deepref_renderer deepref_exr LABEL render)
