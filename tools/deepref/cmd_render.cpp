@@ -17,7 +17,6 @@
 #include "deep/error.h"
 #include "deep/exr/deep_exr.h"
 #include "renderer/render.h"
-#include "renderer/scene/gltf_loader.h"
 #include "tools/common/png.h"
 #include "tools/deepref/command_line.h"
 #include "tools/deepref/render_setup.h"
@@ -27,12 +26,6 @@ namespace deepref::cli {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-std::string withoutSuffix(const std::string& path, const std::string& suffix) {
-  if (path.size() > suffix.size() && path.compare(path.size() - suffix.size(), suffix.size(), suffix) == 0)
-    return path.substr(0, path.size() - suffix.size());
-  return path;
-}
 
 void writeReport(const std::string& path, const nlohmann::json& report) {
   deep::AtomicOutputFile out(path);
@@ -101,14 +94,14 @@ int runRender(const std::vector<std::string>& args) {
       .option("--beauty", "OUT.exr", "beauty (flat RGBA + Z EXR)")
       .option("--preview", "OUT.png", "sRGB PNG of the beauty over the background")
       .option("--report", "OUT.json", "JSON report")
-      .option("--resolution", "WxH", "image size in pixels", "", "320x240")
+      .option("--resolution", "WxH", "image size in pixels", "", "320x240, or the settings file's")
       .option("--spp-per-cell", "N", "rays per subpixel cell (64 x N rays per pixel)", "", "1")
       .option("--shading", "MODE", "lambert, unlit, normals or ids", "", "lambert")
       .option("--camera", "NAME", "camera by name or index (default: the first, else automatic framing)")
       .option("--threads", "N", "worker threads (0 = all cores)", "", "0")
       .option("--seed", "N", "sampling seed", "", "0")
       .option("--shutter", "OPEN,CLOSE", "shutter interval in animation seconds (motion blur)", "", "0,0")
-      .option("--max-layers", "N", "surface hits per ray at most", "", "32")
+      .option("--max-layers", "N", "surface hits per ray at most", "", "64, or the settings file's")
       .option("--max-samples", "N", "cap on deep samples per pixel (0 = none)", "", "0")
       .flag("--no-cluster", "one deep sample per fragment (no sample collapsing)")
       .flag("--quiet", "no progress lines");
