@@ -2,6 +2,7 @@
 // checks, each fragment's share of its cell, and the unclustered output.
 #include <algorithm>
 #include <array>
+#include <memory>
 #include <cmath>
 #include <sstream>
 #include <tuple>
@@ -26,6 +27,21 @@ double holdoutFactor(const Fragment& p, double z) {
   if (x <= 0.0) return 1.0;
   if (a >= 1.0) return 0.0;
   return std::exp(x * std::log1p(-a));
+}
+
+/// As holdoutFactor(), but just behind z: a point at z already counts.
+double holdoutFactorBehind(const Fragment& p, double z) {
+  if (!(p.z < p.zBack)) return p.z <= z ? 1.0 - clampAlpha(p.a) : 1.0;
+  return holdoutFactor(p, z);
+}
+
+/// The colour (or alpha) a range fragment with channel value v has put in front
+/// of depth z, composited alone: v x for hard ranges, v a(z)/alpha for volumes.
+double cumulativeValue(const Fragment& p, double v, double z) {
+  const double x = std::clamp((z - p.z) / (static_cast<double>(p.zBack) - p.z), 0.0, 1.0);
+  const double a = clampAlpha(p.a);
+  if (p.flags.hardSurface() || a <= 0.0) return v * x;
+  return v * (1.0 - holdoutFactor(p, z)) / a;
 }
 
 bool rayOrderLess(const Fragment& x, const Fragment& y) {
@@ -120,11 +136,59 @@ double CellRays::meanHoldout(int cell, double z) const {
   return sum / static_cast<double>(n_);
 }
 
+double CellRays::holdoutBehind(int cell, int ray, double z) const {
+  double h = 1.0;
+  for (size_t p : lists_[static_cast<size_t>(cell) * n_ + static_cast<size_t>(ray)])
+    h *= holdoutFactorBehind(fragments_[p], z);
+  return h;
+}
+
+double CellRays::meanHoldoutBehind(int cell, double z) const {
+  double sum = 0.0;
+  for (size_t ray = 0; ray < n_; ++ray) sum += holdoutBehind(cell, static_cast<int>(ray), z);
+  return sum / static_cast<double>(n_);
+}
+
 int coverageCountForShare(double share) {
   const long c = std::lround(share * 256.0);
   if (c >= 256) return 0;
   return c < 1 ? 1 : static_cast<int>(c);
 }
+
+namespace {
+
+/// n > 1: a volume (or hard range) fragment cut at every depth boundary of its
+/// cell, each piece weighted by its ray's share of the cell at the piece's
+/// front. Coincident pieces of different rays are ADDITIVE and sum, so every
+/// sub-interval carries exactly the mean of the rays (docs/clustering.md).
+void emitRangePieces(const Fragment& f, size_t index, const std::vector<float>& bounds, const CellRays& rays,
+                     ClusteredPixel& out) {
+  const double n = rays.raysPerCell();
+  for (size_t k = 0; k + 1 < bounds.size(); ++k) {
+    const double b0 = bounds[k], b1 = bounds[k + 1];
+    if (b0 < f.z || b1 > f.zBack) continue;
+    const double f0 = holdoutFactor(f, b0), f1 = holdoutFactor(f, b1);
+    if (f0 <= 0.0) break;
+    const double mean = rays.meanHoldoutBehind(f.cell, b0);
+    const double own = rays.holdoutBehind(f.cell, f.ray, b0);
+    if (mean <= 0.0 || own <= 0.0) continue;
+    const double w = own / (n * mean);
+    DeepSample s;
+    s.z = bounds[k];
+    s.zBack = bounds[k + 1];
+    s.mask = SubpixelMask(uint64_t{1} << f.cell);
+    s.r = static_cast<float>((cumulativeValue(f, f.r, b1) - cumulativeValue(f, f.r, b0)) / f0 * w);
+    s.g = static_cast<float>((cumulativeValue(f, f.g, b1) - cumulativeValue(f, f.g, b0)) / f0 * w);
+    s.b = static_cast<float>((cumulativeValue(f, f.b, b1) - cumulativeValue(f, f.b, b0)) / f0 * w);
+    s.a = static_cast<float>((1.0 - f1 / f0) * w);
+    s.flags = f.flags.withCoverageCount(coverageCountForShare(w)).withAdditive(true);
+    if (out.fragmentSample[index] < 0) out.fragmentSample[index] = static_cast<int32_t>(out.samples.size());
+    out.samples.push_back(s);
+    out.objectIds.push_back(f.objectId);
+  }
+}
+
+}  // namespace
 
 /// One sample per fragment (ClusterSettings::enabled == false).
 void unclusteredPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings,
@@ -139,8 +203,26 @@ void unclusteredPixel(const Fragment* fragments, size_t count, const ClusterSett
   out.samples.reserve(count);
   out.objectIds.reserve(count);
   out.fragmentSample.assign(count, -1);
+  // n > 1: the depth boundaries of each cell, where range fragments are cut.
+  std::vector<std::vector<float>> bounds(singleRay ? 0 : 64);
+  std::unique_ptr<CellRays> rays;
+  if (!singleRay) {
+    for (size_t i = 0; i < count; ++i) {
+      bounds[fragments[i].cell].push_back(fragments[i].z);
+      bounds[fragments[i].cell].push_back(fragments[i].zBack);
+    }
+    for (auto& b : bounds) {
+      std::sort(b.begin(), b.end());
+      b.erase(std::unique(b.begin(), b.end()), b.end());
+    }
+    rays = std::make_unique<CellRays>(fragments, count, settings.raysPerCell);
+  }
   for (size_t i : order) {
     const Fragment& f = fragments[i];
+    if (!singleRay && f.z < f.zBack) {
+      emitRangePieces(f, i, bounds[f.cell], *rays, out);
+      continue;
+    }
     DeepSample s;
     s.z = f.z;
     s.zBack = f.zBack;
@@ -162,6 +244,23 @@ void unclusteredPixel(const Fragment* fragments, size_t count, const ClusterSett
     out.samples.push_back(s);
     out.objectIds.push_back(f.objectId);
   }
+  if (singleRay) return;  // already in (z, zBack) order
+  // Range pieces start at cut depths: restore (z, zBack) order, ties in construction order.
+  std::vector<size_t> idx(out.samples.size());
+  for (size_t k = 0; k < idx.size(); ++k) idx[k] = k;
+  std::stable_sort(idx.begin(), idx.end(),
+                   [&](size_t x, size_t y) { return sampleDepthLess(out.samples[x], out.samples[y]); });
+  std::vector<int32_t> newIndex(idx.size());
+  ClusteredPixel sorted;
+  for (size_t k : idx) {
+    newIndex[k] = static_cast<int32_t>(sorted.samples.size());
+    sorted.samples.push_back(out.samples[k]);
+    sorted.objectIds.push_back(out.objectIds[k]);
+  }
+  sorted.fragmentSample = out.fragmentSample;
+  for (int32_t& v : sorted.fragmentSample)
+    if (v >= 0) v = newIndex[static_cast<size_t>(v)];
+  out = std::move(sorted);
 }
 
 }  // namespace deepref::deep::detail

@@ -38,6 +38,10 @@ class CellRays {
   /// Mean over the n rays of `cell` of their holdout transmittance strictly in
   /// front of depth z (rays without hits count as clear).
   double meanHoldout(int cell, double z) const;
+  /// Holdout transmittance of one ray of `cell` just behind depth z (points at z count).
+  double holdoutBehind(int cell, int ray, double z) const;
+  /// Mean over the n rays of `cell` of holdoutBehind().
+  double meanHoldoutBehind(int cell, double z) const;
   int raysPerCell() const { return static_cast<int>(n_); }
 
  private:

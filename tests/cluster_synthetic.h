@@ -49,6 +49,10 @@ struct SyntheticOptions {
   bool mattes = false;         ///< add matte surfaces at depths no other fragment has
   bool quantiseDepths = false; ///< surface depths on a grid of 0.5, so that rays of a cell coincide
   int maxHits = 3;
+  /// Each ray gets its own volume slab (random start and length, cut in two
+  /// pieces), so pieces of different rays overlap without lining up, and other
+  /// rays' surfaces lie inside them.
+  bool unalignedVolumes = false;
 };
 
 /// A random, reproducible fragment set: along each ray, hits in increasing
@@ -84,6 +88,31 @@ inline std::vector<deep::Fragment> syntheticFragments(uint32_t seed, const Synth
         }
         if (slab && f.z > 5.0f) break;  // the slab comes later in depth order
         out.push_back(f);
+      }
+      if (o.unalignedVolumes && u(rng) < 0.7f) {
+        const float start = depth + 0.1f + u(rng), length = 0.3f + 2.0f * u(rng);
+        for (int piece = 0; piece < 2; ++piece) {
+          deep::Fragment v;
+          v.cell = static_cast<uint8_t>(cell);
+          v.ray = static_cast<uint8_t>(ray);
+          v.hit = hit++;
+          v.z = start + 0.5f * length * piece, v.zBack = start + 0.5f * length * (piece + 1);
+          v.a = 0.1f + 0.4f * u(rng);
+          v.r = v.a * 0.3f, v.g = v.a * u(rng), v.b = v.a * 0.9f;
+          v.objectId = 6;
+          out.push_back(v);
+        }
+        // A surface behind the slab on some rays.
+        if (u(rng) < 0.5f) {
+          deep::Fragment f;
+          f.cell = static_cast<uint8_t>(cell);
+          f.ray = static_cast<uint8_t>(ray);
+          f.hit = hit++;
+          f.z = f.zBack = start + length + 0.01f + u(rng);
+          f.a = 1.0f, f.r = 0.9f, f.g = 0.1f, f.b = 0.2f, f.nz = 1.0f, f.objectId = 2;
+          f.flags = deep::SampleFlags(deep::SampleFlags::kHardSurface);
+          out.push_back(f);
+        }
       }
       if (slab) {
         deep::Fragment v;

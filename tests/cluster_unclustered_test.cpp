@@ -98,6 +98,23 @@ TEST(ClusterPixelUnclustered, FlattensAlignedVolumePiecesWithFourRaysPerCell) {
   }
 }
 
+TEST(ClusterPixelUnclustered, FlattensUnalignedVolumePiecesWithFourRaysPerCell) {
+  // Each ray's slab starts and ends at its own depths and other rays' surfaces
+  // lie inside it: the pieces are cut at every depth boundary of the cell.
+  SyntheticOptions o;
+  o.raysPerCell = 4;
+  o.maxHits = 2;
+  o.unalignedVolumes = true;
+  for (uint32_t seed = 200; seed <= 210; ++seed) {
+    const std::vector<Fragment> fragments = syntheticFragments(seed, o);
+    ClusteredPixel out;
+    clusterPixel(fragments.data(), fragments.size(), unclustered(4), out);
+    expectFlatNear(flattenClustered(out), perRayBeauty(fragments, 4), 1e-6, "seed " + std::to_string(seed));
+    for (size_t i = 1; i < out.samples.size(); ++i)
+      ASSERT_FALSE(sampleDepthLess(out.samples[i], out.samples[i - 1])) << i;
+  }
+}
+
 TEST(ClusterPixelUnclustered, PartialCoverageWithFourRaysPerCell) {
   // Cell 0 only: ray 0 hits opaque red at z 1, rays 1..3 opaque blue at z 2.
   // Per-ray mean of the cell: 1/4 red + 3/4 blue, alpha 1; the pixel is that / 64.
