@@ -48,20 +48,31 @@ RayFragmentTracer::RayFragmentTracer(const TraceScene& scene, const Shader& shad
   settings_.maxVolumePieceAlpha = std::clamp(settings_.maxVolumePieceAlpha, 0.01f, 0.99f);
 }
 
-size_t RayFragmentTracer::trace(const CameraRay& cray, float time, int cell, int rayIndex, RayScratch& scratch,
-                                std::vector<deep::Fragment>& out, RayCounters& counters) const {
-  const size_t first = out.size();
+AccelRay toAccelRay(const CameraRay& cray, float time) {
   AccelRay ray;
   ray.origin = cray.origin;
   ray.direction = cray.direction;
   ray.tnear = cray.tnear;
   ray.tfar = cray.tfar;
   ray.time = time;
+  return ray;
+}
+
+size_t RayFragmentTracer::trace(const CameraRay& cray, float time, int cell, int rayIndex, RayScratch& scratch,
+                                std::vector<deep::Fragment>& out, RayCounters& counters) const {
   AccelCounters ac;
-  std::vector<AccelHit>& hits = scratch.hits;
-  bool stopped = scene_.accel().allHits(ray, scene_.classifier(), hits, &ac);
-  ++counters.primaryRays;
+  const bool opaque = scene_.accel().allHits(toAccelRay(cray, time), scene_.classifier(), scratch.hits, &ac);
   counters.candidates += ac.candidates;
+  return fragmentsFromHits(cray, time, cell, rayIndex, scratch.hits, opaque, scratch, out, counters);
+}
+
+size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, int cell, int rayIndex,
+                                            std::vector<AccelHit>& hits, bool opaque, RayScratch& scratch,
+                                            std::vector<deep::Fragment>& out, RayCounters& counters) const {
+  const size_t first = out.size();
+  const AccelRay ray = toAccelRay(cray, time);
+  bool stopped = opaque;
+  ++counters.primaryRays;
   if (hits.size() > static_cast<size_t>(settings_.maxLayers)) {
     hits.resize(static_cast<size_t>(settings_.maxLayers));
     stopped = true;

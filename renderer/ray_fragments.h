@@ -40,6 +40,9 @@ struct RayCounters {
 /// Per-thread scratch space, so that tracing allocates nothing per ray once warm.
 struct RayScratch {
   std::vector<AccelHit> hits;
+  std::vector<std::vector<AccelHit>> batchHits;  ///< per ray of a batch
+  std::vector<uint8_t> batchOpaque;
+  std::vector<AccelRay> batchRays;
   std::vector<AccelHit> shadowHits;
   std::vector<float> cuts;
   std::vector<int> active;
@@ -58,12 +61,22 @@ class RayFragmentTracer {
   size_t trace(const CameraRay& ray, float time, int cell, int rayIndex, RayScratch& scratch,
                std::vector<deep::Fragment>& out, RayCounters& counters) const;
 
+  /// The second half of trace(), for rays whose hits were found already (e.g. by
+  /// Accel::allHitsBatch over a pixel's rays): `hits` (front to back, modified)
+  /// and `opaque` as the accel returned them for `toAccelRay(ray, time)`.
+  size_t fragmentsFromHits(const CameraRay& ray, float time, int cell, int rayIndex, std::vector<AccelHit>& hits,
+                           bool opaque, RayScratch& scratch, std::vector<deep::Fragment>& out,
+                           RayCounters& counters) const;
+
  private:
   const TraceScene& scene_;
   const Shader& shader_;
   const std::vector<Volume>& volumes_;
   RayTraceSettings settings_;
 };
+
+/// The accel's view of a camera ray at shutter time `time`.
+AccelRay toAccelRay(const CameraRay& ray, float time);
 
 /// Where a ray (origin + t*direction) is inside `volume`: writes [t0, t1] and
 /// returns true when the intersection is non-empty. Pure.

@@ -63,6 +63,8 @@ struct ThreadState {
   PixelFilm film;
   RayScratch scratch;
   RayCounters counters;
+  std::vector<SubpixelSample> samples;
+  std::vector<CameraRay> cameraRays;
 };
 
 std::string formatProgress(size_t done, size_t total, double elapsed) {
@@ -152,15 +154,30 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
   auto renderPixel = [&](int x, int y, ThreadState& st, FilmPixel& out, std::array<float, 4>& flatOut) {
     const PixelSampler sampler(x, y, options.raysPerCell, options.seed);
     st.film.begin();
+    // The pixel's rays go to Embree as one coherent stream, then become fragments one by one.
+    st.samples.resize(static_cast<size_t>(raysPerPixel));
+    st.cameraRays.resize(static_cast<size_t>(raysPerPixel));
+    st.scratch.batchRays.resize(static_cast<size_t>(raysPerPixel));
+    size_t k = 0;
     for (int cell = 0; cell < 64; ++cell)
-      for (int r = 0; r < options.raysPerCell; ++r) {
-        const SubpixelSample s = sampler.sample(cell, r);
-        const CameraRay ray = cameraModel.generate(static_cast<float>(x) + s.fx, static_cast<float>(y) + s.fy,
-                                                   s.lensU, s.lensV, s.time);
-        const size_t first = st.film.fragments().size();
-        tracer.trace(ray, s.time, cell, r, st.scratch, st.film.fragments(), st.counters);
-        st.film.endRay(first);
+      for (int r = 0; r < options.raysPerCell; ++r, ++k) {
+        st.samples[k] = sampler.sample(cell, r);
+        const SubpixelSample& s = st.samples[k];
+        st.cameraRays[k] = cameraModel.generate(static_cast<float>(x) + s.fx, static_cast<float>(y) + s.fy, s.lensU,
+                                                s.lensV, s.time);
+        st.scratch.batchRays[k] = toAccelRay(st.cameraRays[k], s.time);
       }
+    AccelCounters ac;
+    traceScene.accel().allHitsBatch(st.scratch.batchRays.data(), k, traceScene.classifier(), st.scratch.batchHits,
+                                    st.scratch.batchOpaque, &ac);
+    st.counters.candidates += ac.candidates;
+    for (size_t i = 0; i < k; ++i) {
+      const SubpixelSample& s = st.samples[i];
+      const size_t first = st.film.fragments().size();
+      tracer.fragmentsFromHits(st.cameraRays[i], s.time, s.cell, s.ray, st.scratch.batchHits[i],
+                               st.scratch.batchOpaque[i] != 0, st.scratch, st.film.fragments(), st.counters);
+      st.film.endRay(first);
+    }
     st.film.finish(raysPerPixel, out);
     const deep::FlatPixel f = deep::flattenPixel(out.deep.samples.data(), out.deep.samples.size());
     flatOut = {f.r, f.g, f.b, f.a};

@@ -143,6 +143,31 @@ TEST(Accel, AlwaysOpaqueMeshEndsAllHitsQueryWithoutClassifier) {
   EXPECT_EQ(hits[1].instance, 1u);
 }
 
+TEST(Accel, BatchQueryGivesTheSameHitsAsSingleQueries) {
+  Accel accel(1);
+  buildStack(accel);
+  ByInstance c;
+  c.kinds = {HitKind::kTransparent, HitKind::kOpaque, HitKind::kTransparent};
+  std::vector<AccelRay> rays;
+  for (int i = 0; i < 37; ++i) rays.push_back(downZ(-1.5f + 0.08f * static_cast<float>(i), 0.3f));
+  std::vector<std::vector<AccelHit>> batch;
+  std::vector<uint8_t> opaque;
+  accel.allHitsBatch(rays.data(), rays.size(), c, batch, opaque);
+  int hitting = 0;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    std::vector<AccelHit> single;
+    const bool o = accel.allHits(rays[i], c, single);
+    EXPECT_EQ(o, opaque[i] != 0) << i;
+    ASSERT_EQ(single.size(), batch[i].size()) << i;
+    for (size_t k = 0; k < single.size(); ++k) {
+      EXPECT_EQ(single[k].t, batch[i][k].t);
+      EXPECT_EQ(single[k].instance, batch[i][k].instance);
+    }
+    hitting += !single.empty();
+  }
+  EXPECT_EQ(hitting, 25);  // x = -1.5 + 0.08 i inside [-1, 1] for i = 7..31
+}
+
 TEST(Accel, RayThroughSharedEdgeGivesOneHit) {
   // The ray passes exactly through the diagonal (0,0)-(... ) shared by both triangles.
   Accel accel(1);

@@ -30,7 +30,7 @@ const char* errorName(RTCError code) {
 struct QueryContext {
   RTCIntersectContext base;
   const HitClassifier* classifier = nullptr;  // null: accept every candidate
-  std::vector<AccelHit>* hits = nullptr;
+  std::vector<AccelHit>* hits = nullptr;       // one ray's list, or (batches) one list per ray id
   uint64_t candidates = 0;
 };
 
@@ -40,6 +40,7 @@ void intersectFilter(const RTCFilterFunctionNArguments* args) {
   const unsigned n = args->N;
   for (unsigned i = 0; i < n; ++i) {
     if (args->valid[i] != -1) continue;
+    std::vector<AccelHit>& list = ctx->hits[RTCRayN_id(args->ray, n, i)];
     AccelHit hit;
     hit.t = RTCRayN_tfar(args->ray, n, i);  // Embree sets tfar to the candidate's distance
     hit.instance = RTCHitN_instID(args->hit, n, i, 0);
@@ -52,7 +53,7 @@ void intersectFilter(const RTCFilterFunctionNArguments* args) {
       args->valid[i] = 0;
       continue;
     }
-    ctx->hits->push_back(hit);
+    list.push_back(hit);
     if (kind == HitKind::kTransparent) args->valid[i] = 0;  // reject: traversal goes on behind it
   }
 }
@@ -257,6 +258,36 @@ bool Accel::allHits(const AccelRay& ray, const HitClassifier& classifier, std::v
     ++counters->queries;
     counters->candidates += ctx.candidates;
   }
+  return finishHits(rh, classifier, hits);
+}
+
+void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier& classifier,
+                         std::vector<std::vector<AccelHit>>& hits, std::vector<uint8_t>& opaque,
+                         AccelCounters* counters) const {
+  thread_local std::vector<RTCRayHit> stream;
+  stream.resize(count);
+  if (hits.size() < count) hits.resize(count);
+  opaque.assign(count, 0);
+  for (size_t i = 0; i < count; ++i) {
+    hits[i].clear();
+    fillRay(rays[i], stream[i]);
+    stream[i].ray.id = static_cast<unsigned>(i);
+  }
+  QueryContext ctx;
+  impl_->initContext(ctx);
+  ctx.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  ctx.classifier = &classifier;
+  ctx.hits = hits.data();
+  if (count > 0)
+    rtcIntersect1M(impl_->top, &ctx.base, stream.data(), static_cast<unsigned>(count), sizeof(RTCRayHit));
+  if (counters) {
+    counters->queries += count;
+    counters->candidates += ctx.candidates;
+  }
+  for (size_t i = 0; i < count; ++i) opaque[i] = finishHits(stream[i], classifier, hits[i]) ? 1 : 0;
+}
+
+bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const {
   const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
   if (opaque && impl_->prototypeOpaque[static_cast<size_t>(impl_->instanceMesh[rh.hit.instID[0]])]) {
     // An always-opaque mesh ran no filter, so its hit is only in the ray.

@@ -17,6 +17,8 @@
 
 #include <glm/glm.hpp>
 
+struct RTCRayHit;  // Embree's ray-and-hit record (embree3/rtcore_ray.h), used only inside accel.cpp
+
 namespace deepref::renderer {
 
 /// A mesh in its own (object) space, as Embree takes it: triangles or quads.
@@ -103,9 +105,17 @@ class Accel {
   /// Returns true if the ray ended on an opaque hit. Thread safe after commit().
   bool allHits(const AccelRay& ray, const HitClassifier& classifier, std::vector<AccelHit>& hits,
                AccelCounters* counters = nullptr) const;
+  /// allHits() for `count` rays at once, as one Embree ray stream (coherent rays,
+  /// e.g. one pixel's, trace much faster together). hits[i] and opaque[i] (1 when
+  /// ray i ended on an opaque hit) get ray i's result; the vectors grow as needed.
+  /// Same results as allHits() ray by ray. Thread safe after commit().
+  void allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier& classifier,
+                    std::vector<std::vector<AccelHit>>& hits, std::vector<uint8_t>& opaque,
+                    AccelCounters* counters = nullptr) const;
 
  private:
   struct Impl;
+  bool finishHits(const ::RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const;
   std::unique_ptr<Impl> impl_;
 };
 
