@@ -7,6 +7,7 @@
 
 #include "deep/error.h"
 #include "renderer/scene/gltf_loader.h"
+#include "renderer/scene/settings.h"
 
 namespace deepref::cli {
 
@@ -69,41 +70,77 @@ RenderJob prepareRenderJob(const CommandLine& cl) {
   RenderJob job;
   const std::string input = cl.positionals().at(0);
   if (!std::filesystem::exists(input)) throw Error(input + ": no such file");
-  if (endsWith(input, ".json")) throw Error(input + ": render-settings files are read by renderer/scene/settings.h");
-  job.scenePath = input;
-  job.scene = renderer::loadGltf(input);
+  renderer::RenderSettings settings;
+  const bool fromSettings = endsWith(input, ".json");
+  if (fromSettings) {
+    settings = renderer::loadRenderSettings(input);
+    if (settings.scenePath.empty()) throw Error(input + ": the settings name no 'scene' to render");
+  } else {
+    settings.scenePath = input;
+  }
 
-  renderer::RenderOptions& o = job.options;
-  if (cl.has("--resolution")) parseResolution(cl.get("--resolution"), o.width, o.height);
-  o.raysPerCell = static_cast<int>(cl.getInt("--spp-per-cell", o.raysPerCell, 1, 255));
-  if (cl.has("--shading")) {
-    try {
-      o.shading = renderer::parseShadingMode(cl.get("--shading"));
-    } catch (const Error& e) {
-      throw UsageError(std::string("option --shading: ") + e.what());
+  // Flags override the settings file.
+  if (cl.has("--resolution")) parseResolution(cl.get("--resolution"), settings.width, settings.height);
+  settings.raysPerCell = static_cast<int>(cl.getInt("--spp-per-cell", settings.raysPerCell, 1, 255));
+  if (cl.has("--shading")) settings.shading = cl.get("--shading");
+  try {
+    job.options.shading = renderer::parseShadingMode(settings.shading);
+  } catch (const Error& e) {
+    throw UsageError(std::string("option --shading: ") + e.what());
+  }
+  settings.seed = static_cast<uint32_t>(cl.getInt("--seed", settings.seed, 0, 4294967295L));
+  if (cl.has("--shutter")) parseShutter(cl.get("--shutter"), settings.shutterOpen, settings.shutterClose);
+  settings.maxLayers = static_cast<int>(cl.getInt("--max-layers", settings.maxLayers, 1, 4096));
+  settings.clustering.maxSamples =
+      static_cast<int>(cl.getInt("--max-samples", settings.clustering.maxSamples, 0, 1 << 20));
+  if (cl.has("--no-cluster")) settings.clustering.enabled = false;
+  if (cl.has("--camera")) {
+    settings.cameraOverride.enabled = false;
+    settings.cameraName = cl.get("--camera");
+    settings.cameraIndex = -1;
+  }
+
+  job.scenePath = settings.scenePath;
+  job.scene = renderer::loadGltf(settings.scenePath, renderer::gltfLoadOptions(settings));
+  if (!settings.cameraName.empty() && !job.scene.cameras.empty()) {
+    // A decimal --camera that names no camera is an index.
+    bool named = false;
+    for (const renderer::Camera& c : job.scene.cameras) named = named || c.name == settings.cameraName;
+    bool digits = settings.cameraName.size() < 9;
+    for (char ch : settings.cameraName) digits = digits && std::isdigit(static_cast<unsigned char>(ch));
+    if (!named && digits) {
+      settings.cameraIndex = std::stoi(settings.cameraName);
+      settings.cameraName.clear();
     }
   }
+  if (!settings.cameraName.empty()) findCamera(job.scene, settings.cameraName);  // the error lists the names
+  renderer::applySettingsToScene(job.scene, settings);
+  job.camera = renderer::chooseCamera(job.scene, settings, settings.width, settings.height);
+
+  renderer::RenderOptions& o = job.options;
+  o.width = settings.width;
+  o.height = settings.height;
+  o.raysPerCell = settings.raysPerCell;
+  o.seed = settings.seed;
+  o.shutter = glm::vec2(settings.shutterOpen, settings.shutterClose);
+  o.maxLayers = settings.maxLayers;
+  o.cluster = settings.clustering;
+  o.cluster.raysPerCell = settings.raysPerCell;
   o.threads = static_cast<int>(cl.getInt("--threads", o.threads, 0, 1024));
-  o.seed = static_cast<uint32_t>(cl.getInt("--seed", o.seed, 0, 4294967295L));
-  if (cl.has("--shutter")) parseShutter(cl.get("--shutter"), o.shutter.x, o.shutter.y);
-  o.maxLayers = static_cast<int>(cl.getInt("--max-layers", o.maxLayers, 1, 4096));
-  o.cluster.maxSamples = static_cast<int>(cl.getInt("--max-samples", o.cluster.maxSamples, 0, 1 << 20));
-  if (cl.has("--no-cluster")) o.cluster.enabled = false;
+  job.background = {settings.background.r, settings.background.g, settings.background.b};
 
-  if (cl.has("--camera")) {
-    job.camera = findCamera(job.scene, cl.get("--camera"));
-  } else if (!job.scene.cameras.empty()) {
-    job.camera = job.scene.cameras.front();
-  } else {
-    throw Error(input + ": the scene has no camera");
-  }
-
+  // Outputs: flags, then the settings file, then names beside the deep output.
   const std::string stem = std::filesystem::path(input).stem().string();
-  job.deepPath = cl.get("--output", stem + ".deep.exr");
+  auto pick = [&](const char* flag, const std::string& fromFile, const std::string& fallback) {
+    if (cl.has(flag)) return cl.get(flag);
+    return fromFile.empty() ? fallback : fromFile;
+  };
+  job.deepPath = pick("--output", settings.outputs.deep, stem + ".deep.exr");
   const std::string base = withoutSuffix(withoutSuffix(job.deepPath, ".exr"), ".deep");
-  job.beautyPath = cl.get("--beauty", base + ".beauty.exr");
-  job.previewPath = cl.get("--preview", base + ".png");
-  job.reportPath = cl.get("--report", base + ".report.json");
+  const bool deepFromFlag = cl.has("--output");
+  job.beautyPath = pick("--beauty", deepFromFlag ? "" : settings.outputs.beauty, base + ".beauty.exr");
+  job.previewPath = pick("--preview", deepFromFlag ? "" : settings.outputs.preview, base + ".png");
+  job.reportPath = pick("--report", deepFromFlag ? "" : settings.outputs.report, base + ".report.json");
   return job;
 }
 
