@@ -62,6 +62,8 @@ nlohmann::json reportJson(const RenderJob& job, const renderer::RenderResult& re
   j["rays"] = {{"primary", s.primaryRays}, {"shadow", s.shadowRays}, {"perSecond", raysPerSecond},
                {"primaryPerSecond", s.traceSeconds > 0 ? static_cast<double>(s.primaryRays) / s.traceSeconds : 0.0}};
   j["triangles"] = s.triangles;
+  j["micropolygons"] = s.micropolygons;  // faces diced from subdivision meshes (part of triangles)
+  j["diceSeconds"] = s.diceSeconds;
   j["fragments"] = s.fragments;
   j["deepSamples"] = s.deepSamples;
   const double pixels = static_cast<double>(o.width) * o.height;
@@ -76,6 +78,7 @@ nlohmann::json reportJson(const RenderJob& job, const renderer::RenderResult& re
   j["outputs"] = {{"deep", job.deepPath}, {"beauty", job.beautyPath}, {"preview", job.previewPath},
                   {"report", job.reportPath}};
   j["warnings"] = job.scene.warnings;
+  for (const std::string& w : s.warnings) j["warnings"].push_back(w);
   return j;
 }
 
@@ -134,6 +137,7 @@ int runRender(const std::vector<std::string>& args) {
   if (!cl.has("--quiet")) outputs.progress = [](const std::string& line) { std::cerr << line << "\n"; };
 
   const renderer::RenderResult result = renderer::render(job.scene, job.camera, job.options, outputs);
+  for (const std::string& w : result.stats.warnings) std::cerr << "deepref: warning: " << w << "\n";
   deep::exr::writeFlat(job.beautyPath, result.beauty);
   PngOptions png;
   png.alpha = PngAlpha::kOverBackground;
