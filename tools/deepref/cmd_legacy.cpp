@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "deep/atomic_file.h"
 #include "deep/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/legacy.h"
@@ -26,6 +27,7 @@ int runLegacy(const std::vector<std::string>& args) {
   const std::string input = cl.positionals().at(0);
   const std::string output = cl.get("--output");
 
+  { deep::AtomicOutputFile probe(output); }  // an unwritable output fails before any reading
   deep::exr::ReadOptions readOptions;
   readOptions.part = cl.get("--part");
   const deep::DeepImage image = deep::exr::readDeep(input, readOptions);
