@@ -39,6 +39,25 @@ TEST(DiceRobustness, NonManifoldEdgeUnusedVertexAndOpenBoundary) {
   }
 }
 
+TEST(DiceRobustness, WarnsAboutInconsistentWinding) {
+  Mesh cube = deepref::testing::cubeMesh();
+  cube.name = "flipped";
+  std::swap(cube.indices[1], cube.indices[3]);  // face 0 now runs the other way round
+  cube.subdivision.level = 1;
+  DicingParams params;
+  DicingBudget budget;
+  const DicedMesh d = dice(cube, params, budget);
+  EXPECT_EQ(d.micropolygonCount(), 24u);
+  ASSERT_EQ(budget.warnings.size(), 1u);
+  EXPECT_NE(budget.warnings[0].find("mesh 'flipped': faces are not consistently oriented (4 edges"),
+            std::string::npos) << budget.warnings[0];
+  Mesh good = deepref::testing::cubeMesh();
+  good.subdivision.level = 1;
+  DicingBudget clean;
+  dice(good, params, clean);
+  EXPECT_TRUE(clean.warnings.empty());
+}
+
 TEST(DiceRobustness, EdgeOnlyBoundaryAndInfinitelySharpCrease) {
   Mesh grid = deepref::testing::gridMesh();
   grid.subdivision.boundary = SubdivisionSettings::Boundary::kEdgeOnly;

@@ -138,6 +138,11 @@ DicedMesh dice(const Mesh& mesh, const DicingParams& params, DicingBudget& budge
     throw Error("mesh '" + mesh.name +
                 "': no dicing level set and no camera over the shutter to choose one");
   const Cage cage = buildCage(mesh);
+  if (cage.misorientedEdges > 0)
+    budget.warnings.push_back("mesh '" + mesh.name + "': faces are not consistently oriented (" +
+                              std::to_string(cage.misorientedEdges) + " edges, e.g. points " +
+                              std::to_string(cage.misorientedA) + "-" + std::to_string(cage.misorientedB) +
+                              ", run the same way in two faces); the surface is sharp (non-manifold) there");
   const std::size_t cap = std::min(params.maxMicropolygonsPerMesh, budget.sceneRemaining);
   std::string capNote;
   DicedMesh out = (params.mode == DicingParams::Mode::kUniform || s.level >= 0)

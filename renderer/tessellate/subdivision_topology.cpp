@@ -80,6 +80,7 @@ Cage buildCage(const Mesh& mesh) {
     throw Error(where(mesh) + ": " + std::to_string(mesh.uv0.size()) + " UVs for " +
                 std::to_string(vertexCount) + " vertices");
   std::set<std::pair<int, int>> edges;
+  std::set<std::pair<int, int>> directed;
   size_t corner = 0;
   for (size_t f = 0; f < cage.faceSizes.size(); ++f) {
     const int n = cage.faceSizes[f];
@@ -99,6 +100,10 @@ Cage buildCage(const Mesh& mesh) {
         throw Error(where(mesh) + ": face " + std::to_string(f) +
                     " has a zero-length edge (vertex " + std::to_string(a) + " twice)");
       edges.emplace(std::min(a, b), std::max(a, b));
+      if (!directed.emplace(a, b).second && cage.misorientedEdges++ == 0) {
+        cage.misorientedA = a;
+        cage.misorientedB = b;
+      }
     }
     corner += n;
   }

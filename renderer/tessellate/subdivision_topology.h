@@ -27,6 +27,10 @@ struct Cage {
   std::vector<int> faceEdges;            ///< per face-vertex i: the edge from corner i to i+1
   std::vector<int> faceOffsets;          ///< per face: its first face-vertex
   int ptexFaceCount = 0;                 ///< Ptex faces: 1 per quad, n per other n-gon (Catmark)
+  /// Edges that two faces run along in the same direction (inconsistent winding):
+  /// OpenSubdiv treats them as non-manifold (sharp). The first one, for the warning.
+  int misorientedEdges = 0;
+  int misorientedA = -1, misorientedB = -1;
 };
 
 /// Validates `mesh` and welds it into a cage. Throws deepref::Error naming the mesh
