@@ -108,8 +108,10 @@ void benchRender(const Mesh& cage, int width, int height) {
   const RenderStats& s = r.stats;
   std::printf("\nrender: displaced torus, shading rate 1, moving over the shutter, %dx%d, 64 rays/pixel, %d threads\n",
               width, height, s.threads);
-  std::printf("  faces given to Embree %llu, build %.3f s, trace %.3f s, total %.3f s\n",
+  std::printf("  micropolygons %llu (diced in %.3f s), faces given to Embree %llu, build %.3f s, trace %.3f s, total %.3f s\n",
+              static_cast<unsigned long long>(s.micropolygons), s.diceSeconds,
               static_cast<unsigned long long>(s.triangles), s.buildSeconds, s.traceSeconds, total);
+  for (const std::string& w : s.warnings) std::printf("  warning: %s\n", w.c_str());
   std::printf("  primary rays %llu, shadow rays %llu: %.0f primary rays/s, %.0f rays/s\n",
               static_cast<unsigned long long>(s.primaryRays), static_cast<unsigned long long>(s.shadowRays),
               s.primaryRays / s.traceSeconds, (s.primaryRays + s.shadowRays) / s.traceSeconds);
