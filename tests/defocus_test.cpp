@@ -2,6 +2,8 @@
 // disc areas, energy conservation); the exact flattener turns samples into pixels.
 #include "deep/defocus.h"
 
+#include <tbb/global_control.h>
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -20,6 +22,12 @@ DeepSample sample(float z, float a, float c, SubpixelMask mask = SubpixelMask::f
   s.z = s.zBack = z;
   s.a = a, s.r = s.g = s.b = c, s.mask = mask, s.flags = SampleFlags(flags);
   return s;
+}
+
+// Bit equality of every field (memcmp of whole structs would compare padding).
+bool sameSample(const DeepSample& x, const DeepSample& y) {
+  const float xs[] = {x.z, x.zBack, x.r, x.g, x.b, x.a}, ys[] = {y.z, y.zBack, y.r, y.g, y.b, y.a};
+  return std::memcmp(xs, ys, sizeof xs) == 0 && x.mask == y.mask && x.flags == y.flags;
 }
 
 TEST(CocDiameterPixels, FollowsTheThinLensFormula) {
@@ -52,7 +60,7 @@ TEST(DefocusImage, AnInFocusImageIsTheIdentity) {
   ASSERT_EQ(out.dataWindow(), in.dataWindow());
   ASSERT_EQ(out.sampleCounts(), sorted.sampleCounts());
   for (size_t i = 0; i < out.totalSamples(); ++i)
-    EXPECT_EQ(std::memcmp(&out.allSamples()[i], &sorted.allSamples()[i], sizeof(DeepSample)), 0) << i;
+    EXPECT_TRUE(sameSample(out.allSamples()[i], sorted.allSamples()[i])) << i;
   EXPECT_LT(stats.largestCocPixels, 0.125);
 }
 
@@ -136,6 +144,34 @@ TEST(DefocusImage, ASlantedSurfaceStaysOpaqueWhenItsSplatsAreMadeCoincident) {
   const DeepImage apart = defocusImage(in, lens);
   const ConstPixelRef d = apart.pixel(4, 4);
   EXPECT_LT(flattenPixel(d.samples, d.count).a, 0.9);
+}
+
+TEST(DefocusImage, GivesBitIdenticalResultsWithOneOrManyThreads) {
+  // A 12x12 image of mixed depths, masks and kinds defocused with 1 thread and with 8.
+  LensSettings lens;
+  lens.focusDistance = 2.0;
+  lens.fStop = 1.4;
+  lens.maxCocPixels = 3.0;
+  std::vector<std::vector<DeepSample>> pixels;
+  for (int i = 0; i < 144; ++i) {
+    DeepSample v = sample(1.0f + 0.01f * (i % 13), 0.5f, 0.25f, SubpixelMask(0x9E3779B97F4A7C15ull * (i + 1)), 0);
+    v.zBack = v.z + 0.5f;
+    pixels.push_back({sample(3.0f - 0.005f * (i % 7), 1, 0.8f, SubpixelMask::full()), v});
+  }
+  const DeepImage in = DeepImage::fromPixels(Box2i::fromSize(12, 12), Box2i::fromSize(100, 100), pixels);
+  DeepImage one, many;
+  {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
+    one = defocusImage(in, lens);
+  }
+  {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 8);
+    many = defocusImage(in, lens);
+  }
+  ASSERT_EQ(one.sampleCounts(), many.sampleCounts());
+  ASSERT_GT(one.totalSamples(), in.totalSamples());
+  for (size_t i = 0; i < one.totalSamples(); ++i)
+    ASSERT_TRUE(sameSample(one.allSamples()[i], many.allSamples()[i])) << "sample " << i;
 }
 
 TEST(DefocusImage, RejectsSamplesBehindTheLens) {

@@ -39,7 +39,8 @@ std::string substitute(std::string command, const std::string& in, const std::st
 }
 
 struct SuiteCase {
-  std::string name, description, testcase, file;
+  std::string name, description, testcase, file, render;
+  std::vector<std::string> renderArgs;  // extra `deepref render` arguments
   bool optional = false;
 };
 
@@ -67,8 +68,18 @@ std::vector<SuiteCase> readSuite(const std::string& dir) {
     } else if (c.contains("file") && c["file"].is_string()) {
       s.file = (fs::path(dir) / c["file"].get<std::string>()).lexically_normal().string();
       s.name = fs::path(s.file).stem().stem().string();
+    } else if (c.contains("render") && c["render"].is_string()) {
+      s.render = (fs::path(dir) / c["render"].get<std::string>()).lexically_normal().string();
+      s.name = fs::path(s.render).stem().string();
+      if (c.contains("args")) {
+        if (!c["args"].is_array()) throw Error(where + ": \"args\" must be an array of strings");
+        for (const nlohmann::json& a : c["args"]) {
+          if (!a.is_string()) throw Error(where + ": \"args\" must be an array of strings");
+          s.renderArgs.push_back(a.get<std::string>());
+        }
+      }
     } else {
-      throw Error(where + ": needs \"testcase\": NAME or \"file\": PATH");
+      throw Error(where + ": needs \"testcase\": NAME, \"file\": PATH or \"render\": SCENE");
     }
     if (c.contains("name")) {
       if (!c["name"].is_string()) throw Error(where + ": \"name\" must be a string");
@@ -85,7 +96,8 @@ std::vector<SuiteCase> readSuite(const std::string& dir) {
 int runRegress(const std::vector<std::string>& args) {
   CommandLine cl("regress", "--compositor 'CMD {in} {out}' SUITE_DIR [--report DIR] [--threshold T]",
                  "For each case of SUITE_DIR/suite.json (contract cases made on the fly like `deepref\n"
-                 "testcase`, and deep files, e.g. rendered scenes), runs the external command with {in}\n"
+                 "testcase`, scenes rendered with `deepref render`, and deep files), runs the external\n"
+                 "command with {in}\n"
                  "replaced by the deep file and {out} by a flat EXR to write, reads that output, and\n"
                  "compares its R, G, B, A with deepref's exact flattening. Prints a table (case, max and\n"
                  "mean absolute difference, worst pixel, verdict) and writes DIR/report.md and\n"
@@ -124,6 +136,20 @@ int runRegress(const std::vector<std::string>& args) {
       options.writeMaskAndFlags = !tc.plainOpenExr;
       deep::exr::writeDeep(r.input, tc.image, options);
       image = std::move(tc.image);
+    } else if (!s.render.empty()) {
+      if (!fs::exists(s.render)) throw Error(suiteDir + "/suite.json: case " + s.name + ": " + s.render + " not found");
+      r.input = (work / (s.name + ".deep.exr")).string();
+      r.description = "rendered from " + fs::path(s.render).filename().string();
+      const std::string stem = (work / s.name).string();
+      std::string command = shellQuote(fs::read_symlink("/proc/self/exe").string()) + " render " +
+                            shellQuote(s.render) + " -o " + shellQuote(r.input) + " --beauty " +
+                            shellQuote(stem + ".beauty.exr") + " --preview " + shellQuote(stem + ".png") +
+                            " --report " + shellQuote(stem + ".report.json");
+      for (const std::string& a : s.renderArgs) command += " " + shellQuote(a);
+      std::cerr << "regress: rendering " << s.render << "\n";
+      if (std::system((command + " >/dev/null 2>&1").c_str()) != 0)
+        throw Error(suiteDir + "/suite.json: case " + s.name + ": rendering failed: " + command);
+      image = deep::exr::readDeep(r.input);
     } else {
       if (!fs::exists(s.file)) {
         if (s.optional) {

@@ -77,14 +77,14 @@ deep::FlatImage differenceRgb(const deep::CompareSummary& s) {
 std::string regressTable(const std::vector<RegressCase>& cases, double threshold) {
   std::ostringstream out;
   char line[256];
-  std::snprintf(line, sizeof line, "%-16s %14s %14s %14s  %s\n", "case", "max abs diff", "mean abs diff", "worst pixel",
+  std::snprintf(line, sizeof line, "%-20s %14s %14s %14s  %s\n", "case", "max abs diff", "mean abs diff", "worst pixel",
                 "verdict");
   out << line;
   for (const RegressCase& c : cases) {
     std::string worst = "-";
     if (c.error.empty() && c.summary.maxAbs > 0)
       worst = "(" + std::to_string(c.summary.worstX) + "," + std::to_string(c.summary.worstY) + ") " + c.summary.worstChannel;
-    std::snprintf(line, sizeof line, "%-16s %14s %14s %14s  %s\n", c.name.c_str(),
+    std::snprintf(line, sizeof line, "%-20s %14s %14s %14s  %s\n", c.name.c_str(),
                   c.error.empty() ? fixed(c.summary.maxAbs).c_str() : "-",
                   c.error.empty() ? fixed(c.summary.meanAbs).c_str() : "-", worst.c_str(), verdict(c).c_str());
     out << line;
