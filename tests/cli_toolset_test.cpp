@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "deep/exr/deep_exr.h"
@@ -47,6 +48,20 @@ void expectEveryPixel(const std::string& path, double r, double g, double b, dou
       EXPECT_NEAR(f.at(x, y, 2), b, 1e-6) << path;
       EXPECT_NEAR(f.at(x, y, 3), a, 1e-6) << path;
     }
+}
+
+// The words after `name` on the line of the regress table that starts with it.
+std::vector<std::string> tableRow(const std::string& output, const std::string& name) {
+  std::istringstream lines(output);
+  for (std::string line; std::getline(lines, line);) {
+    std::istringstream words(line);
+    std::string first;
+    if (!(words >> first) || first != name) continue;
+    std::vector<std::string> rest;
+    for (std::string w; words >> w;) rest.push_back(w);
+    return rest;
+  }
+  return {};
 }
 
 TEST(CliMerge, MergingWithAnEmptyFileIsTheIdentityAndOrderDoesNotMatter) {
@@ -179,14 +194,13 @@ TEST(CliRegress, OiiotoolFlattenDiffersFromOursWhereMasksAndCoincidenceMatter) {
   const auto r = runDeepref("regress --compositor 'oiiotool {in} --flatten -o {out}' " + dir + " --report " + dir + "/rep");
   EXPECT_EQ(r.exitCode, 1) << r.output;  // some cases differ
   // overlapA: ours (0.5,0,0,0.5); a mask-unaware "over" sees opaque red in front: (1,0,0,1).
-  EXPECT_NE(r.output.find("overlapA               0.500000       0.250000        (0,0) R  DIFFERS"), std::string::npos)
-      << r.output;
-  // overlapB: ours (0.5,0,0.5,1) against (1,0,0,1): 0.5 in R and B, the first is R.
-  EXPECT_NE(r.output.find("overlapB               0.500000"), std::string::npos) << r.output;
+  EXPECT_EQ(tableRow(r.output, "overlapA"), (std::vector<std::string>{"0.500000", "0.250000", "(0,0)", "R", "DIFFERS"}));
+  // overlapB: ours (0.5,0,0.5,1) against (1,0,0,1): 0.5 in R and B (R found first), mean (0.5+0.5)/4.
+  EXPECT_EQ(tableRow(r.output, "overlapB"), (std::vector<std::string>{"0.500000", "0.250000", "(0,0)", "R", "DIFFERS"}));
   // legacyA has no masks: both flatten alike.
-  EXPECT_NE(r.output.find("legacyA                0.000000       0.000000              -  agrees"), std::string::npos)
-      << r.output;
-  EXPECT_NE(r.output.find("coincident             0.125000"), std::string::npos) << r.output;
+  EXPECT_EQ(tableRow(r.output, "legacyA"), (std::vector<std::string>{"0.000000", "0.000000", "-", "agrees"}));
+  // coincident: 0.125 in R (and B); mean over R, G, B, A = (0.125 + 0.125) / 4.
+  EXPECT_EQ(tableRow(r.output, "coincident"), (std::vector<std::string>{"0.125000", "0.062500", "(0,0)", "R", "DIFFERS"}));
   EXPECT_NE(r.output.find("1 of 4 cases agree"), std::string::npos) << r.output;
   EXPECT_TRUE(std::filesystem::exists(dir + "/rep/report.md"));
   EXPECT_TRUE(std::filesystem::exists(dir + "/rep/contact_sheet.png"));
