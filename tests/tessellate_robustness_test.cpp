@@ -58,6 +58,17 @@ TEST(DiceRobustness, WarnsAboutInconsistentWinding) {
   EXPECT_TRUE(clean.warnings.empty());
 }
 
+TEST(DiceRobustness, WarnsAboutDroppedVertexColours) {
+  Mesh cube = deepref::testing::cubeMesh();
+  cube.subdivision.level = 1;
+  cube.colors.assign(cube.positions.size(), glm::vec4(1.0f));
+  DicingParams params;
+  DicingBudget budget;
+  dice(cube, params, budget);
+  ASSERT_EQ(budget.warnings.size(), 1u);
+  EXPECT_NE(budget.warnings[0].find("mesh 'cube': COLOR_0 not carried"), std::string::npos) << budget.warnings[0];
+}
+
 TEST(DiceRobustness, EdgeOnlyBoundaryAndInfinitelySharpCrease) {
   Mesh grid = deepref::testing::gridMesh();
   grid.subdivision.boundary = SubdivisionSettings::Boundary::kEdgeOnly;
