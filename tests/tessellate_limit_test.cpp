@@ -217,6 +217,21 @@ TEST(DiceAdaptive, CubeMatchesPatchTableLimit) {
   EXPECT_LT(worstAll, 1e-5);
 }
 
+// The same for the pentagon-and-triangle cage: Bfr's sub-face parameterisation of
+// the pentagon, converted to Ptex sub-faces, must land where the patch table says.
+TEST(DiceAdaptive, PolygonsMatchPatchTableLimit) {
+  const Mesh smooth = houseMesh(false);
+  DicingParams params;
+  params.mode = DicingParams::Mode::kAdaptive;
+  params.shutter = {deepref::testing::lookAtSample({1.0f, 1.0f, 8.0f}, 48, 48)};
+  DicingBudget budget;
+  const DicedMesh d = dice(smooth, params, budget);
+  ASSERT_GT(d.micropolygonCount(), 8u);
+  const double worst = worstLimitError(smooth, d, 6);
+  std::printf("adaptive pentagon vs patch table: %.3g\n", worst);
+  EXPECT_LT(worst, 1e-5);
+}
+
 TEST(Dice, RejectsBadMeshesNamingThem) {
   Mesh bad = deepref::testing::cubeMesh();
   bad.indices[5] = 99;
