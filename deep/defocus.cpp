@@ -33,8 +33,8 @@ long discCount(long reach, double r2) {
 }
 
 // Splats sample `s` (source pixel (px, py), absolute) with subpixel radius R into `out`.
-void splatSample(const DeepSample& s, size_t sourceIndex, int px, int py, double radius, const Box2i& outWindow,
-                 std::vector<Splat>& out) {
+void splatSample(const DeepSample& s, size_t sourceIndex, int px, int py, double radius, int levels,
+                 const Box2i& outWindow, std::vector<Splat>& out) {
   const uint64_t bits = s.mask.isEmpty() ? ~uint64_t{0} : s.mask.bits();
   // Subpixel lattice: absolute column X = 8*px + sx, row Y = 8*py + (7 - sy) (rows down).
   const long reach = static_cast<long>(std::floor(radius));
@@ -65,12 +65,24 @@ void splatSample(const DeepSample& s, size_t sourceIndex, int px, int py, double
       const int sx = static_cast<int>(ax - 8 * tpx), sy = 7 - static_cast<int>(ay - 8 * tpy);
       groups[{static_cast<int>(tpy), static_cast<int>(tpx)}][count] |= uint64_t{1} << (sy * 8 + sx);
     }
-  for (const auto& [pixel, byCount] : groups) {
+  for (auto& [pixel, byCount] : groups) {
     const size_t target = static_cast<size_t>(pixel.first - outWindow.minY) * outWindow.width() +
                           static_cast<size_t>(pixel.second - outWindow.minX);
+    // Quantised shares: subpixels whose count falls in one of `levels` equal bands of
+    // (0, max] share one sample carrying their mean share (energy stays exact).
+    std::map<long, std::pair<uint64_t, long>> banded;  // key -> (mask, sum of counts)
+    const long maxCount = byCount.rbegin()->first;
     for (const auto& [count, mask] : byCount) {
+      const long key = levels > 0 && static_cast<long>(byCount.size()) > levels
+                           ? (count * levels + maxCount - 1) / maxCount
+                           : count;
+      banded[key].first |= mask;
+      banded[key].second += count * __builtin_popcountll(mask);
+    }
+    for (const auto& [key, group] : banded) {
+      const uint64_t mask = group.first;
       DeepSample d = s;
-      const double share = static_cast<double>(count) / static_cast<double>(n);
+      const double share = static_cast<double>(group.second) / __builtin_popcountll(mask) / static_cast<double>(n);
       if (n == 1) {
         d.mask = (s.mask.isEmpty() && mask == ~uint64_t{0}) ? s.mask : SubpixelMask(mask);
       } else {
@@ -163,8 +175,8 @@ DeepImage defocusImage(const DeepImage& image, const LensSettings& lens, Defocus
       const ConstPixelRef px = image.pixel(pixel);
       for (size_t i = 0; i < px.count; ++i) {
         const double radius = 4.0 * cocDiameterPixels(lens, px.samples[i].z, displayWidth);  // subpixels
-        splatSample(px.samples[i], image.firstSample(pixel) + i, x, y, radius < 0.5 ? 0.0 : radius, out,
-                    rows[static_cast<size_t>(row)]);
+        splatSample(px.samples[i], image.firstSample(pixel) + i, x, y, radius < 0.5 ? 0.0 : radius,
+                    lens.shareLevels, out, rows[static_cast<size_t>(row)]);
       }
     }
     const int finished = ++done;

@@ -29,6 +29,13 @@ struct LensSettings {
   /// surface coincide and sum instead of thinning each other out with "over".
   /// 0 keeps every splat at its own depth.
   double surfaceTolerance = 0.01;
+  /// At most this many samples per source sample and target pixel: subpixels whose
+  /// shares fall in one of `shareLevels` equal bands of (0, largest] get one sample
+  /// with their mean share (energy stays exact, the falloff inside a pixel is
+  /// coarser, and coincident splats of one surface no longer sum to exactly 1 per
+  /// subpixel). 0, the default, keeps one sample per distinct share: exact, but the
+  /// output can hold hundreds of samples per input sample.
+  int shareLevels = 0;
 };
 
 /// The circle-of-confusion diameter, in pixels of a display window `displayWidth`
@@ -48,7 +55,8 @@ struct DefocusStats {
 /// subpixels s (centre to centre) receives the share count(s near t) / n(R), n(R)
 /// being the number of lattice points in a disc of radius R, so energy is
 /// conserved exactly. Per target pixel the subpixels of equal share become one
-/// sample with that mask and colour/alpha times the share, marked ADDITIVE (with
+/// sample with that mask and colour/alpha times the share (or bands of shares,
+/// see shareLevels), marked ADDITIVE (with
 /// the nearest coverage count) so coincident splats sum; splats of one surface
 /// are made coincident with `surfaceTolerance`. R < 0.5 leaves a sample exactly
 /// as it is. The data window grows by the largest reach. `progress`

@@ -174,6 +174,34 @@ TEST(DefocusImage, GivesBitIdenticalResultsWithOneOrManyThreads) {
     ASSERT_TRUE(sameSample(one.allSamples()[i], many.allSamples()[i])) << "sample " << i;
 }
 
+TEST(DefocusImage, BandedSharesKeepEachPixelsEnergyWithFewerSamples) {
+  // The point of APointSizedSample... with 3 share bands: every output pixel must hold
+  // the same energy (sum of alpha x covered subpixels) as with exact shares, since a
+  // band carries its subpixels' mean share, in at most 3 samples per pixel.
+  LensSettings lens;
+  lens.focusDistance = 10.0;
+  lens.fStop = 1.4;
+  lens.maxCocPixels = 4.0;
+  const DeepImage in = DeepImage::fromPixels(Box2i{5, 5, 5, 5}, Box2i::fromSize(100, 100),
+                                             {{sample(1, 1, 1, SubpixelMask(0x0000001818000000ull))}});
+  const DeepImage exact = defocusImage(in, lens);
+  lens.shareLevels = 3;
+  const DeepImage banded = defocusImage(in, lens);
+  ASSERT_EQ(exact.dataWindow(), banded.dataWindow());
+  EXPECT_LT(banded.totalSamples(), exact.totalSamples());
+  for (size_t p = 0; p < exact.pixelCount(); ++p) {
+    double e = 0.0, b = 0.0;
+    uint64_t ce = 0, cb = 0;
+    for (size_t i = 0; i < exact.pixel(p).count; ++i)
+      e += double(exact.pixel(p).samples[i].a) * exact.pixel(p).samples[i].mask.count(), ce |= exact.pixel(p).samples[i].mask.bits();
+    for (size_t i = 0; i < banded.pixel(p).count; ++i)
+      b += double(banded.pixel(p).samples[i].a) * banded.pixel(p).samples[i].mask.count(), cb |= banded.pixel(p).samples[i].mask.bits();
+    EXPECT_NEAR(e, b, 1e-6) << "pixel " << p;
+    EXPECT_EQ(ce, cb) << "pixel " << p;  // the same subpixels are reached
+    EXPECT_LE(banded.pixel(p).count, 3u);
+  }
+}
+
 TEST(DefocusImage, RejectsSamplesBehindTheLens) {
   LensSettings lens;
   const DeepImage in = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{sample(-1, 1, 1)}});

@@ -40,6 +40,8 @@ int runDefocus(const std::vector<std::string>& args) {
       .option("--max-coc", "PX", "largest CoC diameter in pixels (cost grows with its square)", "", "32")
       .option("--surface-tolerance", "F", "relative depth within which one pixel's splats are made coincident", "",
               "0.01")
+      .option("--share-levels", "N", "at most N samples per input sample and output pixel (0 = exact shares)", "",
+              "0")
       .option("--output", "OUT", "deep .exr or flattened .png", "-o");
   if (!cl.parse(args)) return 0;
   if (!cl.has("--fstop") || !cl.has("--focus")) throw UsageError("'deepref defocus' needs --fstop N and --focus DIST");
@@ -55,6 +57,7 @@ int runDefocus(const std::vector<std::string>& args) {
   lens.unitMm = cl.getDouble("--unit-mm", 1000, 1e-9, 1e12);
   lens.maxCocPixels = cl.getDouble("--max-coc", 32, 0, 256);
   lens.surfaceTolerance = cl.getDouble("--surface-tolerance", 0.01, 0, 1);
+  lens.shareLevels = static_cast<int>(cl.getInt("--share-levels", 0, 0, 64));
 
   const deep::DeepImage image = deep::exr::readDeep(cl.positionals()[0]);
   std::cerr << "defocus: " << cl.positionals()[0] << " (" << image.totalSamples() << " samples)\n";
