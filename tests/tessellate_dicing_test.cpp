@@ -98,6 +98,18 @@ TEST(Dice, PerMeshCapLowersTheRateAndWarnsNamingTheMesh) {
   }
 }
 
+TEST(Dice, WarnsWhenTheRateIsNotReachedWithoutACap) {
+  Mesh cube = cubeMesh();
+  DicingParams params;
+  params.shutter = {lookAtSample({0, 0, 5}, 256, 256)};
+  params.maxEdgeRate = 2;  // far too few segments per edge for 256 pixels
+  DicingBudget budget;
+  const DicedMesh d = dice(cube, params, budget);
+  EXPECT_GT(d.maxEdgePixels, 1.0f);
+  ASSERT_EQ(budget.warnings.size(), 1u);
+  EXPECT_NE(budget.warnings[0].find("mesh 'cube': longest diced edge"), std::string::npos) << budget.warnings[0];
+}
+
 TEST(Dice, SceneBudgetIsSharedAcrossMeshes) {
   DicingParams params;
   params.mode = DicingParams::Mode::kUniform;

@@ -162,6 +162,11 @@ DicedMesh dice(const Mesh& mesh, const DicingParams& params, DicingBudget& budge
         (capNote.empty() ? std::string("coarsest dicing still over") : capNote) + ", " +
         std::to_string(count) + " micropolygons, edges up to " + fmt(out.maxEdgePixels) +
         " px for a shading rate of " + fmt(s.shadingRate));
+  } else if (s.level < 0 && out.maxEdgePixels > s.shadingRate) {
+    // Not the cap: the refits (or maxLevel / maxEdgeRate) ran out first.
+    budget.warnings.push_back("mesh '" + mesh.name + "': longest diced edge " + fmt(out.maxEdgePixels) +
+                              " px after the last refinement, over the shading rate of " +
+                              fmt(s.shadingRate) + " px");
   }
   budget.sceneRemaining -= std::min(budget.sceneRemaining, count);
   return out;
