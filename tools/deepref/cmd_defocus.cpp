@@ -62,9 +62,14 @@ int runDefocus(const std::vector<std::string>& args) {
   const deep::DeepImage image = deep::exr::readDeep(cl.positionals()[0]);
   std::cerr << "defocus: " << cl.positionals()[0] << " (" << image.totalSamples() << " samples)\n";
   deep::DefocusStats stats;
-  const deep::DeepImage out = deep::defocusImage(image, lens, &stats, [](double done) {
-    std::cerr << "\rdefocus: " << static_cast<int>(done * 100.0 + 0.5) << "% of rows" << std::flush;
-  });
+  deep::DeepImage out;
+  try {
+    out = deep::defocusImage(image, lens, &stats, [](double done) {
+      std::cerr << "\rdefocus: " << static_cast<int>(done * 100.0 + 0.5) << "% of rows" << std::flush;
+    });
+  } catch (const Error& e) {
+    throw Error(cl.positionals()[0] + ": " + e.what());
+  }
   std::cerr << "\n";
   if (png) {
     writePngSrgb(output, deep::flattenImage(out));

@@ -67,9 +67,13 @@ int runDiff(const std::vector<std::string>& args) {
   const deep::DeepImage a = deep::exr::readDeep(pathA);
   const deep::DeepImage b = deep::exr::readDeep(pathB);
   const bool flat = cl.has("--flat");
-  const deep::CompareSummary s =
-      flat ? deep::compareFlat(deep::flattenImage(a), deep::flattenImage(b), t, {"R", "G", "B", "A"})
-           : deep::compareDeep(a, b, t);
+  deep::CompareSummary s;
+  try {
+    s = flat ? deep::compareFlat(deep::flattenImage(a), deep::flattenImage(b), t, {"R", "G", "B", "A"})
+             : deep::compareDeep(a, b, t);
+  } catch (const Error& e) {  // the library calls the files "A" and "B"
+    throw Error("diff " + pathA + " " + pathB + ": " + e.what());
+  }
   const deep::Verdict v = s.verdict(t);
   std::cout << std::setprecision(6) << (flat ? "flattened " : "deep ") << pathA << " vs " << pathB << ":\n"
             << "  pixels: " << s.pixels << ", differing: " << s.differingPixels << ", over warn (" << t.warn

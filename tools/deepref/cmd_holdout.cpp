@@ -32,8 +32,13 @@ int runHoldout(const std::vector<std::string>& args) {
             << holdout.totalSamples() << " samples)\n";
   const bool destructive = cl.has("--destructive");
   deep::HoldoutStats stats;
-  const deep::DeepImage out = deep::holdoutImage(
-      image, holdout, destructive ? deep::HoldoutMode::kDestructive : deep::HoldoutMode::kMatte, &stats);
+  deep::DeepImage out;
+  try {
+    out = deep::holdoutImage(image, holdout,
+                             destructive ? deep::HoldoutMode::kDestructive : deep::HoldoutMode::kMatte, &stats);
+  } catch (const Error& e) {  // name the files: the library only knows "image" and "holdout"
+    throw Error("holdout " + inPath + " --by " + byPath + ": " + e.what());
+  }
   deep::exr::writeDeep(output, out);
   std::cout << (destructive ? "destructive holdout: " : "matte holdout: ") << stats.inputSamples
             << " samples in, " << stats.outputSamples << " out";
