@@ -1,7 +1,8 @@
 // Sample collapsing (DigiPro 2015): the fragments of one pixel (every hit of
 // its 8x8 x raysPerCell rays) become a few masked deep samples. Unclustered
 // mode turns every fragment into its own sample, which flattens to exactly what
-// the rays saw. See docs/clustering.md.
+// the rays saw (with several rays per cell, each weighted by its share of the
+// cell). See docs/clustering.md for the maths and the measured defaults.
 #pragma once
 
 #include <cstddef>
@@ -15,8 +16,8 @@ namespace deepref::deep {
 
 struct ClusterSettings {
   bool enabled = true;            ///< false: one sample per fragment (the naive output)
-  int raysPerCell = 1;            ///< rays traced in each of the 64 cells
-  float depthTolerance = 0.05f;   ///< relative: |dz| <= depthTolerance * z joins
+  int raysPerCell = 1;            ///< rays traced in each of the 64 cells, 1..256
+  float depthTolerance = 0.05f;   ///< relative: a surface cluster's depth range stays within depthTolerance * z
   float normalAngleDegrees = 30;  ///< largest angle between normals that join
   float colorTolerance = 0.05f;   ///< largest difference of premultiplied RGBA that joins
   int maxSamples = 0;             ///< cap on samples per pixel, 0 = no cap
@@ -33,6 +34,8 @@ struct ClusteredPixel {
 
 /// Turns one pixel's fragments into masked samples. Fragments may come in any
 /// order. Thread safe; the result depends only on the fragments and settings.
+/// Throws deepref::Error naming the fragment for a cell outside 0..63, a ray
+/// index not below raysPerCell, a NaN depth, zBack < z or non-finite colour.
 void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings,
                   ClusteredPixel& out);
 

@@ -160,14 +160,15 @@ std::string report(const ProveSettings& s, const std::vector<SceneProof>& proofs
   }
 
   md << "\n## 3. Sample collapsing: the joint render unclustered, clustered, and in legacy form\n\n"
-     << "| scene | kind | samples/pixel unclustered | clustered | legacy | reduction | max/pixel clustered | "
-        "file unclustered | clustered | legacy |\n|---|---|---|---|---|---|---|---|---|---|\n";
+     << "Samples per pixel over every pixel; \"per covered pixel\" counts only pixels with a sample.\n\n"
+     << "| scene | kind | samples/pixel unclustered | clustered | legacy | reduction | clustered per covered pixel | "
+        "max/pixel clustered | file unclustered | clustered | legacy |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const SceneProof& p : proofs) {
     const double reduction = p.unclustered.samplesPerPixel() / std::max(1e-12, p.clustered.samplesPerPixel());
     md << "| " << p.name << " | " << p.kind << " | " << num(p.unclustered.samplesPerPixel()) << " | "
        << num(p.clustered.samplesPerPixel()) << " | " << num(p.legacy.samplesPerPixel()) << " | " << num(reduction)
-       << "x | " << p.clustered.maxSamples() << " | " << bytes(p.unclustered.fileBytes) << " | "
-       << bytes(p.clustered.fileBytes) << " | " << bytes(p.legacy.fileBytes) << " |\n";
+       << "x | " << num(p.clustered.samplesPerCoveredPixel()) << " | " << p.clustered.maxSamples() << " | "
+       << bytes(p.unclustered.fileBytes) << " | " << bytes(p.clustered.fileBytes) << " | " << bytes(p.legacy.fileBytes) << " |\n";
     if (p.kind == "opaque" || p.kind == "motion")
       claims.check(reduction >= 20.0, p.name + ": clustering cuts samples per pixel at least 20-fold (" +
                                           num(reduction) + "x)");

@@ -35,6 +35,7 @@ struct DeepOutput {
   deep::DeepImage image;
   size_t fileBytes = 0;
   double samplesPerPixel() const;  ///< mean over every pixel of the data window
+  double samplesPerCoveredPixel() const;  ///< mean over the pixels with at least one sample
   unsigned maxSamples() const;
 };
 

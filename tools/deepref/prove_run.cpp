@@ -70,6 +70,12 @@ double DeepOutput::samplesPerPixel() const {
   return image.pixelCount() ? static_cast<double>(image.totalSamples()) / static_cast<double>(image.pixelCount()) : 0.0;
 }
 
+double DeepOutput::samplesPerCoveredPixel() const {
+  size_t covered = 0;
+  for (uint32_t c : image.sampleCounts()) covered += c > 0;
+  return covered ? static_cast<double>(image.totalSamples()) / static_cast<double>(covered) : 0.0;
+}
+
 unsigned DeepOutput::maxSamples() const {
   unsigned m = 0;
   for (uint32_t c : image.sampleCounts()) m = std::max(m, c);
