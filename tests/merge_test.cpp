@@ -9,6 +9,7 @@
 #include <cstring>
 
 #include "deep/error.h"
+#include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "test_support.h"
 
@@ -223,6 +224,28 @@ TEST(TidyImage, FlattensToTheSameResultAsTheInput) {
     EXPECT_NEAR(fa.g, fb.g, 1e-6) << "pixel " << x;
     EXPECT_NEAR(fa.b, fb.b, 1e-6) << "pixel " << x;
     EXPECT_NEAR(fa.a, fb.a, 1e-6) << "pixel " << x;
+  }
+}
+
+TEST(TidyImage, TrickyFileFlattensToTheValuesOfTheTestDataReadme) {
+  // ../shared/testdata/README.md: after a correct tidy and flatten, pixels 0..4 of
+  // tricky_5x1 give R = 0.5, 0.431802, 0.375, 0.4, 3e-8 and A = 0.75, 0.75, 0.75, 1, 2e-8
+  // (checked there by hand, in double precision and by OpenImageIO's tidying merge).
+  DEEPREF_REQUIRE_TESTDATA("synthetic/tricky_5x1.exr");
+  const DeepImage in = exr::readDeep(deepref::testing::testdata("synthetic/tricky_5x1.exr"));
+  MergeStats stats;
+  const DeepImage out = mergeImages({&in}, MergeOptions{true}, {"tricky_5x1.exr"}, &stats);
+  EXPECT_TRUE(out.tidy());  // no masks, no hard surfaces: every overlap can be split
+  EXPECT_EQ(stats.overlappingPixels, 0u);
+  const double r[] = {0.5, 0.431802, 0.375, 0.4, 3e-8}, a[] = {0.75, 0.75, 0.75, 1.0, 2e-8};
+  for (int x = 0; x < 5; ++x) {
+    const ConstPixelRef p = out.pixel(x, 0);
+    const FlatPixel f = flattenPixel(p.samples, p.count);
+    EXPECT_NEAR(f.r, r[x], 1e-6 + 1e-6 * r[x]) << "pixel " << x;
+    EXPECT_NEAR(f.a, a[x], 1e-6 + 1e-6 * a[x]) << "pixel " << x;
+    // And every pixel's samples are now non-overlapping: a plain in-order "over" agrees.
+    const FlatPixel legacy = flattenPixelLegacy(p.samples, p.count);
+    EXPECT_NEAR(legacy.r, r[x], 1e-6 + 1e-6 * r[x]) << "pixel " << x;
   }
 }
 

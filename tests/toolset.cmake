@@ -1,6 +1,6 @@
 # The compositing toolset: merge, holdout, edit, defocus, compare (deep/) and
 # their `deepref` subcommands.
-deepref_test(merge_test SOURCES merge_test.cpp LIBS deepref_deep LABEL unit)
+deepref_test(merge_test SOURCES merge_test.cpp LIBS deepref_exr deepref_deep LABEL unit)
 deepref_test(holdout_test SOURCES holdout_test.cpp LIBS deepref_deep LABEL unit)
 deepref_test(edit_test SOURCES edit_test.cpp LIBS deepref_deep LABEL unit)
 deepref_test(compare_test SOURCES compare_test.cpp LIBS deepref_deep LABEL unit)
