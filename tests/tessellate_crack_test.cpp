@@ -38,6 +38,11 @@ int unmatchedEdges(const DicedMesh& d) {
   return bad;
 }
 
+size_t weldedPointCount(const DicedMesh& d) {
+  const std::vector<uint32_t> id = weldedPoints(d);
+  return id.empty() ? 0 : *std::max_element(id.begin(), id.end()) + 1;
+}
+
 /// Möller-Trumbore in double, edges inclusive; returns t or -1.
 double hitTriangle(const glm::dvec3& o, const glm::dvec3& dir, const glm::dvec3& a,
                    const glm::dvec3& b, const glm::dvec3& c) {
@@ -123,6 +128,40 @@ TEST(DiceAdaptive, ClosedCubeHasNoCracksTopologically) {
 TEST(DiceAdaptive, RaysThroughEveryDicedEdgeHit) {
   const DicedMesh d = adaptiveCube();
   EXPECT_EQ(missedRays(d, 1e-4), 0) << "of " << 3 * 4 * d.micropolygonCount() << " rays";
+}
+
+// A glTF-style cube: 24 vertices, each face its own 4 with UVs (0,0)..(1,1), so every
+// cube edge is a UV seam. The cage is welded (one closed surface), the UVs stay per
+// face: the diced mesh is closed on positions and its UVs cover [0,1] on every face.
+TEST(DiceAdaptive, UVSeamsSplitVerticesButNotTheSurface) {
+  const Mesh cube = cubeMesh();
+  Mesh split;
+  split.name = "gltfCube";
+  split.subdivision.enabled = true;
+  for (size_t f = 0; f < 6; ++f) {
+    const glm::vec2 corners[4] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    for (int i = 0; i < 4; ++i) {
+      split.indices.push_back(uint32_t(split.positions.size()));
+      split.positions.push_back(cube.positions[cube.indices[4 * f + i]]);
+      split.uv0.push_back(corners[i]);
+    }
+    split.faceSizes.push_back(4);
+  }
+  for (auto mode : {DicingParams::Mode::kUniform, DicingParams::Mode::kAdaptive}) {
+    DicingParams params;
+    params.mode = mode;
+    params.shutter = {lookAtSample({1.2f, 1.5f, 4.0f}, 32, 32)};
+    DicingBudget budget;
+    const DicedMesh d = dice(split, params, budget);
+    EXPECT_EQ(unmatchedEdges(d), 0);
+    EXPECT_GT(d.positions.size(), weldedPointCount(d)) << "seams must split vertices";
+    for (const glm::vec2& uv : d.uvs) {
+      EXPECT_GE(uv.x, -1e-6f);
+      EXPECT_LE(uv.x, 1.0f + 1e-6f);
+      EXPECT_GE(uv.y, -1e-6f);
+      EXPECT_LE(uv.y, 1.0f + 1e-6f);
+    }
+  }
 }
 
 // The negative control: faces 0-2 at uniform level 1 next to faces 3-5 at level 3

@@ -58,15 +58,29 @@ TEST(DiceRobustness, WarnsAboutInconsistentWinding) {
   EXPECT_TRUE(clean.warnings.empty());
 }
 
-TEST(DiceRobustness, WarnsAboutDroppedVertexColours) {
-  Mesh cube = deepref::testing::cubeMesh();
-  cube.subdivision.level = 1;
-  cube.colors.assign(cube.positions.size(), glm::vec4(1.0f));
-  DicingParams params;
-  DicingBudget budget;
-  dice(cube, params, budget);
-  ASSERT_EQ(budget.warnings.size(), 1u);
-  EXPECT_NE(budget.warnings[0].find("mesh 'cube': COLOR_0 not carried"), std::string::npos) << budget.warnings[0];
+// COLOR_0 and TEXCOORD_1 ride in the face-varying channel with the UVs: on the flat
+// grid, linear values are reproduced exactly by the limit (as in InterpolatesFaceVaryingUVs).
+TEST(DiceRobustness, CarriesVertexColoursAndSecondUVs) {
+  Mesh grid = deepref::testing::gridMesh();
+  for (const glm::vec3& p : grid.positions) {
+    grid.colors.emplace_back(p.x / 3.0f, p.y / 3.0f, 0.5f, 1.0f);
+    grid.uv1.emplace_back(p.y / 3.0f, p.x / 3.0f);
+  }
+  for (auto mode : {DicingParams::Mode::kUniform, DicingParams::Mode::kAdaptive}) {
+    const DicedMesh d = diceBoth(grid, mode);
+    ASSERT_EQ(d.colors.size(), d.positions.size());
+    ASSERT_EQ(d.uv1s.size(), d.positions.size());
+    ASSERT_EQ(d.uvs.size(), d.positions.size());
+    for (size_t i = 0; i < d.positions.size(); ++i) {
+      const glm::vec3 p = d.positions[i];
+      EXPECT_NEAR(d.colors[i].r, p.x / 3.0f, 1e-5f);
+      EXPECT_NEAR(d.colors[i].g, p.y / 3.0f, 1e-5f);
+      EXPECT_NEAR(d.colors[i].b, 0.5f, 1e-6f);
+      EXPECT_NEAR(d.colors[i].a, 1.0f, 1e-6f);
+      EXPECT_NEAR(d.uv1s[i].x, p.y / 3.0f, 1e-5f);
+      EXPECT_NEAR(d.uv1s[i].y, p.x / 3.0f, 1e-5f);
+    }
+  }
 }
 
 TEST(DiceRobustness, EdgeOnlyBoundaryAndInfinitelySharpCrease) {

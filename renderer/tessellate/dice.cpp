@@ -138,11 +138,6 @@ DicedMesh dice(const Mesh& mesh, const DicingParams& params, DicingBudget& budge
     throw Error("mesh '" + mesh.name +
                 "': no dicing level set and no camera over the shutter to choose one");
   const Cage cage = buildCage(mesh);
-  if (!mesh.colors.empty() || !mesh.uv1.empty())
-    budget.warnings.push_back("mesh '" + mesh.name + "': " +
-                              (mesh.colors.empty() ? std::string("TEXCOORD_1") :
-                               mesh.uv1.empty() ? std::string("COLOR_0") : std::string("COLOR_0 and TEXCOORD_1")) +
-                              " not carried through subdivision (only positions and TEXCOORD_0 are)");
   if (cage.misorientedEdges > 0)
     budget.warnings.push_back("mesh '" + mesh.name + "': faces are not consistently oriented (" +
                               std::to_string(cage.misorientedEdges) + " edges, e.g. points " +

@@ -116,9 +116,11 @@ DiceResult diceAdaptive(const Cage& cage, const Mesh& mesh, const EdgeRates& rat
   Bfr::SurfaceFactory::Options factoryOptions;
   factoryOptions.SetApproxLevelSmooth(kApproxLevelSmooth);
   Bfr::RefinerSurfaceFactory<> factory(*refiner, factoryOptions);
-  const bool haveUV = !cage.faceUVIndices.empty();
+  const bool haveUV = !cage.faceAttrIndices.empty();  // UVs and colours
+  const int width = cage.attributeWidth;
   const float* meshPoints = &cage.points[0].x;
-  const float* meshUVs = haveUV ? &mesh.uv0[0].x : nullptr;
+  const float* meshUVs = haveUV ? cage.attributes.data() : nullptr;
+  std::vector<float> vertexAttributes;  // per output vertex, `width` floats, for seam tests
 
   // Geometric points: base corners and edge points are shared between faces.
   const size_t edgeCount = cage.edgeVertexPairs.size() / 2;
@@ -152,8 +154,8 @@ DiceResult diceAdaptive(const Cage& cage, const Mesh& mesh, const EdgeRates& rat
       if (!factory.InitFaceVaryingSurface(static_cast<int>(f), &uvSurface, 0))
         throw Error("mesh '" + mesh.name + "': no face-varying UV surface for face " +
                     std::to_string(f));
-      uvPatchPoints.resize(static_cast<size_t>(uvSurface.GetNumPatchPoints()) * 2);
-      uvSurface.PreparePatchPoints(meshUVs, 2, uvPatchPoints.data(), 2);
+      uvPatchPoints.resize(static_cast<size_t>(uvSurface.GetNumPatchPoints()) * width);
+      uvSurface.PreparePatchPoints(meshUVs, width, uvPatchPoints.data(), width);
     }
 
     const std::vector<int> r = faceRates(cage, rates, f);
@@ -222,13 +224,13 @@ DiceResult diceAdaptive(const Cage& cage, const Mesh& mesh, const EdgeRates& rat
     // Output vertices (split where the UVs of two faces differ) and micropolygons.
     auto vertexOf = [&](int c) -> uint32_t {
       const int64_t p = pointOfCoord[c];
-      glm::vec2 uv(0.0f);
-      if (haveUV) {
-        float st[2];
-        uvSurface.Evaluate(&coords[2 * c], uvPatchPoints.data(), 2, st);
-        uv = {st[0], st[1]};
-      }
-      auto same = [&](uint32_t v) { return !haveUV || glm::length(out.uvs[v] - uv) <= 1e-6f; };
+      float attr[kMaxAttributes] = {};
+      if (haveUV) uvSurface.Evaluate(&coords[2 * c], uvPatchPoints.data(), width, attr);
+      auto same = [&](uint32_t v) {
+        for (int k = 0; k < width; ++k)
+          if (std::fabs(vertexAttributes[static_cast<size_t>(v) * width + k] - attr[k]) > 1e-6f) return false;
+        return true;
+      };
       if (firstVertex[p] != UINT32_MAX) {
         if (same(firstVertex[p])) return firstVertex[p];
         const auto it = seamVertices.find(p);
@@ -239,9 +241,10 @@ DiceResult diceAdaptive(const Cage& cage, const Mesh& mesh, const EdgeRates& rat
       const uint32_t v = static_cast<uint32_t>(out.positions.size());
       if (firstVertex[p] == UINT32_MAX) firstVertex[p] = v;
       else seamVertices[p].push_back(v);
+      vertexAttributes.insert(vertexAttributes.end(), attr, attr + width);
+      if (haveUV) appendAttributes(cage, attr, out);
       out.positions.push_back(pointP[p]);
       out.normals.push_back(pointN[p]);
-      if (haveUV) out.uvs.push_back(uv);
       out.ptexFaces.push_back(pointPtex[p]);
       out.ptexUVs.push_back(pointPtexUV[p]);
       result.pointOf.push_back(static_cast<uint32_t>(p));

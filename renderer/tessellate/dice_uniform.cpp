@@ -29,12 +29,14 @@ struct Point3 {
   glm::vec3 vec() const { return {p[0], p[1], p[2]}; }
 };
 
-struct Point2 {
-  float p[2];
-  void Clear(void* = nullptr) { p[0] = p[1] = 0.0f; }
-  void AddWithWeight(const Point2& s, float w) {
-    p[0] += w * s.p[0];
-    p[1] += w * s.p[1];
+/// The face-varying attributes of one value (UVs, colours; see Cage::attributes).
+struct Attributes {
+  float p[kMaxAttributes];
+  void Clear(void* = nullptr) {
+    for (float& v : p) v = 0.0f;
+  }
+  void AddWithWeight(const Attributes& s, float w) {
+    for (int i = 0; i < kMaxAttributes; ++i) p[i] += w * s.p[i];
   }
 };
 
@@ -176,15 +178,19 @@ DiceResult diceUniform(const Cage& cage, const Mesh& mesh, int level) {
       dv(last.GetNumVertices());
   primvar.Limit(src, limit, du, dv);
 
-  // UVs as face-varying data.
-  const bool haveUV = !cage.faceUVIndices.empty();
-  std::vector<Point2> uvLimit;
+  // UVs and colours as face-varying data.
+  const bool haveUV = !cage.faceAttrIndices.empty();
+  const int width = cage.attributeWidth;
+  std::vector<Attributes> uvLimit;
   if (haveUV) {
-    std::vector<Point2> uvs(refiner->GetNumFVarValuesTotal(0));
-    for (size_t i = 0; i < mesh.uv0.size(); ++i) uvs[i] = {{mesh.uv0[i].x, mesh.uv0[i].y}};
-    Point2* usrc = uvs.data();
+    std::vector<Attributes> values(refiner->GetNumFVarValuesTotal(0));
+    for (size_t i = 0; i < mesh.positions.size(); ++i) {
+      values[i].Clear();
+      for (int k = 0; k < width; ++k) values[i].p[k] = cage.attributes[i * width + k];
+    }
+    Attributes* usrc = values.data();
     for (int l = 1; l <= level; ++l) {
-      Point2* udst = usrc + refiner->GetLevel(l - 1).GetNumFVarValues(0);
+      Attributes* udst = usrc + refiner->GetLevel(l - 1).GetNumFVarValues(0);
       primvar.InterpolateFaceVarying(l, usrc, udst);
       usrc = udst;
     }
@@ -235,7 +241,7 @@ DiceResult diceUniform(const Cage& cage, const Mesh& mesh, int level) {
       const glm::vec3 n = glm::cross(du[v].vec(), dv[v].vec());
       const float len = glm::length(n);
       out.normals.push_back(len > 0.0f && std::isfinite(len) ? n / len : glm::vec3(0.0f));
-      if (haveUV) out.uvs.emplace_back(uvLimit[uvIndex].p[0], uvLimit[uvIndex].p[1]);
+      if (haveUV) appendAttributes(cage, uvLimit[uvIndex].p, out);
       // The Ptex location of this face's corner (a level-0 n-gon: sub-face `corner`).
       const int size = last.GetFaceVertices(face).size();
       const bool subFace = level == 0 && !loop && size != 4;

@@ -56,6 +56,8 @@ struct DicedMesh {
   std::vector<glm::vec3> positions;
   std::vector<glm::vec3> normals;        ///< unit, per vertex (limit normal, or of the displaced grid)
   std::vector<glm::vec2> uvs;            ///< from uv0 (face-varying), or empty when the mesh has none
+  std::vector<glm::vec2> uv1s;           ///< from uv1, likewise
+  std::vector<glm::vec4> colors;         ///< from colors (COLOR_0), likewise
   std::vector<uint32_t> quads;
   std::vector<uint32_t> baseFaces;       ///< per micropolygon: the input face it came from
   /// Per vertex: where it lies on the limit surface, as OpenSubdiv's Ptex face

@@ -19,6 +19,17 @@ struct DiceResult {
   std::vector<uint32_t> pointOf;
 };
 
+/// Appends one vertex's face-varying attributes (`a`, in the cage's layout) to the
+/// uvs, uv1s and colors of `out`.
+inline void appendAttributes(const Cage& cage, const float* a, DicedMesh& out) {
+  if (cage.uv0Offset >= 0) out.uvs.emplace_back(a[cage.uv0Offset], a[cage.uv0Offset + 1]);
+  if (cage.uv1Offset >= 0) out.uv1s.emplace_back(a[cage.uv1Offset], a[cage.uv1Offset + 1]);
+  if (cage.colorOffset >= 0) {
+    const float* c = a + cage.colorOffset;
+    out.colors.emplace_back(c[0], c[1], c[2], c[3]);
+  }
+}
+
 /// Micropolygons that uniform refinement of `cage` to `level` produces.
 std::size_t uniformMicropolygonCount(const Cage& cage, const Mesh& mesh, int level);
 

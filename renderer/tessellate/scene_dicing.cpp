@@ -17,6 +17,8 @@ Mesh toQuadMesh(const DicedMesh& diced, const Mesh& source) {
   m.positions = diced.positions;
   m.normals = diced.normals;
   m.uv0 = diced.uvs;
+  m.uv1 = diced.uv1s;
+  m.colors = diced.colors;
   m.indices = diced.quads;
   m.faceSizes.assign(diced.micropolygonCount(), 4);
   return m;

@@ -42,7 +42,7 @@ struct DicedScene {
 DicedScene diceScene(const Scene& scene, const Camera& camera, const SceneDicingOptions& options);
 
 /// The diced mesh as a quad Mesh for the tracer: `source`'s name and material,
-/// limit normals, UVs in uv0; one face (primitive id) per micropolygon.
+/// limit normals, UVs and colours; one face (primitive id) per micropolygon.
 Mesh toQuadMesh(const DicedMesh& diced, const Mesh& source);
 
 }  // namespace deepref::renderer

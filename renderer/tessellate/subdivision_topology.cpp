@@ -75,10 +75,30 @@ Cage buildCage(const Mesh& mesh) {
     pointOfVertex[v] = it->second;
   }
 
-  const bool haveUV = !mesh.uv0.empty();
-  if (haveUV && mesh.uv0.size() != vertexCount)
-    throw Error(where(mesh) + ": " + std::to_string(mesh.uv0.size()) + " UVs for " +
-                std::to_string(vertexCount) + " vertices");
+  auto checkCount = [&](size_t n, const char* what) {
+    if (n != 0 && n != vertexCount)
+      throw Error(where(mesh) + ": " + std::to_string(n) + " " + what + " for " +
+                  std::to_string(vertexCount) + " vertices");
+  };
+  checkCount(mesh.uv0.size(), "UVs (TEXCOORD_0)");
+  checkCount(mesh.uv1.size(), "TEXCOORD_1 values");
+  checkCount(mesh.colors.size(), "colours (COLOR_0)");
+  if (!mesh.uv0.empty()) cage.uv0Offset = cage.attributeWidth, cage.attributeWidth += 2;
+  if (!mesh.uv1.empty()) cage.uv1Offset = cage.attributeWidth, cage.attributeWidth += 2;
+  if (!mesh.colors.empty()) cage.colorOffset = cage.attributeWidth, cage.attributeWidth += 4;
+  const bool haveAttributes = cage.attributeWidth > 0;
+  for (size_t v = 0; haveAttributes && v < vertexCount; ++v) {
+    auto put = [&](const float* values, int n) {
+      for (int i = 0; i < n; ++i) {
+        if (!std::isfinite(values[i]))
+          throw Error(where(mesh) + ": vertex " + std::to_string(v) + " has a non-finite UV or colour");
+        cage.attributes.push_back(values[i]);
+      }
+    };
+    if (cage.uv0Offset >= 0) put(&mesh.uv0[v].x, 2);
+    if (cage.uv1Offset >= 0) put(&mesh.uv1[v].x, 2);
+    if (cage.colorOffset >= 0) put(&mesh.colors[v].x, 4);
+  }
   std::set<std::pair<int, int>> edges;
   std::set<std::pair<int, int>> directed;
   size_t corner = 0;
@@ -91,7 +111,7 @@ Cage buildCage(const Mesh& mesh) {
         throw Error(where(mesh) + ": face " + std::to_string(f) + " uses vertex " +
                     std::to_string(index) + " of " + std::to_string(vertexCount));
       cage.faceVertices.push_back(pointOfVertex[index]);
-      if (haveUV) cage.faceUVIndices.push_back(static_cast<int>(index));
+      if (haveAttributes) cage.faceAttrIndices.push_back(static_cast<int>(index));
     }
     const int* fv = cage.faceVertices.data() + corner;
     for (int i = 0; i < n; ++i) {
@@ -169,9 +189,9 @@ std::unique_ptr<OpenSubdiv::Far::TopologyRefiner> createRefiner(const Cage& cage
   desc.creaseWeights = cage.creaseWeights.data();
 
   Descriptor::FVarChannel uvChannel;
-  if (!cage.faceUVIndices.empty()) {
-    uvChannel.numValues = static_cast<int>(mesh.uv0.size());
-    uvChannel.valueIndices = cage.faceUVIndices.data();
+  if (!cage.faceAttrIndices.empty()) {
+    uvChannel.numValues = static_cast<int>(mesh.positions.size());
+    uvChannel.valueIndices = cage.faceAttrIndices.data();
     desc.numFVarChannels = 1;
     desc.fvarChannels = &uvChannel;
   }

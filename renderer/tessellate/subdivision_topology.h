@@ -2,7 +2,8 @@
 // split vertices wherever a UV or normal changes, which would cut the surface
 // into disconnected patches; here bit-identical positions are welded back into
 // one control point and the original vertex index becomes the face-varying
-// index of the UVs. Internal to renderer/tessellate.
+// index of the UVs (and of TEXCOORD_1 and COLOR_0, carried the same way).
+// Internal to renderer/tessellate.
 #pragma once
 
 #include <memory>
@@ -16,11 +17,19 @@
 
 namespace deepref::renderer::tessellate {
 
+constexpr int kMaxAttributes = 8;       ///< floats of face-varying data per vertex
+
 struct Cage {
   std::vector<glm::vec3> points;         ///< welded control points
   std::vector<int> faceSizes;
   std::vector<int> faceVertices;         ///< indices into points
-  std::vector<int> faceUVIndices;        ///< per face-vertex: index into Mesh::uv0 (empty if no uv0)
+  /// Per face-vertex: the original vertex index, which indexes `attributes` (the
+  /// face-varying channel); empty when the mesh has no UVs or colours.
+  std::vector<int> faceAttrIndices;
+  /// Per original vertex, interleaved: uv0 (2 floats), uv1 (2), colour (4), whichever exist.
+  std::vector<float> attributes;
+  int attributeWidth = 0;
+  int uv0Offset = -1, uv1Offset = -1, colorOffset = -1;
   std::vector<int> creasePairs;          ///< welded point pairs
   std::vector<float> creaseWeights;
   std::vector<int> edgeVertexPairs;      ///< unique undirected edges (welded), sorted
