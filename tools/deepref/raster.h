@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -32,6 +33,11 @@ class Canvas {
   /// Draws the R, G, B (and A) of `image`'s data window at (x, y), each pixel a
   /// zoom x zoom block: sRGB of the premultiplied colour over a checkerboard where A < 1.
   void blit(int x, int y, const deep::FlatImage& image, int zoom);
+  /// The colour at (x, y); (x, y) must lie on the canvas.
+  Rgb8 pixel(int x, int y) const {
+    const size_t i = (static_cast<size_t>(y) * width_ + x) * 3;
+    return {rgb_[i], rgb_[i + 1], rgb_[i + 2]};
+  }
   /// Writes the canvas as an 8-bit RGB PNG (atomically).
   void save(const std::string& path) const;
 
