@@ -179,6 +179,30 @@ TEST(Render, SurfaceInsideVolumeInterleavesByDepth) {
   for (const deep::DeepSample& s : img.allSamples()) EXPECT_LE(s.zBack, 4.0f + 1e-5f);  // nothing behind the surface
 }
 
+TEST(Render, OverlappingVolumesMergeByOpticalDepth) {
+  // Red volume density 0.5 over depth 3..5, blue density 1 over 4..6. Per unit-depth segment:
+  // [3,4] red alone: a1 = 1 - e^-0.5; [4,5] both: a2 = 1 - e^-1.5, shared 1/3 red, 2/3 blue
+  // (their optical depths); [5,6] blue alone: a3 = 1 - e^-1. Over front to back:
+  // R = a1 + e^-0.5 a2 / 3, B = e^-0.5 (2 a2 / 3 + e^-1.5 a3), A = 1 - e^-3.
+  renderer::Scene scene;
+  scene.volumes.push_back(slab(3.0f, 5.0f, 0.5f, glm::vec3(1, 0, 0)));
+  scene.volumes.push_back(slab(4.0f, 6.0f, 1.0f, glm::vec3(0, 0, 1)));
+  scene.volumes[1].objectId = 101;
+  deep::DeepImage img;
+  const auto result = renderToFile(scene, orthoCamera(), tinyOptions(1, 1),
+                                   deepref::testing::scratchDir("render_volumes") + "/two.exr", &img);
+  const double a1 = 1 - std::exp(-0.5), a2 = 1 - std::exp(-1.5), a3 = 1 - std::exp(-1.0);
+  const double r = a1 + std::exp(-0.5) * a2 / 3, b = std::exp(-0.5) * (2 * a2 / 3 + std::exp(-1.5) * a3);
+  const double a = 1 - std::exp(-3.0);
+  EXPECT_NEAR(result.beauty.at(0, 0, 0), r, 1e-5);
+  EXPECT_NEAR(result.beauty.at(0, 0, 2), b, 1e-5);
+  EXPECT_NEAR(result.beauty.at(0, 0, 3), a, 1e-5);
+  const deep::FlatPixel f = deep::flattenPixel(std::as_const(img).pixel(0, 0).samples, img.sampleCount(0, 0));
+  EXPECT_NEAR(f.r, r, 1e-5);
+  EXPECT_NEAR(f.b, b, 1e-5);
+  EXPECT_NEAR(f.a, a, 1e-5);
+}
+
 TEST(Render, MovingEdgeCoversWhatTheShutterPredicts) {
   // The square x < 0 (object space) translates from x = -1 to 0 over the shutter, so
   // its edge is at x = -1 + t. The pixel spans x in [-1, 1]: covered fraction at time t
