@@ -110,6 +110,50 @@ TEST(Dice, WarnsWhenTheRateIsNotReachedWithoutACap) {
   EXPECT_NE(budget.warnings[0].find("mesh 'cube': longest diced edge"), std::string::npos) << budget.warnings[0];
 }
 
+// A strip of 40 unit quads along x, only the first few in view: with the image size
+// given, the off-screen part is diced 8x coarser, the visible part still within the rate.
+TEST(Dice, OffscreenPartsAreDicedCoarser) {
+  Mesh strip;
+  strip.name = "strip";
+  for (int x = 0; x <= 40; ++x) {
+    strip.positions.emplace_back(float(x) - 2.0f, -0.5f, 0.0f);
+    strip.positions.emplace_back(float(x) - 2.0f, 0.5f, 0.0f);
+  }
+  for (uint32_t x = 0; x < 40; ++x) {
+    strip.indices.insert(strip.indices.end(), {2 * x, 2 * x + 2, 2 * x + 3, 2 * x + 1});
+    strip.faceSizes.push_back(4);
+  }
+  strip.subdivision.enabled = true;
+  DicingParams params;
+  params.shutter = {lookAtSample({0, 0, 6}, 64, 64)};
+  DicingBudget budget;
+  const DicedMesh all = dice(strip, params, budget);
+  params.rasterSize = {64, 64};
+  const DicedMesh culled = dice(strip, params, budget);
+  EXPECT_LT(culled.micropolygonCount() * 3, all.micropolygonCount());
+  EXPECT_TRUE(budget.warnings.empty());
+  // Every micropolygon with a vertex inside the image: edges within the rate.
+  const ShutterSample& s = params.shutter[0];
+  auto raster = [&](const glm::vec3& p) {
+    const glm::vec4 c = s.worldToRaster * glm::vec4(p, 1.0f);
+    return glm::vec2(c.x / c.w, c.y / c.w);
+  };
+  size_t visible = 0;
+  for (size_t q = 0; q < culled.quads.size(); q += 4) {
+    bool inside = false;
+    for (int i = 0; i < 4; ++i) {
+      const glm::vec2 r = raster(culled.positions[culled.quads[q + i]]);
+      inside = inside || (r.x >= 0 && r.x <= 64 && r.y >= 0 && r.y <= 64);
+    }
+    if (!inside) continue;
+    ++visible;
+    for (int i = 0; i < 4; ++i)
+      EXPECT_LE(glm::length(raster(culled.positions[culled.quads[q + i]]) -
+                            raster(culled.positions[culled.quads[q + (i + 1) % 4]])), 1.0f);
+  }
+  EXPECT_GT(visible, 100u);
+}
+
 TEST(Dice, SceneBudgetIsSharedAcrossMeshes) {
   DicingParams params;
   params.mode = DicingParams::Mode::kUniform;

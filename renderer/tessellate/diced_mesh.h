@@ -40,6 +40,12 @@ struct DicingParams {
   int maxLevel = 10;                     ///< uniform: highest refinement level
   int maxEdgeRate = 1024;                ///< adaptive: most segments per base edge
   float minDepth = 1e-3f;                ///< clip space w below this is clipped (behind the eye)
+  /// Image size in pixels for off-screen culling; {0, 0}: every segment counts as on screen.
+  /// A segment entirely beyond one side of the image (grown by kOffscreenMargin) at a
+  /// sample counts 1/offscreenCoarsening of its length there: off-screen parts (seen only
+  /// by shadow rays) are diced that much coarser.
+  glm::vec2 rasterSize{0.0f};
+  float offscreenCoarsening = 8.0f;
   const std::vector<Texture>* textures = nullptr;  ///< for a displacement texture
 };
 
@@ -66,7 +72,9 @@ struct DicedMesh {
   std::vector<glm::vec2> ptexUVs;
   int level = -1;                        ///< uniform refinement level used, or -1 (adaptive)
   float displacementBound = 0.0f;        ///< no point moved farther than this (object space)
-  float maxEdgePixels = 0.0f;            ///< longest diced edge on screen over the shutter (0: no shutter)
+  /// Longest diced edge on screen over the shutter (0: no shutter); off-screen edges count
+  /// divided by DicingParams::offscreenCoarsening, as when dicing.
+  float maxEdgePixels = 0.0f;
 
   std::size_t micropolygonCount() const { return quads.size() / 4; }
 };
@@ -78,7 +86,8 @@ struct DicedMesh {
 DicedMesh dice(const Mesh& mesh, const DicingParams& params, DicingBudget& budget);
 
 /// Longest projected edge (pixels) of any micropolygon of `diced` at any shutter
-/// sample; an edge with an end behind minDepth is clipped to it. 0 without samples.
+/// sample; an edge with an end behind minDepth is clipped to it, an off-screen one
+/// divided by offscreenCoarsening (with rasterSize set). 0 without samples.
 float maxProjectedEdgePixels(const DicedMesh& diced, const DicingParams& params);
 
 /// World -> raster matrix for ShutterSample: `camera` (looking down its -Z) placed by

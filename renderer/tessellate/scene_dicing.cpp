@@ -38,6 +38,7 @@ DicedScene diceScene(const Scene& scene, const Camera& camera, const SceneDicing
     if (!mesh.subdivision.enabled) continue;
     DicingParams params = options.dicing;
     params.textures = &scene.textures;
+    params.rasterSize = glm::vec2(static_cast<float>(options.width), static_cast<float>(options.height));
     params.shutter.clear();
     for (const Instance& inst : scene.instances) {
       if (inst.mesh != static_cast<int>(m)) continue;

@@ -20,6 +20,15 @@ ScreenMeasure::ScreenMeasure(const DicingParams& params) : minDepth_(params.minD
           throw Error("dicing: shutter sample " + std::to_string(i) + " has a non-finite transform");
     objectToRaster_.push_back(m);
   }
+  if (params.rasterSize.x > 0.0f && params.rasterSize.y > 0.0f) {
+    if (!(params.offscreenCoarsening >= 1.0f) || !std::isfinite(params.offscreenCoarsening))
+      throw Error("dicing: offscreenCoarsening " + std::to_string(params.offscreenCoarsening) + " must be >= 1");
+    const float margin = 0.1f * std::max(params.rasterSize.x, params.rasterSize.y) + kOffscreenMargin;
+    cull_ = true;
+    lo_ = glm::vec2(-margin);
+    hi_ = params.rasterSize + glm::vec2(margin);
+    offscreenScale_ = 1.0f / params.offscreenCoarsening;
+  }
 }
 
 float ScreenMeasure::clipLength(glm::vec4 ca, glm::vec4 cb) const {
@@ -29,7 +38,12 @@ float ScreenMeasure::clipLength(glm::vec4 ca, glm::vec4 cb) const {
   if (cb.w < minDepth_) cb = ca + (cb - ca) * ((ca.w - minDepth_) / (ca.w - cb.w));
   const glm::vec2 ra(ca.x / ca.w, ca.y / ca.w);
   const glm::vec2 rb(cb.x / cb.w, cb.y / cb.w);
-  return glm::length(ra - rb);
+  const float length = glm::length(ra - rb);
+  // Both ends beyond the same side of the (grown) image: the whole segment is off screen.
+  if (cull_ && ((ra.x < lo_.x && rb.x < lo_.x) || (ra.x > hi_.x && rb.x > hi_.x) ||
+                (ra.y < lo_.y && rb.y < lo_.y) || (ra.y > hi_.y && rb.y > hi_.y)))
+    return length * offscreenScale_;
+  return length;
 }
 
 float ScreenMeasure::edgePixels(const glm::vec3& a, const glm::vec3& b) const {

@@ -13,6 +13,9 @@
 
 namespace deepref::renderer::tessellate {
 
+/// Off-screen culling margin: 10% of the larger image side plus this many pixels.
+constexpr float kOffscreenMargin = 8.0f;
+
 class ScreenMeasure {
  public:
   explicit ScreenMeasure(const DicingParams& params);
@@ -39,6 +42,9 @@ class ScreenMeasure {
  private:
   std::vector<glm::mat4> objectToRaster_;
   float minDepth_;
+  bool cull_ = false;
+  glm::vec2 lo_{0.0f}, hi_{0.0f};        ///< the image grown by the margin (raster)
+  float offscreenScale_ = 1.0f;
 };
 
 }  // namespace deepref::renderer::tessellate
