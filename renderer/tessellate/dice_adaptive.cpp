@@ -137,7 +137,7 @@ DiceResult diceAdaptive(const Cage& cage, const Mesh& mesh, const EdgeRates& rat
   DicedMesh& out = result.mesh;
   out.name = mesh.name;
   Bfr::Surface<float> surface, uvSurface;
-  std::vector<float> patchPoints, uvPatchPoints, coords, uvAt;
+  std::vector<float> patchPoints, uvPatchPoints, coords;
   std::vector<int> facets;
   std::vector<int64_t> pointOfCoord;
   uint32_t ptexBase = 0;
