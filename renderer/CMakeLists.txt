@@ -10,4 +10,4 @@ deepref_module_library(deepref_tessellate ${CMAKE_CURRENT_SOURCE_DIR}/tessellate
 deepref_module_library(deepref_accel ${CMAKE_CURRENT_SOURCE_DIR}/accel
   DEPS deepref_scene embree)
 deepref_module_library(deepref_renderer ${CMAKE_CURRENT_SOURCE_DIR}
-  DEPS deepref_deep deepref_scene deepref_tessellate deepref_accel TBB::tbb)
+  DEPS deepref_deep deepref_exr deepref_scene deepref_tessellate deepref_accel TBB::tbb)

@@ -16,10 +16,18 @@ inline std::string testdata(const std::string& relative) {
   return std::string(DEEPREF_TESTDATA_DIR) + "/" + relative;
 }
 
-/// A fresh, empty scratch folder for one test (under the build tree).
+/// A fresh, empty scratch folder for one test (under the build tree). The
+/// running test's suite and name are part of the path, so tests that pick the
+/// same `name` never share a folder when ctest runs them in parallel.
 inline std::string scratchDir(const std::string& name) {
   namespace fs = std::filesystem;
-  fs::path dir = fs::path(DEEPREF_TEST_SCRATCH) / name;
+  std::string owner = "global";
+  if (const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info()) {
+    owner = std::string(info->test_suite_name()) + "." + info->name();
+    for (char& c : owner)
+      if (c == '/') c = '_';
+  }
+  fs::path dir = fs::path(DEEPREF_TEST_SCRATCH) / owner / name;
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir.string();
