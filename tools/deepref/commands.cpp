@@ -29,7 +29,7 @@ int runRender(const std::vector<std::string>& args);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
-      {"version", "print the version and the libraries deepref was built with", runVersionInfo},
+      {"version", "print the deepref version", runVersionInfo},
       {"render", "ray trace a glTF scene (or settings JSON) to a deep EXR with subpixel masks + beauty, preview, report", runRender},
       {"flatten", "deep file to a flat RGBA+Z EXR or an sRGB PNG (exact, or --legacy)", runFlatten},
       {"info", "header, channels and sample statistics of a deep file (--json)", runInfo},

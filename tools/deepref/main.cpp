@@ -1,6 +1,7 @@
 // `deepref`: one executable, many subcommands. This file only dispatches and
 // turns exceptions into one error line and an exit status: 2 for usage
 // errors, 1 for every other failure.
+#include <algorithm>
 #include <exception>
 #include <iostream>
 #include <string>
@@ -14,9 +15,11 @@ namespace {
 void printOverview(std::ostream& out) {
   out << "deepref " DEEPREF_VERSION ": reference renderer and toolset for deep images with subpixel masks\n\n"
          "usage: deepref COMMAND [ARGS...]    (deepref COMMAND --help for its options)\n\ncommands:\n";
+  size_t width = 0;
+  for (const deepref::cli::Command& c : deepref::cli::commands()) width = std::max(width, std::string(c.name).size());
   for (const deepref::cli::Command& c : deepref::cli::commands()) {
     std::string name = c.name;
-    name.resize(12, ' ');
+    name.resize(width + 2, ' ');
     out << "  " << name << c.summary << "\n";
   }
 }
