@@ -77,6 +77,10 @@ void loadMaterials(Context& ctx, Scene& scene);
 /// Every glTF mesh's renderable primitives into Scene::meshes; returns, per glTF
 /// mesh, the Scene mesh indices of its primitives.
 std::vector<std::vector<int>> loadMeshes(Context& ctx, Scene& scene);
+/// Reads `extras.subdivision` (gltf_extras.cpp) into `out` and returns true, or
+/// returns false when absent; a malformed one throws naming `where` (a mesh or node).
+bool readSubdivisionExtras(const Context& ctx, const tinygltf::Value& extras, const std::string& where,
+                           SubdivisionSettings& out);
 /// The chosen animation's node channels into Scene::nodes[*].animation.
 void loadAnimation(Context& ctx, Scene& scene, int animation);
 

@@ -70,6 +70,7 @@ Mesh loadPrimitive(Context& ctx, int meshIndex, int primIndex) {
   mesh.name = gm.name.empty() ? "mesh" + std::to_string(meshIndex) : gm.name;
   mesh.sourceMesh = meshIndex;
   mesh.sourcePrimitive = primIndex;
+  readSubdivisionExtras(ctx, gm.extras, ctx.meshLabel(meshIndex), mesh.subdivision);
 
   auto pos = p.attributes.find("POSITION");
   if (pos == p.attributes.end()) ctx.fail(where + ": no POSITION attribute");

@@ -183,6 +183,12 @@ void placeObjects(Context& ctx, Scene& scene, int sceneIndex, const std::vector<
     for (int child : model.nodes[size_t(n)].children) stack.push_back(child);
   }
 
+  // Nodes of this scene using each glTF mesh: a node's own subdivision extras copy a shared mesh.
+  std::vector<int> meshUsers(model.meshes.size(), 0);
+  for (size_t i = 0; i < model.nodes.size(); ++i)
+    if (inScene[i] && model.nodes[i].mesh >= 0 && size_t(model.nodes[i].mesh) < model.meshes.size())
+      ++meshUsers[size_t(model.nodes[i].mesh)];
+
   uint32_t nextId = 1;
   for (size_t i = 0; i < model.nodes.size(); ++i) {
     if (!inScene[i]) continue;
@@ -197,9 +203,16 @@ void placeObjects(Context& ctx, Scene& scene, int sceneIndex, const std::vector<
           model.meshes[size_t(g.mesh)].primitives[0].targets.empty())
         ctx.fail(who + ": has morph weights but " + ctx.meshLabel(g.mesh) + " has no morph targets");
       const std::vector<int>& parts = meshMap[size_t(g.mesh)];
+      SubdivisionSettings nodeSubdivision;
+      const bool subdivided = gltf::readSubdivisionExtras(ctx, g.extras, who, nodeSubdivision);
       if (!parts.empty()) {
         const uint32_t id = nextId++;
         for (int m : parts) {
+          if (subdivided && meshUsers[size_t(g.mesh)] > 1) {
+            scene.meshes.push_back(scene.meshes[size_t(m)]);
+            m = int(scene.meshes.size() - 1);
+          }
+          if (subdivided) scene.meshes[size_t(m)].subdivision = nodeSubdivision;
           Instance inst;
           inst.name = scene.nodes[i].name;
           inst.mesh = m;

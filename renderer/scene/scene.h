@@ -35,7 +35,8 @@ struct Material {
   bool doubleSided = false;
 };
 
-/// How a mesh is subdivided (renderer/tessellate). Off unless the render settings ask.
+/// How a mesh is subdivided (renderer/tessellate). Off unless the glTF mesh's or node's
+/// `extras.subdivision` (docs/gltf-support.md) or the render settings ask; the settings win.
 struct SubdivisionSettings {
   bool enabled = false;
   enum class Scheme { kCatmark, kLoop } scheme = Scheme::kCatmark;
