@@ -3,3 +3,5 @@ deepref_test(sampler_test SOURCES sampler_test.cpp LIBS deepref_renderer LABEL u
 deepref_test(render_trace_test SOURCES render_trace_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
 deepref_test(render_cli_test SOURCES render_cli_test.cpp
   LIBS deepref_exr PNG::PNG nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)
+deepref_test(render_flags_test SOURCES render_flags_test.cpp
+  LIBS deepref_exr nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)

@@ -88,12 +88,25 @@ RenderJob prepareRenderJob(const CommandLine& cl) {
   } catch (const Error& e) {
     throw UsageError(std::string("option --shading: ") + e.what());
   }
+  if (cl.has("--shade-at")) settings.shadeAt = cl.get("--shade-at");
+  try {
+    job.options.shadeAt = renderer::parseShadeAt(settings.shadeAt);
+  } catch (const Error& e) {
+    throw UsageError(std::string("option --shade-at: ") + e.what());
+  }
   settings.seed = static_cast<uint32_t>(cl.getInt("--seed", settings.seed, 0, 4294967295L));
   if (cl.has("--shutter")) parseShutter(cl.get("--shutter"), settings.shutterOpen, settings.shutterClose);
   settings.maxLayers = static_cast<int>(cl.getInt("--max-layers", settings.maxLayers, 1, 4096));
   settings.clustering.maxSamples =
       static_cast<int>(cl.getInt("--max-samples", settings.clustering.maxSamples, 0, 1 << 20));
   if (cl.has("--no-cluster")) settings.clustering.enabled = false;
+  // The same ranges as the settings file's clustering block (renderer/scene/settings.cpp).
+  settings.clustering.depthTolerance =
+      static_cast<float>(cl.getDouble("--depth-tolerance", settings.clustering.depthTolerance, 0.0, 1e9));
+  settings.clustering.normalAngleDegrees =
+      static_cast<float>(cl.getDouble("--normal-angle", settings.clustering.normalAngleDegrees, 0.0, 180.0));
+  settings.clustering.colorTolerance =
+      static_cast<float>(cl.getDouble("--color-tolerance", settings.clustering.colorTolerance, 0.0, 1e9));
   if (cl.has("--camera")) {
     settings.cameraOverride.enabled = false;
     settings.cameraName = cl.get("--camera");
@@ -141,6 +154,7 @@ RenderJob prepareRenderJob(const CommandLine& cl) {
   job.beautyPath = pick("--beauty", deepFromFlag ? "" : settings.outputs.beauty, base + ".beauty.exr");
   job.previewPath = pick("--preview", deepFromFlag ? "" : settings.outputs.preview, base + ".png");
   job.reportPath = pick("--report", deepFromFlag ? "" : settings.outputs.report, base + ".report.json");
+  if (cl.has("--legacy")) job.legacyPath = cl.get("--legacy");
   return job;
 }
 

@@ -1,6 +1,6 @@
 // Turning `deepref render`'s command line (and the render-settings file it may
 // name) into one RenderJob: the loaded scene, the chosen camera, the render
-// options and the four output paths. Kept apart from cmd_render.cpp so the
+// options and the output paths. Kept apart from cmd_render.cpp so the
 // precedence rules (flags over settings over defaults) live in one place.
 #pragma once
 
@@ -19,6 +19,7 @@ struct RenderJob {
   renderer::Camera camera;
   renderer::RenderOptions options;
   std::string deepPath, beautyPath, previewPath, reportPath;
+  std::string legacyPath;            ///< plain OpenEXR 2.0 form of the deep output; empty = none
   std::array<float, 3> background{0.0f, 0.0f, 0.0f};  ///< linear RGB under the PNG preview
 };
 
