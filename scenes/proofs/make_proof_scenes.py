@@ -137,7 +137,12 @@ def box(lo, hi):
             n = [0.0, 0.0, 0.0]
             n[axis] = float(sign)
             normals.append(n)
-        indices += [base, base + 1, base + 2, base, base + 2, base + 3]
+        # Corners run counter-clockwise in (u, v), and u x v = +w: that winding faces +axis.
+        # A low-side face (sign -1) is wound the other way round so that it, too, faces outward.
+        if sign > 0:
+            indices += [base, base + 1, base + 2, base, base + 2, base + 3]
+        else:
+            indices += [base, base + 2, base + 1, base, base + 3, base + 2]
     return positions, normals, indices
 
 
