@@ -172,10 +172,14 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
     deep::Fragment f = base(z, z);
     f.a = alpha;
     if (!sp.matte) {
-      AccelCounters shadow;
-      const glm::vec3 c = shader_.shade(sp, ray, scratch.shadowHits, &shadow) * alpha;
-      counters.shadowRays += shadow.queries;
-      counters.candidates += shadow.candidates;
+      glm::vec3 c;
+      if (!scene_.shadeFromVertices(hit, c)) {  // diced meshes under --shade-at vertices
+        AccelCounters shadow;
+        c = shader_.shade(sp, ray, scratch.shadowHits, &shadow);
+        counters.shadowRays += shadow.queries;
+        counters.candidates += shadow.candidates;
+      }
+      c *= alpha;
       f.r = c.r;
       f.g = c.g;
       f.b = c.b;

@@ -121,6 +121,7 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
   for (size_t m = 0; m < diced.meshes.size(); ++m) {
     if (!diced.diced[m]) continue;
     const int index = traceScene.addMesh(diced.meshes[m]);
+    if (options.shadeAt == ShadeAt::kVertices) traceScene.markVertexShaded(index);
     for (const Instance& inst : scene.instances)
       if (inst.mesh == static_cast<int>(m)) traceScene.addInstance(index, inst);
   }
@@ -143,6 +144,8 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
   stats.samplesPerPixel.assign(kHistogramBins, 0);
 
   tbb::task_arena arena(threads);
+  if (options.shadeAt == ShadeAt::kVertices)
+    arena.execute([&] { stats.shadowRays += shadeVertices(traceScene, shader, cameraModel); });
   tbb::enumerable_thread_specific<ThreadState> states{ThreadState(cluster)};
   const int tilesX = (width + tile - 1) / tile;
   const int bands = (height + tile - 1) / tile;

@@ -23,6 +23,7 @@
 #include "deep/flat_image.h"
 #include "renderer/scene/scene.h"
 #include "renderer/shade.h"
+#include "renderer/vertex_shading.h"
 
 namespace deepref::renderer {
 
@@ -32,6 +33,7 @@ struct RenderOptions {
   uint32_t seed = 0;
   glm::vec2 shutter{0.0f, 0.0f};     ///< [open, close] in animation seconds; equal = no motion blur
   ShadingMode shading = ShadingMode::kLambert;
+  ShadeAt shadeAt = ShadeAt::kHits;  ///< vertices: diced meshes shaded at their vertices (vertex_shading.h)
   int threads = 0;                   ///< 0 = every core
   int maxLayers = 32;                ///< surface hits per ray
   int tileSize = 16;

@@ -15,6 +15,7 @@ struct TraceScene::MeshRecord {
   int verticesPerFace = 3;
   int accelMesh = -1;
   size_t faceCount = 0;
+  bool vertexShaded = false;      // diced: shaded at vertices (markVertexShaded)
 };
 
 struct TraceScene::InstanceRecord {
@@ -24,6 +25,7 @@ struct TraceScene::InstanceRecord {
   bool animated = false;
   glm::mat4 transform{1.0f};      // static instances: object to world
   glm::mat3 normalMatrix{1.0f};   // static instances: inverse transpose of its linear part
+  std::vector<glm::vec3> vertexShades;  // shaded colour per mesh vertex (vertex-shaded meshes)
 };
 
 struct TraceScene::Classifier : HitClassifier {
@@ -276,6 +278,16 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const
   }
   if (glm::dot(sp.shadingNormal, sp.geometricNormal) < 0.0f) sp.shadingNormal = sp.geometricNormal;
 
+  fillMaterial(rec, idx, w, n, sp);
+  sp.objectId = inst.objectId;
+  sp.primId = hit.prim;
+  sp.matte = inst.matte;
+  return sp;
+}
+
+void TraceScene::fillMaterial(const MeshRecord& rec, const uint32_t idx[4], const float w[4], int n,
+                              SurfacePoint& sp) const {
+  const Mesh& m = rec.mesh;
   const Material& mat = materialOf(rec);
   sp.baseColor = baseColor(rec, idx, w, n);
   sp.baseColor = glm::clamp(sp.baseColor, glm::vec4(0.0f), glm::vec4(std::numeric_limits<float>::max()));
@@ -290,10 +302,63 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const
       for (int i = 0; i < n; ++i) uv += w[i] * uvs[idx[i]];
     sp.emission *= glm::vec3(sampleTexture(scene_.textures[static_cast<size_t>(mat.emissiveTexture)], uv));
   }
+}
+
+void TraceScene::markVertexShaded(int meshIndex) {
+  if (meshIndex < 0 || static_cast<size_t>(meshIndex) >= meshes_.size())
+    throw Error("markVertexShaded: unknown mesh " + std::to_string(meshIndex));
+  MeshRecord& rec = *meshes_[static_cast<size_t>(meshIndex)];
+  if (rec.mesh.normals.size() != rec.mesh.positions.size())
+    throw Error("mesh '" + rec.mesh.name + "': shading at vertices needs a normal per vertex");
+  rec.vertexShaded = true;
+}
+
+size_t TraceScene::instanceCount() const { return instances_.size(); }
+
+size_t TraceScene::vertexShadedCount(uint32_t instance) const {
+  const MeshRecord& rec = *meshes_[static_cast<size_t>(instances_.at(instance).mesh)];
+  return rec.vertexShaded ? rec.mesh.positions.size() : 0;
+}
+
+SurfacePoint TraceScene::vertexSurface(uint32_t instance, uint32_t vertex, const AccelRay& eyeRay) const {
+  const InstanceRecord& inst = instances_.at(instance);
+  const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
+  const Mesh& m = rec.mesh;
+  SurfacePoint sp;
+  sp.position = glm::vec3(inst.transform * glm::vec4(m.positions.at(vertex), 1.0f));
+  const glm::vec3 nw = inst.normalMatrix * m.normals.at(vertex);
+  const float len = glm::length(nw);
+  sp.geometricNormal = len > 0.0f && std::isfinite(len) ? nw / len : -glm::normalize(eyeRay.direction);
+  if (glm::dot(sp.geometricNormal, eyeRay.direction) > 0.0f) {
+    sp.backFace = true;
+    sp.geometricNormal = -sp.geometricNormal;
+  }
+  sp.shadingNormal = sp.geometricNormal;
+  const uint32_t idx[4] = {vertex, 0, 0, 0};
+  const float w[4] = {1.0f, 0.0f, 0.0f, 0.0f};
+  fillMaterial(rec, idx, w, 1, sp);
   sp.objectId = inst.objectId;
-  sp.primId = hit.prim;
   sp.matte = inst.matte;
   return sp;
+}
+
+void TraceScene::setVertexShades(uint32_t instance, std::vector<glm::vec3> shades) {
+  if (shades.size() != vertexShadedCount(instance))
+    throw Error("setVertexShades: " + std::to_string(shades.size()) + " colours for " +
+                std::to_string(vertexShadedCount(instance)) + " vertices");
+  instances_.at(instance).vertexShades = std::move(shades);
+}
+
+bool TraceScene::shadeFromVertices(const AccelHit& hit, glm::vec3& colour) const {
+  const InstanceRecord& inst = instances_[hit.instance];
+  if (inst.vertexShades.empty()) return false;
+  uint32_t idx[4];
+  float w[4];
+  int n = 0;
+  interpolate(*meshes_[static_cast<size_t>(inst.mesh)], hit, idx, w, n);
+  colour = glm::vec3(0.0f);
+  for (int i = 0; i < n; ++i) colour += w[i] * inst.vertexShades[idx[i]];
+  return true;
 }
 
 namespace {

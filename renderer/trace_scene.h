@@ -68,6 +68,22 @@ class TraceScene {
   /// Total faces given to Embree.
   size_t faceCount() const;
 
+  // Shading at vertices (renderer/vertex_shading.h): REYES-style shading of diced meshes.
+  /// Marks mesh `meshIndex` (from addMesh) as shaded at its vertices; it must have normals.
+  void markVertexShaded(int meshIndex);
+  /// Instances added so far (Embree instance ids 0..n-1).
+  size_t instanceCount() const;
+  /// Vertices of instance `instance`'s mesh if it is marked vertex-shaded, else 0.
+  size_t vertexShadedCount(uint32_t instance) const;
+  /// The surface at vertex `vertex` of `instance` at shutter open, normals facing `eyeRay`
+  /// (a ray from the eye towards the vertex; only its direction is used). Thread safe.
+  SurfacePoint vertexSurface(uint32_t instance, uint32_t vertex, const AccelRay& eyeRay) const;
+  /// Stores the shaded colours (one per vertex) of a vertex-shaded instance.
+  void setVertexShades(uint32_t instance, std::vector<glm::vec3> shades);
+  /// If `hit` is on an instance with vertex shades, its colour interpolated over the
+  /// micropolygon with Embree's u, v (as surface() interpolates), and true; else false.
+  bool shadeFromVertices(const AccelHit& hit, glm::vec3& colour) const;
+
  private:
   struct MeshRecord;
   struct InstanceRecord;
@@ -75,6 +91,7 @@ class TraceScene {
   const Material& materialOf(const MeshRecord& mesh) const;
   void interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const;
   glm::vec4 baseColor(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n) const;
+  void fillMaterial(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n, SurfacePoint& sp) const;
 
   const Scene& scene_;
   glm::vec2 shutter_;

@@ -5,3 +5,4 @@ deepref_test(tessellate_test
   LIBS deepref_tessellate LABEL unit)
 deepref_test(tessellate_render_test SOURCES tessellate_render_test.cpp
   LIBS deepref_renderer deepref_exr LABEL render)
+deepref_test(shade_at_test SOURCES shade_at_test.cpp LIBS deepref_renderer deepref_exr LABEL render)

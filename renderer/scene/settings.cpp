@@ -205,7 +205,7 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
   }
   const Reader r(path);
   r.checkKeys(root, "", {"scene", "gltfScene", "gltfAnimation", "resolution", "camera", "apertureRadius", "focusDistance", "shutter",
-                         "raysPerCell", "seed", "shading", "maxLayers", "matte", "volumes", "subdivision",
+                         "raysPerCell", "seed", "shading", "shadeAt", "maxLayers", "matte", "volumes", "subdivision",
                          "clustering", "outputs", "background"});
   RenderSettings s;
   s.settingsPath = path;
@@ -241,6 +241,11 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
     for (const char* name : kShadingModeNames) found = found || m == name;
     s.shading = m;
     if (!found) r.fail("shading", "must be \"lambert\", \"unlit\", \"normals\" or \"ids\" (got \"" + m + "\")");
+  }
+  if (root.contains("shadeAt")) {
+    s.shadeAt = r.string(root["shadeAt"], "shadeAt");
+    if (s.shadeAt != "hits" && s.shadeAt != "vertices")
+      r.fail("shadeAt", "must be \"hits\" or \"vertices\" (got \"" + s.shadeAt + "\")");
   }
   if (root.contains("maxLayers")) s.maxLayers = int(r.integer(root["maxLayers"], "maxLayers", 1, 4096));
   if (root.contains("matte")) {

@@ -57,6 +57,7 @@ struct RenderSettings {
   int raysPerCell = 1;              ///< 1..16 rays in each of the 64 subpixel cells
   uint32_t seed = 0;
   std::string shading = "lambert";  ///< one of kShadingModeNames (checked when read)
+  std::string shadeAt = "hits";     ///< "hits" or "vertices" (diced meshes shaded at their vertices)
   int maxLayers = 64;               ///< hits collected per ray at most
   std::vector<std::string> matteObjects;  ///< node (instance) or volume names
   std::vector<Volume> volumes;

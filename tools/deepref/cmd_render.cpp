@@ -64,6 +64,7 @@ nlohmann::json reportJson(const RenderJob& job, const renderer::RenderResult& re
   j["raysPerCell"] = o.raysPerCell;
   j["raysPerPixel"] = 64 * o.raysPerCell;
   j["shading"] = renderer::shadingModeName(o.shading);
+  j["shadeAt"] = renderer::shadeAtName(o.shadeAt);
   j["seed"] = o.seed;
   j["shutter"] = {o.shutter.x, o.shutter.y};
   j["threads"] = s.threads;
@@ -120,6 +121,8 @@ int runRender(const std::vector<std::string>& args) {
       .option("--resolution", "WxH", "image size in pixels", "", "320x240, or the settings file's")
       .option("--spp-per-cell", "N", "rays per subpixel cell (64 x N rays per pixel)", "", "1")
       .option("--shading", "MODE", "lambert, unlit, normals or ids", "", "lambert")
+      .option("--shade-at", "WHERE", "hits, or vertices: subdivided meshes shaded per micropolygon vertex", "",
+              "hits, or the settings file's")
       .option("--camera", "NAME", "camera by name or index (default: the first, else automatic framing)")
       .option("--threads", "N", "worker threads (0 = all cores)", "", "0")
       .option("--seed", "N", "sampling seed", "", "0")
@@ -157,7 +160,8 @@ int runRender(const std::vector<std::string>& args) {
   std::ostringstream settingsText;
   settingsText << "resolution=" << job.options.width << "x" << job.options.height
                << " raysPerCell=" << job.options.raysPerCell << " seed=" << job.options.seed
-               << " shading=" << renderer::shadingModeName(job.options.shading) << " shutter=" << job.options.shutter.x
+               << " shading=" << renderer::shadingModeName(job.options.shading)
+               << " shadeAt=" << renderer::shadeAtName(job.options.shadeAt) << " shutter=" << job.options.shutter.x
                << "," << job.options.shutter.y << " cluster=" << (job.options.cluster.enabled ? "on" : "off")
                << " maxSamples=" << job.options.cluster.maxSamples << " depthTolerance="
                << job.options.cluster.depthTolerance << " normalAngle=" << job.options.cluster.normalAngleDegrees

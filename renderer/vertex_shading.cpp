@@ -1,0 +1,58 @@
+#include "renderer/vertex_shading.h"
+
+#include <atomic>
+#include <vector>
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include "deep/error.h"
+
+namespace deepref::renderer {
+
+ShadeAt parseShadeAt(const std::string& name) {
+  if (name == "hits") return ShadeAt::kHits;
+  if (name == "vertices") return ShadeAt::kVertices;
+  throw Error("unknown --shade-at '" + name + "' (hits or vertices)");
+}
+
+const char* shadeAtName(ShadeAt where) { return where == ShadeAt::kVertices ? "vertices" : "hits"; }
+
+uint64_t shadeVertices(TraceScene& scene, const Shader& shader, const CameraModel& camera) {
+  const glm::mat4 eye = camera.cameraToWorld(0.0f);
+  const glm::vec3 eyePosition(eye * glm::vec4(0.0f, 0.0f, 0.0f, 1.0f));
+  const glm::vec3 forward = glm::normalize(glm::mat3(eye) * glm::vec3(0.0f, 0.0f, -1.0f));
+  const bool orthographic = camera.camera().type == Camera::Type::kOrthographic;
+  std::atomic<uint64_t> shadowRays{0};
+  tbb::enumerable_thread_specific<std::vector<AccelHit>> scratch;
+  for (uint32_t i = 0; i < scene.instanceCount(); ++i) {
+    const size_t n = scene.vertexShadedCount(i);
+    if (n == 0) continue;
+    std::vector<glm::vec3> shades(n);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 256), [&](const tbb::blocked_range<size_t>& r) {
+      std::vector<AccelHit>& hits = scratch.local();
+      AccelCounters counters;
+      for (size_t v = r.begin(); v != r.end(); ++v) {
+        // The eye ray only gives the view direction (normals face it; the headlight shines along it).
+        AccelRay ray;
+        ray.time = 0.0f;
+        ray.origin = eyePosition;
+        ray.direction = forward;
+        SurfacePoint sp = scene.vertexSurface(i, uint32_t(v), ray);
+        if (!orthographic) {
+          const glm::vec3 d = sp.position - eyePosition;
+          if (glm::dot(d, d) > 0.0f) {
+            ray.direction = glm::normalize(d);
+            sp = scene.vertexSurface(i, uint32_t(v), ray);
+          }
+        }
+        shades[v] = shader.shade(sp, ray, hits, &counters);
+      }
+      shadowRays += counters.queries;
+    });
+    scene.setVertexShades(i, std::move(shades));
+  }
+  return shadowRays.load();
+}
+
+}  // namespace deepref::renderer
