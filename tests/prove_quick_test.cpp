@@ -103,7 +103,9 @@ void checkObjectIds(const std::string& dir_) {
     const uint32_t id = image.allIds()[i];
     ASSERT_TRUE(image.idManifest().at("objectid").count(id)) << id;
     const DeepSample& s = image.allSamples()[i];
-    if (s.r > s.b) EXPECT_EQ(image.idManifest().at("objectid").at(id), "nearLeft");
+    if (s.r > s.b) {
+      EXPECT_EQ(image.idManifest().at("objectid").at(id), "nearLeft");
+    }
   }
 }
 
