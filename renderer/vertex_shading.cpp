@@ -13,7 +13,7 @@ namespace deepref::renderer {
 ShadeAt parseShadeAt(const std::string& name) {
   if (name == "hits") return ShadeAt::kHits;
   if (name == "vertices") return ShadeAt::kVertices;
-  throw Error("unknown --shade-at '" + name + "' (hits or vertices)");
+  throw Error("'" + name + "' is not a place to shade (hits or vertices)");
 }
 
 const char* shadeAtName(ShadeAt where) { return where == ShadeAt::kVertices ? "vertices" : "hits"; }

@@ -1,6 +1,7 @@
 // glTF `extras.subdivision` on meshes and nodes (tests/data/scenes/subdivision_extras.gltf,
 // described in the README beside it): the loaded SubdivisionSettings, the render
-// settings overriding them, and errors for malformed variants written here.
+// settings overriding them, and errors for malformed variants written here. Also the
+// settings key `shadeAt` that chooses vertex shading for such meshes.
 #include <fstream>
 #include <sstream>
 
@@ -109,6 +110,21 @@ TEST(GltfSubdivisionExtras, MalformedExtrasNameFileAndMesh) {
   EXPECT_NE(m.find("'loopy': extras.subdivision must be an object"), std::string::npos) << m;
   m = errorWith(R"("scheme": "loop", )", "");
   EXPECT_NE(m.find("needs a \"scheme\""), std::string::npos) << m;
+}
+
+TEST(RenderSettingsShadeAt, ReadsHitsOrVerticesAndRejectsOthers) {
+  EXPECT_EQ(parseRenderSettings("{}", "settings.json").shadeAt, "hits");
+  EXPECT_EQ(parseRenderSettings(R"({"shadeAt": "vertices"})", "settings.json").shadeAt, "vertices");
+  for (const char* bad : {R"({"shadeAt": "corners"})", R"({"shadeAt": 1})"}) {
+    try {
+      parseRenderSettings(bad, "settings.json");
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const deepref::Error& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("settings.json"), std::string::npos) << m;
+      EXPECT_NE(m.find("shadeAt"), std::string::npos) << m;
+    }
+  }
 }
 
 }  // namespace

@@ -6,3 +6,5 @@ deepref_test(tessellate_test
 deepref_test(tessellate_render_test SOURCES tessellate_render_test.cpp
   LIBS deepref_renderer deepref_exr LABEL render)
 deepref_test(shade_at_test SOURCES shade_at_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
+deepref_test(shade_at_cli_test SOURCES shade_at_cli_test.cpp
+  LIBS deepref_exr nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)
