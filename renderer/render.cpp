@@ -144,8 +144,12 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
   stats.samplesPerPixel.assign(kHistogramBins, 0);
 
   tbb::task_arena arena(threads);
-  if (options.shadeAt == ShadeAt::kVertices)
+  if (options.shadeAt == ShadeAt::kVertices) {
+    const Clock::time_point shadeStart = Clock::now();
+    if (outputs.progress) outputs.progress("render: shading the vertices of diced meshes");
     arena.execute([&] { stats.shadowRays += shadeVertices(traceScene, shader, cameraModel); });
+    stats.vertexShadeSeconds = secondsSince(shadeStart);
+  }
   tbb::enumerable_thread_specific<ThreadState> states{ThreadState(cluster)};
   const int tilesX = (width + tile - 1) / tile;
   const int bands = (height + tile - 1) / tile;

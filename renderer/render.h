@@ -51,6 +51,7 @@ struct RenderStats {
   uint64_t triangles = 0;            ///< faces given to Embree
   uint64_t micropolygons = 0;        ///< faces diced from subdivision meshes (renderer/tessellate), part of triangles
   double diceSeconds = 0.0;          ///< dicing them (part of buildSeconds)
+  double vertexShadeSeconds = 0.0;   ///< --shade-at vertices: shading the diced vertices (before tracing)
   std::vector<std::string> warnings; ///< from dicing: a micropolygon cap hit, naming the mesh
   int threads = 1;
   /// histogram[k] = pixels with k deep samples; the last bin counts every pixel with more.

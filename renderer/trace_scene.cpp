@@ -343,9 +343,7 @@ SurfacePoint TraceScene::vertexSurface(uint32_t instance, uint32_t vertex, const
 }
 
 void TraceScene::setVertexShades(uint32_t instance, std::vector<glm::vec3> shades) {
-  if (shades.size() != vertexShadedCount(instance))
-    throw Error("setVertexShades: " + std::to_string(shades.size()) + " colours for " +
-                std::to_string(vertexShadedCount(instance)) + " vertices");
+  if (shades.size() != vertexShadedCount(instance)) throw Error("setVertexShades: one colour per vertex needed");
   instances_.at(instance).vertexShades = std::move(shades);
 }
 

@@ -79,6 +79,7 @@ nlohmann::json reportJson(const RenderJob& job, const renderer::RenderResult& re
   j["triangles"] = s.triangles;
   j["micropolygons"] = s.micropolygons;  // faces diced from subdivision meshes (part of triangles)
   j["diceSeconds"] = s.diceSeconds;
+  j["vertexShadeSeconds"] = s.vertexShadeSeconds;  // --shade-at vertices, before tracing
   j["fragments"] = s.fragments;
   j["deepSamples"] = s.deepSamples;
   const double pixels = static_cast<double>(o.width) * o.height;
