@@ -46,7 +46,8 @@ uint64_t shadeVertices(TraceScene& scene, const Shader& shader, const CameraMode
             sp = scene.vertexSurface(i, uint32_t(v), ray);
           }
         }
-        shades[v] = shader.shade(sp, ray, hits, &counters);
+        // Matte (holdout) surfaces carry no colour: nothing to shade.
+        shades[v] = sp.matte ? glm::vec3(0.0f) : shader.shade(sp, ray, hits, &counters);
       }
       shadowRays += counters.queries;
     });

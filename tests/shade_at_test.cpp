@@ -125,6 +125,18 @@ TEST(RenderShadeAt, LambertVerticesAreTheInterpolatedVertexShades) {
   EXPECT_GT(hits.stats.shadowRays, 10u * 289u);
 }
 
+TEST(RenderShadeAt, MatteMeshesAreNotShadedAtVertices) {
+  // A holdout carries no colour, so neither its vertices nor its hits are shaded: no
+  // shadow rays at all (the lit, non-matte quad traces 289), and black in the beauty.
+  Scene s = quadScene(true, false);
+  s.instances[0].matte = true;
+  const RenderResult verts = renderQuad(s, ShadingMode::kLambert, ShadeAt::kVertices);
+  EXPECT_EQ(verts.stats.shadowRays, 0u);
+  EXPECT_GT(verts.stats.micropolygons, 0u);
+  for (int y = 0; y < kSize; ++y)
+    for (int x = 0; x < kSize; ++x) ASSERT_EQ(verts.beauty.at(x, y, 0), 0.0f);
+}
+
 TEST(RenderShadeAt, VerticesModeIsBitIdenticalForAnyThreadCount) {
   const Scene s = quadScene(true, true);
   const RenderResult one = renderQuad(s, ShadingMode::kLambert, ShadeAt::kVertices, 1);
