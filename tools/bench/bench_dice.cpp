@@ -1,8 +1,9 @@
 // Dicing benchmark: time and micropolygon counts of renderer/tessellate for a
 // Catmull-Clark torus cage, per uniform level and per adaptive shading rate and
 // camera distance, with and without displacement; then a render of the same
-// torus displaced and motion-blurred (renderer::render dices it), for rays per
-// second over micropolygons. Prints tables; no assertions.
+// torus displaced and motion-blurred, and of the shipped scene
+// scenes/displaced_blob.json (renderer::render dices both), for dicing time,
+// micropolygon count and rays per second. Prints tables; no assertions.
 // Usage: bench_dice [--quick] [--no-render]
 #include <algorithm>
 #include <chrono>
@@ -16,6 +17,7 @@
 
 #include "deep/error.h"
 #include "renderer/render.h"
+#include "tools/deepref/render_setup.h"
 #include "renderer/tessellate/diced_mesh.h"
 
 namespace {
@@ -74,9 +76,32 @@ double timeDice(const Mesh& mesh, const DicingParams& params, int repeats, Diced
   return best;
 }
 
-/// Renders the displaced torus crossing the frame during the shutter and prints
-/// what the render loop measured (it dices subdivision meshes itself).
-void benchRender(const Mesh& cage, int width, int height) {
+/// Renders `scene` with `options` and prints what the render loop measured (it
+/// dices subdivision meshes itself): dicing time, micropolygons, rays per second.
+void printRender(const std::string& title, const Scene& scene, const Camera& camera, const RenderOptions& options) {
+  RenderOutputs outputs;  // nothing written: the figures are the point
+  const auto t0 = Clock::now();
+  const RenderResult r = render(scene, camera, options, outputs);
+  const double total = std::chrono::duration<double>(Clock::now() - t0).count();
+  const RenderStats& s = r.stats;
+  const int width = options.width, height = options.height;
+  std::printf("\nrender: %s, %dx%d, %d rays/pixel, %d threads\n", title.c_str(), width, height,
+              64 * options.raysPerCell, s.threads);
+  std::printf("  micropolygons %llu (diced in %.3f s), faces given to Embree %llu, build %.3f s, trace %.3f s, total %.3f s\n",
+              static_cast<unsigned long long>(s.micropolygons), s.diceSeconds,
+              static_cast<unsigned long long>(s.triangles), s.buildSeconds, s.traceSeconds, total);
+  for (const std::string& w : s.warnings) std::printf("  warning: %s\n", w.c_str());
+  std::printf("  primary rays %llu, shadow rays %llu: %.0f primary rays/s, %.0f rays/s\n",
+              static_cast<unsigned long long>(s.primaryRays), static_cast<unsigned long long>(s.shadowRays),
+              s.primaryRays / s.traceSeconds, (s.primaryRays + s.shadowRays) / s.traceSeconds);
+  std::printf("  fragments %llu, deep samples %llu (%.2f per pixel), integrity max |flatten - beauty| %.3g\n",
+              static_cast<unsigned long long>(s.fragments), static_cast<unsigned long long>(s.deepSamples),
+              double(s.deepSamples) / (double(width) * height), s.integrityMaxAbs);
+  std::fflush(stdout);
+}
+
+/// The displaced torus crossing the frame during the shutter.
+void benchTorus(const Mesh& cage, int width, int height) {
   Scene scene;
   scene.meshes = {cage};
   Mesh& m = scene.meshes[0];
@@ -101,23 +126,18 @@ void benchRender(const Mesh& cage, int width, int height) {
   options.width = width;
   options.height = height;
   options.shutter = {0.0f, 0.5f};
-  RenderOutputs outputs;
-  const auto t0 = Clock::now();
-  const RenderResult r = render(scene, camera, options, outputs);
-  const double total = std::chrono::duration<double>(Clock::now() - t0).count();
-  const RenderStats& s = r.stats;
-  std::printf("\nrender: displaced torus, shading rate 1, moving over the shutter, %dx%d, 64 rays/pixel, %d threads\n",
-              width, height, s.threads);
-  std::printf("  micropolygons %llu (diced in %.3f s), faces given to Embree %llu, build %.3f s, trace %.3f s, total %.3f s\n",
-              static_cast<unsigned long long>(s.micropolygons), s.diceSeconds,
-              static_cast<unsigned long long>(s.triangles), s.buildSeconds, s.traceSeconds, total);
-  for (const std::string& w : s.warnings) std::printf("  warning: %s\n", w.c_str());
-  std::printf("  primary rays %llu, shadow rays %llu: %.0f primary rays/s, %.0f rays/s\n",
-              static_cast<unsigned long long>(s.primaryRays), static_cast<unsigned long long>(s.shadowRays),
-              s.primaryRays / s.traceSeconds, (s.primaryRays + s.shadowRays) / s.traceSeconds);
-  std::printf("  fragments %llu, deep samples %llu (%.2f per pixel), integrity max |flatten - beauty| %.3g\n",
-              static_cast<unsigned long long>(s.fragments), static_cast<unsigned long long>(s.deepSamples),
-              double(s.deepSamples) / (double(width) * height), s.integrityMaxAbs);
+  printRender("displaced torus, shading rate 1, moving over the shutter", scene, camera, options);
+}
+
+/// The shipped displaced, subdivided, motion-blurred scene, prepared exactly as
+/// `deepref render scenes/displaced_blob.json` prepares it (its own resolution).
+void benchShippedScene() {
+  const std::string path = std::string(DEEPREF_SOURCE_DIR) + "/scenes/displaced_blob.json";
+  deepref::cli::CommandLine cl("render", "SCENE", "bench_dice's render of a shipped scene");
+  cl.positional("SCENE", "settings file");
+  cl.parse({path});
+  const deepref::cli::RenderJob job = deepref::cli::prepareRenderJob(cl);
+  printRender("shipped scene scenes/displaced_blob.json", job.scene, job.camera, job.options);
 }
 
 }  // namespace
@@ -184,7 +204,10 @@ int main(int argc, char** argv) {
         }
       }
     }
-    if (renderToo) benchRender(torus, quick ? 160 : 320, quick ? 120 : 240);
+    if (renderToo) {
+      benchTorus(torus, quick ? 160 : 320, quick ? 120 : 240);
+      benchShippedScene();
+    }
   } catch (const deepref::Error& e) {
     std::fprintf(stderr, "bench_dice: error: %s\n", e.what());
     return 1;
