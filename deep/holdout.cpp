@@ -125,15 +125,55 @@ struct Counts {
   size_t removed = 0, split = 0;
 };
 
-void cutPixel(ConstPixelRef in, const DeepSample* hold, size_t holdCount, PixelWork& out, Counts& counts) {
-  std::map<std::vector<uint32_t>, uint64_t> groups;
-  for (int bit = 0; bit < SubpixelMask::kBits; ++bit) {
-    std::vector<uint32_t> members;
-    for (size_t h = 0; h < holdCount; ++h)
-      if (hold[h].mask.covers(bit)) members.push_back(static_cast<uint32_t>(h));
-    groups[members] |= uint64_t{1} << bit;
+// One output piece of an IN sample: the sample (or a log piece of it) before and
+// after the holdout's transmission is applied.
+struct Piece {
+  DeepSample original;  // unattenuated
+  DeepSample cut;       // attenuated by the holdout
+  size_t source = 0;    // index of the IN sample it comes from
+};
+
+// A sample attenuated by the holdout would also let more of the samples behind
+// it through than before. Scale each piece by prod(1 - a_j) / prod(1 - a'_j)
+// over the pieces j lying wholly in front of it (a: original alpha, a': cut
+// alpha), so that a plain flatten of the cut pieces gives each piece exactly
+// the contribution it has in the matte (deferred) result. Pieces that overlap
+// in depth keep the factor of what lies wholly in front of them.
+void compensateAttenuation(std::vector<Piece>& pieces) {
+  std::stable_sort(pieces.begin(), pieces.end(),
+                   [](const Piece& x, const Piece& y) { return sampleDepthLess(x.original, y.original); });
+  std::vector<double> cutAlpha(pieces.size());
+  for (size_t k = 0; k < pieces.size(); ++k) {
+    const DeepSample& sk = pieces[k].original;
+    double before = 1.0, after = 1.0;
+    for (size_t j = 0; j < k; ++j) {
+      const DeepSample& sj = pieces[j].original;
+      const double back = sj.isPoint() ? sj.z : sj.zBack;
+      const bool whollyInFront = sj.isPoint() ? back < sk.z : back <= sk.z;
+      if (!whollyInFront) continue;
+      before *= 1.0 - sj.a;
+      after *= 1.0 - cutAlpha[j];
+    }
+    if (after > 0.0 && before < after) pieces[k].cut = scaled(pieces[k].cut, before / after);
+    cutAlpha[k] = pieces[k].cut.a;
   }
-  for (const auto& [members, bits] : groups) {
+}
+
+void cutPixel(ConstPixelRef in, const DeepSample* hold, size_t holdCount, PixelWork& out, Counts& counts) {
+  // Subpixels are grouped by the holdout samples AND the IN samples covering
+  // them, so that within a group every piece covers every subpixel and the
+  // attenuation compensation above is exact per subpixel.
+  std::map<std::pair<std::vector<uint32_t>, std::vector<uint32_t>>, uint64_t> groups;
+  for (int bit = 0; bit < SubpixelMask::kBits; ++bit) {
+    std::pair<std::vector<uint32_t>, std::vector<uint32_t>> key;
+    for (size_t h = 0; h < holdCount; ++h)
+      if (hold[h].mask.covers(bit)) key.first.push_back(static_cast<uint32_t>(h));
+    for (size_t j = 0; j < in.count; ++j)
+      if (in.samples[j].mask.covers(bit)) key.second.push_back(static_cast<uint32_t>(j));
+    groups[key] |= uint64_t{1} << bit;
+  }
+  for (const auto& [key, bits] : groups) {
+    const std::vector<uint32_t>& members = key.first;
     Holdout holdout{hold, members};
     std::vector<double> bounds;
     for (uint32_t h : members) {
@@ -141,17 +181,15 @@ void cutPixel(ConstPixelRef in, const DeepSample* hold, size_t holdCount, PixelW
       if (!hold[h].isPoint()) bounds.push_back(hold[h].zBack);
     }
     std::sort(bounds.begin(), bounds.end());
-    for (size_t j = 0; j < in.count; ++j) {
+    std::vector<Piece> pieces;
+    for (uint32_t j : key.second) {
       const DeepSample& s = in.samples[j];
-      const uint64_t covered = (s.mask.isEmpty() ? ~uint64_t{0} : s.mask.bits()) & bits;
-      if (covered == 0) continue;
-      std::vector<DeepSample> pieces;
       if (members.empty()) {
-        pieces.push_back(s);
+        pieces.push_back({s, s, j});
       } else if (s.isPoint()) {
-        pieces.push_back(scaled(s, holdout.pointShare(s)));
+        pieces.push_back({s, scaled(s, holdout.pointShare(s)), j});
       } else if (s.flags.hardSurface() || s.flags.additive()) {
-        pieces.push_back(scaled(s, averageTransmission(s, s.z, s.zBack, holdout, bounds)));
+        pieces.push_back({s, scaled(s, averageTransmission(s, s.z, s.zBack, holdout, bounds)), j});
       } else {
         std::vector<double> cuts{s.z};
         for (double b : bounds)
@@ -160,18 +198,21 @@ void cutPixel(ConstPixelRef in, const DeepSample* hold, size_t holdCount, PixelW
         if (cuts.size() > 2) ++counts.split;
         for (size_t i = 0; i + 1 < cuts.size(); ++i) {
           const DeepSample piece = logPiece(s, cuts[i], cuts[i + 1]);
-          pieces.push_back(scaled(piece, averageTransmission(s, cuts[i], cuts[i + 1], holdout, bounds)));
+          pieces.push_back({piece, scaled(piece, averageTransmission(s, cuts[i], cuts[i + 1], holdout, bounds)), j});
         }
       }
-      for (DeepSample& p : pieces) {
-        const bool wasEmpty = s.a == 0.0f && s.r == 0.0f && s.g == 0.0f && s.b == 0.0f;
-        if (!wasEmpty && p.a == 0.0f && p.r == 0.0f && p.g == 0.0f && p.b == 0.0f) {
-          ++counts.removed;
-          continue;
-        }
-        if (bits != ~uint64_t{0}) p.mask = SubpixelMask(covered);
-        out.push(p, in.extras + j * in.extraCount, in.ids + j * in.idCount);
+    }
+    if (!members.empty()) compensateAttenuation(pieces);
+    for (Piece& piece : pieces) {
+      const DeepSample& s = in.samples[piece.source];
+      DeepSample& p = piece.cut;
+      const bool wasEmpty = s.a == 0.0f && s.r == 0.0f && s.g == 0.0f && s.b == 0.0f;
+      if (!wasEmpty && p.a == 0.0f && p.r == 0.0f && p.g == 0.0f && p.b == 0.0f) {
+        ++counts.removed;
+        continue;
       }
+      if (bits != ~uint64_t{0}) p.mask = SubpixelMask(bits);
+      out.push(p, in.extras + piece.source * in.extraCount, in.ids + piece.source * in.idCount);
     }
   }
   out.sort();

@@ -108,15 +108,38 @@ TEST(HoldoutImage, PartialVolumeHoldoutInsideAVolumeMatchesTheAnalyticIntegral) 
   EXPECT_NEAR(matte.r, expected, 1e-6);
 }
 
-TEST(HoldoutImage, DestructiveBakesTheCutForTwoSamplesBehindAPartialHoldout) {
-  // The documented limit of baking: holdout alpha 0.5 at z = 1, then (a 0.5, c 0.5) at 2
-  // and opaque white at 3. Exact (matte): 0.5*0.5 + 0.5*0.5*1 = 0.5. Destructive scales
-  // both samples by 0.5, so the back one is seen through alpha 0.25 instead of 0.5:
-  // 0.25 + 0.75 * 0.5 = 0.625.
+TEST(HoldoutImage, DestructiveIsExactForSeveralSamplesBehindAPartialHoldout) {
+  // Holdout alpha 0.5 at z = 1, then (a 0.5, c 0.5) at 2 and opaque white at 3.
+  // Exact (matte): 0.5*0.5 + 0.5*(1-0.5)*1 = 0.5, alpha 0.5*(0.5 + 0.5*1) = 0.5.
+  // Scaling both samples by the holdout's 0.5 alone would show the back one
+  // through alpha 0.25 instead of 0.5 (0.25 + 0.75*0.5 = 0.625); the back sample
+  // is compensated by (1-0.5)/(1-0.25) = 2/3, giving 0.25 + 0.75/3 = 0.5.
   const DeepImage in = onePixel({sample(2, 2, 0.5f, 0.5f), sample(3, 3, 1, 1)});
   const DeepImage hold = onePixel({sample(1, 1, 0.5f, 0)});
   EXPECT_NEAR(flat(holdoutImage(in, hold, HoldoutMode::kMatte)).r, 0.5, 1e-6);
-  EXPECT_NEAR(flat(holdoutImage(in, hold, HoldoutMode::kDestructive)).r, 0.625, 1e-6);
+  const FlatPixel cut = flat(holdoutImage(in, hold, HoldoutMode::kDestructive));
+  EXPECT_NEAR(cut.r, 0.5, 1e-6);
+  EXPECT_NEAR(cut.a, 0.5, 1e-6);
+}
+
+TEST(HoldoutImage, DestructiveMatchesMatteWithMasksAndSeveralPartialLayers) {
+  // Partial holdouts on the left half (alpha 0.4 at z 1.5) and everywhere
+  // (alpha 0.3 at z 2.5), in front of, between and behind IN's points with
+  // different masks: per subpixel the cut must flatten to the deferred result.
+  const DeepImage in = onePixel({sample(1, 1, 0.6f, 0.6f, kRightHalfMask, 1), sample(2, 2, 0.5f, 0.4f),
+                                 sample(3, 3, 0.7f, 0.2f, kLeftHalfMask, 1), sample(4, 4, 1, 0.9f)});
+  const DeepImage hold = onePixel({sample(1.5f, 1.5f, 0.4f, 0, kLeftHalfMask), sample(2.5f, 2.5f, 0.3f, 0)});
+  const FlatPixel matte = flat(holdoutImage(in, hold, HoldoutMode::kMatte));
+  const FlatPixel cut = flat(holdoutImage(in, hold, HoldoutMode::kDestructive));
+  EXPECT_NEAR(cut.r, matte.r, 1e-6);
+  EXPECT_NEAR(cut.g, matte.g, 1e-6);
+  EXPECT_NEAR(cut.a, matte.a, 1e-6);
+  // And by hand for a left subpixel: holdout 0.4 at 1.5, IN 0.5/0.4 at 2, holdout 0.3 at 2.5,
+  // IN 0.7/0.2 at 3, IN 1/0.9 at 4 (the right-half sample at 1 is absent):
+  // T = 0.6 after 1.5; 0.6*0.4 = 0.24; then T = 0.6*0.5*0.7 = 0.21: 0.21*0.2 = 0.042;
+  // then T = 0.21*0.3 = 0.063: 0.063*0.9 = 0.0567. Sum 0.3387. Right subpixel: IN 0.6 at 1,
+  // then 0.4*0.4 = 0.16, then T = 0.4*0.5*0.7 = 0.14 before z 4: 0.14*0.9 = 0.126; sum 0.886.
+  EXPECT_NEAR(matte.r, (0.3387 + 0.886) / 2, 1e-6);
 }
 
 TEST(HoldoutImage, CoincidentPointsShareAsTheFlattenerMergesThem) {
