@@ -13,12 +13,6 @@ namespace deepref::deep {
 
 namespace {
 
-Box2i unite(const Box2i& a, const Box2i& b) {
-  if (a.isEmpty()) return b;
-  if (b.isEmpty()) return a;
-  return {std::min(a.minX, b.minX), std::min(a.minY, b.minY), std::max(a.maxX, b.maxX), std::max(a.maxY, b.maxY)};
-}
-
 // |x - y|, 0 for bit-identical values, infinity when only one is NaN or the difference overflows.
 double absDiff(float x, float y) {
   if (std::memcmp(&x, &y, sizeof x) == 0) return 0.0;
@@ -87,8 +81,8 @@ CompareSummary compareDeep(const DeepImage& a, const DeepImage& b, const Compare
   const Matched extras =
       matchChannels(a.layout().extraChannels, b.layout().extraChannels, &s.onlyInA, &s.onlyInB);
   const Matched ids = matchChannels(a.layout().idChannels, b.layout().idChannels, &s.onlyInA, &s.onlyInB);
-  const Box2i window = unite(a.dataWindow(), b.dataWindow());
-  s.difference = FlatImage(window, unite(a.displayWindow(), b.displayWindow()), {"diff", "structural"});
+  const Box2i window = a.dataWindow().united(b.dataWindow());
+  s.difference = FlatImage(window, a.displayWindow().united(b.displayWindow()), {"diff", "structural"});
   s.pixels = static_cast<size_t>(window.width()) * window.height();
   Accumulator acc{s, t};
   static const char* kNames[] = {"R", "G", "B", "A", "Z", "ZBack"};
@@ -149,8 +143,8 @@ CompareSummary compareFlat(const FlatImage& a, const FlatImage& b, const Compare
     keep(s.onlyInA);
     keep(s.onlyInB);
   }
-  const Box2i window = unite(a.dataWindow, b.dataWindow);
-  s.difference = FlatImage(window, unite(a.displayWindow, b.displayWindow), {"diff", "structural"});
+  const Box2i window = a.dataWindow.united(b.dataWindow);
+  s.difference = FlatImage(window, a.displayWindow.united(b.displayWindow), {"diff", "structural"});
   s.pixels = static_cast<size_t>(window.width()) * window.height();
   Accumulator acc{s, t};
   for (int y = window.minY; y <= window.maxY; ++y)

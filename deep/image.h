@@ -23,6 +23,13 @@ struct Box2i {
   int height() const { return maxY >= minY ? maxY - minY + 1 : 0; }
   bool isEmpty() const { return width() == 0 || height() == 0; }
   bool contains(int x, int y) const { return x >= minX && x <= maxX && y >= minY && y <= maxY; }
+  /// The smallest box holding both (an empty box adds nothing).
+  Box2i united(const Box2i& o) const {
+    if (isEmpty()) return o;
+    if (o.isEmpty()) return *this;
+    return {minX < o.minX ? minX : o.minX, minY < o.minY ? minY : o.minY, maxX > o.maxX ? maxX : o.maxX,
+            maxY > o.maxY ? maxY : o.maxY};
+  }
   bool operator==(const Box2i& o) const {
     return minX == o.minX && minY == o.minY && maxX == o.maxX && maxY == o.maxY;
   }

@@ -18,12 +18,6 @@ namespace deepref::deep {
 
 namespace {
 
-Box2i unite(const Box2i& a, const Box2i& b) {
-  if (a.isEmpty()) return b;
-  if (b.isEmpty()) return a;
-  return {std::min(a.minX, b.minX), std::min(a.minY, b.minY), std::max(a.maxX, b.maxX), std::max(a.maxY, b.maxY)};
-}
-
 void checkDepths(const DeepImage& image, const std::string& name) {
   const Box2i& w = image.dataWindow();
   for (int y = w.minY; y <= w.maxY; ++y)
@@ -213,8 +207,8 @@ DeepImage mergeImages(const std::vector<const DeepImage*>& inputs, const MergeOp
     checkDepths(in, nameOf(k));
     extraSet.insert(in.layout().extraChannels.begin(), in.layout().extraChannels.end());
     idSet.insert(in.layout().idChannels.begin(), in.layout().idChannels.end());
-    display = unite(display, in.displayWindow());
-    if (!anySamples || in.totalSamples() > 0) data = unite(data, in.dataWindow());
+    display = display.united(in.displayWindow());
+    if (!anySamples || in.totalSamples() > 0) data = data.united(in.dataWindow());
   }
   for (const std::string& n : extraSet)
     if (idSet.count(n)) throw Error("merge: channel '" + n + "' is FLOAT in one input and UINT (an id) in another");

@@ -11,15 +11,9 @@ namespace deepref::deep {
 
 namespace {
 
-uint32_t bitsOf(float f) {
-  uint32_t u;
-  std::memcpy(&u, &f, sizeof u);
-  return u;
-}
-
 // -1, 0, 1 comparison of two floats' bit patterns.
 int compareBits(float a, float b) {
-  const uint32_t x = bitsOf(a), y = bitsOf(b);
+  const uint32_t x = SubpixelMask::floatBits(a), y = SubpixelMask::floatBits(b);
   return x < y ? -1 : (x > y ? 1 : 0);
 }
 
@@ -77,7 +71,7 @@ void PixelWork::pushPixel(ConstPixelRef p) {
 
 bool PixelWork::sameChannels(size_t i, size_t k) const {
   for (size_t c = 0; c < extraCount; ++c)
-    if (bitsOf(extras[i * extraCount + c]) != bitsOf(extras[k * extraCount + c])) return false;
+    if (SubpixelMask::floatBits(extras[i * extraCount + c]) != SubpixelMask::floatBits(extras[k * extraCount + c])) return false;
   for (size_t c = 0; c < idCount; ++c)
     if (ids[i * idCount + c] != ids[k * idCount + c]) return false;
   return true;
