@@ -13,6 +13,7 @@
 #include "deep/cluster.h"
 #include "deep/flatten.h"
 #include "tests/cluster_synthetic.h"
+#include "tests/test_support.h"
 
 namespace deepref::deep {
 namespace {
@@ -157,7 +158,7 @@ TEST(ClusterPixel, GivesIdenticalOutputForShuffledInput) {
       clusterPixel(fragments.data(), fragments.size(), clustered(o.raysPerCell, 4), b);
       ASSERT_EQ(a.samples.size(), b.samples.size());
       for (size_t i = 0; i < a.samples.size(); ++i) {
-        EXPECT_EQ(std::memcmp(&a.samples[i], &b.samples[i], sizeof(DeepSample)), 0) << i;
+        EXPECT_TRUE(deepref::testing::sameSampleBits(a.samples[i], b.samples[i])) << i;
         EXPECT_EQ(a.objectIds[i], b.objectIds[i]);
       }
     }

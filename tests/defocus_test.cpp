@@ -24,11 +24,7 @@ DeepSample sample(float z, float a, float c, SubpixelMask mask = SubpixelMask::f
   return s;
 }
 
-// Bit equality of every field (memcmp of whole structs would compare padding).
-bool sameSample(const DeepSample& x, const DeepSample& y) {
-  const float xs[] = {x.z, x.zBack, x.r, x.g, x.b, x.a}, ys[] = {y.z, y.zBack, y.r, y.g, y.b, y.a};
-  return std::memcmp(xs, ys, sizeof xs) == 0 && x.mask == y.mask && x.flags == y.flags;
-}
+using deepref::testing::sameSampleBits;
 
 TEST(CocDiameterPixels, FollowsTheThinLensFormula) {
   // f = 50 mm, N = 2, S = 1 m, z = 2 m: c = 50^2 * 1000 / (2 * 2000 * 950) = 0.6578947 mm
@@ -60,7 +56,7 @@ TEST(DefocusImage, AnInFocusImageIsTheIdentity) {
   ASSERT_EQ(out.dataWindow(), in.dataWindow());
   ASSERT_EQ(out.sampleCounts(), sorted.sampleCounts());
   for (size_t i = 0; i < out.totalSamples(); ++i)
-    EXPECT_TRUE(sameSample(out.allSamples()[i], sorted.allSamples()[i])) << i;
+    EXPECT_TRUE(sameSampleBits(out.allSamples()[i], sorted.allSamples()[i])) << i;
   EXPECT_LT(stats.largestCocPixels, 0.125);
 }
 
@@ -171,7 +167,7 @@ TEST(DefocusImage, GivesBitIdenticalResultsWithOneOrManyThreads) {
   ASSERT_EQ(one.sampleCounts(), many.sampleCounts());
   ASSERT_GT(one.totalSamples(), in.totalSamples());
   for (size_t i = 0; i < one.totalSamples(); ++i)
-    ASSERT_TRUE(sameSample(one.allSamples()[i], many.allSamples()[i])) << "sample " << i;
+    ASSERT_TRUE(sameSampleBits(one.allSamples()[i], many.allSamples()[i])) << "sample " << i;
 }
 
 TEST(DefocusImage, BandedSharesKeepEachPixelsEnergyWithFewerSamples) {

@@ -91,8 +91,9 @@ TEST_P(OpenDcxFile, FlattensToOpenDcxWhereExactAndToTheContractElsewhere) {
         const double dcx = theirs.at(x, y, theirIndex);
         const double want = c.opendcxExact ? dcx : c.contract[ch];
         EXPECT_NEAR(ours.at(x, y, ch), want, kTol) << c.name << " pixel (" << x << "," << y << ") " << names[ch];
-        if (!c.opendcxExact && std::string(c.name) != "linsplit" && (ch == 0 || ch == 2))
+        if (!c.opendcxExact && std::string(c.name) != "linsplit" && (ch == 0 || ch == 2)) {
           EXPECT_GT(std::fabs(ours.at(x, y, ch) - dcx), 0.04) << "OpenDCX's 4-step approximation should show";
+        }
       }
       // Depth: OpenDCX's ZFront, except that its matte depth counts the matte (contract: 2).
       const float wantZ = std::string(c.name) == "matte" ? 2.0f : theirs.at(x, y, zIndex);

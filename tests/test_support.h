@@ -6,8 +6,11 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <string>
+
+#include "deep/sample.h"
 
 namespace deepref::testing {
 
@@ -54,6 +57,13 @@ inline CommandResult runCommand(const std::string& commandLine) {
 /// Runs the built `deepref` executable with the given arguments.
 inline CommandResult runDeepref(const std::string& args) {
   return runCommand(std::string("'") + DEEPREF_CLI + "' " + args);
+}
+
+/// Bit equality of every field of two samples (memcmp of whole structs would
+/// also compare their padding bytes).
+inline bool sameSampleBits(const deep::DeepSample& x, const deep::DeepSample& y) {
+  const float xs[] = {x.z, x.zBack, x.r, x.g, x.b, x.a}, ys[] = {y.z, y.zBack, y.r, y.g, y.b, y.a};
+  return std::memcmp(xs, ys, sizeof xs) == 0 && x.mask == y.mask && x.flags == y.flags;
 }
 
 /// True if `program` is on PATH.
