@@ -22,6 +22,7 @@ option(DEEPREF_BUILD_TESTS "Build the GoogleTest suite" ON)
 include(cmake/Dependencies.cmake)
 include(cmake/DeeprefTargets.cmake)
 
+add_subdirectory(common)
 add_subdirectory(deep)
 add_subdirectory(renderer)
 add_subdirectory(tools)

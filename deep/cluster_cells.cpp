@@ -9,7 +9,7 @@
 
 #include "deep/cluster.h"
 #include "deep/cluster_detail.h"
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::deep::detail {
 namespace {

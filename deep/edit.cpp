@@ -4,7 +4,7 @@
 #include <cerrno>
 #include <cstdlib>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::deep {
 

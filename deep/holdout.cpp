@@ -9,7 +9,7 @@
 #include <utility>
 #include <vector>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/merge.h"
 #include "deep/pixel_work.h"
 

@@ -2,7 +2,7 @@
 
 #include <string>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::deep {
 

@@ -11,7 +11,7 @@
 #include <set>
 #include <utility>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/pixel_work.h"
 
 namespace deepref::deep {

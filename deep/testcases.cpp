@@ -3,7 +3,7 @@
 #include <functional>
 #include <utility>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::deep {
 

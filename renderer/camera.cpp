@@ -3,7 +3,7 @@
 #include <cmath>
 #include <string>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/sampler.h"
 
 namespace deepref::renderer {

@@ -13,7 +13,7 @@
 #include <future>
 #include <memory>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "renderer/camera.h"

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::renderer {
 

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/sampler.h"
 
 namespace deepref::renderer {

@@ -5,7 +5,7 @@
 #include <limits>
 #include <string>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::renderer {
 

@@ -6,7 +6,7 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::renderer {
 

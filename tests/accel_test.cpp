@@ -5,7 +5,7 @@
 
 #include <vector>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/accel/accel.h"
 
 namespace {

@@ -6,7 +6,7 @@
 
 #include <filesystem>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "tests/cli_test_support.h"
 #include "tools/common/png.h"
 

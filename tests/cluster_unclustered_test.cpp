@@ -7,7 +7,7 @@
 #include <cstring>
 
 #include "deep/cluster.h"
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/flatten.h"
 #include "tests/cluster_synthetic.h"
 #include "tests/test_support.h"

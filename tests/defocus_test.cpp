@@ -9,7 +9,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/flatten.h"
 #include "deep/merge.h"
 #include "test_support.h"

@@ -7,7 +7,7 @@
 
 #include <cmath>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/flatten.h"
 #include "test_support.h"
 

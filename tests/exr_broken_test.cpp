@@ -21,7 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "tests/test_support.h"
 

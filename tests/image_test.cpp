@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 using namespace deepref::deep;
 

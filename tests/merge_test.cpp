@@ -8,7 +8,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "test_support.h"

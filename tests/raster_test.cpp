@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "test_support.h"
 
 namespace deepref::cli {

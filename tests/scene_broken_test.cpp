@@ -8,7 +8,7 @@
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/scene/gltf_loader.h"
 #include "tests/test_support.h"
 

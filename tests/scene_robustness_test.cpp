@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/scene/gltf_loader.h"
 #include "tests/test_support.h"
 

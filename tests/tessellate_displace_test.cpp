@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/tessellate/displace.h"
 #include "tests/tessellate_meshes.h"
 

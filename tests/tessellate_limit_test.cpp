@@ -11,7 +11,7 @@
 #include <opensubdiv/far/topologyDescriptor.h>
 #include <opensubdiv/far/topologyRefinerFactory.h>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "tests/tessellate_meshes.h"
 
 namespace {

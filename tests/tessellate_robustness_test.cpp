@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "tests/tessellate_meshes.h"
 
 namespace {

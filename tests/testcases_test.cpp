@@ -3,7 +3,7 @@
 // deep/testcases.cpp (mask words, flag values, alphas) so a typo there fails.
 #include <gtest/gtest.h>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/testcases.h"
 
 namespace deepref::deep {

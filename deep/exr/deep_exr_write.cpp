@@ -19,7 +19,7 @@
 #include <memory>
 #include <set>
 
-#include "deep/atomic_file.h"
+#include "common/atomic_file.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/exr/exr_support.h"
 

@@ -15,7 +15,7 @@
 #include <string>
 #include <utility>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 
 namespace deepref::deep::exr::detail {

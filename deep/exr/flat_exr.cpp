@@ -9,7 +9,7 @@
 
 #include <memory>
 
-#include "deep/atomic_file.h"
+#include "common/atomic_file.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/exr/exr_support.h"
 

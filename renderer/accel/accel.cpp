@@ -6,7 +6,7 @@
 #include <cmath>
 #include <mutex>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::renderer {
 

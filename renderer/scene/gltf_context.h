@@ -11,7 +11,7 @@
 
 #include <tiny_gltf.h>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/scene/scene.h"
 
 namespace deepref::renderer::gltf {

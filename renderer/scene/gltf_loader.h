@@ -9,7 +9,7 @@
 
 #include <string>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/scene/scene.h"
 
 namespace deepref::renderer {

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "deep/cluster.h"
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/scene/gltf_loader.h"
 #include "renderer/scene/scene.h"
 

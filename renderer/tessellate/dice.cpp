@@ -8,7 +8,7 @@
 
 #include <opensubdiv/sdc/crease.h>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/tessellate/dicers.h"
 #include "renderer/tessellate/displace.h"
 

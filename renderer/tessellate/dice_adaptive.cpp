@@ -12,7 +12,7 @@
 #include <opensubdiv/bfr/surface.h>
 #include <opensubdiv/bfr/tessellation.h>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/tessellate/dicers.h"
 #include "renderer/tessellate/displace.h"
 

@@ -9,7 +9,7 @@
 #include <opensubdiv/far/primvarRefiner.h>
 #include <opensubdiv/far/topologyRefiner.h>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/tessellate/dicers.h"
 #include "renderer/tessellate/displace.h"
 

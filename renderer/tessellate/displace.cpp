@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::renderer {
 namespace {

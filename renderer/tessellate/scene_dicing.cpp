@@ -4,7 +4,7 @@
 #include <chrono>
 #include <sstream>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::renderer {
 

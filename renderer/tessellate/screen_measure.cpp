@@ -4,7 +4,7 @@
 #include <cmath>
 #include <string>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::renderer {
 namespace tessellate {

@@ -11,7 +11,7 @@
 #include <opensubdiv/far/topologyDescriptor.h>
 #include <opensubdiv/far/topologyRefinerFactory.h>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::renderer::tessellate {
 namespace {

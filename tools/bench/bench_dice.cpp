@@ -15,7 +15,7 @@
 
 #include <glm/gtc/matrix_transform.hpp>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/render.h"
 #include "tools/deepref/render_setup.h"
 #include "renderer/tessellate/diced_mesh.h"

@@ -9,8 +9,8 @@
 #include <cstdio>
 #include <cstring>
 
-#include "deep/atomic_file.h"
-#include "deep/error.h"
+#include "common/atomic_file.h"
+#include "common/error.h"
 
 namespace deepref::cli {
 
@@ -94,7 +94,7 @@ void writePngRgba8(const std::string& path, int width, int height, const std::ve
     throw Error(path + ": PNG buffer holds " + std::to_string(pixels.size()) + " bytes, expected " +
                 std::to_string(count * 3) + " (RGB) or " + std::to_string(count * 4) + " (RGBA) for " +
                 std::to_string(width) + "x" + std::to_string(height));
-  deep::AtomicOutputFile out(path);
+  AtomicOutputFile out(path);
   std::FILE* file = std::fopen(out.tempPath().c_str(), "wb");
   if (!file) throw Error(path + ": cannot create '" + out.tempPath() + "': " + std::strerror(errno));
   const std::string problem = writeRows(file, width, height, channels, pixels.data());

@@ -3,7 +3,7 @@
 // window shows. This module turns a FlatImage into an 8-bit sRGB PNG (keeping
 // alpha or compositing over a background), writes plain 8-bit buffers, and
 // offers a perceptual colour ramp for heatmaps. It is the only libpng user.
-// Every file is written through deep::AtomicOutputFile: a failure leaves nothing.
+// Every file is written through AtomicOutputFile: a failure leaves nothing.
 #pragma once
 
 #include <array>

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/defocus.h"
 #include "deep/flatten.h"

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "deep/compare.h"
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "tools/common/png.h"

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "deep/atomic_file.h"
-#include "deep/error.h"
+#include "common/atomic_file.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "tools/common/png.h"
@@ -83,7 +83,7 @@ int runFlatten(const std::vector<std::string>& args) {
 
   deep::exr::ReadOptions read;
   read.part = cl.get("--part");
-  { deep::AtomicOutputFile probe(out); }  // a missing or read-only folder fails before the work
+  { AtomicOutputFile probe(out); }  // a missing or read-only folder fails before the work
   const deep::DeepImage image = deep::exr::readDeep(in, read);
   const deep::FlatImage flat = subpixels ? flattenSubpixels(image) : deep::flattenImage(image, mode);
   if (kind == FlatOutput::kExr) deep::exr::writeFlat(out, flat);

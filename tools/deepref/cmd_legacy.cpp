@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "deep/atomic_file.h"
-#include "deep/error.h"
+#include "common/atomic_file.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/legacy.h"
 #include "tools/deepref/command_line.h"
@@ -27,7 +27,7 @@ int runLegacy(const std::vector<std::string>& args) {
   const std::string input = cl.positionals().at(0);
   const std::string output = cl.get("--output");
 
-  { deep::AtomicOutputFile probe(output); }  // an unwritable output fails before any reading
+  { AtomicOutputFile probe(output); }  // an unwritable output fails before any reading
   deep::exr::ReadOptions readOptions;
   readOptions.part = cl.get("--part");
   const deep::DeepImage image = deep::exr::readDeep(input, readOptions);

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "deep/pixel_work.h"

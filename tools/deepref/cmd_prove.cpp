@@ -11,8 +11,8 @@
 #include <iostream>
 #include <sstream>
 
-#include "deep/atomic_file.h"
-#include "deep/error.h"
+#include "common/atomic_file.h"
+#include "common/error.h"
 #include "tools/common/png.h"
 #include "tools/deepref/command_line.h"
 #include "tools/deepref/prove.h"
@@ -229,7 +229,7 @@ int runProve(const std::vector<std::string>& args) {
   Claims claims;
   const std::string text = report(s, proofs, claims);
   const std::string path = (fs::path(s.outDir) / "report.md").string();
-  deep::AtomicOutputFile file(path);
+  AtomicOutputFile file(path);
   {
     std::ofstream out(file.tempPath());
     out << text;

@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "deep/compare.h"
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "deep/testcases.h"

@@ -14,8 +14,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "deep/atomic_file.h"
-#include "deep/error.h"
+#include "common/atomic_file.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/legacy.h"
 #include "renderer/render.h"
@@ -42,7 +42,7 @@ deep::LegacyStats writeLegacyForm(const std::string& deepPath, const std::string
 }
 
 void writeReport(const std::string& path, const nlohmann::json& report) {
-  deep::AtomicOutputFile out(path);
+  AtomicOutputFile out(path);
   {
     FILE* f = std::fopen(out.tempPath().c_str(), "wb");
     if (!f) throw Error(path + ": cannot open for writing");
@@ -149,7 +149,7 @@ int runRender(const std::vector<std::string>& args) {
   std::set<std::string> distinct;
   for (const std::string* p : {&job.deepPath, &job.beautyPath, &job.previewPath, &job.reportPath, &job.legacyPath}) {
     if (p->empty()) continue;  // no --legacy
-    deep::AtomicOutputFile probe(*p);
+    AtomicOutputFile probe(*p);
     if (!distinct.insert(*p).second) throw UsageError("output '" + *p + "' is given for two outputs");
   }
 

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "tools/common/png.h"
 #include "tools/deepref/command_line.h"

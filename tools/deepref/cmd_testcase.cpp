@@ -10,8 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "deep/atomic_file.h"
-#include "deep/error.h"
+#include "common/atomic_file.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/testcases.h"
 #include "tools/deepref/command_line.h"
@@ -62,7 +62,7 @@ void writeAll(const std::string& dir) {
     all["cases"].push_back(expectedJson(c));
   }
   const std::string jsonPath = (fs::path(dir) / kExpectedFile).string();
-  deep::AtomicOutputFile out(jsonPath);
+  AtomicOutputFile out(jsonPath);
   {
     std::ofstream file(out.tempPath());
     file << all.dump(2) << "\n";

@@ -6,7 +6,7 @@
 #include <iostream>
 #include <sstream>
 
-#include "deep/error.h"
+#include "common/error.h"
 
 namespace deepref::cli {
 

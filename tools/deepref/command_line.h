@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "tools/deepref/usage_error.h"
+
 namespace deepref::cli {
 
 class CommandLine {

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "tools/deepref/command_line.h"
 
 namespace {

@@ -3,7 +3,7 @@
 #include <iostream>
 #include <sstream>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "deep/legacy.h"

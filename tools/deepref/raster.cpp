@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <map>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "tools/common/png.h"
 
 namespace deepref::cli {

@@ -6,8 +6,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "deep/atomic_file.h"
-#include "deep/error.h"
+#include "common/atomic_file.h"
+#include "common/error.h"
 #include "tools/common/png.h"
 #include "tools/deepref/raster.h"
 
@@ -127,7 +127,7 @@ void writeRegressMarkdown(const std::string& path, const std::string& compositor
   }
   md << "\nCase descriptions:\n\n";
   for (const RegressCase& c : cases) md << "- **" << c.name << "**: " << c.description << " (`" << c.input << "`)\n";
-  deep::AtomicOutputFile file(path);
+  AtomicOutputFile file(path);
   {
     std::ofstream out(file.tempPath());
     out << md.str();

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <sstream>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "renderer/scene/gltf_loader.h"
 #include "renderer/scene/settings.h"
 

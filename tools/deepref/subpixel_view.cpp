@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include "deep/error.h"
+#include "common/error.h"
 #include "deep/flatten.h"
 
 namespace deepref::cli {

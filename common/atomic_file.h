@@ -5,7 +5,7 @@
 
 #include <string>
 
-namespace deepref::deep {
+namespace deepref {
 
 class AtomicOutputFile {
  public:
@@ -29,4 +29,4 @@ class AtomicOutputFile {
   bool committed_ = false;
 };
 
-}  // namespace deepref::deep
+}  // namespace deepref

@@ -1,4 +1,4 @@
-#include "deep/atomic_file.h"
+#include "common/atomic_file.h"
 
 #include <unistd.h>
 
@@ -8,9 +8,9 @@
 #include <cstring>
 #include <filesystem>
 
-#include "deep/error.h"
+#include "common/error.h"
 
-namespace deepref::deep {
+namespace deepref {
 
 namespace {
 std::atomic<unsigned> gCounter{0};
@@ -44,4 +44,4 @@ void AtomicOutputFile::commit() {
   committed_ = true;
 }
 
-}  // namespace deepref::deep
+}  // namespace deepref
