@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Configures and builds deepref (Release, Ninja) into build/ (or $DEEPREF_BUILD_DIR).
-# Used by demo.sh and test.sh; run it alone after editing code.
+# Used by demo.sh and test.sh; run it alone after editing code. Uses ccache
+# when it is installed (install-deps.sh installs it).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${DEEPREF_BUILD_DIR:-$root/build}"
-cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+launcher=()
+if command -v ccache >/dev/null 2>&1; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release "${launcher[@]}" >/dev/null
 cmake --build "$build" -j "$(nproc)"

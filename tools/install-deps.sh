@@ -5,9 +5,9 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake ninja-build pkg-config
+  build-essential cmake ninja-build pkg-config ccache clang-tidy
   libembree-dev libopenexr-dev libtinygltf-dev libglm-dev libosd-dev
-  libgtest-dev libtbb-dev nlohmann-json3-dev libpng-dev
+  libgtest-dev libtbb-dev nlohmann-json3-dev libpng-dev libcli11-dev
   openexr openimageio-tools embree-tools
 )
 
