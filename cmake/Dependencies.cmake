@@ -8,6 +8,7 @@ find_package(TBB REQUIRED CONFIG)               # libtbb-dev
 find_package(TinyGLTF REQUIRED CONFIG)          # libtinygltf-dev (Debian ships it as a shared library)
 find_package(nlohmann_json 3 REQUIRED CONFIG)   # nlohmann-json3-dev
 find_package(PNG REQUIRED)                      # libpng-dev
+find_package(CLI11 2 REQUIRED CONFIG)           # libcli11-dev (header-only; tools/deepref only)
 
 # GLM: header-only; Debian 12's glm ships a CMake config, but the headers are all we need.
 find_path(GLM_INCLUDE_DIR glm/glm.hpp REQUIRED)

@@ -16,7 +16,7 @@ target_link_libraries(deepref_cli PUBLIC deepref_renderer deepref_scene deepref_
 file(GLOB deepref_cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/deepref/*.cpp)
 list(REMOVE_ITEM deepref_cli_sources ${deepref_cli_support})
 add_executable(deepref ${deepref_cli_sources})
-target_link_libraries(deepref PRIVATE deepref_cli deepref_toolcommon deepref_renderer deepref_exr deepref_deep)
+target_link_libraries(deepref PRIVATE deepref_cli deepref_toolcommon deepref_renderer deepref_exr deepref_deep CLI11::CLI11)
 target_compile_definitions(deepref PRIVATE DEEPREF_VERSION="${PROJECT_VERSION}")
 
 file(GLOB deepref_bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)

@@ -1,6 +1,5 @@
-// Declarative command-line parsing shared by every `deepref` subcommand, so
-// that all of them spell options, print --help and report mistakes alike.
-// A mistake throws deepref::UsageError (exit status 2).
+// The hand-written parser of the commands not yet declared on CLI11 (cli.h);
+// goes when the last of them moves. A mistake throws deepref::UsageError.
 #pragma once
 
 #include <string>
@@ -56,15 +55,5 @@ class CommandLine {
   std::vector<std::pair<std::string, std::string>> values_;  // longName -> value ("" for switches)
   std::vector<std::string> positionalValues_;
 };
-
-/// One subcommand of `deepref`.
-struct Command {
-  const char* name;
-  const char* summary;
-  int (*run)(const std::vector<std::string>& args);  ///< returns the exit status
-};
-
-/// Every subcommand, in the order `deepref --help` lists them (commands.cpp).
-const std::vector<Command>& commands();
 
 }  // namespace deepref::cli

@@ -1,0 +1,163 @@
+#include "tools/deepref/cli.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <exception>
+#include <iostream>
+#include <map>
+#include <new>
+#include <sstream>
+
+namespace deepref::cli {
+
+namespace {
+
+/// The synopsis of each declared app (CLI11 2.1 has no field for one).
+std::map<const CLI::App*, std::string>& synopses() {
+  static std::map<const CLI::App*, std::string> table;
+  return table;
+}
+
+/// deepref's help layout: usage line, description, arguments, options, each
+/// entry's help on its own indented line.
+class HelpFormatter : public CLI::Formatter {
+ public:
+  std::string make_help(const CLI::App* app, std::string, CLI::AppFormatMode) const override {
+    std::ostringstream out;
+    const auto s = synopses().find(app);
+    out << "usage: " << app->get_name() << (s == synopses().end() || s->second.empty() ? "" : " " + s->second)
+        << "\n\n"
+        << app->get_description() << "\n";
+    const std::vector<const CLI::Option*> positionals =
+        app->get_options([](const CLI::Option* o) { return o->get_positional() && !o->nonpositional(); });
+    if (!positionals.empty()) {
+      out << "\narguments:\n";
+      for (const CLI::Option* o : positionals) out << "  " << o->get_name() << "\n      " << o->get_description() << "\n";
+    }
+    out << "\noptions:\n";
+    const CLI::Option* help = app->get_help_ptr();
+    for (const CLI::Option* o : app->get_options([](const CLI::Option* o) { return o->nonpositional(); })) {
+      if (o == help) continue;
+      out << "  " << o->get_name(false, true);
+      if (o->get_type_size() != 0 && !o->get_type_name().empty()) out << " " << o->get_type_name();
+      out << "\n      " << o->get_description();
+      if (!o->get_default_str().empty()) out << " (default: " << o->get_default_str() << ")";
+      out << "\n";
+    }
+    out << "  -h, --help\n      show this help\n";
+    return out.str();
+  }
+};
+
+void printOverview(std::ostream& out) {
+  out << "deepref " DEEPREF_VERSION ": reference renderer and toolset for deep images with subpixel masks\n\n"
+         "usage: deepref COMMAND [ARGS...]    (deepref COMMAND --help for its options)\n\ncommands:\n";
+  size_t width = 0;
+  for (const Command& c : commands()) width = std::max(width, std::string(c.name).size());
+  for (const Command& c : commands()) {
+    std::string name = c.name;
+    name.resize(width + 2, ' ');
+    out << "  " << name << c.summary << "\n";
+  }
+}
+
+int fail(const std::string& message, int status) {
+  std::cerr << "deepref: error: " << message << "\n";
+  return status;
+}
+
+/// Parses the arguments after the command name and runs it.
+int runCommand(const Command& command, int argc, char** argv) {
+  if (command.legacyRun) {
+    try {
+      return command.legacyRun(std::vector<std::string>(argv + 1, argv + argc));
+    } catch (const UsageError& e) {
+      return fail(e.what(), command.usageStatus);
+    } catch (const std::bad_alloc&) {
+      return fail("out of memory", 1);
+    } catch (const std::exception& e) {
+      return fail(e.what(), 1);
+    }
+  }
+  CLI::App app(command.summary, std::string("deepref ") + command.name);
+  app.formatter(std::make_shared<HelpFormatter>());
+  app.set_help_flag("-h,--help", "show this help");
+  const Runner run = command.declare(app);
+  const std::string hint = " (see deepref " + std::string(command.name) + " --help)";
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << app.help();
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    return fail(e.what() + hint, command.usageStatus);
+  }
+  try {
+    return run();
+  } catch (const UsageError& e) {
+    return fail(e.what(), command.usageStatus);
+  } catch (const std::bad_alloc&) {
+    return fail("out of memory", 1);
+  } catch (const std::exception& e) {
+    return fail(e.what(), 1);
+  }
+}
+
+}  // namespace
+
+void describe(CLI::App& app, const std::string& synopsis, const std::string& description) {
+  synopses()[&app] = synopsis;
+  app.description(description);
+}
+
+CLI::Validator wholeNumber(long min, long max) {
+  return CLI::Validator(
+      [min, max](std::string& text) -> std::string {
+        char* end = nullptr;
+        errno = 0;
+        const long v = std::strtol(text.c_str(), &end, 10);
+        if (text.empty() || *end != '\0' || errno == ERANGE || v < min || v > max)
+          return "wants a whole number from " + std::to_string(min) + " to " + std::to_string(max) + ", not '" +
+                 text + "'";
+        return "";
+      },
+      "", "wholeNumber");
+}
+
+CLI::Validator finiteNumber(double min, double max) {
+  return CLI::Validator(
+      [min, max](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (text.empty() || *end != '\0' || !std::isfinite(v) || v < min || v > max) {
+          std::ostringstream range;
+          range << "wants a number from " << min << " to " << max << ", not '" << text << "'";
+          return range.str();
+        }
+        return "";
+      },
+      "", "finiteNumber");
+}
+
+int runDeepref(int argc, char** argv) {
+  if (argc < 2) {
+    printOverview(std::cerr);
+    return 2;
+  }
+  const std::string name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    printOverview(std::cout);
+    return 0;
+  }
+  if (name == "--version") {
+    std::cout << "deepref " DEEPREF_VERSION "\n";
+    return 0;
+  }
+  for (const Command& c : commands())
+    if (name == c.name) return runCommand(c, argc - 1, argv + 1);
+  return fail("unknown command '" + name + "' (deepref --help lists them)", 2);
+}
+
+}  // namespace deepref::cli

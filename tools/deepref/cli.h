@@ -1,0 +1,54 @@
+// The `deepref` command line, declared once on CLI11 (Debian libcli11-dev):
+// every subcommand declares its positionals and options on a CLI::App, each
+// bound to a field of a state object that the command's Runner owns, so that
+// nothing is looked up by string after parsing. Help text, usage errors and
+// their exit status are formatted here for every command alike.
+//
+// A command file (cmd_<name>.cpp) defines
+//   Runner declareName(CLI::App& app);
+// which calls describe(), adds its arguments and returns the function that
+// runs the command once parsing succeeded. commands.cpp lists them.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "tools/deepref/usage_error.h"
+
+namespace deepref::cli {
+
+/// Runs a parsed command; returns its exit status. May throw deepref::Error
+/// (exit 1) or UsageError (the command's usage status).
+using Runner = std::function<int()>;
+
+/// One subcommand of `deepref`.
+struct Command {
+  const char* name;
+  const char* summary;
+  Runner (*declare)(CLI::App& app);  ///< adds the arguments, returns the runner
+  int usageStatus = 2;               ///< exit status of a usage error
+  /// Transitional: a command not yet declared on CLI11 parses its own words
+  /// with command_line.h (declare is then null). Goes when the last one moves.
+  int (*legacyRun)(const std::vector<std::string>& args) = nullptr;
+};
+
+/// Every subcommand, in the order `deepref --help` lists them (commands.cpp).
+const std::vector<Command>& commands();
+
+/// What `--help` prints above the arguments: "usage: deepref NAME SYNOPSIS",
+/// a blank line, then `description` (which may span lines).
+void describe(CLI::App& app, const std::string& synopsis, const std::string& description);
+
+/// A whole number in [min, max]; the message names the range and the text given.
+CLI::Validator wholeNumber(long min, long max);
+/// A finite number in [min, max]; the message names the range and the text given.
+CLI::Validator finiteNumber(double min, double max);
+
+/// Parses `deepref COMMAND ARGS...` and runs the command: the process's exit
+/// status. Errors become one line "deepref: error: ..." on stderr.
+int runDeepref(int argc, char** argv);
+
+}  // namespace deepref::cli
