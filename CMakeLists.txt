@@ -26,6 +26,7 @@ add_subdirectory(common)
 add_subdirectory(deep)
 add_subdirectory(renderer)
 add_subdirectory(tools)
+add_subdirectory(python)          # the Python module (DEEPREF_PYTHON)
 include(cmake/DeeprefInstall.cmake)
 
 if(DEEPREF_BUILD_TESTS)

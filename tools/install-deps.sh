@@ -9,6 +9,7 @@ packages=(
   libembree-dev libopenexr-dev libtinygltf-dev libglm-dev libosd-dev
   libgtest-dev libtbb-dev nlohmann-json3-dev libpng-dev libcli11-dev
   openexr openimageio-tools embree-tools
+  pybind11-dev python3-dev python3-pybind11 python3-numpy python3-pytest python3-matplotlib
 )
 
 missing=()
