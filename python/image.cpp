@@ -201,10 +201,9 @@ DeepImage fromArrays(const py::array& counts, const py::array& samples, const py
   py::array_t<int64_t, py::array::c_style | py::array::forcecast> c(counts);
   std::vector<uint32_t> countValues(static_cast<size_t>(c.size()));
   uint64_t total = 0;
-  const bool wideUnsigned = kind == 'u' && counts.dtype().itemsize() == 8;
   for (size_t i = 0; i < countValues.size(); ++i) {
-    const int64_t v = c.data()[i];
-    if (v < 0 || v > 0xFFFFFFFFLL || (wideUnsigned && v < 0))
+    const int64_t v = c.data()[i];  // a uint64 count past 2**63 wraps negative here: refused too
+    if (v < 0 || v > 0xFFFFFFFFLL)
       throw py::value_error("counts[" + std::to_string(i / static_cast<size_t>(width)) + ", " +
                             std::to_string(i % static_cast<size_t>(width)) + "] = " + std::to_string(v) +
                             " is not a sample count in 0..2**32-1");

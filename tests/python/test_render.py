@@ -4,6 +4,8 @@ the report as a dict, progress, the GIL released while tracing, Ctrl-C."""
 import json
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -102,14 +104,27 @@ def test_gil_is_released_while_tracing(tmp_path):
     assert len(during) > 0.3 * (end - start) / 0.002, (len(during), end - start)
 
 
+CTRL_C = r"""
+import os, signal, sys, threading, time
+import deepref
+out = sys.argv[2]
+threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+start = time.perf_counter()
+try:
+    deepref.render(sys.argv[1], output=out, resolution=(1280, 720), threads=1)
+except KeyboardInterrupt:
+    print("interrupted after %.2f s" % (time.perf_counter() - start))
+    sys.exit(0 if not os.path.exists(out) else 2)
+print("the render finished before Ctrl-C arrived")
+sys.exit(3)
+"""
+
+
 def test_ctrl_c_stops_a_render(tmp_path):
+    # In a child process, so that a late SIGINT can never reach pytest itself.
     out = tmp_path / "c.exr"
-    timer = threading.Timer(0.4, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            deepref.render(str(SOURCE_DIR / "scenes" / "demo.json"), output=str(out), resolution=(640, 360),
-                           threads=1)
-    finally:
-        timer.cancel()
+    r = subprocess.run([sys.executable, "-c", CTRL_C, str(SOURCE_DIR / "scenes" / "demo.json"), str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "interrupted" in r.stdout
     assert not out.exists()
