@@ -1,0 +1,67 @@
+# Architecture kept true by tests (label arch; no GoogleTest here).
+#
+# architecture_test: docs/architecture.md's checked tables (targets, what links
+#   what, the headers of each folder, which folder may include what) against
+#   the build's target graph and the sources' #include lines.
+# architecture_selftest: the same checker fed a doc with an edge removed, a
+#   header that does not exist, and a scratch tree that breaks every include
+#   rule; it passes only if each break is reported.
+#
+# The target graph is written when CMake has read every CMakeLists (a deferred
+# call at the end of the top-level directory), to
+# ${CMAKE_BINARY_DIR}/architecture/targets.tsv: one line per target defined
+# outside tests/: name, type, sources (project-relative), direct links.
+
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+
+function(deepref_arch_collect_targets dir out)
+  get_property(targets DIRECTORY ${dir} PROPERTY BUILDSYSTEM_TARGETS)
+  get_property(subdirs DIRECTORY ${dir} PROPERTY SUBDIRECTORIES)
+  foreach(sub ${subdirs})
+    if(NOT sub STREQUAL "${PROJECT_SOURCE_DIR}/tests")
+      deepref_arch_collect_targets(${sub} sub_targets)
+      list(APPEND targets ${sub_targets})
+    endif()
+  endforeach()
+  set(${out} ${targets} PARENT_SCOPE)
+endfunction()
+
+function(deepref_arch_write_target_graph)
+  deepref_arch_collect_targets(${PROJECT_SOURCE_DIR} targets)
+  set(lines "# name\ttype\tsources\tlinks (written by tests/architecture.cmake)\n")
+  foreach(t ${targets})
+    get_target_property(type ${t} TYPE)
+    get_target_property(dir ${t} SOURCE_DIR)
+    if(type STREQUAL "INTERFACE_LIBRARY")
+      get_target_property(links ${t} INTERFACE_LINK_LIBRARIES)
+    else()
+      get_target_property(links ${t} LINK_LIBRARIES)
+    endif()
+    get_target_property(sources ${t} SOURCES)
+    if(NOT links)
+      set(links "")
+    endif()
+    set(rel_sources "")
+    if(sources)
+      foreach(s ${sources})
+        get_filename_component(abs ${s} ABSOLUTE BASE_DIR ${dir})
+        file(RELATIVE_PATH rel ${PROJECT_SOURCE_DIR} ${abs})
+        list(APPEND rel_sources ${rel})
+      endforeach()
+    endif()
+    string(APPEND lines "${t}\t${type}\t${rel_sources}\t${links}\n")
+  endforeach()
+  file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/architecture/targets.tsv CONTENT "${lines}")
+endfunction()
+cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL deepref_arch_write_target_graph)
+
+set(deepref_arch_args
+  --source-dir ${PROJECT_SOURCE_DIR}
+  --doc ${PROJECT_SOURCE_DIR}/docs/architecture.md
+  --targets ${CMAKE_BINARY_DIR}/architecture/targets.tsv)
+add_test(NAME architecture_test
+  COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/check-architecture.py ${deepref_arch_args})
+add_test(NAME architecture_selftest
+  COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/check-architecture.py ${deepref_arch_args}
+          --self-test ${DEEPREF_TEST_SCRATCH}/architecture_selftest)
+set_tests_properties(architecture_test architecture_selftest PROPERTIES LABELS arch TIMEOUT 60)
