@@ -1,4 +1,4 @@
-# Architecture kept true by tests (label arch; no GoogleTest here).
+# Architecture kept true by tests (labels arch and lint; no GoogleTest here).
 #
 # architecture_test: docs/architecture.md's checked tables (targets, what links
 #   what, the headers of each folder, which folder may include what) against
@@ -6,6 +6,8 @@
 # architecture_selftest: the same checker fed a doc with an edge removed, a
 #   header that does not exist, and a scratch tree that breaks every include
 #   rule; it passes only if each break is reported.
+# function_size_test: clang-tidy's readability-function-size (80 lines) over
+#   every .cpp of common/, deep/ and renderer/, via compile_commands.json.
 #
 # The target graph is written when CMake has read every CMakeLists (a deferred
 # call at the end of the top-level directory), to
@@ -65,3 +67,15 @@ add_test(NAME architecture_selftest
   COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/check-architecture.py ${deepref_arch_args}
           --self-test ${DEEPREF_TEST_SCRATCH}/architecture_selftest)
 set_tests_properties(architecture_test architecture_selftest PROPERTIES LABELS arch TIMEOUT 60)
+
+find_program(DEEPREF_CLANG_TIDY NAMES clang-tidy-14 clang-tidy)
+add_test(NAME function_size_test
+  COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/check-function-size.py
+          --source-dir ${PROJECT_SOURCE_DIR} --build-dir ${CMAKE_BINARY_DIR}
+          --clang-tidy ${DEEPREF_CLANG_TIDY} --max-lines 80 common deep renderer)
+set_tests_properties(function_size_test PROPERTIES LABELS lint TIMEOUT 1800)
+add_test(NAME function_size_selftest
+  COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/check-function-size.py
+          --clang-tidy ${DEEPREF_CLANG_TIDY} --max-lines 80
+          --self-test ${DEEPREF_TEST_SCRATCH}/function_size_selftest)
+set_tests_properties(function_size_selftest PROPERTIES LABELS lint TIMEOUT 120)
