@@ -8,6 +8,8 @@
 #   rule; it passes only if each break is reported.
 # function_size_test: clang-tidy's readability-function-size (80 lines) over
 #   every .cpp of common/, deep/ and renderer/, via compile_commands.json.
+# function_size_selftest: a scratch function of 80 lines must pass, one of 81
+#   and a file clang rejects must be reported.
 #
 # The target graph is written when CMake has read every CMakeLists (a deferred
 # call at the end of the top-level directory), to
@@ -68,12 +70,21 @@ add_test(NAME architecture_selftest
           --self-test ${DEEPREF_TEST_SCRATCH}/architecture_selftest)
 set_tests_properties(architecture_test architecture_selftest PROPERTIES LABELS arch TIMEOUT 60)
 
+# clang-tidy parses every file in full (about 80 CPU seconds for the 45 files),
+# one process per core; PROCESSORS tells ctest -j how many cores it takes.
 find_program(DEEPREF_CLANG_TIDY NAMES clang-tidy-14 clang-tidy)
+include(ProcessorCount)
+ProcessorCount(deepref_cores)
+if(deepref_cores LESS 1)
+  set(deepref_cores 1)
+endif()
 add_test(NAME function_size_test
   COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/check-function-size.py
           --source-dir ${PROJECT_SOURCE_DIR} --build-dir ${CMAKE_BINARY_DIR}
-          --clang-tidy ${DEEPREF_CLANG_TIDY} --max-lines 80 common deep renderer)
-set_tests_properties(function_size_test PROPERTIES LABELS lint TIMEOUT 1800)
+          --clang-tidy ${DEEPREF_CLANG_TIDY} --max-lines 80 --jobs ${deepref_cores}
+          common deep renderer)
+set_tests_properties(function_size_test PROPERTIES LABELS lint TIMEOUT 1800
+  PROCESSORS ${deepref_cores})
 add_test(NAME function_size_selftest
   COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/check-function-size.py
           --clang-tidy ${DEEPREF_CLANG_TIDY} --max-lines 80
