@@ -14,7 +14,8 @@ The document holds three checked tables, each after a marker line
   includes  | includes | only from |
             an #include whose target starts with one of the prefixes
             (`<OpenEXR/`, `"renderer/`) may appear only in files under one of
-            the listed folders (or the listed files); tests/ is exempt.
+            the listed folders (`deep/exr/`), matching a listed glob
+            (`deep/exr/*.cpp`) or listed by name; tests/ is exempt.
 
 Beyond the tables: a file may include a project header only from its own
 folder or from a folder whose target its own target links (directly or
@@ -28,6 +29,7 @@ only if every break is reported.
 """
 
 import argparse
+import fnmatch
 import os
 import re
 import subprocess
@@ -280,6 +282,15 @@ def includes_of(text):
             yield lineno, (m.group(1), m.group(2))
 
 
+def allows(entry, path):
+    """An 'only from' entry: a folder (`deep/exr/`), a glob (`deep/exr/*.cpp`) or a file."""
+    if entry.endswith("/"):
+        return path.startswith(entry)
+    if "*" in entry:
+        return fnmatch.fnmatchcase(path, entry)
+    return path == entry
+
+
 def check_include_rules(doc, files, problems):
     rows = checked_table(doc, "includes", problems)
     if rows is None:
@@ -304,7 +315,7 @@ def check_include_rules(doc, files, problems):
             for patterns, allowed in rules:
                 if not any(spelled.startswith(p) for p in patterns):
                     continue
-                if not any(path == a or (a.endswith("/") and path.startswith(a)) for a in allowed):
+                if not any(allows(a, path) for a in allowed):
                     problems.append(f"{path}:{lineno} includes {spelled}{'>' if kind == '<' else kind}"
                                     f", allowed only in {' '.join(allowed)}")
 
@@ -451,8 +462,9 @@ def self_test(args, doc, targets, files):
         "renderer/bad_third_party.cpp": ["<OpenEXR/ImfHeader.h>", "<Imath/half.h>", "<embree3/rtcore.h>",
                                          "<tiny_gltf.h>", "<opensubdiv/far/topologyRefiner.h>"],
         "tools/deepref/bad_tool.cpp": ["<embree3/rtcore.h>"],
+        "deep/exr/bad_public.h": ["<OpenEXR/ImfHeader.h>"],
     }
-    owners = {"deep/": "deepref_deep", "common/": "deepref_common",
+    owners = {"deep/exr/": "deepref_exr", "deep/": "deepref_deep", "common/": "deepref_common",
               "renderer/": "deepref_renderer", "tools/deepref/": "deepref"}
     f5 = dict(files)
     for path, incs in bad.items():
