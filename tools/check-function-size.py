@@ -14,8 +14,9 @@ file clang cannot parse is not measured reliably). clang-tidy counts a
 function's lines from the line of its body's `{` to the line of its `}`.
 
 `--self-test DIR` checks the checker: a scratch file with a function of
-exactly N lines and one of N + 1, and a file clang rejects; exit 0 only if
-exactly the long function and the broken file are reported.
+exactly N lines and one of N + 1, a header with a long inline function that
+two files include, and a file clang rejects; exit 0 only if exactly the two
+long functions (the header's once) and the broken file are reported.
 """
 
 import argparse
@@ -141,21 +142,27 @@ def self_test(args):
     sources = {
         "src/sizes.cpp": function("fitsExactly", n) + function("oneLineTooLong", n + 1),
         "src/broken.cpp": "int broken() { return undeclared; }\n",
+        # A long function in a header, seen by two files: reported once, at the header.
+        "src/inline.h": "#pragma once\ninline " + function("inlineTooLong", n + 5),
+        "src/user1.cpp": '#include "inline.h"\nint one() { return inlineTooLong(1); }\n',
+        "src/user2.cpp": '#include "inline.h"\nint two() { return inlineTooLong(2); }\n',
     }
     entries = []
     for rel, text in sources.items():
         path = os.path.join(scratch, rel)
         with open(path, "w", encoding="utf-8") as f:
             f.write(text)
-        entries.append({"directory": scratch, "file": path,
-                        "command": f"c++ -std=c++17 -c {path} -o {path}.o"})
+        if rel.endswith(".cpp"):
+            entries.append({"directory": scratch, "file": path,
+                            "command": f"c++ -std=c++17 -c {path} -o {path}.o"})
     with open(os.path.join(scratch, "compile_commands.json"), "w", encoding="utf-8") as f:
         json.dump(entries, f)
     offenders, problems, _ = check(args.clang_tidy, scratch, scratch, ["src"], n, args.jobs)
     rows = report(offenders, scratch, n)
     failures = []
-    if [(r[2], r[3]) for r in rows] != [("oneLineTooLong", n + 1)]:
-        failures.append(f"expected only oneLineTooLong ({n + 1} lines) reported, got {rows}")
+    expected = [("src/inline.h", "inlineTooLong", n + 5), ("src/sizes.cpp", "oneLineTooLong", n + 1)]
+    if [(r[0], r[2], r[3]) for r in rows] != expected:
+        failures.append(f"expected exactly {expected} reported, got {rows}")
     if not any(p.startswith("src/broken.cpp: clang rejects it") for p in problems):
         failures.append(f"expected src/broken.cpp reported as rejected, got {problems}")
     for p in problems:
@@ -163,8 +170,8 @@ def self_test(args):
     if failures:
         print("self-test FAILED:\n  " + "\n  ".join(failures))
         return 1
-    print(f"self-test passed: a function of {n} lines passes; one of {n + 1} lines and a broken file "
-          "are reported")
+    print(f"self-test passed: a function of {n} lines passes; one of {n + 1} lines, a long one in a "
+          "header (once for its two includers) and a broken file are reported")
     return 0
 
 
