@@ -23,6 +23,7 @@ through others), the project's target graph has no cycle, and every header
 the document names in backticks exists.
 
 Exit status 0 when the document matches, 1 with one line per difference.
+`--print-targets` prints the build's targets table, ready to paste.
 `--self-test DIR` instead breaks the document, the target dump and the sources
 (in memory, and one doc copy in DIR run as a separate process) and exits 0
 only if every break is reported.
@@ -495,6 +496,8 @@ def main():
     parser.add_argument("--doc", required=True)
     parser.add_argument("--targets", required=True, help="build/architecture/targets.tsv")
     parser.add_argument("--self-test", metavar="SCRATCH_DIR")
+    parser.add_argument("--print-targets", action="store_true",
+                        help="print the build's targets table (markdown) to paste into the doc")
     args = parser.parse_args()
     if not os.path.exists(args.targets):
         print(f"{args.targets} is missing: re-run CMake (tests/architecture.cmake writes it)")
@@ -502,6 +505,13 @@ def main():
     with open(args.doc, encoding="utf-8") as f:
         doc = f.read()
     targets = read_targets(args.targets)
+    if args.print_targets:
+        print("| target | kind | folder | links |\n|---|---|---|---|")
+        for t in targets.values():
+            folder = "-" if t.folder == "-" else f"`{t.folder}`"
+            links = ", ".join(f"`{l}`" for l in t.links) or "-"
+            print(f"| `{t.name}` | {t.kind} | {folder} | {links} |")
+        return 0
     files = read_sources(args.source_dir)
     if args.self_test:
         return self_test(args, doc, targets, files)
