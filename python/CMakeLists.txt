@@ -37,7 +37,7 @@ pybind11_add_module(deepref_python MODULE ${deepref_python_sources})
 set_target_properties(deepref_python PROPERTIES
   OUTPUT_NAME _deepref
   LIBRARY_OUTPUT_DIRECTORY ${DEEPREF_PYTHON_BUILD_DIR}/deepref)
-target_link_libraries(deepref_python PRIVATE deepref::renderer deepref::deep_exr deepref::deep
+target_link_libraries(deepref_python PRIVATE deepref_renderer deepref_exr deepref_deep
   nlohmann_json::nlohmann_json TBB::tbb)
 target_compile_definitions(deepref_python PRIVATE DEEPREF_VERSION="${PROJECT_VERSION}")
 
