@@ -9,8 +9,12 @@
 // KeyboardInterrupt stops a render (its deep file is not left behind).
 #include <Python.h>
 
+#include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <optional>
+#include <tuple>
+#include <utility>
 #include <cstdio>
 #include <filesystem>
 #include <set>
@@ -26,6 +30,13 @@
 #include "renderer/render.h"
 #include "renderer/scene/gltf_loader.h"
 #include "renderer/scene/settings.h"
+
+#if __has_include("renderer/render_job.h")
+#include "renderer/render_job.h"
+#define DEEPREF_HAVE_RENDER_JOB 1
+#else
+#define DEEPREF_HAVE_RENDER_JOB 0
+#endif
 
 namespace deepref::python {
 
@@ -62,6 +73,46 @@ T inRange(const py::object& o, const char* name, T lo, T hi) {
 
 std::string pathArg(const py::object& o) { return py::str(o).cast<std::string>(); }
 
+/// deepref.render's keywords, checked and converted (messages name the keywords).
+struct Keywords {
+  std::optional<std::pair<int, int>> resolution;
+  std::optional<int> raysPerCell, maxLayers, maxSamples;
+  std::optional<std::string> shading, shadeAt, camera;
+  std::optional<uint32_t> seed;
+  std::optional<std::pair<float, float>> shutter;
+  std::optional<double> depthTolerance, normalAngle, colorTolerance;
+  bool noCluster = false;
+  int threads = 0;
+  std::optional<std::string> deepPath, beautyPath, reportPath, legacyPath;
+};
+
+#if DEEPREF_HAVE_RENDER_JOB
+using Job = renderer::RenderJob;
+
+/// The job as `deepref render` prepares it (renderer/render_job.h).
+Job prepareJob(const std::string& input, const Keywords& k) {
+  renderer::RenderOverrides o;
+  if (k.resolution) o.resolution = renderer::Resolution{k.resolution->first, k.resolution->second};
+  o.raysPerCell = k.raysPerCell;
+  o.shading = k.shading;
+  o.shadeAt = k.shadeAt;
+  o.seed = k.seed;
+  if (k.shutter) o.shutter = renderer::ShutterInterval{k.shutter->first, k.shutter->second};
+  o.maxLayers = k.maxLayers;
+  o.maxSamples = k.maxSamples;
+  o.noCluster = k.noCluster;
+  o.depthTolerance = k.depthTolerance;
+  o.normalAngle = k.normalAngle;
+  o.colorTolerance = k.colorTolerance;
+  o.camera = k.camera;
+  o.threads = k.threads;
+  o.deepPath = k.deepPath;
+  o.beautyPath = k.beautyPath;
+  o.reportPath = k.reportPath;
+  o.legacyPath = k.legacyPath;
+  return renderer::prepareRenderJob(input, o);
+}
+#else
 struct Job {
   std::string scenePath;
   renderer::Scene scene;
@@ -69,6 +120,81 @@ struct Job {
   renderer::RenderOptions options;
   std::string deepPath, beautyPath, reportPath, legacyPath;
 };
+
+/// The job from the renderer library's own steps, with tools/deepref/render_setup.cpp's
+/// precedence (keywords over the settings file over defaults); replaced by
+/// renderer::prepareRenderJob (renderer/render_job.h) where that exists.
+renderer::RenderSettings loadSettings(const std::string& input, const Keywords& k) {
+  renderer::RenderSettings settings;
+  if (endsWithJson(input)) {
+    settings = renderer::loadRenderSettings(input);
+    if (settings.scenePath.empty()) throw Error(input + ": the settings name no 'scene' to render");
+  } else {
+    settings.scenePath = input;
+  }
+  if (k.resolution) std::tie(settings.width, settings.height) = *k.resolution;
+  if (k.raysPerCell) settings.raysPerCell = *k.raysPerCell;
+  if (k.shading) settings.shading = *k.shading;
+  if (k.shadeAt) settings.shadeAt = *k.shadeAt;
+  if (k.seed) settings.seed = *k.seed;
+  if (k.shutter) std::tie(settings.shutterOpen, settings.shutterClose) = *k.shutter;
+  if (k.maxLayers) settings.maxLayers = *k.maxLayers;
+  if (k.maxSamples) settings.clustering.maxSamples = *k.maxSamples;
+  if (k.noCluster) settings.clustering.enabled = false;
+  if (k.depthTolerance) settings.clustering.depthTolerance = static_cast<float>(*k.depthTolerance);
+  if (k.normalAngle) settings.clustering.normalAngleDegrees = static_cast<float>(*k.normalAngle);
+  if (k.colorTolerance) settings.clustering.colorTolerance = static_cast<float>(*k.colorTolerance);
+  if (k.camera) {
+    settings.cameraOverride.enabled = false;
+    settings.cameraName = *k.camera;
+    settings.cameraIndex = -1;
+  }
+  return settings;
+}
+
+Job prepareJob(const std::string& input, const Keywords& k) {
+  renderer::RenderSettings settings = loadSettings(input, k);
+  Job job;
+  job.options.shading = renderer::parseShadingMode(settings.shading);
+  job.options.shadeAt = renderer::parseShadeAt(settings.shadeAt);
+  job.scenePath = settings.scenePath;
+  job.scene = renderer::loadGltf(settings.scenePath, renderer::gltfLoadOptions(settings));
+  if (!settings.cameraName.empty()) {  // a decimal choice that names no camera is an index
+    bool named = false;
+    for (const renderer::Camera& c : job.scene.cameras) named = named || c.name == settings.cameraName;
+    bool digits = settings.cameraName.size() < 9;
+    for (char ch : settings.cameraName) digits = digits && std::isdigit(static_cast<unsigned char>(ch));
+    if (!named && digits) {
+      settings.cameraIndex = std::stoi(settings.cameraName);
+      settings.cameraName.clear();
+    }
+  }
+  renderer::applySettingsToScene(job.scene, settings);
+  job.camera = renderer::chooseCamera(job.scene, settings, settings.width, settings.height);
+  renderer::RenderOptions& o = job.options;
+  o.width = settings.width;
+  o.height = settings.height;
+  o.raysPerCell = settings.raysPerCell;
+  o.seed = settings.seed;
+  o.shutter = glm::vec2(settings.shutterOpen, settings.shutterClose);
+  o.maxLayers = settings.maxLayers;
+  o.cluster = settings.clustering;
+  o.cluster.raysPerCell = settings.raysPerCell;
+  o.threads = k.threads;
+  // Outputs: keywords, then the settings file (unless `output` is given), then names beside the deep output.
+  const std::string stem = std::filesystem::path(input).stem().string();
+  job.deepPath = k.deepPath ? *k.deepPath : (settings.outputs.deep.empty() ? stem + ".deep.exr" : settings.outputs.deep);
+  const std::string base = withoutSuffix(withoutSuffix(job.deepPath, ".exr"), ".deep");
+  auto pick = [&](const std::optional<std::string>& kw, const std::string& fromFile, const std::string& fallback) {
+    if (kw) return *kw;
+    return k.deepPath || fromFile.empty() ? fallback : fromFile;
+  };
+  job.beautyPath = pick(k.beautyPath, settings.outputs.beauty, base + ".beauty.exr");
+  job.reportPath = pick(k.reportPath, settings.outputs.report, base + ".report.json");
+  job.legacyPath = k.legacyPath.value_or("");
+  return job;
+}
+#endif
 
 nlohmann::json reportJson(const Job& job, const renderer::RenderResult& result, double loadSeconds,
                           double totalSeconds) {
@@ -126,160 +252,150 @@ void writeText(const std::string& path, const std::string& text) {
   out.commit();
 }
 
+std::optional<std::string> optionalPath(const py::object& o) {
+  if (o.is_none()) return std::nullopt;
+  return pathArg(o);
+}
+
+Keywords parseKeywords(const py::dict& kw) {
+  Keywords k;
+  auto get = [&](const char* name) { return kw.contains(name) ? py::object(kw[name]) : py::object(py::none()); };
+  if (py::object r = get("resolution"); !r.is_none()) {
+    if (py::isinstance<py::str>(r)) {
+      const std::string text = r.cast<std::string>();
+      long w = 0, h = 0;
+      char x = 0, extra = 0;
+      if (std::sscanf(text.c_str(), "%ld%c%ld%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X'))
+        throw py::value_error("resolution wants 'WxH' or (width, height), not '" + text + "'");
+      r = py::make_tuple(w, h);
+    }
+    py::sequence s = r.cast<py::sequence>();
+    if (s.size() != 2) throw py::value_error("resolution wants (width, height)");
+    k.resolution = std::make_pair(inRange<int>(s[0], "resolution width", 1, 16384),
+                                  inRange<int>(s[1], "resolution height", 1, 16384));
+  }
+  if (py::object v = get("spp_per_cell"); !v.is_none()) k.raysPerCell = inRange<int>(v, "spp_per_cell", 1, 255);
+  if (py::object v = get("shading"); !v.is_none()) k.shading = v.cast<std::string>();
+  if (py::object v = get("shade_at"); !v.is_none()) k.shadeAt = v.cast<std::string>();
+  translate(py::handle(PyExc_ValueError), [&] {  // the renderer's own parsers name the choices
+    if (k.shading) renderer::parseShadingMode(*k.shading);
+    if (k.shadeAt) renderer::parseShadeAt(*k.shadeAt);
+  });
+  if (py::object v = get("seed"); !v.is_none())
+    k.seed = static_cast<uint32_t>(inRange<long long>(v, "seed", 0, 4294967295LL));
+  if (py::object v = get("shutter"); !v.is_none()) {
+    py::sequence s = v.cast<py::sequence>();
+    if (s.size() != 2) throw py::value_error("shutter wants (open, close) in seconds");
+    const double open = inRange<double>(s[0], "shutter open", -1e9, 1e9);
+    k.shutter = std::make_pair(static_cast<float>(open), static_cast<float>(inRange<double>(s[1], "shutter close", open, 1e9)));
+  }
+  if (py::object v = get("max_layers"); !v.is_none()) k.maxLayers = inRange<int>(v, "max_layers", 1, 4096);
+  if (py::object v = get("max_samples"); !v.is_none()) k.maxSamples = inRange<int>(v, "max_samples", 0, 1 << 20);
+  if (py::object v = get("cluster"); !v.is_none()) k.noCluster = !v.cast<bool>();
+  if (py::object v = get("depth_tolerance"); !v.is_none()) k.depthTolerance = inRange<double>(v, "depth_tolerance", 0.0, 1e9);
+  if (py::object v = get("normal_angle"); !v.is_none()) k.normalAngle = inRange<double>(v, "normal_angle", 0.0, 180.0);
+  if (py::object v = get("color_tolerance"); !v.is_none()) k.colorTolerance = inRange<double>(v, "color_tolerance", 0.0, 1e9);
+  if (py::object v = get("camera"); !v.is_none())
+    k.camera = py::isinstance<py::int_>(v) ? std::to_string(inRange<int>(v, "camera", 0, 1 << 20)) : v.cast<std::string>();
+  if (py::object v = get("threads"); !v.is_none()) k.threads = inRange<int>(v, "threads", 0, 1024);
+  k.deepPath = optionalPath(get("output"));
+  k.beautyPath = optionalPath(get("beauty"));
+  k.reportPath = optionalPath(get("report"));
+  k.legacyPath = optionalPath(get("legacy"));
+  return k;
+}
+
+/// Every output path distinct and in a writable folder, before any work (nothing is created).
+void probeOutputs(const Job& job) {
+  std::set<std::string> distinct;
+  for (const std::string* p : {&job.deepPath, &job.beautyPath, &job.reportPath, &job.legacyPath}) {
+    if (p->empty()) continue;
+    if (!distinct.insert(*p).second) throw py::value_error("two outputs share the path '" + *p + "'");
+    translate(errorClasses().writeError, [&] { AtomicOutputFile probe(*p); });
+  }
+}
+
+/// Progress lines to the Python callback, and Ctrl-C checked on each one. It captures a
+/// borrowed pointer (the caller's argument outlives the render): the renderer copies the
+/// std::function on threads that do not hold the GIL, so it must not own a Python reference.
+renderer::ProgressCallback progressCallback(const py::object& progress) {
+  PyObject* callback = progress.is_none() ? nullptr : progress.ptr();
+  return [callback](const std::string& line) {
+    py::gil_scoped_acquire acquire;
+    if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+    if (callback) py::handle{callback}(line);
+  };
+}
+
+/// The job prepared (scene loaded) without the GIL; bad keyword values raise ValueError.
+Job prepareWithoutGil(const std::string& input, const Keywords& k) {
+  try {
+    py::gil_scoped_release release;
+    return prepareJob(input, k);
+#if DEEPREF_HAVE_RENDER_JOB
+  } catch (const renderer::BadOverride& e) {
+    raise(py::handle(PyExc_ValueError), e.what());
+#endif
+  } catch (const Error& e) {
+    raise(errorClasses().renderError, e.what());
+  }
+}
+
+py::object renderScene(const py::object& sceneArg, const py::object& progress, const py::dict& keywords) {
+  const std::string input = pathArg(sceneArg);
+  if (!std::filesystem::exists(input)) raise(errorClasses().missingFile, input + ": no such file");
+  if (!progress.is_none() && !PyCallable_Check(progress.ptr()))
+    throw py::type_error("progress must be a callable taking one line of text, or None");
+  const Keywords k = parseKeywords(keywords);
+  const Clock::time_point start = Clock::now();
+  Job job = prepareWithoutGil(input, k);
+  probeOutputs(job);
+  const double loadSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+
+  renderer::RenderOutputs outputs;
+  outputs.deepPath = job.deepPath;
+  outputs.progress = progressCallback(progress);
+  renderer::RenderResult result = translate(errorClasses().renderError, [&] {
+    py::gil_scoped_release release;
+    return renderer::render(job.scene, job.camera, job.options, outputs);
+  });
+  translate(errorClasses().writeError, [&] {
+    py::gil_scoped_release release;
+    deep::exr::writeFlat(job.beautyPath, result.beauty);
+    if (!job.legacyPath.empty()) {
+      deep::exr::WriteOptions lo;
+      lo.writeMaskAndFlags = false;
+      deep::exr::writeDeep(job.legacyPath, deep::toLegacy(deep::exr::readDeep(job.deepPath)), lo);
+    }
+  });
+  const double totalSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+  const nlohmann::json j = reportJson(job, result, loadSeconds, totalSeconds);
+  translate(errorClasses().writeError, [&] { writeText(job.reportPath, j.dump(2) + "\n"); });
+  return py::module_::import("json").attr("loads")(j.dump());
+}
+
 }  // namespace
 
 void bindRender(py::module_& m) {
+  static const char* const kKeywords[] = {"output", "beauty", "report", "legacy", "resolution", "spp_per_cell",
+                                          "shading", "shade_at", "camera", "threads", "seed", "shutter",
+                                          "max_layers", "max_samples", "cluster", "depth_tolerance",
+                                          "normal_angle", "color_tolerance"};
   m.def(
       "_render",
-      [](const py::object& sceneArg, const py::object& output, const py::object& beauty, const py::object& report,
-         const py::object& legacy, const py::object& resolution, const py::object& sppPerCell,
-         const py::object& shading, const py::object& shadeAt, const py::object& camera, int threads,
-         const py::object& seed, const py::object& shutter, const py::object& maxLayers,
-         const py::object& maxSamples, bool cluster, const py::object& depthTolerance,
-         const py::object& normalAngle, const py::object& colorTolerance, const py::object& progress) {
-        const std::string input = pathArg(sceneArg);
-        if (!std::filesystem::exists(input)) raise(errorClasses().missingFile, input + ": no such file");
-        if (threads < 0 || threads > 1024) throw py::value_error("threads must be in 0..1024 (0 = every core)");
-        if (!progress.is_none() && !PyCallable_Check(progress.ptr()))
-          throw py::type_error("progress must be a callable taking one line of text, or None");
-        const Clock::time_point start = Clock::now();
-        const py::handle renderError = errorClasses().renderError;
-
-        renderer::RenderSettings settings;
-        const bool fromSettings = endsWithJson(input);
-        translate(renderError, [&] {
-          if (fromSettings) {
-            settings = renderer::loadRenderSettings(input);
-            if (settings.scenePath.empty()) throw Error(input + ": the settings name no 'scene' to render");
-          } else {
-            settings.scenePath = input;
-          }
-        });
-
-        // Keywords override the settings file (the ranges of deepref render's flags).
-        if (!resolution.is_none()) {
-          if (py::isinstance<py::str>(resolution)) {
-            const std::string text = resolution.cast<std::string>();
-            long w = 0, h = 0;
-            char x = 0, extra = 0;
-            if (std::sscanf(text.c_str(), "%ld%c%ld%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X'))
-              throw py::value_error("resolution wants 'WxH' or (width, height), not '" + text + "'");
-            settings.width = static_cast<int>(inRange<long>(py::int_(w), "resolution width", 1, 65536));
-            settings.height = static_cast<int>(inRange<long>(py::int_(h), "resolution height", 1, 65536));
-          } else {
-            py::sequence s = resolution.cast<py::sequence>();
-            if (s.size() != 2) throw py::value_error("resolution wants (width, height)");
-            settings.width = inRange<int>(s[0], "resolution width", 1, 65536);
-            settings.height = inRange<int>(s[1], "resolution height", 1, 65536);
-          }
+      [](const py::object& scene, const py::object& progress, const py::kwargs& kwargs) {
+        py::dict keywords;
+        for (auto item : kwargs) {
+          const std::string name = py::str(item.first);
+          if (std::find(std::begin(kKeywords), std::end(kKeywords), name) == std::end(kKeywords))
+            throw py::type_error("render() got an unexpected keyword argument '" + name + "'");
+          keywords[item.first] = item.second;
         }
-        if (!sppPerCell.is_none()) settings.raysPerCell = inRange<int>(sppPerCell, "spp_per_cell", 1, 255);
-        if (!shading.is_none()) settings.shading = shading.cast<std::string>();
-        if (!shadeAt.is_none()) settings.shadeAt = shadeAt.cast<std::string>();
-        renderer::RenderOptions o;
-        translate(py::handle(PyExc_ValueError), [&] {
-          o.shading = renderer::parseShadingMode(settings.shading);
-          o.shadeAt = renderer::parseShadeAt(settings.shadeAt);
-        });
-        if (!seed.is_none()) settings.seed = static_cast<uint32_t>(inRange<long long>(seed, "seed", 0, 4294967295LL));
-        if (!shutter.is_none()) {
-          py::sequence s = shutter.cast<py::sequence>();
-          if (s.size() != 2) throw py::value_error("shutter wants (open, close) in seconds");
-          settings.shutterOpen = static_cast<float>(inRange<double>(s[0], "shutter open", -1e30, 1e30));
-          settings.shutterClose = static_cast<float>(inRange<double>(s[1], "shutter close", settings.shutterOpen, 1e30));
-        }
-        if (!maxLayers.is_none()) settings.maxLayers = inRange<int>(maxLayers, "max_layers", 1, 4096);
-        if (!maxSamples.is_none()) settings.clustering.maxSamples = inRange<int>(maxSamples, "max_samples", 0, 1 << 20);
-        if (!cluster) settings.clustering.enabled = false;
-        if (!depthTolerance.is_none())
-          settings.clustering.depthTolerance = static_cast<float>(inRange<double>(depthTolerance, "depth_tolerance", 0.0, 1e9));
-        if (!normalAngle.is_none())
-          settings.clustering.normalAngleDegrees = static_cast<float>(inRange<double>(normalAngle, "normal_angle", 0.0, 180.0));
-        if (!colorTolerance.is_none())
-          settings.clustering.colorTolerance = static_cast<float>(inRange<double>(colorTolerance, "color_tolerance", 0.0, 1e9));
-        if (!camera.is_none()) {
-          settings.cameraOverride.enabled = false;
-          settings.cameraIndex = -1;
-          settings.cameraName.clear();
-          if (py::isinstance<py::int_>(camera)) settings.cameraIndex = inRange<int>(camera, "camera", 0, 1 << 20);
-          else settings.cameraName = camera.cast<std::string>();
-        }
-
-        Job job;
-        job.scenePath = settings.scenePath;
-        // Outputs: keywords, then the settings file, then names beside the deep output.
-        const std::string stem = std::filesystem::path(input).stem().string();
-        job.deepPath = !output.is_none() ? pathArg(output)
-                                         : (settings.outputs.deep.empty() ? stem + ".deep.exr" : settings.outputs.deep);
-        const std::string base = withoutSuffix(withoutSuffix(job.deepPath, ".exr"), ".deep");
-        auto pick = [&](const py::object& kw, const std::string& fromFile, const std::string& fallback) {
-          if (!kw.is_none()) return pathArg(kw);
-          return !output.is_none() || fromFile.empty() ? fallback : fromFile;
-        };
-        job.beautyPath = pick(beauty, settings.outputs.beauty, base + ".beauty.exr");
-        job.reportPath = pick(report, settings.outputs.report, base + ".report.json");
-        if (!legacy.is_none()) job.legacyPath = pathArg(legacy);
-        std::set<std::string> distinct;
-        for (const std::string* p : {&job.deepPath, &job.beautyPath, &job.reportPath, &job.legacyPath}) {
-          if (p->empty()) continue;
-          if (!distinct.insert(*p).second) throw py::value_error("two outputs share the path '" + *p + "'");
-          translate(errorClasses().writeError, [&] { AtomicOutputFile probe(*p); });  // the folder must be writable
-        }
-
-        // The callback: progress lines to Python, and Ctrl-C checked on each one.
-        renderer::RenderOutputs outputs;
-        outputs.deepPath = job.deepPath;
-        // It captures a borrowed pointer (`progress` outlives the render): the renderer copies the
-        // std::function on threads that do not hold the GIL, so it must not own a Python reference.
-        PyObject* callback = progress.is_none() ? nullptr : progress.ptr();
-        outputs.progress = [callback](const std::string& line) {
-          py::gil_scoped_acquire acquire;
-          if (PyErr_CheckSignals() != 0) throw py::error_already_set();
-          if (callback) py::handle{callback}(line);
-        };
-
-        renderer::RenderResult result;
-        double loadSeconds = 0.0;
-        translate(renderError, [&] {
-          py::gil_scoped_release release;
-          job.scene = renderer::loadGltf(settings.scenePath, renderer::gltfLoadOptions(settings));
-          renderer::applySettingsToScene(job.scene, settings);
-          job.camera = renderer::chooseCamera(job.scene, settings, settings.width, settings.height);
-          o.width = settings.width;
-          o.height = settings.height;
-          o.raysPerCell = settings.raysPerCell;
-          o.seed = settings.seed;
-          o.shutter = glm::vec2(settings.shutterOpen, settings.shutterClose);
-          o.maxLayers = settings.maxLayers;
-          o.cluster = settings.clustering;
-          o.cluster.raysPerCell = settings.raysPerCell;
-          o.threads = threads;
-          job.options = o;
-          loadSeconds = std::chrono::duration<double>(Clock::now() - start).count();
-          result = renderer::render(job.scene, job.camera, job.options, outputs);
-        });
-        translate(errorClasses().writeError, [&] {
-          py::gil_scoped_release release;
-          deep::exr::writeFlat(job.beautyPath, result.beauty);
-          if (!job.legacyPath.empty()) {
-            deep::exr::WriteOptions lo;
-            lo.writeMaskAndFlags = false;
-            deep::exr::writeDeep(job.legacyPath, deep::toLegacy(deep::exr::readDeep(job.deepPath)), lo);
-          }
-        });
-        const double totalSeconds = std::chrono::duration<double>(Clock::now() - start).count();
-        const nlohmann::json j = reportJson(job, result, loadSeconds, totalSeconds);
-        translate(errorClasses().writeError, [&] { writeText(job.reportPath, j.dump(2) + "\n"); });
-        return py::module_::import("json").attr("loads")(j.dump());
+        return renderScene(scene, progress, keywords);
       },
-      py::arg("scene"), py::kw_only(), py::arg("output") = py::none(), py::arg("beauty") = py::none(),
-      py::arg("report") = py::none(), py::arg("legacy") = py::none(), py::arg("resolution") = py::none(),
-      py::arg("spp_per_cell") = py::none(), py::arg("shading") = py::none(), py::arg("shade_at") = py::none(),
-      py::arg("camera") = py::none(), py::arg("threads") = 0, py::arg("seed") = py::none(),
-      py::arg("shutter") = py::none(), py::arg("max_layers") = py::none(), py::arg("max_samples") = py::none(),
-      py::arg("cluster") = true, py::arg("depth_tolerance") = py::none(), py::arg("normal_angle") = py::none(),
-      py::arg("color_tolerance") = py::none(), py::arg("progress") = py::none(),
-      "The native render; use deepref.render().");
+      py::arg("scene"), py::kw_only(), py::arg("progress") = py::none(), "The native render; use deepref.render().");
+  m.attr("_render_keywords") = py::cast(std::vector<std::string>(std::begin(kKeywords), std::end(kKeywords)));
+  m.attr("_render_job") = py::bool_(DEEPREF_HAVE_RENDER_JOB != 0);
 }
 
 }  // namespace deepref::python
