@@ -1,0 +1,3 @@
+# The sample model (deep/sample_model.h): cumulative alpha, transmission, optical
+# depth, volume pieces, OpenEXR's coincident merge and the Gauss-Legendre rule.
+deepref_test(sample_model_test SOURCES sample_model_test.cpp LIBS deepref_deep LABEL unit)
