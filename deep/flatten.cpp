@@ -64,7 +64,7 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
     p.mask = s.mask.bits();
     // A NaN or infinite end leaves only z as a place: a point there.
     const bool point = s.isPoint() || !std::isfinite(s.z) || !std::isfinite(s.zBack);
-    p.kind = point ? SampleKind::kPoint : (s.flags.hardSurface() ? SampleKind::kHard : SampleKind::kVolume);
+    p.kind = point ? SampleKind::kPoint : kindOf(s.z, s.zBack, s.flags);
     p.zBack = point ? p.z : static_cast<double>(s.zBack);
     p.updateOpticalDepth();
     if (!p.matte) {

@@ -4,22 +4,14 @@
 // nothing outside deep/flatten*.cpp should include it.
 #pragma once
 
-#include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <limits>
 #include <vector>
 
 #include "deep/sample.h"
+#include "deep/sample_model.h"
 
 namespace deepref::deep::detail {
-
-/// How a sample's cumulative alpha grows with depth (docs/deep-format.md section 5).
-enum class SampleKind : uint8_t {
-  kPoint,   ///< a step at z
-  kVolume,  ///< a(z) = 1 - (1-alpha)^x over [z, zBack]
-  kHard,    ///< a(z) = alpha * x over [z, zBack]
-};
 
 /// A sanitised double-precision copy of one sample, ready for the sweep.
 struct PreparedSample {
@@ -33,13 +25,13 @@ struct PreparedSample {
   bool matte = false;
   uint64_t mask = 0;   ///< subpixel bits; 0 = covers every subpixel
   uint32_t flags = 0;  ///< raw flag bits, for the canonical order only
-  double u = 0.0;      ///< optical depth -log1p(-alpha) (+inf for alpha 1)
+  double u = 0.0;      ///< optical depth opticalDepth(alpha) (+inf for alpha 1)
   double v = 1.0;      ///< u / alpha (1 for alpha 0): a volume's colour weight per unit of da
 
   /// Recomputes u and v after alpha changed.
   void updateOpticalDepth() {
-    u = alpha < 1.0 ? -std::log1p(-alpha) : std::numeric_limits<double>::infinity();
-    v = alpha > 0.0 ? u / alpha : 1.0;
+    u = opticalDepth(alpha);
+    v = opticalDepthPerAlpha(alpha, u);
   }
 };
 
@@ -69,9 +61,5 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
 /// Exact flattening of the samples in scratch.subset (all covering the same
 /// subpixel, in canonical order); uses the other scratch buffers.
 SubpixelResult flattenSubset(FlattenScratch& scratch);
-
-/// OpenEXR's rule for merging two coincident point samples (alpha a1, a2;
-/// emission vectors e1, e2), result written to (a1, e1).
-void mergeCoincident(double& a1, double e1[4], double a2, const double e2[4]);
 
 }  // namespace deepref::deep::detail

@@ -10,46 +10,8 @@
 namespace deepref::deep::detail {
 namespace {
 
-constexpr int kGaussPoints = 8;  // exact for polynomials of degree <= 15
-
-/// Gauss-Legendre nodes and weights mapped to [0,1], computed once by Newton's
-/// method on the Legendre polynomial P_8 (so no hand-typed constants).
-struct GaussRule {
-  double node[kGaussPoints];
-  double weight[kGaussPoints];
-
-  GaussRule() {
-    const int n = kGaussPoints;
-    for (int i = 0; i < n; ++i) {
-      double x = std::cos(M_PI * (i + 0.75) / (n + 0.5));
-      double derivative = 1.0;
-      for (int iteration = 0; iteration < 100; ++iteration) {
-        double p0 = 1.0, p1 = x;
-        for (int k = 2; k <= n; ++k) {
-          const double p2 = ((2.0 * k - 1.0) * x * p1 - (k - 1.0) * p0) / k;
-          p0 = p1;
-          p1 = p2;
-        }
-        derivative = n * (x * p1 - p0) / (x * x - 1.0);
-        const double step = p1 / derivative;
-        x -= step;
-        if (std::fabs(step) < 1e-17) break;
-      }
-      node[i] = 0.5 * (x + 1.0);
-      weight[i] = 1.0 / ((1.0 - x * x) * derivative * derivative);
-    }
-  }
-};
-
-const GaussRule& gaussRule() {
-  static const GaussRule rule;
-  return rule;
-}
-
 /// Position x in [0,1] of depth d inside a volume or hard sample.
-double fraction(const PreparedSample& p, double d) {
-  return std::clamp((d - p.z) / (p.zBack - p.z), 0.0, 1.0);
-}
+double fraction(const PreparedSample& p, double d) { return depthFraction(p.z, p.zBack, d); }
 
 /// For t in [0,1] over one depth interval: `all` = integral of
 /// e^(lambda t) prod_k g_k(t), and without[j] = the same without g_j, where
@@ -79,7 +41,7 @@ void integrateInterval(double lambda, size_t hardCount, const double* f0, const 
     without[0] = m0;
     return;
   }
-  const GaussRule& rule = gaussRule();
+  const GaussLegendreRule& rule = gaussLegendreRule();
   // Pieces: the integrand is a polynomial (the hard factors) times e^(lambda t). What
   // limits 8-node accuracy is how far its logarithm varies over a piece: |lambda| plus
   // |log(f1/f0)| of each gently varying factor. A steep factor (ratio below 1/4, e.g. an
@@ -101,7 +63,7 @@ void integrateInterval(double lambda, size_t hardCount, const double* f0, const 
   all = 0.0;
   std::fill(without, without + hardCount, 0.0);
   for (size_t piece = 0; piece < pieces; ++piece) {
-    for (int q = 0; q < kGaussPoints; ++q) {
+    for (int q = 0; q < kGaussLegendrePoints; ++q) {
       const double t = (static_cast<double>(piece) + rule.node[q]) / static_cast<double>(pieces);
       const double w =
           rule.weight[q] / static_cast<double>(pieces) * (lambda == 0.0 ? 1.0 : std::exp(lambda * t));
@@ -140,129 +102,149 @@ void sumAdditive(std::vector<PreparedSample>& v) {
   v.resize(out);
 }
 
-}  // namespace
-
-void mergeCoincident(double& a1, double e1[4], double a2, const double e2[4]) {
-  const double alpha = a1 + a2 - a1 * a2;
-  if (a1 >= 1.0 && a2 >= 1.0) {
-    for (int c = 0; c < 4; ++c) e1[c] = 0.5 * (e1[c] + e2[c]);
-  } else if (a2 >= 1.0) {
-    for (int c = 0; c < 4; ++c) e1[c] = e2[c];
-  } else if (a1 < 1.0) {
-    const double u1 = -std::log1p(-a1), u2 = -std::log1p(-a2);
-    const double v1 = a1 > 0.0 ? u1 / a1 : 1.0, v2 = a2 > 0.0 ? u2 / a2 : 1.0;
-    // Both alphas 0: alpha/(u1+u2) -> 1 in the limit, so the colours add.
-    const double scale = (u1 + u2) > 0.0 ? alpha / (u1 + u2) : 1.0;
-    for (int c = 0; c < 4; ++c) e1[c] = (e1[c] * v1 + e2[c] * v2) * scale;
-  }  // else a1 == 1 alone: keep e1
-  a1 = alpha;
+/// The sorted unique depth boundaries of the samples: every z, and every zBack of a range.
+void collectBounds(const std::vector<PreparedSample>& v, std::vector<double>& bounds) {
+  bounds.clear();
+  for (const PreparedSample& p : v) {
+    bounds.push_back(p.z);
+    if (p.kind != SampleKind::kPoint) bounds.push_back(p.zBack);
+  }
+  std::sort(bounds.begin(), bounds.end());
+  bounds.erase(std::unique(bounds.begin(), bounds.end()), bounds.end());
 }
+
+/// The state of the sweep between boundaries. T: product of the final factors
+/// (1 - alpha) of points passed and hard samples closed, and of every volume's
+/// factor up to the current depth. Open hard samples' factors are linear in
+/// depth and kept apart (FlattenScratch::active).
+struct Sweep {
+  double T = 1.0;
+  size_t next = 0;  ///< first sample of the subset not yet started
+  double* acc = nullptr;
+};
+
+/// Drops the open samples that end at or before d; a hard one's whole factor moves into T.
+void closeEnded(const std::vector<PreparedSample>& v, double d, std::vector<size_t>& active, Sweep& sweep) {
+  size_t keep = 0;
+  for (size_t idx : active) {
+    const PreparedSample& p = v[idx];
+    if (p.zBack <= d) {
+      if (p.kind == SampleKind::kHard) sweep.T *= 1.0 - p.alpha;
+    } else {
+      active[keep++] = idx;
+    }
+  }
+  active.resize(keep);
+}
+
+/// Product of the open hard samples' factors at depth d.
+double openHardTransmission(const std::vector<PreparedSample>& v, const std::vector<size_t>& active, double d) {
+  double hardAtD = 1.0;
+  for (size_t idx : active)
+    if (v[idx].kind == SampleKind::kHard) hardAtD *= hardTransmissionAt(v[idx].alpha, fraction(v[idx], d));
+  return hardAtD;
+}
+
+/// The steps at one boundary: the points there merged into one, and the opaque
+/// volumes starting there (a step just behind the points, the limit alpha -> 1,
+/// shared by density 1/(zBack - z)).
+struct Steps {
+  bool havePoint = false;
+  double pointAlpha = 0.0, pointEmit[4] = {0.0, 0.0, 0.0, 0.0};
+  double opaqueWeight = 0.0, opaqueEmit[4] = {0.0, 0.0, 0.0, 0.0};
+};
+
+/// Starts every sample with z <= d: points and opaque volumes into the steps, others into `active`.
+Steps startSamples(const std::vector<PreparedSample>& v, double d, std::vector<size_t>& active, Sweep& sweep) {
+  Steps st;
+  for (; sweep.next < v.size() && v[sweep.next].z <= d; ++sweep.next) {
+    const PreparedSample& p = v[sweep.next];
+    if (p.kind == SampleKind::kPoint) {
+      if (!st.havePoint) {
+        st.pointAlpha = p.alpha;
+        std::copy(p.emit, p.emit + 4, st.pointEmit);
+        st.havePoint = true;
+      } else {
+        mergeCoincident(st.pointAlpha, st.pointEmit, p.alpha, p.emit);
+      }
+    } else if (p.kind == SampleKind::kVolume && p.alpha >= 1.0) {
+      const double density = 1.0 / (p.zBack - p.z);
+      st.opaqueWeight += density;
+      for (int c = 0; c < 4; ++c) st.opaqueEmit[c] += density * p.emit[c];
+    } else {
+      active.push_back(sweep.next);
+    }
+  }
+  return st;
+}
+
+/// Adds the steps' emission seen through T and the open hard factors, and applies their absorption.
+void applySteps(const Steps& st, double hardAtD, Sweep& sweep) {
+  if (st.havePoint) {
+    const double t = sweep.T * hardAtD;
+    for (int c = 0; c < 4; ++c) sweep.acc[c] += t * st.pointEmit[c];
+    sweep.T *= 1.0 - st.pointAlpha;
+  }
+  if (st.opaqueWeight > 0.0) {
+    const double t = sweep.T * hardAtD / st.opaqueWeight;
+    for (int c = 0; c < 4; ++c) sweep.acc[c] += t * st.opaqueEmit[c];
+    sweep.T = 0.0;
+  }
+}
+
+/// Integrates the open samples over [d, d1] and moves T to d1.
+void integrateOpen(const std::vector<PreparedSample>& v, double d, double d1, FlattenScratch& s, Sweep& sweep) {
+  double lambda = 0.0;
+  s.hardF0.clear();
+  s.hardF1.clear();
+  for (size_t idx : s.active) {
+    const PreparedSample& p = v[idx];
+    const double x0 = fraction(p, d), x1 = fraction(p, d1);
+    if (p.kind == SampleKind::kVolume) {
+      lambda -= p.u * (x1 - x0);
+    } else {
+      s.hardF0.push_back(hardTransmissionAt(p.alpha, x0));
+      s.hardF1.push_back(hardTransmissionAt(p.alpha, x1));
+    }
+  }
+  const size_t hardCount = s.hardF0.size();
+  s.hardIntegrals.resize(hardCount);
+  double all = 0.0;
+  integrateInterval(lambda, hardCount, s.hardF0.data(), s.hardF1.data(), all, s.hardIntegrals.data(), s.suffix);
+  size_t h = 0;
+  for (size_t idx : s.active) {
+    const PreparedSample& p = v[idx];
+    const double dx = fraction(p, d1) - fraction(p, d);
+    double weight;
+    if (p.kind == SampleKind::kVolume) {
+      // dc = colour/alpha * da and da = u * dx * (own factor): weight u/alpha.
+      weight = p.v * dx * all;
+    } else {
+      weight = dx * s.hardIntegrals[h++];
+    }
+    for (int c = 0; c < 4; ++c) sweep.acc[c] += sweep.T * weight * p.emit[c];
+  }
+  sweep.T *= std::exp(lambda);
+}
+
+}  // namespace
 
 SubpixelResult flattenSubset(FlattenScratch& s) {
   std::vector<PreparedSample>& v = s.subset;
   SubpixelResult result;
   sumAdditive(v);
-
-  s.bounds.clear();
-  for (const PreparedSample& p : v) {
-    s.bounds.push_back(p.z);
-    if (p.kind != SampleKind::kPoint) s.bounds.push_back(p.zBack);
-  }
-  std::sort(s.bounds.begin(), s.bounds.end());
-  s.bounds.erase(std::unique(s.bounds.begin(), s.bounds.end()), s.bounds.end());
-
-  // T: product of the final factors (1 - alpha) of points passed and hard
-  // samples closed, and of every volume's factor up to the current depth.
-  // Open hard samples' factors are linear in depth and kept apart.
-  double T = 1.0;
-  double* acc = result.rgba;
-  size_t next = 0;
+  collectBounds(v, s.bounds);
+  Sweep sweep;
+  sweep.acc = result.rgba;
   s.active.clear();
   for (size_t b = 0; b < s.bounds.size(); ++b) {
     const double d = s.bounds[b];
-    size_t keep = 0;
-    for (size_t idx : s.active) {
-      const PreparedSample& p = v[idx];
-      if (p.zBack <= d) {
-        if (p.kind == SampleKind::kHard) T *= 1.0 - p.alpha;
-      } else {
-        s.active[keep++] = idx;
-      }
-    }
-    s.active.resize(keep);
-    double hardAtD = 1.0;
-    for (size_t idx : s.active)
-      if (v[idx].kind == SampleKind::kHard) hardAtD *= 1.0 - v[idx].alpha * fraction(v[idx], d);
-
-    // Samples starting here: points merge into one step; opaque volumes are a
-    // step just behind the points (the limit alpha -> 1), shared by density.
-    bool havePoint = false;
-    double pointAlpha = 0.0, pointEmit[4] = {0.0, 0.0, 0.0, 0.0};
-    double opaqueWeight = 0.0, opaqueEmit[4] = {0.0, 0.0, 0.0, 0.0};
-    for (; next < v.size() && v[next].z <= d; ++next) {
-      const PreparedSample& p = v[next];
-      if (p.kind == SampleKind::kPoint) {
-        if (!havePoint) {
-          pointAlpha = p.alpha;
-          std::copy(p.emit, p.emit + 4, pointEmit);
-          havePoint = true;
-        } else {
-          mergeCoincident(pointAlpha, pointEmit, p.alpha, p.emit);
-        }
-      } else if (p.kind == SampleKind::kVolume && p.alpha >= 1.0) {
-        const double density = 1.0 / (p.zBack - p.z);
-        opaqueWeight += density;
-        for (int c = 0; c < 4; ++c) opaqueEmit[c] += density * p.emit[c];
-      } else {
-        s.active.push_back(next);
-      }
-    }
-    if (havePoint) {
-      const double t = T * hardAtD;
-      for (int c = 0; c < 4; ++c) acc[c] += t * pointEmit[c];
-      T *= 1.0 - pointAlpha;
-    }
-    if (opaqueWeight > 0.0) {
-      const double t = T * hardAtD / opaqueWeight;
-      for (int c = 0; c < 4; ++c) acc[c] += t * opaqueEmit[c];
-      T = 0.0;
-    }
-    if (T == 0.0) break;  // nothing behind can show
+    closeEnded(v, d, s.active, sweep);
+    const double hardAtD = openHardTransmission(v, s.active, d);
+    applySteps(startSamples(v, d, s.active, sweep), hardAtD, sweep);
+    if (sweep.T == 0.0) break;  // nothing behind can show
     if (b + 1 == s.bounds.size() || s.active.empty()) continue;
-
-    const double d1 = s.bounds[b + 1];
-    double lambda = 0.0;
-    s.hardF0.clear();
-    s.hardF1.clear();
-    for (size_t idx : s.active) {
-      const PreparedSample& p = v[idx];
-      const double x0 = fraction(p, d), x1 = fraction(p, d1);
-      if (p.kind == SampleKind::kVolume) {
-        lambda -= p.u * (x1 - x0);
-      } else {
-        s.hardF0.push_back(1.0 - p.alpha * x0);
-        s.hardF1.push_back(1.0 - p.alpha * x1);
-      }
-    }
-    const size_t hardCount = s.hardF0.size();
-    s.hardIntegrals.resize(hardCount);
-    double all = 0.0;
-    integrateInterval(lambda, hardCount, s.hardF0.data(), s.hardF1.data(), all, s.hardIntegrals.data(),
-                      s.suffix);
-    size_t h = 0;
-    for (size_t idx : s.active) {
-      const PreparedSample& p = v[idx];
-      const double dx = fraction(p, d1) - fraction(p, d);
-      double weight;
-      if (p.kind == SampleKind::kVolume) {
-        // dc = colour/alpha * da and da = u * dx * (own factor): weight u/alpha.
-        weight = p.v * dx * all;
-      } else {
-        weight = dx * s.hardIntegrals[h++];
-      }
-      for (int c = 0; c < 4; ++c) acc[c] += T * weight * p.emit[c];
-    }
-    T *= std::exp(lambda);
+    integrateOpen(v, d, s.bounds[b + 1], s, sweep);
   }
   return result;
 }
