@@ -12,19 +12,14 @@
 #include "common/error.h"
 #include "deep/merge.h"
 #include "deep/pixel_work.h"
+#include "deep/sample_model.h"
 
 namespace deepref::deep {
 
 namespace {
 
-// Cumulative alpha of sample h in front of depth z (docs/deep-format.md section 5).
-double alphaBefore(const DeepSample& h, double z) {
-  if (h.isPoint()) return z >= h.z ? h.a : 0.0;
-  const double x = std::clamp((z - h.z) / (static_cast<double>(h.zBack) - h.z), 0.0, 1.0);
-  if (h.flags.hardSurface()) return h.a * x;
-  if (h.a >= 1.0f) return x > 0.0 ? 1.0 : 0.0;
-  return -std::expm1(x * std::log1p(-static_cast<double>(h.a)));
-}
+// Cumulative alpha of sample h in front of depth z, a point at z counting.
+double alphaBefore(const DeepSample& h, double z) { return alphaInFront(shapeOf(h), z, PointAtDepth::kInFront); }
 
 struct Holdout {
   const DeepSample* samples = nullptr;
@@ -41,37 +36,18 @@ struct Holdout {
   // points by OpenEXR's rule (docs/deep-format.md section 5), as the flattener does
   // with matte samples (whose own emission is 0), folded in sorted order.
   double pointShare(const DeepSample& s) const {
-    double t = 1.0, a1 = s.a, share = 1.0;
+    double t = 1.0, alpha = s.a, share = 1.0;
     for (uint32_t h : members) {
       const DeepSample& p = samples[h];
       if (!(p.isPoint() && p.z == s.z)) {
         t *= 1.0 - alphaBefore(p, s.z);
         continue;
       }
-      const double a2 = p.a;
-      const double alpha = a1 + a2 - a1 * a2;
-      if (a1 >= 1.0 && a2 >= 1.0) {
-        share *= 0.5;
-      } else if (a2 >= 1.0) {
-        share = 0.0;
-      } else if (a1 < 1.0) {
-        const double u1 = -std::log1p(-a1), u2 = -std::log1p(-a2);
-        const double v1 = a1 > 0.0 ? u1 / a1 : 1.0;
-        share *= (u1 + u2) > 0.0 ? v1 * alpha / (u1 + u2) : 1.0;
-      }
-      a1 = alpha;
+      foldCoincidentShare(alpha, share, p.a);
     }
     return t * share;
   }
 };
-
-// 8-point Gauss-Legendre nodes and weights on [0,1].
-constexpr double kNodes[8] = {0.019855071751231856, 0.101666761293186630, 0.237233795041835507,
-                              0.408282678752175098, 0.591717321247824902, 0.762766204958164493,
-                              0.898333238706813370, 0.980144928248768144};
-constexpr double kWeights[8] = {0.050614268145188130, 0.111190517226687235, 0.156853322938943644,
-                                0.181341891689180991, 0.181341891689180991, 0.156853322938943644,
-                                0.111190517226687235, 0.050614268145188130};
 
 // Average of T over [z0, z1) weighted by the opacity density of sample s (its
 // own interpolation) on that range; T is smooth between holdout boundaries, so
@@ -79,19 +55,20 @@ constexpr double kWeights[8] = {0.050614268145188130, 0.111190517226687235, 0.15
 double averageTransmission(const DeepSample& s, double z0, double z1, const Holdout& hold,
                            const std::vector<double>& bounds) {
   const bool log = s.flags.volumetric() && s.a > 0.0f;
-  const double u = log ? -std::log1p(-std::min(static_cast<double>(s.a), 1.0 - 1e-12)) : 0.0;
+  const double u = log ? opticalDepth(std::min(static_cast<double>(s.a), kAlmostOpaque)) : 0.0;
   const double span = static_cast<double>(s.zBack) - s.z;
   if (log && u * (z1 - z0) / span > 30.0) return hold.transmission(z0);  // opaque within the first sliver
   std::vector<double> cuts{z0};
   for (double b : bounds)
     if (b > z0 && b < z1) cuts.push_back(b);
   cuts.push_back(z1);
+  const GaussLegendreRule& rule = gaussLegendreRule();
   double num = 0.0, den = 0.0;
   for (size_t i = 0; i + 1 < cuts.size(); ++i) {
     const double a = cuts[i], len = cuts[i + 1] - cuts[i];
-    for (int k = 0; k < 8; ++k) {
-      const double z = a + kNodes[k] * len;
-      const double w = kWeights[k] * len * (log ? std::exp(-u * (z - s.z) / span) : 1.0);
+    for (int k = kGaussLegendrePoints; k-- > 0;) {  // the rule's nodes decrease: front to back
+      const double z = a + rule.node[k] * len;
+      const double w = rule.weight[k] * len * (log ? transmissionOfOpticalDepth(u * (z - s.z) / span) : 1.0);
       num += w * hold.transmission(z);
       den += w;
     }
@@ -107,17 +84,16 @@ DeepSample scaled(DeepSample s, double t) {
   return s;
 }
 
-// The piece of log volume s over [z0, z1).
+// The piece of log volume s over [z0, z1). An opaque sample is whole in every
+// piece; a transparent one (alpha <= 0) scales its alpha like its colour.
 DeepSample logPiece(const DeepSample& s, double z0, double z1) {
   DeepSample p = s;
   p.z = static_cast<float>(z0);
   p.zBack = static_cast<float>(z1);
-  const double x = (z1 - z0) / (static_cast<double>(s.zBack) - s.z);
-  if (s.a <= 0.0f) return scaled(p, x);
   if (s.a >= 1.0f) return p;
-  const double alpha = -std::expm1(x * std::log1p(-static_cast<double>(s.a)));
-  p = scaled(p, alpha / s.a);
-  p.a = static_cast<float>(alpha);
+  const VolumePiece cut = volumePiece(s.a, s.z, s.zBack, z0, z1);
+  p = scaled(p, cut.colourScale);
+  if (cut.interpolated) p.a = static_cast<float>(cut.alpha);
   return p;
 }
 

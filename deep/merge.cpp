@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <limits>
 #include <map>
 #include <numeric>
@@ -13,6 +12,7 @@
 
 #include "common/error.h"
 #include "deep/pixel_work.h"
+#include "deep/sample_model.h"
 
 namespace deepref::deep {
 
@@ -44,48 +44,23 @@ bool combinable(const DeepSample& s) { return s.isPoint() ? !s.flags.additive() 
 
 // OpenEXR's rule for two coincident pieces (docs/deep-format.md section 5), in double.
 void combineInto(DeepSample& x, const DeepSample& y) {
-  const double a1 = x.a, a2 = y.a;
-  const double alpha = a1 + a2 - a1 * a2;
-  double w1, w2;
-  if (a1 >= 1.0 && a2 >= 1.0) {
-    w1 = w2 = 0.5;
-  } else if (a1 >= 1.0) {
-    w1 = 1.0, w2 = 0.0;
-  } else if (a2 >= 1.0) {
-    w1 = 0.0, w2 = 1.0;
-  } else {
-    const double u1 = -std::log1p(-a1), u2 = -std::log1p(-a2);
-    const double v1 = a1 > 0.0 ? u1 / a1 : 1.0, v2 = a2 > 0.0 ? u2 / a2 : 1.0;
-    const double scale = (u1 + u2) > 0.0 ? alpha / (u1 + u2) : 1.0;
-    w1 = v1 * scale, w2 = v2 * scale;
-  }
-  x.r = static_cast<float>(x.r * w1 + y.r * w2);
-  x.g = static_cast<float>(x.g * w1 + y.g * w2);
-  x.b = static_cast<float>(x.b * w1 + y.b * w2);
-  x.a = static_cast<float>(alpha);
+  const CoincidentWeights w = coincidentWeights(x.a, y.a);
+  x.r = static_cast<float>(x.r * w.first + y.r * w.second);
+  x.g = static_cast<float>(x.g * w.first + y.g * w.second);
+  x.b = static_cast<float>(x.b * w.first + y.b * w.second);
+  x.a = static_cast<float>(w.alpha);
 }
 
 // The piece of volume `s` over [z0, z1) with log interpolation.
-DeepSample volumePiece(const DeepSample& s, float z0, float z1) {
+DeepSample pieceOf(const DeepSample& s, float z0, float z1) {
   DeepSample p = s;
   p.z = z0;
   p.zBack = z1;
-  const double x = (static_cast<double>(z1) - z0) / (static_cast<double>(s.zBack) - s.z);
-  double scale;
-  if (s.a <= 0.0f) {
-    scale = x;
-    p.a = 0.0f;
-  } else if (s.a >= 1.0f) {
-    scale = 1.0;
-    p.a = 1.0f;
-  } else {
-    const double alpha = -std::expm1(x * std::log1p(-static_cast<double>(s.a)));
-    scale = alpha / s.a;
-    p.a = static_cast<float>(alpha);
-  }
-  p.r = static_cast<float>(s.r * scale);
-  p.g = static_cast<float>(s.g * scale);
-  p.b = static_cast<float>(s.b * scale);
+  const VolumePiece cut = volumePiece(s.a, s.z, s.zBack, z0, z1);
+  p.a = static_cast<float>(cut.alpha);
+  p.r = static_cast<float>(s.r * cut.colourScale);
+  p.g = static_cast<float>(s.g * cut.colourScale);
+  p.b = static_cast<float>(s.b * cut.colourScale);
   return p;
 }
 
@@ -112,10 +87,10 @@ void tidyClass(ConstPixelRef in, const std::vector<uint32_t>& members, uint64_t 
       float z0 = s.z;
       for (float b : bounds) {
         if (b <= s.z || b >= s.zBack) continue;
-        cut.push_back(volumePiece(s, z0, b));
+        cut.push_back(pieceOf(s, z0, b));
         z0 = b;
       }
-      if (!cut.empty()) cut.push_back(volumePiece(s, z0, s.zBack));
+      if (!cut.empty()) cut.push_back(pieceOf(s, z0, s.zBack));
     }
     if (cut.empty()) cut.push_back(s);
     if (cut.size() > 1) ++counts.split;
