@@ -5,20 +5,25 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <map>
+#include <vector>
 
 #include "deep/cluster_detail.h"
 
 namespace deepref::deep {
-namespace detail {
-void unclusteredPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings,
-                      ClusteredPixel& out);
-}  // namespace detail
-
 namespace {
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr uint32_t kKindBits = SampleFlags::kHardSurface | SampleFlags::kMatte;
+
+/// One group of a cluster's cells that share a coverage count (0 = full): one output sample.
+struct CellGroup {
+  int count = 0;  ///< the coverage count
+  SubpixelMask mask;
+  double value[4] = {0, 0, 0, 0};  ///< sum over cells of the cell's share-weighted colour
+  double weight = 0.0;             ///< sum over cells of the cell's share
+  int cells = 0;
+  float zMin = std::numeric_limits<float>::infinity(), zMax = -std::numeric_limits<float>::infinity();
+};
 
 struct Cluster {
   uint32_t objectId = 0;
@@ -28,10 +33,41 @@ struct Cluster {
   double rgba[4] = {0, 0, 0, 0};  ///< sum of member colours
   std::vector<uint64_t> usedCells;  ///< per ray index: the cells whose ray this cluster holds
   std::vector<size_t> members;
+  std::vector<CellGroup> groups;  ///< its coverage groups by increasing count (see cellGroups())
 
+  /// Starts an empty cluster of f's object and kind, keeping the buffers' capacity.
+  void reset(const Fragment& f, int raysPerCell) {
+    objectId = f.objectId;
+    kind = f.flags.bits() & kKindBits;
+    zMin = kInfinity, zMax = -kInfinity;
+    std::fill(normal, normal + 3, 0.0);
+    std::fill(rgba, rgba + 4, 0.0);
+    usedCells.assign(static_cast<size_t>(raysPerCell), 0);
+    members.clear();
+    groups.clear();
+  }
   double meanColor(int c) const { return rgba[c] / static_cast<double>(members.size()); }
   bool isSurface() const { return kind & SampleFlags::kHardSurface; }
 };
+
+/// Everything clusterPixel() needs besides its output, per thread and reused:
+/// no allocation once the buffers have grown to the largest pixel seen.
+struct ClusterScratch {
+  detail::CellRays rays;
+  std::vector<size_t> order;      ///< visible fragments in canonical order
+  std::vector<Cluster> clusters;  ///< a pool: the first `count` are this pixel's
+  size_t count = 0;
+  std::vector<uint8_t> alive;     ///< per cluster: not absorbed by the sample cap
+  std::vector<double> cost;       ///< the cap's pairwise merge costs, count x count
+  std::vector<size_t> rowBest;    ///< per cluster: its cheapest partner
+  detail::SortScratch sort;
+  detail::UnclusteredScratch unclustered;
+};
+
+ClusterScratch& threadScratch() {
+  thread_local ClusterScratch scratch;
+  return scratch;
+}
 
 double positive(double tolerance) { return tolerance > 1e-12 ? tolerance : 1e-12; }
 
@@ -121,30 +157,23 @@ void absorb(Cluster& into, Cluster& from) {
   into.members.insert(into.members.end(), from.members.begin(), from.members.end());
 }
 
-/// One group of a cluster's cells that share a coverage count (0 = full).
-struct CellGroup {
-  SubpixelMask mask;
-  double value[4] = {0, 0, 0, 0};  ///< sum over cells of the cell's share-weighted colour
-  double weight = 0.0;             ///< sum over cells of the cell's share
-  int cells = 0;
-  float zMin = std::numeric_limits<float>::infinity(), zMax = -std::numeric_limits<float>::infinity();
-};
-
-/// The samples of one cluster, keyed by coverage count. Per cell, each member
-/// f of ray r stands for H_r(f-)/n of the cell's rays; relative to what reaches
-/// the cluster's front in that cell (the rays' mean holdout there), the members
-/// sum to the cell's weight s (docs/clustering.md). With one ray per cell s = 1.
-/// Cells of equal count are then averaged into one sample.
-std::map<int, CellGroup> cellGroups(const Cluster& c, const Fragment* fragments, const detail::CellRays& rays) {
+/// The samples of one cluster, keyed by coverage count, into c.groups. Per
+/// cell, each member f of ray r stands for H_r(f-)/n of the cell's rays;
+/// relative to what reaches the cluster's front in that cell (the rays' mean
+/// holdout there), the members sum to the cell's weight s (docs/clustering.md).
+/// With one ray per cell s = 1. Cells of equal count are then summed into one group.
+void cellGroups(Cluster& c, const Fragment* fragments, const detail::CellRays& rays) {
   struct Cell {
     double value[4] = {0, 0, 0, 0};
     double weight = 0.0;  ///< sum of H_r(f-)/n over the cell's members
     float zMin = std::numeric_limits<float>::infinity(), zMax = -std::numeric_limits<float>::infinity();
   };
   const bool oneRay = rays.raysPerCell() == 1;
-  std::map<int, Cell> cells;
+  Cell cells[SubpixelMask::kBits];
+  uint64_t touched = 0;
   for (size_t m : c.members) {
     const Fragment& f = fragments[m];
+    touched |= uint64_t{1} << f.cell;
     Cell& cell = cells[f.cell];
     const double w = oneRay ? 1.0 : rays.ownHoldout(m) / rays.raysPerCell();
     cell.value[0] += f.r * w, cell.value[1] += f.g * w, cell.value[2] += f.b * w;
@@ -152,22 +181,31 @@ std::map<int, CellGroup> cellGroups(const Cluster& c, const Fragment* fragments,
     cell.weight += w;
     cell.zMin = std::min(cell.zMin, f.z), cell.zMax = std::max(cell.zMax, f.zBack);
   }
-  std::map<int, CellGroup> groups;
-  for (auto& [index, cell] : cells) {
+  c.groups.clear();
+  for (uint64_t bits = touched; bits != 0; bits &= bits - 1) {
+    const int index = __builtin_ctzll(bits);
+    Cell& cell = cells[index];
     if (!oneRay) {
       const double front = rays.meanHoldout(index, cell.zMin);
       const double scale = front > 0.0 ? 1.0 / front : 0.0;
       for (double& v : cell.value) v *= scale;
       cell.weight = std::min(1.0, cell.weight * scale);
     }
-    CellGroup& g = groups[detail::coverageCountForShare(cell.weight)];
+    const int count = detail::coverageCountForShare(cell.weight);
+    auto it = std::find_if(c.groups.begin(), c.groups.end(), [&](const CellGroup& g) { return g.count == count; });
+    if (it == c.groups.end()) {
+      c.groups.emplace_back();
+      c.groups.back().count = count;
+      it = c.groups.end() - 1;
+    }
+    CellGroup& g = *it;
     g.mask |= SubpixelMask(uint64_t{1} << index);
     for (int k = 0; k < 4; ++k) g.value[k] += cell.value[k];
     g.weight += cell.weight;
     g.cells += 1;
     g.zMin = std::min(g.zMin, cell.zMin), g.zMax = std::max(g.zMax, cell.zMax);
   }
-  return groups;
+  std::sort(c.groups.begin(), c.groups.end(), [](const CellGroup& x, const CellGroup& y) { return x.count < y.count; });
 }
 
 /// Appends the sample of group g and records it for the members whose cell it covers.
@@ -190,132 +228,138 @@ void emitGroup(const Cluster& c, const CellGroup& g, int count, bool severalRays
   out.objectIds.push_back(c.objectId);
 }
 
+/// The fragments not hidden behind opaque hits of their own ray, in canonical order.
+void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
+  s.order.clear();
+  for (size_t i = 0; i < count; ++i) {
+    if (s.rays.ownHoldout(i) > 0.0) s.order.push_back(i);
+  }
+  std::sort(s.order.begin(), s.order.end(),
+            [&](size_t x, size_t y) { return detail::fragmentLess(fragments[x], fragments[y]); });
+}
+
+/// Best fit: each fragment joins the cluster it fits best, or starts a new one.
+void buildClusters(const Fragment* fragments, const ClusterSettings& settings, ClusterScratch& s) {
+  s.count = 0;
+  for (size_t i : s.order) {
+    const Fragment& f = fragments[i];
+    size_t best = s.count;
+    double bestDistance = kInfinity;
+    for (size_t k = 0; k < s.count; ++k) {
+      const double d = fitDistance(f, s.clusters[k], settings);
+      if (d < bestDistance) bestDistance = d, best = k;
+    }
+    if (best == s.count) {
+      if (s.count == s.clusters.size()) s.clusters.emplace_back();
+      s.clusters[s.count++].reset(f, settings.raysPerCell);
+    }
+    addMember(s.clusters[best], f, i);
+  }
+}
+
+/// The cheapest live partner of cluster i under the cap (k = none).
+size_t cheapestPartner(const ClusterScratch& s, size_t i) {
+  const size_t k = s.count;
+  size_t best = k;
+  for (size_t j = 0; j < k; ++j) {
+    if (j != i && s.alive[j] && (best == k || s.cost[i * k + j] < s.cost[i * k + best])) best = j;
+  }
+  return best;
+}
+
+/// The sample cap: greedily merges the cheapest pair of clusters, with each
+/// row's cheapest partner cached, while there are more coverage groups (output
+/// samples) than `cap`. `total` is the number of groups, updated.
+void capSamples(const Fragment* fragments, const ClusterSettings& settings, size_t cap, size_t& total,
+                ClusterScratch& s) {
+  size_t aliveCount = s.count;
+  if (!(cap > 0 && total > cap && aliveCount > 1)) return;
+  const size_t k = s.count;
+  s.cost.assign(k * k, kInfinity);
+  for (size_t a = 0; a < k; ++a)
+    for (size_t b = a + 1; b < k; ++b)
+      s.cost[a * k + b] = s.cost[b * k + a] = mergeCost(s.clusters[a], s.clusters[b], settings);
+  s.rowBest.assign(k, k);
+  for (size_t i = 0; i < k; ++i) s.rowBest[i] = cheapestPartner(s, i);
+  while (total > cap && aliveCount > 1) {
+    size_t a = k;
+    for (size_t i = 0; i < k; ++i) {
+      if (s.alive[i] && s.rowBest[i] < k && (a == k || s.cost[i * k + s.rowBest[i]] < s.cost[a * k + s.rowBest[a]]))
+        a = i;
+    }
+    size_t b = s.rowBest[a];
+    if (b < a) std::swap(a, b);  // the earlier cluster absorbs the later one
+    absorb(s.clusters[a], s.clusters[b]);
+    s.alive[b] = 0;
+    --aliveCount;
+    total -= s.clusters[a].groups.size() + s.clusters[b].groups.size();
+    cellGroups(s.clusters[a], fragments, s.rays);
+    s.clusters[b].groups.clear();
+    total += s.clusters[a].groups.size();
+    for (size_t j = 0; j < k; ++j) {
+      if (j != a && s.alive[j]) s.cost[a * k + j] = s.cost[j * k + a] = mergeCost(s.clusters[a], s.clusters[j], settings);
+    }
+    for (size_t i = 0; i < k; ++i) {
+      if (!s.alive[i]) continue;
+      if (i == a || s.rowBest[i] == a || s.rowBest[i] == b) {
+        s.rowBest[i] = cheapestPartner(s, i);
+      } else if (s.cost[i * k + a] < s.cost[i * k + s.rowBest[i]]) {
+        s.rowBest[i] = a;
+      }
+    }
+  }
+}
+
+/// One sample per coverage group of every live cluster; a cluster still over
+/// the cap (only one left) becomes one sample of mean weight.
+void emitSamples(const Fragment* fragments, size_t count, const ClusterSettings& settings, bool overCap,
+                 const ClusterScratch& s, ClusteredPixel& out) {
+  const bool severalRays = settings.raysPerCell > 1;
+  out.fragmentSample.assign(count, -1);
+  for (size_t k = 0; k < s.count; ++k) {
+    if (!s.alive[k]) continue;
+    const Cluster& c = s.clusters[k];
+    if (overCap) {
+      CellGroup all;
+      for (const CellGroup& g : c.groups) {
+        all.mask |= g.mask;
+        for (int j = 0; j < 4; ++j) all.value[j] += g.value[j];
+        all.weight += g.weight, all.cells += g.cells;
+        all.zMin = std::min(all.zMin, g.zMin), all.zMax = std::max(all.zMax, g.zMax);
+      }
+      emitGroup(c, all, detail::coverageCountForShare(all.weight / all.cells), severalRays, fragments, out);
+      continue;
+    }
+    for (const CellGroup& g : c.groups) emitGroup(c, g, g.count, severalRays, fragments, out);
+  }
+}
+
 }  // namespace
 
 void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings,
                   ClusteredPixel& out) {
   out.clear();
   detail::checkFragments(fragments, count, settings.raysPerCell);
+  ClusterScratch& s = threadScratch();
   if (!settings.enabled) {
-    detail::unclusteredPixel(fragments, count, settings, out);
+    detail::unclusteredPixel(fragments, count, settings, s.rays, s.unclustered, s.sort, out);
     return;
   }
-  const detail::CellRays rays(fragments, count, settings.raysPerCell);
-  std::vector<size_t> order;
-  for (size_t i = 0; i < count; ++i) {
-    if (rays.ownHoldout(i) > 0.0) order.push_back(i);  // hidden behind opaque hits of its own ray
-  }
-  std::sort(order.begin(), order.end(),
-            [&](size_t x, size_t y) { return detail::fragmentLess(fragments[x], fragments[y]); });
-
-  std::vector<Cluster> clusters;
-  for (size_t i : order) {
-    const Fragment& f = fragments[i];
-    size_t best = clusters.size();
-    double bestDistance = kInfinity;
-    for (size_t k = 0; k < clusters.size(); ++k) {
-      const double d = fitDistance(f, clusters[k], settings);
-      if (d < bestDistance) bestDistance = d, best = k;
-    }
-    if (best == clusters.size()) {
-      Cluster c;
-      c.objectId = f.objectId;
-      c.kind = f.flags.bits() & kKindBits;
-      c.usedCells.assign(static_cast<size_t>(settings.raysPerCell), 0);
-      clusters.push_back(std::move(c));
-    }
-    addMember(clusters[best], f, i);
-  }
-
+  s.rays.reset(fragments, count, settings.raysPerCell);
+  visibleOrder(fragments, count, s);
+  buildClusters(fragments, settings, s);
   // Coverage groups (= output samples) of each cluster; the cap counts those.
-  std::vector<std::map<int, CellGroup>> groups;
   size_t total = 0;
-  for (const Cluster& c : clusters) {
-    groups.push_back(cellGroups(c, fragments, rays));
-    total += groups.back().size();
+  for (size_t k = 0; k < s.count; ++k) {
+    cellGroups(s.clusters[k], fragments, s.rays);
+    total += s.clusters[k].groups.size();
   }
   const size_t cap = settings.maxSamples > 0 ? static_cast<size_t>(settings.maxSamples) : 0;
-  std::vector<bool> alive(clusters.size(), true);
-  size_t aliveCount = clusters.size();
-  if (cap > 0 && total > cap && aliveCount > 1) {
-    // Greedy merging of the cheapest pair, with each row's cheapest partner cached.
-    const size_t k = clusters.size();
-    std::vector<double> cost(k * k, kInfinity);
-    for (size_t a = 0; a < k; ++a)
-      for (size_t b = a + 1; b < k; ++b)
-        cost[a * k + b] = cost[b * k + a] = mergeCost(clusters[a], clusters[b], settings);
-    std::vector<size_t> rowBest(k, k);
-    auto refreshRow = [&](size_t i) {
-      rowBest[i] = k;
-      for (size_t j = 0; j < k; ++j) {
-        if (j != i && alive[j] && (rowBest[i] == k || cost[i * k + j] < cost[i * k + rowBest[i]])) rowBest[i] = j;
-      }
-    };
-    for (size_t i = 0; i < k; ++i) refreshRow(i);
-    while (total > cap && aliveCount > 1) {
-      size_t a = k;
-      for (size_t i = 0; i < k; ++i) {
-        if (alive[i] && rowBest[i] < k && (a == k || cost[i * k + rowBest[i]] < cost[a * k + rowBest[a]])) a = i;
-      }
-      size_t b = rowBest[a];
-      if (b < a) std::swap(a, b);  // the earlier cluster absorbs the later one
-      absorb(clusters[a], clusters[b]);
-      alive[b] = false;
-      --aliveCount;
-      total -= groups[a].size() + groups[b].size();
-      groups[a] = cellGroups(clusters[a], fragments, rays);
-      groups[b].clear();
-      total += groups[a].size();
-      for (size_t j = 0; j < k; ++j) {
-        if (j != a && alive[j]) cost[a * k + j] = cost[j * k + a] = mergeCost(clusters[a], clusters[j], settings);
-      }
-      for (size_t i = 0; i < k; ++i) {
-        if (!alive[i]) continue;
-        if (i == a || rowBest[i] == a || rowBest[i] == b) {
-          refreshRow(i);
-        } else if (cost[i * k + a] < cost[i * k + rowBest[i]]) {
-          rowBest[i] = a;
-        }
-      }
-    }
-  }
-
-  const bool severalRays = settings.raysPerCell > 1;
-  out.fragmentSample.assign(count, -1);
-  for (size_t k = 0; k < clusters.size(); ++k) {
-    if (!alive[k]) continue;
-    if (cap > 0 && total > cap) {
-      // One cluster left and still more coverage groups than the cap: one sample of mean weight.
-      CellGroup all;
-      for (const auto& [c, g] : groups[k]) {
-        all.mask |= g.mask;
-        for (int j = 0; j < 4; ++j) all.value[j] += g.value[j];
-        all.weight += g.weight, all.cells += g.cells;
-        all.zMin = std::min(all.zMin, g.zMin), all.zMax = std::max(all.zMax, g.zMax);
-      }
-      emitGroup(clusters[k], all, detail::coverageCountForShare(all.weight / all.cells), severalRays, fragments, out);
-      continue;
-    }
-    for (const auto& [c, g] : groups[k]) emitGroup(clusters[k], g, c, severalRays, fragments, out);
-  }
-
+  s.alive.assign(s.count, 1);
+  capSamples(fragments, settings, cap, total, s);
+  emitSamples(fragments, count, settings, cap > 0 && total > cap, s, out);
   // Sort by (z, zBack); ties keep the deterministic construction order.
-  std::vector<size_t> idx(out.samples.size());
-  for (size_t i = 0; i < idx.size(); ++i) idx[i] = i;
-  std::stable_sort(idx.begin(), idx.end(),
-                   [&](size_t x, size_t y) { return sampleDepthLess(out.samples[x], out.samples[y]); });
-  ClusteredPixel sorted;
-  std::vector<int32_t> newIndex(idx.size());
-  for (size_t i : idx) {
-    newIndex[i] = static_cast<int32_t>(sorted.samples.size());
-    sorted.samples.push_back(out.samples[i]);
-    sorted.objectIds.push_back(out.objectIds[i]);
-  }
-  sorted.fragmentSample = out.fragmentSample;
-  for (int32_t& s : sorted.fragmentSample) {
-    if (s >= 0) s = newIndex[static_cast<size_t>(s)];
-  }
-  out = std::move(sorted);
+  detail::sortByDepth(out, s.sort);
 }
 
 }  // namespace deepref::deep

@@ -2,7 +2,6 @@
 // checks, each fragment's share of its cell, and the unclustered output.
 #include <algorithm>
 #include <array>
-#include <memory>
 #include <cmath>
 #include <sstream>
 #include <tuple>
@@ -10,38 +9,29 @@
 #include "deep/cluster.h"
 #include "deep/cluster_detail.h"
 #include "common/error.h"
+#include "deep/sample_model.h"
 
 namespace deepref::deep::detail {
 namespace {
 
 double clampAlpha(float a) { return a < 0.0f ? 0.0 : (a > 1.0f ? 1.0 : static_cast<double>(a)); }
 
+/// Fragment p as the sample model sees it, alpha clamped to [0,1].
+SampleShape shape(const Fragment& p) { return shapeOf(p, clampAlpha(p.a)); }
+
 /// The factor (1 - a_p(z)) by which fragment p holds out what lies at depth z
-/// (strictly in front of z for a point), as the flattener of deep-format.md
-/// section 5 defines a_p(z): a step for points, log for volumes, linear for hard ranges.
-double holdoutFactor(const Fragment& p, double z) {
-  const double a = clampAlpha(p.a);
-  if (!(p.z < p.zBack)) return p.z < z ? 1.0 - a : 1.0;
-  const double x = std::clamp((z - p.z) / (static_cast<double>(p.zBack) - p.z), 0.0, 1.0);
-  if (p.flags.hardSurface()) return 1.0 - a * x;
-  if (x <= 0.0) return 1.0;
-  if (a >= 1.0) return 0.0;
-  return std::exp(x * std::log1p(-a));
-}
+/// (strictly in front of z for a point).
+double holdoutFactor(const Fragment& p, double z) { return transmissionInFront(shape(p), z, PointAtDepth::kBehind); }
 
 /// As holdoutFactor(), but just behind z: a point at z already counts.
 double holdoutFactorBehind(const Fragment& p, double z) {
-  if (!(p.z < p.zBack)) return p.z <= z ? 1.0 - clampAlpha(p.a) : 1.0;
-  return holdoutFactor(p, z);
+  return transmissionInFront(shape(p), z, PointAtDepth::kInFront);
 }
 
 /// The colour (or alpha) a range fragment with channel value v has put in front
-/// of depth z, composited alone: v x for hard ranges, v a(z)/alpha for volumes.
+/// of depth z, composited alone.
 double cumulativeValue(const Fragment& p, double v, double z) {
-  const double x = std::clamp((z - p.z) / (static_cast<double>(p.zBack) - p.z), 0.0, 1.0);
-  const double a = clampAlpha(p.a);
-  if (p.flags.hardSurface() || a <= 0.0) return v * x;
-  return v * (1.0 - holdoutFactor(p, z)) / a;
+  return colourInFront(shape(p), v, z, PointAtDepth::kBehind);
 }
 
 bool rayOrderLess(const Fragment& x, const Fragment& y) {
@@ -80,66 +70,57 @@ void checkFragments(const Fragment* fragments, size_t count, int raysPerCell) {
   }
 }
 
-std::vector<double> cellShares(const Fragment* fragments, size_t count, int raysPerCell) {
-  std::vector<double> shares(count, 0.0);
-  const size_t n = static_cast<size_t>(raysPerCell);
-  // Fragment indices per (cell, ray), each list in the ray's front-to-back order.
-  std::vector<std::vector<size_t>> lists(64 * n);
-  for (size_t i = 0; i < count; ++i) lists[fragments[i].cell * n + fragments[i].ray].push_back(i);
-  for (auto& list : lists) {
-    std::sort(list.begin(), list.end(),
-              [&](size_t x, size_t y) { return rayOrderLess(fragments[x], fragments[y]); });
-  }
-  for (size_t cell = 0; cell < 64; ++cell) {
-    for (size_t ray = 0; ray < n; ++ray) {
-      const std::vector<size_t>& own = lists[cell * n + ray];
-      double ownHoldout = 1.0;  // H of this ray in front of the current fragment
-      for (size_t k = 0; k < own.size(); ++k) {
-        const Fragment& f = fragments[own[k]];
-        double sum = ownHoldout;
-        for (size_t other = 0; other < n; ++other) {
-          if (other == ray) continue;
-          double h = 1.0;
-          for (size_t p : lists[cell * n + other]) h *= holdoutFactor(fragments[p], f.z);
-          sum += h;
-        }
-        // s = H_r / (n * Havg) = H_r / sum over rays.
-        shares[own[k]] = sum > 0.0 ? ownHoldout / sum : 0.0;
-        ownHoldout *= 1.0 - clampAlpha(f.a);
-      }
+void CellRays::reset(const Fragment* fragments, size_t count, int raysPerCell) {
+  fragments_ = fragments;
+  n_ = static_cast<size_t>(raysPerCell);
+  const size_t lists = 64 * n_;
+  start_.assign(lists + 1, 0);
+  for (size_t i = 0; i < count; ++i) ++start_[fragments[i].cell * n_ + fragments[i].ray + 1];
+  for (size_t k = 0; k < lists; ++k) start_[k + 1] += start_[k];
+  items_.resize(count);
+  own_.assign(count, 1.0);
+  // Fill each list in fragment order, start_[k] serving as list k's cursor,
+  // then shift the cursors (now the lists' ends) back into starts.
+  for (size_t i = 0; i < count; ++i) items_[start_[fragments[i].cell * n_ + fragments[i].ray]++] = i;
+  for (size_t k = lists; k > 0; --k) start_[k] = start_[k - 1];
+  start_[0] = 0;
+  for (size_t k = 0; k < lists; ++k) {
+    size_t* first = items_.data() + start_[k];
+    size_t* last = items_.data() + start_[k + 1];
+    std::sort(first, last, [&](size_t x, size_t y) { return rayOrderLess(fragments[x], fragments[y]); });
+    double h = 1.0;
+    for (const size_t* i = first; i != last; ++i) {
+      own_[*i] = h;
+      h *= 1.0 - clampAlpha(fragments[*i].a);
     }
   }
-  return shares;
 }
 
-CellRays::CellRays(const Fragment* fragments, size_t count, int raysPerCell)
-    : fragments_(fragments), n_(static_cast<size_t>(raysPerCell)), lists_(64 * n_), own_(count, 1.0) {
-  for (size_t i = 0; i < count; ++i) lists_[fragments[i].cell * n_ + fragments[i].ray].push_back(i);
-  for (auto& list : lists_) {
-    std::sort(list.begin(), list.end(),
-              [&](size_t x, size_t y) { return rayOrderLess(fragments[x], fragments[y]); });
-    double h = 1.0;
-    for (size_t i : list) {
-      own_[i] = h;
-      h *= 1.0 - clampAlpha(fragments[i].a);
-    }
-  }
+const size_t* CellRays::list(int cell, int ray, size_t& size) const {
+  const size_t k = static_cast<size_t>(cell) * n_ + static_cast<size_t>(ray);
+  size = start_[k + 1] - start_[k];
+  return items_.data() + start_[k];
+}
+
+double CellRays::holdout(int cell, int ray, double z) const {
+  size_t size = 0;
+  const size_t* items = list(cell, ray, size);
+  double h = 1.0;
+  for (size_t k = 0; k < size; ++k) h *= holdoutFactor(fragments_[items[k]], z);
+  return h;
 }
 
 double CellRays::meanHoldout(int cell, double z) const {
   double sum = 0.0;
-  for (size_t ray = 0; ray < n_; ++ray) {
-    double h = 1.0;
-    for (size_t p : lists_[static_cast<size_t>(cell) * n_ + ray]) h *= holdoutFactor(fragments_[p], z);
-    sum += h;
-  }
+  for (size_t ray = 0; ray < n_; ++ray) sum += holdout(cell, static_cast<int>(ray), z);
   return sum / static_cast<double>(n_);
 }
 
 double CellRays::holdoutBehind(int cell, int ray, double z) const {
+  size_t size = 0;
+  const size_t* items = list(cell, ray, size);
   double h = 1.0;
-  for (size_t p : lists_[static_cast<size_t>(cell) * n_ + static_cast<size_t>(ray)])
-    h *= holdoutFactorBehind(fragments_[p], z);
+  for (size_t k = 0; k < size; ++k) h *= holdoutFactorBehind(fragments_[items[k]], z);
   return h;
 }
 
@@ -147,6 +128,16 @@ double CellRays::meanHoldoutBehind(int cell, double z) const {
   double sum = 0.0;
   for (size_t ray = 0; ray < n_; ++ray) sum += holdoutBehind(cell, static_cast<int>(ray), z);
   return sum / static_cast<double>(n_);
+}
+
+double CellRays::share(size_t i) const {
+  const Fragment& f = fragments_[i];
+  double sum = own_[i];
+  for (size_t other = 0; other < n_; ++other) {
+    if (other != f.ray) sum += holdout(f.cell, static_cast<int>(other), f.z);
+  }
+  // s = H_r / (n * Havg) = H_r / sum over rays.
+  return sum > 0.0 ? own_[i] / sum : 0.0;
 }
 
 int coverageCountForShare(double share) {
@@ -158,13 +149,13 @@ int coverageCountForShare(double share) {
 namespace {
 
 /// n > 1: a volume (or hard range) fragment cut at every depth boundary of its
-/// cell, each piece weighted by its ray's share of the cell at the piece's
-/// front. Coincident pieces of different rays are ADDITIVE and sum, so every
-/// sub-interval carries exactly the mean of the rays (docs/clustering.md).
-void emitRangePieces(const Fragment& f, size_t index, const std::vector<float>& bounds, const CellRays& rays,
+/// cell (bounds[0..boundCount)), each piece weighted by its ray's share of the
+/// cell at the piece's front. Coincident pieces of different rays are ADDITIVE
+/// and sum, so every sub-interval carries exactly the mean of the rays (docs/clustering.md).
+void emitRangePieces(const Fragment& f, size_t index, const float* bounds, size_t boundCount, const CellRays& rays,
                      ClusteredPixel& out) {
   const double n = rays.raysPerCell();
-  for (size_t k = 0; k + 1 < bounds.size(); ++k) {
+  for (size_t k = 0; k + 1 < boundCount; ++k) {
     const double b0 = bounds[k], b1 = bounds[k + 1];
     if (b0 < f.z || b1 > f.zBack) continue;
     const double f0 = holdoutFactor(f, b0), f1 = holdoutFactor(f, b1);
@@ -188,79 +179,105 @@ void emitRangePieces(const Fragment& f, size_t index, const std::vector<float>& 
   }
 }
 
+/// n > 1: the sorted unique depth boundaries (z and zBack) of each cell's fragments.
+void collectCellBounds(const Fragment* fragments, size_t count, UnclusteredScratch& scratch) {
+  scratch.boundStart.assign(65, 0);
+  for (size_t i = 0; i < count; ++i) scratch.boundStart[fragments[i].cell + 1] += 2;
+  for (size_t c = 0; c < 64; ++c) scratch.boundStart[c + 1] += scratch.boundStart[c];
+  scratch.bounds.resize(2 * count);
+  scratch.boundEnd.assign(scratch.boundStart.begin(), scratch.boundStart.end() - 1);
+  for (size_t i = 0; i < count; ++i) {
+    size_t& end = scratch.boundEnd[fragments[i].cell];
+    scratch.bounds[end++] = fragments[i].z;
+    scratch.bounds[end++] = fragments[i].zBack;
+  }
+  for (size_t c = 0; c < 64; ++c) {
+    float* first = scratch.bounds.data() + scratch.boundStart[c];
+    float* last = scratch.bounds.data() + scratch.boundEnd[c];
+    std::sort(first, last);
+    scratch.boundEnd[c] = static_cast<size_t>(std::unique(first, last) - scratch.bounds.data());
+  }
+}
+
+/// The sample of a point fragment (or of any fragment when n = 1); false when it is hidden.
+bool wholeSample(const Fragment& f, size_t i, bool singleRay, const CellRays& rays, DeepSample& s) {
+  s.z = f.z;
+  s.zBack = f.zBack;
+  s.mask = SubpixelMask(uint64_t{1} << f.cell);
+  if (singleRay) {
+    // The cell's only ray: its fragments composite in the cell exactly as along the ray.
+    s.r = f.r, s.g = f.g, s.b = f.b, s.a = f.a;
+    s.flags = f.flags;
+    return true;
+  }
+  const double w = rays.share(i);
+  if (w <= 0.0) return false;  // hidden behind opaque fragments on every ray of the cell
+  s.r = static_cast<float>(f.r * w), s.g = static_cast<float>(f.g * w);
+  s.b = static_cast<float>(f.b * w), s.a = static_cast<float>(clampAlpha(f.a) * w);
+  // ADDITIVE even at full weight: coincident shares of one cell must sum (the chain
+  // of docs/clustering.md), never merge by OpenEXR's rule.
+  s.flags = f.flags.withCoverageCount(coverageCountForShare(w)).withAdditive(true);
+  return true;
+}
+
 }  // namespace
 
-/// One sample per fragment (ClusterSettings::enabled == false).
-void unclusteredPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings,
-                      ClusteredPixel& out) {
-  std::vector<size_t> order(count);
+void sortByDepth(ClusteredPixel& out, SortScratch& scratch) {
+  const size_t n = out.samples.size();
+  std::vector<size_t>& idx = scratch.order;
+  idx.resize(n);
+  for (size_t k = 0; k < n; ++k) idx[k] = k;
+  // A stable sort by depth, written as a sort on (depth, index): std::stable_sort
+  // would allocate its buffer on every call.
+  std::sort(idx.begin(), idx.end(), [&](size_t x, size_t y) {
+    const DeepSample& sx = out.samples[x];
+    const DeepSample& sy = out.samples[y];
+    if (sampleDepthLess(sx, sy)) return true;
+    if (sampleDepthLess(sy, sx)) return false;
+    return x < y;
+  });
+  scratch.samples.assign(out.samples.begin(), out.samples.end());
+  scratch.objectIds.assign(out.objectIds.begin(), out.objectIds.end());
+  scratch.newIndex.resize(n);
+  for (size_t k = 0; k < n; ++k) {
+    scratch.newIndex[idx[k]] = static_cast<int32_t>(k);
+    out.samples[k] = scratch.samples[idx[k]];
+    out.objectIds[k] = scratch.objectIds[idx[k]];
+  }
+  for (int32_t& v : out.fragmentSample)
+    if (v >= 0) v = scratch.newIndex[static_cast<size_t>(v)];
+}
+
+void unclusteredPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings, CellRays& rays,
+                      UnclusteredScratch& scratch, SortScratch& sortScratch, ClusteredPixel& out) {
+  std::vector<size_t>& order = scratch.order;
+  order.resize(count);
   for (size_t i = 0; i < count; ++i) order[i] = i;
   std::sort(order.begin(), order.end(),
             [&](size_t x, size_t y) { return fragmentLess(fragments[x], fragments[y]); });
   const bool singleRay = settings.raysPerCell == 1;
-  const std::vector<double> shares =
-      singleRay ? std::vector<double>() : cellShares(fragments, count, settings.raysPerCell);
   out.samples.reserve(count);
   out.objectIds.reserve(count);
   out.fragmentSample.assign(count, -1);
-  // n > 1: the depth boundaries of each cell, where range fragments are cut.
-  std::vector<std::vector<float>> bounds(singleRay ? 0 : 64);
-  std::unique_ptr<CellRays> rays;
   if (!singleRay) {
-    for (size_t i = 0; i < count; ++i) {
-      bounds[fragments[i].cell].push_back(fragments[i].z);
-      bounds[fragments[i].cell].push_back(fragments[i].zBack);
-    }
-    for (auto& b : bounds) {
-      std::sort(b.begin(), b.end());
-      b.erase(std::unique(b.begin(), b.end()), b.end());
-    }
-    rays = std::make_unique<CellRays>(fragments, count, settings.raysPerCell);
+    collectCellBounds(fragments, count, scratch);
+    rays.reset(fragments, count, settings.raysPerCell);
   }
   for (size_t i : order) {
     const Fragment& f = fragments[i];
     if (!singleRay && f.z < f.zBack) {
-      emitRangePieces(f, i, bounds[f.cell], *rays, out);
+      const size_t first = scratch.boundStart[f.cell];
+      emitRangePieces(f, i, scratch.bounds.data() + first, scratch.boundEnd[f.cell] - first, rays, out);
       continue;
     }
     DeepSample s;
-    s.z = f.z;
-    s.zBack = f.zBack;
-    s.mask = SubpixelMask(uint64_t{1} << f.cell);
-    if (singleRay) {
-      // The cell's only ray: its fragments composite in the cell exactly as along the ray.
-      s.r = f.r, s.g = f.g, s.b = f.b, s.a = f.a;
-      s.flags = f.flags;
-    } else {
-      const double w = shares[i];
-      if (w <= 0.0) continue;  // hidden behind opaque fragments on every ray of the cell
-      s.r = static_cast<float>(f.r * w), s.g = static_cast<float>(f.g * w);
-      s.b = static_cast<float>(f.b * w), s.a = static_cast<float>(clampAlpha(f.a) * w);
-      // ADDITIVE even at full weight: coincident shares of one cell must sum (the chain
-      // of docs/clustering.md), never merge by OpenEXR's rule.
-      s.flags = f.flags.withCoverageCount(coverageCountForShare(w)).withAdditive(true);
-    }
+    if (!wholeSample(f, i, singleRay, rays, s)) continue;
     out.fragmentSample[i] = static_cast<int32_t>(out.samples.size());
     out.samples.push_back(s);
     out.objectIds.push_back(f.objectId);
   }
-  if (singleRay) return;  // already in (z, zBack) order
-  // Range pieces start at cut depths: restore (z, zBack) order, ties in construction order.
-  std::vector<size_t> idx(out.samples.size());
-  for (size_t k = 0; k < idx.size(); ++k) idx[k] = k;
-  std::stable_sort(idx.begin(), idx.end(),
-                   [&](size_t x, size_t y) { return sampleDepthLess(out.samples[x], out.samples[y]); });
-  std::vector<int32_t> newIndex(idx.size());
-  ClusteredPixel sorted;
-  for (size_t k : idx) {
-    newIndex[k] = static_cast<int32_t>(sorted.samples.size());
-    sorted.samples.push_back(out.samples[k]);
-    sorted.objectIds.push_back(out.objectIds[k]);
-  }
-  sorted.fragmentSample = out.fragmentSample;
-  for (int32_t& v : sorted.fragmentSample)
-    if (v >= 0) v = newIndex[static_cast<size_t>(v)];
-  out = std::move(sorted);
+  // n > 1: range pieces start at cut depths: restore (z, zBack) order, ties in construction order.
+  if (!singleRay) sortByDepth(out, sortScratch);
 }
 
 }  // namespace deepref::deep::detail

@@ -1,13 +1,17 @@
-// Internals of sample collapsing shared by cluster.cpp and cluster_shares.cpp:
+// Internals of sample collapsing shared by cluster.cpp and cluster_cells.cpp:
 // the canonical fragment order (so that the result never depends on the order
-// fragments arrive in) and each fragment's share of its subpixel cell, the
-// quantity that makes n rays per cell flatten to the per-ray average (see
-// docs/clustering.md, "Several rays per cell"). Not part of the public API.
+// fragments arrive in), the rays of each cell with each fragment's share of
+// its cell (the quantity that makes n rays per cell flatten to the per-ray
+// average, docs/clustering.md "Several rays per cell"), the per-thread scratch
+// that keeps clustering free of allocation once warm, and the final sort by
+// depth. Not part of the public API.
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
+#include "deep/cluster.h"
 #include "deep/fragment.h"
 
 namespace deepref::deep::detail {
@@ -20,39 +24,67 @@ bool fragmentLess(const Fragment& x, const Fragment& y);
 /// its ray index not below raysPerCell, a depth is NaN or zBack < z.
 void checkFragments(const Fragment* fragments, size_t count, int raysPerCell);
 
-/// For each fragment, the factor s = H_r(z-) / (n * Havg(z-)) that turns its
-/// own colour and alpha into its part of the cell's flattened result, where
-/// H_r(z-) is the holdout transmittance of its own ray r in front of it and
-/// Havg(z-) the mean over the cell's n rays (rays without fragments count as
-/// clear) at the same depth. s = 1 for n = 1; 0 when nothing is visible there.
-std::vector<double> cellShares(const Fragment* fragments, size_t count, int raysPerCell);
-
 /// The rays of a pixel's cells, for holdout queries: which fragments each ray
-/// of each cell holds, in its front-to-back order.
+/// of each cell holds, in its front-to-back order. Reusable: reset() keeps the
+/// buffers, so a warm CellRays allocates nothing.
 class CellRays {
  public:
-  CellRays(const Fragment* fragments, size_t count, int raysPerCell);
+  /// Rebuilds the lists for a pixel's fragments (which must outlive the queries).
+  void reset(const Fragment* fragments, size_t count, int raysPerCell);
   /// H_r(f-): the holdout transmittance of fragment i's own ray in front of it
   /// (the product of (1 - alpha) of the ray's earlier hits).
   double ownHoldout(size_t i) const { return own_[i]; }
-  /// Mean over the n rays of `cell` of their holdout transmittance strictly in
-  /// front of depth z (rays without hits count as clear).
+  /// Holdout transmittance of one ray of `cell` strictly in front of depth z.
+  double holdout(int cell, int ray, double z) const;
+  /// Mean over the n rays of `cell` of holdout() (rays without hits count as clear).
   double meanHoldout(int cell, double z) const;
   /// Holdout transmittance of one ray of `cell` just behind depth z (points at z count).
   double holdoutBehind(int cell, int ray, double z) const;
   /// Mean over the n rays of `cell` of holdoutBehind().
   double meanHoldoutBehind(int cell, double z) const;
+  /// Fragment i's share of its cell, s = H_r(z-) / (n Havg(z-)) with z its depth,
+  /// H_r its own ray's holdout and Havg the mean over the cell's n rays: the factor
+  /// that turns its colour and alpha into its part of the cell's flattened result.
+  /// 1 for n = 1; 0 when nothing is visible there.
+  double share(size_t i) const;
   int raysPerCell() const { return static_cast<int>(n_); }
 
  private:
-  const Fragment* fragments_;
-  size_t n_;
-  std::vector<std::vector<size_t>> lists_;  ///< per cell * n + ray, in ray order
+  const size_t* list(int cell, int ray, size_t& size) const;
+
+  const Fragment* fragments_ = nullptr;
+  size_t n_ = 1;
+  std::vector<size_t> start_;  ///< per cell * n + ray: offset of its list in items_ (one more at the end)
+  std::vector<size_t> items_;  ///< fragment indices, each list in ray order
   std::vector<double> own_;
 };
 
 /// The partial-coverage count c = round(256 s) for a share s, or 0 (no count,
 /// full coverage) when s rounds to 256. Never 0 for s > 0 that is partial.
 int coverageCountForShare(double share);
+
+/// Buffers for sorting a ClusteredPixel by depth, reused across pixels.
+struct SortScratch {
+  std::vector<size_t> order;
+  std::vector<int32_t> newIndex;
+  std::vector<DeepSample> samples;
+  std::vector<uint32_t> objectIds;
+};
+
+/// Sorts out's samples (and object ids) by (z, zBack), ties in construction
+/// order, and renumbers fragmentSample to match. Allocates nothing once warm.
+void sortByDepth(ClusteredPixel& out, SortScratch& scratch);
+
+/// The buffers of the unclustered path (ClusterSettings::enabled == false).
+struct UnclusteredScratch {
+  std::vector<size_t> order;
+  std::vector<size_t> boundStart;  ///< per cell: offset of its bounds (65 entries)
+  std::vector<size_t> boundEnd;    ///< per cell: end of its sorted unique bounds
+  std::vector<float> bounds;       ///< per cell, the depths where range fragments are cut
+};
+
+/// One sample per fragment (ClusterSettings::enabled == false).
+void unclusteredPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings, CellRays& rays,
+                      UnclusteredScratch& scratch, SortScratch& sortScratch, ClusteredPixel& out);
 
 }  // namespace deepref::deep::detail
