@@ -6,6 +6,7 @@
 #include <string>
 
 #include "common/error.h"
+#include "deep/sample_model.h"
 
 namespace deepref::renderer {
 
@@ -46,31 +47,20 @@ RayComposite compositeRay(const deep::Fragment* fragments, size_t count) {
       }
       transmittance *= 1.0 - a;
     } else {
-      // Homogeneous volumes over one range: total alpha 1 - prod(1 - a_k); each
-      // contributes its share u_k / U of it (u_k = -log(1 - a_k), its optical depth).
-      double opticalDepth = 0.0, visibleDepth = 0.0, keep = 1.0;
-      double cr = 0.0, cg = 0.0, cb = 0.0;
+      // Homogeneous volumes over one range: OpenEXR's merge of coincident samples.
+      deep::CoincidentVolumes merged;
       for (size_t k = i; k < end; ++k) {
         const deep::Fragment& v = fragments[k];
-        const double a = std::clamp(static_cast<double>(v.a), 0.0, 1.0 - 1e-12);
-        const double u = -std::log1p(-a);
-        opticalDepth += u;
-        keep *= 1.0 - a;
-        if (v.flags.matte() || a <= 0.0) continue;
-        visibleDepth += u;
-        cr += v.r / a * u;
-        cg += v.g / a * u;
-        cb += v.b / a * u;
+        merged.add(v.r, v.g, v.b, v.a, v.flags.matte());
       }
-      const double alpha = 1.0 - keep;
-      if (opticalDepth > 0.0) {
-        const double share = alpha / opticalDepth;
-        out.r += transmittance * cr * share;
-        out.g += transmittance * cg * share;
-        out.b += transmittance * cb * share;
-        out.a += transmittance * visibleDepth * share;
+      if (merged.opticalDepth() > 0.0) {
+        const double share = merged.share();
+        out.r += transmittance * merged.weighted(0) * share;
+        out.g += transmittance * merged.weighted(1) * share;
+        out.b += transmittance * merged.weighted(2) * share;
+        out.a += transmittance * merged.weighted(3) * share;
       }
-      transmittance *= keep;
+      transmittance *= merged.transmission();
     }
     i = end;
   }
