@@ -264,11 +264,99 @@ std::vector<uint32_t> readAllCounts(const std::string& path, const ReadOptions& 
   return counts;
 }
 
+/// A fixed channel read straight into a DeepSample field.
+struct DirectSlice {
+  std::string name;
+  size_t offset;
+};
+
+/// The fixed channels the file has, with the DeepSample field each fills.
+std::vector<DirectSlice> directSlices(const ChannelMap& map) {
+  std::vector<DirectSlice> direct;
+  const std::pair<const std::string*, size_t> fixed[] = {
+      {&map.r, offsetof(DeepSample, r)}, {&map.g, offsetof(DeepSample, g)}, {&map.b, offsetof(DeepSample, b)},
+      {&map.a, offsetof(DeepSample, a)}, {&map.z, offsetof(DeepSample, z)}, {&map.zBack, offsetof(DeepSample, zBack)}};
+  for (const auto& [name, offset] : fixed)
+    if (!name->empty()) direct.push_back({*name, offset});
+  return direct;
+}
+
+/// Phase two for one band of rows: fixed channels go straight into DeepSample
+/// fields; mask and flag words land in float buffers first and are then bit-copied.
+void readBand(const std::string& path, const ChannelMap& map, const std::vector<DirectSlice>& direct,
+              BandReader& reader, size_t band, DeepImage& image) {
+  const Box2i& window = image.dataWindow();
+  const int width = window.width();
+  const ChannelLayout& layout = image.layout();
+  const size_t ne = layout.extraChannels.size(), ni = layout.idChannels.size();
+  const bool hasMask = !map.sp1.empty(), hasFlags = !map.flags.empty();
+  const int y0 = reader.bands()[band].first, y1 = reader.bands()[band].second;
+  const size_t p0 = image.pixelIndex(window.minX, y0);
+  const size_t bandPixels = static_cast<size_t>(y1 - y0 + 1) * width;
+  const size_t s0 = image.firstSample(p0);
+  const size_t s1 = p0 + bandPixels < image.pixelCount() ? image.firstSample(p0 + bandPixels) : image.totalSamples();
+  const size_t bandSamples = s1 - s0;
+  const size_t wordSlices = (hasMask ? 2 : 0) + (hasFlags ? 1 : 0);
+  std::vector<float> words(bandSamples * wordSlices);
+  const size_t sliceCount = direct.size() + wordSlices + ne + ni;
+  std::vector<char*> pointers(sliceCount * bandPixels);
+  // OpenEXR forgets the counts when the frame buffer changes, so they are read
+  // again into a copy and must match the first pass.
+  std::vector<uint32_t> bandCounts(bandPixels, 0);
+  Imf::DeepFrameBuffer fb;
+  insertCounts(fb, bandCounts.data(), window.minX, y0, width);
+  const size_t xs = sizeof(char*), ys = xs * static_cast<size_t>(width);
+  size_t slot = 0;
+  auto addSlice = [&](const std::string& name, Imf::PixelType type, size_t sampleStride, auto&& firstValue) {
+    char** ptrs = pointers.data() + slot++ * bandPixels;
+    for (size_t i = 0; i < bandPixels; ++i) ptrs[i] = reinterpret_cast<char*>(firstValue(p0 + i));
+    fb.insert(name, Imf::DeepSlice(type, sliceBase(ptrs, window.minX, y0, xs, ys), xs, ys, sampleStride));
+  };
+  DeepSample* samples = image.allSamples().data();
+  for (const DirectSlice& d : direct) {
+    addSlice(d.name, Imf::FLOAT, sizeof(DeepSample),
+             [&](size_t px) { return reinterpret_cast<char*>(samples + image.firstSample(px)) + d.offset; });
+  }
+  std::vector<std::string> wordNames;
+  if (hasMask) wordNames = {map.sp1, map.sp2};
+  if (hasFlags) wordNames.push_back(map.flags);
+  for (size_t w = 0; w < wordNames.size(); ++w) {
+    float* base = words.data() + w * bandSamples;
+    addSlice(wordNames[w], Imf::FLOAT, sizeof(float), [&](size_t px) { return base + (image.firstSample(px) - s0); });
+  }
+  for (size_t e = 0; e < ne; ++e) {
+    float* extras = image.allExtras().data();
+    addSlice(layout.extraChannels[e], Imf::FLOAT, ne * sizeof(float),
+             [&](size_t px) { return extras + image.firstSample(px) * ne + e; });
+  }
+  for (size_t k = 0; k < ni; ++k) {
+    uint32_t* ids = image.allIds().data();
+    addSlice(layout.idChannels[k], Imf::UINT, ni * sizeof(uint32_t),
+             [&](size_t px) { return ids + image.firstSample(px) * ni + k; });
+  }
+  reader.setFrameBuffer(fb);
+  reader.readCounts(band);
+  if (!std::equal(bandCounts.begin(), bandCounts.end(), image.sampleCounts().begin() + p0)) {
+    throw Error(path + ": sample counts of rows " + std::to_string(y0) + ".." + std::to_string(y1) +
+                " changed between two reads");
+  }
+  reader.readSamples(band);
+
+  const float* sp1 = hasMask ? words.data() : nullptr;
+  const float* sp2 = hasMask ? words.data() + bandSamples : nullptr;
+  const float* flags = hasFlags ? words.data() + (hasMask ? 2 : 0) * bandSamples : nullptr;
+  for (size_t i = 0; i < bandSamples; ++i) {
+    DeepSample& s = samples[s0 + i];
+    if (map.zBack.empty()) s.zBack = s.z;
+    if (sp1) s.mask = SubpixelMask::fromFloats(sp1[i], sp2[i]);
+    if (flags) s.flags = SampleFlags::fromFloat(flags[i]);
+  }
+}
+
 DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart& p) {
   const Imf::Header& h = p.file->header(p.index);
   const Imath::Box2i dw = h.dataWindow();
   const Box2i window = detail::fromImath(dw);
-  const int width = window.width();
   checkPlausibleBytes(path, h, uint64_t{4} * window.width() * window.height(),
                      "a " + std::to_string(window.width()) + "x" + std::to_string(window.height()) + " data window");
   BandReader reader(*p.file, p.index, partTypeOf(h), dw);
@@ -276,83 +364,8 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
 
   DeepImage image(window, detail::fromImath(h.displayWindow()), p.map.layout);
   image.setSampleCounts(counts);
-  const ChannelLayout& layout = image.layout();
-  const size_t ne = layout.extraChannels.size(), ni = layout.idChannels.size();
-  const bool hasMask = !p.map.sp1.empty(), hasFlags = !p.map.flags.empty();
-
-  // Phase two: samples. Fixed channels go straight into DeepSample fields; mask
-  // and flag words land in float buffers first and are then bit-copied.
-  struct Direct { std::string name; size_t offset; };
-  std::vector<Direct> direct;
-  const std::pair<const std::string*, size_t> fixed[] = {
-      {&p.map.r, offsetof(DeepSample, r)}, {&p.map.g, offsetof(DeepSample, g)}, {&p.map.b, offsetof(DeepSample, b)},
-      {&p.map.a, offsetof(DeepSample, a)}, {&p.map.z, offsetof(DeepSample, z)}, {&p.map.zBack, offsetof(DeepSample, zBack)}};
-  for (const auto& [name, offset] : fixed)
-    if (!name->empty()) direct.push_back({*name, offset});
-
-  for (size_t band = 0; band < reader.bands().size(); ++band) {
-    const auto [y0, y1] = reader.bands()[band];
-    const size_t p0 = image.pixelIndex(window.minX, y0);
-    const size_t bandPixels = static_cast<size_t>(y1 - y0 + 1) * width;
-    const size_t s0 = image.firstSample(p0);
-    const size_t s1 = p0 + bandPixels < image.pixelCount() ? image.firstSample(p0 + bandPixels) : image.totalSamples();
-    const size_t bandSamples = s1 - s0;
-    const size_t wordSlices = (hasMask ? 2 : 0) + (hasFlags ? 1 : 0);
-    std::vector<float> words(bandSamples * wordSlices);
-    const size_t sliceCount = direct.size() + wordSlices + ne + ni;
-    std::vector<char*> pointers(sliceCount * bandPixels);
-    // OpenEXR forgets the counts when the frame buffer changes, so they are read
-    // again into a copy and must match the first pass.
-    std::vector<uint32_t> bandCounts(bandPixels, 0);
-    Imf::DeepFrameBuffer fb;
-    insertCounts(fb, bandCounts.data(), dw.min.x, y0, width);
-    const size_t xs = sizeof(char*), ys = xs * static_cast<size_t>(width);
-    size_t slot = 0;
-    auto addSlice = [&](const std::string& name, Imf::PixelType type, size_t sampleStride, auto&& firstValue) {
-      char** ptrs = pointers.data() + slot++ * bandPixels;
-      for (size_t i = 0; i < bandPixels; ++i) ptrs[i] = reinterpret_cast<char*>(firstValue(p0 + i));
-      fb.insert(name, Imf::DeepSlice(type, sliceBase(ptrs, dw.min.x, y0, xs, ys), xs, ys, sampleStride));
-    };
-    DeepSample* samples = image.allSamples().data();
-    for (const Direct& d : direct) {
-      addSlice(d.name, Imf::FLOAT, sizeof(DeepSample),
-               [&](size_t px) { return reinterpret_cast<char*>(samples + image.firstSample(px)) + d.offset; });
-    }
-    std::vector<std::string> wordNames;
-    if (hasMask) wordNames = {p.map.sp1, p.map.sp2};
-    if (hasFlags) wordNames.push_back(p.map.flags);
-    for (size_t w = 0; w < wordNames.size(); ++w) {
-      float* base = words.data() + w * bandSamples;
-      addSlice(wordNames[w], Imf::FLOAT, sizeof(float), [&](size_t px) { return base + (image.firstSample(px) - s0); });
-    }
-    for (size_t e = 0; e < ne; ++e) {
-      float* extras = image.allExtras().data();
-      addSlice(layout.extraChannels[e], Imf::FLOAT, ne * sizeof(float),
-               [&](size_t px) { return extras + image.firstSample(px) * ne + e; });
-    }
-    for (size_t k = 0; k < ni; ++k) {
-      uint32_t* ids = image.allIds().data();
-      addSlice(layout.idChannels[k], Imf::UINT, ni * sizeof(uint32_t),
-               [&](size_t px) { return ids + image.firstSample(px) * ni + k; });
-    }
-    reader.setFrameBuffer(fb);
-    reader.readCounts(band);
-    if (!std::equal(bandCounts.begin(), bandCounts.end(), image.sampleCounts().begin() + p0)) {
-      throw Error(path + ": sample counts of rows " + std::to_string(y0) + ".." + std::to_string(y1) +
-                  " changed between two reads");
-    }
-    reader.readSamples(band);
-
-    const float* sp1 = hasMask ? words.data() : nullptr;
-    const float* sp2 = hasMask ? words.data() + bandSamples : nullptr;
-    const float* flags = hasFlags ? words.data() + (hasMask ? 2 : 0) * bandSamples : nullptr;
-    for (size_t i = 0; i < bandSamples; ++i) {
-      DeepSample& s = samples[s0 + i];
-      if (p.map.zBack.empty()) s.zBack = s.z;
-      if (sp1) s.mask = SubpixelMask::fromFloats(sp1[i], sp2[i]);
-      if (flags) s.flags = SampleFlags::fromFloat(flags[i]);
-    }
-  }
+  const std::vector<DirectSlice> direct = directSlices(p.map);
+  for (size_t band = 0; band < reader.bands().size(); ++band) readBand(path, p.map, direct, reader, band, image);
 
   if (Imf::hasDeepImageState(h)) image.setTidy(Imf::deepImageState(h) == Imf::DIS_TIDY);
   for (auto it = h.begin(); it != h.end(); ++it) {

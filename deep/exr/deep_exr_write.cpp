@@ -137,6 +137,21 @@ DeepScanlineWriter::~DeepScanlineWriter() {
   delete impl_;
 }
 
+namespace {
+
+/// The colours of samples [s0, s1) as interleaved HALF r, g, b.
+std::vector<half> halfColours(const DeepSample* samples, size_t s0, size_t s1) {
+  std::vector<half> halves(3 * (s1 - s0));
+  for (size_t i = s0; i < s1; ++i) {
+    halves[3 * (i - s0)] = half(samples[i].r);
+    halves[3 * (i - s0) + 1] = half(samples[i].g);
+    halves[3 * (i - s0) + 2] = half(samples[i].b);
+  }
+  return halves;
+}
+
+}  // namespace
+
 void DeepScanlineWriter::Impl::writeChunk(const DeepImage& band, int y0, int y1) {
   const int width = dataWindow.width();
   const size_t p0 = band.pixelIndex(dataWindow.minX, y0);
@@ -177,15 +192,7 @@ void DeepScanlineWriter::Impl::writeChunk(const DeepImage& band, int y0, int y1)
                                                   {"B", offsetof(DeepSample, b)}, {"A", offsetof(DeepSample, a)},
                                                   {"Z", offsetof(DeepSample, z)}, {"ZBack", offsetof(DeepSample, zBack)}};
   // OpenEXR's deep writer converts no types: HALF colour goes through half buffers.
-  std::vector<half> halves;
-  if (options.halfColor) {
-    halves.resize(3 * (s1 - s0));
-    for (size_t i = s0; i < s1; ++i) {
-      halves[3 * (i - s0)] = half(samples[i].r);
-      halves[3 * (i - s0) + 1] = half(samples[i].g);
-      halves[3 * (i - s0) + 2] = half(samples[i].b);
-    }
-  }
+  const std::vector<half> halves = options.halfColor ? halfColours(samples, s0, s1) : std::vector<half>();
   for (const auto& [name, offset] : fixed) {
     if (!options.writeZBack && std::string(name) == "ZBack") continue;
     const size_t off = offset;
