@@ -57,8 +57,6 @@ enum class PointAtDepth : uint8_t {
   kInFront,  ///< just behind the depth: a point at the depth counts
 };
 
-// --- Depth within a range --------------------------------------------------
-
 /// Position x in [0,1] of `depth` inside [z, zBack] (zBack > z): clamp((depth - z)/(zBack - z), 0, 1).
 inline double depthFraction(double z, double zBack, double depth) {
   return std::clamp((depth - z) / (zBack - z), 0.0, 1.0);
@@ -75,8 +73,6 @@ double volumeTransmissionAt(double alpha, double x);
 /// A hard sample's transmission at fraction x of its range: 1 - alpha x.
 inline double hardTransmissionAt(double alpha, double x) { return 1.0 - alpha * x; }
 
-// --- A whole sample in front of a depth ------------------------------------
-
 /// a(depth): the part of the sample's alpha lying in front of `depth`: a step
 /// for a point, alpha x for a hard sample, volumeAlphaAt() for a volume.
 double alphaInFront(const SampleShape& s, double depth, PointAtDepth point);
@@ -89,8 +85,6 @@ double transmissionInFront(const SampleShape& s, double depth, PointAtDepth poin
 /// value x for a hard sample (or a volume of alpha <= 0), value a(depth)/alpha
 /// for a volume (as value (1 - transmission) / alpha), a step for a point.
 double colourInFront(const SampleShape& s, double value, double depth, PointAtDepth point);
-
-// --- Optical depth -----------------------------------------------------------
 
 /// Largest alpha treated as not yet opaque where an optical depth must stay finite.
 constexpr double kAlmostOpaque = 1.0 - 1e-12;
@@ -109,8 +103,6 @@ inline double alphaOfOpticalDepth(double u) { return -std::expm1(-u); }
 /// The transmission e^-u of an optical depth.
 inline double transmissionOfOpticalDepth(double u) { return std::exp(-u); }
 
-// --- Cutting a volume ----------------------------------------------------------
-
 /// One piece of a volume sample cut at depths, by log interpolation.
 struct VolumePiece {
   double alpha = 0.0;        ///< the piece's alpha
@@ -123,8 +115,6 @@ struct VolumePiece {
 /// alpha'/alpha. Limits: alpha <= 0 gives alpha' 0 and scale x (uniform
 /// emission); alpha >= 1 gives alpha' 1 and scale 1 (all of it in any piece).
 VolumePiece volumePiece(double alpha, double z, double zBack, double z0, double z1);
-
-// --- Coincident samples (OpenEXR's rule, Hillman) ----------------------------
 
 /// Alpha of two coincident samples merged: a1 + a2 - a1 a2.
 inline double mergedAlpha(double a1, double a2) { return a1 + a2 - a1 * a2; }
@@ -169,8 +159,6 @@ class CoincidentVolumes {
   double opticalDepth_ = 0.0, keep_ = 1.0;
   double weighted_[4] = {0.0, 0.0, 0.0, 0.0};
 };
-
-// --- Quadrature ----------------------------------------------------------------
 
 constexpr int kGaussLegendrePoints = 8;
 
