@@ -14,8 +14,14 @@ deepref="$build/tools/deepref"
 [ -x "$deepref" ] || { echo "output-digests: no $deepref" >&2; exit 1; }
 rm -rf "$out"
 mkdir -p "$out/scenes" "$out/cases" "$out/tools"
+build="$(cd "$build" && pwd)"
+deepref="$build/tools/deepref"
 
-for json in "$root"/scenes/*.json "$root"/scenes/proofs/*.json; do
+# Scene paths are given relative to the project root: renders record them in
+# the deep file's header, so absolute paths would differ between checkouts.
+cd "$root"
+out="$(cd "$out" && pwd)"
+for json in scenes/*.json scenes/proofs/*.json; do
   name="$(basename "$(dirname "$json")")_$(basename "$json" .json)"
   echo "output-digests: $name" >&2
   "$deepref" render "$json" -o "$out/scenes/$name.exr" --resolution 64x48 --threads 2 >/dev/null 2>&1
