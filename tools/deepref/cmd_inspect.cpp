@@ -15,6 +15,7 @@
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "tools/deepref/command_line.h"
+#include "tools/deepref/sample_text.h"
 
 namespace deepref::cli {
 
@@ -29,31 +30,9 @@ int parseCoordinate(const std::string& name, const std::string& text) {
   return static_cast<int>(v);
 }
 
-std::string hex(uint64_t v, int digits) {
-  std::ostringstream out;
-  out << "0x" << std::hex << std::uppercase << std::setw(digits) << std::setfill('0') << v;
-  return out.str();
-}
-
-/// "hard surface, matte, additive weight 0.5 (flags 32775)".
-std::string flagsText(deep::SampleFlags f) {
-  std::string text = f.hardSurface() ? "hard surface" : "volumetric";
-  if (f.matte()) text += ", matte";
-  if (f.additive()) text += ", additive";
-  if (f.coverageCount() > 0) {
-    std::ostringstream w;
-    w << (f.additive() ? " weight " : ", weight ") << f.coverageWeight() << " (" << f.coverageCount() << "/256)";
-    text += w.str();
-  }
-  if (f.bits() & ~deep::SampleFlags::kKnownBits) text += ", unknown bits " + hex(f.bits() & ~deep::SampleFlags::kKnownBits, 8);
-  std::ostringstream value;
-  value << " (flags " << f.bits() << ")";
-  return text + value.str();
-}
-
 void printMask(std::ostream& out, deep::SubpixelMask mask) {
-  out << "    mask   " << hex(mask.bits(), 16) << " (sp1 " << hex(mask.lowWord(), 8) << ", sp2 "
-      << hex(mask.highWord(), 8) << "), ";
+  out << "    mask   " << hexWord(mask.bits(), 16) << " (sp1 " << hexWord(mask.lowWord(), 8) << ", sp2 "
+      << hexWord(mask.highWord(), 8) << "), ";
   if (mask.isEmpty()) {
     out << "(no mask: covers all)\n";
     return;
@@ -97,7 +76,7 @@ int runInspect(const std::vector<std::string>& args) {
   const deep::ConstPixelRef p = image.pixel(x, y);
   const deep::ChannelLayout& layout = image.layout();
   std::ostream& out = std::cout;
-  out << std::setprecision(9);
+  out << std::setprecision(kInspectPrecision);
   out << path << " pixel (" << x << "," << y << "): " << p.count << (p.count == 1 ? " sample" : " samples") << "\n";
   for (size_t i = 0; i < p.count; ++i) {
     const deep::DeepSample& s = p.samples[i];
