@@ -26,3 +26,4 @@ foreach(src ${deepref_bench_sources})
   target_link_libraries(${bench} PRIVATE deepref_cli deepref_toolcommon deepref_renderer deepref_exr deepref_deep embree)
   target_compile_definitions(${bench} PRIVATE DEEPREF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
+include(${CMAKE_CURRENT_SOURCE_DIR}/explore/explore.cmake)   # deepref explore: page data and embedded web files

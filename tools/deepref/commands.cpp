@@ -9,6 +9,7 @@ namespace deepref::cli {
 // Commands declared on CLI11 (cmd_*.cpp).
 Runner declareVersion(CLI::App& app);
 Runner declareCheck(CLI::App& app);
+Runner declareExplore(CLI::App& app);
 
 // Commands still parsing their own words with command_line.h.
 int runFlatten(const std::vector<std::string>& args);
@@ -36,6 +37,7 @@ const std::vector<Command>& commands() {
       {"flatten", "deep file to a flat RGBA+Z EXR or an sRGB PNG (exact, or --legacy)", nullptr, 2, runFlatten},
       {"info", "header, channels and sample statistics of a deep file (--json)", nullptr, 2, runInfo},
       {"inspect", "every sample of one pixel, masks drawn as 8x8 grids, flattened values", nullptr, 2, runInspect},
+      {"explore", "web page for looking inside deep files: pixels, samples, masks, depths, flattening", declareExplore},
       {"check", "validate a deep file: exit 0 \"ok\" or 1 with the problems", declareCheck},
       {"testcase", "write the contract's synthetic cases (--list, --all DIR with expected.json)", nullptr, 2, runTestcase},
       {"merge", "merge deep files (union of windows and channels, sorted, optional --tidy)", nullptr, 2, runMerge},
