@@ -383,6 +383,20 @@ def main():
     hostile = os.path.join(w, "hostile.exr")
     run([a.hostile_generator, hostile])
 
+    # the command line: the size guard and --crop
+    large = os.path.join(w, "large.exr")
+    run([a.hostile_generator, "--large", large])
+    for extra, status, words in ((["--crop", "0,0,200,199"], 1, "201000 samples, more than the 200000"),
+                                 ([], 1, "90000 pixels, more than the 65536"),
+                                 (["--crop", "0,0,9"], 2, "--crop wants X0,Y0,X1,Y1"),
+                                 (["--crop", "5,0,4,9"], 2, "X0 must be <= X1")):
+        r = subprocess.run([d, "explore", large, *extra, "-o", os.path.join(w, "refused")], capture_output=True, text=True)
+        check(r.returncode == status and words in r.stderr and "--crop" in r.stderr,
+              "explore %s: exit %d, stderr '%s'" % (extra, r.returncode, r.stderr.strip()))
+        check(not os.path.exists(os.path.join(w, "refused", "index.html")), "explore %s left a page behind" % extra)
+    run([d, "explore", large, "--crop", "0,0,9,9", "-o", os.path.join(w, "cropped")])
+    check(os.path.exists(os.path.join(w, "cropped", "data.js")), "explore --crop 0,0,9,9 wrote no page")
+
     browser = Chromium(a.chromium)
     try:
         # 1. overlap A and B and the merged holdout in one page (three tabs, a difference view)

@@ -1,8 +1,9 @@
 // Writes a small deep file whose names are hostile markup, for the explorer's
 // escaping test (tests/explore_browser_test.py): an id channel and an AOV
 // channel with tags and quotes in their names, id-manifest names and a header
-// attribute that would run script if a page inserted them as HTML.
-// usage: explore_hostile_file OUT.exr
+// attribute that would run script if a page inserted them as HTML. With
+// --large, a 300x300 image of 5 samples per pixel instead, for the size guard.
+// usage: explore_hostile_file [--large] OUT.exr
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -14,11 +15,22 @@
 using namespace deepref::deep;
 
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::fprintf(stderr, "usage: explore_hostile_file OUT.exr\n");
+  const bool large = argc == 3 && std::string(argv[1]) == "--large";
+  if (argc != 2 && !large) {
+    std::fprintf(stderr, "usage: explore_hostile_file [--large] OUT.exr\n");
     return 2;
   }
   try {
+    if (large) {
+      std::vector<DeepSample> samples(5);
+      for (size_t i = 0; i < samples.size(); ++i) {
+        samples[i].z = samples[i].zBack = 1.0f + static_cast<float>(i);
+        samples[i].g = samples[i].a = 0.2f;
+      }
+      const std::vector<std::vector<DeepSample>> pixels(300 * 300, samples);
+      exr::writeDeep(argv[2], DeepImage::fromPixels(Box2i::fromSize(300, 300), pixels));
+      return 0;
+    }
     const std::string idChannel = "id<img src=x onerror=\"window.__pwned=3\">";
     const std::string aovChannel = "aov'<b>\"q\"</b>.X";
     ChannelLayout layout;
