@@ -347,7 +347,9 @@ def page_checks(browser, name, shots):
 
 
 def explore(deepref, out, inputs, extra=()):
-    run([deepref, "explore", *inputs, *extra, "-o", out])
+    """Runs explore in the inputs' folder with relative names, as a person would."""
+    work = os.path.dirname(out)
+    run([deepref, "explore", *[os.path.relpath(p, work) for p in inputs], *extra, "-o", out], cwd=work)
     return "file://" + os.path.abspath(os.path.join(out, "index.html"))
 
 
