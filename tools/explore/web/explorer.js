@@ -228,7 +228,7 @@
       const e = diffEntry();
       if (e) {
         const i = (p.y - R.y0) * R.width + (p.x - R.x0);
-        row('\u2212 other', (e.sign > 0 ? e.d.ab : e.d.ba)[i], 'diff');
+        row('\u2212 other', (e.sign > 0 ? e.d.ab : e.d.ba)[i].concat(['']), 'diff');
         tbody.lastChild.firstChild.title = 'exact flatten of this file minus that of ' + D.files[state.other].path;
       }
     }
