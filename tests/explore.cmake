@@ -11,6 +11,6 @@ if(DEEPREF_PYTHON3)
     COMMAND ${DEEPREF_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/explore_browser_test.py
       --deepref $<TARGET_FILE:deepref> --hostile-generator $<TARGET_FILE:explore_hostile_file>
       --source ${PROJECT_SOURCE_DIR} --work ${DEEPREF_TEST_SCRATCH}/explore_browser
-      --screenshots ${CMAKE_BINARY_DIR}/explore-screenshots)
+      --screenshots ${CMAKE_BINARY_DIR}/explore-screenshots --testdata ${DEEPREF_TESTDATA_DIR})
   set_tests_properties(ExploreBrowser PROPERTIES LABELS browser TIMEOUT 600 SKIP_RETURN_CODE 77)
 endif()

@@ -9,7 +9,7 @@ URL fragment and arrow keys, and hostile names shown as text with no script run.
 Screenshots go to --screenshots.
 
 usage: explore_browser_test.py --deepref BIN --hostile-generator BIN --source DIR
-                               --work DIR --screenshots DIR
+                               --work DIR --screenshots DIR [--testdata DIR]
 Exit 0 pass, 1 fail, 77 skipped (no chromium or websocket module).
 """
 import argparse
@@ -69,6 +69,7 @@ class Chromium:
         self.events = []
         self.errors = []
         self.dialogs = []
+        self.requests = []
         try:
             self._connect()
         except BaseException:
@@ -95,7 +96,7 @@ class Chromium:
                 raise RuntimeError("chromium has no page target")
             time.sleep(0.05)
         self.ws = websocket.create_connection(pages[0]["webSocketDebuggerUrl"], timeout=30, suppress_origin=True)
-        for domain in ("Page", "Runtime", "Log"):
+        for domain in ("Page", "Runtime", "Log", "Network"):
             self.call(domain + ".enable")
         self.call("Emulation.setDeviceMetricsOverride",
                   {"width": WIDTH, "height": HEIGHT, "deviceScaleFactor": 1, "mobile": False})
@@ -112,6 +113,8 @@ class Chromium:
         elif method == "Runtime.consoleAPICalled" and params.get("type") in ("error", "assert"):
             self.errors.append("console.%s: %s" % (params["type"], " ".join(
                 str(a.get("value", a.get("description", ""))) for a in params.get("args", []))))
+        elif method == "Network.requestWillBeSent":
+            self.requests.append(params.get("request", {}).get("url", ""))
         elif method == "Page.javascriptDialogOpening":
             self.dialogs.append(params.get("message"))
             self.ws.send(json.dumps({"id": 0, "method": "Page.handleJavaScriptDialog", "params": {"accept": True}}))
@@ -339,6 +342,10 @@ def compare_subpixel(what, page, ins, sub, x, y, bit):
 def page_checks(browser, name, shots):
     check(not browser.errors, "%s: console errors: %s" % (name, browser.errors))
     browser.errors.clear()
+    # offline: the page loads nothing but its own files beside it
+    foreign = [u for u in browser.requests if not u.startswith("file://") and u != "about:blank"]
+    check(not foreign, "%s: requests beyond file://: %s" % (name, foreign))
+    browser.requests.clear()
     check(not browser.dialogs, "%s: dialogs opened: %s" % (name, browser.dialogs))
     page = browser.evaluate(READ_PAGE)
     check(page["innerWidth"] == WIDTH, "%s: window is %d wide, not %d" % (name, page["innerWidth"], WIDTH))
@@ -361,6 +368,7 @@ def main():
     ap.add_argument("--work", required=True)
     ap.add_argument("--screenshots", required=True)
     ap.add_argument("--chromium", default=shutil.which("chromium") or "")
+    ap.add_argument("--testdata", default="", help="../shared/testdata, for a real file (optional)")
     a = ap.parse_args()
     if not a.chromium:
         print("SKIP: chromium is not installed (tools/install-deps.sh installs it)")
@@ -419,6 +427,17 @@ def main():
             for bit in (0, 3, 4, 63):
                 compare_subpixel(os.path.basename(path), click_subpixel(browser, bit), ins, sub, x, y, bit)
             page_checks(browser, "cases_file%d" % f, a.screenshots)
+        # hovering shows a pixel without selecting it; leaving the image shows the selection again
+        r = browser.evaluate("""(() => { const b = document.getElementById('view').getBoundingClientRect();
+            return {x: b.left + b.width * 3.5 / 4, y: b.top + b.height * 0.5 / 4}; })()""")
+        browser.call("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": r["x"], "y": r["y"]})
+        page = browser.evaluate(READ_PAGE)
+        check((page["x"], page["y"]) == ("3", "0"), "hover: shows (%s,%s), expected (3,0)" % (page["x"], page["y"]))
+        check("x=1&y=3" in page["hash"], "hover changed the selection: %s" % page["hash"])
+        compare_pixel("held (hover)", page, inspect(d, held, 3, 0), 3, 0)
+        browser.call("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": WIDTH - 5, "y": HEIGHT - 5})
+        page = browser.evaluate(READ_PAGE)
+        check((page["x"], page["y"]) == ("1", "3"), "after hover: shows (%s,%s), expected (1,3)" % (page["x"], page["y"]))
         # keyboard: from (1,3) right to (2,3), up to (2,2); the fragment keeps it
         browser.key("ArrowRight", 39)
         browser.key("ArrowUp", 38)
@@ -459,6 +478,18 @@ def main():
         for view in ("legacy", "subpixel", "heat"):
             browser.open(url + "#view=%s&x=%d&y=%d" % (view, x, y))
             page_checks(browser, "demo_" + view, a.screenshots)
+
+        # 2b. a real file with an offset data window, when the shared test data is there
+        balls = os.path.join(a.testdata, "openexr-images", "v2", "LowResLeftView", "Balls.exr") if a.testdata else ""
+        if balls and os.path.exists(balls):
+            crop = (500, 180, 579, 239)
+            url = explore(d, os.path.join(w, "balls_page"), [balls], ["--crop", ",".join(map(str, crop))])
+            browser.open(url)
+            for (x, y) in [(500, 180), (579, 239), (540, 200), (523, 211), (560, 230)]:
+                compare_pixel("Balls", click_pixel(browser, x, y), inspect(d, balls, x, y), x, y)
+            page_checks(browser, "balls", a.screenshots)
+        else:
+            print("note: no shared test data (Balls.exr); the real-file check is skipped")
 
         # 3. hostile names are text: nothing injected runs or becomes an element
         url = explore(d, os.path.join(w, "hostile_page"), [hostile])
