@@ -19,7 +19,6 @@ namespace deepref::cli::explore {
 namespace {
 
 using nlohmann::json;
-constexpr int kN = deep::SubpixelMask::kSize;
 constexpr int kBits = deep::SubpixelMask::kBits;
 
 std::string base64(const std::vector<uint8_t>& bytes) {
@@ -37,16 +36,17 @@ std::string base64(const std::vector<uint8_t>& bytes) {
   return out;
 }
 
-json numbers(std::initializer_list<float> values) {
-  json a = json::array();
-  for (float v : values) a.push_back(inspectNumber(v));
-  return a;
+/// Numbers as inspect prints them, separated by single spaces: "0.5 0 0 0.5".
+std::string numbers(std::initializer_list<float> values) {
+  std::string text;
+  for (float v : values) text += (text.empty() ? "" : " ") + inspectNumber(v);
+  return text;
 }
 
-json flatText(const deep::FlatPixel& p) { return numbers({p.r, p.g, p.b, p.a, p.z}); }
+std::string flatText(const deep::FlatPixel& p) { return numbers({p.r, p.g, p.b, p.a, p.z}); }
 
-/// A JSON number, or null when not finite (JSON has no inf or NaN).
-json finiteOrNull(float v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+/// The characters that number subpixel groups in a pixel's "sp" string (at most 64 groups).
+constexpr const char* kGroupDigits = "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz+/";
 
 /// Straight sRGB of a premultiplied value, as `flatten` writes a PNG (PngAlpha::kKeep).
 std::array<uint8_t, 4> displayRgba(float r, float g, float b, float a) {
@@ -61,6 +61,14 @@ std::string cssColor(const deep::DeepSample& s) {
   const auto c = a > 0.0f ? displayRgba(s.r, s.g, s.b, a) : std::array<uint8_t, 4>{0, 0, 0, 0};
   char text[8];
   std::snprintf(text, sizeof text, "#%02x%02x%02x", c[0], c[1], c[2]);
+  return text;
+}
+
+/// "rrggbbaa": straight sRGB and alpha of a flattened value, as the PNG of `flatten` holds it.
+std::string hexRgba(const deep::FlatPixel& p) {
+  const auto c = displayRgba(p.r, p.g, p.b, p.a);
+  char text[10];
+  std::snprintf(text, sizeof text, "%02x%02x%02x%02x", c[0], c[1], c[2], c[3]);
   return text;
 }
 
@@ -86,7 +94,6 @@ std::array<float, 4> contribution(const deep::DeepSample* samples, size_t count,
 struct PixelResult {
   json data;                               ///< null outside the data window
   deep::FlatPixel exact, legacy;
-  std::array<deep::FlatPixel, kBits> subpixels;
   uint32_t count = 0;
 };
 
@@ -106,15 +113,10 @@ PixelResult computePixel(const Input& in, int x, int y) {
     json js;
     js["z"] = inspectNumber(s.z);
     js["zb"] = inspectNumber(s.zBack);
-    js["zn"] = finiteOrNull(s.z);
-    js["zbn"] = finiteOrNull(s.zBack);
-    js["point"] = s.isPoint();
-    js["hard"] = s.flags.hardSurface();
-    js["matte"] = s.flags.matte();
+    js["pt"] = s.isPoint() ? 1 : 0;
     js["rgba"] = numbers({s.r, s.g, s.b, s.a});
-    js["an"] = std::isfinite(s.a) ? std::clamp(s.a, 0.0f, 1.0f) : 0.0f;
-    js["swatch"] = cssColor(s);
-    js["flags"] = flagsText(s.flags);
+    js["sw"] = cssColor(s);
+    js["f"] = s.flags.bits();  // the words are in the document's flagText table
     json ids = json::array();
     for (size_t k = 0; k < p.idCount && k < layout.idChannels.size(); ++k) {
       const uint32_t id = p.ids[i * p.idCount + k];
@@ -126,21 +128,19 @@ PixelResult computePixel(const Input& in, int x, int y) {
       }
       ids.push_back(entry);
     }
-    js["ids"] = ids;
+    if (!ids.empty()) js["ids"] = ids;  // absent: none
     json aovs = json::array();
     for (size_t k = 0; k < p.extraCount && k < layout.extraChannels.size(); ++k)
       aovs.push_back({layout.extraChannels[k], inspectNumber(p.extras[i * p.extraCount + k])});
-    js["aovs"] = aovs;
-    js["mask"] = hexWord(s.mask.bits(), 16);
-    js["sp1"] = hexWord(s.mask.lowWord(), 8);
-    js["sp2"] = hexWord(s.mask.highWord(), 8);
-    js["bits"] = {s.mask.lowWord(), s.mask.highWord()};
+    if (!aovs.empty()) js["aovs"] = aovs;
+    js["m"] = hexWord(s.mask.bits(), 16);  // sp2 is its high 8 digits, sp1 its low 8
     js["cov"] = s.mask.isEmpty() ? std::string("(no mask: covers all)")
                                  : std::to_string(s.mask.count()) + "/64 subpixels";
     const auto ce = contribution(p.samples, p.count, i, deep::flattenPixel, scratch);
     const auto cl = contribution(p.samples, p.count, i, deep::flattenPixelLegacy, scratch);
     js["ce"] = numbers({ce[0], ce[1], ce[2], ce[3]});
-    js["cl"] = numbers({cl[0], cl[1], cl[2], cl[3]});
+    const std::string legacyShare = numbers({cl[0], cl[1], cl[2], cl[3]});
+    if (legacyShare != js["ce"]) js["cl"] = legacyShare;  // absent: the same as the exact share
     samples.push_back(std::move(js));
   }
   // Subpixels: as deepref flatten --subpixels does, each one flattens the
@@ -148,7 +148,7 @@ PixelResult computePixel(const Input& in, int x, int y) {
   // samples form one group, flattened once.
   std::map<std::vector<size_t>, int> groupOf;
   json groups = json::array();
-  json sp = json::array();
+  std::vector<int> sp;
   std::vector<deep::DeepSample> covering;
   for (int bit = 0; bit < kBits; ++bit) {
     std::vector<size_t> which;
@@ -163,19 +163,22 @@ PixelResult computePixel(const Input& in, int x, int y) {
       }
       const deep::FlatPixel f = deep::flattenPixel(covering.data(), covering.size());
       found = groupOf.emplace(which, static_cast<int>(groups.size())).first;
-      groups.push_back({{"c", which}, {"v", flatText(f)}});
-      result.subpixels[bit] = f;
-    } else {
-      for (int b = 0; b < bit; ++b)
-        if (sp[b] == found->second) {
-          result.subpixels[bit] = result.subpixels[b];
-          break;
-        }
+      const std::string value = flatText(f);
+      // "=": the same text as the pixel's exact value (one group covering everything)
+      groups.push_back({which, value == flatText(result.exact) ? std::string("=") : value, hexRgba(f)});
     }
     sp.push_back(found->second);
   }
-  result.data = {{"n", p.count}, {"exact", flatText(result.exact)}, {"legacy", flatText(result.legacy)},
-                 {"s", samples},   {"g", groups},                    {"sp", sp}};
+  // Subpixel -> group, one character each ("" when the whole pixel is one group).
+  std::string spText;
+  if (groups.size() > 1)
+    for (int bit = 0; bit < kBits; ++bit) spText += kGroupDigits[sp[bit]];
+  if (p.count == 0) {
+    result.data = {{"n", 0}};  // the document's emptyPixel holds its values
+    return result;
+  }
+  result.data = {{"n", p.count}, {"e", flatText(result.exact)}, {"l", flatText(result.legacy)},
+                 {"s", samples},   {"g", groups},                 {"sp", spText}};
   return result;
 }
 
@@ -210,6 +213,7 @@ std::string buildDataJson(const std::vector<Input>& inputs, const deep::Box2i& r
   }
   doc["ramp"] = base64(ramp);  // the heat ramp, for the legends
   std::vector<std::vector<PixelResult>> results(inputs.size());
+  std::map<std::string, std::string> flagText;  // flags value -> inspect's words
   json files = json::array();
   for (size_t f = 0; f < inputs.size(); ++f) {
     const Input& in = inputs[f];
@@ -225,9 +229,7 @@ std::string buildDataJson(const std::vector<Input>& inputs, const deep::Box2i& r
       maxCount = std::max(maxCount, r.count);
       total += r.count;
     }
-    std::vector<uint8_t> exact(pixels * 4, 0), legacy(pixels * 4, 0), heat(pixels * 4, 0),
-        sub(pixels * kBits * 4, 0);
-    const size_t subWidth = static_cast<size_t>(width) * kN;
+    std::vector<uint8_t> exact(pixels * 4, 0), legacy(pixels * 4, 0), heat(pixels * 4, 0);
     json pixelData = json::array();
     for (size_t i = 0; i < pixels; ++i) {
       const PixelResult& r = res[i];
@@ -236,12 +238,10 @@ std::string buildDataJson(const std::vector<Input>& inputs, const deep::Box2i& r
       put(exact, i, displayRgba(r.exact.r, r.exact.g, r.exact.b, r.exact.a));
       put(legacy, i, displayRgba(r.legacy.r, r.legacy.g, r.legacy.b, r.legacy.a));
       put(heat, i, opaque(heatColor(maxCount ? static_cast<float>(r.count) / maxCount : 0.0f)));
-      const size_t px = i % width, py = i / width;
-      for (int bit = 0; bit < kBits; ++bit) {
-        const int sx = bit % kN, sy = bit / kN;
-        const size_t cx = px * kN + sx, cy = py * kN + (kN - 1 - sy);
-        const deep::FlatPixel& s = r.subpixels[bit];
-        put(sub, cy * subWidth + cx, displayRgba(s.r, s.g, s.b, s.a));
+      if (r.count == 0) continue;
+      for (const json& s : r.data.at("s")) {
+        const uint32_t bits = s["f"].get<uint32_t>();
+        flagText.emplace(std::to_string(bits), flagsText(deep::SampleFlags(bits)));
       }
     }
     json attributes = json::array();
@@ -261,11 +261,20 @@ std::string buildDataJson(const std::vector<Input>& inputs, const deep::Box2i& r
                      {"samples", total},
                      {"maxPerPixel", maxCount},
                      {"images",
-                      {{"exact", base64(exact)}, {"legacy", base64(legacy)}, {"heat", base64(heat)},
-                       {"subpixel", base64(sub)}}},
+                      {{"exact", base64(exact)}, {"legacy", base64(legacy)}, {"heat", base64(heat)}}},
                      {"pixels", std::move(pixelData)}});
   }
   doc["files"] = std::move(files);
+  {
+    const deep::FlatPixel none = deep::flattenPixel(nullptr, 0), noneLegacy = deep::flattenPixelLegacy(nullptr, 0);
+    doc["emptyPixel"] = {{"n", 0},
+                         {"e", flatText(none)},
+                         {"l", flatText(noneLegacy)},
+                         {"s", json::array()},
+                         {"g", json::array({json::array({json::array(), flatText(none), hexRgba(none)})})},
+                         {"sp", ""}};
+  }
+  doc["flagText"] = flagText;
   // Differences of the exact flattened pixels, a - b and b - a, for every
   // pair of files a < b; a pixel outside a file's data window flattens to 0. Drawn as
   // max |difference| over R, G, B, A on the heat ramp, white = the largest.

@@ -30,12 +30,14 @@ struct Input {
 size_t samplesInRegion(const deep::DeepImage& image, const deep::Box2i& region);
 
 /// The page's data as one JSON text: region, and for each input its pictures
-/// (exact, legacy, subpixel, samples-per-pixel; base64 RGBA8), header facts and,
-/// for each pixel of the region inside its data window, the samples (inspect's
-/// words and numbers), the flattened values, each sample's contribution and
-/// the subpixel groups with their own flattened values; then, for each pair of
-/// inputs, the difference of their exact flattened pixels. Every '<' is written
-/// as \u003c. Pixels are computed in parallel; the text is deterministic.
+/// (exact, legacy, samples-per-pixel; base64 RGBA8), header facts and, for each
+/// pixel of the region inside its data window, the samples (inspect's words and
+/// numbers), the flattened values, each sample's contribution, and the subpixel
+/// groups (subpixels covered by the same samples) with their covering samples,
+/// flattened value and colour; then, for each pair of inputs, the difference of
+/// their exact flattened pixels. Numbers are strings as inspect prints them.
+/// Every '<' is written as \u003c. Pixels are computed in parallel; the text is
+/// deterministic.
 std::string buildDataJson(const std::vector<Input>& inputs, const deep::Box2i& region);
 
 }  // namespace deepref::cli::explore

@@ -11,6 +11,20 @@
   const CH = ['R', 'G', 'B', 'A', 'Z'];
   const MODES = ['exact', 'legacy', 'subpixel', 'heat', 'diff'];
 
+  // The command writes numbers as inspect prints them, space-separated; these
+  // read them back only to draw (positions, heights), never to show.
+  const vals = (text) => text.split(' ');
+  function num(text) {
+    if (/^-?inf$/.test(text)) return text[0] === '-' ? -Infinity : Infinity;
+    return parseFloat(text);  // "nan" and "-nan" give NaN
+  }
+  // A sample's facts from its flags value and mask words.
+  const isHard = (s) => (s.f & 1) === 1;
+  const isMatte = (s) => (s.f & 2) === 2;
+  const maskWords = (s) => [parseInt(s.m.slice(10, 18), 16), parseInt(s.m.slice(2, 10), 16)];  // sp1, sp2
+  const GROUP_DIGITS = '0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz+/';
+  const groupOf = (px, bit) => (px.sp === '' ? 0 : GROUP_DIGITS.indexOf(px.sp[bit]));
+
   function el(tag, cls, text) {
     const e = document.createElement(tag);
     if (cls) e.className = cls;
@@ -42,6 +56,32 @@
     if (!pictureCache.has(key)) pictureCache.set(key, decode(b64, w, h));
     return pictureCache.get(key);
   }
+  // Each subpixel flattened alone: 8x8 cells per pixel, top row = sy 7, coloured
+  // as the command computed each subpixel group ("rrggbbaa").
+  function subpixelPicture(f) {
+    const key = 's' + f;
+    if (pictureCache.has(key)) return pictureCache.get(key);
+    const w = R.width * 8, h = R.height * 8;
+    const bytes = new Uint8ClampedArray(w * h * 4);
+    D.files[f].pixels.forEach((raw, i) => {
+      const px = full(raw);
+      if (!px) return;
+      const colours = px.g.map((g) => [0, 2, 4, 6].map((k) => parseInt(g[2].slice(k, k + 2), 16)));
+      const ox = (i % R.width) * 8, oy = Math.floor(i / R.width) * 8;
+      for (let bit = 0; bit < 64; bit++) {
+        const c = colours[groupOf(px, bit)];
+        const o = ((oy + 7 - Math.floor(bit / 8)) * w + ox + (bit % 8)) * 4;
+        bytes[o] = c[0]; bytes[o + 1] = c[1]; bytes[o + 2] = c[2]; bytes[o + 3] = c[3];
+      }
+    });
+    const c = document.createElement('canvas');
+    c.width = w;
+    c.height = h;
+    c.getContext('2d').putImageData(new ImageData(bytes, w, h), 0, 0);
+    const pic = { canvas: c, bytes: bytes, w: w, h: h };
+    pictureCache.set(key, pic);
+    return pic;
+  }
   function diffEntry() {
     const a = Math.min(state.file, state.other), b = Math.max(state.file, state.other);
     const d = D.diffs.find((x) => x.a === a && x.b === b);
@@ -49,8 +89,7 @@
   }
   function currentPicture() {
     const f = D.files[state.file];
-    if (state.mode === 'subpixel')
-      return picture('s' + state.file, f.images.subpixel, R.width * 8, R.height * 8);
+    if (state.mode === 'subpixel') return subpixelPicture(state.file);
     if (state.mode === 'diff') {
       const e = diffEntry();
       if (e) return picture('d' + e.d.a + '_' + e.d.b, e.d.image, R.width, R.height);
@@ -141,7 +180,11 @@
     if (x < 0 || y < 0 || x >= R.width || y >= R.height) return null;
     return { x: x + R.x0, y: y + R.y0 };
   }
-  function pixelData(f, p) { return D.files[f].pixels[(p.y - R.y0) * R.width + (p.x - R.x0)]; }
+  // A pixel's data; the command writes an empty pixel as {n: 0}, its values once in emptyPixel.
+  function pixelData(f, p) { return full(D.files[f].pixels[(p.y - R.y0) * R.width + (p.x - R.x0)]); }
+  function full(px) { return px && px.n === 0 ? D.emptyPixel : px; }
+  // A group's flattened value; "=" is the command's shorthand for the pixel's exact value.
+  const groupValue = (px, g) => (g[1] === '=' ? px.e : g[1]);
 
   view.addEventListener('mousemove', (ev) => {
     const p = pixelAt(ev);
@@ -167,8 +210,10 @@
     const px = pixelData(state.file, p);
     let t = '(' + p.x + ',' + p.y + ')  ';
     if (!px) t += 'outside the data window';
-    else t += px.n + (px.n === 1 ? ' sample' : ' samples') + '  exact R ' + px.exact[0] + '  G ' + px.exact[1] +
-      '  B ' + px.exact[2] + '  A ' + px.exact[3];
+    else {
+      const e = vals(px.e);
+      t += px.n + (px.n === 1 ? ' sample' : ' samples') + '  exact R ' + e[0] + '  G ' + e[1] + '  B ' + e[2] + '  A ' + e[3];
+    }
     $('hover').textContent = t;
   }
 
@@ -222,13 +267,13 @@
       });
       tbody.append(tr);
     };
-    row('exact', px.exact, 'exact');
-    row('legacy', px.legacy, 'legacy');
+    row('exact', vals(px.e), 'exact');
+    row('legacy', vals(px.l), 'legacy');
     if (state.mode === 'diff') {
       const e = diffEntry();
       if (e) {
         const i = (p.y - R.y0) * R.width + (p.x - R.x0);
-        row('\u2212 other', (e.sign > 0 ? e.d.ab : e.d.ba)[i].concat(['']), 'diff');
+        row('\u2212 other', vals((e.sign > 0 ? e.d.ab : e.d.ba)[i]).concat(['']), 'diff');
         tbody.lastChild.firstChild.title = 'exact flatten of this file minus that of ' + D.files[state.other].path;
       }
     }
@@ -236,12 +281,12 @@
 
     // samples front to back (stable by Z, ZBack), labelled with their stored index as inspect numbers them
     const order = px.s.map((s, i) => i);
-    const key = (s) => [s.zn === null ? Infinity : s.zn, s.zbn === null ? Infinity : s.zbn];
+    const key = (s) => [num(s.z), num(s.zb)].map((v) => (isNaN(v) ? Infinity : v));
     order.sort((i, j) => {
       const a = key(px.s[i]), b = key(px.s[j]);
-      return a[0] - b[0] || a[1] - b[1] || i - j;
+      return (a[0] < b[0] ? -1 : a[0] > b[0] ? 1 : 0) || (a[1] < b[1] ? -1 : a[1] > b[1] ? 1 : 0) || i - j;
     });
-    const covering = state.sub !== null ? new Set(px.g[px.sp[state.sub]].c) : null;
+    const covering = state.sub !== null ? new Set(px.g[groupOf(px, state.sub)][0]) : null;
     drawDepth(depth, px, order, covering);
     for (const i of order) samplesBox.append(sampleCard(px.s[i], i, covering));
     $('samples-title').textContent = px.n === 0 ? 'No samples' : 'Samples, front to back';
@@ -249,20 +294,17 @@
     if (state.sub !== null) showSubpixel(px, state.sub);
   }
 
-  function maskBit(s, bit) {
-    const w = bit < 32 ? s.bits[0] : s.bits[1];
-    return ((w >>> (bit % 32)) & 1) === 1;
-  }
-
   function maskGrid(s) {
     const g = el('div', 'maskgrid');
-    const empty = s.bits[0] === 0 && s.bits[1] === 0;
+    const words = maskWords(s);
+    const maskBit = (bit) => (((bit < 32 ? words[0] : words[1]) >>> (bit % 32)) & 1) === 1;
+    const empty = words[0] === 0 && words[1] === 0;
     if (empty) g.classList.add('all');
     for (let sy = 7; sy >= 0; sy--) {
       for (let sx = 0; sx < 8; sx++) {
         const bit = sy * 8 + sx;
         const c = el('span');
-        if (!empty && maskBit(s, bit)) c.className = 'on';
+        if (!empty && maskBit(bit)) c.className = 'on';
         if (state.sub === bit) c.classList.add('hit');
         c.dataset.bit = bit;
         g.append(c);
@@ -289,23 +331,23 @@
     const right = el('div');
     const h = el('h4');
     const sw = el('span', 'swatch');
-    sw.style.background = s.swatch;
+    sw.style.background = s.sw;
     h.append(sw, el('span', null, 'sample ' + i));
-    if (s.matte) h.append(el('span', 'tag matte', 'matte'));
-    h.append(el('span', 'tag ' + (s.hard ? 'hard' : 'volume'), s.hard ? 'hard surface' : 'volumetric'));
-    h.append(el('span', 'tag', s.point ? 'point' : 'range'));
+    if (isMatte(s)) h.append(el('span', 'tag matte', 'matte'));
+    h.append(el('span', 'tag ' + (isHard(s) ? 'hard' : 'volume'), isHard(s) ? 'hard surface' : 'volumetric'));
+    h.append(el('span', 'tag', s.pt ? 'point' : 'range'));
     right.append(h);
     const dl = el('dl');
-    dlRow(dl, 'Z  ZBack', s.z + '  ' + s.zb + (s.point ? '  (point)' : '  (range)'), 'depth');
-    dlRow(dl, 'RGBA', s.rgba.join(' '), 'rgba');
-    s.ids.forEach((id, k) => {
+    dlRow(dl, 'Z  ZBack', s.z + '  ' + s.zb + (s.pt ? '  (point)' : '  (range)'), 'depth');
+    dlRow(dl, 'RGBA', s.rgba, 'rgba');
+    (s.ids || []).forEach((id, k) => {
       dlRow(dl, id[0], id[1] + (id[2] !== null ? ' (' + id[2] + ')' : ''), 'id-' + k);
     });
-    s.aovs.forEach((a, k) => dlRow(dl, a[0], a[1], 'aov-' + k));
-    dlRow(dl, 'flags', s.flags, 'flags');
-    dlRow(dl, 'mask', s.mask + ' (sp1 ' + s.sp1 + ', sp2 ' + s.sp2 + ')', 'mask');
-    dlRow(dl, 'share exact', s.ce.join(' '), 'ce').title = 'this sample\u2019s part of the exact R G B A';
-    dlRow(dl, 'share legacy', s.cl.join(' '), 'cl').title = 'this sample\u2019s part of the legacy R G B A';
+    (s.aovs || []).forEach((a, k) => dlRow(dl, a[0], a[1], 'aov-' + k));
+    dlRow(dl, 'flags', D.flagText[String(s.f)], 'flags');
+    dlRow(dl, 'mask', s.m + ' (sp1 0x' + s.m.slice(10) + ', sp2 0x' + s.m.slice(2, 10) + ')', 'mask');
+    dlRow(dl, 'share exact', s.ce, 'ce').title = 'this sample\u2019s part of the exact R G B A';
+    dlRow(dl, 'share legacy', s.cl === undefined ? s.ce : s.cl, 'cl').title = 'this sample\u2019s part of the legacy R G B A';
     right.append(dl);
     card.append(left, right);
     return card;
@@ -322,10 +364,12 @@
   function drawDepth(box, px, order, covering) {
     if (px.n === 0) { box.append(el('p', 'note', 'empty pixel')); return; }
     let lo = Infinity, hi = -Infinity, loText = '', hiText = '';
+    const finite = (v) => (isFinite(v) ? v : null);
     for (const s of px.s) {
-      if (s.zn !== null && s.zn < lo) { lo = s.zn; loText = s.z; }
-      const back = s.point ? s.zn : s.zbn;
-      const backText = s.point ? s.z : s.zb;
+      const z = finite(num(s.z));
+      if (z !== null && z < lo) { lo = z; loText = s.z; }
+      const back = s.pt ? z : finite(num(s.zb));
+      const backText = s.pt ? s.z : s.zb;
       if (back !== null && back > hi) { hi = back; hiText = backText; }
     }
     if (!isFinite(lo)) { box.append(el('p', 'note', 'no finite depths')); return; }
@@ -343,25 +387,27 @@
       const label = svg('text', { x: 4, y: base - 3 });
       label.textContent = 'sample ' + i;
       root.append(label);
-      if (s.zn === null) return;
-      const colour = s.matte ? 'none' : s.swatch;
-      const stroke = s.matte ? '#d9dce1' : (s.swatch === '#000000' ? '#8d949e' : s.swatch);
-      const cls = (s.matte ? 'matte' : '') + (covering && covering.has(i) ? ' hit' : '');
-      if (s.point || s.zbn === null) {
-        const x = X(s.zn);
-        root.append(svg('rect', { x: x - 2, y: base - height * s.an, width: 4, height: Math.max(1, height * s.an),
+      const z = finite(num(s.z)), zb = finite(num(s.zb));
+      if (z === null) return;
+      const alpha = Math.min(1, Math.max(0, num(vals(s.rgba)[3]) || 0));
+      const matte = isMatte(s), hard = isHard(s);
+      const colour = matte ? 'none' : s.sw;
+      const stroke = matte ? '#d9dce1' : (s.sw === '#000000' ? '#8d949e' : s.sw);
+      const cls = (matte ? 'matte' : '') + (covering && covering.has(i) ? ' hit' : '');
+      if (s.pt || zb === null) {
+        root.append(svg('rect', { x: X(z) - 2, y: base - height * alpha, width: 4, height: Math.max(1, height * alpha),
           fill: colour, stroke: stroke, class: cls }));
       } else {
-        const pts = [[X(s.zn), base]];
-        const steps = s.hard ? 1 : 24;
+        const pts = [[X(z), base]];
+        const steps = hard ? 1 : 24;
         for (let k = 0; k <= steps; k++) {
           const x = k / steps;
-          const a = s.hard ? s.an * x : (s.an >= 1 ? (x > 0 ? 1 : 0) : 1 - Math.pow(1 - s.an, x));
-          pts.push([X(s.zn + (s.zbn - s.zn) * x), base - height * a]);
+          const a = hard ? alpha * x : (alpha >= 1 ? (x > 0 ? 1 : 0) : 1 - Math.pow(1 - alpha, x));
+          pts.push([X(z + (zb - z) * x), base - height * a]);
         }
-        pts.push([X(s.zbn), base]);
+        pts.push([X(zb), base]);
         root.append(svg('polygon', { points: pts.map((q) => q[0].toFixed(2) + ',' + q[1].toFixed(2)).join(' '),
-          fill: colour, 'fill-opacity': s.matte ? 0 : 0.85, stroke: stroke, class: cls }));
+          fill: colour, 'fill-opacity': matte ? 0 : 0.85, stroke: stroke, class: cls }));
       }
     });
     const ay = top + lane * order.length + 4;
@@ -384,7 +430,7 @@
   }
 
   function drawSubgrid(box, p, px) {
-    const pic = picture('s' + state.file, D.files[state.file].images.subpixel, R.width * 8, R.height * 8);
+    const pic = subpixelPicture(state.file);
     const ox = (p.x - R.x0) * 8, oy = (p.y - R.y0) * 8;
     for (let row = 0; row < 8; row++) {
       const sy = 7 - row;
@@ -411,14 +457,15 @@
   function showSubpixel(px, bit) {
     const box = $('sp-info');
     box.replaceChildren();
-    const g = px.g[px.sp[bit]];
+    const g = px.g[groupOf(px, bit)];
     const sx = bit % 8, sy = Math.floor(bit / 8);
     box.append(el('div', null, 'Subpixel (' + sx + ',' + sy + '), bit ' + bit));
-    const cov = el('div', 'mono', g.c.length === 0 ? 'covered by no sample' :
-      'covered by sample' + (g.c.length === 1 ? ' ' : 's ') + g.c.join(', '));
+    const cov = el('div', 'mono', g[0].length === 0 ? 'covered by no sample' :
+      'covered by sample' + (g[0].length === 1 ? ' ' : 's ') + g[0].join(', '));
     cov.dataset.field = 'sp-covering';
     box.append(cov);
-    const v = el('div', 'mono', 'R ' + g.v[0] + '  G ' + g.v[1] + '  B ' + g.v[2] + '  A ' + g.v[3] + '  Z ' + g.v[4]);
+    const gv = vals(groupValue(px, g));
+    const v = el('div', 'mono', 'R ' + gv[0] + '  G ' + gv[1] + '  B ' + gv[2] + '  A ' + gv[3] + '  Z ' + gv[4]);
     v.dataset.field = 'sp-value';
     box.append(v);
     box.append(el('p', 'note', 'x from the left, y from the bottom of the pixel, as the mask bits count.'));
