@@ -14,3 +14,12 @@ if(DEEPREF_PYTHON3)
       --screenshots ${CMAKE_BINARY_DIR}/explore-screenshots --testdata ${DEEPREF_TESTDATA_DIR})
   set_tests_properties(ExploreBrowser PROPERTIES LABELS browser TIMEOUT 600 SKIP_RETURN_CODE 77)
 endif()
+
+# The same data without a browser: every pixel and subpixel of the pages' data.js
+# against deepref inspect and flatten --subpixels (tests/explore_data_test.py).
+if(DEEPREF_PYTHON3)
+  add_test(NAME ExploreData
+    COMMAND ${DEEPREF_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/explore_data_test.py
+      --deepref $<TARGET_FILE:deepref> --source ${PROJECT_SOURCE_DIR} --work ${DEEPREF_TEST_SCRATCH}/explore_data)
+  set_tests_properties(ExploreData PROPERTIES LABELS tool TIMEOUT 600 SKIP_RETURN_CODE 77)
+endif()
