@@ -1,6 +1,7 @@
 # `deepref explore`: the page's data builder and its web assets, compiled into
 # the deepref executable (included from tools/CMakeLists.txt after it).
-file(GLOB explore_web CONFIGURE_DEPENDS ${CMAKE_CURRENT_LIST_DIR}/web/*)
+file(GLOB explore_web CONFIGURE_DEPENDS ${CMAKE_CURRENT_LIST_DIR}/web/*.html ${CMAKE_CURRENT_LIST_DIR}/web/*.css
+  ${CMAKE_CURRENT_LIST_DIR}/web/*.js)
 list(SORT explore_web)
 string(REPLACE ";" "|" explore_web_list "${explore_web}")
 set(explore_assets_cpp ${CMAKE_CURRENT_BINARY_DIR}/explore_web_assets.cpp)
