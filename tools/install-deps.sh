@@ -10,6 +10,7 @@ packages=(
   libgtest-dev libtbb-dev nlohmann-json3-dev libpng-dev libcli11-dev
   openexr openimageio-tools embree-tools
   pybind11-dev python3-dev python3-pybind11 python3-numpy python3-pytest python3-matplotlib
+  chromium python3 python3-websocket
 )
 
 missing=()
