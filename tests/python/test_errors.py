@@ -80,6 +80,14 @@ def test_not_an_exr_and_not_deep(tmp_path, cases, cli):
         deepref.read(str(flat))
     with pytest.raises(deepref.ReadError, match="junk.exr"):
         deepref.read_flat(str(junk))
+    empty = tmp_path / "empty.exr"
+    empty.write_bytes(b"")
+    with pytest.raises(deepref.ReadError, match="empty.exr"):
+        deepref.read(str(empty))
+    with pytest.raises(deepref.ReadError, match="Is a directory"):
+        deepref.read(str(tmp_path))
+    with pytest.raises(deepref.ReadError, match="is a deep image"):
+        deepref.read_flat(str(cases[0] / "overlapA.deep.exr"))
 
 
 def test_unknown_part(cases):
