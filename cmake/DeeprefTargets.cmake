@@ -33,12 +33,14 @@ function(deepref_module_library name dir)
     target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                               $<INSTALL_INTERFACE:${DEEPREF_INSTALL_INCLUDEDIR}>)
     target_link_libraries(${name} PUBLIC ${ARG_DEPS})
+    target_compile_features(${name} PUBLIC cxx_std_17)  # the public headers are C++17, for consumers too
     set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   else()
     add_library(${name} INTERFACE)
     target_include_directories(${name} INTERFACE $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                                  $<INSTALL_INTERFACE:${DEEPREF_INSTALL_INCLUDEDIR}>)
     target_link_libraries(${name} INTERFACE ${ARG_DEPS})
+    target_compile_features(${name} INTERFACE cxx_std_17)
   endif()
 
   file(RELATIVE_PATH rel ${PROJECT_SOURCE_DIR} ${dir})

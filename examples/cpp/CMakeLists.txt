@@ -5,14 +5,12 @@
 cmake_minimum_required(VERSION 3.20)
 project(deepref_example_cpp LANGUAGES CXX)
 
-find_package(deepref 0.1 CONFIG REQUIRED)
+find_package(deepref 0.1 CONFIG REQUIRED)   # its targets carry C++17 and every dependency
 
 # Reads a deep file, flattens one pixel, prints its samples (the compositing libraries only).
 add_executable(deep_pixel deep_pixel.cpp)
 target_link_libraries(deep_pixel PRIVATE deepref::deep_exr deepref::deep)
-target_compile_features(deep_pixel PRIVATE cxx_std_17)
 
 # Loads a glTF scene and prints what the renderer would trace (the renderer's libraries).
 add_executable(scene_summary scene_summary.cpp)
 target_link_libraries(scene_summary PRIVATE deepref::renderer)
-target_compile_features(scene_summary PRIVATE cxx_std_17)
