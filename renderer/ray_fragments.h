@@ -25,7 +25,7 @@ constexpr float kMinTransmittance = 1e-7f;  ///< below this a ray is treated as 
 constexpr int kMaxFragmentsPerRay = 4096;   ///< hard cap (fragment hit indices are 16-bit)
 
 struct RayTraceSettings {
-  int maxLayers = 32;              ///< surface hits per ray at most
+  int maxLayers = 64;              ///< surface hits per ray at most
   float maxVolumePieceAlpha = 0.5f;  ///< volume pieces are split below this alpha
 };
 

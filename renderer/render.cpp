@@ -25,6 +25,9 @@
 
 namespace deepref::renderer {
 
+static_assert(RayTraceSettings{}.maxLayers == limits::kMaxLayers.def, "ray_fragments.h: maxLayers default");
+static_assert(limits::kMaxLayers.max <= kMaxFragmentsPerRay, "every accepted maxLayers must be traceable");
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -33,15 +36,35 @@ double secondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
+std::string sizeText(long long width, long long height) {
+  return std::to_string(width) + "x" + std::to_string(height);
+}
+
+std::string rangeText(const IntLimit& l) { return std::to_string(l.min) + ".." + std::to_string(l.max); }
+
+/// Every option against renderer/render_limits.h.
 void checkOptions(const RenderOptions& o) {
-  if (o.width < 1 || o.height < 1 || o.width > 65536 || o.height > 65536)
-    throw Error("render: resolution " + std::to_string(o.width) + "x" + std::to_string(o.height) +
-                " is not in 1x1 .. 65536x65536");
-  if (o.raysPerCell < 1 || o.raysPerCell > 255)
-    throw Error("render: rays per cell " + std::to_string(o.raysPerCell) + " is not in 1..255");
+  if (!limits::kWidth.contains(o.width) || !limits::kHeight.contains(o.height))
+    throw Error("render: resolution " + sizeText(o.width, o.height) + " is not in " +
+                sizeText(limits::kWidth.min, limits::kHeight.min) + " .. " +
+                sizeText(limits::kWidth.max, limits::kHeight.max));
+  if (!limits::kRaysPerCell.contains(o.raysPerCell))
+    throw Error("render: rays per cell " + std::to_string(o.raysPerCell) + " is not in " +
+                rangeText(limits::kRaysPerCell));
   if (o.tileSize < 1 || o.tileSize > 4096) throw Error("render: tile size " + std::to_string(o.tileSize) + " is not in 1..4096");
-  if (o.threads < 0) throw Error("render: thread count " + std::to_string(o.threads) + " is negative");
-  if (o.maxLayers < 1) throw Error("render: max layers " + std::to_string(o.maxLayers) + " must be at least 1");
+  if (!limits::kThreads.contains(o.threads))
+    throw Error("render: thread count " + std::to_string(o.threads) + " is not in " + rangeText(limits::kThreads));
+  if (!limits::kMaxLayers.contains(o.maxLayers))
+    throw Error("render: max layers " + std::to_string(o.maxLayers) + " is not in " + rangeText(limits::kMaxLayers));
+  if (!limits::kMaxSamples.contains(o.cluster.maxSamples))
+    throw Error("render: max samples " + std::to_string(o.cluster.maxSamples) + " is not in " +
+                rangeText(limits::kMaxSamples));
+  if (!limits::kDepthTolerance.contains(o.cluster.depthTolerance) ||
+      !limits::kNormalAngleDegrees.contains(o.cluster.normalAngleDegrees) ||
+      !limits::kColorTolerance.contains(o.cluster.colorTolerance))
+    throw Error("render: a clustering tolerance is out of range (depth " + std::to_string(o.cluster.depthTolerance) +
+                ", normal angle " + std::to_string(o.cluster.normalAngleDegrees) + ", colour " +
+                std::to_string(o.cluster.colorTolerance) + ")");
   if (!std::isfinite(o.shutter.x) || !std::isfinite(o.shutter.y) || o.shutter.y < o.shutter.x)
     throw Error("render: shutter [" + std::to_string(o.shutter.x) + ", " + std::to_string(o.shutter.y) +
                 "] is not an interval");
@@ -136,8 +159,7 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
   RayTraceSettings traceSettings;
   traceSettings.maxLayers = options.maxLayers;
   const RayFragmentTracer tracer(traceScene, shader, scene.volumes, traceSettings);
-  deep::ClusterSettings cluster = options.cluster;
-  cluster.raysPerCell = options.raysPerCell;
+  const deep::ClusterSettings cluster = clusterSettings(options.cluster, options.raysPerCell);
   const int raysPerPixel = 64 * options.raysPerCell;
 
   result.beauty = deep::FlatImage(display, display, {"R", "G", "B", "A", "Z"});

@@ -19,26 +19,27 @@
 
 #include <glm/glm.hpp>
 
-#include "deep/cluster.h"
 #include "deep/flat_image.h"
+#include "renderer/render_limits.h"
 #include "renderer/scene/scene.h"
 #include "renderer/shade.h"
 #include "renderer/vertex_shading.h"
 
 namespace deepref::renderer {
 
+/// Defaults and limits come from renderer/render_limits.h.
 struct RenderOptions {
-  int width = 320, height = 240;
-  int raysPerCell = 1;               ///< rays per subpixel cell (64 x this per pixel), 1..255
-  uint32_t seed = 0;
+  int width = static_cast<int>(limits::kWidth.def), height = static_cast<int>(limits::kHeight.def);
+  int raysPerCell = static_cast<int>(limits::kRaysPerCell.def);  ///< rays per subpixel cell (64 x this per pixel)
+  uint32_t seed = static_cast<uint32_t>(limits::kSeed.def);
   glm::vec2 shutter{0.0f, 0.0f};     ///< [open, close] in animation seconds; equal = no motion blur
   ShadingMode shading = ShadingMode::kLambert;
   ShadeAt shadeAt = ShadeAt::kHits;  ///< vertices: diced meshes shaded at their vertices (vertex_shading.h)
-  int threads = 0;                   ///< 0 = every core
-  int maxLayers = 32;                ///< surface hits per ray
+  int threads = static_cast<int>(limits::kThreads.def);  ///< 0 = every core
+  int maxLayers = static_cast<int>(limits::kMaxLayers.def);  ///< surface hits per ray
   int tileSize = 16;
   int motionSteps = 9;               ///< transform time steps of an animated instance over the shutter
-  deep::ClusterSettings cluster;     ///< raysPerCell is taken from above
+  ClusterOptions cluster;            ///< with raysPerCell above: the deep::ClusterSettings of the render
 };
 
 /// What the render loop measured.
@@ -78,9 +79,12 @@ struct RenderResult {
   RenderStats stats;
 };
 
-/// Renders `scene` through `camera`. Throws deepref::Error for bad options, bad
-/// geometry (naming the mesh), or an unwritable deep path (before tracing).
-/// No file is left behind on failure.
+/// Renders `scene` through `camera`: opens the deep output, dices subdivision
+/// meshes, builds the BVHs, shades diced vertices (ShadeAt::kVertices), traces
+/// the image band by band, measures integrity and finishes the file. Throws
+/// deepref::Error for options outside render_limits.h, bad geometry (naming the
+/// mesh), or an unwritable deep path (before tracing). No file is left behind
+/// on failure.
 RenderResult render(const Scene& scene, const Camera& camera, const RenderOptions& options,
                     const RenderOutputs& outputs);
 

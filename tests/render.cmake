@@ -5,3 +5,5 @@ deepref_test(render_cli_test SOURCES render_cli_test.cpp
   LIBS deepref_exr PNG::PNG nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)
 deepref_test(render_flags_test SOURCES render_flags_test.cpp
   LIBS deepref_exr nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)
+# The render job (renderer/render_job.h): settings, overrides, limits, camera choice.
+deepref_test(render_job_test SOURCES render_job_test.cpp LIBS deepref_renderer LABEL unit)

@@ -148,3 +148,100 @@ TEST(RenderClusterFlags, OutOfRangeOrMalformedValuesAreUsageErrors) {
 }
 
 }  // namespace
+
+namespace {
+
+std::string dataScene(const std::string& name) {
+  return std::string(DEEPREF_SOURCE_DIR) + "/tests/data/scenes/" + name;
+}
+
+nlohmann::json reportOf(const std::string& path) { return nlohmann::json::parse(deepref::testing::readText(path)); }
+
+/// camera_nodes.gltf (a triangle, two cameras) rendered with `flags` into `dir`/r.exr.
+deepref::testing::SplitResult renderTriangle(const std::string& dir, const std::string& flags) {
+  return runDeeprefSplit("render " + q(dataScene("camera_nodes.gltf")) + " -o " + q(dir + "/r.exr") +
+                         " --threads 2 --quiet " + flags);
+}
+
+/// A settings file naming camera_nodes.gltf with `keys`, rendered into `dir`/s.exr.
+deepref::testing::SplitResult renderSettings(const std::string& dir, const std::string& keys,
+                                             const std::string& flags = "") {
+  {
+    std::ofstream settings(dir + "/s.json");
+    settings << "{\"scene\": \"" << dataScene("camera_nodes.gltf") << "\", " << keys << "}\n";
+  }
+  return runDeeprefSplit("render " + q(dir + "/s.json") + " -o " + q(dir + "/s.exr") + " --threads 2 --quiet " +
+                         flags);
+}
+
+// The limits of docs/render-settings.md, the same through the flags and the
+// settings file: raysPerCell 1..255, maxLayers 1..4096, each side 1..16384.
+// Accepted values render one pixel (or one row) so the test stays small.
+TEST(RenderLimits, FlagsAcceptEachLimitAndRefuseOneBeyondAsUsageErrors) {
+  const std::string dir = deepref::testing::scratchDir("render_limits_flags");
+  const auto ok = renderTriangle(dir, "--resolution 1x1 --spp-per-cell 255 --max-layers 4096");
+  ASSERT_EQ(ok.exitCode, 0) << ok.err;
+  const auto report = reportOf(dir + "/r.report.json");
+  EXPECT_EQ(report["raysPerCell"], 255);
+  EXPECT_EQ(report["raysPerPixel"], 64 * 255);
+  EXPECT_EQ(report["rays"]["primary"], 64 * 255);
+  const auto row = renderTriangle(dir, "--resolution 16384x1");
+  ASSERT_EQ(row.exitCode, 0) << row.err;
+  EXPECT_EQ(reportOf(dir + "/r.report.json")["resolution"], nlohmann::json::array({16384, 1}));
+  const std::string empty = deepref::testing::scratchDir("render_limits_flags_refused");
+  for (const char* flags : {"--spp-per-cell 256", "--spp-per-cell 0", "--max-layers 4097", "--max-layers 0",
+                            "--resolution 16385x1", "--resolution 1x16385", "--resolution 0x1"}) {
+    const auto r = renderTriangle(empty, std::string("--resolution 1x1 ") + flags);
+    EXPECT_EQ(r.exitCode, 2) << flags << ": " << r.err;
+    const std::string option = std::string(flags).substr(0, std::string(flags).find(' '));
+    EXPECT_NE(r.err.find(option), std::string::npos) << r.err;
+  }
+  EXPECT_TRUE(fs::is_empty(empty));
+}
+
+TEST(RenderLimits, TheSettingsFileAcceptsEachLimitAndRefusesOneBeyond) {
+  const std::string dir = deepref::testing::scratchDir("render_limits_settings");
+  const auto ok = renderSettings(dir, R"("resolution": [1, 1], "raysPerCell": 255, "maxLayers": 4096)");
+  ASSERT_EQ(ok.exitCode, 0) << ok.err;
+  EXPECT_EQ(reportOf(dir + "/s.report.json")["raysPerCell"], 255);
+  const auto row = renderSettings(dir, R"("resolution": [16384, 1])");
+  ASSERT_EQ(row.exitCode, 0) << row.err;
+  EXPECT_EQ(reportOf(dir + "/s.report.json")["resolution"], nlohmann::json::array({16384, 1}));
+  const std::string bad = deepref::testing::scratchDir("render_limits_settings_refused");
+  const std::pair<const char*, const char*> cases[] = {
+      {R"("raysPerCell": 256)", "'raysPerCell' must be in 1..255 (got 256)"},
+      {R"("raysPerCell": 0)", "'raysPerCell' must be in 1..255 (got 0)"},
+      {R"("maxLayers": 4097)", "'maxLayers' must be in 1..4096 (got 4097)"},
+      {R"("resolution": [16385, 1])", "'resolution[0]' must be in 1..16384 (got 16385)"}};
+  for (const auto& [keys, message] : cases) {
+    const auto r = renderSettings(bad, keys);
+    EXPECT_EQ(r.exitCode, 1) << keys << ": " << r.err;  // a bad settings file, not a usage error
+    EXPECT_NE(r.err.find(message), std::string::npos) << r.err;
+  }
+  fs::remove(bad + "/s.json");
+  EXPECT_TRUE(fs::is_empty(bad));
+}
+
+// camera_nodes.gltf: camera 0 "wide" on node "main", camera 1 "lens" on node
+// "cam" (tests/data/scenes/README.md): "cam" names the camera by its node.
+TEST(RenderCamera, ACameraOnANodeNamedCamIsChosenByFlagAndBySettingsFile) {
+  const std::string dir = deepref::testing::scratchDir("render_camera_node");
+  const auto flag = renderTriangle(dir, "--resolution 4x4 --camera cam");
+  ASSERT_EQ(flag.exitCode, 0) << flag.err;
+  EXPECT_EQ(reportOf(dir + "/r.report.json")["camera"], "lens");
+  const auto file = renderSettings(dir, R"("resolution": [4, 4], "camera": "cam")");
+  ASSERT_EQ(file.exitCode, 0) << file.err;
+  EXPECT_EQ(reportOf(dir + "/s.report.json")["camera"], "lens");
+  const auto over = renderSettings(dir, R"("resolution": [4, 4], "camera": "cam")", "--camera main");
+  ASSERT_EQ(over.exitCode, 0) << over.err;
+  EXPECT_EQ(reportOf(dir + "/s.report.json")["camera"], "wide");  // --camera overrides the file's choice
+  const auto index = renderTriangle(dir, "--resolution 4x4 --camera 1");
+  ASSERT_EQ(index.exitCode, 0) << index.err;
+  EXPECT_EQ(reportOf(dir + "/r.report.json")["camera"], "lens");
+  const auto unknown = renderTriangle(dir, "--resolution 4x4 --camera nosuch");
+  EXPECT_EQ(unknown.exitCode, 1) << unknown.err;
+  EXPECT_NE(unknown.err.find("unknown camera 'nosuch'"), std::string::npos) << unknown.err;
+  EXPECT_NE(unknown.err.find("0 'wide' on node 'main', 1 'lens' on node 'cam'"), std::string::npos) << unknown.err;
+}
+
+}  // namespace

@@ -61,7 +61,7 @@ TEST(RenderSettings, RejectsUnknownKeysNamingThem) {
 TEST(RenderSettings, RejectsWrongTypesAndRanges) {
   EXPECT_NE(errorOf(R"({"resolution": "big"})").find("'resolution' must be"), std::string::npos);
   EXPECT_NE(errorOf(R"({"resolution": [10, 2.5]})").find("'resolution[1]' must be an integer"), std::string::npos);
-  EXPECT_NE(errorOf(R"({"raysPerCell": 20})").find("'raysPerCell' must be in 1..16 (got 20)"), std::string::npos);
+  EXPECT_NE(errorOf(R"({"raysPerCell": 256})").find("'raysPerCell' must be in 1..255 (got 256)"), std::string::npos);
   EXPECT_NE(errorOf(R"({"shutter": {"open": 1, "close": 0.5}})").find("'shutter.close'"), std::string::npos);
   EXPECT_NE(errorOf(R"({"shading": "phong"})").find("'shading'"), std::string::npos);
   EXPECT_NE(errorOf(R"({"volumes": [{"name": "v", "shape": "box", "radius": 1}]})").find("volumes[0]"),
@@ -93,10 +93,10 @@ TEST(RenderSettings, ParsesTheDocumentedExample) {
   EXPECT_EQ(gltfLoadOptions(s).scene, "0");
   EXPECT_EQ(gltfLoadOptions(s).animation, 0);
   EXPECT_EQ(s.height, 360);
-  EXPECT_EQ(s.cameraName, "shotCam");
+  EXPECT_EQ(s.camera, "shotCam");
   EXPECT_FLOAT_EQ(s.shutterClose, 0.02f);
   EXPECT_EQ(s.raysPerCell, 2);
-  EXPECT_EQ(s.clustering.raysPerCell, 2);
+  EXPECT_EQ(s.maxLayers, 32);
   ASSERT_EQ(s.volumes.size(), 2u);
   EXPECT_EQ(s.volumes[1].shape, Volume::Shape::kSphere);
   ASSERT_EQ(s.subdivision.size(), 2u);
@@ -152,8 +152,6 @@ TEST(RenderSettings, RejectsUnknownNamesNamingTheSettingsFile) {
       EXPECT_NE(m.find(fragment), std::string::npos) << m;
     }
   };
-  expectThrow(R"({"camera": "hero"})", "unknown camera 'hero'");
-  expectThrow(R"({"camera": 3})", "camera 3 does not exist");
   expectThrow(R"({"matte": ["nobody"]})", "matte object 'nobody'");
   expectThrow(R"({"subdivision": {"nothing": {"level": 1}}})", "unknown object 'nothing'");
   expectThrow(R"({"subdivision": {"tri": {"displacement": {"texture": "bumps"}}}})", "unknown texture 'bumps'");
@@ -185,12 +183,11 @@ TEST(ChooseCamera, UsesTheFilesCamerasByOrderIndexAndName) {
   EXPECT_FLOAT_EQ(first.yfov, 0.7f);
   EXPECT_FLOAT_EQ(first.aspectRatio, 320.0f / 240.0f);
   EXPECT_EQ(first.node, 1);
-  s.cameraIndex = 1;
+  s.camera = "1";  // an index
   const Camera ortho = chooseCamera(scene, s, 200, 100);
   EXPECT_EQ(ortho.type, Camera::Type::kOrthographic);
   EXPECT_FLOAT_EQ(ortho.xmag, 2.0f);  // ymag 1 * aspect 2
-  s.cameraIndex = -1;
-  s.cameraName = "camera1";  // unnamed camera 1 on an unnamed node
+  s.camera = "camera1";  // unnamed camera 1 on an unnamed node
   EXPECT_EQ(chooseCamera(scene, s, 10, 10).type, Camera::Type::kOrthographic);
 }
 
@@ -240,6 +237,97 @@ TEST(ChooseCamera, BuildsAnOrthographicOverride) {
   EXPECT_FLOAT_EQ(c.ymag, 2.0f);
   EXPECT_FLOAT_EQ(c.xmag, 4.0f);  // ymag * aspect 2
   EXPECT_FLOAT_EQ(c.transform[3].z, 4.0f);
+}
+
+}  // namespace
+
+namespace {
+
+using namespace deepref::renderer;
+
+/// The settings error for `text`, or "" when it parses.
+std::string limitError(const std::string& text) {
+  try {
+    parseRenderSettings(text, "limits.json");
+  } catch (const deepref::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(RenderSettings, AcceptsEveryLimitAndRefusesOneBeyond) {
+  // docs/render-settings.md: raysPerCell 1..255, maxLayers 1..4096, each side 1..16384.
+  EXPECT_EQ(parseRenderSettings(R"({"raysPerCell": 255})", "s.json").raysPerCell, 255);
+  EXPECT_EQ(parseRenderSettings(R"({"raysPerCell": 1})", "s.json").raysPerCell, 1);
+  EXPECT_NE(limitError(R"({"raysPerCell": 256})").find("'raysPerCell' must be in 1..255 (got 256)"), std::string::npos);
+  EXPECT_NE(limitError(R"({"raysPerCell": 0})").find("'raysPerCell' must be in 1..255 (got 0)"), std::string::npos);
+  EXPECT_EQ(parseRenderSettings(R"({"maxLayers": 4096})", "s.json").maxLayers, 4096);
+  EXPECT_NE(limitError(R"({"maxLayers": 4097})").find("'maxLayers' must be in 1..4096 (got 4097)"), std::string::npos);
+  const RenderSettings big = parseRenderSettings(R"({"resolution": [16384, 16384]})", "s.json");
+  EXPECT_EQ(big.width, 16384);
+  EXPECT_EQ(big.height, 16384);
+  EXPECT_NE(limitError(R"({"resolution": [16385, 10]})").find("'resolution[0]' must be in 1..16384 (got 16385)"),
+            std::string::npos);
+  EXPECT_NE(limitError(R"({"resolution": [10, 16385]})").find("'resolution[1]' must be in 1..16384 (got 16385)"),
+            std::string::npos);
+}
+
+TEST(RenderSettings, DefaultsAreTheLimitTables) {
+  const RenderSettings s = parseRenderSettings("{}", "s.json");
+  EXPECT_EQ(s.maxLayers, 64);  // docs/render-settings.md and `deepref render --help`
+  EXPECT_EQ(s.raysPerCell, 1);
+  EXPECT_EQ(s.width, 320);
+  EXPECT_EQ(s.height, 240);
+  EXPECT_FLOAT_EQ(s.clustering.depthTolerance, 0.05f);
+  EXPECT_FLOAT_EQ(s.clustering.normalAngleDegrees, 30.0f);
+  EXPECT_FLOAT_EQ(s.clustering.colorTolerance, 0.05f);
+  EXPECT_EQ(s.clustering.maxSamples, 0);
+}
+
+// camera_nodes.gltf: camera 0 "wide" (perspective) on node "main", camera 1
+// "lens" (orthographic) on node "cam" (tests/data/scenes/README.md).
+TEST(ChooseCamera, ByCameraNameNodeNameOrIndex) {
+  const Scene scene = loadGltf(dataScene("camera_nodes.gltf"));
+  ASSERT_EQ(scene.cameras.size(), 2u);
+  EXPECT_EQ(resolveCamera(scene, "wide", "x"), 0u);
+  EXPECT_EQ(resolveCamera(scene, "main", "x"), 0u);
+  EXPECT_EQ(resolveCamera(scene, "lens", "x"), 1u);
+  EXPECT_EQ(resolveCamera(scene, "cam", "x"), 1u);  // the camera on the node of that name
+  EXPECT_EQ(resolveCamera(scene, "1", "x"), 1u);
+  EXPECT_EQ(resolveCamera(scene, "0", "x"), 0u);
+  const std::string path = writeSettings("settings_camera_node", R"({"camera": "cam"})");
+  const Camera c = chooseCamera(scene, loadRenderSettings(path), 10, 10);
+  EXPECT_EQ(c.type, Camera::Type::kOrthographic);
+  EXPECT_EQ(c.name, "lens");
+  EXPECT_EQ(c.node, 2);
+  const std::string byIndex = writeSettings("settings_camera_index", R"({"camera": 1})");
+  EXPECT_EQ(chooseCamera(scene, loadRenderSettings(byIndex), 10, 10).name, "lens");
+}
+
+TEST(ChooseCamera, AnUnknownCameraNamesTheSourceAndListsTheCameras) {
+  const Scene scene = loadGltf(dataScene("camera_nodes.gltf"));
+  for (const char* choice : {R"("hero")", "3", R"("2")"}) {
+    const std::string path = writeSettings("settings_camera_unknown", std::string(R"({"camera": )") + choice + "}");
+    try {
+      chooseCamera(scene, loadRenderSettings(path), 10, 10);
+      ADD_FAILURE() << "no error for " << choice;
+    } catch (const deepref::Error& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("settings.json: unknown camera '"), std::string::npos) << m;
+      EXPECT_NE(m.find("0 'wide' on node 'main', 1 'lens' on node 'cam'"), std::string::npos) << m;
+    }
+  }
+  const Scene none = loadGltf(dataScene("triangle.gltf"));
+  RenderSettings s;
+  s.camera = "0";
+  s.cameraSource = "option --camera";
+  try {
+    chooseCamera(none, s, 10, 10);
+    ADD_FAILURE() << "no error without cameras";
+  } catch (const deepref::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("option --camera: unknown camera '0'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("has no cameras"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

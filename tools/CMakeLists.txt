@@ -5,24 +5,15 @@
 deepref_module_library(deepref_toolcommon ${CMAKE_CURRENT_SOURCE_DIR}/common
   DEPS deepref_deep deepref_exr PNG::PNG nlohmann_json::nlohmann_json)
 
-# Command-line parsing and the preparation of a render from flags and a
-# settings file, shared by the `deepref` command and the benchmarks, so that a
-# benchmark renders a scene exactly as `deepref render` would.
-set(deepref_cli_support ${CMAKE_CURRENT_SOURCE_DIR}/deepref/command_line.cpp
-                        ${CMAKE_CURRENT_SOURCE_DIR}/deepref/render_setup.cpp)
-add_library(deepref_cli STATIC ${deepref_cli_support})
-target_link_libraries(deepref_cli PUBLIC deepref_renderer deepref_scene deepref_deep)
-
 file(GLOB deepref_cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/deepref/*.cpp)
-list(REMOVE_ITEM deepref_cli_sources ${deepref_cli_support})
 add_executable(deepref ${deepref_cli_sources})
-target_link_libraries(deepref PRIVATE deepref_cli deepref_toolcommon deepref_renderer deepref_exr deepref_deep CLI11::CLI11)
+target_link_libraries(deepref PRIVATE deepref_toolcommon deepref_renderer deepref_exr deepref_deep CLI11::CLI11)
 target_compile_definitions(deepref PRIVATE DEEPREF_VERSION="${PROJECT_VERSION}")
 
 file(GLOB deepref_bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
 foreach(src ${deepref_bench_sources})
   get_filename_component(bench ${src} NAME_WE)
   add_executable(${bench} ${src})
-  target_link_libraries(${bench} PRIVATE deepref_cli deepref_toolcommon deepref_renderer deepref_exr deepref_deep embree)
+  target_link_libraries(${bench} PRIVATE deepref_toolcommon deepref_renderer deepref_exr deepref_deep embree)
   target_compile_definitions(${bench} PRIVATE DEEPREF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()

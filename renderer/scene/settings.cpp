@@ -104,10 +104,10 @@ class Reader {
 
 void readCamera(const Reader& r, const json& v, RenderSettings& s) {
   if (v.is_string()) {
-    s.cameraName = v.get<std::string>();
-    if (s.cameraName.empty()) r.fail("camera", "must not be empty");
+    s.camera = v.get<std::string>();
+    if (s.camera.empty()) r.fail("camera", "must not be empty");
   } else if (v.is_number_integer()) {
-    s.cameraIndex = int(r.integer(v, "camera", 0, 1 << 20));
+    s.camera = std::to_string(r.integer(v, "camera", 0, 1 << 20));  // an index, by resolveCamera's rule
   } else if (v.is_object()) {
     r.checkKeys(v, "camera", {"type", "position", "target", "up", "yfovDegrees", "ymag"});
     CameraOverride& c = s.cameraOverride;
@@ -194,47 +194,22 @@ ObjectSubdivision readSubdivision(const Reader& r, const json& v, const std::str
   return o;
 }
 
-}  // namespace
+void readResolution(const Reader& r, const json& v, RenderSettings& s) {
+  if (!v.is_array() || v.size() != 2) r.fail("resolution", "must be an array of 2 integers [width, height]");
+  s.width = int(r.integer(v[0], "resolution[0]", limits::kWidth.min, limits::kWidth.max));
+  s.height = int(r.integer(v[1], "resolution[1]", limits::kHeight.min, limits::kHeight.max));
+}
 
-RenderSettings parseRenderSettings(const std::string& text, const std::string& path) {
-  json root;
-  try {
-    root = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw Error(path + ": invalid JSON: " + e.what());
-  }
-  const Reader r(path);
-  r.checkKeys(root, "", {"scene", "gltfScene", "gltfAnimation", "resolution", "camera", "apertureRadius", "focusDistance", "shutter",
-                         "raysPerCell", "seed", "shading", "shadeAt", "maxLayers", "matte", "volumes", "subdivision",
-                         "clustering", "outputs", "background"});
-  RenderSettings s;
-  s.settingsPath = path;
-  if (root.contains("scene")) s.scenePath = r.resolve(r.string(root["scene"], "scene"));
-  if (root.contains("gltfScene")) {
-    const json& g = root["gltfScene"];
-    s.gltfScene = g.is_number_integer() ? std::to_string(r.integer(g, "gltfScene", 0, 1 << 20)) : r.string(g, "gltfScene");
-  }
-  if (root.contains("gltfAnimation")) s.gltfAnimation = int(r.integer(root["gltfAnimation"], "gltfAnimation", 0, 1 << 20));
-  if (root.contains("resolution")) {
-    const json& v = root["resolution"];
-    if (!v.is_array() || v.size() != 2) r.fail("resolution", "must be an array of 2 integers [width, height]");
-    s.width = int(r.integer(v[0], "resolution[0]", 1, 16384));
-    s.height = int(r.integer(v[1], "resolution[1]", 1, 16384));
-  }
-  if (root.contains("camera")) readCamera(r, root["camera"], s);
-  if (root.contains("apertureRadius")) s.apertureRadius = float(r.number(root["apertureRadius"], "apertureRadius", 0, 1e9));
-  if (root.contains("focusDistance")) s.focusDistance = float(r.number(root["focusDistance"], "focusDistance", 0, 1e30));
-  if (root.contains("shutter")) {
-    const json& v = root["shutter"];
-    r.checkKeys(v, "shutter", {"open", "close"});
-    if (v.contains("open")) s.shutterOpen = float(r.number(v["open"], "shutter.open", -1e9, 1e9));
-    s.shutterClose = s.shutterOpen;
-    if (v.contains("close")) s.shutterClose = float(r.number(v["close"], "shutter.close", -1e9, 1e9));
-    if (s.shutterClose < s.shutterOpen) r.fail("shutter.close", "must not be before shutter.open");
-  }
-  if (root.contains("raysPerCell")) s.raysPerCell = int(r.integer(root["raysPerCell"], "raysPerCell", 1, 16));
-  s.clustering.raysPerCell = s.raysPerCell;
-  if (root.contains("seed")) s.seed = uint32_t(r.integer(root["seed"], "seed", 0, 4294967295LL));
+void readShutter(const Reader& r, const json& v, RenderSettings& s) {
+  r.checkKeys(v, "shutter", {"open", "close"});
+  const RealLimit& t = limits::kShutterTime;
+  if (v.contains("open")) s.shutterOpen = float(r.number(v["open"], "shutter.open", t.min, t.max));
+  s.shutterClose = s.shutterOpen;
+  if (v.contains("close")) s.shutterClose = float(r.number(v["close"], "shutter.close", t.min, t.max));
+  if (s.shutterClose < s.shutterOpen) r.fail("shutter.close", "must not be before shutter.open");
+}
+
+void readShading(const Reader& r, const json& root, RenderSettings& s) {
   if (root.contains("shading")) {
     const std::string m = r.string(root["shading"], "shading");
     bool found = false;
@@ -247,7 +222,10 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
     if (s.shadeAt != "hits" && s.shadeAt != "vertices")
       r.fail("shadeAt", "must be \"hits\" or \"vertices\" (got \"" + s.shadeAt + "\")");
   }
-  if (root.contains("maxLayers")) s.maxLayers = int(r.integer(root["maxLayers"], "maxLayers", 1, 4096));
+}
+
+/// matte, volumes and subdivision: the per-object parts.
+void readObjects(const Reader& r, const json& root, RenderSettings& s) {
   if (root.contains("matte")) {
     const json& v = root["matte"];
     if (!v.is_array()) r.fail("matte", "must be an array of object names");
@@ -264,25 +242,73 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
     for (auto it = v.begin(); it != v.end(); ++it)
       s.subdivision.push_back(readSubdivision(r, it.value(), it.key(), "subdivision." + it.key()));
   }
-  if (root.contains("clustering")) {
-    const json& v = root["clustering"];
-    r.checkKeys(v, "clustering", {"enabled", "depthTolerance", "normalAngleDegrees", "colorTolerance", "maxSamples"});
-    deep::ClusterSettings& c = s.clustering;
-    if (v.contains("enabled")) c.enabled = r.boolean(v["enabled"], "clustering.enabled");
-    if (v.contains("depthTolerance")) c.depthTolerance = float(r.number(v["depthTolerance"], "clustering.depthTolerance", 0, 1e9));
-    if (v.contains("normalAngleDegrees"))
-      c.normalAngleDegrees = float(r.number(v["normalAngleDegrees"], "clustering.normalAngleDegrees", 0, 180));
-    if (v.contains("colorTolerance")) c.colorTolerance = float(r.number(v["colorTolerance"], "clustering.colorTolerance", 0, 1e9));
-    if (v.contains("maxSamples")) c.maxSamples = int(r.integer(v["maxSamples"], "clustering.maxSamples", 0, 1 << 20));
+}
+
+void readClustering(const Reader& r, const json& v, ClusterOptions& c) {
+  r.checkKeys(v, "clustering", {"enabled", "depthTolerance", "normalAngleDegrees", "colorTolerance", "maxSamples"});
+  auto real = [&](const char* key, const RealLimit& l) {
+    return float(r.number(v[key], std::string("clustering.") + key, l.min, l.max));
+  };
+  if (v.contains("enabled")) c.enabled = r.boolean(v["enabled"], "clustering.enabled");
+  if (v.contains("depthTolerance")) c.depthTolerance = real("depthTolerance", limits::kDepthTolerance);
+  if (v.contains("normalAngleDegrees")) c.normalAngleDegrees = real("normalAngleDegrees", limits::kNormalAngleDegrees);
+  if (v.contains("colorTolerance")) c.colorTolerance = real("colorTolerance", limits::kColorTolerance);
+  if (v.contains("maxSamples"))
+    c.maxSamples = int(r.integer(v["maxSamples"], "clustering.maxSamples", limits::kMaxSamples.min, limits::kMaxSamples.max));
+}
+
+void readOutputs(const Reader& r, const json& v, OutputPaths& o) {
+  r.checkKeys(v, "outputs", {"deep", "beauty", "preview", "report"});
+  if (v.contains("deep")) o.deep = r.resolve(r.string(v["deep"], "outputs.deep"));
+  if (v.contains("beauty")) o.beauty = r.resolve(r.string(v["beauty"], "outputs.beauty"));
+  if (v.contains("preview")) o.preview = r.resolve(r.string(v["preview"], "outputs.preview"));
+  if (v.contains("report")) o.report = r.resolve(r.string(v["report"], "outputs.report"));
+}
+
+/// The keys that name the glTF file and its scene and animation.
+void readSource(const Reader& r, const json& root, RenderSettings& s) {
+  if (root.contains("scene")) s.scenePath = r.resolve(r.string(root["scene"], "scene"));
+  if (root.contains("gltfScene")) {
+    const json& g = root["gltfScene"];
+    s.gltfScene = g.is_number_integer() ? std::to_string(r.integer(g, "gltfScene", 0, 1 << 20)) : r.string(g, "gltfScene");
   }
-  if (root.contains("outputs")) {
-    const json& v = root["outputs"];
-    r.checkKeys(v, "outputs", {"deep", "beauty", "preview", "report"});
-    if (v.contains("deep")) s.outputs.deep = r.resolve(r.string(v["deep"], "outputs.deep"));
-    if (v.contains("beauty")) s.outputs.beauty = r.resolve(r.string(v["beauty"], "outputs.beauty"));
-    if (v.contains("preview")) s.outputs.preview = r.resolve(r.string(v["preview"], "outputs.preview"));
-    if (v.contains("report")) s.outputs.report = r.resolve(r.string(v["report"], "outputs.report"));
+  if (root.contains("gltfAnimation")) s.gltfAnimation = int(r.integer(root["gltfAnimation"], "gltfAnimation", 0, 1 << 20));
+}
+
+/// raysPerCell, seed and maxLayers: whole numbers within render_limits.h.
+void readCounts(const Reader& r, const json& root, RenderSettings& s) {
+  auto whole = [&](const char* key, const IntLimit& l) { return r.integer(root[key], key, l.min, l.max); };
+  if (root.contains("raysPerCell")) s.raysPerCell = int(whole("raysPerCell", limits::kRaysPerCell));
+  if (root.contains("seed")) s.seed = uint32_t(whole("seed", limits::kSeed));
+  if (root.contains("maxLayers")) s.maxLayers = int(whole("maxLayers", limits::kMaxLayers));
+}
+
+}  // namespace
+
+RenderSettings parseRenderSettings(const std::string& text, const std::string& path) {
+  json root;
+  try {
+    root = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw Error(path + ": invalid JSON: " + e.what());
   }
+  const Reader r(path);
+  r.checkKeys(root, "", {"scene", "gltfScene", "gltfAnimation", "resolution", "camera", "apertureRadius", "focusDistance", "shutter",
+                         "raysPerCell", "seed", "shading", "shadeAt", "maxLayers", "matte", "volumes", "subdivision",
+                         "clustering", "outputs", "background"});
+  RenderSettings s;
+  s.settingsPath = path;
+  readSource(r, root, s);
+  if (root.contains("resolution")) readResolution(r, root["resolution"], s);
+  if (root.contains("camera")) readCamera(r, root["camera"], s);
+  if (root.contains("apertureRadius")) s.apertureRadius = float(r.number(root["apertureRadius"], "apertureRadius", 0, 1e9));
+  if (root.contains("focusDistance")) s.focusDistance = float(r.number(root["focusDistance"], "focusDistance", 0, 1e30));
+  if (root.contains("shutter")) readShutter(r, root["shutter"], s);
+  readCounts(r, root, s);
+  readShading(r, root, s);
+  readObjects(r, root, s);
+  if (root.contains("clustering")) readClustering(r, root["clustering"], s.clustering);
+  if (root.contains("outputs")) readOutputs(r, root["outputs"], s.outputs);
   if (root.contains("background")) {
     float f[4] = {0, 0, 0, 1};
     r.numbers(root["background"], "background", 3, 4, f);

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "deep/cluster.h"
 #include "common/error.h"
+#include "renderer/render_limits.h"
 #include "renderer/scene/gltf_loader.h"
 #include "renderer/scene/scene.h"
 
@@ -47,22 +47,24 @@ struct RenderSettings {
   std::string scenePath;            ///< the glTF file (resolved against the settings file's folder)
   std::string gltfScene;            ///< glTF scene name or index, "" = the file's default
   int gltfAnimation = 0;            ///< which glTF animation plays
-  int width = 320, height = 240;
-  std::string cameraName;           ///< a camera (or camera node) name, or ""
-  int cameraIndex = -1;             ///< index into Scene::cameras, or -1
+  int width = static_cast<int>(limits::kWidth.def), height = static_cast<int>(limits::kHeight.def);
+  /// The camera choice (resolveCamera): a camera name, the name of the node
+  /// carrying a camera, or a decimal index into Scene::cameras; "" = the first.
+  std::string camera;
+  std::string cameraSource;         ///< who chose `camera`, for messages ("" = the settings file)
   CameraOverride cameraOverride;
   float apertureRadius = 0.0f;      ///< thin lens radius, scene units; 0 = pinhole
   float focusDistance = 0.0f;       ///< 0 = automatic (target, or the scene bounds' centre)
   float shutterOpen = 0.0f, shutterClose = 0.0f;  ///< animation seconds; equal = no motion blur
-  int raysPerCell = 1;              ///< 1..16 rays in each of the 64 subpixel cells
-  uint32_t seed = 0;
+  int raysPerCell = static_cast<int>(limits::kRaysPerCell.def);  ///< rays in each of the 64 subpixel cells
+  uint32_t seed = static_cast<uint32_t>(limits::kSeed.def);
   std::string shading = "lambert";  ///< one of kShadingModeNames (checked when read)
   std::string shadeAt = "hits";     ///< "hits" or "vertices" (diced meshes shaded at their vertices)
-  int maxLayers = 64;               ///< hits collected per ray at most
+  int maxLayers = static_cast<int>(limits::kMaxLayers.def);  ///< hits collected per ray at most
   std::vector<std::string> matteObjects;  ///< node (instance) or volume names
   std::vector<Volume> volumes;
   std::vector<ObjectSubdivision> subdivision;
-  deep::ClusterSettings clustering; ///< its raysPerCell mirrors raysPerCell
+  ClusterOptions clustering;
   OutputPaths outputs;
   glm::vec4 background{0.0f};       ///< linear premultiplied RGBA behind everything
 };
@@ -79,11 +81,17 @@ RenderSettings parseRenderSettings(const std::string& jsonText, const std::strin
 GltfLoadOptions gltfLoadOptions(const RenderSettings& settings);
 
 /// Applies matte names, volumes (given object ids after the instances') and
-/// subdivision per object to `scene`, and checks the camera choice exists.
-/// Throws deepref::Error naming the settings file for any unknown name.
+/// subdivision per object to `scene`. Throws deepref::Error naming the
+/// settings file for any unknown name. (The camera is chooseCamera's.)
 void applySettingsToScene(Scene& scene, const RenderSettings& settings);
 
-/// The camera to render with: the override, the named or indexed camera, the
+/// The index into scene.cameras that `choice` names, by one rule: the camera of
+/// that name, else the camera on the node of that name, else (decimal digits)
+/// the index. Throws deepref::Error("<source>: unknown camera '...' (...)")
+/// listing the scene's cameras and their nodes otherwise.
+size_t resolveCamera(const Scene& scene, const std::string& choice, const std::string& source);
+
+/// The camera to render with: the override, settings.camera (resolveCamera), the
 /// scene's first camera, or (none) an automatic framing from +Z of the scene's
 /// bounds at the shutter open time (yfov 40 degrees, bounding sphere fitted).
 /// The result's aspectRatio is width/height (orthographic xmag = ymag * aspect)

@@ -20,27 +20,6 @@ std::string sceneName(const Scene& scene) {
   return scene.sourcePath.empty() ? std::string("the scene") : scene.sourcePath;
 }
 
-/// Index into scene.cameras of the settings' camera choice, or -1 for none.
-int findCamera(const Scene& scene, const RenderSettings& s) {
-  if (!s.cameraName.empty()) {
-    for (size_t i = 0; i < scene.cameras.size(); ++i) {
-      const Camera& c = scene.cameras[i];
-      const bool nodeMatch = c.node >= 0 && size_t(c.node) < scene.nodes.size() &&
-                             scene.nodes[size_t(c.node)].name == s.cameraName;
-      if (c.name == s.cameraName || nodeMatch) return int(i);
-    }
-    throw Error(settingsName(s) + ": unknown camera '" + s.cameraName + "' (" + sceneName(scene) + " has " +
-                std::to_string(scene.cameras.size()) + " cameras)");
-  }
-  if (s.cameraIndex >= 0) {
-    if (size_t(s.cameraIndex) >= scene.cameras.size())
-      throw Error(settingsName(s) + ": camera " + std::to_string(s.cameraIndex) + " does not exist (" +
-                  sceneName(scene) + " has " + std::to_string(scene.cameras.size()) + " cameras)");
-    return s.cameraIndex;
-  }
-  return -1;
-}
-
 /// sRGB-encoded copy of a texture decoded to linear: the exact inverse transfer
 /// function, for data (displacement) use of a texture that is also a colour.
 Texture encodedCopy(const Texture& t) {
@@ -71,11 +50,37 @@ int resolveTexture(Scene& scene, const RenderSettings& s, const ObjectSubdivisio
   return index;
 }
 
+std::string nodeName(const Scene& scene, const Camera& c) {
+  return c.node >= 0 && size_t(c.node) < scene.nodes.size() ? scene.nodes[size_t(c.node)].name : std::string();
+}
+
+/// "'a' (node 'n'), 'b'" for every camera of the scene.
+std::string cameraList(const Scene& scene) {
+  std::string list;
+  for (size_t i = 0; i < scene.cameras.size(); ++i) {
+    const std::string node = nodeName(scene, scene.cameras[i]);
+    list += (i ? ", " : "") + std::to_string(i) + " '" + scene.cameras[i].name + "'" +
+            (node.empty() ? "" : " on node '" + node + "'");
+  }
+  return list;
+}
+
 }  // namespace
 
-void applySettingsToScene(Scene& scene, const RenderSettings& s) {
-  findCamera(scene, s);  // throws for an unknown camera name or index
+size_t resolveCamera(const Scene& scene, const std::string& choice, const std::string& source) {
+  for (size_t i = 0; i < scene.cameras.size(); ++i)
+    if (scene.cameras[i].name == choice) return i;
+  for (size_t i = 0; i < scene.cameras.size(); ++i)
+    if (!choice.empty() && nodeName(scene, scene.cameras[i]) == choice) return i;
+  const bool digits = !choice.empty() && choice.size() < 9 && choice.find_first_not_of("0123456789") == std::string::npos;
+  if (digits && size_t(std::stoul(choice)) < scene.cameras.size()) return size_t(std::stoul(choice));
+  throw Error(source + ": unknown camera '" + choice + "' (" +
+              (scene.cameras.empty() ? sceneName(scene) + " has no cameras"
+                                     : sceneName(scene) + " has cameras " + cameraList(scene)) +
+              "; give a camera name, the name of its node, or its index)");
+}
 
+void applySettingsToScene(Scene& scene, const RenderSettings& s) {
   uint32_t nextId = 1;
   for (const Instance& inst : scene.instances) nextId = std::max(nextId, inst.objectId + 1);
   for (const Volume& v : s.volumes) {
@@ -162,8 +167,9 @@ Camera chooseCamera(const Scene& scene, const RenderSettings& s, int width, int 
     const float reach = haveBounds ? glm::length(centre - o.position) + 0.5f * glm::length(hi - lo) : autoFocus * 2;
     cam.znear = 1e-3f * std::max(autoFocus, 1e-3f);
     cam.zfar = std::max(reach * 2.0f, cam.znear * 10.0f);
-  } else if (const int index = findCamera(scene, s); index >= 0 || !scene.cameras.empty()) {
-    cam = scene.cameras[size_t(std::max(index, 0))];
+  } else if (!s.camera.empty() || !scene.cameras.empty()) {
+    const std::string source = s.cameraSource.empty() ? settingsName(s) : s.cameraSource;
+    cam = scene.cameras[s.camera.empty() ? 0 : resolveCamera(scene, s.camera, source)];
     if (haveBounds) {
       const glm::mat4 m = cam.node >= 0 ? scene.worldTransform(cam.node, t) : cam.transform;
       autoFocus = std::max(glm::length(centre - glm::vec3(m[3])), 1e-3f);

@@ -17,7 +17,7 @@
 
 #include "common/error.h"
 #include "renderer/render.h"
-#include "tools/deepref/render_setup.h"
+#include "renderer/render_job.h"
 #include "renderer/tessellate/diced_mesh.h"
 
 namespace {
@@ -133,10 +133,7 @@ void benchTorus(const Mesh& cage, int width, int height) {
 /// `deepref render scenes/displaced_blob.json` prepares it (its own resolution).
 void benchShippedScene() {
   const std::string path = std::string(DEEPREF_SOURCE_DIR) + "/scenes/displaced_blob.json";
-  deepref::cli::CommandLine cl("render", "SCENE", "bench_dice's render of a shipped scene");
-  cl.positional("SCENE", "settings file");
-  cl.parse({path});
-  const deepref::cli::RenderJob job = deepref::cli::prepareRenderJob(cl);
+  const RenderJob job = prepareRenderJob(path, RenderOverrides{});
   printRender("shipped scene scenes/displaced_blob.json", job.scene, job.camera, job.options);
 }
 

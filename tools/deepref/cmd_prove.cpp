@@ -9,12 +9,15 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <memory>
+#include <optional>
 #include <sstream>
 
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "tools/common/png.h"
-#include "tools/deepref/command_line.h"
+#include "renderer/render_limits.h"
+#include "tools/deepref/cli.h"
 #include "tools/deepref/prove.h"
 
 namespace deepref::cli {
@@ -185,25 +188,16 @@ std::string report(const ProveSettings& s, const std::vector<SceneProof>& proofs
   return md.str();
 }
 
-}  // namespace
+/// `deepref prove`'s arguments.
+struct ProveArgs {
+  ProveSettings settings;
+  bool quick = false;
+  std::optional<std::string> shipped;  ///< --shipped DIR; unset: "scenes", none with --quick
+};
 
-int runProve(const std::vector<std::string>& args) {
-  CommandLine cl("prove", "OUTDIR [--quick] [--scenes DIR] [--shipped DIR] [--threads N]",
-                 "Renders the proof scenes and writes OUTDIR/report.md with PNGs: integrity of the deep\n"
-                 "output (clustered and not) against the beauty, deep compositing of separately rendered\n"
-                 "parts with masks and in legacy form against the joint render, and sample collapsing\n"
-                 "(samples per pixel, file sizes). Exits 1 if one of the claims checked there fails.");
-  cl.positional("OUTDIR", "folder for the report and pictures (created)")
-      .flag("--quick", "small images (48x36), for tests")
-      .option("--scenes", "DIR", "folder of the proof settings files", "", "scenes/proofs")
-      .option("--shipped", "DIR", "also measure every settings file in DIR (default: scenes, none with --quick)")
-      .option("--threads", "N", "render threads (0 = all cores)", "", "0");
-  if (!cl.parse(args)) return 0;
-  ProveSettings s;
-  s.outDir = cl.positionals().at(0);
-  s.sceneDir = cl.get("--scenes", "scenes/proofs");
-  s.threads = static_cast<int>(cl.getInt("--threads", 0, 0, 1024));
-  if (cl.has("--quick")) s.width = 48, s.height = 36;
+int prove(ProveArgs& args) {
+  ProveSettings& s = args.settings;
+  if (args.quick) s.width = 48, s.height = 36;
   std::error_code ec;
   fs::create_directories(s.outDir, ec);
   if (ec || !fs::is_directory(s.outDir)) throw Error("prove: cannot create folder " + s.outDir);
@@ -213,7 +207,7 @@ int runProve(const std::vector<std::string>& args) {
                                 {s.sceneDir, "intersect", "opaque", true},  {s.sceneDir, "spheres", "opaque", true},
                                 {s.sceneDir, "transparent", "transparent", true}, {s.sceneDir, "motion", "motion", false}};
   // The shipped scenes (every settings file directly in --shipped): integrity and collapsing only.
-  const std::string shipped = cl.get("--shipped", cl.has("--quick") ? "" : "scenes");
+  const std::string shipped = args.shipped.value_or(args.quick ? "" : "scenes");
   if (!shipped.empty() && fs::is_directory(shipped)) {
     std::vector<std::string> names;
     for (const fs::directory_entry& f : fs::directory_iterator(shipped))
@@ -240,6 +234,29 @@ int runProve(const std::vector<std::string>& args) {
             << " claims hold; report: " << path << "\n";
   if (claims.failed) throw Error("prove: " + std::to_string(claims.failed) + " claim(s) failed, see " + path);
   return 0;
+}
+
+}  // namespace
+
+Runner declareProve(CLI::App& app) {
+  auto args = std::make_shared<ProveArgs>();
+  describe(app, "OUTDIR [--quick] [--scenes DIR] [--shipped DIR] [--threads N]",
+           "Renders the proof scenes and writes OUTDIR/report.md with PNGs: integrity of the deep\n"
+           "output (clustered and not) against the beauty, deep compositing of separately rendered\n"
+           "parts with masks and in legacy form against the joint render, and sample collapsing\n"
+           "(samples per pixel, file sizes). Exits 1 if one of the claims checked there fails.");
+  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // the last value given wins
+  ProveSettings& s = args->settings;
+  app.add_option("OUTDIR", s.outDir, "folder for the report and pictures (created)")->required();
+  app.add_flag("--quick", args->quick, "small images (48x36), for tests");
+  app.add_option("--scenes", s.sceneDir, "folder of the proof settings files")->type_name("DIR")->default_str(s.sceneDir);
+  app.add_option("--shipped", args->shipped, "also measure every settings file in DIR (default: scenes, none with --quick)")
+      ->type_name("DIR");
+  app.add_option("--threads", s.threads, "render threads (0 = all cores)")
+      ->type_name("N")
+      ->default_str(std::to_string(renderer::limits::kThreads.def))
+      ->check(wholeNumber(renderer::limits::kThreads.min, renderer::limits::kThreads.max));
+  return [args] { return prove(*args); };
 }
 
 }  // namespace deepref::cli

@@ -19,8 +19,9 @@
 #include "deep/exr/deep_exr.h"
 #include "deep/legacy.h"
 #include "renderer/render.h"
+#include "renderer/render_limits.h"
 #include "tools/common/png.h"
-#include "tools/deepref/command_line.h"
+#include "tools/deepref/cli.h"
 #include "tools/deepref/render_setup.h"
 
 namespace deepref::cli {
@@ -28,6 +29,8 @@ namespace deepref::cli {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using renderer::RenderJob;
+namespace limits = renderer::limits;
 
 /// Reads the finished deep file back and writes its legacy form (deep::toLegacy)
 /// to `legacyPath` atomically; the whole image is held in memory meanwhile.
@@ -99,76 +102,144 @@ nlohmann::json reportJson(const RenderJob& job, const renderer::RenderResult& re
   return j;
 }
 
-}  // namespace
+/// The deep file's "deepref/renderSettings" attribute: every option that shapes the output.
+std::string settingsAttribute(const renderer::RenderOptions& o) {
+  std::ostringstream text;
+  text << "resolution=" << o.width << "x" << o.height << " raysPerCell=" << o.raysPerCell << " seed=" << o.seed
+       << " shading=" << renderer::shadingModeName(o.shading) << " shadeAt=" << renderer::shadeAtName(o.shadeAt)
+       << " shutter=" << o.shutter.x << "," << o.shutter.y << " cluster=" << (o.cluster.enabled ? "on" : "off")
+       << " maxSamples=" << o.cluster.maxSamples << " depthTolerance=" << o.cluster.depthTolerance
+       << " normalAngle=" << o.cluster.normalAngleDegrees << " colorTolerance=" << o.cluster.colorTolerance
+       << " maxLayers=" << o.maxLayers;
+  return text.str();
+}
 
-int runRender(const std::vector<std::string>& args) {
-  CommandLine cl("render",
-                 "SCENE(.json|.gltf|.glb) [-o OUT.exr] [--beauty OUT.exr] [--preview OUT.png] [--report OUT.json]\n"
-                 "  [--legacy OUT.exr] ...",
-                 "Renders a glTF scene, or a render-settings JSON file naming one, to a deep OpenEXR file with\n"
-                 "8x8 subpixel masks, plus its beauty (the exact per-ray composite, flat EXR), an sRGB PNG\n"
-                 "preview of the beauty and a JSON report. Flags override the settings file. Outputs default to\n"
-                 "names beside -o: OUT.beauty.exr, OUT.png, OUT.report.json (OUT = -o without .exr); -o itself\n"
-                 "defaults to the settings' deep output, else SCENE's name with .deep.exr in the current folder.\n"
-                 "--legacy also writes the deep output in plain OpenEXR 2.0 form (no mask or flag channels,\n"
-                 "each sample's coverage folded into its alpha and colour, as `deepref legacy` does). The\n"
-                 "clustering flags override the settings file's clustering block.");
-  cl.positional("SCENE", "a .gltf/.glb file or a render-settings .json file")
-      .option("--output", "OUT.exr", "deep EXR output", "-o")
-      .option("--beauty", "OUT.exr", "beauty (flat RGBA + Z EXR)")
-      .option("--preview", "OUT.png", "sRGB PNG of the beauty over the background")
-      .option("--report", "OUT.json", "JSON report")
-      .option("--legacy", "OUT.exr", "also the legacy (OpenEXR 2.0, maskless) form of the deep output")
-      .option("--resolution", "WxH", "image size in pixels", "", "320x240, or the settings file's")
-      .option("--spp-per-cell", "N", "rays per subpixel cell (64 x N rays per pixel)", "", "1")
-      .option("--shading", "MODE", "lambert, unlit, normals or ids", "", "lambert")
-      .option("--shade-at", "WHERE", "hits, or vertices: subdivided meshes shaded per micropolygon vertex", "",
-              "hits, or the settings file's")
-      .option("--camera", "NAME", "camera by name or index (default: the first, else automatic framing)")
-      .option("--threads", "N", "worker threads (0 = all cores)", "", "0")
-      .option("--seed", "N", "sampling seed", "", "0")
-      .option("--shutter", "OPEN,CLOSE", "shutter interval in animation seconds (motion blur)", "", "0,0")
-      .option("--max-layers", "N", "surface hits per ray at most", "", "64, or the settings file's")
-      .option("--max-samples", "N", "cap on deep samples per pixel (0 = none)", "", "0")
-      .option("--depth-tolerance", "X", "relative depth range a surface sample may span (>= 0)", "",
-              "0.05, or the settings file's")
-      .option("--normal-angle", "DEGREES", "largest normal angle that joins one sample (0..180)", "",
-              "30, or the settings file's")
-      .option("--color-tolerance", "X", "largest premultiplied RGBA difference that joins (>= 0)", "",
-              "0.05, or the settings file's")
-      .flag("--no-cluster", "one deep sample per fragment (no sample collapsing)")
-      .flag("--quiet", "no progress lines");
-  if (!cl.parse(args)) return 0;
-
-  const Clock::time_point start = Clock::now();
-  RenderJob job = prepareRenderJob(cl);
-  const double loadSeconds = std::chrono::duration<double>(Clock::now() - start).count();
-  for (const std::string& w : job.scene.warnings) std::cerr << "deepref: warning: " << w << "\n";
-
-  // Every output must be writable before any work starts (nothing is created here).
+/// Every output must be writable before any work starts (nothing is created here).
+void probeOutputs(const RenderJob& job) {
   std::set<std::string> distinct;
   for (const std::string* p : {&job.deepPath, &job.beautyPath, &job.previewPath, &job.reportPath, &job.legacyPath}) {
     if (p->empty()) continue;  // no --legacy
     AtomicOutputFile probe(*p);
     if (!distinct.insert(*p).second) throw UsageError("output '" + *p + "' is given for two outputs");
   }
+}
+
+RenderJob prepare(const RenderCommandArgs& args) {
+  try {
+    return renderer::prepareRenderJob(args.input, args.overrides);
+  } catch (const renderer::BadOverride& e) {
+    throw UsageError(e.what());
+  }
+}
+
+std::string text(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+std::string orSettings(const std::string& value) { return value + ", or the settings file's"; }
+
+/// "--resolution" and "--shutter": parsed by render_job.h, the validator's message from its limits.
+CLI::Validator parsedBy(void (*parse)(const std::string&), const std::string& wants) {
+  return CLI::Validator(
+      [parse, wants](std::string& value) -> std::string {
+        try {
+          parse(value);
+        } catch (const renderer::BadOverride&) {
+          return "wants " + wants + ", not '" + value + "'";
+        }
+        return "";
+      },
+      "", "parsed");
+}
+
+void declareOutputs(CLI::App& app, renderer::RenderOverrides& o) {
+  app.add_option("-o,--output", o.deepPath, "deep EXR output")->type_name("OUT.exr");
+  app.add_option("--beauty", o.beautyPath, "beauty (flat RGBA + Z EXR)")->type_name("OUT.exr");
+  app.add_option("--preview", o.previewPath, "sRGB PNG of the beauty over the background")->type_name("OUT.png");
+  app.add_option("--report", o.reportPath, "JSON report")->type_name("OUT.json");
+  app.add_option("--legacy", o.legacyPath, "also the legacy (OpenEXR 2.0, maskless) form of the deep output")
+      ->type_name("OUT.exr");
+}
+
+void declareSampling(CLI::App& app, renderer::RenderOverrides& o) {
+  const std::string sides = std::to_string(limits::kWidth.min) + ".." + std::to_string(limits::kWidth.max);
+  app.add_option_function<std::string>(
+         "--resolution", [&o](const std::string& t) { o.resolution = renderer::parseResolution(t); },
+         "image size in pixels")
+      ->type_name("WxH")
+      ->default_str(orSettings(std::to_string(limits::kWidth.def) + "x" + std::to_string(limits::kHeight.def)))
+      ->check(parsedBy([](const std::string& t) { renderer::parseResolution(t); },
+                       "WxH with each in " + sides + " (e.g. 320x240)"));
+  app.add_option("--spp-per-cell", o.raysPerCell, "rays per subpixel cell (64 x N rays per pixel)")
+      ->type_name("N")
+      ->default_str(std::to_string(limits::kRaysPerCell.def))
+      ->check(wholeNumber(limits::kRaysPerCell.min, limits::kRaysPerCell.max));
+  app.add_option("--shading", o.shading, "lambert, unlit, normals or ids")->type_name("MODE")->default_str("lambert");
+  app.add_option("--shade-at", o.shadeAt, "hits, or vertices: subdivided meshes shaded per micropolygon vertex")
+      ->type_name("WHERE")
+      ->default_str(orSettings("hits"));
+  app.add_option("--camera", o.camera,
+                 "camera by name, by the name of its node, or by index (default: the first, else automatic framing)")
+      ->type_name("NAME");
+  app.add_option("--threads", o.threads, "worker threads (0 = all cores)")
+      ->type_name("N")
+      ->default_str(std::to_string(limits::kThreads.def))
+      ->check(wholeNumber(limits::kThreads.min, limits::kThreads.max));
+  app.add_option("--seed", o.seed, "sampling seed")
+      ->type_name("N")
+      ->default_str(std::to_string(limits::kSeed.def))
+      ->check(wholeNumber(limits::kSeed.min, limits::kSeed.max));
+  app.add_option_function<std::string>(
+         "--shutter", [&o](const std::string& t) { o.shutter = renderer::parseShutter(t); },
+         "shutter interval in animation seconds (motion blur)")
+      ->type_name("OPEN,CLOSE")
+      ->default_str("0,0")
+      ->check(parsedBy([](const std::string& t) { renderer::parseShutter(t); }, "OPEN,CLOSE with OPEN <= CLOSE (seconds)"));
+  app.add_option("--max-layers", o.maxLayers, "surface hits per ray at most")
+      ->type_name("N")
+      ->default_str(orSettings(std::to_string(limits::kMaxLayers.def)))
+      ->check(wholeNumber(limits::kMaxLayers.min, limits::kMaxLayers.max));
+}
+
+void declareClustering(CLI::App& app, renderer::RenderOverrides& o) {
+  app.add_option("--max-samples", o.maxSamples, "cap on deep samples per pixel (0 = none)")
+      ->type_name("N")
+      ->default_str(std::to_string(limits::kMaxSamples.def))
+      ->check(wholeNumber(limits::kMaxSamples.min, limits::kMaxSamples.max));
+  const auto real = [&app](const char* name, std::optional<double>& field, const char* metavar, const char* help,
+                           const renderer::RealLimit& l) {
+    app.add_option(name, field, help)
+        ->type_name(metavar)
+        ->default_str(orSettings(text(l.def)))
+        ->check(finiteNumber(l.min, l.max));
+  };
+  real("--depth-tolerance", o.depthTolerance, "X", "relative depth range a surface sample may span (>= 0)",
+       limits::kDepthTolerance);
+  real("--normal-angle", o.normalAngle, "DEGREES", "largest normal angle that joins one sample (0..180)",
+       limits::kNormalAngleDegrees);
+  real("--color-tolerance", o.colorTolerance, "X", "largest premultiplied RGBA difference that joins (>= 0)",
+       limits::kColorTolerance);
+  app.add_flag("--no-cluster", o.noCluster, "one deep sample per fragment (no sample collapsing)");
+}
+
+}  // namespace
+
+int renderCommand(const RenderCommandArgs& args) {
+  const Clock::time_point start = Clock::now();
+  const RenderJob job = prepare(args);
+  const double loadSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+  for (const std::string& w : job.scene.warnings) std::cerr << "deepref: warning: " << w << "\n";
+  probeOutputs(job);
 
   renderer::RenderOutputs outputs;
   outputs.deepPath = job.deepPath;
   outputs.attributes["deepref/version"] = DEEPREF_VERSION;
   outputs.attributes["deepref/scene"] = job.scenePath;
   outputs.attributes["deepref/camera"] = job.camera.name;
-  std::ostringstream settingsText;
-  settingsText << "resolution=" << job.options.width << "x" << job.options.height
-               << " raysPerCell=" << job.options.raysPerCell << " seed=" << job.options.seed
-               << " shading=" << renderer::shadingModeName(job.options.shading)
-               << " shadeAt=" << renderer::shadeAtName(job.options.shadeAt) << " shutter=" << job.options.shutter.x
-               << "," << job.options.shutter.y << " cluster=" << (job.options.cluster.enabled ? "on" : "off")
-               << " maxSamples=" << job.options.cluster.maxSamples << " depthTolerance="
-               << job.options.cluster.depthTolerance << " normalAngle=" << job.options.cluster.normalAngleDegrees
-               << " colorTolerance=" << job.options.cluster.colorTolerance << " maxLayers=" << job.options.maxLayers;
-  outputs.attributes["deepref/renderSettings"] = settingsText.str();
-  if (!cl.has("--quiet")) outputs.progress = [](const std::string& line) { std::cerr << line << "\n"; };
+  outputs.attributes["deepref/renderSettings"] = settingsAttribute(job.options);
+  if (!args.quiet) outputs.progress = [](const std::string& line) { std::cerr << line << "\n"; };
 
   const renderer::RenderResult result = renderer::render(job.scene, job.camera, job.options, outputs);
   for (const std::string& w : result.stats.warnings) std::cerr << "deepref: warning: " << w << "\n";
@@ -179,7 +250,7 @@ int runRender(const std::vector<std::string>& args) {
   writePngSrgb(job.previewPath, result.beauty, png);
   if (!job.legacyPath.empty()) {
     const deep::LegacyStats legacy = writeLegacyForm(job.deepPath, job.legacyPath);
-    if (!cl.has("--quiet"))
+    if (!args.quiet)
       std::cerr << "render: legacy form " << legacy.inputSamples << " -> " << legacy.outputSamples << " samples\n";
   }
   const double totalSeconds = std::chrono::duration<double>(Clock::now() - start).count();
@@ -192,6 +263,28 @@ int runRender(const std::vector<std::string>& args) {
             << "\nreport:  " << job.reportPath << "\n";
   if (!job.legacyPath.empty()) std::cout << "legacy:  " << job.legacyPath << "\n";
   return 0;
+}
+
+Runner declareRender(CLI::App& app) {
+  auto args = std::make_shared<RenderCommandArgs>();
+  describe(app,
+           "SCENE(.json|.gltf|.glb) [-o OUT.exr] [--beauty OUT.exr] [--preview OUT.png] [--report OUT.json]\n"
+           "  [--legacy OUT.exr] ...",
+           "Renders a glTF scene, or a render-settings JSON file naming one, to a deep OpenEXR file with\n"
+           "8x8 subpixel masks, plus its beauty (the exact per-ray composite, flat EXR), an sRGB PNG\n"
+           "preview of the beauty and a JSON report. Flags override the settings file. Outputs default to\n"
+           "names beside -o: OUT.beauty.exr, OUT.png, OUT.report.json (OUT = -o without .exr); -o itself\n"
+           "defaults to the settings' deep output, else SCENE's name with .deep.exr in the current folder.\n"
+           "--legacy also writes the deep output in plain OpenEXR 2.0 form (no mask or flag channels,\n"
+           "each sample's coverage folded into its alpha and colour, as `deepref legacy` does). The\n"
+           "clustering flags override the settings file's clustering block.");
+  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // the last value given wins
+  app.add_option("SCENE", args->input, "a .gltf/.glb file or a render-settings .json file")->required();
+  declareOutputs(app, args->overrides);
+  declareSampling(app, args->overrides);
+  declareClustering(app, args->overrides);
+  app.add_flag("--quiet", args->quiet, "no progress lines");
+  return [args] { return renderCommand(*args); };
 }
 
 }  // namespace deepref::cli

@@ -9,6 +9,8 @@ namespace deepref::cli {
 // Commands declared on CLI11 (cmd_*.cpp).
 Runner declareVersion(CLI::App& app);
 Runner declareCheck(CLI::App& app);
+Runner declareRender(CLI::App& app);
+Runner declareProve(CLI::App& app);
 
 // Commands still parsing their own words with command_line.h.
 int runFlatten(const std::vector<std::string>& args);
@@ -26,13 +28,11 @@ int runMask(const std::vector<std::string>& args);
 int runDefocus(const std::vector<std::string>& args);
 int runRegress(const std::vector<std::string>& args);
 int runLegacy(const std::vector<std::string>& args);
-int runProve(const std::vector<std::string>& args);
-int runRender(const std::vector<std::string>& args);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
       {"version", "print the deepref version", declareVersion},
-      {"render", "ray trace a glTF scene (or settings JSON) to a deep EXR with subpixel masks + beauty, preview, report", nullptr, 2, runRender},
+      {"render", "ray trace a glTF scene (or settings JSON) to a deep EXR with subpixel masks + beauty, preview, report", declareRender},
       {"flatten", "deep file to a flat RGBA+Z EXR or an sRGB PNG (exact, or --legacy)", nullptr, 2, runFlatten},
       {"info", "header, channels and sample statistics of a deep file (--json)", nullptr, 2, runInfo},
       {"inspect", "every sample of one pixel, masks drawn as 8x8 grids, flattened values", nullptr, 2, runInspect},
@@ -49,7 +49,7 @@ const std::vector<Command>& commands() {
       {"defocus", "depth-correct deep camera defocus: per-sample circle of confusion, to .exr or .png", nullptr, 2, runDefocus},
       {"regress", "run an external flattener on a suite and report its differences from ours", nullptr, 2, runRegress},
       {"legacy", "plain OpenEXR 2.0 form: coverage folded into alpha, masks and flags dropped", nullptr, 2, runLegacy},
-      {"prove", "render the proof scenes; report.md with integrity, compositing and collapsing tables", nullptr, 2, runProve},
+      {"prove", "render the proof scenes; report.md with integrity, compositing and collapsing tables", declareProve},
   };
   return table;
 }

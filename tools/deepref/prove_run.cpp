@@ -9,38 +9,40 @@
 #include "deep/legacy.h"
 #include "deep/merge.h"
 #include "tools/deepref/prove.h"
+#include "tools/deepref/render_setup.h"
 
 namespace deepref::cli {
-
-int runRender(const std::vector<std::string>& args);
 
 namespace {
 
 namespace fs = std::filesystem;
 
-/// Runs `deepref render` in-process on one settings file; its stdout (the
-/// list of written files) is kept out of the prove output.
+/// Runs `deepref render` in-process on one settings file (as `deepref render
+/// PATH -o STEM.exr --beauty ... --resolution WxH --threads N --quiet` would);
+/// its stdout (the list of written files) is kept out of the prove output.
 void render(const ProveSettings& s, const std::string& dir, const std::string& settingsFile, const std::string& stem,
             bool cluster, const std::string& shading) {
   const std::string path = (fs::path(dir) / settingsFile).string();
   if (!fs::exists(path)) throw Error("prove: scene settings " + path + " not found (see --scenes)");
-  std::vector<std::string> args = {path,
-                                   "-o", stem + ".exr",
-                                   "--beauty", stem + ".beauty.exr",
-                                   "--preview", stem + ".preview.png",
-                                   "--report", stem + ".report.json",
-                                   "--resolution", std::to_string(s.width) + "x" + std::to_string(s.height),
-                                   "--threads", std::to_string(s.threads),
-                                   "--quiet"};
-  if (!cluster) args.push_back("--no-cluster");
-  if (!shading.empty()) args.insert(args.end(), {"--shading", shading});
+  RenderCommandArgs args;
+  args.input = path;
+  renderer::RenderOverrides& o = args.overrides;
+  o.deepPath = stem + ".exr";
+  o.beautyPath = stem + ".beauty.exr";
+  o.previewPath = stem + ".preview.png";
+  o.reportPath = stem + ".report.json";
+  o.resolution = renderer::Resolution{s.width, s.height};
+  o.threads = s.threads;
+  o.noCluster = !cluster;
+  if (!shading.empty()) o.shading = shading;
+  args.quiet = true;
   std::cerr << "prove: render " << settingsFile << (cluster ? "" : " --no-cluster")
             << (shading.empty() ? "" : " --shading " + shading) << "\n";
   std::ostringstream captured;
   std::streambuf* old = std::cout.rdbuf(captured.rdbuf());
   int status = 1;
   try {
-    status = runRender(args);
+    status = renderCommand(args);
   } catch (...) {
     std::cout.rdbuf(old);
     throw;

@@ -1,39 +1,26 @@
-// Turning `deepref render`'s command line (and the render-settings file it may
-// name) into one RenderJob: the loaded scene, the chosen camera, the render
-// options and the output paths. Kept apart from cmd_render.cpp so the
-// precedence rules (flags over settings over defaults) live in one place.
+// `deepref render` as a function on its parsed arguments (cmd_render.cpp), so
+// that `deepref prove` renders its scenes in-process exactly as the command
+// does. The job itself (settings file, overrides, limits, camera) is
+// renderer/render_job.h's; this is only the command's glue: printing, the
+// PNG preview, the legacy form and the report.
 #pragma once
 
-#include <array>
 #include <string>
 
-#include "renderer/render.h"
-#include "renderer/scene/scene.h"
-#include "tools/deepref/command_line.h"
+#include "renderer/render_job.h"
 
 namespace deepref::cli {
 
-struct RenderJob {
-  std::string scenePath;             ///< the glTF file rendered
-  renderer::Scene scene;
-  renderer::Camera camera;
-  renderer::RenderOptions options;
-  std::string deepPath, beautyPath, previewPath, reportPath;
-  std::string legacyPath;            ///< plain OpenEXR 2.0 form of the deep output; empty = none
-  std::array<float, 3> background{0.0f, 0.0f, 0.0f};  ///< linear RGB under the PNG preview
+/// `deepref render`'s arguments: SCENE, the flags that override the settings, --quiet.
+struct RenderCommandArgs {
+  std::string input;                    ///< SCENE: a .gltf/.glb or a render-settings .json
+  renderer::RenderOverrides overrides;  ///< every other flag but --quiet
+  bool quiet = false;                   ///< --quiet: no progress lines
 };
 
-/// Loads the scene and resolves every option. Throws UsageError for malformed
-/// flags and deepref::Error for bad scenes or an unknown camera name.
-RenderJob prepareRenderJob(const CommandLine& cl);
-
-/// The camera named `nameOrIndex` (a name, or a decimal index) among the scene's
-/// cameras; throws deepref::Error listing the available names otherwise.
-renderer::Camera findCamera(const renderer::Scene& scene, const std::string& nameOrIndex);
-
-/// "WxH" -> width, height (each 1..65536); UsageError naming the option otherwise.
-void parseResolution(const std::string& text, int& width, int& height);
-/// "OPEN,CLOSE" with OPEN <= CLOSE, finite; UsageError otherwise.
-void parseShutter(const std::string& text, float& open, float& close);
+/// Prepares the job, renders, writes every output and prints what it wrote.
+/// Throws UsageError for an override outside its limit or one path given for
+/// two outputs, deepref::Error for everything else; returns 0.
+int renderCommand(const RenderCommandArgs& args);
 
 }  // namespace deepref::cli

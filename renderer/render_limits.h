@@ -1,0 +1,81 @@
+// The one table of every render setting's limits and default. The settings
+// file parser (renderer/scene/settings.cpp), the defaults of RenderOptions and
+// RenderSettings, the render job (renderer/render_job.h), the render loop's own
+// checks and `deepref render`'s validators and help all read it, so that a
+// value accepted on one path is accepted on every path (docs/render-settings.md
+// lists the same numbers). Header only, no dependencies but deep/cluster.h.
+#pragma once
+
+#include <cstdint>
+
+#include "deep/cluster.h"
+
+namespace deepref::renderer {
+
+/// A whole-number setting: accepted values min..max (inclusive) and its default.
+struct IntLimit {
+  long long min, max, def;
+  constexpr bool contains(long long v) const { return v >= min && v <= max; }
+};
+
+/// A real-valued setting: accepted values [min, max] (finite) and its default.
+struct RealLimit {
+  double min, max, def;
+  constexpr bool contains(double v) const { return v >= min && v <= max; }  // false for NaN
+};
+
+namespace limits {
+
+/// Image width and height in pixels, each side. 16384 keeps the flat beauty
+/// (5 floats a pixel) of the largest image at 5 GiB and every pixel index in 32 bits.
+inline constexpr long long kMaxImageSide = 16384;
+inline constexpr IntLimit kWidth{1, kMaxImageSide, 320};
+inline constexpr IntLimit kHeight{1, kMaxImageSide, 240};
+/// Rays per subpixel cell (64 x this per pixel); a ray index is 8 bits (deep::Fragment::ray).
+inline constexpr IntLimit kRaysPerCell{1, 255, 1};
+inline constexpr IntLimit kSeed{0, 4294967295LL, 0};
+/// Surface hits collected per ray (renderer/ray_fragments.h caps fragments at 4096).
+inline constexpr IntLimit kMaxLayers{1, 4096, 64};
+/// Deep samples per pixel after clustering, 0 = no cap.
+inline constexpr IntLimit kMaxSamples{0, 1 << 20, 0};
+/// Render threads, 0 = every core.
+inline constexpr IntLimit kThreads{0, 1024, 0};
+/// Clustering tolerances (docs/clustering.md).
+inline constexpr RealLimit kDepthTolerance{0.0, 1e9, 0.05};
+inline constexpr RealLimit kNormalAngleDegrees{0.0, 180.0, 30.0};
+inline constexpr RealLimit kColorTolerance{0.0, 1e9, 0.05};
+/// Shutter open and close times, animation seconds.
+inline constexpr RealLimit kShutterTime{-1e9, 1e9, 0.0};
+
+}  // namespace limits
+
+/// The clustering choices of a render (docs/clustering.md). The rays per cell
+/// that deep::ClusterSettings also needs is not here: it is the render's own
+/// (RenderOptions::raysPerCell) and joins these in clusterSettings() only.
+struct ClusterOptions {
+  bool enabled = true;  ///< false: one deep sample per fragment
+  float depthTolerance = static_cast<float>(limits::kDepthTolerance.def);
+  float normalAngleDegrees = static_cast<float>(limits::kNormalAngleDegrees.def);
+  float colorTolerance = static_cast<float>(limits::kColorTolerance.def);
+  int maxSamples = static_cast<int>(limits::kMaxSamples.def);
+};
+
+static_assert(deep::ClusterSettings{}.depthTolerance == ClusterOptions{}.depthTolerance &&
+                  deep::ClusterSettings{}.normalAngleDegrees == ClusterOptions{}.normalAngleDegrees &&
+                  deep::ClusterSettings{}.colorTolerance == ClusterOptions{}.colorTolerance &&
+                  deep::ClusterSettings{}.maxSamples == ClusterOptions{}.maxSamples,
+              "deep/cluster.h and the limits table agree on the clustering defaults");
+
+/// The settings deep::clusterPixel takes for a render of `raysPerCell` rays per cell.
+inline deep::ClusterSettings clusterSettings(const ClusterOptions& o, int raysPerCell) {
+  deep::ClusterSettings s;
+  s.enabled = o.enabled;
+  s.raysPerCell = raysPerCell;
+  s.depthTolerance = o.depthTolerance;
+  s.normalAngleDegrees = o.normalAngleDegrees;
+  s.colorTolerance = o.colorTolerance;
+  s.maxSamples = o.maxSamples;
+  return s;
+}
+
+}  // namespace deepref::renderer
