@@ -103,48 +103,42 @@ std::string formatProgress(size_t done, size_t total, double elapsed) {
   return line;
 }
 
-}  // namespace
 
-RenderResult render(const Scene& scene, const Camera& camera, const RenderOptions& options,
-                    const RenderOutputs& outputs) {
-  checkOptions(options);
-  const int threads = options.threads > 0 ? options.threads : std::max(1, tbb::info::default_concurrency());
-  const int width = options.width, height = options.height, tile = options.tileSize;
-  const deep::Box2i display = deep::Box2i::fromSize(width, height);
+/// Stage 1: the deep output, opened before any work so that an unwritable path fails first.
+std::unique_ptr<deep::exr::DeepScanlineWriter> openOutput(const Scene& scene, const RenderOutputs& outputs,
+                                                          const deep::Box2i& display) {
+  if (outputs.deepPath.empty()) return nullptr;
+  deep::exr::WriteOptions wo;
+  wo.attributes = outputs.attributes;
+  return std::make_unique<deep::exr::DeepScanlineWriter>(outputs.deepPath, display, display, renderChannelLayout(), wo,
+                                                         false, objectManifest(scene));
+}
 
-  // The output first: an unwritable path fails before any work is done.
-  std::unique_ptr<deep::exr::DeepScanlineWriter> writer;
-  if (!outputs.deepPath.empty()) {
-    deep::exr::WriteOptions wo;
-    wo.attributes = outputs.attributes;
-    writer = std::make_unique<deep::exr::DeepScanlineWriter>(outputs.deepPath, display, display, renderChannelLayout(),
-                                                             wo, false, objectManifest(scene));
-  }
-
-  RenderResult result;
-  RenderStats& stats = result.stats;
-  stats.threads = threads;
-  const CameraModel cameraModel(scene, camera, width, height, options.shutter);
-
-  const Clock::time_point buildStart = Clock::now();
-  TraceScene traceScene(scene, options.shutter, threads, options.motionSteps);
-  // Subdivision meshes become micropolygons at their shading rate (renderer/tessellate).
+/// Stage 2: subdivision meshes become micropolygons at their shading rate,
+/// as seen through the camera over the shutter (renderer/tessellate).
+DicedScene dice(const Scene& scene, const Camera& camera, const CameraModel& cameraModel, const RenderOptions& options,
+                const ProgressCallback& progress) {
   SceneDicingOptions dicing;
-  dicing.width = width;
-  dicing.height = height;
+  dicing.width = options.width;
+  dicing.height = options.height;
   dicing.shutter = options.shutter;
   const bool cameraMoves = camera.node >= 0 && scene.isAnimated(camera.node) && options.shutter.y > options.shutter.x;
   const int cameraSteps = cameraMoves ? std::max(2, options.motionSteps) : 1;
   for (int s = 0; s < cameraSteps; ++s)
     dicing.cameraToWorld.push_back(cameraModel.cameraToWorld(cameraSteps > 1 ? float(s) / float(cameraSteps - 1) : 0.0f));
   dicing.timeSamples = std::max(2, options.motionSteps);
-  dicing.progress = outputs.progress;
-  const DicedScene diced = diceScene(scene, camera, dicing);
+  dicing.progress = progress;
+  return diceScene(scene, camera, dicing);
+}
+
+/// Stage 3: every mesh (the diced ones in place of their source) into Embree, committed.
+void buildAccel(TraceScene& traceScene, const Scene& scene, const DicedScene& diced, ShadeAt shadeAt,
+                RenderStats& stats) {
   traceScene.addSceneInstances(diced.diced);
   for (size_t m = 0; m < diced.meshes.size(); ++m) {
     if (!diced.diced[m]) continue;
     const int index = traceScene.addMesh(diced.meshes[m]);
-    if (options.shadeAt == ShadeAt::kVertices) traceScene.markVertexShaded(index);
+    if (shadeAt == ShadeAt::kVertices) traceScene.markVertexShaded(index);
     for (const Instance& inst : scene.instances)
       if (inst.mesh == static_cast<int>(m)) traceScene.addInstance(index, inst);
   }
@@ -152,104 +146,181 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
   stats.diceSeconds = diced.seconds;
   stats.warnings = diced.warnings;
   traceScene.commit();
-  stats.buildSeconds = secondsSince(buildStart);
   stats.triangles = traceScene.faceCount();
+}
 
-  const Shader shader(traceScene, options.shading, options.shutter);
-  RayTraceSettings traceSettings;
-  traceSettings.maxLayers = options.maxLayers;
-  const RayFragmentTracer tracer(traceScene, shader, scene.volumes, traceSettings);
-  const deep::ClusterSettings cluster = clusterSettings(options.cluster, options.raysPerCell);
-  const int raysPerPixel = 64 * options.raysPerCell;
+/// Stage 4 (ShadeAt::kVertices): every diced vertex shaded once, before tracing.
+void shadeDicedVertices(tbb::task_arena& arena, TraceScene& traceScene, const Shader& shader,
+                        const CameraModel& cameraModel, const ProgressCallback& progress, RenderStats& stats) {
+  const Clock::time_point shadeStart = Clock::now();
+  if (progress) progress("render: shading the vertices of diced meshes");
+  arena.execute([&] { stats.shadowRays += shadeVertices(traceScene, shader, cameraModel); });
+  stats.vertexShadeSeconds = secondsSince(shadeStart);
+}
 
-  result.beauty = deep::FlatImage(display, display, {"R", "G", "B", "A", "Z"});
-  stats.samplesPerPixel.assign(kHistogramBins, 0);
+/// One pixel: its 64 x raysPerCell rays to Embree as one coherent stream, their
+/// hits into fragments ray by ray, clustered into deep samples and the beauty.
+class PixelTracer {
+ public:
+  PixelTracer(const TraceScene& traceScene, const RayFragmentTracer& tracer, const CameraModel& camera,
+              const RenderOptions& options)
+      : traceScene_(traceScene), tracer_(tracer), camera_(camera), raysPerCell_(options.raysPerCell),
+        seed_(options.seed) {}
 
-  tbb::task_arena arena(threads);
-  if (options.shadeAt == ShadeAt::kVertices) {
-    const Clock::time_point shadeStart = Clock::now();
-    if (outputs.progress) outputs.progress("render: shading the vertices of diced meshes");
-    arena.execute([&] { stats.shadowRays += shadeVertices(traceScene, shader, cameraModel); });
-    stats.vertexShadeSeconds = secondsSince(shadeStart);
-  }
-  tbb::enumerable_thread_specific<ThreadState> states{ThreadState(cluster)};
-  const int tilesX = (width + tile - 1) / tile;
-  const int bands = (height + tile - 1) / tile;
-  const size_t totalTiles = static_cast<size_t>(tilesX) * static_cast<size_t>(bands);
-  std::vector<FilmPixel> band(static_cast<size_t>(width) * static_cast<size_t>(tile));
-  std::vector<std::array<float, 4>> flat(band.size());
-  double integritySum = 0.0;
-
-  auto renderPixel = [&](int x, int y, ThreadState& st, FilmPixel& out, std::array<float, 4>& flatOut) {
-    const PixelSampler sampler(x, y, options.raysPerCell, options.seed);
+  /// `out` gets the pixel, `flatOut` its deep samples flattened (R G B A). Thread safe per ThreadState.
+  void trace(int x, int y, ThreadState& st, FilmPixel& out, std::array<float, 4>& flatOut) const {
     st.film.begin();
-    // The pixel's rays go to Embree as one coherent stream, then become fragments one by one.
-    st.samples.resize(static_cast<size_t>(raysPerPixel));
-    st.cameraRays.resize(static_cast<size_t>(raysPerPixel));
-    st.scratch.batchRays.resize(static_cast<size_t>(raysPerPixel));
-    size_t k = 0;
-    for (int cell = 0; cell < 64; ++cell)
-      for (int r = 0; r < options.raysPerCell; ++r, ++k) {
-        st.samples[k] = sampler.sample(cell, r);
-        const SubpixelSample& s = st.samples[k];
-        st.cameraRays[k] = cameraModel.generate(static_cast<float>(x) + s.fx, static_cast<float>(y) + s.fy, s.lensU,
-                                                s.lensV, s.time);
-        st.scratch.batchRays[k] = toAccelRay(st.cameraRays[k], s.time);
-      }
+    const size_t k = generateRays(x, y, st);
     AccelCounters ac;
-    traceScene.accel().allHitsBatch(st.scratch.batchRays.data(), k, traceScene.classifier(), st.scratch.batchHits,
-                                    st.scratch.batchOpaque, &ac);
+    traceScene_.accel().allHitsBatch(st.scratch.batchRays.data(), k, traceScene_.classifier(), st.scratch.batchHits,
+                                     st.scratch.batchOpaque, &ac);
     st.counters.candidates += ac.candidates;
     for (size_t i = 0; i < k; ++i) {
       const SubpixelSample& s = st.samples[i];
       const size_t first = st.film.fragments().size();
-      tracer.fragmentsFromHits(st.cameraRays[i], s.time, s.cell, s.ray, st.scratch.batchHits[i],
-                               st.scratch.batchOpaque[i] != 0, st.scratch, st.film.fragments(), st.counters);
+      tracer_.fragmentsFromHits(st.cameraRays[i], s.time, s.cell, s.ray, st.scratch.batchHits[i],
+                                st.scratch.batchOpaque[i] != 0, st.scratch, st.film.fragments(), st.counters);
       st.film.endRay(first);
     }
-    st.film.finish(raysPerPixel, out);
+    st.film.finish(64 * raysPerCell_, out);
     const deep::FlatPixel f = deep::flattenPixel(out.deep.samples.data(), out.deep.samples.size());
     flatOut = {f.r, f.g, f.b, f.a};
-  };
+  }
 
-  // Band b is traced (in the arena) while band b-1 is accounted and written on
-  // one extra thread, in band order: two band buffers, output unchanged.
-  std::vector<FilmPixel> bandBuffers[2] = {std::move(band), {}};
-  std::vector<std::array<float, 4>> flatBuffers[2] = {std::move(flat), {}};
-  bandBuffers[1].resize(bandBuffers[0].size());
-  flatBuffers[1].resize(flatBuffers[0].size());
-  double writeSeconds = 0.0;
-  auto finishBand = [&](int slot, int y0, int rows) {
-    const std::vector<FilmPixel>& pixels = bandBuffers[slot];
-    const std::vector<std::array<float, 4>>& flattened = flatBuffers[slot];
-    static const char* kChannels[4] = {"R", "G", "B", "A"};
-    for (int y = 0; y < rows; ++y)
-      for (int x = 0; x < width; ++x) {
-        const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
-        const FilmPixel& p = pixels[i];
-        for (int c = 0; c < 5; ++c) result.beauty.at(x, y0 + y, static_cast<size_t>(c)) = p.beauty[c];
-        const size_t n = p.deep.samples.size();
-        stats.deepSamples += n;
-        stats.samplesPerPixel[std::min<size_t>(n, kHistogramBins - 1)]++;
-        stats.maxSamplesInPixel = std::max(stats.maxSamplesInPixel, static_cast<int>(n));
-        for (int c = 0; c < 4; ++c) {
-          const double d = std::fabs(static_cast<double>(flattened[i][static_cast<size_t>(c)]) - p.beauty[c]);
-          integritySum += d;
-          if (stats.integrityMaxX < 0 || d > stats.integrityMaxAbs) {
-            stats.integrityMaxAbs = d;
-            stats.integrityMaxX = x;
-            stats.integrityMaxY = y0 + y;
-            stats.integrityMaxChannel = kChannels[c];
-          }
-        }
+ private:
+  /// The pixel's subpixel samples, camera rays and Embree rays into `st`; returns their count.
+  size_t generateRays(int x, int y, ThreadState& st) const {
+    const PixelSampler sampler(x, y, raysPerCell_, seed_);
+    const size_t count = static_cast<size_t>(64 * raysPerCell_);
+    st.samples.resize(count);
+    st.cameraRays.resize(count);
+    st.scratch.batchRays.resize(count);
+    size_t k = 0;
+    for (int cell = 0; cell < 64; ++cell)
+      for (int r = 0; r < raysPerCell_; ++r, ++k) {
+        st.samples[k] = sampler.sample(cell, r);
+        const SubpixelSample& s = st.samples[k];
+        st.cameraRays[k] = camera_.generate(static_cast<float>(x) + s.fx, static_cast<float>(y) + s.fy, s.lensU,
+                                            s.lensV, s.time);
+        st.scratch.batchRays[k] = toAccelRay(st.cameraRays[k], s.time);
       }
-    if (writer) {
-      const Clock::time_point writeStart = Clock::now();
-      writer->writeRows(makeDeepBand(pixels, width, y0, rows, display));
-      writeSeconds += secondsSince(writeStart);
-    }
-  };
+    return k;
+  }
 
+  const TraceScene& traceScene_;
+  const RayFragmentTracer& tracer_;
+  const CameraModel& camera_;
+  const int raysPerCell_;
+  const uint32_t seed_;
+};
+
+/// Two band buffers: band b is traced into one while band b-1 is finished from the other.
+struct BandBuffers {
+  explicit BandBuffers(size_t pixels) {
+    for (int slot = 0; slot < 2; ++slot) {
+      pixels_[slot].resize(pixels);
+      flat_[slot].resize(pixels);
+    }
+  }
+  std::vector<FilmPixel> pixels_[2];
+  std::vector<std::array<float, 4>> flat_[2];
+};
+
+/// Stage 6, per finished band in band order: the beauty, the samples-per-pixel
+/// statistics and the integrity measurement (flatten(deep) against the beauty),
+/// then the band's deep rows to the writer.
+class BandFinisher {
+ public:
+  BandFinisher(RenderResult& result, deep::exr::DeepScanlineWriter* writer, const deep::Box2i& display)
+      : beauty_(result.beauty), stats_(result.stats), writer_(writer), display_(display),
+        width_(display.width()) {}
+
+  void finish(const std::vector<FilmPixel>& pixels, const std::vector<std::array<float, 4>>& flat, int y0, int rows) {
+    for (int y = 0; y < rows; ++y)
+      for (int x = 0; x < width_; ++x) {
+        const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width_) + static_cast<size_t>(x);
+        keep(pixels[i], x, y0 + y);
+        measure(pixels[i], flat[i], x, y0 + y);
+      }
+    if (writer_) {
+      const Clock::time_point writeStart = Clock::now();
+      writer_->writeRows(makeDeepBand(pixels, width_, y0, rows, display_));
+      writeSeconds_ += secondsSince(writeStart);
+    }
+  }
+
+  /// Stage 7: the deep file closed and renamed into place, the integrity mean.
+  void finishOutput() {
+    if (writer_) {
+      const Clock::time_point writeStart = Clock::now();
+      writer_->finish();
+      writeSeconds_ += secondsSince(writeStart);
+    }
+    stats_.writeSeconds = writeSeconds_;
+    const double values = 4.0 * static_cast<double>(width_) * static_cast<double>(display_.height());
+    stats_.integrityMeanAbs = integritySum_ / values;
+  }
+
+ private:
+  void keep(const FilmPixel& p, int x, int y) {
+    for (int c = 0; c < 5; ++c) beauty_.at(x, y, static_cast<size_t>(c)) = p.beauty[c];
+    const size_t n = p.deep.samples.size();
+    stats_.deepSamples += n;
+    stats_.samplesPerPixel[std::min<size_t>(n, kHistogramBins - 1)]++;
+    stats_.maxSamplesInPixel = std::max(stats_.maxSamplesInPixel, static_cast<int>(n));
+  }
+
+  void measure(const FilmPixel& p, const std::array<float, 4>& flat, int x, int y) {
+    static const char* kChannels[4] = {"R", "G", "B", "A"};
+    for (int c = 0; c < 4; ++c) {
+      const double d = std::fabs(static_cast<double>(flat[static_cast<size_t>(c)]) - p.beauty[c]);
+      integritySum_ += d;
+      if (stats_.integrityMaxX < 0 || d > stats_.integrityMaxAbs) {
+        stats_.integrityMaxAbs = d;
+        stats_.integrityMaxX = x;
+        stats_.integrityMaxY = y;
+        stats_.integrityMaxChannel = kChannels[c];
+      }
+    }
+  }
+
+  deep::FlatImage& beauty_;
+  RenderStats& stats_;
+  deep::exr::DeepScanlineWriter* writer_;
+  const deep::Box2i display_;
+  const int width_;
+  double integritySum_ = 0.0;
+  double writeSeconds_ = 0.0;
+};
+
+using ThreadStates = tbb::enumerable_thread_specific<ThreadState>;
+
+/// One band's tiles traced in parallel into `slot`'s buffers.
+void traceBand(tbb::task_arena& arena, const PixelTracer& tracer, ThreadStates& states, BandBuffers& buffers,
+               int slot, int y0, int rows, int width, int tile) {
+  const int tilesX = (width + tile - 1) / tile;
+  arena.execute([&] {
+    tbb::parallel_for(0, tilesX, 1, [&](int tx) {
+      ThreadState& st = states.local();
+      const int x0 = tx * tile, x1 = std::min(width, x0 + tile);
+      for (int y = 0; y < rows; ++y)
+        for (int x = x0; x < x1; ++x) {
+          const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
+          tracer.trace(x, y0 + y, st, buffers.pixels_[slot][i], buffers.flat_[slot][i]);
+        }
+    });
+  });
+}
+
+/// Stage 5: band b is traced (in the arena) while band b-1 is finished on one
+/// extra thread, in band order. Returns the seconds spent tracing.
+double traceBands(tbb::task_arena& arena, const PixelTracer& tracer, ThreadStates& states, BandFinisher& finisher,
+                  const RenderOptions& options, const ProgressCallback& progress) {
+  const int width = options.width, height = options.height, tile = options.tileSize;
+  const int tilesX = (width + tile - 1) / tile;
+  const int bands = (height + tile - 1) / tile;
+  const size_t totalTiles = static_cast<size_t>(tilesX) * static_cast<size_t>(bands);
+  BandBuffers buffers(static_cast<size_t>(width) * static_cast<size_t>(tile));
   const Clock::time_point traceStart = Clock::now();
   Clock::time_point lastReport = traceStart;
   double traceSeconds = 0.0;
@@ -257,41 +328,64 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
   for (int b = 0; b < bands; ++b) {
     const int y0 = b * tile, rows = std::min(tile, height - y0), slot = b % 2;
     const Clock::time_point bandStart = Clock::now();
-    arena.execute([&] {
-      tbb::parallel_for(0, tilesX, 1, [&](int tx) {
-        ThreadState& st = states.local();
-        const int x0 = tx * tile, x1 = std::min(width, x0 + tile);
-        for (int y = 0; y < rows; ++y)
-          for (int x = x0; x < x1; ++x) {
-            const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
-            renderPixel(x, y0 + y, st, bandBuffers[slot][i], flatBuffers[slot][i]);
-          }
-      });
-    });
+    traceBand(arena, tracer, states, buffers, slot, y0, rows, width, tile);
     traceSeconds += secondsSince(bandStart);
     if (pending.valid()) pending.get();  // band b-1 is written (rethrows its error)
-    pending = std::async(std::launch::async, finishBand, slot, y0, rows);
+    pending = std::async(std::launch::async, [&finisher, &buffers, slot, y0, rows] {
+      finisher.finish(buffers.pixels_[slot], buffers.flat_[slot], y0, rows);
+    });
     const size_t done = static_cast<size_t>(b + 1) * static_cast<size_t>(tilesX);
-    if (outputs.progress && (b + 1 == bands || std::chrono::duration<double>(Clock::now() - lastReport).count() >= 0.3)) {
+    if (progress && (b + 1 == bands || std::chrono::duration<double>(Clock::now() - lastReport).count() >= 0.3)) {
       lastReport = Clock::now();
-      outputs.progress(formatProgress(done, totalTiles, secondsSince(traceStart)));
+      progress(formatProgress(done, totalTiles, secondsSince(traceStart)));
     }
   }
   if (pending.valid()) pending.get();
-  if (writer) {
-    const Clock::time_point writeStart = Clock::now();
-    writer->finish();
-    writeSeconds += secondsSince(writeStart);
-  }
-  stats.writeSeconds = writeSeconds;
-  stats.traceSeconds = traceSeconds;
+  return traceSeconds;
+}
+
+void sumCounters(const ThreadStates& states, RenderStats& stats) {
   for (const ThreadState& st : states) {
     stats.primaryRays += st.counters.primaryRays;
     stats.shadowRays += st.counters.shadowRays;
     stats.fragments += st.counters.fragments;
   }
-  const double values = 4.0 * static_cast<double>(width) * static_cast<double>(height);
-  stats.integrityMeanAbs = integritySum / values;
+}
+
+}  // namespace
+
+RenderResult render(const Scene& scene, const Camera& camera, const RenderOptions& options,
+                    const RenderOutputs& outputs) {
+  checkOptions(options);
+  const int threads = options.threads > 0 ? options.threads : std::max(1, tbb::info::default_concurrency());
+  const deep::Box2i display = deep::Box2i::fromSize(options.width, options.height);
+  const std::unique_ptr<deep::exr::DeepScanlineWriter> writer = openOutput(scene, outputs, display);
+
+  RenderResult result;
+  RenderStats& stats = result.stats;
+  stats.threads = threads;
+  const CameraModel cameraModel(scene, camera, options.width, options.height, options.shutter);
+  const Clock::time_point buildStart = Clock::now();
+  TraceScene traceScene(scene, options.shutter, threads, options.motionSteps);
+  buildAccel(traceScene, scene, dice(scene, camera, cameraModel, options, outputs.progress), options.shadeAt, stats);
+  stats.buildSeconds = secondsSince(buildStart);
+
+  const Shader shader(traceScene, options.shading, options.shutter);
+  RayTraceSettings traceSettings;
+  traceSettings.maxLayers = options.maxLayers;
+  const RayFragmentTracer tracer(traceScene, shader, scene.volumes, traceSettings);
+  result.beauty = deep::FlatImage(display, display, {"R", "G", "B", "A", "Z"});
+  stats.samplesPerPixel.assign(kHistogramBins, 0);
+
+  tbb::task_arena arena(threads);
+  if (options.shadeAt == ShadeAt::kVertices)
+    shadeDicedVertices(arena, traceScene, shader, cameraModel, outputs.progress, stats);
+  ThreadStates states{ThreadState(clusterSettings(options.cluster, options.raysPerCell))};
+  BandFinisher finisher(result, writer.get(), display);
+  stats.traceSeconds = traceBands(arena, PixelTracer(traceScene, tracer, cameraModel, options), states, finisher,
+                                  options, outputs.progress);
+  finisher.finishOutput();
+  sumCounters(states, stats);
   return result;
 }
 
