@@ -120,11 +120,10 @@ void checkRange(const Context& ctx, const std::string& who, size_t offset, size_
              ") but bufferView " + std::to_string(view) + " has " + std::to_string(length));
 }
 
-}  // namespace
-
-AccessorValues readFloatAccessor(const Context& ctx, int index, const AccessorRule& rule) {
+/// The accessor `index` after checking it exists and that its type and component type suit `rule`.
+const tinygltf::Accessor& checkedAccessor(const Context& ctx, int index, const AccessorRule& rule,
+                                          const std::string& who) {
   const tinygltf::Model& m = ctx.model;
-  const std::string who = "accessor " + std::to_string(index);
   if (index < 0 || size_t(index) >= m.accessors.size())
     ctx.fail(std::string(rule.use) + ": " + who + " does not exist (" +
              std::to_string(m.accessors.size()) + " accessors)");
@@ -139,13 +138,71 @@ AccessorValues readFloatAccessor(const Context& ctx, int index, const AccessorRu
     ctx.fail(who + ": componentType " + std::to_string(ct) + (a.normalized ? " (normalized)" : "") +
              " is not allowed for " + rule.use);
   if (a.count == 0) ctx.fail(who + ": count is 0");
+  return a;
+}
 
+/// How one accessor's elements are laid out, and where its values go.
+struct ElementReader {
+  const tinygltf::Accessor& a;
+  size_t comps, compSize, elementSize;
+  std::vector<float>& values;
+
+  /// `count` elements from `base`, `stride` bytes apart, to element firstOut + i (or targets[i]).
+  void read(const unsigned char* base, size_t stride, size_t count, size_t firstOut,
+            const std::vector<uint32_t>* targets) const {
+    for (size_t i = 0; i < count; ++i) {
+      const size_t dst = targets ? (*targets)[i] : firstOut + i;
+      for (size_t c = 0; c < comps; ++c)
+        values[dst * comps + c] = float(readComponent(base + i * stride + c * compSize, a.componentType, a.normalized));
+    }
+  }
+};
+
+/// The sparse substitution of accessor `a` (glTF 2.0 section 3.6.2.3), checked, over `reader.values`.
+void readSparse(const Context& ctx, const tinygltf::Accessor& a, const std::string& who, const ElementReader& reader) {
+  const auto& sp = a.sparse;
+  const std::string swho = who + " (sparse)";
+  if (sp.count < 1 || size_t(sp.count) > a.count)
+    ctx.fail(swho + ": count " + std::to_string(sp.count) + " is not in 1.." + std::to_string(a.count));
+  const int ict = sp.indices.componentType;
+  if (ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+      ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
+    ctx.fail(swho + ": indices componentType " + std::to_string(ict) + " is not an unsigned integer type");
+  size_t ilen = 0, vlen = 0;
+  const unsigned char* ib = viewBytes(ctx, sp.indices.bufferView, swho + " indices", ilen);
+  const unsigned char* vb = viewBytes(ctx, sp.values.bufferView, swho + " values", vlen);
+  const size_t isize = size_t(tinygltf::GetComponentSizeInBytes(uint32_t(ict)));
+  if (sp.indices.byteOffset < 0 || sp.values.byteOffset < 0) ctx.fail(swho + ": negative byteOffset");
+  checkRange(ctx, swho + " indices", size_t(sp.indices.byteOffset), isize, size_t(sp.count), isize, ilen,
+             sp.indices.bufferView);
+  checkRange(ctx, swho + " values", size_t(sp.values.byteOffset), reader.elementSize, size_t(sp.count),
+             reader.elementSize, vlen, sp.values.bufferView);
+  std::vector<uint32_t> targets(size_t(sp.count));
+  for (size_t i = 0; i < targets.size(); ++i) {
+    const double v = readComponent(ib + size_t(sp.indices.byteOffset) + i * isize, ict, false);
+    if (v >= double(a.count))
+      ctx.fail(swho + ": index " + std::to_string(uint64_t(v)) + " out of range (" +
+               std::to_string(a.count) + " elements)");
+    if (i > 0 && uint32_t(v) <= targets[i - 1])
+      ctx.fail(swho + ": indices are not strictly increasing at position " + std::to_string(i));
+    targets[i] = uint32_t(v);
+  }
+  reader.read(vb + size_t(sp.values.byteOffset), reader.elementSize, targets.size(), 0, &targets);
+}
+
+}  // namespace
+
+AccessorValues readFloatAccessor(const Context& ctx, int index, const AccessorRule& rule) {
+  const tinygltf::Model& m = ctx.model;
+  const std::string who = "accessor " + std::to_string(index);
+  const tinygltf::Accessor& a = checkedAccessor(ctx, index, rule, who);
   AccessorValues out;
   out.count = a.count;
   out.components = tinygltf::GetNumComponentsInType(uint32_t(a.type));
   const size_t comps = size_t(out.components);
-  const size_t compSize = size_t(tinygltf::GetComponentSizeInBytes(uint32_t(ct)));
-  const size_t elementSize = comps * compSize;
+  const size_t compSize = size_t(tinygltf::GetComponentSizeInBytes(uint32_t(a.componentType)));
+  const ElementReader reader{a, comps, compSize, comps * compSize, out.values};
+  const size_t elementSize = reader.elementSize;
   // At most 2^27 values (512 MB of floats): a count beyond that is refused before allocating.
   if (a.count > (size_t(1) << 27) / comps)
     ctx.fail(who + ": count " + std::to_string(a.count) + " is too large (at most " +
@@ -165,49 +222,8 @@ AccessorValues readFloatAccessor(const Context& ctx, int index, const AccessorRu
     checkRange(ctx, who, a.byteOffset, denseStride, a.count, elementSize, length, a.bufferView);
   }
   out.values.assign(a.count * comps, 0.0f);  // no bufferView: zeros (spec 3.6.2.3)
-
-  auto readElements = [&](const unsigned char* base, size_t stride, size_t count, size_t firstOut,
-                          const std::vector<uint32_t>* targets) {
-    for (size_t i = 0; i < count; ++i) {
-      const size_t dst = targets ? (*targets)[i] : firstOut + i;
-      for (size_t c = 0; c < comps; ++c)
-        out.values[dst * comps + c] = float(readComponent(base + i * stride + c * compSize, ct, a.normalized));
-    }
-  };
-
-  if (dense) readElements(dense + a.byteOffset, denseStride, a.count, 0, nullptr);
-
-  if (a.sparse.isSparse) {
-    const auto& sp = a.sparse;
-    const std::string swho = who + " (sparse)";
-    if (sp.count < 1 || size_t(sp.count) > a.count)
-      ctx.fail(swho + ": count " + std::to_string(sp.count) + " is not in 1.." + std::to_string(a.count));
-    const int ict = sp.indices.componentType;
-    if (ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
-        ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
-      ctx.fail(swho + ": indices componentType " + std::to_string(ict) + " is not an unsigned integer type");
-    size_t ilen = 0, vlen = 0;
-    const unsigned char* ib = viewBytes(ctx, sp.indices.bufferView, swho + " indices", ilen);
-    const unsigned char* vb = viewBytes(ctx, sp.values.bufferView, swho + " values", vlen);
-    const size_t isize = size_t(tinygltf::GetComponentSizeInBytes(uint32_t(ict)));
-    if (sp.indices.byteOffset < 0 || sp.values.byteOffset < 0) ctx.fail(swho + ": negative byteOffset");
-    checkRange(ctx, swho + " indices", size_t(sp.indices.byteOffset), isize, size_t(sp.count), isize, ilen,
-               sp.indices.bufferView);
-    checkRange(ctx, swho + " values", size_t(sp.values.byteOffset), elementSize, size_t(sp.count),
-               elementSize, vlen, sp.values.bufferView);
-    std::vector<uint32_t> targets(size_t(sp.count));
-    for (size_t i = 0; i < targets.size(); ++i) {
-      const double v = readComponent(ib + size_t(sp.indices.byteOffset) + i * isize, ict, false);
-      if (v >= double(a.count))
-        ctx.fail(swho + ": index " + std::to_string(uint64_t(v)) + " out of range (" +
-                 std::to_string(a.count) + " elements)");
-      if (i > 0 && uint32_t(v) <= targets[i - 1])
-        ctx.fail(swho + ": indices are not strictly increasing at position " + std::to_string(i));
-      targets[i] = uint32_t(v);
-    }
-    readElements(vb + size_t(sp.values.byteOffset), elementSize, targets.size(), 0, &targets);
-  }
-
+  if (dense) reader.read(dense + a.byteOffset, denseStride, a.count, 0, nullptr);
+  if (a.sparse.isSparse) readSparse(ctx, a, who, reader);
   for (size_t i = 0; i < out.values.size(); ++i)
     if (!std::isfinite(out.values[i]))
       ctx.fail(who + ": element " + std::to_string(i / comps) + " of " + rule.use + " is not finite (" +

@@ -153,6 +153,137 @@ std::size_t uniformMicropolygonCount(const Cage& cage, const Mesh& mesh, int lev
   return count;
 }
 
+namespace {
+
+/// Limit positions and derivatives of the last level's vertices.
+struct LimitPoints {
+  std::vector<Point3> limit, du, dv;
+};
+
+/// Positions through the levels, then the limit with its derivatives.
+LimitPoints limitPoints(const Far::TopologyRefiner& refiner, const Far::PrimvarRefiner& primvar, const Cage& cage,
+                        int level) {
+  std::vector<Point3> points(refiner.GetNumVerticesTotal());
+  for (size_t i = 0; i < cage.points.size(); ++i) points[i] = {{cage.points[i].x, cage.points[i].y, cage.points[i].z}};
+  Point3* src = points.data();
+  for (int l = 1; l <= level; ++l) {
+    Point3* dst = src + refiner.GetLevel(l - 1).GetNumVertices();
+    primvar.Interpolate(l, src, dst);
+    src = dst;
+  }
+  const int count = refiner.GetLevel(level).GetNumVertices();
+  LimitPoints out{std::vector<Point3>(count), std::vector<Point3>(count), std::vector<Point3>(count)};
+  primvar.Limit(src, out.limit, out.du, out.dv);
+  return out;
+}
+
+/// UVs and colours (face-varying channel 0) through the levels, at the limit.
+std::vector<Attributes> limitAttributes(const Far::TopologyRefiner& refiner, const Far::PrimvarRefiner& primvar,
+                                        const Cage& cage, const Mesh& mesh, int level) {
+  const int width = cage.attributeWidth;
+  std::vector<Attributes> values(refiner.GetNumFVarValuesTotal(0));
+  for (size_t i = 0; i < mesh.positions.size(); ++i) {
+    values[i].Clear();
+    for (int k = 0; k < width; ++k) values[i].p[k] = cage.attributes[i * width + k];
+  }
+  Attributes* usrc = values.data();
+  for (int l = 1; l <= level; ++l) {
+    Attributes* udst = usrc + refiner.GetLevel(l - 1).GetNumFVarValues(0);
+    primvar.InterpolateFaceVarying(l, usrc, udst);
+    usrc = udst;
+  }
+  std::vector<Attributes> uvLimit(refiner.GetLevel(level).GetNumFVarValues(0));
+  primvar.LimitFaceVarying(usrc, uvLimit);
+  return uvLimit;
+}
+
+/// Base face of each last-level face, through the parent chain.
+std::vector<uint32_t> baseFaces(const Far::TopologyRefiner& refiner, int level) {
+  const Far::TopologyLevel& last = refiner.GetLevel(level);
+  std::vector<uint32_t> baseFace(last.GetNumFaces());
+  for (int f = 0; f < last.GetNumFaces(); ++f) {
+    int face = f;
+    for (int l = level; l > 0; --l) face = refiner.GetLevel(l).GetFaceParentFace(face);
+    baseFace[f] = static_cast<uint32_t>(face);
+  }
+  return baseFace;
+}
+
+/// The output vertices of the last level: one per (refined vertex, UV value).
+/// The first UV value a vertex meets is looked up directly; further ones (UV
+/// seams) go through a map.
+class UniformVertices {
+ public:
+  UniformVertices(const Cage& cage, const Far::TopologyLevel& last, const LimitPoints& points,
+                  const std::vector<Attributes>& uvLimit, const LevelParams& params, int level, bool loop,
+                  DiceResult& result)
+      : cage_(cage), last_(last), points_(points), uvLimit_(uvLimit), params_(params), level_(level), loop_(loop),
+        haveUV_(!cage.faceAttrIndices.empty()), result_(result), firstOut_(last.GetNumVertices(), UINT32_MAX),
+        firstUV_(last.GetNumVertices(), -1) {
+    DicedMesh& out = result.mesh;
+    const size_t vertexGuess = static_cast<size_t>(last.GetNumVertices());
+    out.positions.reserve(vertexGuess);
+    out.normals.reserve(vertexGuess);
+    out.ptexFaces.reserve(vertexGuess);
+    out.ptexUVs.reserve(vertexGuess);
+    if (haveUV_) out.uvs.reserve(vertexGuess);
+    result.pointOf.reserve(vertexGuess);
+    out.quads.reserve(4 * static_cast<size_t>(last.GetNumFaces()));
+    out.baseFaces.reserve(static_cast<size_t>(last.GetNumFaces()));
+  }
+
+  /// The output vertex of corner `corner` of last-level face `face`.
+  uint32_t emit(int face, int corner) {
+    const int v = last_.GetFaceVertices(face)[corner];
+    const int uvIndex = haveUV_ ? last_.GetFaceFVarValues(face)[corner] : 0;
+    if (firstOut_[v] != UINT32_MAX && firstUV_[v] == uvIndex) return firstOut_[v];
+    const uint64_t key = (static_cast<uint64_t>(v) << 32) | static_cast<uint32_t>(uvIndex);
+    if (firstOut_[v] != UINT32_MAX) {
+      const auto it = seamVertices_.find(key);
+      if (it != seamVertices_.end()) return it->second;
+    }
+    const uint32_t index = static_cast<uint32_t>(result_.mesh.positions.size());
+    if (firstOut_[v] == UINT32_MAX) {
+      firstOut_[v] = index;
+      firstUV_[v] = uvIndex;
+    } else {
+      seamVertices_.emplace(key, index);
+    }
+    append(face, corner, v, uvIndex);
+    return index;
+  }
+
+ private:
+  void append(int face, int corner, int v, int uvIndex) {
+    DicedMesh& out = result_.mesh;
+    out.positions.push_back(points_.limit[v].vec());
+    const glm::vec3 n = glm::cross(points_.du[v].vec(), points_.dv[v].vec());
+    const float len = glm::length(n);
+    out.normals.push_back(len > 0.0f && std::isfinite(len) ? n / len : glm::vec3(0.0f));
+    if (haveUV_) appendAttributes(cage_, uvLimit_[uvIndex].p, out);
+    // The Ptex location of this face's corner (a level-0 n-gon: sub-face `corner`).
+    const int size = last_.GetFaceVertices(face).size();
+    const bool subFace = level_ == 0 && !loop_ && size != 4;
+    out.ptexFaces.push_back(params_.ptex[face] + (subFace ? corner : 0));
+    out.ptexUVs.push_back(params_.corners[params_.offset[face] + corner]);
+    result_.pointOf.push_back(static_cast<uint32_t>(v));
+  }
+
+  const Cage& cage_;
+  const Far::TopologyLevel& last_;
+  const LimitPoints& points_;
+  const std::vector<Attributes>& uvLimit_;
+  const LevelParams& params_;
+  const int level_;
+  const bool loop_, haveUV_;
+  DiceResult& result_;
+  std::vector<uint32_t> firstOut_;
+  std::vector<int> firstUV_;
+  std::unordered_map<uint64_t, uint32_t> seamVertices_;
+};
+
+}  // namespace
+
 DiceResult diceUniform(const Cage& cage, const Mesh& mesh, int level) {
   auto refiner = createRefiner(cage, mesh);
   const bool loop = isLoop(mesh);
@@ -162,42 +293,9 @@ DiceResult diceUniform(const Cage& cage, const Mesh& mesh, int level) {
     refiner->RefineUniform(options);
   }
   const Far::PrimvarRefiner primvar(*refiner);
-
-  // Positions through the levels, then the limit with its derivatives.
-  std::vector<Point3> points(refiner->GetNumVerticesTotal());
-  for (size_t i = 0; i < cage.points.size(); ++i)
-    points[i] = {{cage.points[i].x, cage.points[i].y, cage.points[i].z}};
-  Point3* src = points.data();
-  for (int l = 1; l <= level; ++l) {
-    Point3* dst = src + refiner->GetLevel(l - 1).GetNumVertices();
-    primvar.Interpolate(l, src, dst);
-    src = dst;
-  }
-  const Far::TopologyLevel& last = refiner->GetLevel(level);
-  std::vector<Point3> limit(last.GetNumVertices()), du(last.GetNumVertices()),
-      dv(last.GetNumVertices());
-  primvar.Limit(src, limit, du, dv);
-
-  // UVs and colours as face-varying data.
-  const bool haveUV = !cage.faceAttrIndices.empty();
-  const int width = cage.attributeWidth;
-  std::vector<Attributes> uvLimit;
-  if (haveUV) {
-    std::vector<Attributes> values(refiner->GetNumFVarValuesTotal(0));
-    for (size_t i = 0; i < mesh.positions.size(); ++i) {
-      values[i].Clear();
-      for (int k = 0; k < width; ++k) values[i].p[k] = cage.attributes[i * width + k];
-    }
-    Attributes* usrc = values.data();
-    for (int l = 1; l <= level; ++l) {
-      Attributes* udst = usrc + refiner->GetLevel(l - 1).GetNumFVarValues(0);
-      primvar.InterpolateFaceVarying(l, usrc, udst);
-      usrc = udst;
-    }
-    uvLimit.resize(last.GetNumFVarValues(0));
-    primvar.LimitFaceVarying(usrc, uvLimit);
-  }
-
+  const LimitPoints points = limitPoints(*refiner, primvar, cage, level);
+  const std::vector<Attributes> uvLimit =
+      cage.faceAttrIndices.empty() ? std::vector<Attributes>() : limitAttributes(*refiner, primvar, cage, mesh, level);
   LevelParams params = baseParams(refiner->GetLevel(0), loop);
   for (int l = 1; l <= level; ++l)
     params = childParams(refiner->GetLevel(l - 1), refiner->GetLevel(l), params, loop, l == 1);
@@ -206,69 +304,19 @@ DiceResult diceUniform(const Cage& cage, const Mesh& mesh, int level) {
   DicedMesh& out = result.mesh;
   out.name = mesh.name;
   out.level = level;
-  // Output vertex per (refined vertex, UV value): the first UV value a vertex meets
-  // is looked up directly; further ones (UV seams) go through a map.
-  std::vector<uint32_t> firstOut(last.GetNumVertices(), UINT32_MAX);
-  std::vector<int> firstUV(last.GetNumVertices(), -1);
-  std::unordered_map<uint64_t, uint32_t> seamVertices;
-  const size_t vertexGuess = static_cast<size_t>(last.GetNumVertices());
-  out.positions.reserve(vertexGuess);
-  out.normals.reserve(vertexGuess);
-  out.ptexFaces.reserve(vertexGuess);
-  out.ptexUVs.reserve(vertexGuess);
-  if (haveUV) out.uvs.reserve(vertexGuess);
-  result.pointOf.reserve(vertexGuess);
-  out.quads.reserve(4 * static_cast<size_t>(last.GetNumFaces()));
-  out.baseFaces.reserve(static_cast<size_t>(last.GetNumFaces()));
-  auto emit = [&](int face, int corner) -> uint32_t {
-    const int v = last.GetFaceVertices(face)[corner];
-    const int uvIndex = haveUV ? last.GetFaceFVarValues(face)[corner] : 0;
-    if (firstOut[v] != UINT32_MAX && firstUV[v] == uvIndex) return firstOut[v];
-    const uint64_t key = (static_cast<uint64_t>(v) << 32) | static_cast<uint32_t>(uvIndex);
-    if (firstOut[v] != UINT32_MAX) {
-      const auto it = seamVertices.find(key);
-      if (it != seamVertices.end()) return it->second;
-    }
-    const uint32_t index = static_cast<uint32_t>(out.positions.size());
-    if (firstOut[v] == UINT32_MAX) {
-      firstOut[v] = index;
-      firstUV[v] = uvIndex;
-    } else {
-      seamVertices.emplace(key, index);
-    }
-    {
-      out.positions.push_back(limit[v].vec());
-      const glm::vec3 n = glm::cross(du[v].vec(), dv[v].vec());
-      const float len = glm::length(n);
-      out.normals.push_back(len > 0.0f && std::isfinite(len) ? n / len : glm::vec3(0.0f));
-      if (haveUV) appendAttributes(cage, uvLimit[uvIndex].p, out);
-      // The Ptex location of this face's corner (a level-0 n-gon: sub-face `corner`).
-      const int size = last.GetFaceVertices(face).size();
-      const bool subFace = level == 0 && !loop && size != 4;
-      out.ptexFaces.push_back(params.ptex[face] + (subFace ? corner : 0));
-      out.ptexUVs.push_back(params.corners[params.offset[face] + corner]);
-      result.pointOf.push_back(static_cast<uint32_t>(v));
-    }
-    return index;
-  };
-
-  // Base face of each last-level face, through the parent chain.
-  std::vector<uint32_t> baseFace(last.GetNumFaces());
-  for (int f = 0; f < last.GetNumFaces(); ++f) {
-    int face = f;
-    for (int l = level; l > 0; --l) face = refiner->GetLevel(l).GetFaceParentFace(face);
-    baseFace[f] = static_cast<uint32_t>(face);
-  }
+  const Far::TopologyLevel& last = refiner->GetLevel(level);
+  UniformVertices vertices(cage, last, points, uvLimit, params, level, loop, result);
+  const std::vector<uint32_t> baseFace = baseFaces(*refiner, level);
   for (int f = 0; f < last.GetNumFaces(); ++f) {
     const int n = last.GetFaceVertices(f).size();
     if (n == 4) {
-      for (int i = 0; i < 4; ++i) out.quads.push_back(emit(f, i));
+      for (int i = 0; i < 4; ++i) out.quads.push_back(vertices.emit(f, i));
       out.baseFaces.push_back(baseFace[f]);
       continue;
     }
     // A triangle, or a fan of triangles for a level-0 n-gon.
     for (int i = 1; i + 1 < n; ++i) {
-      const uint32_t a = emit(f, 0), b = emit(f, i), c = emit(f, i + 1);
+      const uint32_t a = vertices.emit(f, 0), b = vertices.emit(f, i), c = vertices.emit(f, i + 1);
       out.quads.insert(out.quads.end(), {a, b, c, c});
       out.baseFaces.push_back(baseFace[f]);
     }

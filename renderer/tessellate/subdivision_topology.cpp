@@ -30,43 +30,40 @@ Key bitsOf(const glm::vec3& p) {
 
 std::string where(const Mesh& mesh) { return "mesh '" + mesh.name + "'"; }
 
-}  // namespace
+bool isLoopScheme(const Mesh& mesh) { return mesh.subdivision.scheme == SubdivisionSettings::Scheme::kLoop; }
 
-Cage buildCage(const Mesh& mesh) {
-  Cage cage;
-  const size_t vertexCount = mesh.positions.size();
-  if (vertexCount == 0 || mesh.indices.empty())
-    throw Error(where(mesh) + ": no vertices or faces to subdivide");
-  const bool loop = mesh.subdivision.scheme == SubdivisionSettings::Scheme::kLoop;
-
-  // Faces.
+/// The face sizes: the mesh's, checked, or all triangles.
+void readFaces(const Mesh& mesh, Cage& cage) {
+  const bool loop = isLoopScheme(mesh);
   if (mesh.faceSizes.empty()) {
     if (mesh.indices.size() % 3 != 0)
       throw Error(where(mesh) + ": " + std::to_string(mesh.indices.size()) +
                   " triangle indices is not a multiple of 3");
     cage.faceSizes.assign(mesh.indices.size() / 3, 3);
-  } else {
-    size_t total = 0;
-    for (size_t f = 0; f < mesh.faceSizes.size(); ++f) {
-      const uint32_t n = mesh.faceSizes[f];
-      if (n < 3 || n > 64)
-        throw Error(where(mesh) + ": face " + std::to_string(f) + " has " + std::to_string(n) +
-                    " vertices (3 to 64 allowed)");
-      if (loop && n != 3)
-        throw Error(where(mesh) + ": Loop subdivision needs triangles, face " +
-                    std::to_string(f) + " has " + std::to_string(n) + " vertices");
-      cage.faceSizes.push_back(static_cast<int>(n));
-      total += n;
-    }
-    if (total != mesh.indices.size())
-      throw Error(where(mesh) + ": face sizes add up to " + std::to_string(total) +
-                  " but there are " + std::to_string(mesh.indices.size()) + " indices");
+    return;
   }
+  size_t total = 0;
+  for (size_t f = 0; f < mesh.faceSizes.size(); ++f) {
+    const uint32_t n = mesh.faceSizes[f];
+    if (n < 3 || n > 64)
+      throw Error(where(mesh) + ": face " + std::to_string(f) + " has " + std::to_string(n) +
+                  " vertices (3 to 64 allowed)");
+    if (loop && n != 3)
+      throw Error(where(mesh) + ": Loop subdivision needs triangles, face " +
+                  std::to_string(f) + " has " + std::to_string(n) + " vertices");
+    cage.faceSizes.push_back(static_cast<int>(n));
+    total += n;
+  }
+  if (total != mesh.indices.size())
+    throw Error(where(mesh) + ": face sizes add up to " + std::to_string(total) +
+                " but there are " + std::to_string(mesh.indices.size()) + " indices");
+}
 
-  // Weld bit-identical positions, in order of first use (deterministic).
+/// Welds bit-identical positions, in order of first use (deterministic); the point of each vertex.
+std::vector<int> weldPoints(const Mesh& mesh, Cage& cage) {
   std::map<Key, int> welded;
-  std::vector<int> pointOfVertex(vertexCount, -1);
-  for (size_t v = 0; v < vertexCount; ++v) {
+  std::vector<int> pointOfVertex(mesh.positions.size(), -1);
+  for (size_t v = 0; v < mesh.positions.size(); ++v) {
     const glm::vec3& p = mesh.positions[v];
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
       throw Error(where(mesh) + ": vertex " + std::to_string(v) + " position is not finite");
@@ -74,7 +71,12 @@ Cage buildCage(const Mesh& mesh) {
     if (inserted) cage.points.push_back(p);
     pointOfVertex[v] = it->second;
   }
+  return pointOfVertex;
+}
 
+/// UVs and colours, per (unwelded) vertex, as face-varying attributes.
+void readAttributes(const Mesh& mesh, Cage& cage) {
+  const size_t vertexCount = mesh.positions.size();
   auto checkCount = [&](size_t n, const char* what) {
     if (n != 0 && n != vertexCount)
       throw Error(where(mesh) + ": " + std::to_string(n) + " " + what + " for " +
@@ -99,8 +101,15 @@ Cage buildCage(const Mesh& mesh) {
     if (cage.uv1Offset >= 0) put(&mesh.uv1[v].x, 2);
     if (cage.colorOffset >= 0) put(&mesh.colors[v].x, 4);
   }
-  std::set<std::pair<int, int>> edges;
-  std::set<std::pair<int, int>> directed;
+}
+
+using EdgeSet = std::set<std::pair<int, int>>;
+
+/// Face vertices (welded) and attribute indices; the undirected edges, counting misoriented ones.
+EdgeSet readFaceVertices(const Mesh& mesh, const std::vector<int>& pointOfVertex, Cage& cage) {
+  const size_t vertexCount = mesh.positions.size();
+  const bool loop = isLoopScheme(mesh), haveAttributes = cage.attributeWidth > 0;
+  EdgeSet edges, directed;
   size_t corner = 0;
   for (size_t f = 0; f < cage.faceSizes.size(); ++f) {
     const int n = cage.faceSizes[f];
@@ -127,13 +136,18 @@ Cage buildCage(const Mesh& mesh) {
     }
     corner += n;
   }
+  return edges;
+}
+
+/// Edge indices (in sorted order) and each face's edges.
+void indexEdges(const EdgeSet& edges, Cage& cage) {
   std::map<std::pair<int, int>, int> edgeIndex;
   for (const auto& [a, b] : edges) {
     edgeIndex[{a, b}] = static_cast<int>(cage.edgeVertexPairs.size() / 2);
     cage.edgeVertexPairs.push_back(a);
     cage.edgeVertexPairs.push_back(b);
   }
-  corner = 0;
+  size_t corner = 0;
   for (int n : cage.faceSizes) {
     cage.faceOffsets.push_back(static_cast<int>(corner));
     for (int i = 0; i < n; ++i) {
@@ -142,8 +156,11 @@ Cage buildCage(const Mesh& mesh) {
     }
     corner += n;
   }
+}
 
-  // Creases, on welded points; each must be an edge of the cage.
+/// Creases, on welded points; each must be an edge of the cage.
+void readCreases(const Mesh& mesh, const std::vector<int>& pointOfVertex, const EdgeSet& edges, Cage& cage) {
+  const size_t vertexCount = mesh.positions.size();
   if (mesh.creaseEdges.size() % 2 != 0 || mesh.creaseEdges.size() / 2 != mesh.creaseWeights.size())
     throw Error(where(mesh) + ": " + std::to_string(mesh.creaseEdges.size()) +
                 " crease indices and " + std::to_string(mesh.creaseWeights.size()) +
@@ -164,6 +181,20 @@ Cage buildCage(const Mesh& mesh) {
     cage.creasePairs.push_back(pb);
     cage.creaseWeights.push_back(w);
   }
+}
+
+}  // namespace
+
+Cage buildCage(const Mesh& mesh) {
+  Cage cage;
+  if (mesh.positions.empty() || mesh.indices.empty())
+    throw Error(where(mesh) + ": no vertices or faces to subdivide");
+  readFaces(mesh, cage);
+  const std::vector<int> pointOfVertex = weldPoints(mesh, cage);
+  readAttributes(mesh, cage);
+  const EdgeSet edges = readFaceVertices(mesh, pointOfVertex, cage);
+  indexEdges(edges, cage);
+  readCreases(mesh, pointOfVertex, edges, cage);
   return cage;
 }
 
