@@ -59,22 +59,28 @@ RenderSettings readInput(const std::string& input) {
   return settings;
 }
 
-void checkResolution(const Resolution& r, const std::string& text) {
-  if (!limits::kWidth.contains(r.width) || !limits::kHeight.contains(r.height))
-    throw BadOverride("option --resolution wants WxH with each in " + std::to_string(limits::kWidth.min) + ".." +
-                      std::to_string(limits::kWidth.max) + " (e.g. 320x240), not '" + text + "'");
+bool validResolution(long long width, long long height) {
+  return limits::kWidth.contains(width) && limits::kHeight.contains(height);
 }
 
-void checkShutter(const ShutterInterval& s, const std::string& text) {
+[[noreturn]] void badResolution(const std::string& text) {
+  throw BadOverride("option --resolution wants WxH with each in " + std::to_string(limits::kWidth.min) + ".." +
+                    std::to_string(limits::kWidth.max) + " (e.g. 320x240), not '" + text + "'");
+}
+
+bool validShutter(double open, double close) {
   const RealLimit& t = limits::kShutterTime;
-  if (!std::isfinite(s.open) || !std::isfinite(s.close) || s.close < s.open || !t.contains(s.open) ||
-      !t.contains(s.close))
-    throw BadOverride("option --shutter wants OPEN,CLOSE with OPEN <= CLOSE (seconds), not '" + text + "'");
+  return std::isfinite(open) && std::isfinite(close) && open <= close && t.contains(open) && t.contains(close);
+}
+
+[[noreturn]] void badShutter(const std::string& text) {
+  throw BadOverride("option --shutter wants OPEN,CLOSE with OPEN <= CLOSE (seconds), not '" + text + "'");
 }
 
 void applyOverrides(const RenderOverrides& o, RenderSettings& s) {
   if (o.resolution) {
-    checkResolution(*o.resolution, std::to_string(o.resolution->width) + "x" + std::to_string(o.resolution->height));
+    if (!validResolution(o.resolution->width, o.resolution->height))
+      badResolution(std::to_string(o.resolution->width) + "x" + std::to_string(o.resolution->height));
     s.width = o.resolution->width;
     s.height = o.resolution->height;
   }
@@ -83,9 +89,11 @@ void applyOverrides(const RenderOverrides& o, RenderSettings& s) {
   if (o.shadeAt) s.shadeAt = *o.shadeAt;
   s.seed = whole(o.seed, limits::kSeed, "--seed", s.seed);
   if (o.shutter) {
-    std::ostringstream text;
-    text << o.shutter->open << "," << o.shutter->close;
-    checkShutter(*o.shutter, text.str());
+    if (!validShutter(o.shutter->open, o.shutter->close)) {
+      std::ostringstream text;
+      text << o.shutter->open << "," << o.shutter->close;
+      badShutter(text.str());
+    }
     s.shutterOpen = o.shutter->open;
     s.shutterClose = o.shutter->close;
   }
@@ -148,9 +156,8 @@ Resolution parseResolution(const std::string& text) {
   std::istringstream in(text);
   long w = 0, h = 0;
   char x = 0;
-  if (!(in >> w >> x >> h) || (x != 'x' && x != 'X') || !(in >> std::ws).eof() || !limits::kWidth.contains(w) ||
-      !limits::kHeight.contains(h))
-    checkResolution(Resolution{0, 0}, text);  // throws
+  if (!(in >> w >> x >> h) || (x != 'x' && x != 'X') || !(in >> std::ws).eof() || !validResolution(w, h))
+    badResolution(text);
   return Resolution{static_cast<int>(w), static_cast<int>(h)};
 }
 
@@ -158,9 +165,7 @@ ShutterInterval parseShutter(const std::string& text) {
   std::istringstream in(text);
   double a = 0, b = 0;
   char comma = 0;
-  if (!(in >> a >> comma >> b) || comma != ',' || !(in >> std::ws).eof() || !std::isfinite(a) || !std::isfinite(b) ||
-      b < a || !limits::kShutterTime.contains(a) || !limits::kShutterTime.contains(b))
-    checkShutter(ShutterInterval{0.0f, -1.0f}, text);  // throws
+  if (!(in >> a >> comma >> b) || comma != ',' || !(in >> std::ws).eof() || !validShutter(a, b)) badShutter(text);
   return ShutterInterval{static_cast<float>(a), static_cast<float>(b)};
 }
 
