@@ -20,6 +20,27 @@ std::map<const CLI::App*, std::string>& synopses() {
   return table;
 }
 
+/// The addCheck() checks of each declared app, in declaration order.
+std::map<const CLI::App*, std::vector<std::function<void()>>>& checks() {
+  static std::map<const CLI::App*, std::vector<std::function<void()>>> table;
+  return table;
+}
+
+/// "-o, --output" (short names first, as the help has always shown them).
+std::string optionNames(const CLI::Option* o) {
+  std::string names;
+  for (const std::string& n : o->get_snames()) names += (names.empty() ? "-" : ", -") + n;
+  for (const std::string& n : o->get_lnames()) names += (names.empty() ? "--" : ", --") + n;
+  return names;
+}
+
+/// How an option is named in a message: its long name, else its short or positional name.
+std::string messageName(const CLI::Option* o) {
+  if (!o->get_lnames().empty()) return "--" + o->get_lnames().front();
+  if (!o->get_snames().empty()) return "-" + o->get_snames().front();
+  return o->get_name();
+}
+
 /// deepref's help layout: usage line, description, arguments, options, each
 /// entry's help on its own indented line.
 class HelpFormatter : public CLI::Formatter {
@@ -40,7 +61,7 @@ class HelpFormatter : public CLI::Formatter {
     const CLI::Option* help = app->get_help_ptr();
     for (const CLI::Option* o : app->get_options([](const CLI::Option* o) { return o->nonpositional(); })) {
       if (o == help) continue;
-      out << "  " << o->get_name(false, true);
+      out << "  " << optionNames(o);
       if (o->get_type_size() != 0 && !o->get_type_name().empty()) out << " " << o->get_type_name();
       out << "\n      " << o->get_description();
       if (!o->get_default_str().empty()) out << " (default: " << o->get_default_str() << ")";
@@ -63,7 +84,9 @@ void printOverview(std::ostream& out) {
   }
 }
 
-int fail(const std::string& message, int status) {
+/// The one error line; a message of several lines is joined into one.
+int fail(std::string message, int status) {
+  std::replace(message.begin(), message.end(), '\n', ' ');
   std::cerr << "deepref: error: " << message << "\n";
   return status;
 }
@@ -76,32 +99,38 @@ int runCommand(const Command& command, int argc, char** argv) {
     } catch (const UsageError& e) {
       return fail(e.what(), command.usageStatus);
     } catch (const std::bad_alloc&) {
-      return fail("out of memory", 1);
+      return fail("out of memory", command.errorStatus);
     } catch (const std::exception& e) {
-      return fail(e.what(), 1);
+      return fail(e.what(), command.errorStatus);
     }
   }
   CLI::App app(command.summary, std::string("deepref ") + command.name);
   app.formatter(std::make_shared<HelpFormatter>());
   app.set_help_flag("-h,--help", "show this help");
-  const Runner run = command.declare(app);
+  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   const std::string hint = " (see deepref " + std::string(command.name) + " --help)";
   try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::cout << app.help();
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    return fail(e.what() + hint, command.usageStatus);
-  }
-  try {
+    const Runner run = command.declare(app);
+    app.parse_complete_callback([&app] {
+      for (const std::function<void()>& check : checks()[&app]) check();
+    });
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::CallForHelp&) {
+      std::cout << app.help();
+      return 0;
+    } catch (const CLI::ParseError& e) {
+      return fail(e.what() + hint, command.usageStatus);
+    } catch (const UsageError& e) {
+      return fail(e.what() + hint, command.usageStatus);
+    }
     return run();
   } catch (const UsageError& e) {
     return fail(e.what(), command.usageStatus);
   } catch (const std::bad_alloc&) {
-    return fail("out of memory", 1);
+    return fail("out of memory", command.errorStatus);
   } catch (const std::exception& e) {
-    return fail(e.what(), 1);
+    return fail(e.what(), command.errorStatus);
   }
 }
 
@@ -123,7 +152,8 @@ CLI::Validator wholeNumber(long min, long max) {
                  text + "'";
         return "";
       },
-      "", "wholeNumber");
+      "", "wholeNumber")
+      .application_index(0);  // the value used: with TakeLast, earlier ones have negative indices
 }
 
 CLI::Validator finiteNumber(double min, double max) {
@@ -138,8 +168,30 @@ CLI::Validator finiteNumber(double min, double max) {
         }
         return "";
       },
-      "", "finiteNumber");
+      "", "finiteNumber")
+      .application_index(0);
 }
+
+CLI::Option* addOutput(CLI::App& app, std::string& path, const std::string& metavar, const std::string& help) {
+  return app.add_option("-o,--output", path, help)->type_name(metavar)->required();
+}
+
+void exactlyOneOf(CLI::App& app, const std::vector<CLI::Option*>& options) {
+  for (CLI::Option* a : options)
+    for (CLI::Option* b : options)
+      if (a != b) a->excludes(b);
+  std::string names;
+  for (size_t i = 0; i < options.size(); ++i)
+    names += (i == 0 ? "" : (i + 1 == options.size() ? " and " : ", ")) + messageName(options[i]);
+  const std::string message = "'" + app.get_name() + "' needs exactly one of " + names;
+  addCheck(app, [options, message] {
+    for (const CLI::Option* o : options)
+      if (o->count() > 0) return;
+    throw UsageError(message);
+  });
+}
+
+void addCheck(CLI::App& app, std::function<void()> check) { checks()[&app].push_back(std::move(check)); }
 
 int runDeepref(int argc, char** argv) {
   if (argc < 2) {

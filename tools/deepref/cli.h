@@ -8,6 +8,10 @@
 //   Runner declareName(CLI::App& app);
 // which calls describe(), adds its arguments and returns the function that
 // runs the command once parsing succeeded. commands.cpp lists them.
+//
+// Every option keeps the last value when it is given more than once; a value
+// may follow as the next word or after '=' (--max=5), and may be negative
+// (--warn -1 is a value, not an option); "--" ends the options.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -21,7 +25,7 @@
 namespace deepref::cli {
 
 /// Runs a parsed command; returns its exit status. May throw deepref::Error
-/// (exit 1) or UsageError (the command's usage status).
+/// (the command's error status) or UsageError (its usage status).
 using Runner = std::function<int()>;
 
 /// One subcommand of `deepref`.
@@ -33,6 +37,7 @@ struct Command {
   /// Transitional: a command not yet declared on CLI11 parses its own words
   /// with command_line.h (declare is then null). Goes when the last one moves.
   int (*legacyRun)(const std::vector<std::string>& args) = nullptr;
+  int errorStatus = 1;  ///< exit status of a deepref::Error (an unreadable input, ...)
 };
 
 /// Every subcommand, in the order `deepref --help` lists them (commands.cpp).
@@ -43,9 +48,21 @@ const std::vector<Command>& commands();
 void describe(CLI::App& app, const std::string& synopsis, const std::string& description);
 
 /// A whole number in [min, max]; the message names the range and the text given.
+/// Both validators check the value that counts (the last given), as before.
 CLI::Validator wholeNumber(long min, long max);
 /// A finite number in [min, max]; the message names the range and the text given.
 CLI::Validator finiteNumber(double min, double max);
+
+/// `-o, --output METAVAR`, required, bound to `path`.
+CLI::Option* addOutput(CLI::App& app, std::string& path, const std::string& metavar, const std::string& help);
+
+/// Exactly one of `options` must be given: they exclude each other, and giving
+/// none is a usage error "'deepref NAME' needs exactly one of A, B and C".
+void exactlyOneOf(CLI::App& app, const std::vector<CLI::Option*>& options);
+
+/// A check of the parsed arguments that CLI11 cannot declare; runs after
+/// parsing, before the command, and throws UsageError for a mistake.
+void addCheck(CLI::App& app, std::function<void()> check);
 
 /// Parses `deepref COMMAND ARGS...` and runs the command: the process's exit
 /// status. Errors become one line "deepref: error: ..." on stderr.
