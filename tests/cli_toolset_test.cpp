@@ -135,7 +135,7 @@ TEST(CliPremult, PremultThenInverseIsTheIdentityThroughFiles) {
   expectEveryPixel(dir + "/pp.exr", 0.25, 0.25, 0.25, 0.25);
 }
 
-TEST(CliDiff, ExitsZeroOneOrTwoLikeIdiffAndWritesAPicture) {
+TEST(CliDiff, ExitsZeroOneOrTwoLikeIdiffThreeForStructureAndWritesAPicture) {
   // overlapA flattens to (0.5,0,0,0.5), overlapB to (0.5,0,0.5,1): largest difference 0.5.
   const std::string dir = scratchDir("cli_diff");
   const std::string a = testcase(dir, "overlapA"), b = testcase(dir, "overlapB");
@@ -147,9 +147,9 @@ TEST(CliDiff, ExitsZeroOneOrTwoLikeIdiffAndWritesAPicture) {
   EXPECT_TRUE(std::filesystem::exists(dir + "/d.png"));
   EXPECT_EQ(runDeepref("diff --flat " + a + " " + b + " --warn 0.1 --fail 0.6").exitCode, 1);
   EXPECT_EQ(runDeepref("diff --flat " + a + " " + b + " --warn 0.6 --fail 0.7").exitCode, 0);
-  // Deep comparison: the blue sample's mask differs (left vs right): structural, exit 2.
+  // Deep comparison: the blue sample's mask differs (left vs right): structural, exit 3.
   const auto deep = runDeepref("diff " + a + " " + b + " --warn 1 --fail 1");
-  EXPECT_EQ(deep.exitCode, 2);
+  EXPECT_EQ(deep.exitCode, 3);
   EXPECT_NE(deep.output.find("mask mismatches: 16"), std::string::npos) << deep.output;
 }
 
@@ -192,7 +192,7 @@ TEST(CliRegress, OiiotoolFlattenDiffersFromOursWhereMasksAndCoincidenceMatter) {
   std::ofstream(dir + "/suite.json") << R"({"cases": [{"testcase": "overlapA"}, {"testcase": "overlapB"},
     {"testcase": "legacyA"}, {"file": "coincident.exr", "name": "coincident"}]})";
   const auto r = runDeepref("regress --compositor 'oiiotool {in} --flatten -o {out}' " + dir + " --report " + dir + "/rep");
-  EXPECT_EQ(r.exitCode, 1) << r.output;  // some cases differ
+  EXPECT_EQ(r.exitCode, 2) << r.output;  // some cases differ by more than the threshold: failure
   // overlapA: ours (0.5,0,0,0.5); a mask-unaware "over" sees opaque red in front: (1,0,0,1).
   EXPECT_EQ(tableRow(r.output, "overlapA"), (std::vector<std::string>{"0.500000", "0.250000", "(0,0)", "R", "DIFFERS"}));
   // overlapB: ours (0.5,0,0.5,1) against (1,0,0,1): 0.5 in R and B (R found first), mean (0.5+0.5)/4.

@@ -1,6 +1,7 @@
 // `deepref defocus`: depth-correct deep camera defocus (deep/defocus.h), the
 // paper's DeepCamDefocus; writes the defocused deep file or its flattened PNG.
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -9,7 +10,7 @@
 #include "deep/defocus.h"
 #include "deep/flatten.h"
 #include "tools/common/png.h"
-#include "tools/deepref/command_line.h"
+#include "tools/deepref/cli.h"
 
 namespace deepref::cli {
 
@@ -19,56 +20,25 @@ bool endsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-}  // namespace
+struct DefocusArgs {
+  std::string input, output;
+  deep::LensSettings lens;  ///< the options bind to its fields; LensSettings' defaults are the options'
+};
 
-int runDefocus(const std::vector<std::string>& args) {
-  CommandLine cl("defocus", "IN.exr --fstop N --focus DIST -o OUT.(exr|png) [lens options]",
-                 "Blurs every sample by the thin-lens circle of confusion of its own depth,\n"
-                 "  CoC = f^2 |z - S| / (N z (S - f))  (mm on the sensor; the sensor spans the display width),\n"
-                 "splatting it into the subpixels of the neighbouring pixels that its disc covers, with\n"
-                 "colour and alpha shared so that energy is conserved; splats are ADDITIVE so coincident\n"
-                 "ones sum, and one pixel's splats within --surface-tolerance of each other in depth are\n"
-                 "made coincident. The result is deep (.exr) or flattened exactly to an sRGB PNG (.png).\n"
-                 "It approximates a real lens: a deep image has no hidden surfaces to reveal, and splats\n"
-                 "at different depths inside one subpixel combine with 'over' (see docs/toolset.md).");
-  cl.positional("IN.exr", "deep input (depths in scene units, positive in front of the camera)")
-      .option("--fstop", "N", "f-number")
-      .option("--focus", "DIST", "focus distance in scene units")
-      .option("--focal-length", "MM", "focal length", "", "50")
-      .option("--sensor-width", "MM", "sensor width, spanning the display window", "", "36")
-      .option("--unit-mm", "MM", "millimetres per scene unit", "", "1000 (metres)")
-      .option("--max-coc", "PX", "largest CoC diameter in pixels (cost grows with its square)", "", "32")
-      .option("--surface-tolerance", "F", "relative depth within which one pixel's splats are made coincident", "",
-              "0.01")
-      .option("--share-levels", "N", "at most N samples per input sample and output pixel (0 = exact shares)", "",
-              "0")
-      .option("--output", "OUT", "deep .exr or flattened .png", "-o");
-  if (!cl.parse(args)) return 0;
-  if (!cl.has("--fstop") || !cl.has("--focus")) throw UsageError("'deepref defocus' needs --fstop N and --focus DIST");
-  if (!cl.has("--output")) throw UsageError("'deepref defocus' needs -o OUT.exr or -o OUT.png");
-  const std::string output = cl.get("--output");
+int run(const DefocusArgs& args) {
+  const std::string& output = args.output;
   const bool png = endsWith(output, ".png");
   if (!png && !endsWith(output, ".exr")) throw UsageError("-o " + output + ": the output must end in .exr or .png");
-  deep::LensSettings lens;
-  lens.fStop = cl.getDouble("--fstop", 2.8, 0.1, 1000);
-  lens.focusDistance = cl.getDouble("--focus", 1.0, 1e-9, 1e12);
-  lens.focalLengthMm = cl.getDouble("--focal-length", 50, 0.1, 10000);
-  lens.sensorWidthMm = cl.getDouble("--sensor-width", 36, 0.1, 10000);
-  lens.unitMm = cl.getDouble("--unit-mm", 1000, 1e-9, 1e12);
-  lens.maxCocPixels = cl.getDouble("--max-coc", 32, 0, 256);
-  lens.surfaceTolerance = cl.getDouble("--surface-tolerance", 0.01, 0, 1);
-  lens.shareLevels = static_cast<int>(cl.getInt("--share-levels", 0, 0, 64));
-
-  const deep::DeepImage image = deep::exr::readDeep(cl.positionals()[0]);
-  std::cerr << "defocus: " << cl.positionals()[0] << " (" << image.totalSamples() << " samples)\n";
+  const deep::DeepImage image = deep::exr::readDeep(args.input);
+  std::cerr << "defocus: " << args.input << " (" << image.totalSamples() << " samples)\n";
   deep::DefocusStats stats;
   deep::DeepImage out;
   try {
-    out = deep::defocusImage(image, lens, &stats, [](double done) {
+    out = deep::defocusImage(image, args.lens, &stats, [](double done) {
       std::cerr << "\rdefocus: " << static_cast<int>(done * 100.0 + 0.5) << "% of rows" << std::flush;
     });
   } catch (const Error& e) {
-    throw Error(cl.positionals()[0] + ": " + e.what());
+    throw Error(args.input + ": " + e.what());
   }
   std::cerr << "\n";
   if (png) {
@@ -79,6 +49,56 @@ int runDefocus(const std::vector<std::string>& args) {
   std::cout << "defocus: " << stats.inputSamples << " samples -> " << stats.outputSamples
             << ", largest CoC " << stats.largestCocPixels << " px -> " << output << "\n";
   return 0;
+}
+
+}  // namespace
+
+Runner declareDefocus(CLI::App& app) {
+  auto args = std::make_shared<DefocusArgs>();
+  deep::LensSettings& lens = args->lens;
+  describe(app, "IN.exr --fstop N --focus DIST -o OUT.(exr|png) [lens options]",
+           "Blurs every sample by the thin-lens circle of confusion of its own depth,\n"
+           "  CoC = f^2 |z - S| / (N z (S - f))  (mm on the sensor; the sensor spans the display width),\n"
+           "splatting it into the subpixels of the neighbouring pixels that its disc covers, with\n"
+           "colour and alpha shared so that energy is conserved; splats are ADDITIVE so coincident\n"
+           "ones sum, and one pixel's splats within --surface-tolerance of each other in depth are\n"
+           "made coincident. The result is deep (.exr) or flattened exactly to an sRGB PNG (.png).\n"
+           "It approximates a real lens: a deep image has no hidden surfaces to reveal, and splats\n"
+           "at different depths inside one subpixel combine with 'over' (see docs/toolset.md).");
+  app.add_option("IN.exr", args->input, "deep input (depths in scene units, positive in front of the camera)")
+      ->required();
+  app.add_option("--fstop", lens.fStop, "f-number")->type_name("N")->required()->check(finiteNumber(0.1, 1000));
+  app.add_option("--focus", lens.focusDistance, "focus distance in scene units")
+      ->type_name("DIST")
+      ->required()
+      ->check(finiteNumber(1e-9, 1e12));
+  app.add_option("--focal-length", lens.focalLengthMm, "focal length")
+      ->type_name("MM")
+      ->default_str("50")
+      ->check(finiteNumber(0.1, 10000));
+  app.add_option("--sensor-width", lens.sensorWidthMm, "sensor width, spanning the display window")
+      ->type_name("MM")
+      ->default_str("36")
+      ->check(finiteNumber(0.1, 10000));
+  app.add_option("--unit-mm", lens.unitMm, "millimetres per scene unit")
+      ->type_name("MM")
+      ->default_str("1000 (metres)")
+      ->check(finiteNumber(1e-9, 1e12));
+  app.add_option("--max-coc", lens.maxCocPixels, "largest CoC diameter in pixels (cost grows with its square)")
+      ->type_name("PX")
+      ->default_str("32")
+      ->check(finiteNumber(0, 256));
+  app.add_option("--surface-tolerance", lens.surfaceTolerance,
+                 "relative depth within which one pixel's splats are made coincident")
+      ->type_name("F")
+      ->default_str("0.01")
+      ->check(finiteNumber(0, 1));
+  app.add_option("--share-levels", lens.shareLevels, "at most N samples per input sample and output pixel (0 = exact shares)")
+      ->type_name("N")
+      ->default_str("0")
+      ->check(wholeNumber(0, 64));
+  addOutput(app, args->output, "OUT", "deep .exr or flattened .png");
+  return [args] { return run(*args); };
 }
 
 }  // namespace deepref::cli

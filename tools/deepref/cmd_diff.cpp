@@ -1,10 +1,12 @@
 // `deepref diff`: compares two deep files, or their flattened results
 // (deep/compare.h), prints an idiff-style summary, writes a difference PNG,
-// and exits 0 (same), 1 (warn) or 2 (fail).
+// and exits with a CompareStatus (compare_status.h): 0 same, 1 warn, 2 fail
+// as idiff, 3 a structural difference, 4 an unreadable input, 5 a usage error.
 #include <algorithm>
 #include <cstdint>
 #include <iomanip>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -13,7 +15,8 @@
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "tools/common/png.h"
-#include "tools/deepref/command_line.h"
+#include "tools/deepref/cli.h"
+#include "tools/deepref/compare_status.h"
 
 namespace deepref::cli {
 
@@ -41,32 +44,18 @@ void printList(const char* label, const std::vector<std::string>& names) {
   std::cout << "\n";
 }
 
-}  // namespace
+struct DiffArgs {
+  std::string a, b, png;
+  bool flat = false;
+  deep::CompareThresholds thresholds;  ///< the options bind to its fields
+};
 
-int runDiff(const std::vector<std::string>& args) {
-  CommandLine cl("diff", "A.exr B.exr [--flat] [--warn T] [--fail T] [--png OUT.png]",
-                 "Compares two deep files: sample counts, then every sample's R G B A Z ZBack and common\n"
-                 "AOVs after sorting each pixel, masks, flags and ids; or, with --flat, the R G B A of their\n"
-                 "exact flattened results. Prints the largest and mean absolute difference, the worst\n"
-                 "pixel and how many pixels differ, and writes a difference picture with --png.\n"
-                 "Exit status (as idiff): 0 when every difference is within --warn, 1 when some exceed\n"
-                 "--warn but none --fail, 2 when one exceeds --fail or counts, masks, flags, ids or\n"
-                 "channel sets differ. (2 is also the status of a usage error.)");
-  cl.positional("A.exr", "first deep file")
-      .positional("B.exr", "second deep file")
-      .flag("--flat", "compare the flattened results instead of the samples")
-      .option("--warn", "T", "warning threshold on absolute differences", "", "1e-6")
-      .option("--fail", "T", "failure threshold on absolute differences", "", "1e-6")
-      .option("--png", "OUT.png", "write the difference picture (heat ramp; red = structural difference)");
-  if (!cl.parse(args)) return 0;
-  deep::CompareThresholds t;
-  t.warn = cl.getDouble("--warn", 1e-6, 0.0, 1e30);
-  t.fail = cl.getDouble("--fail", std::max(1e-6, t.warn), 0.0, 1e30);
-  if (t.warn > t.fail) throw UsageError("--warn must not exceed --fail");
-  const std::string pathA = cl.positionals()[0], pathB = cl.positionals()[1];
+int run(const DiffArgs& args) {
+  const std::string &pathA = args.a, &pathB = args.b;
+  const deep::CompareThresholds& t = args.thresholds;
   const deep::DeepImage a = deep::exr::readDeep(pathA);
   const deep::DeepImage b = deep::exr::readDeep(pathB);
-  const bool flat = cl.has("--flat");
+  const bool flat = args.flat;
   deep::CompareSummary s;
   try {
     s = flat ? deep::compareFlat(deep::flattenImage(a), deep::flattenImage(b), t, {"R", "G", "B", "A"})
@@ -87,13 +76,51 @@ int runDiff(const std::vector<std::string>& args) {
               << s.idMismatches << "\n";
   printList("channels only in A", s.onlyInA);
   printList("channels only in B", s.onlyInB);
-  if (cl.has("--png")) {
-    writeDifferencePng(cl.get("--png"), s);
-    std::cout << "  difference picture: " << cl.get("--png") << " (black = equal, white = " << s.maxAbs
+  if (!args.png.empty()) {
+    writeDifferencePng(args.png, s);
+    std::cout << "  difference picture: " << args.png << " (black = equal, white = " << s.maxAbs
               << ", red = structural)\n";
   }
+  if (s.structural()) {
+    std::cout << "FAILURE (structural difference)\n";
+    return kCompareStructural;
+  }
   std::cout << (v == deep::Verdict::kSame ? "SAME" : (v == deep::Verdict::kWarn ? "WARNING" : "FAILURE")) << "\n";
-  return static_cast<int>(v);
+  return v == deep::Verdict::kSame ? kCompareSame : (v == deep::Verdict::kWarn ? kCompareWarning : kCompareFailure);
+}
+
+}  // namespace
+
+Runner declareDiff(CLI::App& app) {
+  auto args = std::make_shared<DiffArgs>();
+  describe(app, "A.exr B.exr [--flat] [--warn T] [--fail T] [--png OUT.png]",
+           "Compares two deep files: sample counts, then every sample's R G B A Z ZBack and common\n"
+           "AOVs after sorting each pixel, masks, flags and ids; or, with --flat, the R G B A of their\n"
+           "exact flattened results. Prints the largest and mean absolute difference, the worst\n"
+           "pixel and how many pixels differ, and writes a difference picture with --png.\n"
+           "Exit status: 0 same (every difference within --warn), 1 warning (some exceed --warn but\n"
+           "none --fail), 2 failure (one exceeds --fail), as idiff; 3 structural difference (sample\n"
+           "counts, masks, flags, ids or channel sets differ), 4 an input cannot be read (or the\n"
+           "picture cannot be written), 5 usage error.");
+  app.add_option("A.exr", args->a, "first deep file")->required();
+  app.add_option("B.exr", args->b, "second deep file")->required();
+  app.add_flag("--flat", args->flat, "compare the flattened results instead of the samples");
+  app.add_option("--warn", args->thresholds.warn, "warning threshold on absolute differences")
+      ->type_name("T")
+      ->default_str("1e-6")
+      ->check(finiteNumber(0.0, 1e30));
+  CLI::Option* fail = app.add_option("--fail", args->thresholds.fail, "failure threshold on absolute differences")
+                          ->type_name("T")
+                          ->default_str("1e-6")
+                          ->check(finiteNumber(0.0, 1e30));
+  app.add_option("--png", args->png, "write the difference picture (heat ramp; red = structural difference)")
+      ->type_name("OUT.png");
+  addCheck(app, [args, fail] {
+    deep::CompareThresholds& t = args->thresholds;
+    if (fail->count() == 0) t.fail = std::max(1e-6, t.warn);  // --fail defaults to --warn when that is larger
+    if (t.warn > t.fail) throw UsageError("--warn must not exceed --fail");
+  });
+  return [args] { return run(*args); };
 }
 
 }  // namespace deepref::cli

@@ -6,6 +6,7 @@
 #include <array>
 #include <cctype>
 #include <iostream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -15,7 +16,7 @@
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "tools/common/png.h"
-#include "tools/deepref/command_line.h"
+#include "tools/deepref/cli.h"
 #include "tools/deepref/subpixel_view.h"
 
 namespace deepref::cli {
@@ -48,41 +49,32 @@ std::array<float, 3> parseColour(const std::string& text) {
   return rgb;
 }
 
-}  // namespace
+struct FlattenArgs {
+  std::string input, output, part, background;
+  bool legacy = false, subpixels = false;
+  int zoom = 1;
+  CLI::Option* backgroundGiven = nullptr;
+  CLI::Option* zoomGiven = nullptr;
+};
 
-int runFlatten(const std::vector<std::string>& args) {
-  CommandLine cl("flatten", "IN.exr -o OUT.(exr|png) [--legacy] [--part NAME] [--subpixels] [--background R,G,B] [--zoom N]",
-                 "Flattens every pixel of a deep file (the exact masked flattener of docs/deep-format.md\n"
-                 "section 5, or with --legacy the plain in-order \"over\" that ignores masks and flags).\n"
-                 "OUT.exr: flat FLOAT R, G, B, A, Z with the deep file's windows. OUT.png: 8-bit sRGB of the\n"
-                 "display window, RGBA with straight alpha, or RGB over --background.");
-  cl.positional("IN.exr", "deep OpenEXR file (scanline or tiled)")
-      .option("--output", "OUT", "output file: .exr or .png", "-o")
-      .flag("--legacy", "plain in-order \"over\" (what OpenEXR's CompositeDeepScanLine does)")
-      .option("--part", "NAME", "part of a multi-part file, by name or index")
-      .option("--background", "R,G,B", "PNG only: composite over this linear colour and drop alpha")
-      .flag("--subpixels", "flatten every subpixel alone: an image 8x wider and taller (section 5's 64 passes)")
-      .option("--zoom", "N", "PNG only: magnify each pixel to an NxN block (nearest neighbour)", "", "1");
-  if (!cl.parse(args)) return 0;
-  if (!cl.has("--output")) throw UsageError("'deepref flatten' needs -o OUT.exr or -o OUT.png");
-  const std::string in = cl.positionals()[0];
-  const std::string out = cl.get("--output");
+int run(const FlattenArgs& args) {
+  const std::string& in = args.input;
+  const std::string& out = args.output;
   const FlatOutput kind = outputKind(out);
   PngOptions png;
-  if (cl.has("--background")) {
+  if (args.backgroundGiven->count() > 0) {
     if (kind != FlatOutput::kPng) throw UsageError("option --background applies to .png output only");
     png.alpha = PngAlpha::kOverBackground;
-    png.background = parseColour(cl.get("--background"));
+    png.background = parseColour(args.background);
   }
-  if (cl.has("--zoom") && kind != FlatOutput::kPng) throw UsageError("option --zoom applies to .png output only");
-  png.zoom = static_cast<int>(cl.getInt("--zoom", 1, 1, kMaxPngZoom));
-  const deep::FlattenMode mode = cl.has("--legacy") ? deep::FlattenMode::kLegacy : deep::FlattenMode::kExact;
-  const bool subpixels = cl.has("--subpixels");
-  if (subpixels && mode == deep::FlattenMode::kLegacy)
-    throw UsageError("--subpixels shows the masks; --legacy ignores them: use one or the other");
+  if (args.zoomGiven->count() > 0 && kind != FlatOutput::kPng)
+    throw UsageError("option --zoom applies to .png output only");
+  png.zoom = args.zoom;
+  const deep::FlattenMode mode = args.legacy ? deep::FlattenMode::kLegacy : deep::FlattenMode::kExact;
+  const bool subpixels = args.subpixels;
 
   deep::exr::ReadOptions read;
-  read.part = cl.get("--part");
+  read.part = args.part;
   { AtomicOutputFile probe(out); }  // a missing or read-only folder fails before the work
   const deep::DeepImage image = deep::exr::readDeep(in, read);
   const deep::FlatImage flat = subpixels ? flattenSubpixels(image) : deep::flattenImage(image, mode);
@@ -92,6 +84,36 @@ int runFlatten(const std::vector<std::string>& args) {
             << " samples, " << (mode == deep::FlattenMode::kLegacy ? "legacy" : "exact")
             << (subpixels ? " per-subpixel" : "") << " flattening\n";
   return 0;
+}
+
+}  // namespace
+
+Runner declareFlatten(CLI::App& app) {
+  auto args = std::make_shared<FlattenArgs>();
+  describe(app, "IN.exr -o OUT.(exr|png) [--legacy] [--part NAME] [--subpixels] [--background R,G,B] [--zoom N]",
+           "Flattens every pixel of a deep file (the exact masked flattener of docs/deep-format.md\n"
+           "section 5, or with --legacy the plain in-order \"over\" that ignores masks and flags).\n"
+           "OUT.exr: flat FLOAT R, G, B, A, Z with the deep file's windows. OUT.png: 8-bit sRGB of the\n"
+           "display window, RGBA with straight alpha, or RGB over --background.");
+  app.add_option("IN.exr", args->input, "deep OpenEXR file (scanline or tiled)")->required();
+  addOutput(app, args->output, "OUT", "output file: .exr or .png");
+  CLI::Option* legacy =
+      app.add_flag("--legacy", args->legacy, "plain in-order \"over\" (what OpenEXR's CompositeDeepScanLine does)");
+  app.add_option("--part", args->part, "part of a multi-part file, by name or index")->type_name("NAME");
+  args->backgroundGiven =
+      app.add_option("--background", args->background, "PNG only: composite over this linear colour and drop alpha")
+          ->type_name("R,G,B");
+  CLI::Option* subpixels = app.add_flag(
+      "--subpixels", args->subpixels, "flatten every subpixel alone: an image 8x wider and taller (section 5's 64 passes)");
+  args->zoomGiven = app.add_option("--zoom", args->zoom, "PNG only: magnify each pixel to an NxN block (nearest neighbour)")
+                        ->type_name("N")
+                        ->default_str("1")
+                        ->check(wholeNumber(1, kMaxPngZoom));
+  addCheck(app, [legacy, subpixels] {
+    if (legacy->count() > 0 && subpixels->count() > 0)
+      throw UsageError("--subpixels shows the masks; --legacy ignores them: use one or the other");
+  });
+  return [args] { return run(*args); };
 }
 
 }  // namespace deepref::cli

@@ -4,6 +4,7 @@
 // samples-per-pixel histogram, depth range, masks, flags).
 #include <iomanip>
 #include <iostream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -11,7 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "deep/exr/deep_exr.h"
-#include "tools/deepref/command_line.h"
+#include "tools/deepref/cli.h"
 #include "tools/deepref/image_stats.h"
 
 namespace deepref::cli {
@@ -116,23 +117,31 @@ void printText(std::ostream& out, const deep::exr::DeepFileInfo& info, const Ima
   out << "\n";
 }
 
-}  // namespace
+struct InfoArgs {
+  std::string input, part;
+  bool json = false;
+};
 
-int runInfo(const std::vector<std::string>& args) {
-  CommandLine cl("info", "IN.exr [--json] [--part NAME]",
-                 "Prints a deep file's header, channels and sample statistics.");
-  cl.positional("IN.exr", "deep OpenEXR file (scanline or tiled)")
-      .flag("--json", "print the same as one JSON object")
-      .option("--part", "NAME", "part of a multi-part file, by name or index");
-  if (!cl.parse(args)) return 0;
+int run(const InfoArgs& args) {
   deep::exr::ReadOptions read;
-  read.part = cl.get("--part");
+  read.part = args.part;
   deep::exr::DeepFileInfo info;
-  const deep::DeepImage image = deep::exr::readDeep(cl.positionals()[0], read, &info);
+  const deep::DeepImage image = deep::exr::readDeep(args.input, read, &info);
   const ImageStats stats = computeStats(image);
-  if (cl.has("--json")) std::cout << toJson(info, stats).dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
+  if (args.json) std::cout << toJson(info, stats).dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
   else printText(std::cout, info, stats);
   return 0;
+}
+
+}  // namespace
+
+Runner declareInfo(CLI::App& app) {
+  auto args = std::make_shared<InfoArgs>();
+  describe(app, "IN.exr [--json] [--part NAME]", "Prints a deep file's header, channels and sample statistics.");
+  app.add_option("IN.exr", args->input, "deep OpenEXR file (scanline or tiled)")->required();
+  app.add_flag("--json", args->json, "print the same as one JSON object");
+  app.add_option("--part", args->part, "part of a multi-part file, by name or index")->type_name("NAME");
+  return [args] { return run(*args); };
 }
 
 }  // namespace deepref::cli

@@ -2,11 +2,10 @@
 // looks wrong: every sample with depths, colour, ids and AOVs, its mask as
 // hex words and as an 8x8 picture, its flags in words, and what the pixel
 // flattens to exactly and with the legacy in-order "over".
-#include <cerrno>
 #include <cstdio>
-#include <cstdlib>
 #include <iomanip>
 #include <iostream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -14,20 +13,11 @@
 #include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
-#include "tools/deepref/command_line.h"
+#include "tools/deepref/cli.h"
 
 namespace deepref::cli {
 
 namespace {
-
-int parseCoordinate(const std::string& name, const std::string& text) {
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || errno == ERANGE || v < -1000000000L || v > 1000000000L)
-    throw UsageError("'deepref inspect' wants a whole number for " + name + ", not '" + text + "'");
-  return static_cast<int>(v);
-}
 
 std::string hex(uint64_t v, int digits) {
   std::ostringstream out;
@@ -70,23 +60,16 @@ void printFlat(std::ostream& out, const char* label, const deep::FlatPixel& p) {
   out << "  " << label << " R " << p.r << "  G " << p.g << "  B " << p.b << "  A " << p.a << "  Z " << p.z << "\n";
 }
 
-}  // namespace
+struct InspectArgs {
+  std::string input, part;
+  int x = 0, y = 0;
+};
 
-int runInspect(const std::vector<std::string>& args) {
-  CommandLine cl("inspect", "IN.exr X Y [--part NAME]",
-                 "Prints every sample of pixel (X, Y) (absolute coordinates, as in the data window) with its\n"
-                 "mask drawn as an 8x8 grid (top row first; '#' set, '.' clear), its flags in words, and the\n"
-                 "pixel's exact and legacy flattened values.");
-  cl.positional("IN.exr", "deep OpenEXR file")
-      .positional("X", "column, absolute")
-      .positional("Y", "row, absolute (y down, as OpenEXR's data window)")
-      .option("--part", "NAME", "part of a multi-part file, by name or index");
-  if (!cl.parse(args)) return 0;
-  const std::string path = cl.positionals()[0];
-  const int x = parseCoordinate("X", cl.positionals()[1]);
-  const int y = parseCoordinate("Y", cl.positionals()[2]);
+int run(const InspectArgs& args) {
+  const std::string& path = args.input;
+  const int x = args.x, y = args.y;
   deep::exr::ReadOptions read;
-  read.part = cl.get("--part");
+  read.part = args.part;
   const deep::DeepImage image = deep::exr::readDeep(path, read);
   const deep::Box2i& w = image.dataWindow();
   if (!w.contains(x, y)) {
@@ -123,6 +106,23 @@ int runInspect(const std::vector<std::string>& args) {
   printFlat(out, "exact: ", deep::flattenPixel(p.samples, p.count));
   printFlat(out, "legacy:", deep::flattenPixelLegacy(p.samples, p.count));
   return 0;
+}
+
+}  // namespace
+
+Runner declareInspect(CLI::App& app) {
+  auto args = std::make_shared<InspectArgs>();
+  describe(app, "IN.exr X Y [--part NAME]",
+           "Prints every sample of pixel (X, Y) (absolute coordinates, as in the data window) with its\n"
+           "mask drawn as an 8x8 grid (top row first; '#' set, '.' clear), its flags in words, and the\n"
+           "pixel's exact and legacy flattened values.");
+  app.add_option("IN.exr", args->input, "deep OpenEXR file")->required();
+  app.add_option("X", args->x, "column, absolute")->required()->check(wholeNumber(-1000000000L, 1000000000L));
+  app.add_option("Y", args->y, "row, absolute (y down, as OpenEXR's data window)")
+      ->required()
+      ->check(wholeNumber(-1000000000L, 1000000000L));
+  app.add_option("--part", args->part, "part of a multi-part file, by name or index")->type_name("NAME");
+  return [args] { return run(*args); };
 }
 
 }  // namespace deepref::cli

@@ -2,10 +2,9 @@
 // sample (cell colour = the sample's colour where its mask covers the cell),
 // then the pixel flattened per subpixel, then the flattened pixel.
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
-#include <cstdlib>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -14,7 +13,7 @@
 #include "deep/flatten.h"
 #include "deep/pixel_work.h"
 #include "tools/common/png.h"
-#include "tools/deepref/command_line.h"
+#include "tools/deepref/cli.h"
 #include "tools/deepref/raster.h"
 
 namespace deepref::cli {
@@ -22,15 +21,6 @@ namespace deepref::cli {
 namespace {
 
 constexpr int kCell = 10, kTile = 8 * kCell, kPitchX = kTile + 16, kPitchY = kTile + 34, kMargin = 10;
-
-int coordinate(const std::string& name, const std::string& text) {
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || errno == ERANGE || v < -1000000000L || v > 1000000000L)
-    throw UsageError("'deepref mask' wants a whole number for " + name + ", not '" + text + "'");
-  return static_cast<int>(v);
-}
 
 Rgb8 srgb(double r, double g, double b) {
   return {linearToSrgb8(static_cast<float>(r)), linearToSrgb8(static_cast<float>(g)),
@@ -53,23 +43,14 @@ std::string flagText(const deep::DeepSample& s) {
   return t;
 }
 
-}  // namespace
+struct MaskArgs {
+  std::string input, png;
+  int x = 0, y = 0;
+};
 
-int runMask(const std::vector<std::string>& args) {
-  CommandLine cl("mask", "IN.exr X Y --png OUT.png",
-                 "Draws the samples of pixel (X, Y) (absolute raster coordinates, y down) as 8x8 subpixel\n"
-                 "tiles, front to back: a cell shows the sample's un-premultiplied colour where its mask\n"
-                 "covers it (a mask of 0 covers every cell; matte samples are blue-grey), dark grey where\n"
-                 "it does not. Then a tile of the pixel flattened exactly in each subpixel and a tile of\n"
-                 "the flattened pixel, both over black. Rows of the tiles are drawn top row = sy 7.");
-  cl.positional("IN.exr", "deep input")
-      .positional("X", "pixel column")
-      .positional("Y", "pixel row")
-      .option("--png", "OUT.png", "picture to write");
-  if (!cl.parse(args)) return 0;
-  if (!cl.has("--png")) throw UsageError("'deepref mask' needs --png OUT.png");
-  const std::string path = cl.positionals()[0];
-  const int x = coordinate("X", cl.positionals()[1]), y = coordinate("Y", cl.positionals()[2]);
+int run(const MaskArgs& args) {
+  const std::string& path = args.input;
+  const int x = args.x, y = args.y;
   const deep::DeepImage image = deep::exr::readDeep(path);
   const deep::Box2i& w = image.dataWindow();
   if (!w.contains(x, y))
@@ -121,10 +102,27 @@ int runMask(const std::vector<std::string>& args) {
   canvas.fill(fx, fy, kTile - 1, kTile - 1, srgb(whole.r, whole.g, whole.b));
   canvas.text(fx, fy + kTile + 4, "PIXEL", 1, label);
   canvas.text(fx, fy + kTile + 12, "A=" + shortNumber(whole.a, 4), 1, label);
-  canvas.save(cl.get("--png"));
+  canvas.save(args.png);
   std::cout << "  flattened: rgba (" << whole.r << ", " << whole.g << ", " << whole.b << ", " << whole.a << ")\n"
-            << "  picture: " << cl.get("--png") << "\n";
+            << "  picture: " << args.png << "\n";
   return 0;
+}
+
+}  // namespace
+
+Runner declareMask(CLI::App& app) {
+  auto args = std::make_shared<MaskArgs>();
+  describe(app, "IN.exr X Y --png OUT.png",
+           "Draws the samples of pixel (X, Y) (absolute raster coordinates, y down) as 8x8 subpixel\n"
+           "tiles, front to back: a cell shows the sample's un-premultiplied colour where its mask\n"
+           "covers it (a mask of 0 covers every cell; matte samples are blue-grey), dark grey where\n"
+           "it does not. Then a tile of the pixel flattened exactly in each subpixel and a tile of\n"
+           "the flattened pixel, both over black. Rows of the tiles are drawn top row = sy 7.");
+  app.add_option("IN.exr", args->input, "deep input")->required();
+  app.add_option("X", args->x, "pixel column")->required()->check(wholeNumber(-1000000000L, 1000000000L));
+  app.add_option("Y", args->y, "pixel row")->required()->check(wholeNumber(-1000000000L, 1000000000L));
+  app.add_option("--png", args->png, "picture to write")->type_name("OUT.png")->required();
+  return [args] { return run(*args); };
 }
 
 }  // namespace deepref::cli

@@ -1,10 +1,13 @@
 // `deepref regress`: runs an external flattener on every case of a suite and
 // reports, per case, how far its result is from our exact flattening: a table
-// on stdout, a Markdown report and a PNG contact sheet.
+// on stdout, a Markdown report and a PNG contact sheet. Exits with the most
+// severe CompareStatus (compare_status.h) of its cases.
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -15,7 +18,8 @@
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "deep/testcases.h"
-#include "tools/deepref/command_line.h"
+#include "tools/deepref/cli.h"
+#include "tools/deepref/compare_status.h"
 #include "tools/deepref/regress_report.h"
 
 namespace deepref::cli {
@@ -91,31 +95,19 @@ std::vector<SuiteCase> readSuite(const std::string& dir) {
   return cases;
 }
 
-}  // namespace
+std::string windowText(const deep::Box2i& b) {
+  return std::to_string(b.width()) + "x" + std::to_string(b.height()) + " at (" + std::to_string(b.minX) + "," +
+         std::to_string(b.minY) + ")";
+}
 
-int runRegress(const std::vector<std::string>& args) {
-  CommandLine cl("regress", "--compositor 'CMD {in} {out}' SUITE_DIR [--report DIR] [--threshold T]",
-                 "For each case of SUITE_DIR/suite.json (contract cases made on the fly like `deepref\n"
-                 "testcase`, scenes rendered with `deepref render`, and deep files), runs the external\n"
-                 "command with {in}\n"
-                 "replaced by the deep file and {out} by a flat EXR to write, reads that output, and\n"
-                 "compares its R, G, B, A with deepref's exact flattening. Prints a table (case, max and\n"
-                 "mean absolute difference, worst pixel, verdict) and writes DIR/report.md and\n"
-                 "DIR/contact_sheet.png (ours | theirs | difference per case).\n"
-                 "Exit status: 0 when every case agrees within --threshold, 1 otherwise.\n"
-                 "Example: deepref regress --compositor 'oiiotool {in} --flatten -o {out}' suites/contract");
-  cl.positional("SUITE_DIR", "folder holding suite.json")
-      .option("--compositor", "CMD", "shell command with {in} and {out}")
-      .option("--report", "DIR", "where the report, contact sheet and intermediate files go", "", "regress-report")
-      .option("--threshold", "T", "largest absolute difference that still agrees", "", "1e-5");
-  if (!cl.parse(args)) return 0;
-  if (!cl.has("--compositor")) throw UsageError("'deepref regress' needs --compositor 'CMD {in} {out}'");
-  const std::string compositor = cl.get("--compositor");
-  if (compositor.find("{in}") == std::string::npos || compositor.find("{out}") == std::string::npos)
-    throw UsageError("--compositor must contain both {in} and {out}");
-  const double threshold = cl.getDouble("--threshold", 1e-5, 0.0, 1e30);
-  const std::string suiteDir = cl.positionals()[0];
-  const std::string reportDir = cl.get("--report", "regress-report");
+struct RegressArgs {
+  std::string suite, compositor, report = "regress-report";
+  double threshold = 1e-5;
+};
+
+int run(const RegressArgs& args) {
+  const std::string &compositor = args.compositor, &suiteDir = args.suite, &reportDir = args.report;
+  const double threshold = args.threshold;
   const std::vector<SuiteCase> suite = readSuite(suiteDir);
   const fs::path work = fs::path(reportDir) / "cases";
   std::error_code ec;
@@ -171,21 +163,36 @@ int runRegress(const std::vector<std::string>& args) {
     if (status != 0) {
       r.error = "command exited with status " + std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : status) +
                 ": " + command;
+      r.status = kCompareUnreadable;
+    } else if (!fs::exists(out)) {
+      r.error = "the command wrote no " + out + ": " + command;
+      r.status = kCompareStructural;
     } else {
       try {
         r.theirs = deep::exr::readFlat(out);
-        r.summary = deep::compareFlat(r.ours, r.theirs, {threshold, threshold}, {"R", "G", "B", "A"});
-        r.agrees = r.summary.maxAbs <= threshold && r.summary.onlyInA.empty();
-        if (!r.summary.onlyInA.empty()) r.error = "their output lacks channel " + r.summary.onlyInA.front();
-        for (int c = 0; c < 4; ++c) {
-          const int a = r.ours.channelIndex(std::string(1, "RGBA"[c])), b = r.theirs.channelIndex(std::string(1, "RGBA"[c]));
-          const int x = r.summary.worstX, y = r.summary.worstY;
-          r.oursAtWorst[c] = a >= 0 && r.ours.dataWindow.contains(x, y) ? r.ours.at(x, y, static_cast<size_t>(a)) : 0.0f;
-          r.theirsAtWorst[c] =
-              b >= 0 && r.theirs.dataWindow.contains(x, y) ? r.theirs.at(x, y, static_cast<size_t>(b)) : 0.0f;
-        }
       } catch (const Error& e) {
         r.error = e.what();
+        r.status = kCompareUnreadable;
+      }
+    }
+    if (r.error.empty() && !(r.theirs.dataWindow == r.ours.dataWindow)) {
+      r.error = "their output is " + windowText(r.theirs.dataWindow) + ", ours " + windowText(r.ours.dataWindow);
+      r.status = kCompareStructural;
+    }
+    if (r.error.empty()) {
+      r.summary = deep::compareFlat(r.ours, r.theirs, {threshold, threshold}, {"R", "G", "B", "A"});
+      r.agrees = r.summary.maxAbs <= threshold && r.summary.onlyInA.empty();
+      r.status = r.agrees ? kCompareSame : kCompareFailure;
+      if (!r.summary.onlyInA.empty()) {
+        r.error = "their output lacks channel " + r.summary.onlyInA.front();
+        r.status = kCompareStructural;
+      }
+      for (int c = 0; c < 4; ++c) {
+        const int a = r.ours.channelIndex(std::string(1, "RGBA"[c])), b = r.theirs.channelIndex(std::string(1, "RGBA"[c]));
+        const int x = r.summary.worstX, y = r.summary.worstY;
+        r.oursAtWorst[c] = a >= 0 && r.ours.dataWindow.contains(x, y) ? r.ours.at(x, y, static_cast<size_t>(a)) : 0.0f;
+        r.theirsAtWorst[c] =
+            b >= 0 && r.theirs.dataWindow.contains(x, y) ? r.theirs.at(x, y, static_cast<size_t>(b)) : 0.0f;
       }
     }
     results.push_back(std::move(r));
@@ -195,9 +202,49 @@ int runRegress(const std::vector<std::string>& args) {
   writeRegressMarkdown((fs::path(reportDir) / "report.md").string(), compositor, suiteDir, results, threshold, sheet);
   std::cout << regressTable(results, threshold) << "report: " << (fs::path(reportDir) / "report.md").string()
             << ", contact sheet: " << (fs::path(reportDir) / sheet).string() << "\n";
-  for (const RegressCase& r : results)
-    if (!r.agrees) return 1;
-  return 0;
+  int worst = kCompareSame;
+  for (const RegressCase& r : results) worst = std::max(worst, r.status);
+  return worst;
+}
+
+}  // namespace
+
+Runner declareRegress(CLI::App& app) {
+  auto args = std::make_shared<RegressArgs>();
+  describe(app, "--compositor 'CMD {in} {out}' SUITE_DIR [--report DIR] [--threshold T]",
+           "For each case of SUITE_DIR/suite.json (contract cases made on the fly like `deepref\n"
+           "testcase`, scenes rendered with `deepref render`, and deep files), runs the external\n"
+           "command with {in}\n"
+           "replaced by the deep file and {out} by a flat EXR to write, reads that output, and\n"
+           "compares its R, G, B, A with deepref's exact flattening. Prints a table (case, max and\n"
+           "mean absolute difference, worst pixel, verdict) and writes DIR/report.md and\n"
+           "DIR/contact_sheet.png (ours | theirs | difference per case).\n"
+           "Exit status, the most severe of any case: 0 every case agrees within --threshold,\n"
+           "2 failure (a case differs by more), 3 structural difference (a case's output is missing,\n"
+           "has another data window or lacks a channel), 4 an input cannot be read (the suite, a\n"
+           "case, a compositor output) or the compositor exits non-zero, 5 usage error. (1, idiff's\n"
+           "warning, is not used: regress has one threshold.)\n"
+           "Example: deepref regress --compositor 'oiiotool {in} --flatten -o {out}' suites/contract");
+  app.add_option("SUITE_DIR", args->suite, "folder holding suite.json")->required();
+  app.add_option("--compositor", args->compositor, "shell command with {in} and {out}")
+      ->type_name("CMD")
+      ->required()
+      ->check(CLI::Validator(
+          [](std::string& command) -> std::string {
+            return command.find("{in}") == std::string::npos || command.find("{out}") == std::string::npos
+                       ? "must contain both {in} and {out}"
+                       : "";
+          },
+          "", "placeholders")
+                 .application_index(0));
+  app.add_option("--report", args->report, "where the report, contact sheet and intermediate files go")
+      ->type_name("DIR")
+      ->default_str("regress-report");
+  app.add_option("--threshold", args->threshold, "largest absolute difference that still agrees")
+      ->type_name("T")
+      ->default_str("1e-5")
+      ->check(finiteNumber(0.0, 1e30));
+  return [args] { return run(*args); };
 }
 
 }  // namespace deepref::cli

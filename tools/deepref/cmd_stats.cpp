@@ -2,13 +2,14 @@
 // heatmap with a labelled colour bar.
 #include <algorithm>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "tools/common/png.h"
-#include "tools/deepref/command_line.h"
+#include "tools/deepref/cli.h"
 #include "tools/deepref/image_stats.h"
 #include "tools/deepref/raster.h"
 
@@ -50,19 +51,14 @@ void writeHeatmap(const std::string& path, const deep::DeepImage& image, uint32_
   canvas.save(path);
 }
 
-}  // namespace
+struct StatsArgs {
+  std::string input, heatmap;
+  long max = 0;
+  CLI::Option* maxGiven = nullptr;
+};
 
-int runStats(const std::vector<std::string>& args) {
-  CommandLine cl("stats", "IN.exr [--heatmap OUT.png] [--max N]",
-                 "Prints how the samples of a deep file spread over its pixels (count, minimum, maximum,\n"
-                 "mean, a histogram) and, with --heatmap, writes a samples-per-pixel picture: black = 0,\n"
-                 "through blue, green and pink to white = the maximum (or --max), with a labelled colour\n"
-                 "bar below. Small images are enlarged by whole pixels.");
-  cl.positional("IN.exr", "deep input")
-      .option("--heatmap", "OUT.png", "write the samples-per-pixel heatmap")
-      .option("--max", "N", "sample count shown as white (default: the image's maximum)");
-  if (!cl.parse(args)) return 0;
-  const std::string path = cl.positionals()[0];
+int run(const StatsArgs& args) {
+  const std::string& path = args.input;
   const deep::DeepImage image = deep::exr::readDeep(path);
   const ImageStats s = computeStats(image);
   std::cout << path << ": " << s.pixels << " pixels, " << s.totalSamples << " samples; per pixel min "
@@ -71,14 +67,31 @@ int runStats(const std::vector<std::string>& args) {
   for (size_t b = 0; b < ImageStats::kBuckets; ++b)
     if (s.histogram[b]) std::cout << "  " << ImageStats::kBucketLabels[b] << ": " << s.histogram[b];
   std::cout << "\n";
-  if (cl.has("--heatmap")) {
-    const uint32_t scaleMax =
-        static_cast<uint32_t>(cl.getInt("--max", std::max<long>(1, s.maxPerPixel), 1, 1000000000L));
-    writeHeatmap(cl.get("--heatmap"), image, scaleMax);
-    std::cout << "  heatmap: " << cl.get("--heatmap") << " (black = 0 ... white = " << scaleMax
+  if (!args.heatmap.empty()) {
+    const uint32_t scaleMax = args.maxGiven->count() > 0 ? static_cast<uint32_t>(args.max)
+                                                         : static_cast<uint32_t>(std::max<long>(1, s.maxPerPixel));
+    writeHeatmap(args.heatmap, image, scaleMax);
+    std::cout << "  heatmap: " << args.heatmap << " (black = 0 ... white = " << scaleMax
               << " samples per pixel)\n";
   }
   return 0;
+}
+
+}  // namespace
+
+Runner declareStats(CLI::App& app) {
+  auto args = std::make_shared<StatsArgs>();
+  describe(app, "IN.exr [--heatmap OUT.png] [--max N]",
+           "Prints how the samples of a deep file spread over its pixels (count, minimum, maximum,\n"
+           "mean, a histogram) and, with --heatmap, writes a samples-per-pixel picture: black = 0,\n"
+           "through blue, green and pink to white = the maximum (or --max), with a labelled colour\n"
+           "bar below. Small images are enlarged by whole pixels.");
+  app.add_option("IN.exr", args->input, "deep input")->required();
+  app.add_option("--heatmap", args->heatmap, "write the samples-per-pixel heatmap")->type_name("OUT.png");
+  args->maxGiven = app.add_option("--max", args->max, "sample count shown as white (default: the image's maximum)")
+                       ->type_name("N")
+                       ->check(wholeNumber(1, 1000000000L));
+  return [args] { return run(*args); };
 }
 
 }  // namespace deepref::cli

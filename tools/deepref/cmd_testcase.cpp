@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -14,7 +15,7 @@
 #include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "deep/testcases.h"
-#include "tools/deepref/command_line.h"
+#include "tools/deepref/cli.h"
 
 namespace deepref::cli {
 
@@ -73,22 +74,14 @@ void writeAll(const std::string& dir) {
   std::cout << "wrote " << deep::testCaseNames().size() << " cases and " << kExpectedFile << " to " << dir << "\n";
 }
 
-}  // namespace
+struct TestcaseArgs {
+  std::string name, output, all;
+  bool list = false;
+  CLI::Option* allGiven = nullptr;
+};
 
-int runTestcase(const std::vector<std::string>& args) {
-  CommandLine cl("testcase", "NAME -o OUT.exr | --list | --all DIR",
-                 "Writes a synthetic case of docs/deep-format.md section 6 as a small deep file\n"
-                 "(4x4, every pixel alike; pattern is 8x1). --all writes every case as DIR/NAME.deep.exr\n"
-                 "plus DIR/expected.json with the contract's flattened R, G, B, A, Z per pixel.");
-  cl.positional("NAME", "case name (see --list)", true)
-      .option("--output", "OUT.exr", "where to write the case", "-o")
-      .flag("--list", "list the cases with their samples")
-      .option("--all", "DIR", "write every case and expected.json into DIR (created if missing)");
-  if (!cl.parse(args)) return 0;
-  const bool haveName = !cl.positionals().empty();
-  const int modes = (cl.has("--list") ? 1 : 0) + (cl.has("--all") ? 1 : 0) + (haveName ? 1 : 0);
-  if (modes != 1) throw UsageError("'deepref testcase' wants exactly one of NAME -o OUT.exr, --list, --all DIR");
-  if (cl.has("--list")) {
+int run(const TestcaseArgs& args) {
+  if (args.list) {
     for (const std::string& name : deep::testCaseNames()) {
       std::string padded = name;
       padded.resize(16, ' ');
@@ -96,20 +89,36 @@ int runTestcase(const std::vector<std::string>& args) {
     }
     return 0;
   }
-  if (cl.has("--all")) {
-    if (cl.has("--output")) throw UsageError("'deepref testcase --all DIR' takes no -o");
-    writeAll(cl.get("--all"));
+  if (args.allGiven->count() > 0) {
+    writeAll(args.all);
     return 0;
   }
-  if (!cl.has("--output")) throw UsageError("'deepref testcase NAME' needs -o OUT.exr");
-  const std::string name = cl.positionals()[0];
   bool known = false;
-  for (const std::string& n : deep::testCaseNames()) known = known || n == name;
-  if (!known) throw UsageError("unknown test case '" + name + "' (deepref testcase --list shows them)");
-  const std::string out = cl.get("--output");
-  writeCase(deep::makeTestCase(name), out);
-  std::cout << "wrote " << out << "\n";
+  for (const std::string& n : deep::testCaseNames()) known = known || n == args.name;
+  if (!known) throw UsageError("unknown test case '" + args.name + "' (deepref testcase --list shows them)");
+  writeCase(deep::makeTestCase(args.name), args.output);
+  std::cout << "wrote " << args.output << "\n";
   return 0;
+}
+
+}  // namespace
+
+Runner declareTestcase(CLI::App& app) {
+  auto args = std::make_shared<TestcaseArgs>();
+  describe(app, "NAME -o OUT.exr | --list | --all DIR",
+           "Writes a synthetic case of docs/deep-format.md section 6 as a small deep file\n"
+           "(4x4, every pixel alike; pattern is 8x1). --all writes every case as DIR/NAME.deep.exr\n"
+           "plus DIR/expected.json with the contract's flattened R, G, B, A, Z per pixel.");
+  CLI::Option* name = app.add_option("NAME", args->name, "case name (see --list)");
+  CLI::Option* output = app.add_option("-o,--output", args->output, "where to write the case")->type_name("OUT.exr");
+  CLI::Option* list = app.add_flag("--list", args->list, "list the cases with their samples");
+  CLI::Option* all = app.add_option("--all", args->all, "write every case and expected.json into DIR (created if missing)")
+                         ->type_name("DIR");
+  args->allGiven = all;
+  exactlyOneOf(app, {name, list, all});
+  name->needs(output);
+  all->excludes(output);
+  return [args] { return run(*args); };
 }
 
 }  // namespace deepref::cli

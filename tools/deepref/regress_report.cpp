@@ -101,7 +101,7 @@ void writeRegressMarkdown(const std::string& path, const std::string& compositor
   md << "# deepref regress report\n\n"
      << "- suite: `" << suite << "`\n- compositor: `" << compositor << "`\n"
      << "- reference: deepref's exact masked flattener (docs/deep-format.md section 5)\n"
-     << "- compared: R, G, B, A over the union of both data windows; a case agrees when every difference is at most "
+     << "- compared: R, G, B, A over the data window (both must have the same); a case agrees when every difference is at most "
      << threshold << "\n- contact sheet: [" << sheetName << "](" << sheetName << ") (ours | theirs | |difference|, white = "
      << kSheetDiffWhite << ")\n\n"
      << "| case | max abs diff | mean abs diff | worst pixel | ours RGBA there | theirs RGBA there | verdict |\n"

@@ -19,6 +19,7 @@ struct RegressCase {
   deep::FlatImage ours, theirs;
   deep::CompareSummary summary;
   bool agrees = false;      ///< no error and maxAbs <= the threshold
+  int status = 0;           ///< the case's CompareStatus (compare_status.h)
   float oursAtWorst[4] = {0, 0, 0, 0}, theirsAtWorst[4] = {0, 0, 0, 0};  ///< RGBA at the worst pixel
 };
 
