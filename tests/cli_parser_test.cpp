@@ -137,6 +137,9 @@ TEST(CliParser, ValuesMayBeNegativeFollowEqualsAndRepeat) {
   EXPECT_EQ(readPng(f.dir + "/z.png").width, 12);  // 4 pixels, 3x each
   expectUsageError(runDeeprefSplit("flatten " + a + " -o " + q(f.dir + "/y.png") + " --zoom 0"), 2, "--zoom 0");
   expectUsageError(runDeeprefSplit("inspect " + a + " x 0"), 2, "inspect x 0");
+  // A switch takes no value.
+  expectUsageError(runDeeprefSplit("surface-type " + a + " --hard=0 -o " + q(f.dir + "/s.exr")), 2, "--hard=0");
+  EXPECT_FALSE(fs::exists(f.dir + "/s.exr"));
   expectUsageError(runDeeprefSplit("defocus " + a + " --fstop nan --focus 1 -o " + q(f.dir + "/d.exr")), 2,
                    "--fstop nan");
 }

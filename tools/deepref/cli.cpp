@@ -107,7 +107,8 @@ int runCommand(const Command& command, int argc, char** argv) {
   CLI::App app(command.summary, std::string("deepref ") + command.name);
   app.formatter(std::make_shared<HelpFormatter>());
   app.set_help_flag("-h,--help", "show this help");
-  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  // The last value of a repeated option counts; a switch takes no value (--hard=0 is a mistake).
+  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)->disable_flag_override();
   const std::string hint = " (see deepref " + std::string(command.name) + " --help)";
   try {
     const Runner run = command.declare(app);
