@@ -1,24 +1,21 @@
 // deepref.render(): a glTF scene or a render-settings JSON to a deep EXR, its
 // beauty and a report, as `deepref render` does, with keyword settings in place
-// of flags. Built on the renderer library alone (loadRenderSettings, loadGltf,
-// applySettingsToScene, chooseCamera, render), not on tools/: the job
-// preparation below follows tools/deepref/render_setup.cpp's precedence rules
-// (keywords over the settings file over defaults). The GIL is released while
-// the scene loads and the image is traced; progress lines reach the Python
-// callback with the GIL held, and each one also checks for Ctrl-C, so
-// KeyboardInterrupt stops a render (its deep file is not left behind).
+// of flags: the job is prepared by renderer::prepareRenderJob
+// (renderer/render_job.h), the same as the command's, so both render a scene
+// alike. The GIL is released while the scene loads and the image is traced;
+// progress lines reach the Python callback with the GIL held, and each one also
+// checks for Ctrl-C, so KeyboardInterrupt stops a render (its deep file is not
+// left behind).
 #include <Python.h>
 
 #include <algorithm>
-#include <cctype>
 #include <chrono>
-#include <optional>
-#include <tuple>
-#include <utility>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -28,34 +25,14 @@
 #include "deep/legacy.h"
 #include "python/bindings.h"
 #include "renderer/render.h"
-#include "renderer/scene/gltf_loader.h"
-#include "renderer/scene/settings.h"
-
-#if __has_include("renderer/render_job.h")
 #include "renderer/render_job.h"
-#define DEEPREF_HAVE_RENDER_JOB 1
-#else
-#define DEEPREF_HAVE_RENDER_JOB 0
-#endif
+#include "renderer/render_limits.h"
 
 namespace deepref::python {
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-bool endsWithJson(const std::string& s) {
-  if (s.size() < 5) return false;
-  std::string tail = s.substr(s.size() - 5);
-  for (char& c : tail) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return tail == ".json";
-}
-
-std::string withoutSuffix(const std::string& path, const std::string& suffix) {
-  if (path.size() > suffix.size() && path.compare(path.size() - suffix.size(), suffix.size(), suffix) == 0)
-    return path.substr(0, path.size() - suffix.size());
-  return path;
-}
 
 template <class T>
 T inRange(const py::object& o, const char* name, T lo, T hi) {
@@ -69,6 +46,17 @@ T inRange(const py::object& o, const char* name, T lo, T hi) {
     throw py::value_error(std::string(name) + " must be in " + std::to_string(lo) + ".." + std::to_string(hi) +
                           ", not " + py::str(o).cast<std::string>());
   return v;
+}
+
+namespace L = renderer::limits;  // every keyword's range is the render settings' own (render_limits.h)
+
+template <class T>
+T inRange(const py::object& o, const char* name, const renderer::IntLimit& limit) {
+  return static_cast<T>(inRange<long long>(o, name, limit.min, limit.max));
+}
+template <class T>
+T inRange(const py::object& o, const char* name, const renderer::RealLimit& limit) {
+  return static_cast<T>(inRange<double>(o, name, limit.min, limit.max));
 }
 
 std::string pathArg(const py::object& o) { return py::str(o).cast<std::string>(); }
@@ -86,7 +74,6 @@ struct Keywords {
   std::optional<std::string> deepPath, beautyPath, reportPath, legacyPath;
 };
 
-#if DEEPREF_HAVE_RENDER_JOB
 using Job = renderer::RenderJob;
 
 /// The job as `deepref render` prepares it (renderer/render_job.h).
@@ -112,89 +99,6 @@ Job prepareJob(const std::string& input, const Keywords& k) {
   o.legacyPath = k.legacyPath;
   return renderer::prepareRenderJob(input, o);
 }
-#else
-struct Job {
-  std::string scenePath;
-  renderer::Scene scene;
-  renderer::Camera camera;
-  renderer::RenderOptions options;
-  std::string deepPath, beautyPath, reportPath, legacyPath;
-};
-
-/// The job from the renderer library's own steps, with tools/deepref/render_setup.cpp's
-/// precedence (keywords over the settings file over defaults); replaced by
-/// renderer::prepareRenderJob (renderer/render_job.h) where that exists.
-renderer::RenderSettings loadSettings(const std::string& input, const Keywords& k) {
-  renderer::RenderSettings settings;
-  if (endsWithJson(input)) {
-    settings = renderer::loadRenderSettings(input);
-    if (settings.scenePath.empty()) throw Error(input + ": the settings name no 'scene' to render");
-  } else {
-    settings.scenePath = input;
-  }
-  if (k.resolution) std::tie(settings.width, settings.height) = *k.resolution;
-  if (k.raysPerCell) settings.raysPerCell = *k.raysPerCell;
-  if (k.shading) settings.shading = *k.shading;
-  if (k.shadeAt) settings.shadeAt = *k.shadeAt;
-  if (k.seed) settings.seed = *k.seed;
-  if (k.shutter) std::tie(settings.shutterOpen, settings.shutterClose) = *k.shutter;
-  if (k.maxLayers) settings.maxLayers = *k.maxLayers;
-  if (k.maxSamples) settings.clustering.maxSamples = *k.maxSamples;
-  if (k.noCluster) settings.clustering.enabled = false;
-  if (k.depthTolerance) settings.clustering.depthTolerance = static_cast<float>(*k.depthTolerance);
-  if (k.normalAngle) settings.clustering.normalAngleDegrees = static_cast<float>(*k.normalAngle);
-  if (k.colorTolerance) settings.clustering.colorTolerance = static_cast<float>(*k.colorTolerance);
-  if (k.camera) {
-    settings.cameraOverride.enabled = false;
-    settings.cameraName = *k.camera;
-    settings.cameraIndex = -1;
-  }
-  return settings;
-}
-
-Job prepareJob(const std::string& input, const Keywords& k) {
-  renderer::RenderSettings settings = loadSettings(input, k);
-  Job job;
-  job.options.shading = renderer::parseShadingMode(settings.shading);
-  job.options.shadeAt = renderer::parseShadeAt(settings.shadeAt);
-  job.scenePath = settings.scenePath;
-  job.scene = renderer::loadGltf(settings.scenePath, renderer::gltfLoadOptions(settings));
-  if (!settings.cameraName.empty()) {  // a decimal choice that names no camera is an index
-    bool named = false;
-    for (const renderer::Camera& c : job.scene.cameras) named = named || c.name == settings.cameraName;
-    bool digits = settings.cameraName.size() < 9;
-    for (char ch : settings.cameraName) digits = digits && std::isdigit(static_cast<unsigned char>(ch));
-    if (!named && digits) {
-      settings.cameraIndex = std::stoi(settings.cameraName);
-      settings.cameraName.clear();
-    }
-  }
-  renderer::applySettingsToScene(job.scene, settings);
-  job.camera = renderer::chooseCamera(job.scene, settings, settings.width, settings.height);
-  renderer::RenderOptions& o = job.options;
-  o.width = settings.width;
-  o.height = settings.height;
-  o.raysPerCell = settings.raysPerCell;
-  o.seed = settings.seed;
-  o.shutter = glm::vec2(settings.shutterOpen, settings.shutterClose);
-  o.maxLayers = settings.maxLayers;
-  o.cluster = settings.clustering;
-  o.cluster.raysPerCell = settings.raysPerCell;
-  o.threads = k.threads;
-  // Outputs: keywords, then the settings file (unless `output` is given), then names beside the deep output.
-  const std::string stem = std::filesystem::path(input).stem().string();
-  job.deepPath = k.deepPath ? *k.deepPath : (settings.outputs.deep.empty() ? stem + ".deep.exr" : settings.outputs.deep);
-  const std::string base = withoutSuffix(withoutSuffix(job.deepPath, ".exr"), ".deep");
-  auto pick = [&](const std::optional<std::string>& kw, const std::string& fromFile, const std::string& fallback) {
-    if (kw) return *kw;
-    return k.deepPath || fromFile.empty() ? fallback : fromFile;
-  };
-  job.beautyPath = pick(k.beautyPath, settings.outputs.beauty, base + ".beauty.exr");
-  job.reportPath = pick(k.reportPath, settings.outputs.report, base + ".report.json");
-  job.legacyPath = k.legacyPath.value_or("");
-  return job;
-}
-#endif
 
 nlohmann::json reportJson(const Job& job, const renderer::RenderResult& result, double loadSeconds,
                           double totalSeconds) {
@@ -271,10 +175,10 @@ Keywords parseKeywords(const py::dict& kw) {
     }
     py::sequence s = r.cast<py::sequence>();
     if (s.size() != 2) throw py::value_error("resolution wants (width, height)");
-    k.resolution = std::make_pair(inRange<int>(s[0], "resolution width", 1, 16384),
-                                  inRange<int>(s[1], "resolution height", 1, 16384));
+    k.resolution = std::make_pair(inRange<int>(s[0], "resolution width", L::kWidth),
+                                  inRange<int>(s[1], "resolution height", L::kHeight));
   }
-  if (py::object v = get("spp_per_cell"); !v.is_none()) k.raysPerCell = inRange<int>(v, "spp_per_cell", 1, 255);
+  if (py::object v = get("spp_per_cell"); !v.is_none()) k.raysPerCell = inRange<int>(v, "spp_per_cell", L::kRaysPerCell);
   if (py::object v = get("shading"); !v.is_none()) k.shading = v.cast<std::string>();
   if (py::object v = get("shade_at"); !v.is_none()) k.shadeAt = v.cast<std::string>();
   translate(py::handle(PyExc_ValueError), [&] {  // the renderer's own parsers name the choices
@@ -282,22 +186,22 @@ Keywords parseKeywords(const py::dict& kw) {
     if (k.shadeAt) renderer::parseShadeAt(*k.shadeAt);
   });
   if (py::object v = get("seed"); !v.is_none())
-    k.seed = static_cast<uint32_t>(inRange<long long>(v, "seed", 0, 4294967295LL));
+    k.seed = static_cast<uint32_t>(inRange<long long>(v, "seed", L::kSeed));
   if (py::object v = get("shutter"); !v.is_none()) {
     py::sequence s = v.cast<py::sequence>();
     if (s.size() != 2) throw py::value_error("shutter wants (open, close) in seconds");
-    const double open = inRange<double>(s[0], "shutter open", -1e9, 1e9);
-    k.shutter = std::make_pair(static_cast<float>(open), static_cast<float>(inRange<double>(s[1], "shutter close", open, 1e9)));
+    const double open = inRange<double>(s[0], "shutter open", L::kShutterTime);
+    k.shutter = std::make_pair(static_cast<float>(open), static_cast<float>(inRange<double>(s[1], "shutter close", open, L::kShutterTime.max)));
   }
-  if (py::object v = get("max_layers"); !v.is_none()) k.maxLayers = inRange<int>(v, "max_layers", 1, 4096);
-  if (py::object v = get("max_samples"); !v.is_none()) k.maxSamples = inRange<int>(v, "max_samples", 0, 1 << 20);
+  if (py::object v = get("max_layers"); !v.is_none()) k.maxLayers = inRange<int>(v, "max_layers", L::kMaxLayers);
+  if (py::object v = get("max_samples"); !v.is_none()) k.maxSamples = inRange<int>(v, "max_samples", L::kMaxSamples);
   if (py::object v = get("cluster"); !v.is_none()) k.noCluster = !v.cast<bool>();
-  if (py::object v = get("depth_tolerance"); !v.is_none()) k.depthTolerance = inRange<double>(v, "depth_tolerance", 0.0, 1e9);
-  if (py::object v = get("normal_angle"); !v.is_none()) k.normalAngle = inRange<double>(v, "normal_angle", 0.0, 180.0);
-  if (py::object v = get("color_tolerance"); !v.is_none()) k.colorTolerance = inRange<double>(v, "color_tolerance", 0.0, 1e9);
+  if (py::object v = get("depth_tolerance"); !v.is_none()) k.depthTolerance = inRange<double>(v, "depth_tolerance", L::kDepthTolerance);
+  if (py::object v = get("normal_angle"); !v.is_none()) k.normalAngle = inRange<double>(v, "normal_angle", L::kNormalAngleDegrees);
+  if (py::object v = get("color_tolerance"); !v.is_none()) k.colorTolerance = inRange<double>(v, "color_tolerance", L::kColorTolerance);
   if (py::object v = get("camera"); !v.is_none())
     k.camera = py::isinstance<py::int_>(v) ? std::to_string(inRange<int>(v, "camera", 0, 1 << 20)) : v.cast<std::string>();
-  if (py::object v = get("threads"); !v.is_none()) k.threads = inRange<int>(v, "threads", 0, 1024);
+  if (py::object v = get("threads"); !v.is_none()) k.threads = inRange<int>(v, "threads", L::kThreads);
   k.deepPath = optionalPath(get("output"));
   k.beautyPath = optionalPath(get("beauty"));
   k.reportPath = optionalPath(get("report"));
@@ -332,10 +236,8 @@ Job prepareWithoutGil(const std::string& input, const Keywords& k) {
   try {
     py::gil_scoped_release release;
     return prepareJob(input, k);
-#if DEEPREF_HAVE_RENDER_JOB
   } catch (const renderer::BadOverride& e) {
     raise(py::handle(PyExc_ValueError), e.what());
-#endif
   } catch (const Error& e) {
     raise(errorClasses().renderError, e.what());
   }
@@ -395,7 +297,6 @@ void bindRender(py::module_& m) {
       },
       py::arg("scene"), py::kw_only(), py::arg("progress") = py::none(), "The native render; use deepref.render().");
   m.attr("_render_keywords") = py::cast(std::vector<std::string>(std::begin(kKeywords), std::end(kKeywords)));
-  m.attr("_render_job") = py::bool_(DEEPREF_HAVE_RENDER_JOB != 0);
 }
 
 }  // namespace deepref::python

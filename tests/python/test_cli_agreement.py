@@ -112,7 +112,7 @@ def parse_diff(text):
         "max_abs": float(re.search(r"max abs diff: (\S+)", text).group(1)),
         "mean_abs": float(re.search(r"mean abs diff: (\S+)", text).group(1)),
         "differing": int(re.search(r"differing: (\d+)", text).group(1)),
-        "verdict": text.strip().splitlines()[-1],
+        "verdict": text.strip().splitlines()[-1].split()[0],  # "FAILURE (structural difference)"
     }
 
 
@@ -127,7 +127,9 @@ def test_diff_matches_deepref_diff(cases, cli, flat, pair):
     assert got["mean_abs"] == pytest.approx(want["mean_abs"], rel=1e-5)
     assert got["differing_pixels"] == want["differing"]
     assert {"same": "SAME", "warn": "WARNING", "fail": "FAILURE"}[got["verdict"]] == want["verdict"]
-    assert r.returncode == {"same": 0, "warn": 1, "fail": 2}[got["verdict"]]
+    # The command's exit status: 0 same, 1 warning, 2 failure, 3 structural difference.
+    assert r.returncode == (3 if got["structural"] else {"same": 0, "warn": 1, "fail": 2}[got["verdict"]])
+    assert got["structural"] == (got["mask_mismatches"] + got["flag_mismatches"] + got["count_mismatch_pixels"] > 0)
     assert got["difference"].shape == (4, 4)
 
 
