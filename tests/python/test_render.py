@@ -128,3 +128,13 @@ def test_ctrl_c_stops_a_render(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "interrupted" in r.stdout
     assert not out.exists()
+
+
+@pytest.mark.parametrize("camera, flag", [(1, "1"), ("main", "main"), ("lens", "lens")])
+def test_camera_by_index_node_or_name_as_the_command_chooses_it(tmp_path, camera, flag):
+    scene = SOURCE_DIR / "tests" / "data" / "scenes" / "camera_nodes.gltf"
+    report = deepref.render(str(scene), output=str(tmp_path / "py.exr"), resolution=(24, 16), camera=camera)
+    run_cli("render", scene, "-o", tmp_path / "cli.exr", "--resolution", "24x16", "--camera", flag, "--quiet")
+    cli_report = json.loads((tmp_path / "cli.report.json").read_text())
+    assert report["camera"] == cli_report["camera"]
+    assert run_cli("diff", tmp_path / "py.exr", tmp_path / "cli.exr", check=False).returncode == 0
