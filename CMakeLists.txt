@@ -2,8 +2,9 @@ cmake_minimum_required(VERSION 3.20)
 project(deepref VERSION 0.1.0 LANGUAGES CXX)
 
 # deepref: a reference renderer and toolset for deep images with subpixel masks.
-# Layers (dependencies point down only):
-#   tools/ -> renderer/ -> deep/ -> deep/exr (the only OpenEXR user)
+# Layers (a target links only what lies below it; docs/architecture.md has the
+# whole graph, checked against the build by `ctest -L arch`):
+#   tools/ -> renderer/ -> deep/exr (the only OpenEXR user) -> deep/ -> common/
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -14,9 +14,12 @@
 
 namespace deepref::deep {
 
+/// Most rays per subpixel cell: a fragment's ray index is 8 bits (deep::Fragment::ray).
+inline constexpr int kMaxRaysPerCell = 255;
+
 struct ClusterSettings {
   bool enabled = true;            ///< false: one sample per fragment (the naive output)
-  int raysPerCell = 1;            ///< rays traced in each of the 64 cells, 1..256
+  int raysPerCell = 1;            ///< rays traced in each of the 64 cells, 1..kMaxRaysPerCell
   float depthTolerance = 0.05f;   ///< relative: a surface cluster's depth range stays within depthTolerance * z
   float normalAngleDegrees = 30;  ///< largest angle between normals that join
   float colorTolerance = 0.05f;   ///< largest difference of premultiplied RGBA that joins

@@ -55,8 +55,9 @@ bool fragmentLess(const Fragment& x, const Fragment& y) {
 }
 
 void checkFragments(const Fragment* fragments, size_t count, int raysPerCell) {
-  if (raysPerCell < 1 || raysPerCell > 256) {
-    throw Error("clusterPixel: raysPerCell " + std::to_string(raysPerCell) + " outside 1..256");
+  if (raysPerCell < 1 || raysPerCell > kMaxRaysPerCell) {
+    throw Error("clusterPixel: raysPerCell " + std::to_string(raysPerCell) + " outside 1.." +
+                std::to_string(kMaxRaysPerCell));
   }
   for (size_t i = 0; i < count; ++i) {
     const Fragment& f = fragments[i];

@@ -42,7 +42,7 @@ std::string sizeText(long long width, long long height) {
 
 std::string rangeText(const IntLimit& l) { return std::to_string(l.min) + ".." + std::to_string(l.max); }
 
-/// Every option against renderer/render_limits.h.
+/// Every option against renderer/scene/render_limits.h.
 void checkOptions(const RenderOptions& o) {
   if (!limits::kWidth.contains(o.width) || !limits::kHeight.contains(o.height))
     throw Error("render: resolution " + sizeText(o.width, o.height) + " is not in " +

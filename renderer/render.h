@@ -20,14 +20,14 @@
 #include <glm/glm.hpp>
 
 #include "deep/flat_image.h"
-#include "renderer/render_limits.h"
+#include "renderer/scene/render_limits.h"
 #include "renderer/scene/scene.h"
 #include "renderer/shade.h"
 #include "renderer/vertex_shading.h"
 
 namespace deepref::renderer {
 
-/// Defaults and limits come from renderer/render_limits.h.
+/// Defaults and limits come from renderer/scene/render_limits.h.
 struct RenderOptions {
   int width = static_cast<int>(limits::kWidth.def), height = static_cast<int>(limits::kHeight.def);
   int raysPerCell = static_cast<int>(limits::kRaysPerCell.def);  ///< rays per subpixel cell (64 x this per pixel)

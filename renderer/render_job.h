@@ -3,7 +3,7 @@
 // flags, turned into everything render() needs: the loaded scene with the
 // settings applied, the camera (chosen once, by resolveCamera's one rule), the
 // options and the output paths. Precedence: an override, then the settings
-// file, then the defaults of renderer/render_limits.h, whose limits every value
+// file, then the defaults of renderer/scene/render_limits.h, whose limits every value
 // is checked against. `deepref render`, `deepref prove` and the benchmarks all
 // prepare their renders here, so they render a scene alike. Prints nothing.
 #pragma once

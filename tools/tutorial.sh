@@ -40,11 +40,14 @@ shown() {
 # pic NAME.png COMMAND...: COMMAND writes NAME.png in the work folder; it is copied
 # to the pictures and logged with its command. pic_from NAME.png FILE COMMAND...:
 # the same for a command that writes FILE (a status of 1, "differs", is allowed).
+# pic_from NAME FROM CMD...: run CMD, keep FROM as the picture NAME. CMD may exit
+# up to $max_status (1; the regression step: 2, "a case differs", which is its point).
+max_status=1
 pic_from() {
   local name=$1 from=$2 status=0
   shift 2
   "$@" >/dev/null || status=$?
-  [ "$status" -le 1 ] || { echo "tutorial: error: $(shown "$@") exited $status" >&2; exit 1; }
+  [ "$status" -le "$max_status" ] || { echo "tutorial: error: $(shown "$@") exited $status" >&2; exit 1; }
   cp "$from" "$images/$name"
   printf '%s\t%s\n' "$name" "$(shown "$@")" >>"$out/pictures.tsv"
 }
@@ -115,6 +118,7 @@ cat >suite/suite.json <<'EOF'
  "cases": [{"testcase": "overlapA"}, {"testcase": "overlapB"}, {"testcase": "partial"},
            {"testcase": "matteleft"}, {"testcase": "hardhard"}, {"testcase": "additive"}]}
 EOF
+max_status=2  # regress: 0 agree, 1 warn, 2 a case differs (3 and up: broken)
 pic_from 08_regress_contact_sheet.png regress/contact_sheet.png \
   deepref regress --compositor 'oiiotool {in} --flatten -o {out}' suite --report regress
 page 08-regress cases/matteleft.deep.exr cases/additive.deep.exr cases/hardhard.deep.exr

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "common/error.h"
-#include "renderer/render_limits.h"
+#include "renderer/scene/render_limits.h"
 #include "renderer/scene/gltf_loader.h"
 #include "renderer/scene/scene.h"
 

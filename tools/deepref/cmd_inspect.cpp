@@ -14,7 +14,7 @@
 #include "deep/exr/deep_exr.h"
 #include "deep/flatten.h"
 #include "tools/deepref/cli.h"
-#include "tools/deepref/sample_text.h"
+#include "tools/common/sample_text.h"
 
 namespace deepref::cli {
 

@@ -16,7 +16,7 @@
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "tools/common/png.h"
-#include "renderer/render_limits.h"
+#include "renderer/scene/render_limits.h"
 #include "tools/deepref/cli.h"
 #include "tools/deepref/prove.h"
 

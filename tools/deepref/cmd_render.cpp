@@ -19,7 +19,7 @@
 #include "deep/exr/deep_exr.h"
 #include "deep/legacy.h"
 #include "renderer/render.h"
-#include "renderer/render_limits.h"
+#include "renderer/scene/render_limits.h"
 #include "tools/common/png.h"
 #include "tools/deepref/cli.h"
 #include "tools/deepref/render_setup.h"

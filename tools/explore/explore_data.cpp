@@ -12,7 +12,7 @@
 
 #include "deep/flatten.h"
 #include "tools/common/png.h"
-#include "tools/deepref/sample_text.h"
+#include "tools/common/sample_text.h"
 
 namespace deepref::cli::explore {
 

@@ -33,7 +33,7 @@ inline constexpr IntLimit kWidth{1, kMaxImageSide, 320};
 inline constexpr IntLimit kHeight{1, kMaxImageSide, 240};
 /// Rays per subpixel cell (64 x this per pixel): the sampler's limit (renderer/sampler.h);
 /// a fragment's ray index is 8 bits (deep::Fragment::ray).
-inline constexpr IntLimit kRaysPerCell{1, 255, 1};
+inline constexpr IntLimit kRaysPerCell{1, deep::kMaxRaysPerCell, 1};
 inline constexpr IntLimit kSeed{0, 4294967295LL, 0};
 /// Surface hits collected per ray (renderer/ray_fragments.h caps fragments at 4096).
 inline constexpr IntLimit kMaxLayers{1, 4096, 64};

@@ -1,4 +1,4 @@
-#include "tools/deepref/sample_text.h"
+#include "tools/common/sample_text.h"
 
 #include <iomanip>
 #include <sstream>
