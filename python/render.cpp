@@ -26,7 +26,7 @@
 #include "python/bindings.h"
 #include "renderer/render.h"
 #include "renderer/render_job.h"
-#include "renderer/render_limits.h"
+#include "renderer/scene/render_limits.h"
 
 namespace deepref::python {
 
@@ -48,7 +48,7 @@ T inRange(const py::object& o, const char* name, T lo, T hi) {
   return v;
 }
 
-namespace L = renderer::limits;  // every keyword's range is the render settings' own (render_limits.h)
+namespace L = renderer::limits;  // every keyword's range is the render settings' own (renderer/scene/render_limits.h)
 
 template <class T>
 T inRange(const py::object& o, const char* name, const renderer::IntLimit& limit) {
