@@ -1,0 +1,3 @@
+# Hostile input and faults (issue 18): atomic outputs under signals and
+# SIGKILL, outputs that are not regular files, stale temporaries.
+deepref_test(hostile_atomic_test SOURCES hostile_atomic_test.cpp LIBS deepref_common LABEL unit)
