@@ -18,7 +18,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/atomic_file.h"
 #include "deep/exr/deep_exr.h"
+#include "deep/testcases.h"
 #include "tests/cli_test_support.h"
 
 namespace fs = std::filesystem;
@@ -237,4 +239,26 @@ TEST(HostileOutput, StaleTemporariesOfDeadProcessesAreSweptByTheNextWrite) {
   EXPECT_FALSE(fs::exists(stale));
   EXPECT_TRUE(fs::exists(alive));
   EXPECT_TRUE(fs::exists(dir + "/new.exr"));
+}
+
+// What `deepref render` does with an OutputSet: the deep file, written by the
+// library's own AtomicOutputFile, is read back from its uncommitted temporary
+// to make a second output, and both appear only at OutputSet::commit().
+TEST(HostileOutputSet, DeepFileIsReadBackBeforeCommitAndCommittedWithTheRest) {
+  const std::string dir = scratchDir("set");
+  const std::string deepPath = dir + "/a.exr", legacyPath = dir + "/a.legacy.exr";
+  deepref::OutputSet set({deepPath, legacyPath});
+  const deepref::deep::DeepImage image = deepref::deep::makeTestCase("overlapA").image;
+  deepref::deep::exr::writeDeep(deepPath, image);
+  EXPECT_TRUE(fs::is_empty(dir));
+  const deepref::deep::DeepImage back = deepref::deep::exr::readDeep(set.readablePath(deepPath));
+  EXPECT_EQ(back.totalSamples(), image.totalSamples());
+  deepref::deep::exr::WriteOptions plain;
+  plain.writeMaskAndFlags = false;
+  deepref::deep::exr::writeDeep(legacyPath, back, plain);
+  EXPECT_TRUE(fs::is_empty(dir));
+  set.commit();
+  EXPECT_EQ(deepref::deep::exr::readDeep(deepPath).totalSamples(), image.totalSamples());
+  EXPECT_EQ(deepref::deep::exr::readDeep(legacyPath).totalSamples(), image.totalSamples());
+  EXPECT_TRUE(temporaries(dir).empty());
 }
