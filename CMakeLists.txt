@@ -21,6 +21,7 @@ option(DEEPREF_BUILD_TESTS "Build the GoogleTest suite" ON)
 
 include(cmake/Dependencies.cmake)
 include(cmake/DeeprefTargets.cmake)
+include(cmake/Fuzz.cmake)
 
 add_subdirectory(common)
 add_subdirectory(deep)

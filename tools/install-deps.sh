@@ -9,6 +9,7 @@ packages=(
   libembree-dev libopenexr-dev libtinygltf-dev libglm-dev libosd-dev
   libgtest-dev libtbb-dev nlohmann-json3-dev libpng-dev libcli11-dev
   openexr openimageio-tools embree-tools
+  clang libclang-rt-14-dev
 )
 
 missing=()

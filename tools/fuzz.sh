@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# tools/fuzz.sh TARGET SECONDS [libFuzzer flags...]
+# Builds (if needed) and runs one libFuzzer target of fuzz/ for SECONDS, then
+# prints its executions and coverage. TARGET: deep_exr, gltf or settings.
+# The build is clang with ASan+UBSan in build-fuzz/ (or $DEEPREF_FUZZ_BUILD_DIR);
+# the seed corpus is made afresh from ../shared/testdata, the project's scenes
+# and `deepref testcase --all` (nothing binary is committed); the corpus the
+# fuzzer grows is kept in build-fuzz/fuzz-work/TARGET/corpus between runs.
+# A crash, sanitizer report, leak, timeout or OOM is left in .../artifacts/
+# and the script exits 1; turn each one into a regression test (docs/robustness.md).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+usage() { echo "usage: tools/fuzz.sh deep_exr|gltf|settings SECONDS [libFuzzer flags...]" >&2; exit 2; }
+[ $# -ge 2 ] || usage
+target="$1" seconds="$2"
+shift 2
+case "$target" in deep_exr|gltf|settings) ;; *) usage ;; esac
+[[ "$seconds" =~ ^[0-9]+$ ]] || usage
+build="${DEEPREF_FUZZ_BUILD_DIR:-$root/build-fuzz}"
+testdata="${DEEPREF_TESTDATA_DIR:-$root/../shared/testdata}"
+work="$build/fuzz-work/$target"
+
+launcher=()
+if command -v ccache >/dev/null 2>&1; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+if [ ! -f "$build/CMakeCache.txt" ]; then
+  CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DDEEPREF_FUZZ=ON -DDEEPREF_BUILD_TESTS=OFF "${launcher[@]}" >/dev/null
+fi
+cmake --build "$build" --target "fuzz_$target" -j "$(nproc)"
+
+# Seeds: copied under content names, small files only (big seeds slow every execution).
+seeds="$work/seeds"
+rm -rf "$seeds"
+mkdir -p "$seeds" "$work/corpus" "$work/artifacts"
+add_seeds() { # find arguments...
+  find "$@" -type f -size -512k 2>/dev/null | while read -r f; do
+    cp "$f" "$seeds/$(sha1sum <"$f" | cut -c1-16)"
+  done
+}
+extra=()
+case "$target" in
+  deep_exr)
+    add_seeds "$testdata" -name '*.exr'
+    deepref="${DEEPREF_BUILD_DIR:-$root/build}/tools/deepref"
+    if [ -x "$deepref" ]; then
+      "$deepref" testcase --all "$work/cases" >/dev/null && add_seeds "$work/cases" -name '*.exr'
+      rm -rf "$work/cases"
+    else
+      echo "fuzz: no $deepref: the testcase seeds are left out (tools/build.sh builds it)" >&2
+    fi
+    ;;
+  gltf)
+    add_seeds "$testdata" \( -name '*.gltf' -o -name '*.glb' \)
+    add_seeds "$root/scenes" -name '*.gltf'
+    ;;
+  settings)
+    add_seeds "$root/scenes" -name '*.json'
+    add_seeds "$root/tests" -name '*.json'
+    # A dictionary of the settings' keys and words, quoted as they appear in JSON.
+    grep -oh '"[A-Za-z][A-Za-z0-9_]*"' "$root"/renderer/scene/settings*.cpp | sort -u |
+      sed 's/"/\\"/g; s/.*/"&"/' >"$work/settings.dict"
+    extra+=(-dict="$work/settings.dict")
+    ;;
+esac
+echo "fuzz: $target: $(ls "$seeds" | wc -l) seeds, $(ls "$work/corpus" | wc -l) inputs in the kept corpus, ${seconds} s"
+
+log="$work/last-run.log"
+set +e
+(cd "$work" && "$build/fuzz/fuzz_$target" -max_total_time="$seconds" -print_final_stats=1 -timeout=10 \
+  -rss_limit_mb=2048 -malloc_limit_mb=2048 -artifact_prefix="$work/artifacts/" "${extra[@]}" "$@" \
+  "$work/corpus" "$seeds") >"$log" 2>&1
+status=$?
+set -e
+
+final="$(grep -E '^#[0-9]+' "$log" | tail -1 || true)"
+runs="$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)"
+rate="$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)"
+cov="$(sed -n 's/.* cov: \([0-9]*\).*/\1/p' <<<"$final")"
+ft="$(sed -n 's/.* ft: \([0-9]*\).*/\1/p' <<<"$final")"
+corp="$(sed -n 's/.* corp: \([^ ]*\).*/\1/p' <<<"$final")"
+echo "fuzz: $target: ${runs:-?} executions in ${seconds} s (${rate:-?}/s), coverage ${cov:-?} edges, ${ft:-?} features, corpus ${corp:-?} (log: $log)"
+if [ "$status" -ne 0 ]; then
+  grep -E 'ERROR|SUMMARY|==[0-9]+==|Test unit written|deadly signal|timeout|out-of-memory' "$log" | head -20 >&2
+  echo "fuzz: $target: FAILED (exit $status); reproducers in $work/artifacts/" >&2
+  exit 1
+fi
+echo "fuzz: $target: clean"
