@@ -42,14 +42,20 @@ class MemoryFile {
 /// a file input whose relative references (glTF buffer URIs) must resolve
 /// somewhere harmless.
 inline const std::string& scratchFolder() {
-  static const std::string dir = [] {
-    const char* base = std::getenv("TMPDIR");
-    std::string d = std::string(base && *base ? base : "/tmp") + "/deepref-fuzz-" + std::to_string(getpid());
-    std::filesystem::create_directories(d);
-    std::atexit([] { std::error_code ec; std::filesystem::remove_all(scratchFolder(), ec); });
-    return d;
-  }();
-  return dir;
+  struct Folder {
+    std::string path;
+    Folder() {
+      const char* base = std::getenv("TMPDIR");
+      path = std::string(base && *base ? base : "/tmp") + "/deepref-fuzz-" + std::to_string(getpid());
+      std::filesystem::create_directories(path);
+    }
+    ~Folder() {
+      std::error_code ec;
+      std::filesystem::remove_all(path, ec);
+    }
+  };
+  static const Folder folder;
+  return folder.path;
 }
 
 }  // namespace deepref::fuzz

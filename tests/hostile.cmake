@@ -3,3 +3,5 @@
 deepref_test(hostile_atomic_test SOURCES hostile_atomic_test.cpp LIBS deepref_common LABEL unit)
 deepref_test(hostile_cli_test SOURCES hostile_cli_test.cpp
   LIBS deepref_exr PNG::PNG nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)
+# The fuzz targets' findings (fuzz/, tools/fuzz.sh), each as a test that makes its reproducer.
+deepref_test(hostile_fuzz_regress_test SOURCES hostile_fuzz_regress_test.cpp LIBS deepref_scene LABEL unit)
