@@ -28,12 +28,15 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
 fi
 cmake --build "$build" --target "fuzz_$target" -j "$(nproc)"
 
-# Seeds: copied under content names, small files only (big seeds slow every execution).
+# Seeds: copied under content names, small files only (big seeds slow every
+# execution: a 58 KB deep file takes over a second under ASan). Limit in KB:
+# $DEEPREF_FUZZ_SEED_KB, default 32 for deep_exr and 512 for the others.
+seed_kb="${DEEPREF_FUZZ_SEED_KB:-$([ "$target" = deep_exr ] && echo 32 || echo 512)}"
 seeds="$work/seeds"
 rm -rf "$seeds"
 mkdir -p "$seeds" "$work/corpus" "$work/artifacts"
 add_seeds() { # find arguments...
-  find "$@" -type f -size -512k 2>/dev/null | while read -r f; do
+  find "$@" -type f -size -"${seed_kb}k" 2>/dev/null | while read -r f; do
     cp "$f" "$seeds/$(sha1sum <"$f" | cut -c1-16)"
   done
 }
