@@ -28,10 +28,11 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
 fi
 cmake --build "$build" --target "fuzz_$target" -j "$(nproc)"
 
-# Seeds: copied under content names, small files only (big seeds slow every
-# execution: a 58 KB deep file takes over a second under ASan). Limit in KB:
-# $DEEPREF_FUZZ_SEED_KB, default 32 for deep_exr and 512 for the others.
-seed_kb="${DEEPREF_FUZZ_SEED_KB:-$([ "$target" = deep_exr ] && echo 32 || echo 512)}"
+# Seeds: copied under content names, files under $DEEPREF_FUZZ_SEED_KB KB only
+# (default 512). For deep_exr, 32 KB was tried and is worse: the real deep
+# files reach a third more coverage, and the slow executions come from mutants
+# whose headers make OpenEXR allocate a lot, not from the seeds' size.
+seed_kb="${DEEPREF_FUZZ_SEED_KB:-512}"
 seeds="$work/seeds"
 rm -rf "$seeds"
 mkdir -p "$seeds" "$work/corpus" "$work/artifacts"
