@@ -11,6 +11,7 @@ packages=(
   openexr openimageio-tools embree-tools
   pybind11-dev python3-dev python3-pybind11 python3-numpy python3-pytest python3-matplotlib
   chromium python3 python3-websocket
+  clang libclang-rt-14-dev
 )
 
 missing=()
