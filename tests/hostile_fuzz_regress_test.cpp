@@ -32,9 +32,8 @@ std::string settingsError(const std::string& text, const std::string& path) {
 // throws json::out_of_range (406, "number overflow"), which parseRenderSettings
 // does not convert (it catches json::parse_error only): std::terminate in the
 // fuzz target, and `deepref render` printed nlohmann's bare message without the
-// file. The fix belongs to renderer/scene/settings.cpp (catch json::exception);
-// enable this test with it.
-TEST(FuzzRegression, DISABLED_SettingsNumberOverflowIsAnErrorNamingTheFile) {
+// file. Fixed in renderer/scene/settings.cpp (it catches json::exception).
+TEST(FuzzRegression, SettingsNumberOverflowIsAnErrorNamingTheFile) {
   const std::string path = "/nonexistent/overflow.json";
   for (const std::string number : {"0.1e999", "-1e400", "1e999999999"}) {
     const std::string message = settingsError("{\n  \"apertureRadius\": " + number + "\n}", path);

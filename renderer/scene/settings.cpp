@@ -289,7 +289,7 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
   json root;
   try {
     root = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number no double holds
     throw Error(path + ": invalid JSON: " + e.what());
   }
   const Reader r(path);

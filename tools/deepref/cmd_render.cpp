@@ -232,6 +232,10 @@ int renderCommand(const RenderCommandArgs& args) {
   const double loadSeconds = std::chrono::duration<double>(Clock::now() - start).count();
   for (const std::string& w : job.scene.warnings) std::cerr << "deepref: warning: " << w << "\n";
   probeOutputs(job);
+  // Nothing is put in place until every output is complete; then, in this order: the deep
+  // file, its legacy form, the beauty, the preview and last the report, the sign that the
+  // render finished (docs/robustness.md).
+  OutputSet outputSet({job.deepPath, job.legacyPath, job.beautyPath, job.previewPath, job.reportPath});
 
   renderer::RenderOutputs outputs;
   outputs.deepPath = job.deepPath;
@@ -249,12 +253,13 @@ int renderCommand(const RenderCommandArgs& args) {
   png.background = job.background;
   writePngSrgb(job.previewPath, result.beauty, png);
   if (!job.legacyPath.empty()) {
-    const deep::LegacyStats legacy = writeLegacyForm(job.deepPath, job.legacyPath);
+    const deep::LegacyStats legacy = writeLegacyForm(outputSet.readablePath(job.deepPath), job.legacyPath);
     if (!args.quiet)
       std::cerr << "render: legacy form " << legacy.inputSamples << " -> " << legacy.outputSamples << " samples\n";
   }
   const double totalSeconds = std::chrono::duration<double>(Clock::now() - start).count();
   writeReport(job.reportPath, reportJson(job, result, loadSeconds, totalSeconds));
+  outputSet.commit();
 
   const renderer::RenderStats& s = result.stats;
   std::cerr << "render: " << s.primaryRays << " rays, " << s.fragments << " fragments, " << s.deepSamples
