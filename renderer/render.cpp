@@ -354,9 +354,14 @@ void sumCounters(const ThreadStates& states, RenderStats& stats) {
 
 }  // namespace
 
-RenderResult render(const Scene& scene, const Camera& camera, const RenderOptions& options,
+RenderResult render(const Scene& input, const Camera& camera, const RenderOptions& options,
                     const RenderOutputs& outputs) {
   checkOptions(options);
+  // Skinned and morphed meshes are posed on the CPU before dicing and the BVH.
+  const bool deforming = std::any_of(input.instances.begin(), input.instances.end(),
+                                     [&](const Instance& i) { return input.deforms(i); });
+  const Scene posed = deforming ? posedScene(input, options.shutter.x) : Scene{};
+  const Scene& scene = deforming ? posed : input;
   const int threads = options.threads > 0 ? options.threads : std::max(1, tbb::info::default_concurrency());
   const deep::Box2i display = deep::Box2i::fromSize(options.width, options.height);
   const std::unique_ptr<deep::exr::DeepScanlineWriter> writer = openOutput(scene, outputs, display);
@@ -386,6 +391,9 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
                                   options, outputs.progress);
   finisher.finishOutput();
   sumCounters(states, stats);
+  if (stats.deepSamples == 0)
+    stats.warnings.push_back("the image has no samples at all: camera '" + camera.name +
+                             "' sees nothing of the scene (try --camera auto)");
   return result;
 }
 

@@ -169,6 +169,20 @@ ShutterInterval parseShutter(const std::string& text) {
   return ShutterInterval{static_cast<float>(a), static_cast<float>(b)};
 }
 
+/// glTF's orthographic projection maps xmag and ymag to the image edges, so an xmag/ymag
+/// that differs from the image's aspect would stretch; deepref keeps ymag (xmag = ymag *
+/// aspect, as chooseCamera documents) and says so.
+static void warnOrthographicAspect(RenderJob& job, const RenderSettings& settings) {
+  if (job.camera.type != Camera::Type::kOrthographic || job.camera.node < 0) return;
+  const float aspect = float(settings.width) / float(settings.height);
+  for (const Camera& c : job.scene.cameras)
+    if (c.node == job.camera.node && c.name == job.camera.name && std::fabs(c.xmag / c.ymag - aspect) > 1e-3f * aspect)
+      job.scene.warnings.push_back("orthographic camera '" + c.name + "': xmag/ymag " + std::to_string(c.xmag / c.ymag) +
+                                   " differs from the image aspect " + std::to_string(aspect) + "; ymag " +
+                                   std::to_string(c.ymag) + " is kept and xmag becomes " +
+                                   std::to_string(job.camera.xmag));
+}
+
 RenderJob prepareRenderJob(const std::string& sceneOrSettingsPath, const RenderOverrides& overrides) {
   RenderSettings settings = readInput(sceneOrSettingsPath);
   applyOverrides(overrides, settings);
@@ -178,6 +192,7 @@ RenderJob prepareRenderJob(const std::string& sceneOrSettingsPath, const RenderO
   job.scene = loadGltf(settings.scenePath, gltfLoadOptions(settings));
   applySettingsToScene(job.scene, settings);
   job.camera = chooseCamera(job.scene, settings, settings.width, settings.height);  // the one camera choice
+  warnOrthographicAspect(job, settings);
   job.background = {settings.background.r, settings.background.g, settings.background.b};
   chooseOutputs(sceneOrSettingsPath, settings, overrides, job);
   return job;

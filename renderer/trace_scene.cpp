@@ -48,8 +48,9 @@ TraceScene::TraceScene(const Scene& scene, glm::vec2 shutter, int threads, int m
     : scene_(scene), shutter_(shutter), motionSteps_(std::max(2, motionSteps)),
       accel_(std::make_unique<Accel>(threads)), classifier_(std::make_unique<Classifier>()) {
   classifier_->owner = this;
+  // glTF 2.0 section 3.9.6: a primitive without a material uses the default
+  // material, baseColorFactor (1, 1, 1, 1) (Material's own defaults).
   defaultMaterial_.name = "default";
-  defaultMaterial_.baseColorFactor = glm::vec4(0.8f, 0.8f, 0.8f, 1.0f);
 }
 
 TraceScene::~TraceScene() = default;
@@ -210,6 +211,7 @@ glm::vec4 TraceScene::baseColor(const MeshRecord& rec, const uint32_t idx[4], co
     glm::vec2 uv(0.0f);
     if (!uvs.empty())
       for (int i = 0; i < n; ++i) uv += w[i] * uvs[idx[i]];
+    uv = glm::vec2(mat.baseColorTransform * glm::vec3(uv, 1.0f));
     c *= sampleTexture(scene_.textures[static_cast<size_t>(mat.baseColorTexture)], uv);
   }
   return c;
@@ -300,6 +302,7 @@ void TraceScene::fillMaterial(const MeshRecord& rec, const uint32_t idx[4], cons
     glm::vec2 uv(0.0f);
     if (!uvs.empty())
       for (int i = 0; i < n; ++i) uv += w[i] * uvs[idx[i]];
+    uv = glm::vec2(mat.emissiveTransform * glm::vec3(uv, 1.0f));
     sp.emission *= glm::vec3(sampleTexture(scene_.textures[static_cast<size_t>(mat.emissiveTexture)], uv));
   }
 }
@@ -378,16 +381,15 @@ int wrapIndex(int i, int n, Texture::Wrap mode) {
 
 glm::vec4 sampleTexture(const Texture& texture, glm::vec2 uv) {
   const int w = texture.width, h = texture.height;
-  if (w <= 0 || h <= 0 || texture.texels.size() < static_cast<size_t>(w) * static_cast<size_t>(h))
-    return glm::vec4(1.0f);
+  if (texture.texelCount() == 0) return glm::vec4(1.0f);
   if (!std::isfinite(uv.x) || !std::isfinite(uv.y)) uv = glm::vec2(0.0f);
   // Keep the coordinates small before converting to int (repeat is periodic anyway).
   if (texture.wrapS != Texture::Wrap::kClamp) uv.x -= 2.0f * std::floor(uv.x * 0.5f);
   if (texture.wrapT != Texture::Wrap::kClamp) uv.y -= 2.0f * std::floor(uv.y * 0.5f);
   uv = glm::clamp(uv, glm::vec2(-4.0f), glm::vec2(4.0f));
   auto texel = [&](int x, int y) {
-    return texture.texels[static_cast<size_t>(wrapIndex(y, h, texture.wrapT)) * static_cast<size_t>(w) +
-                          static_cast<size_t>(wrapIndex(x, w, texture.wrapS))];
+    return texture.texel(static_cast<size_t>(wrapIndex(y, h, texture.wrapT)) * static_cast<size_t>(w) +
+                         static_cast<size_t>(wrapIndex(x, w, texture.wrapS)));
   };
   const float x = uv.x * static_cast<float>(w) - 0.5f, y = uv.y * static_cast<float>(h) - 0.5f;
   if (texture.nearest) return texel(static_cast<int>(std::floor(x + 0.5f)), static_cast<int>(std::floor(y + 0.5f)));

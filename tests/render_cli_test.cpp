@@ -98,6 +98,52 @@ TEST(RenderCommand, RendersEveryKhronosSample) {
   }
 }
 
+void expectCleanFailure(const std::string& args, const std::string& dir, const std::string& mention);
+
+TEST(RenderCommand, NoKhronosSampleIsEmptyWithAutomaticFraming) {
+  // --camera auto frames every model from a three-quarter view above its front, so a
+  // model lying in the XZ plane (TwoSidedPlane) or standing in XY is never seen edge-on.
+  DEEPREF_REQUIRE_TESTDATA("gltf/Box.gltf");
+  const std::string dir = deepref::testing::scratchDir("render_cli_auto");
+  std::vector<std::string> models = filesWithExtension(deepref::testing::testdata("gltf"), ".gltf");
+  for (const char* sub : {"TwoSidedPlane/TwoSidedPlane.gltf", "TextureTransformTest/TextureTransformTest.gltf"})
+    if (fs::exists(deepref::testing::testdata(std::string("gltf/") + sub)))
+      models.push_back(deepref::testing::testdata(std::string("gltf/") + sub));
+  for (const std::string& gltf : models) {
+    const std::string name = fs::path(gltf).stem().string();
+    const auto r = runDeeprefSplit("render " + q(gltf) + " -o " + q(dir + "/" + name + ".exr") +
+                                   " --camera auto --resolution 16x12 --spp-per-cell 1 --quiet");
+    ASSERT_EQ(r.exitCode, 0) << name << ": " << r.err;
+    EXPECT_EQ(r.err.find("no samples"), std::string::npos) << name << ": " << r.err;
+    const auto report = nlohmann::json::parse(deepref::testing::readText(dir + "/" + name + ".report.json"));
+    EXPECT_EQ(report["camera"], "auto") << name;
+    EXPECT_GT(report["deepSamples"].get<uint64_t>(), 16u) << name << " renders (nearly) empty";
+  }
+}
+
+TEST(RenderCommand, AnEmptyImageWarnsNamingTheCamera) {
+  // Box.gltf (a unit cube at the origin) behind a camera override at z = 10 looking
+  // away from it, towards +Z: nothing is seen, and one warning names the camera.
+  DEEPREF_REQUIRE_TESTDATA("gltf/Box.gltf");
+  const std::string dir = deepref::testing::scratchDir("render_cli_empty");
+  const std::string settings = dir + "/away.json";
+  std::ofstream(settings) << R"({"scene": ")" << deepref::testing::testdata("gltf/Box.gltf")
+                          << R"(", "camera": {"position": [0, 0, 10], "target": [0, 0, 20]}})";
+  const auto r = runDeeprefSplit("render " + q(settings) + " -o " + q(dir + "/empty.exr") +
+                                 " --resolution 8x8 --quiet");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("deepref: warning: the image has no samples at all: camera 'settings'"), std::string::npos)
+      << r.err;
+}
+
+TEST(RenderCommand, DracoCompressedDuckFailsWithOneLineNamingTheExtension) {
+  DEEPREF_REQUIRE_TESTDATA("gltf/Duck-Draco/Duck.gltf");
+  const std::string out = deepref::testing::scratchDir("render_cli_draco");
+  expectCleanFailure("render " + q(deepref::testing::testdata("gltf/Duck-Draco/Duck.gltf")) + " -o " +
+                         q(out + "/duck.exr") + " --resolution 8x8 --quiet",
+                     out, "extension 'KHR_draco_mesh_compression' is required but not supported");
+}
+
 TEST(RenderCommand, GltfAloneWorksWithDefaultsAndNamesOutputsAfterIt) {
   DEEPREF_REQUIRE_TESTDATA("gltf/BoxTextured.gltf");
   const std::string dir = deepref::testing::scratchDir("render_cli_defaults");

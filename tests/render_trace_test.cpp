@@ -57,6 +57,16 @@ TEST(Render, OpaqueSquareOverLeftHalfCoversThirtyTwoCells) {
   EXPECT_NEAR(r2.stats.integrityMaxAbs, 0.0, 1e-6);
 }
 
+TEST(Render, PrimitiveWithoutMaterialIsTheSpecificationsWhite) {
+  // glTF 2.0 section 3.9.6: the default material has baseColorFactor (1, 1, 1, 1); unlit,
+  // a fully covered pixel of it is exactly white.
+  renderer::Scene scene;
+  addRect(scene, -5.0f, 5.0f, -5.0f, 5.0f, -5.0f, -1);
+  const std::string dir = deepref::testing::scratchDir("render_default_material");
+  const auto result = renderToFile(scene, orthoCamera(), tinyOptions(1, 1), dir + "/white.exr");
+  for (int c = 0; c < 4; ++c) EXPECT_FLOAT_EQ(result.beauty.at(0, 0, c), 1.0f) << "channel " << c;
+}
+
 TEST(Render, PlaneDepthIsDistanceAlongTheViewAxis) {
   // Camera at z = +2 looking down -Z; plane z = -1: depth 3 for every ray,
   // although off-axis rays travel farther (t * |dir| up to 3 * 1.13 at the corners).

@@ -78,6 +78,33 @@ TEST(GltfLoaderErrors, RejectsUnsupportedRequiredExtension) {
   expectError("extension_required.gltf", "extension 'KHR_draco_mesh_compression_x' is required");
 }
 
+TEST(GltfLoaderErrors, DracoCompressedDuckIsRefusedNamingTheExtensionOnOneLine) {
+  // Duck-Draco's accessors have no bufferView (Draco holds the data): the required
+  // extension must be named before anything tries to read them.
+  DEEPREF_REQUIRE_TESTDATA("gltf/Duck-Draco/Duck.gltf");
+  const std::string path = deepref::testing::testdata("gltf/Duck-Draco/Duck.gltf");
+  try {
+    loadGltf(path);
+    FAIL() << "Duck-Draco loaded";
+  } catch (const deepref::Error& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what, path + ": extension 'KHR_draco_mesh_compression' is required but not supported by deepref");
+    EXPECT_EQ(what.find('\n'), std::string::npos);
+  }
+}
+
+TEST(GltfLoader, ReadsQuantizedPositionsAndNormals) {
+  const Scene s = loadGltf(sceneFile("quantized.gltf"));
+  EXPECT_TRUE(s.warnings.empty());
+  ASSERT_EQ(s.meshes.size(), 1u);
+  const deepref::renderer::Mesh& m = s.meshes[0];
+  ASSERT_EQ(m.positions.size(), 3u);
+  EXPECT_EQ(m.positions[1], glm::vec3(2.0f, 0.0f, 0.0f));
+  EXPECT_EQ(m.positions[2], glm::vec3(0.0f, 3.0f, 0.0f));
+  ASSERT_EQ(m.normals.size(), 3u);
+  EXPECT_EQ(m.normals[0], glm::vec3(0.0f, 0.0f, 1.0f));  // 127 / 127
+}
+
 TEST(GltfLoaderErrors, RejectsNodeCycle) { expectError("node_cycle.gltf", "cycle"); }
 
 TEST(GltfLoaderErrors, RejectsInconsistentElements) {
@@ -107,13 +134,20 @@ TEST(GltfLoaderWarnings, SkipsPointsAndLinesWithOneWarningEach) {
   EXPECT_NE(s.warnings[1].find("POINTS"), std::string::npos);
 }
 
-TEST(GltfLoaderWarnings, RefusesSkinsAndMorphTargetsWithAWarningEach) {
+TEST(GltfLoaderWarnings, SkinWithoutJointsIsWarnedAndItsMorphTargetApplied) {
+  // Node 'tri' has skin 0 but its mesh has no JOINTS_0/WEIGHTS_0: not skinned, one warning.
+  // Its one morph target moves POSITION by the positions themselves, at weight 0.5.
   const Scene s = loadGltf(sceneFile("skin_and_morph.gltf"));
   ASSERT_EQ(s.meshes.size(), 1u);
-  ASSERT_EQ(s.warnings.size(), 2u);
-  EXPECT_NE(s.warnings[0].find("morph targets are not supported; mesh 'Triangle'"), std::string::npos);
-  EXPECT_NE(s.warnings[1].find("skins are not supported; mesh 'Triangle' rendered in bind pose"),
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("skin 0 on node 'tri' but its mesh has no JOINTS_0/WEIGHTS_0; not skinned"),
             std::string::npos);
+  EXPECT_EQ(s.instances.at(0).skin, -1);
+  std::vector<glm::vec3> p, n;
+  s.deformedVertices(s.instances[0], 0.0f, p, n);
+  ASSERT_EQ(p.size(), 3u);
+  EXPECT_EQ(p[1], glm::vec3(1.5f, 0.0f, 0.0f));
+  EXPECT_EQ(p[2], glm::vec3(0.0f, 1.5f, 0.0f));
 }
 
 TEST(GltfLoader, LoadsGlbWrittenByTinygltf) {

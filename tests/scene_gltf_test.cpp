@@ -98,13 +98,13 @@ TEST(GltfLoader, DecodesTextureToLinear) {
   // The embedded PNG is 211x211 RGB 8-bit (oiiotool --info).
   EXPECT_EQ(t.width, 211);
   EXPECT_EQ(t.height, 211);
-  ASSERT_EQ(t.texels.size(), 211u * 211u);
+  ASSERT_EQ(t.texelCount(), 211u * 211u);
   EXPECT_TRUE(t.srgb);
   EXPECT_EQ(t.wrapS, deepref::renderer::Texture::Wrap::kRepeat);
   EXPECT_FALSE(t.nearest);  // magFilter 9729 LINEAR
   // oiiotool --dumpdata: pixel (x=105, y=30) = (108, 173, 223). sRGB -> linear
   // ((v/255 + 0.055)/1.055)^2.4: 0.14996, 0.41789, 0.73791 (by hand).
-  const glm::vec4 px = t.texels[30 * 211 + 105];
+  const glm::vec4 px = t.texel(30 * 211 + 105);
   EXPECT_NEAR(px.r, 0.14996f, 2e-4f);
   EXPECT_NEAR(px.g, 0.41789f, 2e-4f);
   EXPECT_NEAR(px.b, 0.73791f, 2e-4f);
@@ -219,6 +219,32 @@ TEST(GltfLoader, AnimatedTriangleRotatesNinetyDegreesAtQuarterSecond) {
   const glm::vec4 late = s.worldTransform(0, 5.0f) * glm::vec4(1, 0, 0, 0);
   EXPECT_NEAR(late.x, 1.0f, 1e-5f);
   EXPECT_TRUE(s.isAnimated(0));
+}
+
+}  // namespace
+
+namespace {
+
+TEST(GltfLoader, TextureTransformFollowsTheExtensionsMatrix) {
+  // KHR_texture_transform: uv' = T * R * S * (u, v, 1). Material 5 "All": offset (-0.2, -0.1),
+  // rotation 0.3, scale 1.5: (1, 0) -> (-0.2 + 1.5 cos 0.3, -0.1 - 1.5 sin 0.3) = (1.233004, -0.543280);
+  // (0, 1) -> (-0.2 + 1.5 sin 0.3, -0.1 + 1.5 cos 0.3) = (0.243280, 1.333004).
+  DEEPREF_REQUIRE_TESTDATA("gltf/TextureTransformTest/TextureTransformTest.gltf");
+  const deepref::renderer::Scene s =
+      deepref::renderer::loadGltf(deepref::testing::testdata("gltf/TextureTransformTest/TextureTransformTest.gltf"));
+  for (const std::string& w : s.warnings) EXPECT_EQ(w.find("KHR_texture_transform"), std::string::npos) << w;
+  ASSERT_GE(s.materials.size(), 7u);
+  const glm::mat3& m = s.materials[5].baseColorTransform;
+  const glm::vec3 a = m * glm::vec3(1, 0, 1), b = m * glm::vec3(0, 1, 1);
+  EXPECT_NEAR(a.x, 1.233004f, 1e-5f);
+  EXPECT_NEAR(a.y, -0.543280f, 1e-5f);
+  EXPECT_NEAR(b.x, 0.243280f, 1e-5f);
+  EXPECT_NEAR(b.y, 1.333004f, 1e-5f);
+  // "Offset U" moves u by 0.5 only; "Correct" (no extension) is the identity.
+  const glm::vec3 o = s.materials[0].baseColorTransform * glm::vec3(0.25f, 0.75f, 1.0f);
+  EXPECT_NEAR(o.x, 0.75f, 1e-6f);
+  EXPECT_NEAR(o.y, 0.75f, 1e-6f);
+  EXPECT_EQ(s.materials[6].baseColorTransform, glm::mat3(1.0f));
 }
 
 }  // namespace

@@ -135,7 +135,7 @@ TEST(GltfLoader, LoadsExternalBufferAndImageFiles) {
   ASSERT_EQ(s.textures.size(), 1u);
   EXPECT_EQ(s.textures[0].width, 211);
   // Same pixel as in DecodesTextureToLinear: oiiotool's (108, 173, 223) at (105, 30).
-  EXPECT_NEAR(s.textures[0].texels[30 * 211 + 105].g, 0.41789f, 2e-4f);
+  EXPECT_NEAR(s.textures[0].texel(30 * 211 + 105).g, 0.41789f, 2e-4f);
 
   // Without the image file the load fails and names it.
   std::filesystem::remove(dir + "/CesiumLogoFlat.png");
@@ -159,7 +159,7 @@ TEST(GltfLoader, LoadsTexturedGlb) {
   ASSERT_EQ(s.textures.size(), 1u);
   EXPECT_EQ(s.textures[0].width, 211);
   // oiiotool's (108, 173, 223) at (105, 30) again, sRGB-decoded (see DecodesTextureToLinear).
-  EXPECT_NEAR(s.textures[0].texels[30 * 211 + 105].b, 0.73791f, 2e-4f);
+  EXPECT_NEAR(s.textures[0].texel(30 * 211 + 105).b, 0.73791f, 2e-4f);
   EXPECT_EQ(s.meshes[0].uv0.size(), 24u);
 }
 

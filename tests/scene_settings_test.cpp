@@ -168,7 +168,7 @@ TEST(RenderSettings, DisplacementFromAColourTextureUsesItsStoredValues) {
   EXPECT_EQ(scene.meshes[0].subdivision.displacementTexture, 1);
   EXPECT_FALSE(scene.textures[1].srgb);
   // oiiotool: pixel (105, 30) is (108, 173, 223); stored values 108/255 = 0.423529 etc.
-  const glm::vec4 px = scene.textures[1].texels[30 * 211 + 105];
+  const glm::vec4 px = scene.textures[1].texel(30 * 211 + 105);
   EXPECT_NEAR(px.r, 108.0f / 255.0f, 1e-5f);
   EXPECT_NEAR(px.b, 223.0f / 255.0f, 1e-5f);
   EXPECT_TRUE(scene.textures[0].srgb);  // the colour texture itself is unchanged
@@ -197,20 +197,39 @@ TEST(ChooseCamera, FramesTheBoundsWhenThereIsNoCamera) {
   // Bounds (0,0,0)-(1,1,0): centre (0.5,0.5,0), sphere radius sqrt(2)/2 = 0.707107.
   // Aspect 4:3 makes the vertical half angle (20 degrees) the tighter one:
   // distance = 0.707107 / sin(20 deg) = 0.707107 / 0.342020 = 2.067442.
+  // Seen from the three-quarter direction d = (cos 30 sin 45, sin 30, cos 30 cos 45)
+  // = (0.612372, 0.5, 0.612372): eye = centre + 2.067442 d.
   EXPECT_EQ(c.node, -1);
+  EXPECT_EQ(c.name, "auto");
   EXPECT_FLOAT_EQ(c.yfov, glm::radians(40.0f));
   const glm::vec3 eye(c.transform[3]);
-  EXPECT_NEAR(eye.x, 0.5f, 1e-6f);
-  EXPECT_NEAR(eye.y, 0.5f, 1e-6f);
-  EXPECT_NEAR(eye.z, 2.067442f, 1e-5f);
-  // Looking down -Z: the camera's -Z axis is world -Z.
+  EXPECT_NEAR(eye.x, 0.5f + 1.266045f, 1e-5f);
+  EXPECT_NEAR(eye.y, 0.5f + 1.033721f, 1e-5f);
+  EXPECT_NEAR(eye.z, 1.266045f, 1e-5f);
+  // Looking at the centre: the camera's -Z axis is -d, its +Y axis has no X-Z tilt sideways.
   const glm::vec3 forward = -glm::vec3(c.transform[2]);
-  EXPECT_NEAR(forward.z, -1.0f, 1e-6f);
+  EXPECT_NEAR(forward.x, -0.612372f, 1e-5f);
+  EXPECT_NEAR(forward.y, -0.5f, 1e-5f);
+  EXPECT_NEAR(forward.z, -0.612372f, 1e-5f);
+  EXPECT_NEAR(glm::vec3(c.transform[0]).y, 0.0f, 1e-6f);  // the horizon stays level
   EXPECT_NEAR(c.focusDistance, 2.067442f, 1e-5f);
   // A portrait image makes the horizontal half angle tighter:
-  // atan(tan(20 deg) * 0.5) = 10.3141 deg; distance = 0.707107 / sin(10.3141 deg) = 3.949337.
+  // atan(tan(20 deg) * 0.5) = 10.3141 deg; distance = 0.707107 / sin(10.3141 deg) = 3.949337,
+  // eye z = 3.949337 * 0.612372 = 2.418465.
   const Camera p = chooseCamera(scene, RenderSettings{}, 120, 240);
-  EXPECT_NEAR(p.transform[3].z, 3.949337f, 1e-5f);
+  EXPECT_NEAR(p.transform[3].z, 2.418465f, 1e-5f);
+}
+
+TEST(ChooseCamera, AutoForcesTheFramingOverTheFilesCameras) {
+  DEEPREF_REQUIRE_TESTDATA("gltf/Cameras.gltf");
+  const Scene scene = loadGltf(deepref::testing::testdata("gltf/Cameras.gltf"));
+  ASSERT_FALSE(scene.cameras.empty());
+  RenderSettings s;
+  s.camera = "auto";
+  const Camera c = chooseCamera(scene, s, 100, 100);
+  EXPECT_EQ(c.name, "auto");
+  EXPECT_EQ(c.node, -1);
+  EXPECT_EQ(c.type, Camera::Type::kPerspective);
 }
 
 TEST(ChooseCamera, BuildsTheOverrideLookAt) {

@@ -191,12 +191,12 @@ TEST(RenderShadeAt, FragmentsKeepMicropolygonIdsAndInterpolatedShades) {
   EXPECT_TRUE(lo.x <= 0.3f && 0.3f <= hi.x && lo.y <= -0.2f && -0.2f <= hi.y)
       << "micropolygon " << f.primId << " spans x " << lo.x << ".." << hi.x << ", y " << lo.y << ".." << hi.y;
   EXPECT_NEAR(hi.x - lo.x, 0.125f, 1e-4f);  // 2 / 16
-  // The mesh has no material: the default grey factor 0.8 multiplies the vertex colour.
-  // Red is linear in x, so any interpolation over the micropolygon gives
-  // 0.6 * 0.8 * (x + 1) / 2 at x = 0.3: 0.312; green and blue are 0.6 * 0.8 = 0.48.
-  EXPECT_NEAR(f.r, 0.312f, 1e-4f);
-  EXPECT_NEAR(f.g, 0.48f, 1e-5f);
-  EXPECT_NEAR(f.b, 0.48f, 1e-5f);
+  // The mesh has no material: glTF's default material (baseColorFactor 1) leaves the
+  // vertex colour as it is. Red is linear in x, so any interpolation over the
+  // micropolygon gives 0.6 * (x + 1) / 2 at x = 0.3: 0.39; green and blue are 0.6.
+  EXPECT_NEAR(f.r, 0.39f, 1e-4f);
+  EXPECT_NEAR(f.g, 0.6f, 1e-5f);
+  EXPECT_NEAR(f.b, 0.6f, 1e-5f);
   EXPECT_FLOAT_EQ(f.a, 1.0f);
 }
 

@@ -128,8 +128,10 @@ bool Scene::worldBounds(float t, glm::vec3& lo, glm::vec3& hi) const {
   glm::vec3 l(std::numeric_limits<float>::infinity()), h(-std::numeric_limits<float>::infinity());
   for (const Instance& inst : instances) {
     if (inst.mesh < 0 || size_t(inst.mesh) >= meshes.size()) continue;
-    const glm::mat4 m = inst.node >= 0 ? worldTransform(inst.node, t) : glm::mat4(1.0f);
-    for (const glm::vec3& p : meshes[size_t(inst.mesh)].positions) {
+    glm::mat4 m = inst.node >= 0 && inst.skin < 0 ? worldTransform(inst.node, t) : glm::mat4(1.0f);
+    std::vector<glm::vec3> posed, normals;
+    if (deforms(inst)) deformedVertices(inst, t, posed, normals);
+    for (const glm::vec3& p : deforms(inst) ? posed : meshes[size_t(inst.mesh)].positions) {
       const glm::vec3 w = glm::vec3(m * glm::vec4(p, 1.0f));
       l = glm::min(l, w);
       h = glm::max(h, w);

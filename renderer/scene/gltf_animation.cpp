@@ -1,7 +1,6 @@
 // glTF animations to Scene node channels: one animation is played (the loader
 // option picks which); its translation, rotation and scale channels become
-// AnimationChannels on their nodes. Morph-weight channels are refused with a
-// warning. Keyframe times must be finite, increasing, and match the outputs.
+// AnimationChannels on their nodes, its morph-weight channels WeightChannels. Keyframe times must be finite, increasing, and match the outputs.
 #include <string>
 
 #include "renderer/scene/gltf_context.h"
@@ -17,8 +16,50 @@ constexpr int kFloat = TINYGLTF_COMPONENT_TYPE_FLOAT;
 
 const AccessorRule kTimes{"animation input", {TINYGLTF_TYPE_SCALAR}, {kFloat}, {}, {}};
 const AccessorRule kVec3Output{"translation/scale output", {TINYGLTF_TYPE_VEC3}, {kFloat}, {}, {}};
+const AccessorRule kWeightsOutput{"weights output", {TINYGLTF_TYPE_SCALAR}, {kFloat},
+                                  {kByte, kUByte, kShort, kUShort}, {}};
 const AccessorRule kRotationOutput{"rotation output", {TINYGLTF_TYPE_VEC4}, {kFloat},
                                    {kByte, kUByte, kShort, kUShort}, {}};
+
+Interpolation interpolationOf(const Context& ctx, const tinygltf::AnimationSampler& s, const std::string& who) {
+  if (s.interpolation == "LINEAR") return Interpolation::kLinear;
+  if (s.interpolation == "STEP") return Interpolation::kStep;
+  if (s.interpolation == "CUBICSPLINE") return Interpolation::kCubicSpline;
+  ctx.fail(who + ": unknown interpolation '" + s.interpolation + "'");
+}
+
+std::vector<float> readTimes(const Context& ctx, int input, const std::string& who) {
+  std::vector<float> times = readFloatAccessor(ctx, input, kTimes).values;
+  for (size_t k = 1; k < times.size(); ++k)
+    if (!(times[k] > times[k - 1]))
+      ctx.fail("accessor " + std::to_string(input) + ": keyframe times are not strictly increasing at key " +
+               std::to_string(k) + " (" + who + ")");
+  return times;
+}
+
+/// A morph-weights channel: the node's mesh's target count of scalars per key (3 times that for
+/// cubic spline), stored on the node.
+void loadWeightChannel(const Context& ctx, Scene& scene, const tinygltf::AnimationChannel& ch,
+                       const tinygltf::AnimationSampler& s, const std::string& who) {
+  const tinygltf::Node& gnode = ctx.model.nodes[size_t(ch.target_node)];
+  if (gnode.mesh < 0 || size_t(gnode.mesh) >= ctx.model.meshes.size() ||
+      ctx.model.meshes[size_t(gnode.mesh)].primitives.empty())
+    ctx.fail(who + ": animates the weights of " + ctx.nodeLabel(ch.target_node) + ", which has no mesh");
+  Node& node = scene.nodes[size_t(ch.target_node)];
+  if (!node.weightAnimation.times.empty())
+    ctx.fail(who + ": a second weights channel for " + ctx.nodeLabel(ch.target_node));
+  WeightChannel out;
+  out.interpolation = interpolationOf(ctx, s, who);
+  out.count = ctx.model.meshes[size_t(gnode.mesh)].primitives[0].targets.size();
+  out.times = readTimes(ctx, s.input, who);
+  const AccessorValues values = readFloatAccessor(ctx, s.output, kWeightsOutput);
+  const size_t perKey = out.interpolation == Interpolation::kCubicSpline ? 3 : 1;
+  if (out.count == 0 || values.count != out.times.size() * perKey * out.count)
+    ctx.fail("accessor " + std::to_string(s.output) + ": " + std::to_string(values.count) + " weights for " +
+             std::to_string(out.times.size()) + " keys of " + std::to_string(out.count) + " morph targets in " + who);
+  out.values = values.values;
+  node.weightAnimation = std::move(out);
+}
 
 }  // namespace
 
@@ -49,8 +90,7 @@ void loadAnimation(Context& ctx, Scene& scene, int which) {
     else if (ch.target_path == "rotation") out.path = AnimationChannel::Path::kRotation;
     else if (ch.target_path == "scale") out.path = AnimationChannel::Path::kScale;
     else if (ch.target_path == "weights") {
-      ctx.warnings.add("morph animation", "morph-weight animation is not supported; ignored (first: " + cwho +
-                                              " on " + ctx.nodeLabel(ch.target_node) + ")");
+      loadWeightChannel(ctx, scene, ch, s, cwho);
       continue;
     } else {
       ctx.fail(cwho + ": unknown target path '" + ch.target_path + "'");

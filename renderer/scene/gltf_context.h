@@ -33,6 +33,7 @@ struct Context {
   const tinygltf::Model& model;
   std::string file;  ///< the path as given, the prefix of every message
   Warnings warnings;
+  bool quantized = false;  ///< KHR_mesh_quantization is used: integer positions, normals, UVs allowed
 
   /// Throws deepref::Error("<file>: <what>").
   [[noreturn]] void fail(const std::string& what) const;

@@ -2,7 +2,9 @@
 // strips and fans converted to triangle lists (glTF 2.0 section 3.7.2.1),
 // non-indexed primitives given 0..n-1 indices, and every attribute checked for
 // its allowed accessor types and its count against POSITION.
+#include <cmath>
 #include <string>
+#include <utility>
 
 #include "renderer/scene/gltf_context.h"
 
@@ -13,9 +15,23 @@ constexpr int kUByte = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
 constexpr int kUShort = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
 constexpr int kFloat = TINYGLTF_COMPONENT_TYPE_FLOAT;
 
+constexpr int kByte = TINYGLTF_COMPONENT_TYPE_BYTE;
+constexpr int kShort = TINYGLTF_COMPONENT_TYPE_SHORT;
+
 const AccessorRule kPosition{"POSITION", {TINYGLTF_TYPE_VEC3}, {kFloat}, {}, {}};
 const AccessorRule kNormal{"NORMAL", {TINYGLTF_TYPE_VEC3}, {kFloat}, {}, {}};
 const AccessorRule kTexCoord{"TEXCOORD", {TINYGLTF_TYPE_VEC2}, {kFloat}, {kUByte, kUShort}, {}};
+// KHR_mesh_quantization: positions as (normalized or not) 8/16-bit integers, normals as
+// normalized signed 8/16-bit, texture coordinates as any 8/16-bit integers.
+const AccessorRule kPositionQ{"POSITION", {TINYGLTF_TYPE_VEC3}, {kFloat}, {kByte, kUByte, kShort, kUShort},
+                              {kByte, kUByte, kShort, kUShort}};
+const AccessorRule kNormalQ{"NORMAL", {TINYGLTF_TYPE_VEC3}, {kFloat}, {kByte, kShort}, {}};
+const AccessorRule kTexCoordQ{"TEXCOORD", {TINYGLTF_TYPE_VEC2}, {kFloat}, {kByte, kUByte, kShort, kUShort},
+                              {kByte, kUByte, kShort, kUShort}};
+const AccessorRule kJoints{"JOINTS", {TINYGLTF_TYPE_VEC4}, {}, {}, {kUByte, kUShort}};
+const AccessorRule kWeights{"WEIGHTS", {TINYGLTF_TYPE_VEC4}, {kFloat}, {kUByte, kUShort}, {}};
+const AccessorRule kMorphDelta{"morph target", {TINYGLTF_TYPE_VEC3}, {kFloat},
+                               {TINYGLTF_COMPONENT_TYPE_BYTE, kUByte, TINYGLTF_COMPONENT_TYPE_SHORT, kUShort}, {}};
 const AccessorRule kColor{"COLOR_0", {TINYGLTF_TYPE_VEC3, TINYGLTF_TYPE_VEC4}, {kFloat}, {kUByte, kUShort}, {}};
 
 const char* modeName(int mode) {
@@ -60,6 +76,62 @@ std::vector<uint32_t> toTriangleList(const std::vector<uint32_t>& in, int mode) 
   return out;
 }
 
+/// JOINTS_n and WEIGHTS_n for n = 0, 1, ... while both exist: 4 influences a set.
+void readSkinSets(const Context& ctx, const tinygltf::Primitive& p, size_t n, const std::string& where, Mesh& mesh) {
+  std::vector<std::pair<AccessorValues, AccessorValues>> sets;
+  for (int set = 0;; ++set) {
+    auto j = p.attributes.find("JOINTS_" + std::to_string(set));
+    auto w = p.attributes.find("WEIGHTS_" + std::to_string(set));
+    if (j == p.attributes.end() && w == p.attributes.end()) break;
+    if (j == p.attributes.end() || w == p.attributes.end())
+      ctx.fail(where + ": JOINTS_" + std::to_string(set) + " and WEIGHTS_" + std::to_string(set) +
+               " must come together");
+    sets.emplace_back(readAttribute(ctx, j->second, kJoints, n, where), readAttribute(ctx, w->second, kWeights, n, where));
+  }
+  if (sets.empty()) return;
+  const size_t k = 4 * sets.size();
+  mesh.influences = int(k);
+  mesh.skinJoints.resize(n * k);
+  mesh.skinWeights.resize(n * k);
+  for (size_t v = 0; v < n; ++v)
+    for (size_t s = 0; s < sets.size(); ++s)
+      for (size_t i = 0; i < 4; ++i) {
+        mesh.skinJoints[v * k + s * 4 + i] = uint32_t(sets[s].first.values[v * 4 + i]);
+        mesh.skinWeights[v * k + s * 4 + i] = sets[s].second.values[v * 4 + i];
+      }
+}
+
+/// The primitive's morph targets (POSITION and NORMAL displacements; TANGENT ones are
+/// read for their checks only, tangents being unused) and its mesh's default weights.
+void readMorphTargets(Context& ctx, const tinygltf::Primitive& p, size_t n, const std::string& where,
+                      Mesh& mesh) {
+  for (size_t t = 0; t < p.targets.size(); ++t) {
+    MorphTarget target;
+    const std::string twhere = where + " morph target " + std::to_string(t);
+    for (const auto& [name, accessor] : p.targets[t]) {
+      if (name != "POSITION" && name != "NORMAL" && name != "TANGENT") {
+        ctx.warnings.add("morph attribute " + name, "morph target attribute " + name + " is not used (first in " +
+                                                        twhere + ")");
+        continue;
+      }
+      const AccessorValues v = readAttribute(ctx, accessor, kMorphDelta, n, twhere);
+      if (name == "TANGENT") continue;
+      std::vector<glm::vec3>& out = name == "POSITION" ? target.positions : target.normals;
+      out.resize(n);
+      for (size_t i = 0; i < n; ++i) out[i] = glm::vec3(v.values[i * 3], v.values[i * 3 + 1], v.values[i * 3 + 2]);
+    }
+    mesh.morphTargets.push_back(std::move(target));
+  }
+  const tinygltf::Mesh& gm = ctx.model.meshes[size_t(mesh.sourceMesh)];
+  if (!gm.weights.empty() && gm.weights.size() != p.targets.size())
+    ctx.fail(where + ": the mesh has " + std::to_string(gm.weights.size()) + " weights for " +
+             std::to_string(p.targets.size()) + " morph targets");
+  for (double w : gm.weights) {
+    if (!std::isfinite(w)) ctx.fail(where + ": a morph weight is not finite");
+    mesh.morphWeights.push_back(float(w));
+  }
+}
+
 Mesh loadPrimitive(Context& ctx, int meshIndex, int primIndex) {
   const tinygltf::Mesh& gm = ctx.model.meshes[size_t(meshIndex)];
   const tinygltf::Primitive& p = gm.primitives[size_t(primIndex)];
@@ -74,7 +146,7 @@ Mesh loadPrimitive(Context& ctx, int meshIndex, int primIndex) {
 
   auto pos = p.attributes.find("POSITION");
   if (pos == p.attributes.end()) ctx.fail(where + ": no POSITION attribute");
-  const AccessorValues positions = readFloatAccessor(ctx, pos->second, kPosition);
+  const AccessorValues positions = readFloatAccessor(ctx, pos->second, ctx.quantized ? kPositionQ : kPosition);
   const size_t n = positions.count;
   mesh.positions.resize(n);
   for (size_t i = 0; i < n; ++i)
@@ -83,12 +155,12 @@ Mesh loadPrimitive(Context& ctx, int meshIndex, int primIndex) {
   for (const auto& [name, accessor] : p.attributes) {
     if (name == "POSITION") continue;
     if (name == "NORMAL") {
-      const AccessorValues v = readAttribute(ctx, accessor, kNormal, n, where);
+      const AccessorValues v = readAttribute(ctx, accessor, ctx.quantized ? kNormalQ : kNormal, n, where);
       mesh.normals.resize(n);
       for (size_t i = 0; i < n; ++i)
         mesh.normals[i] = glm::vec3(v.values[i * 3], v.values[i * 3 + 1], v.values[i * 3 + 2]);
     } else if (name == "TEXCOORD_0" || name == "TEXCOORD_1") {
-      const AccessorValues v = readAttribute(ctx, accessor, kTexCoord, n, where);
+      const AccessorValues v = readAttribute(ctx, accessor, ctx.quantized ? kTexCoordQ : kTexCoord, n, where);
       std::vector<glm::vec2>& uv = name == "TEXCOORD_0" ? mesh.uv0 : mesh.uv1;
       uv.resize(n);
       for (size_t i = 0; i < n; ++i) uv[i] = glm::vec2(v.values[i * 2], v.values[i * 2 + 1]);
@@ -99,12 +171,17 @@ Mesh loadPrimitive(Context& ctx, int meshIndex, int primIndex) {
       for (size_t i = 0; i < n; ++i)
         mesh.colors[i] = glm::vec4(v.values[i * c], v.values[i * c + 1], v.values[i * c + 2],
                                    c == 4 ? v.values[i * c + 3] : 1.0f);
-    } else if (name == "TANGENT" || name.rfind("JOINTS_", 0) == 0 || name.rfind("WEIGHTS_", 0) == 0) {
-      // Tangents serve normal maps, joints and weights serve skins: neither is rendered.
+    } else if (name.rfind("JOINTS_", 0) == 0 || name.rfind("WEIGHTS_", 0) == 0) {
+      // Read by readSkinSets below, set by set.
+    } else if (name == "TANGENT") {
+      // Tangents serve normal maps, which the shading does not use.
     } else {
       ctx.warnings.add("attribute " + name, "attribute " + name + " is not used (first in " + where + ")");
     }
   }
+
+  readSkinSets(ctx, p, n, where, mesh);
+  readMorphTargets(ctx, p, n, where, mesh);
 
   std::vector<uint32_t> indices;
   if (p.indices >= 0) {
@@ -139,10 +216,8 @@ std::vector<std::vector<int>> loadMeshes(Context& ctx, Scene& scene) {
   std::vector<std::vector<int>> byGltfMesh(ctx.model.meshes.size());
   for (size_t m = 0; m < ctx.model.meshes.size(); ++m) {
     const tinygltf::Mesh& gm = ctx.model.meshes[m];
-    bool morph = !gm.weights.empty();
     for (size_t p = 0; p < gm.primitives.size(); ++p) {
       const tinygltf::Primitive& prim = gm.primitives[p];
-      morph = morph || !prim.targets.empty();
       const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
       if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
           mode != TINYGLTF_MODE_TRIANGLE_FAN) {
@@ -157,9 +232,6 @@ std::vector<std::vector<int>> loadMeshes(Context& ctx, Scene& scene) {
       byGltfMesh[m].push_back(int(scene.meshes.size()));
       scene.meshes.push_back(loadPrimitive(ctx, int(m), int(p)));
     }
-    if (morph)
-      ctx.warnings.add("morph " + std::to_string(m), "morph targets are not supported; " + ctx.meshLabel(int(m)) +
-                                                          " rendered with its base shape");
   }
   return byGltfMesh;
 }

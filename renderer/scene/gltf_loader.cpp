@@ -4,11 +4,14 @@
 #include "renderer/scene/gltf_loader.h"
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <sstream>
 
 #include <glm/gtc/type_ptr.hpp>
+#include <nlohmann/json.hpp>
 
 #include "renderer/scene/gltf_context.h"
 
@@ -17,7 +20,8 @@ namespace {
 
 using gltf::Context;
 
-const char* const kSupportedExtensions[] = {"KHR_lights_punctual", "KHR_materials_emissive_strength"};
+const char* const kSupportedExtensions[] = {"KHR_lights_punctual", "KHR_materials_emissive_strength",
+                                            "KHR_mesh_quantization", "KHR_texture_transform"};
 
 /// tinygltf's multi-line messages as one line.
 std::string oneLine(std::string s) {
@@ -25,6 +29,35 @@ std::string oneLine(std::string s) {
   for (char& c : s)
     if (c == '\n') c = ';';
   return s;
+}
+
+/// The file's JSON text (a .glb's first chunk), or "" when it cannot be had.
+std::string jsonText(const std::string& path, bool binary) {
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!binary) return bytes;
+  if (bytes.size() < 20) return "";
+  uint32_t length = 0, type = 0;
+  std::memcpy(&length, bytes.data() + 12, 4);
+  std::memcpy(&type, bytes.data() + 16, 4);
+  if (type != 0x4E4F534Au || length > bytes.size() - 20) return "";
+  return bytes.substr(20, length);
+}
+
+/// Refuses, before tinygltf parses (and fails on, say, Draco's accessors without a
+/// bufferView), a file whose extensionsRequired names an extension deepref lacks:
+/// one line naming every such extension. Unparseable JSON is left to tinygltf.
+void refuseRequiredExtensions(const std::string& path, bool binary) {
+  const nlohmann::json doc = nlohmann::json::parse(jsonText(path, binary), nullptr, false);
+  if (!doc.is_object() || !doc.contains("extensionsRequired") || !doc["extensionsRequired"].is_array()) return;
+  std::vector<std::string> missing;
+  for (const nlohmann::json& e : doc["extensionsRequired"])
+    if (e.is_string() && !isSupportedGltfExtension(e.get<std::string>())) missing.push_back(e.get<std::string>());
+  if (missing.empty()) return;
+  std::string names;
+  for (const std::string& m : missing) names += (names.empty() ? "'" : ", '") + m + "'";
+  throw Error(path + ": " + (missing.size() == 1 ? "extension " : "extensions ") + names +
+              (missing.size() == 1 ? " is" : " are") + " required but not supported by deepref");
 }
 
 bool finiteAll(const std::vector<double>& v) {
@@ -157,6 +190,62 @@ Light convertLight(const Context& ctx, int lightIndex, int node) {
   return l;
 }
 
+/// A node's morph weights: one per morph target of its mesh, finite.
+void checkNodeWeights(const Context& ctx, int node, Scene& scene) {
+  const tinygltf::Node& g = ctx.model.nodes[size_t(node)];
+  if (g.weights.empty()) return;
+  const tinygltf::Mesh& mesh = ctx.model.meshes[size_t(g.mesh)];
+  for (const tinygltf::Primitive& p : mesh.primitives)
+    if (p.targets.size() != g.weights.size())
+      ctx.fail(ctx.nodeLabel(node) + ": has " + std::to_string(g.weights.size()) + " morph weights but " +
+               ctx.meshLabel(g.mesh) + " has " + std::to_string(p.targets.size()) + " morph targets");
+  if (!finiteAll(g.weights)) ctx.fail(ctx.nodeLabel(node) + ": a morph weight is not finite");
+  for (double w : g.weights) scene.nodes[size_t(node)].weights.push_back(float(w));
+}
+
+/// A skinned instance's mesh must have joints within its skin; a skin without
+/// JOINTS_0 is a warning (the mesh is drawn in its bind pose, placed by its node).
+void checkSkinned(Context& ctx, const Scene& scene, Instance& inst) {
+  if (inst.skin < 0) return;
+  const Mesh& mesh = scene.meshes[size_t(inst.mesh)];
+  if (mesh.influences == 0) {
+    ctx.warnings.add("skin without joints", "skin " + std::to_string(inst.skin) + " on node '" + inst.name +
+                                                "' but its mesh has no JOINTS_0/WEIGHTS_0; not skinned");
+    inst.skin = -1;
+    return;
+  }
+  const size_t joints = scene.skins[size_t(inst.skin)].joints.size();
+  for (uint32_t j : mesh.skinJoints)
+    if (j >= joints)
+      ctx.fail("mesh '" + mesh.name + "': joint " + std::to_string(j) + " but skin " + std::to_string(inst.skin) +
+               " has " + std::to_string(joints) + " joints");
+}
+
+/// Every glTF skin: joints must be nodes, inverseBindMatrices a MAT4 float accessor with one per joint.
+void loadSkins(const Context& ctx, Scene& scene) {
+  const gltf::AccessorRule kMatrices{"inverseBindMatrices", {TINYGLTF_TYPE_MAT4}, {TINYGLTF_COMPONENT_TYPE_FLOAT}, {}, {}};
+  for (size_t si = 0; si < ctx.model.skins.size(); ++si) {
+    const tinygltf::Skin& g = ctx.model.skins[si];
+    const std::string who = "skin " + std::to_string(si);
+    Skin skin;
+    skin.name = g.name;
+    if (g.joints.empty()) ctx.fail(who + ": has no joints");
+    for (int j : g.joints) {
+      if (j < 0 || size_t(j) >= scene.nodes.size()) ctx.fail(who + ": joint node " + std::to_string(j) + " does not exist");
+      skin.joints.push_back(j);
+    }
+    skin.inverseBindMatrices.assign(g.joints.size(), glm::mat4(1.0f));
+    if (g.inverseBindMatrices >= 0) {
+      const gltf::AccessorValues m = gltf::readFloatAccessor(ctx, g.inverseBindMatrices, kMatrices);
+      if (m.count != g.joints.size())
+        ctx.fail(who + ": " + std::to_string(m.count) + " inverse bind matrices for " +
+                 std::to_string(g.joints.size()) + " joints");
+      for (size_t j = 0; j < m.count; ++j) skin.inverseBindMatrices[j] = glm::make_mat4(&m.values[j * 16]);
+    }
+    scene.skins.push_back(std::move(skin));
+  }
+}
+
 /// Adds instances, cameras and lights for the nodes of the chosen scene, in node order.
 void placeObjects(Context& ctx, Scene& scene, int sceneIndex, const std::vector<std::vector<int>>& meshMap) {
   const tinygltf::Model& model = ctx.model;
@@ -196,12 +285,9 @@ void placeObjects(Context& ctx, Scene& scene, int sceneIndex, const std::vector<
     const std::string who = ctx.nodeLabel(int(i));
     if (g.mesh >= 0) {
       if (size_t(g.mesh) >= model.meshes.size()) ctx.fail(who + ": mesh " + std::to_string(g.mesh) + " does not exist");
-      if (g.skin >= 0)
-        ctx.warnings.add("skin mesh " + std::to_string(g.mesh),
-                         "skins are not supported; " + ctx.meshLabel(g.mesh) + " rendered in bind pose");
-      if (!g.weights.empty() && model.meshes[size_t(g.mesh)].primitives.size() > 0 &&
-          model.meshes[size_t(g.mesh)].primitives[0].targets.empty())
-        ctx.fail(who + ": has morph weights but " + ctx.meshLabel(g.mesh) + " has no morph targets");
+      if (g.skin >= 0 && size_t(g.skin) >= model.skins.size())
+        ctx.fail(who + ": skin " + std::to_string(g.skin) + " does not exist");
+      checkNodeWeights(ctx, int(i), scene);
       const std::vector<int>& parts = meshMap[size_t(g.mesh)];
       SubdivisionSettings nodeSubdivision;
       const bool subdivided = gltf::readSubdivisionExtras(ctx, g.extras, who, nodeSubdivision);
@@ -218,6 +304,8 @@ void placeObjects(Context& ctx, Scene& scene, int sceneIndex, const std::vector<
           inst.mesh = m;
           inst.node = int(i);
           inst.objectId = id;
+          inst.skin = g.skin;
+          checkSkinned(ctx, scene, inst);
           scene.instances.push_back(inst);
         }
       }
@@ -257,6 +345,7 @@ Scene loadGltf(const std::string& path, const GltfLoadOptions& options) {
   probe.read(magic, 4);
   const bool binary = probe.gcount() == 4 && std::string(magic, 4) == "glTF";
   probe.close();
+  refuseRequiredExtensions(path, binary);
 
   tinygltf::Model model;
   tinygltf::TinyGLTF reader;
@@ -268,6 +357,7 @@ Scene loadGltf(const std::string& path, const GltfLoadOptions& options) {
   if (!warn.empty()) throw Error(path + ": " + oneLine(warn));
 
   Context ctx{model, path, {}};
+  for (const std::string& e : model.extensionsUsed) ctx.quantized = ctx.quantized || e == "KHR_mesh_quantization";
   for (const std::string& e : model.extensionsRequired)
     if (!isSupportedGltfExtension(e)) ctx.fail("extension '" + e + "' is required but not supported");
   for (const std::string& e : model.extensionsUsed)
@@ -285,6 +375,7 @@ Scene loadGltf(const std::string& path, const GltfLoadOptions& options) {
                                                                     : model.scenes[size_t(sceneIndex)].name;
 
   loadNodes(ctx, scene);
+  loadSkins(ctx, scene);
   gltf::loadTextures(ctx, scene);
   gltf::loadMaterials(ctx, scene);
   const std::vector<std::vector<int>> meshMap = gltf::loadMeshes(ctx, scene);

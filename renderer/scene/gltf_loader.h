@@ -1,8 +1,9 @@
 // The glTF 2.0 loader: the only code in deepref that uses tinygltf. It turns a
 // .gltf (embedded or external buffers and images) or .glb file into the plain
 // Scene of scene.h, validating every index, offset and value on the way, so the
-// tracer can trust what it gets. Features the renderer cannot honour (points
-// and lines, morph targets, skins, unknown optional extensions) are dropped
+// tracer can trust what it gets. Skins and morph targets are loaded (posed by
+// deform.cpp). Features the renderer cannot honour (points and lines, unknown
+// optional extensions) are dropped
 // with one warning each in Scene::warnings; anything malformed, or a required
 // extension we do not know, throws deepref::Error naming the file and element.
 #pragma once

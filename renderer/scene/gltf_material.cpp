@@ -2,17 +2,15 @@
 // decoded by tinygltf (its stb_image loader, expanded to RGBA, 8 or 16 bits per
 // channel); colour textures (base colour, emissive) are converted from sRGB to
 // linear with the exact IEC 61966-2-1 transfer function.
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <set>
 
 #include "renderer/scene/gltf_context.h"
 
 namespace deepref::renderer::gltf {
 namespace {
-
-float srgbToLinear(float c) {
-  return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
-}
 
 Texture::Wrap wrapMode(const Context& ctx, int mode, int sampler) {
   switch (mode) {
@@ -30,6 +28,45 @@ void checkTextureInfo(const Context& ctx, const tinygltf::TextureInfo& info, con
              std::to_string(ctx.model.textures.size()) + " textures)");
   if (info.texCoord < 0 || info.texCoord > 1)
     ctx.fail(where + ": texCoord " + std::to_string(info.texCoord) + " is not supported (only 0 and 1)");
+}
+
+/// A number array of `n` entries from a KHR_texture_transform object, or `fallback`.
+std::vector<float> transformNumbers(const Context& ctx, const tinygltf::Value& ext, const char* key, size_t n,
+                                    std::vector<float> fallback, const std::string& where) {
+  if (!ext.Has(key)) return fallback;
+  const tinygltf::Value& v = ext.Get(key);
+  std::vector<float> out;
+  if (n == 1 && v.IsNumber()) out.push_back(float(v.GetNumberAsDouble()));
+  for (size_t i = 0; v.IsArray() && i < v.ArrayLen(); ++i)
+    if (v.Get(int(i)).IsNumber()) out.push_back(float(v.Get(int(i)).GetNumberAsDouble()));
+  if (out.size() != n || (v.IsArray() && v.ArrayLen() != n))
+    ctx.fail(where + ": KHR_texture_transform " + key + " must be " + (n == 1 ? "a number" : std::to_string(n) + " numbers"));
+  for (float x : out)
+    if (!std::isfinite(x)) ctx.fail(where + ": KHR_texture_transform " + key + " is not finite");
+  return out;
+}
+
+/// KHR_texture_transform on a texture reference: uv' = T * R * S * (u, v, 1) with the
+/// extension's offset, rotation (radians, counter-clockwise in UV) and scale; its
+/// texCoord, when given, overrides the reference's.
+void readTextureTransform(const Context& ctx, const tinygltf::TextureInfo& info, const std::string& where,
+                          glm::mat3& transform, int& texCoord) {
+  auto it = info.extensions.find("KHR_texture_transform");
+  if (it == info.extensions.end()) return;
+  const tinygltf::Value& ext = it->second;
+  const std::vector<float> offset = transformNumbers(ctx, ext, "offset", 2, {0.0f, 0.0f}, where);
+  const float rotation = transformNumbers(ctx, ext, "rotation", 1, {0.0f}, where)[0];
+  const std::vector<float> scale = transformNumbers(ctx, ext, "scale", 2, {1.0f, 1.0f}, where);
+  const float c = std::cos(rotation), s = std::sin(rotation);
+  // Columns (GLM): u' = ox + c sx u + s sy v, v' = oy - s sx u + c sy v.
+  transform = glm::mat3(glm::vec3(c * scale[0], -s * scale[0], 0.0f), glm::vec3(s * scale[1], c * scale[1], 0.0f),
+                        glm::vec3(offset[0], offset[1], 1.0f));
+  if (ext.Has("texCoord")) {
+    const tinygltf::Value& t = ext.Get("texCoord");
+    if (!t.IsInt() || t.Get<int>() < 0 || t.Get<int>() > 1)
+      ctx.fail(where + ": KHR_texture_transform texCoord must be 0 or 1");
+    texCoord = t.Get<int>();
+  }
 }
 
 std::string materialLabel(const Context& ctx, size_t m) {
@@ -94,24 +131,16 @@ void loadTextures(Context& ctx, Scene& scene) {
     tex.width = img.width;
     tex.height = img.height;
     tex.srgb = colour.count(int(t)) != 0;
-    tex.texels.resize(pixels);
-    const float maxValue = bytesPer == 2 ? 65535.0f : 255.0f;
+    // Kept at the source precision as RGBA (texel() decodes on lookup).
+    const size_t b = size_t(bytesPer);
+    tex.bytesPerChannel = bytesPer;
+    tex.bytes.assign(pixels * 4 * b, 0xff);
     for (size_t i = 0; i < pixels; ++i) {
-      float ch[4] = {0, 0, 0, 1};
-      for (int c = 0; c < comps; ++c) {
-        const size_t at = (i * size_t(comps) + size_t(c)) * size_t(bytesPer);
-        const unsigned v = bytesPer == 2 ? unsigned(img.image[at]) | (unsigned(img.image[at + 1]) << 8)
-                                         : unsigned(img.image[at]);
-        ch[c] = float(v) / maxValue;
-      }
-      if (comps == 1 || comps == 2) {  // grey (+ alpha)
-        const float a = comps == 2 ? ch[1] : 1.0f;
-        ch[1] = ch[2] = ch[0];
-        ch[3] = a;
-      }
-      if (tex.srgb)
-        for (int c = 0; c < 3; ++c) ch[c] = srgbToLinear(ch[c]);
-      tex.texels[i] = glm::vec4(ch[0], ch[1], ch[2], ch[3]);
+      const unsigned char* src = &img.image[i * size_t(comps) * b];
+      unsigned char* dst = &tex.bytes[i * 4 * b];
+      const int grey = comps <= 2 ? 1 : 0;  // grey (+ alpha): R = G = B
+      for (int c = 0; c < 3; ++c) std::memcpy(dst + size_t(c) * b, src + size_t(grey ? 0 : std::min(c, comps - 1)) * b, b);
+      if (comps == 2 || comps == 4) std::memcpy(dst + 3 * b, src + size_t(comps - 1) * b, b);
     }
     scene.textures.push_back(std::move(tex));
   }
@@ -141,6 +170,10 @@ void loadMaterials(Context& ctx, Scene& scene) {
     }
     mat.emissiveTexture = gm.emissiveTexture.index;
     mat.emissiveTexCoord = gm.emissiveTexture.texCoord;
+    readTextureTransform(ctx, pbr.baseColorTexture, who + " baseColorTexture", mat.baseColorTransform,
+                         mat.baseColorTexCoord);
+    readTextureTransform(ctx, gm.emissiveTexture, who + " emissiveTexture", mat.emissiveTransform,
+                         mat.emissiveTexCoord);
     if (gm.alphaMode == "OPAQUE") mat.alphaMode = Material::AlphaMode::kOpaque;
     else if (gm.alphaMode == "MASK") mat.alphaMode = Material::AlphaMode::kMask;
     else if (gm.alphaMode == "BLEND") mat.alphaMode = Material::AlphaMode::kBlend;

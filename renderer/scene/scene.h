@@ -13,13 +13,23 @@
 
 namespace deepref::renderer {
 
+/// An image at its source precision: decoded texels are made on lookup (texel()), so a
+/// texture costs what its file decodes to (4 bytes a texel for 8-bit RGBA), not 16.
 struct Texture {
   std::string name;
   int width = 0, height = 0;
-  std::vector<glm::vec4> texels;    ///< linear RGBA, rows top to bottom (glTF image order)
+  /// Source texels: RGBA (grey expanded), rows top to bottom (glTF image order),
+  /// `bytesPerChannel` 1 or 2 (little-endian), values as stored (sRGB when `srgb`).
+  std::vector<uint8_t> bytes;
+  int bytesPerChannel = 0;          ///< 0: the texture is `texels` (hand-built, or converted)
+  std::vector<glm::vec4> texels;    ///< linear RGBA when bytesPerChannel == 0
+  /// Texel `index` (row * width + column) as linear RGBA: sRGB decoded for colour textures.
+  glm::vec4 texel(size_t index) const;
+  /// width * height when the texture holds that many texels, else 0.
+  size_t texelCount() const;
   enum class Wrap { kRepeat, kClamp, kMirror } wrapS = Wrap::kRepeat, wrapT = Wrap::kRepeat;
   bool nearest = false;             ///< magFilter NEAREST; otherwise bilinear
-  bool srgb = false;                ///< texels were decoded from sRGB (a colour texture)
+  bool srgb = false;                ///< a colour texture: `bytes` are sRGB, decoded by texel()
 };
 
 struct Material {
@@ -27,6 +37,8 @@ struct Material {
   glm::vec4 baseColorFactor{1.0f};  ///< linear RGBA
   int baseColorTexture = -1;        ///< index into Scene::textures, or -1
   int baseColorTexCoord = 0;        ///< which UV set
+  glm::mat3 baseColorTransform{1.0f};  ///< KHR_texture_transform: uv' = M * (u, v, 1)
+  glm::mat3 emissiveTransform{1.0f};
   glm::vec3 emissiveFactor{0.0f};   ///< linear, KHR_materials_emissive_strength already folded in
   int emissiveTexture = -1;
   int emissiveTexCoord = 0;
@@ -48,6 +60,13 @@ struct SubdivisionSettings {
   int displacementTexture = -1;     ///< texture index whose red channel displaces, or -1 for noise
 };
 
+/// One morph target of a primitive (glTF 2.0 section 3.7.2.2): per-vertex displacements,
+/// each empty when the target does not move that attribute.
+struct MorphTarget {
+  std::vector<glm::vec3> positions;
+  std::vector<glm::vec3> normals;
+};
+
 /// One glTF primitive (or a polygon mesh from elsewhere), in object space.
 struct Mesh {
   std::string name;
@@ -60,8 +79,15 @@ struct Mesh {
   /// Optional edge creases for subdivision: pairs of vertex indices and a sharpness each.
   std::vector<uint32_t> creaseEdges;
   std::vector<float> creaseWeights;
-  int material = -1;                ///< index into Scene::materials, -1 = default grey
+  int material = -1;                ///< index into Scene::materials, -1 = glTF's default material (white)
   SubdivisionSettings subdivision;
+  std::vector<MorphTarget> morphTargets;  ///< empty: no morphing
+  std::vector<float> morphWeights;  ///< the glTF mesh's default weights (one per target, or empty = all 0)
+  /// Skinning (glTF 2.0 section 3.7.3): every JOINTS_n/WEIGHTS_n set, `influences` (4 per set)
+  /// joint indices (into the skin's joint list) and weights per vertex; empty when not skinned.
+  int influences = 0;
+  std::vector<uint32_t> skinJoints;
+  std::vector<float> skinWeights;
   int sourceMesh = -1;              ///< glTF mesh index it came from, or -1
   int sourcePrimitive = -1;         ///< primitive index within that glTF mesh, or -1
 };
@@ -78,6 +104,23 @@ struct AnimationChannel {
   std::vector<glm::vec4> values;
 };
 
+/// Keyframes of a node's morph weights: `count` weights per key (3 * count per key for
+/// cubic spline: in-tangents, values, out-tangents).
+struct WeightChannel {
+  Interpolation interpolation = Interpolation::kLinear;
+  std::vector<float> times;         ///< seconds, increasing; empty = not animated
+  size_t count = 0;
+  std::vector<float> values;
+};
+
+/// A glTF skin: the joints (nodes) and their inverse bind matrices (identity when the
+/// file gives none). A skinned vertex is placed in world space by the joints alone.
+struct Skin {
+  std::string name;
+  std::vector<int> joints;
+  std::vector<glm::mat4> inverseBindMatrices;
+};
+
 struct Node {
   std::string name;
   int parent = -1;
@@ -87,6 +130,8 @@ struct Node {
   bool hasMatrix = false;           ///< glTF "matrix" form: static, not animatable
   glm::mat4 matrix{1.0f};
   std::vector<AnimationChannel> animation;
+  std::vector<float> weights;       ///< the node's morph weights (override the mesh's), or empty
+  WeightChannel weightAnimation;    ///< animated morph weights, if times is not empty
 };
 
 /// A mesh placed in the world by a node. One instance = one object id.
@@ -96,6 +141,7 @@ struct Instance {
   int node = -1;                    ///< index into Scene::nodes (its world transform, animated)
   uint32_t objectId = 0;            ///< 1-based; 0 means "no object"
   bool matte = false;               ///< a holdout: written with the matte flag
+  int skin = -1;                    ///< index into Scene::skins: posed by joints, the node's transform ignored
 };
 
 struct Camera {
@@ -142,6 +188,7 @@ struct Scene {
   std::vector<Material> materials;
   std::vector<Mesh> meshes;
   std::vector<Node> nodes;
+  std::vector<Skin> skins;
   std::vector<Instance> instances;
   std::vector<Camera> cameras;
   std::vector<Light> lights;
@@ -155,12 +202,29 @@ struct Scene {
   bool isAnimated(int node) const;
   /// The [start, end] time range of all animation channels ({0,0} if none).
   glm::vec2 animationRange() const;
+  /// True if `instance` changes shape over time or by weights (skin or morph targets).
+  bool deforms(const Instance& instance) const;
+  /// True if `instance` deforms differently at different times (animated joints or weights).
+  bool deformsOverTime(const Instance& instance) const;
+  /// The morph weights of `instance` at time `t`: animated, else the node's, else the mesh's.
+  std::vector<float> morphWeights(const Instance& instance, float t) const;
+  /// Vertex positions and normals of `instance` at time `t` (deform.cpp): morph targets,
+  /// then the skin. Skinned vertices are in world space, the others in object space.
+  void deformedVertices(const Instance& instance, float t, std::vector<glm::vec3>& positions,
+                        std::vector<glm::vec3>& normals) const;
   /// Local (parent-relative) transform of `node` at time `t`: its animated TRS or its matrix.
   glm::mat4 localTransform(int node, float t) const;
   /// World-space axis-aligned bounds of every instance at time `t`; returns false
   /// (and leaves lo/hi alone) when the scene has no vertices.
   bool worldBounds(float t, glm::vec3& lo, glm::vec3& hi) const;
 };
+
+/// A copy of `scene` with every deforming instance given its own mesh posed at time `t`
+/// (skinned ones in world space, their node dropped). Scenes without deformers are copied as they are.
+Scene posedScene(const Scene& scene, float t);
+
+/// The sRGB transfer function's inverse (IEC 61966-2-1), for one channel in [0, 1].
+float srgbToLinear(float c);
 
 /// Value of one animation channel at time `t` (seconds), per the glTF spec:
 /// clamped to the first/last key outside the keys; rotations are unit quaternions (xyzw).

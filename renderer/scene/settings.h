@@ -91,9 +91,15 @@ void applySettingsToScene(Scene& scene, const RenderSettings& settings);
 /// listing the scene's cameras and their nodes otherwise.
 size_t resolveCamera(const Scene& scene, const std::string& choice, const std::string& source);
 
+/// The camera choice that forces the automatic framing, whatever cameras the scene has.
+inline constexpr const char* kAutoCamera = "auto";
+
 /// The camera to render with: the override, settings.camera (resolveCamera), the
-/// scene's first camera, or (none) an automatic framing from +Z of the scene's
-/// bounds at the shutter open time (yfov 40 degrees, bounding sphere fitted).
+/// scene's first camera, or (none, or settings.camera == "auto") an automatic framing
+/// of the scene's bounds at the shutter open time: yfov 40 degrees, the bounding sphere
+/// fitted, seen from a three-quarter view above the front (45 degrees round from +Z
+/// towards +X, 30 degrees up), so that neither a model in the XZ plane nor one in XY is
+/// seen edge-on.
 /// The result's aspectRatio is width/height (orthographic xmag = ymag * aspect)
 /// and carries the settings' aperture and focus distance.
 Camera chooseCamera(const Scene& scene, const RenderSettings& settings, int width, int height);

@@ -25,8 +25,14 @@ std::string sceneName(const Scene& scene) {
 Texture encodedCopy(const Texture& t) {
   Texture out = t;
   out.srgb = false;
+  out.bytes.clear();
+  out.bytesPerChannel = 0;
+  out.texels.resize(t.texelCount());
   auto encode = [](float c) { return c <= 0.0031308f ? c * 12.92f : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f; };
-  for (glm::vec4& v : out.texels) v = glm::vec4(encode(v.r), encode(v.g), encode(v.b), v.a);
+  for (size_t i = 0; i < out.texels.size(); ++i) {
+    const glm::vec4 v = t.texel(i);
+    out.texels[i] = glm::vec4(encode(v.r), encode(v.g), encode(v.b), v.a);
+  }
   out.name = t.name + " (data)";
   return out;
 }
@@ -167,7 +173,7 @@ Camera chooseCamera(const Scene& scene, const RenderSettings& s, int width, int 
     const float reach = haveBounds ? glm::length(centre - o.position) + 0.5f * glm::length(hi - lo) : autoFocus * 2;
     cam.znear = 1e-3f * std::max(autoFocus, 1e-3f);
     cam.zfar = std::max(reach * 2.0f, cam.znear * 10.0f);
-  } else if (!s.camera.empty() || !scene.cameras.empty()) {
+  } else if (s.camera != kAutoCamera && (!s.camera.empty() || !scene.cameras.empty())) {
     const std::string source = s.cameraSource.empty() ? settingsName(s) : s.cameraSource;
     cam = scene.cameras[s.camera.empty() ? 0 : resolveCamera(scene, s.camera, source)];
     if (haveBounds) {
@@ -184,7 +190,11 @@ Camera chooseCamera(const Scene& scene, const RenderSettings& s, int width, int 
     cam.type = Camera::Type::kPerspective;
     cam.yfov = glm::radians(40.0f);
     cam.node = -1;
-    cam.transform = glm::translate(glm::mat4(1.0f), centre + glm::vec3(0.0f, 0.0f, distance));
+    // A three-quarter view from above the front (glTF's front faces +Z): 45 degrees
+    // round towards +X, 30 degrees up, looking at the centre with +Y up.
+    const glm::vec3 towardsEye(std::cos(glm::radians(30.0f)) * std::sin(glm::radians(45.0f)), std::sin(glm::radians(30.0f)),
+                               std::cos(glm::radians(30.0f)) * std::cos(glm::radians(45.0f)));
+    cam.transform = glm::inverse(glm::lookAt(centre + distance * towardsEye, centre, glm::vec3(0.0f, 1.0f, 0.0f)));
     cam.znear = std::max(distance - radius, distance * 1e-3f) * 0.5f;
     cam.zfar = (distance + radius) * 2.0f;
     autoFocus = distance;

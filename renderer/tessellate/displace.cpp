@@ -75,14 +75,13 @@ float gradientNoise(const glm::vec3& p) {
 }
 
 float sampleRed(const Texture& texture, const glm::vec2& uv) {
-  if (texture.width <= 0 || texture.height <= 0 ||
-      texture.texels.size() != static_cast<size_t>(texture.width) * texture.height)
+  if (texture.texelCount() == 0)
     throw Error("texture '" + texture.name + "': no texels to displace with");
   const float x = uv.x * texture.width - 0.5f, y = uv.y * texture.height - 0.5f;
   auto texel = [&](float tx, float ty) {
     const int ix = static_cast<int>(wrapCoord(tx, texture.width, texture.wrapS));
     const int iy = static_cast<int>(wrapCoord(ty, texture.height, texture.wrapT));
-    return texture.texels[static_cast<size_t>(iy) * texture.width + ix].r;
+    return texture.texel(static_cast<size_t>(iy) * texture.width + ix).r;
   };
   if (texture.nearest) return texel(std::floor(x + 0.5f), std::floor(y + 0.5f));
   const float x0 = std::floor(x), y0 = std::floor(y);
@@ -137,7 +136,7 @@ void displace(DicedMesh& diced, const std::vector<uint32_t>& pointOf, const Mesh
   float hMax = 1.0f;
   if (texture) {
     hMax = 0.0f;
-    for (const glm::vec4& t : texture->texels) hMax = std::max(hMax, std::fabs(t.r));
+    for (size_t i = 0; i < texture->texelCount(); ++i) hMax = std::max(hMax, std::fabs(texture->texel(i).r));
   }
   // One height and one direction per point: the first vertex of a point decides.
   uint32_t pointCount = 0;

@@ -181,7 +181,8 @@ void declareSampling(CLI::App& app, renderer::RenderOverrides& o) {
       ->type_name("WHERE")
       ->default_str(orSettings("hits"));
   app.add_option("--camera", o.camera,
-                 "camera by name, by the name of its node, or by index (default: the first, else automatic framing)")
+                 "camera by name, by the name of its node, or by index; 'auto' frames the scene's bounds from a\n"
+                 "three-quarter view above the front (default: the file's first camera, else 'auto')")
       ->type_name("NAME");
   app.add_option("--threads", o.threads, "worker threads (0 = all cores)")
       ->type_name("N")
