@@ -190,9 +190,11 @@ Light convertLight(const Context& ctx, int lightIndex, int node) {
   return l;
 }
 
-/// A node's morph weights: one per morph target of its mesh, finite.
+/// A node's skin must exist; its morph weights: one per morph target of its mesh, finite.
 void checkNodeWeights(const Context& ctx, int node, Scene& scene) {
   const tinygltf::Node& g = ctx.model.nodes[size_t(node)];
+  if (g.skin >= 0 && size_t(g.skin) >= ctx.model.skins.size())
+    ctx.fail(ctx.nodeLabel(node) + ": skin " + std::to_string(g.skin) + " does not exist");
   if (g.weights.empty()) return;
   const tinygltf::Mesh& mesh = ctx.model.meshes[size_t(g.mesh)];
   for (const tinygltf::Primitive& p : mesh.primitives)
@@ -285,8 +287,6 @@ void placeObjects(Context& ctx, Scene& scene, int sceneIndex, const std::vector<
     const std::string who = ctx.nodeLabel(int(i));
     if (g.mesh >= 0) {
       if (size_t(g.mesh) >= model.meshes.size()) ctx.fail(who + ": mesh " + std::to_string(g.mesh) + " does not exist");
-      if (g.skin >= 0 && size_t(g.skin) >= model.skins.size())
-        ctx.fail(who + ": skin " + std::to_string(g.skin) + " does not exist");
       checkNodeWeights(ctx, int(i), scene);
       const std::vector<int>& parts = meshMap[size_t(g.mesh)];
       SubdivisionSettings nodeSubdivision;
