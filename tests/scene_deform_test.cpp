@@ -6,7 +6,9 @@
 
 #include <tiny_gltf.h>
 
+#include <cmath>
 #include <cstring>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -149,6 +151,144 @@ TEST(Skin, RiggedSimpleMatchesItsJointMatricesAtTwoKeys) {
 TEST(Skin, SimpleSkinMatchesItsJointMatricesAtTwoKeys) {
   DEEPREF_REQUIRE_TESTDATA("gltf/SimpleSkin.gltf");
   checkSkin("SimpleSkin.gltf", 0, 3);
+}
+
+/// Appends `bytes` to buffer 0 as a new buffer view and accessor; returns the accessor index.
+int addData(tinygltf::Model& m, const void* bytes, size_t size, int componentType, int type, size_t count) {
+  std::vector<unsigned char>& data = m.buffers[0].data;
+  while (data.size() % 4) data.push_back(0);
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = data.size();
+  view.byteLength = size;
+  const auto* p = static_cast<const unsigned char*>(bytes);
+  data.insert(data.end(), p, p + size);
+  m.bufferViews.push_back(view);
+  tinygltf::Accessor a;
+  a.bufferView = int(m.bufferViews.size() - 1);
+  a.componentType = componentType;
+  a.type = type;
+  a.count = count;
+  m.accessors.push_back(a);
+  return int(m.accessors.size() - 1);
+}
+
+/// A character-like arm: hip (walking forward) -> shoulder -> elbow -> wrist, a strip of
+/// 2 x 9 vertices up the arm, every vertex weighted over all four joints (falling off with
+/// distance), the shoulder, elbow and wrist waving with LINEAR rotations over 3 keys.
+std::string writeWavingArm(const std::string& dir) {
+  tinygltf::Model m;
+  m.asset.version = "2.0";
+  m.buffers.resize(1);
+  const float jointY[4] = {0.0f, 1.0f, 2.0f, 3.0f};
+  m.nodes.resize(6);
+  for (int j = 0; j < 4; ++j) {
+    m.nodes[size_t(j)].name = "joint" + std::to_string(j);
+    m.nodes[size_t(j)].translation = {0.0, j == 0 ? 0.0 : 1.0, 0.0};
+    if (j < 3) m.nodes[size_t(j)].children = {j + 1};
+  }
+  m.nodes[4].name = "arm";
+  m.nodes[4].mesh = 0;
+  m.nodes[4].skin = 0;
+  m.nodes[5].name = "root";
+  m.nodes[5].children = {0, 4};
+  m.scenes.resize(1);
+  m.scenes[0].nodes = {5};
+  std::vector<float> pos;
+  std::vector<uint8_t> joints;
+  std::vector<float> weights;
+  std::vector<uint16_t> indices;
+  for (int r = 0; r < 9; ++r) {
+    const float y = 3.0f * float(r) / 8.0f;
+    for (int c = 0; c < 2; ++c) {
+      pos.insert(pos.end(), {c ? 0.1f : -0.1f, y, 0.0f});
+      float w[4], sum = 0;
+      for (int j = 0; j < 4; ++j) sum += w[j] = 1.0f / (0.2f + std::fabs(y - jointY[j]));
+      for (int j = 0; j < 4; ++j) {
+        joints.push_back(uint8_t(j));
+        weights.push_back(w[j] / sum);
+      }
+    }
+    if (r < 8)
+      for (int k : {0, 1, 3, 0, 3, 2}) indices.push_back(uint16_t(r * 2 + k));
+  }
+  tinygltf::Primitive prim;
+  prim.attributes["POSITION"] = addData(m, pos.data(), pos.size() * 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, 18);
+  prim.attributes["JOINTS_0"] = addData(m, joints.data(), joints.size(), TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, 18);
+  prim.attributes["WEIGHTS_0"] = addData(m, weights.data(), weights.size() * 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, 18);
+  prim.indices = addData(m, indices.data(), indices.size() * 2, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR, indices.size());
+  prim.mode = TINYGLTF_MODE_TRIANGLES;
+  m.meshes.resize(1);
+  m.meshes[0].primitives.push_back(prim);
+  // Bind pose: joint j at (0, j, 0); the inverse bind matrix undoes that translation.
+  std::vector<float> ibm;
+  for (int j = 0; j < 4; ++j) {
+    const glm::mat4 inv = glm::translate(glm::mat4(1.0f), glm::vec3(0.0f, -jointY[j], 0.0f));
+    ibm.insert(ibm.end(), glm::value_ptr(inv), glm::value_ptr(inv) + 16);
+  }
+  tinygltf::Skin skin;
+  skin.joints = {0, 1, 2, 3};
+  skin.inverseBindMatrices = addData(m, ibm.data(), ibm.size() * 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, 4);
+  m.skins.push_back(skin);
+  const float times[3] = {0.0f, 0.5f, 1.0f};
+  tinygltf::Animation anim;
+  const int input = addData(m, times, sizeof times, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, 3);
+  m.accessors[size_t(input)].minValues = {0.0};
+  m.accessors[size_t(input)].maxValues = {1.0};
+  const float walk[9] = {0, 0, 0, 0.3f, 0.05f, 0, 0.6f, 0, 0};  // the hip steps forward and bobs
+  std::vector<std::pair<int, std::string>> targets = {{0, "translation"}};
+  std::vector<std::vector<float>> outputs = {std::vector<float>(walk, walk + 9)};
+  for (int j = 1; j < 4; ++j) {  // wave: about Z, +0.4 rad then -0.3 rad times the joint's number
+    std::vector<float> q;
+    for (float angle : {0.0f, 0.4f * float(j), -0.3f * float(j)})
+      q.insert(q.end(), {0.0f, 0.0f, std::sin(angle / 2), std::cos(angle / 2)});
+    targets.push_back({j, "rotation"});
+    outputs.push_back(q);
+  }
+  for (size_t c = 0; c < targets.size(); ++c) {
+    tinygltf::AnimationSampler sampler;
+    sampler.input = input;
+    sampler.output = addData(m, outputs[c].data(), outputs[c].size() * 4, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                             c == 0 ? TINYGLTF_TYPE_VEC3 : TINYGLTF_TYPE_VEC4, 3);
+    sampler.interpolation = "LINEAR";
+    anim.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = int(c);
+    channel.target_node = targets[c].first;
+    channel.target_path = targets[c].second;
+    anim.channels.push_back(channel);
+  }
+  m.animations.push_back(anim);
+  m.buffers[0].uri = "arm.bin";
+  const std::string path = dir + "/arm.gltf";
+  tinygltf::TinyGLTF writer;
+  EXPECT_TRUE(writer.WriteGltfSceneToFile(&m, path, false, false, true, false));
+  return path;
+}
+
+TEST(Skin, WavingArmWithFourInfluencesMatchesItsJointMatricesAtTwoKeys) {
+  const std::string dir = deepref::testing::scratchDir("skin_waving_arm");
+  const std::string path = writeWavingArm(dir);
+  const tinygltf::Model m = readModel(path);
+  ASSERT_EQ(m.skins.size(), 1u);
+  const Scene s = renderer::loadGltf(path);
+  ASSERT_EQ(s.instances.size(), 1u);
+  ASSERT_EQ(s.meshes[0].influences, 4);
+  float moved = 0.0f;
+  std::vector<glm::vec3> first;
+  for (size_t key : {size_t(1), size_t(2)}) {
+    std::vector<glm::vec3> p, n;
+    s.deformedVertices(s.instances[0], keyTime(m, key), p, n);
+    expectNear(p, expectedSkinned(m, key), 1e-5f, "waving arm");
+    if (first.empty()) first = p;
+    else
+      for (size_t v = 0; v < p.size(); ++v) moved = std::max(moved, glm::length(p[v] - first[v]));
+  }
+  EXPECT_GT(moved, 0.5f) << "the wave should move the hand";
+  // At key 0 (no rotation, hip at the origin) the arm is in its bind pose.
+  std::vector<glm::vec3> p, n;
+  s.deformedVertices(s.instances[0], 0.0f, p, n);
+  expectNear(p, s.meshes[0].positions, 1e-5f, "bind pose");
 }
 
 /// base + sum_i weights[i] * target_i, POSITION only.
