@@ -222,8 +222,8 @@ void emitGroup(const Cluster& c, const CellGroup& g, int count, bool severalRays
   s.g = static_cast<float>(g.value[1] / g.cells);
   s.b = static_cast<float>(g.value[2] / g.cells);
   s.a = std::min(1.0f, static_cast<float>(g.value[3] / g.cells));
-  s.flags = SampleFlags(c.kind).withCoverageCount(count);
-  if (severalRays) s.flags = s.flags.withAdditive(true);
+  // n > 1: ADDITIVE at weight 1, no count (see shareFlags in cluster_cells.cpp).
+  s.flags = severalRays ? SampleFlags(c.kind).withAdditive(true) : SampleFlags(c.kind).withCoverageCount(count);
   out.samples.push_back(s);
   out.objectIds.push_back(c.objectId);
 }

@@ -149,6 +149,12 @@ int coverageCountForShare(double share) {
 
 namespace {
 
+/// n > 1: a share's flags: ADDITIVE at weight 1 (no coverage count). A share is a
+/// visibility share, not a coverage fraction: with a count, the contract's additive
+/// groups (docs/deep-format.md section 5) would set samples of different depths side by
+/// side. At weight 1 each one is its own group, and coincident ones still sum.
+SampleFlags shareFlags(SampleFlags f) { return f.withCoverageCount(0).withAdditive(true); }
+
 /// n > 1: a volume (or hard range) fragment cut at every depth boundary of its
 /// cell (bounds[0..boundCount)), each piece weighted by its ray's share of the
 /// cell at the piece's front. Coincident pieces of different rays are ADDITIVE
@@ -173,7 +179,7 @@ void emitRangePieces(const Fragment& f, size_t index, const float* bounds, size_
     s.g = static_cast<float>((cumulativeValue(f, f.g, b1) - cumulativeValue(f, f.g, b0)) / f0 * w);
     s.b = static_cast<float>((cumulativeValue(f, f.b, b1) - cumulativeValue(f, f.b, b0)) / f0 * w);
     s.a = static_cast<float>((1.0 - f1 / f0) * w);
-    s.flags = f.flags.withCoverageCount(coverageCountForShare(w)).withAdditive(true);
+    s.flags = shareFlags(f.flags);
     if (out.fragmentSample[index] < 0) out.fragmentSample[index] = static_cast<int32_t>(out.samples.size());
     out.samples.push_back(s);
     out.objectIds.push_back(f.objectId);
@@ -217,7 +223,7 @@ bool wholeSample(const Fragment& f, size_t i, bool singleRay, const CellRays& ra
   s.b = static_cast<float>(f.b * w), s.a = static_cast<float>(clampAlpha(f.a) * w);
   // ADDITIVE even at full weight: coincident shares of one cell must sum (the chain
   // of docs/clustering.md), never merge by OpenEXR's rule.
-  s.flags = f.flags.withCoverageCount(coverageCountForShare(w)).withAdditive(true);
+  s.flags = shareFlags(f.flags);
   return true;
 }
 

@@ -61,6 +61,7 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
     p.matte = s.flags.matte();
     p.additive = s.flags.additive();
     p.flags = s.flags.bits();
+    p.weight = p.additive ? static_cast<double>(s.flags.coverageWeight()) : 1.0;
     p.mask = s.mask.bits();
     // A NaN or infinite end leaves only z as a place: a point there.
     const bool point = s.isPoint() || !std::isfinite(s.z) || !std::isfinite(s.zBack);

@@ -27,6 +27,8 @@ struct PreparedSample {
   uint32_t flags = 0;  ///< raw flag bits, for the canonical order only
   double u = 0.0;      ///< optical depth opticalDepth(alpha) (+inf for alpha 1)
   double v = 1.0;      ///< u / alpha (1 for alpha 0): a volume's colour weight per unit of da
+  double weight = 1.0;  ///< an additive sample's coverage weight (1 for the others)
+  int group = -1;       ///< additive group within the subpixel (flattenSubset), -1 for the others
 
   /// Recomputes u and v after alpha changed.
   void updateOpticalDepth() {
@@ -57,6 +59,19 @@ struct SubpixelResult {
 /// an infinite end turns the sample into a point at z. Returns the pixel depth
 /// (nearest z of a non-matte sample with alpha > 0, +inf when none).
 float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scratch);
+
+/// Coincident additive samples (same range, kind and matte bit) summed into one,
+/// alpha clamped to 1, weights added; then the additive groups numbered in depth
+/// order (PreparedSample::group). True when some group needs the grouped sweep:
+/// it has two or more members or a volume member of weight below 1 (a weight
+/// below the sample's alpha is raised to the alpha). Otherwise every additive sample composites
+/// exactly like an independent sample of its stored alpha.
+bool formAdditiveGroups(std::vector<PreparedSample>& subset);
+
+/// The exact flattening of a subpixel whose additive samples form groups
+/// (docs/flattening.md, "Additive groups"): each group is one independent unit
+/// whose members stand side by side in fractions of the subpixel.
+SubpixelResult flattenGrouped(const std::vector<PreparedSample>& subset);
 
 /// Exact flattening of the samples in scratch.subset (all covering the same
 /// subpixel, in canonical order); uses the other scratch buffers.

@@ -79,29 +79,6 @@ void integrateInterval(double lambda, size_t hardCount, const double* f0, const 
   }
 }
 
-/// Coincident additive samples (same range, kind and matte bit) sum, alpha
-/// clamped to 1. Relies on the canonical order keeping them adjacent.
-void sumAdditive(std::vector<PreparedSample>& v) {
-  size_t out = 0;
-  for (size_t i = 0; i < v.size();) {
-    PreparedSample cur = v[i];
-    size_t j = i + 1;
-    if (cur.additive) {
-      while (j < v.size() && v[j].additive && v[j].z == cur.z && v[j].zBack == cur.zBack &&
-             v[j].kind == cur.kind && v[j].matte == cur.matte) {
-        for (int c = 0; c < 3; ++c) cur.emit[c] += v[j].emit[c];
-        cur.alpha = std::min(1.0, cur.alpha + v[j].alpha);
-        ++j;
-      }
-      cur.emit[3] = cur.matte ? 0.0 : cur.alpha;
-      cur.updateOpticalDepth();
-    }
-    v[out++] = cur;
-    i = j;
-  }
-  v.resize(out);
-}
-
 /// The sorted unique depth boundaries of the samples: every z, and every zBack of a range.
 void collectBounds(const std::vector<PreparedSample>& v, std::vector<double>& bounds) {
   bounds.clear();
@@ -231,8 +208,8 @@ void integrateOpen(const std::vector<PreparedSample>& v, double d, double d1, Fl
 
 SubpixelResult flattenSubset(FlattenScratch& s) {
   std::vector<PreparedSample>& v = s.subset;
+  if (formAdditiveGroups(v)) return flattenGrouped(v);
   SubpixelResult result;
-  sumAdditive(v);
   collectBounds(v, s.bounds);
   Sweep sweep;
   sweep.acc = result.rgba;

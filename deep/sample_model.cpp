@@ -53,6 +53,23 @@ double colourInFront(const SampleShape& s, double value, double depth, PointAtDe
   return value * (1.0 - transmissionInFront(s, depth, point)) / s.alpha;
 }
 
+double colourRateAt(const SampleShape& s, double depth) {
+  if (s.kind == SampleKind::kPoint) return 0.0;
+  const double length = s.zBack - s.z;
+  if (s.kind == SampleKind::kHard || s.alpha <= 0.0) return 1.0 / length;
+  if (s.alpha >= 1.0) return 0.0;  // all of it at the front: a step, not a rate
+  const double u = opticalDepth(s.alpha);
+  return opticalDepthPerAlpha(s.alpha, u) * volumeTransmissionAt(s.alpha, depthFraction(s.z, s.zBack, depth)) /
+         length;
+}
+
+double additiveGroupTransmission(const SampleShape* shapes, const double* weights, size_t count, double depth,
+                                 PointAtDepth point) {
+  double covered = 0.0;
+  for (size_t i = 0; i < count; ++i) covered += weights[i] * alphaInFront(shapes[i], depth, point);
+  return std::max(0.0, 1.0 - covered);
+}
+
 VolumePiece volumePiece(double alpha, double z, double zBack, double z0, double z1) {
   const double x = (z1 - z0) / (zBack - z);
   VolumePiece piece;

@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 
@@ -85,6 +86,31 @@ double transmissionInFront(const SampleShape& s, double depth, PointAtDepth poin
 /// value x for a hard sample (or a volume of alpha <= 0), value a(depth)/alpha
 /// for a volume (as value (1 - transmission) / alpha), a step for a point.
 double colourInFront(const SampleShape& s, double value, double depth, PointAtDepth point);
+
+/// d c(depth) / d depth for a channel of premultiplied value 1 composited alone,
+/// inside a volume or hard sample's range: 1/(zBack - z) for a hard sample or a
+/// volume of alpha <= 0, v (1 - alpha)^x / (zBack - z) for a volume (0 for a point).
+double colourRateAt(const SampleShape& s, double depth);
+
+/// ADDITIVE samples (docs/deep-format.md sections 4 and 5). In one subpixel, an
+/// additive sample of weight w stands for a fraction w of the subpixel, side by
+/// side with the other additive samples of its group; its stored colour and alpha
+/// are those of the fraction times w. In depth order, consecutive additive samples
+/// form groups that close once their weights reach kAdditiveGroupFull (counts that
+/// sum to 256: weights are multiples of 1/256, so half a count of tolerance cannot
+/// be missed by quantisation nor reached by a group short of one count).
+constexpr double kAdditiveGroupFull = 1.0 - 1.0 / 512.0;
+
+/// An additive sample's alpha inside its own fraction: min(1, alpha / w) (alpha when w <= 0).
+inline double additiveFractionAlpha(double alpha, double weight) {
+  return weight > 0.0 ? std::min(1.0, alpha / weight) : alpha;
+}
+
+/// What a group of additive samples lets through at a depth: 1 - sum_i w_i a_i(depth),
+/// a_i the cumulative alpha of member i inside its fraction (shape alpha = fraction
+/// alpha). Never below 0. `shapes` and `weights` hold `count` members.
+double additiveGroupTransmission(const SampleShape* shapes, const double* weights, size_t count, double depth,
+                                 PointAtDepth point);
 
 /// Largest alpha treated as not yet opaque where an optical depth must stay finite.
 constexpr double kAlmostOpaque = 1.0 - 1e-12;

@@ -138,17 +138,19 @@ TEST(ClusterPixelUnclustered, PartialCoverageWithFourRaysPerCell) {
   EXPECT_NEAR(p.g, 0.0, 1e-7);
   EXPECT_NEAR(p.b, 0.75 / 64, 1e-7);
   EXPECT_NEAR(p.a, 1.0 / 64, 1e-7);
-  // The red hit stands for a quarter of the cell: ADDITIVE, count 64 (weight 64/256).
+  // The red hit's share is a quarter of the cell: ADDITIVE at weight 1 (a visibility share
+  // is not a coverage fraction; docs/clustering.md), colour and alpha times 1/4.
   ASSERT_EQ(out.samples.size(), 4u);
   EXPECT_EQ(out.samples[0].z, 1.0f);
   EXPECT_TRUE(out.samples[0].flags.additive());
-  EXPECT_EQ(out.samples[0].flags.coverageCount(), 64);
+  EXPECT_EQ(out.samples[0].flags.coverageCount(), 0);
   EXPECT_FLOAT_EQ(out.samples[0].a, 0.25f);
   // Each blue hit: H = 1 on its ray against a cell mean of 3/4 in front of z 2,
   // so a share of 1/3; the three coincident shares sum to the rest of the cell.
   for (int k = 1; k < 4; ++k) {
     EXPECT_FLOAT_EQ(out.samples[k].a, 1.0f / 3.0f) << k;
-    EXPECT_EQ(out.samples[k].flags.coverageCount(), 85) << k;  // round(256/3)
+    EXPECT_TRUE(out.samples[k].flags.additive()) << k;
+    EXPECT_EQ(out.samples[k].flags.coverageCount(), 0) << k;  // weight 1: the three sum where they coincide
   }
 }
 

@@ -122,9 +122,12 @@ TEST(DefocusImage, AFrontoParallelOpaqueWallStaysOpaqueInside) {
 TEST(DefocusImage, ASlantedSurfaceStaysOpaqueWhenItsSplatsAreMadeCoincident) {
   // A 9x9 opaque wall whose depth rises 0.1% per column (1.000 ... 1.008), CoC 2 px.
   // With the default 1% surface tolerance its splats in the centre pixel share one
-  // depth and sum to alpha 1. With tolerance 0 they stay at their own depths and
-  // thin each other out with "over": alpha 1 - prod(1 - share) < 1 (the classic
-  // scatter-defocus artefact that the tolerance removes).
+  // depth and sum to alpha 1. With tolerance 0 they stay at their own depths, where
+  // they are ADDITIVE groups of partial coverage (docs/deep-format.md section 5):
+  // side by side, not "over" each other, so the wall stays nearly opaque; what is
+  // missing is the 1/256 rounding of the splats' counts (a group short of 256 counts
+  // leaves its remainder open). Under the old rule (additive samples summing only
+  // when coincident) this pixel thinned to alpha 1 - prod(1 - share) < 0.9.
   LensSettings lens;
   lens.focusDistance = 10.0;
   lens.fStop = 1.4;
@@ -139,7 +142,9 @@ TEST(DefocusImage, ASlantedSurfaceStaysOpaqueWhenItsSplatsAreMadeCoincident) {
   lens.surfaceTolerance = 0.0;
   const DeepImage apart = defocusImage(in, lens);
   const ConstPixelRef d = apart.pixel(4, 4);
-  EXPECT_LT(flattenPixel(d.samples, d.count).a, 0.9);
+  const double apartAlpha = flattenPixel(d.samples, d.count).a;
+  EXPECT_GT(apartAlpha, 0.99);
+  EXPECT_LT(apartAlpha, 1.0);
 }
 
 TEST(DefocusImage, GivesBitIdenticalResultsWithOneOrManyThreads) {

@@ -91,12 +91,13 @@ TEST(PremultiplyByCoverage, FoldsCoverageIntoAWeightedLegacySample) {
   EXPECT_NEAR(f.a, 0.25, 1e-7);
 }
 
-TEST(PremultiplyByCoverage, OverlapBBecomesTheLegacyResultAndComplementaryHalvesStillSum) {
-  // Pixel 0, overlap B: red left at 1, blue right at 2. Folded, both are alpha 0.5
-  // samples covering the pixel: red over blue = (0.5, 0, 0.25, 0.75), the contract's
-  // legacy row (the error masks fix). Pixel 1: red left and red right at the same depth
-  // (one surface's two halves): folded they are coincident ADDITIVE samples, which sum
-  // to (1, 0, 0, 1), exactly what the masked pixel gave.
+TEST(PremultiplyByCoverage, OverlapBFlattensBackToTheMaskedImageAndComplementaryHalvesStillSum) {
+  // Pixel 0, overlap B: red left at 1, blue right at 2. Folded, both are ADDITIVE samples
+  // of weight 0.5 (count 128) covering the pixel: one additive group whose members stand
+  // side by side (docs/deep-format.md section 5), so it flattens to the masked result
+  // (0.5, 0, 0.5, 1), as OpenDCX does, not the legacy red-over-blue (0.5, 0, 0.25, 0.75).
+  // Pixel 1: red left and red right at the same depth (one surface's two halves): folded
+  // they are coincident ADDITIVE samples, which sum to (1, 0, 0, 1), the masked pixel.
   DeepImage image = DeepImage::fromPixels(
       Box2i::fromSize(2, 1), {{sample(1, 1, 1, 0, 0, kLeftHalfMask, 1), sample(2, 1, 0, 0, 1, kRightHalfMask, 1)},
                               {sample(1, 1, 1, 0, 0, kLeftHalfMask, 1), sample(1, 1, 1, 0, 0, kRightHalfMask, 1)}});
@@ -104,8 +105,8 @@ TEST(PremultiplyByCoverage, OverlapBBecomesTheLegacyResultAndComplementaryHalves
   premultiplyByCoverage(image);
   const FlatPixel b = flat(image, 0);
   EXPECT_NEAR(b.r, 0.5, 1e-6);
-  EXPECT_NEAR(b.b, 0.25, 1e-6);
-  EXPECT_NEAR(b.a, 0.75, 1e-6);
+  EXPECT_NEAR(b.b, 0.5, 1e-6);
+  EXPECT_NEAR(b.a, 1.0, 1e-6);
   const FlatPixel halves = flat(image, 1);
   EXPECT_NEAR(halves.r, 1.0, 1e-6);
   EXPECT_NEAR(halves.a, 1.0, 1e-6);

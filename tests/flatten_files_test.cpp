@@ -62,6 +62,13 @@ const DcxCase kDcxCases[] = {
     {"matte", true, {}},          {"matteleft", true, {}},     {"volumes", true, {}},
     {"logsplit", true, {}},       {"additive", true, {}},      {"additiveflags0", true, {}},
     {"legacy", true, {}},         {"pattern", true, {}},
+    // ADDITIVE as partial coverage (docs/deep-format.md section 5): OpenDCX's own results,
+    // whose hand derivations are the section's worked vectors.
+    {"additive_depths", true, {}}, {"additive_saturate", true, {}}, {"additive_over_solid", true, {}},
+    {"additive_masks", true, {}},  {"additive_volume", true, {}},
+    {"partial_no_additive_bit", true, {}}, {"matte_coloured", true, {}},
+    // OpenDCX adds a whole matte sample's stored colour (its README); the contract holds out.
+    {"matte_coloured_full", false, {0, 0, 0, 0}},
     {"linsplit", false, {0.39990234375, 0, 0.60009765625, 1}},
     {"hardhard", false, {0.875, 0, 0.125, 1}},
     {"mixed", false, {0.75 - (1.0 - M_LN2) / (8.0 * M_LN2), 0, 0.25 + (1.0 - M_LN2) / (8.0 * M_LN2), 1}},
@@ -91,12 +98,14 @@ TEST_P(OpenDcxFile, FlattensToOpenDcxWhereExactAndToTheContractElsewhere) {
         const double dcx = theirs.at(x, y, theirIndex);
         const double want = c.opendcxExact ? dcx : c.contract[ch];
         EXPECT_NEAR(ours.at(x, y, ch), want, kTol) << c.name << " pixel (" << x << "," << y << ") " << names[ch];
-        if (!c.opendcxExact && std::string(c.name) != "linsplit" && (ch == 0 || ch == 2)) {
+        const std::string name = c.name;
+        if ((name == "hardhard" || name == "mixed") && (ch == 0 || ch == 2)) {
           EXPECT_GT(std::fabs(ours.at(x, y, ch) - dcx), 0.04) << "OpenDCX's 4-step approximation should show";
         }
       }
       // Depth: OpenDCX's ZFront, except that its matte depth counts the matte (contract: 2).
-      const float wantZ = std::string(c.name) == "matte" ? 2.0f : theirs.at(x, y, zIndex);
+      const bool matteDepth = std::string(c.name) == "matte" || std::string(c.name) == "matte_coloured_full";
+      const float wantZ = matteDepth ? 2.0f : theirs.at(x, y, zIndex);
       EXPECT_EQ(ours.at(x, y, 4), wantZ) << c.name << " pixel (" << x << "," << y << ")";
     }
   }

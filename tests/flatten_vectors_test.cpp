@@ -147,6 +147,71 @@ TEST(FlattenPixel, AdditiveSamplesSumOnlyWhereTheirMasksMeet) {
   expectRgba(p, 0.75, 0, 0, 0.75);
 }
 
+// ADDITIVE as partial coverage: the worked vectors of docs/deep-format.md section 5.
+constexpr uint32_t kHalfAdd = 32772;  // weight 128/256 plus ADDITIVE
+
+TEST(FlattenPixel, AdditiveSamplesAtTwoDepthsFillHalfTheSubpixelEach) {
+  expectRgba(flatten({sample(1, 1, 0.5f, 0.5f, 0, 0, kFull, kHalfAdd), sample(2, 2, 0.5f, 0, 0, 0.5f, kFull, kHalfAdd)}),
+             0.5, 0, 0.5, 1);
+  // Stored order changes nothing.
+  expectRgba(flatten({sample(2, 2, 0.5f, 0, 0, 0.5f, kFull, kHalfAdd), sample(1, 1, 0.5f, 0.5f, 0, 0, kFull, kHalfAdd)}),
+             0.5, 0, 0.5, 1);
+}
+
+TEST(FlattenPixel, AdditiveGroupJustShortOfFullLetsItsRemainderThrough) {
+  const float w = 85.0f / 256.0f;
+  const uint32_t flags = (85u << 8) | 4u;
+  const FlatPixel p = flatten({sample(1, 1, w, w, 0, 0, kFull, flags), sample(2, 2, w, 0, w, 0, kFull, flags),
+                               sample(3, 3, w, 0, 0, w, kFull, flags), sample(4, 4, 1, 1, 1, 1, kFull, 1)});
+  expectRgba(p, 86.0 / 256, 86.0 / 256, 86.0 / 256, 1);
+}
+
+TEST(FlattenPixel, AFullAdditiveGroupHidesWhatIsBehindIt) {
+  expectRgba(flatten({sample(1, 1, 0.5f, 0.5f, 0, 0, kFull, kHalfAdd), sample(1.5f, 1.5f, 0.5f, 0, 0.5f, 0, kFull, kHalfAdd),
+                      sample(3, 3, 1, 0, 0, 1, kFull, 1), sample(4, 4, 0.5f, 0.5f, 0.5f, 0.5f, kFull, kHalfAdd)}),
+             0.5, 0.5, 0, 1);
+  // A group closes at weight 1: a third half-weight sample starts the next group, behind the first.
+  expectRgba(flatten({sample(1, 1, 0.5f, 0.5f, 0, 0, kFull, kHalfAdd), sample(2, 2, 0.5f, 0, 0.5f, 0, kFull, kHalfAdd),
+                      sample(3, 3, 0.5f, 0, 0, 0.5f, kFull, kHalfAdd)}),
+             0.5, 0.5, 0, 1);
+}
+
+TEST(FlattenPixel, AdditiveSampleCrossingAGroupsEndIsSplit) {
+  // Weights 0.75 + 0.5: a quarter of blue (alpha 0.25, colour 0.25) closes the first group,
+  // which is then opaque; the rest of blue starts a second group behind it and is hidden.
+  const uint32_t w75 = (192u << 8) | 4u;
+  expectRgba(flatten({sample(1, 1, 0.75f, 0.75f, 0, 0, kFull, w75), sample(2, 2, 0.5f, 0, 0, 0.5f, kFull, kHalfAdd)}),
+             0.75, 0, 0.25, 1);
+}
+
+TEST(FlattenPixel, AdditiveGroupsFormPerSubpixel) {
+  const FlatPixel p = flatten({sample(1, 1, 0.5f, 0.5f, 0, 0, kLeftHalfMask, kHalfAdd),
+                               sample(2, 2, 0.5f, 0, 0, 0.5f, kFull, kHalfAdd), sample(3, 3, 1, 0, 1, 0, kFull, 1)});
+  expectRgba(p, 0.25, 0.25, 0.5, 1);
+}
+
+TEST(FlattenPixel, AdditiveVolumesOpaqueInTheirFractionsAreSteps) {
+  expectRgba(flatten({sample(1, 3, 0.5f, 0.5f, 0, 0, kFull, kHalfAdd), sample(2, 4, 0.5f, 0, 0, 0.5f, kFull, kHalfAdd)}),
+             0.5, 0, 0.5, 1);
+}
+
+TEST(FlattenPixel, LoneAdditiveHardSampleIsAPlainOneOfItsStoredAlpha) {
+  // Group factor 1 - 0.5 (z - 1)/2 = 0.75 at the blue point; red emitted in front: 0.5 * 0.5.
+  expectRgba(flatten({sample(1, 3, 0.5f, 0.5f, 0, 0, kFull, kHalfAdd | 1u), sample(2, 2, 1, 0, 0, 1, kFull, 1)}), 0.25,
+             0, 0.75, 1);
+}
+
+TEST(FlattenPixel, PartlyTransparentAdditiveVolumeBesideAPointOfItsGroup) {
+  // Group: blue point (0, fraction alpha 1, w 0.5) and a red volume over [1,3] of fraction
+  // alpha 0.5 (stored 0.25, w 0.5); an opaque white plain point at 2, half-way into the volume.
+  // Red in front of 2: w (1 - 0.5^0.5) = 0.5 - 1/(2 sqrt 2). The group lets through
+  // 1 - 0.5 - 0.5 (1 - 0.5^0.5) = 1/(2 sqrt 2) of the white.
+  const double k = 1.0 / (2.0 * std::sqrt(2.0));
+  expectRgba(flatten({sample(0, 0, 0.5f, 0, 0, 0.5f, kFull, kHalfAdd), sample(1, 3, 0.25f, 0.25f, 0, 0, kFull, kHalfAdd),
+                      sample(2, 2, 1, 1, 1, 1, kFull, 1)}),
+             0.5, k, 0.5 + k, 1);
+}
+
 TEST(FlattenPixel, PointInsideAnOpaqueVolumeIsHidden) {
   // The volume reaches alpha 1 just behind its front: nothing at z = 2 shows.
   expectRgba(flatten({sample(1, 3, 1, 0.4f, 0, 0, kFull, 0), sample(2, 2, 0.5f, 0, 0, 0.5f, kFull, 0)}), 0.4, 0, 0, 1);
