@@ -163,6 +163,23 @@ TEST(ReadDeepBroken, MissingZAndWrongChannelTypes) {
   expectRejected(dir + "/uintz.exr", "UINT");
 }
 
+TEST(ReadDeepBroken, OldestOpenDcxFlagsNameSpmask3IsReadAsFlags) {
+  const std::string dir = scratchDir("exr_broken_spmask3");
+  // OpenDCX 2.2.2 reads spmask.3 as its flags channel, FLOAT or HALF: 3.0 = hard matte.
+  for (Imf::PixelType type : {Imf::FLOAT, Imf::HALF}) {
+    const std::string path = dir + (type == Imf::FLOAT ? "/float.exr" : "/half.exr");
+    writeRawFile(path, {{"", Imf::DEEPSCANLINE,
+                         {{"A", Imf::FLOAT, 1}, {"Z", Imf::FLOAT, 2}, {"spmask.1", Imf::FLOAT, 1},
+                          {"spmask.2", Imf::FLOAT, 0}, {"spmask.3", type, 3}}}});
+    exr::DeepFileInfo info;
+    const DeepImage image = exr::readDeep(path, {}, &info);
+    EXPECT_EQ(info.flagsChannel, "spmask.3");
+    ASSERT_EQ(image.totalSamples(), 1u);
+    EXPECT_EQ(image.allSamples()[0].flags.bits(), 3u);
+    EXPECT_TRUE(image.layout().extraChannels.empty());
+  }
+}
+
 TEST(ReadDeepBroken, OlderOpenDcxNamesAndLayerChannels) {
   const std::string path = scratchDir("exr_broken_names") + "/olddcx.exr";
   // spmask.1 = 1.0f has bits 0x3F800000; "rgba.R" is an AOV, not colour.

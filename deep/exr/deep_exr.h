@@ -41,7 +41,7 @@ struct DeepFileInfo {
   int tileWidth = 0, tileHeight = 0;    ///< deep tiled files only
   std::string deepImageState;           ///< "" when absent, else "messy", "sorted", "non_overlapping", "tidy"
   std::string maskChannels;             ///< "deepabuf.sp1/sp2", "spmask.1/2" or "" (legacy)
-  std::string flagsChannel;             ///< "deepmeta.flags", "spmask.flags" or ""
+  std::string flagsChannel;             ///< "deepmeta.flags", "spmask.flags", "spmask.3" or ""
   std::map<std::string, std::string> attributes;  ///< every header attribute, printed as text
 };
 

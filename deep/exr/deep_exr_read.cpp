@@ -95,6 +95,7 @@ ChannelMap mapChannels(const std::string& path, const Imf::ChannelList& channels
   }
   if (has("deepmeta.flags")) map.flags = "deepmeta.flags";
   else if (has("spmask.flags")) map.flags = "spmask.flags";
+  else if (has("spmask.3")) map.flags = "spmask.3";  // the oldest OpenDCX name, still read by OpenDCX 2.2.2
 
   struct Role { const char* name; std::string* slot; };
   const Role roles[] = {{"R", &map.r}, {"G", &map.g}, {"B", &map.b}, {"A", &map.a}, {"Z", &map.z}, {"ZBack", &map.zBack}};

@@ -39,7 +39,7 @@ static_assert(offsetof(DeepSample, g) == offsetof(DeepSample, r) + sizeof(float)
               "the HALF colour path below indexes r, g, b as consecutive floats");
 
 const char* const kFixedNames[] = {"R", "G", "B", "A", "Z", "ZBack", "deepabuf.sp1", "deepabuf.sp2", "deepmeta.flags",
-                                   "spmask.1", "spmask.2", "spmask.flags"};
+                                   "spmask.1", "spmask.2", "spmask.flags", "spmask.3"};
 const char* const kReservedAttributes[] = {"channels", "compression", "dataWindow", "displayWindow", "lineOrder",
                                            "pixelAspectRatio", "screenWindowCenter", "screenWindowWidth", "type",
                                            "name", "version", "chunkCount", "tiles", "deepImageState", "idManifest"};
