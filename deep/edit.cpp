@@ -144,7 +144,10 @@ PremultStats premultiplyByCoverage(DeepImage& image, const SampleSelector& where
 
 PremultStats unpremultiplyByCoverage(DeepImage& image) {
   PremultStats stats;
-  const long c1 = extraIndex(image, kPremultMaskSp1), c2 = extraIndex(image, kPremultMaskSp2);
+  const bool current = extraIndex(image, kPremultMaskSp1) >= 0 || extraIndex(image, kPremultMaskSp2) >= 0;
+  const std::string n1 = current ? kPremultMaskSp1 : kPremultMaskSp1Old;
+  const std::string n2 = current ? kPremultMaskSp2 : kPremultMaskSp2Old;
+  const long c1 = extraIndex(image, n1.c_str()), c2 = extraIndex(image, n2.c_str());
   const size_t ne = image.layout().extraChannels.size();
   for (size_t i = 0; i < image.totalSamples(); ++i) {
     DeepSample& s = image.allSamples()[i];
@@ -171,9 +174,7 @@ PremultStats unpremultiplyByCoverage(DeepImage& image) {
   if (c1 >= 0 || c2 >= 0) {
     ChannelLayout layout = image.layout();
     layout.extraChannels.erase(std::remove_if(layout.extraChannels.begin(), layout.extraChannels.end(),
-                                              [](const std::string& n) {
-                                                return n == kPremultMaskSp1 || n == kPremultMaskSp2;
-                                              }),
+                                              [&](const std::string& n) { return n == n1 || n == n2; }),
                                layout.extraChannels.end());
     image = relayout(image, layout);
   }

@@ -35,9 +35,15 @@ size_t setSurfaceType(DeepImage& image, bool hard, const SampleSelector& where =
 /// kept (a matte still holds out by its alpha). Returns the selected count.
 size_t setMatte(DeepImage& image, bool matte, const SampleSelector& where = {});
 
-/// AOV channels in which premultiplyByCoverage() keeps each folded sample's mask words.
-inline constexpr const char* kPremultMaskSp1 = "deepref.premult.sp1";
-inline constexpr const char* kPremultMaskSp2 = "deepref.premult.sp2";
+/// AOV channels in which premultiplyByCoverage() keeps each folded sample's mask words
+/// (bits 0..31 and 32..63). OpenDCX matches channels by the last part of the name,
+/// case-insensitively, so that part must be none of its own (checked with dcxflat chans).
+inline constexpr const char* kPremultMaskSp1 = "deepref.premult.maskLow";
+inline constexpr const char* kPremultMaskSp2 = "deepref.premult.maskHigh";
+/// The names written before: OpenDCX read them as its mask channels. Still read by
+/// unpremultiplyByCoverage().
+inline constexpr const char* kPremultMaskSp1Old = "deepref.premult.sp1";
+inline constexpr const char* kPremultMaskSp2Old = "deepref.premult.sp2";
 
 struct PremultStats {
   size_t changed = 0;  ///< samples folded (or unfolded)
@@ -54,7 +60,8 @@ PremultStats premultiplyByCoverage(DeepImage& image, const SampleSelector& where
 
 /// The inverse: every sample with a coverage count 4n and a stored mask of n
 /// bits gets colour and alpha divided by n/64, its mask back and the ADDITIVE
-/// flag and count cleared; the two AOV channels are removed. Samples with a
+/// flag and count cleared; the two AOV channels are removed (today's names, or
+/// kPremultMaskSp1Old/2Old in files written before them). Samples with a
 /// coverage count but no matching stored mask are left as they are (skipped).
 PremultStats unpremultiplyByCoverage(DeepImage& image);
 

@@ -112,6 +112,21 @@ TEST(PremultiplyByCoverage, OverlapBFlattensBackToTheMaskedImageAndComplementary
   EXPECT_NEAR(halves.a, 1.0, 1e-6);
 }
 
+TEST(UnpremultiplyByCoverage, ReadsTheMaskChannelNamesWrittenBeforeTheRename) {
+  // Files folded before the rename keep the words in deepref.premult.sp1/sp2 (which OpenDCX
+  // took for its own mask channels); --inverse still restores them and drops the channels.
+  DeepImage image = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{sample(1, 0.5f, 0.5f, 0.5f, 0.5f, kLeftHalfMask, 1)}});
+  premultiplyByCoverage(image);
+  ChannelLayout old = image.layout();
+  old.extraChannels = {kPremultMaskSp1Old, kPremultMaskSp2Old};
+  DeepImage renamed = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{image.allSamples()[0]}}, old);
+  renamed.allExtras() = image.allExtras();
+  EXPECT_EQ(unpremultiplyByCoverage(renamed).changed, 1u);
+  EXPECT_EQ(renamed.allSamples()[0].mask, kLeftHalfMask);
+  EXPECT_EQ(renamed.allSamples()[0].a, 0.5f);
+  EXPECT_TRUE(renamed.layout().extraChannels.empty());
+}
+
 TEST(UnpremultiplyByCoverage, PremultThenUnpremultIsTheIdentityOnMaskedData) {
   // Every mask size 1..63 (low bits, a checker, a NaN low word), plus full and legacy
   // samples that premult leaves alone. Masks, flags and layout come back exactly;

@@ -13,7 +13,7 @@ Runner declarePremult(CLI::App& app) {
       "--by-coverage: every sample with a partial mask (n of 64 subpixels) gets colour and alpha\n"
       "times n/64, its mask cleared and the partial-coverage flags (ADDITIVE, count 4n), so a\n"
       "plain OpenEXR flattener composites it alone correctly; its old mask words are kept in the\n"
-      "AOV channels deepref.premult.sp1/sp2. --inverse divides back and restores the masks\n"
+      "AOV channels deepref.premult.maskLow/maskHigh. --inverse divides back and restores the masks\n"
       "(premult then --inverse is the identity, up to float rounding of colour and alpha).";
   spec.first = {"--by-coverage", "fold mask coverage into colour and alpha"};
   spec.second = {"--inverse", "undo a previous --by-coverage"};
