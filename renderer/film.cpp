@@ -102,13 +102,13 @@ deep::ChannelLayout renderChannelLayout() {
   return layout;
 }
 
-deep::DeepImage makeDeepBand(const std::vector<FilmPixel>& pixels, int width, int y0, int rows,
+deep::DeepImage makeDeepBand(const std::vector<FilmPixel>& pixels, int x0, int width, int y0, int rows,
                              const deep::Box2i& displayWindow) {
   const size_t expected = static_cast<size_t>(width) * static_cast<size_t>(rows);
   if (pixels.size() < expected)
     throw Error("film: band of " + std::to_string(width) + "x" + std::to_string(rows) + " needs " +
                 std::to_string(expected) + " pixels, got " + std::to_string(pixels.size()));
-  deep::Box2i window{displayWindow.minX, y0, displayWindow.minX + width - 1, y0 + rows - 1};
+  deep::Box2i window{x0, y0, x0 + width - 1, y0 + rows - 1};
   deep::DeepImage band(window, displayWindow, renderChannelLayout());
   std::vector<uint32_t> counts(expected);
   for (size_t i = 0; i < expected; ++i) {

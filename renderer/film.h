@@ -61,10 +61,10 @@ class PixelFilm {
   bool hasZ_ = false;
 };
 
-/// The deep band of `rows` full-width rows starting at absolute row `y0`
-/// from finished pixels (row-major, width*rows of them); one UINT id channel
-/// "objectid". Throws deepref::Error on a size mismatch.
-deep::DeepImage makeDeepBand(const std::vector<FilmPixel>& pixels, int width, int y0, int rows,
+/// The deep band of `rows` rows of `width` pixels starting at absolute pixel
+/// (x0, y0) from finished pixels (row-major, width*rows of them); one UINT id
+/// channel "objectid". Throws deepref::Error on a size mismatch.
+deep::DeepImage makeDeepBand(const std::vector<FilmPixel>& pixels, int x0, int width, int y0, int rows,
                              const deep::Box2i& displayWindow);
 
 /// The channel layout of the deep images the renderer writes.

@@ -65,6 +65,11 @@ void checkOptions(const RenderOptions& o) {
     throw Error("render: a clustering tolerance is out of range (depth " + std::to_string(o.cluster.depthTolerance) +
                 ", normal angle " + std::to_string(o.cluster.normalAngleDegrees) + ", colour " +
                 std::to_string(o.cluster.colorTolerance) + ")");
+  const deep::Box2i whole = deep::Box2i::fromSize(o.width, o.height);
+  if (!o.region.isEmpty() && (!whole.contains(o.region.minX, o.region.minY) || !whole.contains(o.region.maxX, o.region.maxY)))
+    throw Error("render: region x " + std::to_string(o.region.minX) + ".." + std::to_string(o.region.maxX) + ", y " +
+                std::to_string(o.region.minY) + ".." + std::to_string(o.region.maxY) + " is not inside the " +
+                sizeText(o.width, o.height) + " image");
   if (!std::isfinite(o.shutter.x) || !std::isfinite(o.shutter.y) || o.shutter.y < o.shutter.x)
     throw Error("render: shutter [" + std::to_string(o.shutter.x) + ", " + std::to_string(o.shutter.y) +
                 "] is not an interval");
@@ -106,11 +111,11 @@ std::string formatProgress(size_t done, size_t total, double elapsed) {
 
 /// Stage 1: the deep output, opened before any work so that an unwritable path fails first.
 std::unique_ptr<deep::exr::DeepScanlineWriter> openOutput(const Scene& scene, const RenderOutputs& outputs,
-                                                          const deep::Box2i& display) {
+                                                          const deep::Box2i& region, const deep::Box2i& display) {
   if (outputs.deepPath.empty()) return nullptr;
   deep::exr::WriteOptions wo;
   wo.attributes = outputs.attributes;
-  return std::make_unique<deep::exr::DeepScanlineWriter>(outputs.deepPath, display, display, renderChannelLayout(), wo,
+  return std::make_unique<deep::exr::DeepScanlineWriter>(outputs.deepPath, region, display, renderChannelLayout(), wo,
                                                          false, objectManifest(scene));
 }
 
@@ -231,20 +236,21 @@ struct BandBuffers {
 /// then the band's deep rows to the writer.
 class BandFinisher {
  public:
-  BandFinisher(RenderResult& result, deep::exr::DeepScanlineWriter* writer, const deep::Box2i& display)
-      : beauty_(result.beauty), stats_(result.stats), writer_(writer), display_(display),
-        width_(display.width()) {}
+  BandFinisher(RenderResult& result, deep::exr::DeepScanlineWriter* writer, const deep::Box2i& region,
+               const deep::Box2i& display)
+      : beauty_(result.beauty), stats_(result.stats), writer_(writer), region_(region), display_(display),
+        width_(region.width()) {}
 
   void finish(const std::vector<FilmPixel>& pixels, const std::vector<std::array<float, 4>>& flat, int y0, int rows) {
     for (int y = 0; y < rows; ++y)
       for (int x = 0; x < width_; ++x) {
         const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width_) + static_cast<size_t>(x);
-        keep(pixels[i], x, y0 + y);
-        measure(pixels[i], flat[i], x, y0 + y);
+        keep(pixels[i], region_.minX + x, y0 + y);
+        measure(pixels[i], flat[i], region_.minX + x, y0 + y);
       }
     if (writer_) {
       const Clock::time_point writeStart = Clock::now();
-      writer_->writeRows(makeDeepBand(pixels, width_, y0, rows, display_));
+      writer_->writeRows(makeDeepBand(pixels, region_.minX, width_, y0, rows, display_));
       writeSeconds_ += secondsSince(writeStart);
     }
   }
@@ -257,7 +263,7 @@ class BandFinisher {
       writeSeconds_ += secondsSince(writeStart);
     }
     stats_.writeSeconds = writeSeconds_;
-    const double values = 4.0 * static_cast<double>(width_) * static_cast<double>(display_.height());
+    const double values = 4.0 * static_cast<double>(width_) * static_cast<double>(region_.height());
     stats_.integrityMeanAbs = integritySum_ / values;
   }
 
@@ -287,7 +293,7 @@ class BandFinisher {
   deep::FlatImage& beauty_;
   RenderStats& stats_;
   deep::exr::DeepScanlineWriter* writer_;
-  const deep::Box2i display_;
+  const deep::Box2i region_, display_;
   const int width_;
   double integritySum_ = 0.0;
   double writeSeconds_ = 0.0;
@@ -295,9 +301,9 @@ class BandFinisher {
 
 using ThreadStates = tbb::enumerable_thread_specific<ThreadState>;
 
-/// One band's tiles traced in parallel into `slot`'s buffers.
+/// One band's tiles traced in parallel into `slot`'s buffers; pixel (x0 + i, y0 + y) at y * width + i.
 void traceBand(tbb::task_arena& arena, const PixelTracer& tracer, ThreadStates& states, BandBuffers& buffers,
-               int slot, int y0, int rows, int width, int tile) {
+               int slot, int x0Region, int y0, int rows, int width, int tile) {
   const int tilesX = (width + tile - 1) / tile;
   arena.execute([&] {
     tbb::parallel_for(0, tilesX, 1, [&](int tx) {
@@ -306,7 +312,7 @@ void traceBand(tbb::task_arena& arena, const PixelTracer& tracer, ThreadStates& 
       for (int y = 0; y < rows; ++y)
         for (int x = x0; x < x1; ++x) {
           const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
-          tracer.trace(x, y0 + y, st, buffers.pixels_[slot][i], buffers.flat_[slot][i]);
+          tracer.trace(x0Region + x, y0 + y, st, buffers.pixels_[slot][i], buffers.flat_[slot][i]);
         }
     });
   });
@@ -316,7 +322,8 @@ void traceBand(tbb::task_arena& arena, const PixelTracer& tracer, ThreadStates& 
 /// extra thread, in band order. Returns the seconds spent tracing.
 double traceBands(tbb::task_arena& arena, const PixelTracer& tracer, ThreadStates& states, BandFinisher& finisher,
                   const RenderOptions& options, const ProgressCallback& progress) {
-  const int width = options.width, height = options.height, tile = options.tileSize;
+  const deep::Box2i region = renderRegion(options);
+  const int width = region.width(), height = region.height(), tile = options.tileSize;
   const int tilesX = (width + tile - 1) / tile;
   const int bands = (height + tile - 1) / tile;
   const size_t totalTiles = static_cast<size_t>(tilesX) * static_cast<size_t>(bands);
@@ -326,9 +333,9 @@ double traceBands(tbb::task_arena& arena, const PixelTracer& tracer, ThreadState
   double traceSeconds = 0.0;
   std::future<void> pending;  // destroyed (joined) before the buffers it reads
   for (int b = 0; b < bands; ++b) {
-    const int y0 = b * tile, rows = std::min(tile, height - y0), slot = b % 2;
+    const int y0 = region.minY + b * tile, rows = std::min(tile, region.maxY + 1 - y0), slot = b % 2;
     const Clock::time_point bandStart = Clock::now();
-    traceBand(arena, tracer, states, buffers, slot, y0, rows, width, tile);
+    traceBand(arena, tracer, states, buffers, slot, region.minX, y0, rows, width, tile);
     traceSeconds += secondsSince(bandStart);
     if (pending.valid()) pending.get();  // band b-1 is written (rethrows its error)
     pending = std::async(std::launch::async, [&finisher, &buffers, slot, y0, rows] {
@@ -354,12 +361,17 @@ void sumCounters(const ThreadStates& states, RenderStats& stats) {
 
 }  // namespace
 
+deep::Box2i renderRegion(const RenderOptions& options) {
+  return options.region.isEmpty() ? deep::Box2i::fromSize(options.width, options.height) : options.region;
+}
+
 RenderResult render(const Scene& scene, const Camera& camera, const RenderOptions& options,
                     const RenderOutputs& outputs) {
   checkOptions(options);
   const int threads = options.threads > 0 ? options.threads : std::max(1, tbb::info::default_concurrency());
   const deep::Box2i display = deep::Box2i::fromSize(options.width, options.height);
-  const std::unique_ptr<deep::exr::DeepScanlineWriter> writer = openOutput(scene, outputs, display);
+  const deep::Box2i region = renderRegion(options);
+  const std::unique_ptr<deep::exr::DeepScanlineWriter> writer = openOutput(scene, outputs, region, display);
 
   RenderResult result;
   RenderStats& stats = result.stats;
@@ -374,14 +386,14 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
   RayTraceSettings traceSettings;
   traceSettings.maxLayers = options.maxLayers;
   const RayFragmentTracer tracer(traceScene, shader, scene.volumes, traceSettings);
-  result.beauty = deep::FlatImage(display, display, {"R", "G", "B", "A", "Z"});
+  result.beauty = deep::FlatImage(region, display, {"R", "G", "B", "A", "Z"});
   stats.samplesPerPixel.assign(kHistogramBins, 0);
 
   tbb::task_arena arena(threads);
   if (options.shadeAt == ShadeAt::kVertices)
     shadeDicedVertices(arena, traceScene, shader, cameraModel, outputs.progress, stats);
   ThreadStates states{ThreadState(clusterSettings(options.cluster, options.raysPerCell))};
-  BandFinisher finisher(result, writer.get(), display);
+  BandFinisher finisher(result, writer.get(), region, display);
   stats.traceSeconds = traceBands(arena, PixelTracer(traceScene, tracer, cameraModel, options), states, finisher,
                                   options, outputs.progress);
   finisher.finishOutput();

@@ -20,6 +20,7 @@
 #include <glm/glm.hpp>
 
 #include "deep/flat_image.h"
+#include "deep/image.h"
 #include "renderer/scene/render_limits.h"
 #include "renderer/scene/scene.h"
 #include "renderer/shade.h"
@@ -40,6 +41,10 @@ struct RenderOptions {
   int tileSize = 16;
   int motionSteps = 9;               ///< transform time steps of an animated instance over the shutter
   ClusterOptions cluster;            ///< with raysPerCell above: the deep::ClusterSettings of the render
+  /// The part of the image to trace (inclusive pixel box inside width x height);
+  /// empty = the whole image. Every pixel is a pure function of its position, so
+  /// a part's pixels are the whole render's there, bit for bit (docs/farm.md).
+  deep::Box2i region;
 };
 
 /// What the render loop measured.
@@ -75,9 +80,12 @@ struct RenderOutputs {
 };
 
 struct RenderResult {
-  deep::FlatImage beauty;            ///< R G B A Z over the image (Z = nearest visible depth, +inf when empty)
+  deep::FlatImage beauty;            ///< R G B A Z over the region, display window the whole image (Z = nearest visible depth, +inf when empty)
   RenderStats stats;
 };
+
+/// The pixels `options` trace: options.region, or the whole width x height when it is empty.
+deep::Box2i renderRegion(const RenderOptions& options);
 
 /// Renders `scene` through `camera`: opens the deep output, dices subdivision
 /// meshes, builds the BVHs, shades diced vertices (ShadeAt::kVertices), traces

@@ -1,8 +1,11 @@
 #include "renderer/render_job.h"
 
 #include <cctype>
+#include <cinttypes>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "renderer/scene/gltf_loader.h"
@@ -135,8 +138,9 @@ RenderOptions renderOptions(const RenderSettings& s, const RenderOverrides& o) {
 }
 
 /// Output paths: an override, then the settings file's, then names beside the deep output.
-void chooseOutputs(const std::string& input, const RenderSettings& s, const RenderOverrides& o, RenderJob& job) {
-  const std::string stem = std::filesystem::path(input).stem().string();
+void chooseOutputs(const std::string& input, const RenderSettings& s, const RenderOverrides& o, RenderJob& job,
+                   bool frames) {
+  const std::string stem = std::filesystem::path(input).stem().string() + (frames ? ".####" : "");
   auto pick = [](const std::optional<std::string>& flag, const std::string& fromFile, const std::string& fallback) {
     if (flag) return *flag;
     return fromFile.empty() ? fallback : fromFile;
@@ -150,7 +154,167 @@ void chooseOutputs(const std::string& input, const RenderSettings& s, const Rend
   job.legacyPath = o.legacyPath.value_or("");
 }
 
+/// Every output path with its frame pattern replaced; BadOverride naming a path that has none.
+void substituteFrames(RenderJob& job, int frame) {
+  for (std::string* p : {&job.deepPath, &job.beautyPath, &job.previewPath, &job.reportPath, &job.legacyPath}) {
+    if (p->empty()) continue;
+    std::string named;
+    if (!substituteFrame(*p, frame, named))
+      throw BadOverride("option --frames: output '" + *p + "' has no frame pattern (#### or %04d)");
+    *p = named;
+  }
+}
+
+/// RenderOptions::region from --crop or --tile, checked against the image.
+deep::Box2i chooseRegion(const RenderOverrides& o, int width, int height) {
+  if (o.crop && o.tile) throw BadOverride("options --crop and --tile cannot be given together");
+  if (o.crop) {
+    const PixelCrop& c = *o.crop;
+    if (c.x1 > width || c.y1 > height)
+      throw BadOverride("option --crop " + std::to_string(c.x0) + "," + std::to_string(c.y0) + "," +
+                        std::to_string(c.x1) + "," + std::to_string(c.y1) + " reaches outside the " +
+                        std::to_string(width) + "x" + std::to_string(height) + " image");
+    return deep::Box2i{c.x0, c.y0, c.x1 - 1, c.y1 - 1};
+  }
+  if (o.tile) {
+    const TileChoice& t = *o.tile;
+    if (t.count > height)
+      throw BadOverride("option --tile " + std::to_string(t.index) + "/" + std::to_string(t.count) + ": more tiles than the " +
+                        std::to_string(height) + " rows of the image");
+    const auto row = [&](int i) { return static_cast<int>(static_cast<long long>(i) * height / t.count); };
+    return deep::Box2i{0, row(t.index), width - 1, row(t.index + 1) - 1};
+  }
+  return deep::Box2i{};
+}
+
+std::string fileBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot read (for the render fingerprint)");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::string exact(double v) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%a", v);
+  return text;
+}
+
 }  // namespace
+
+uint64_t fnv1a64(const std::string& bytes, uint64_t hash) {
+  for (unsigned char c : bytes) {
+    hash ^= c;
+    hash *= 0x100000001b3ull;
+  }
+  return hash;
+}
+
+std::string renderFingerprintText(const RenderJob& job, const std::vector<std::string>& inputFiles) {
+  std::ostringstream t;
+  t << "deepref fingerprint 1\n";
+  for (const std::string& f : inputFiles) {
+    const std::string bytes = fileBytes(f);
+    char line[64];
+    std::snprintf(line, sizeof line, "file %zu %016" PRIx64 "\n", bytes.size(), fnv1a64(bytes));
+    t << line;
+  }
+  const RenderOptions& o = job.options;
+  const ClusterOptions& c = o.cluster;
+  t << "camera " << job.camera.name << "\nresolution " << o.width << "x" << o.height << "\nraysPerCell "
+    << o.raysPerCell << "\nseed " << o.seed << "\nshading " << shadingModeName(o.shading) << "\nshadeAt "
+    << shadeAtName(o.shadeAt) << "\nshutter " << exact(o.shutter.x) << " " << exact(o.shutter.y) << "\nmaxLayers "
+    << o.maxLayers << "\ntileSize " << o.tileSize << "\nmotionSteps " << o.motionSteps << "\ncluster "
+    << (c.enabled ? "on" : "off") << " " << c.maxSamples << " " << exact(c.depthTolerance) << " "
+    << exact(c.normalAngleDegrees) << " " << exact(c.colorTolerance) << "\n";
+  if (job.frame) t << "frame " << *job.frame << " fps " << exact(job.fps) << "\n";
+  return t.str();
+}
+
+bool substituteFrame(const std::string& pattern, int frame, std::string& out) {
+  const size_t hash = pattern.find('#');
+  const size_t percent = pattern.find('%');
+  char number[32];
+  if (hash != std::string::npos && (percent == std::string::npos || hash < percent)) {
+    const size_t end = pattern.find_first_not_of('#', hash);
+    const int width = static_cast<int>((end == std::string::npos ? pattern.size() : end) - hash);
+    std::snprintf(number, sizeof number, "%0*d", width, frame);
+    out = pattern.substr(0, hash) + number + (end == std::string::npos ? "" : pattern.substr(end));
+    return true;
+  }
+  if (percent == std::string::npos) return false;
+  size_t i = percent + 1;
+  int width = 0;
+  while (i < pattern.size() && std::isdigit(static_cast<unsigned char>(pattern[i])))
+    width = width * 10 + (pattern[i++] - '0');
+  if (i >= pattern.size() || pattern[i] != 'd' || width > 20) return false;
+  std::snprintf(number, sizeof number, "%0*d", width, frame);
+  out = pattern.substr(0, percent) + number + pattern.substr(i + 1);
+  return true;
+}
+
+namespace {
+
+[[noreturn]] void badFlag(const char* flag, const char* wants, const std::string& text) {
+  throw BadOverride(std::string("option ") + flag + " wants " + wants + ", not '" + text + "'");
+}
+
+/// Reads `count` integers separated by `separator` (each may carry a sign); false on anything else.
+bool readInts(const std::string& text, char separator, int count, long long* values) {
+  std::istringstream in(text);
+  for (int i = 0; i < count; ++i) {
+    if (i > 0) {
+      char c = 0;
+      if (!(in >> c) || c != separator) return false;
+    }
+    if (!(in >> values[i])) return false;
+  }
+  return (in >> std::ws).eof();
+}
+
+}  // namespace
+
+PixelCrop parseCrop(const std::string& text) {
+  long long v[4] = {0, 0, 0, 0};
+  const char* wants = "X0,Y0,X1,Y1 with 0 <= X0 < X1 and 0 <= Y0 < Y1 (pixels, half-open)";
+  if (!readInts(text, ',', 4, v) || v[0] < 0 || v[1] < 0 || v[2] <= v[0] || v[3] <= v[1] ||
+      v[2] > limits::kMaxImageSide || v[3] > limits::kMaxImageSide)
+    badFlag("--crop", wants, text);
+  return PixelCrop{int(v[0]), int(v[1]), int(v[2]), int(v[3])};
+}
+
+TileChoice parseTile(const std::string& text) {
+  long long v[2] = {0, 0};
+  if (!readInts(text, '/', 2, v) || v[0] < 0 || v[1] < 1 || v[0] >= v[1] || v[1] > limits::kMaxImageSide)
+    badFlag("--tile", "I/N with 0 <= I < N (tiles numbered from 0)", text);
+  return TileChoice{int(v[0]), int(v[1])};
+}
+
+FrameRange parseFrames(const std::string& text) {
+  const char* wants = "A-B[:STEP] or A, whole frame numbers with A <= B and STEP >= 1";
+  const size_t colon = text.find(':');
+  const std::string range = text.substr(0, colon);
+  long long step = 1, first = 0, last = 0;
+  if (colon != std::string::npos && !readInts(text.substr(colon + 1), ',', 1, &step)) badFlag("--frames", wants, text);
+  const size_t dash = range.find('-', 1);  // a leading '-' is a sign
+  if (dash == std::string::npos) {
+    if (!readInts(range, ',', 1, &first)) badFlag("--frames", wants, text);
+    last = first;
+  } else if (!readInts(range.substr(0, dash), ',', 1, &first) || !readInts(range.substr(dash + 1), ',', 1, &last)) {
+    badFlag("--frames", wants, text);
+  }
+  if (first > last || step < 1 || !limits::kFrame.contains(first) || !limits::kFrame.contains(last) ||
+      step > limits::kFrame.max)
+    badFlag("--frames", wants, text);
+  return FrameRange{int(first), int(last), int(step)};
+}
+
+std::vector<int> frameNumbers(const FrameRange& range) {
+  std::vector<int> frames;
+  for (long long f = range.first; f <= range.last; f += range.step) frames.push_back(static_cast<int>(f));
+  return frames;
+}
 
 Resolution parseResolution(const std::string& text) {
   std::istringstream in(text);
@@ -169,17 +333,39 @@ ShutterInterval parseShutter(const std::string& text) {
   return ShutterInterval{static_cast<float>(a), static_cast<float>(b)};
 }
 
-RenderJob prepareRenderJob(const std::string& sceneOrSettingsPath, const RenderOverrides& overrides) {
+RenderJob prepareRenderJob(const std::string& sceneOrSettingsPath, const RenderOverrides& overrides,
+                           std::optional<int> frame) {
   RenderSettings settings = readInput(sceneOrSettingsPath);
   applyOverrides(overrides, settings);
   RenderJob job;
+  job.fps = settings.fps;
+  if (overrides.fps) {
+    real(overrides.fps, limits::kFps, "--fps", 0.0f);  // checks the limit
+    job.fps = *overrides.fps;
+  }
+  if (frame) {
+    job.frame = frame;
+    const double time = static_cast<double>(*frame) / job.fps;
+    settings.shutterOpen = static_cast<float>(time + settings.shutterOpen);
+    settings.shutterClose = static_cast<float>(time + settings.shutterClose);
+  }
   job.options = renderOptions(settings, overrides);
+  job.options.region = chooseRegion(overrides, settings.width, settings.height);
   job.scenePath = settings.scenePath;
   job.scene = loadGltf(settings.scenePath, gltfLoadOptions(settings));
   applySettingsToScene(job.scene, settings);
   job.camera = chooseCamera(job.scene, settings, settings.width, settings.height);  // the one camera choice
   job.background = {settings.background.r, settings.background.g, settings.background.b};
-  chooseOutputs(sceneOrSettingsPath, settings, overrides, job);
+  chooseOutputs(sceneOrSettingsPath, settings, overrides, job, frame.has_value());
+  if (frame) substituteFrames(job, *frame);
+  std::vector<std::string> inputs;
+  if (sceneOrSettingsPath != settings.scenePath) inputs.push_back(sceneOrSettingsPath);
+  inputs.push_back(settings.scenePath);
+  inputs.insert(inputs.end(), job.scene.externalFiles.begin(), job.scene.externalFiles.end());
+  job.fingerprint = "fnv1a64:";
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016" PRIx64, fnv1a64(renderFingerprintText(job, inputs)));
+  job.fingerprint += hex;
   return job;
 }
 

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "common/error.h"
 #include "renderer/render.h"
@@ -35,6 +36,21 @@ struct ShutterInterval {
   float open = 0.0f, close = 0.0f;  ///< animation seconds, open <= close
 };
 
+/// --crop X0,Y0,X1,Y1: pixel columns X0..X1-1 and rows Y0..Y1-1 (half-open, y down from the top row 0).
+struct PixelCrop {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+};
+
+/// --tile I/N: part I (from 0) of N row bands, rows [floor(I*H/N), floor((I+1)*H/N)).
+struct TileChoice {
+  int index = 0, count = 1;
+};
+
+/// --frames A-B[:STEP]: frames A, A+STEP, ... up to B (inclusive).
+struct FrameRange {
+  int first = 0, last = 0, step = 1;
+};
+
 /// What the command line may set over the settings file; an empty optional
 /// keeps the file's value (or the default). Each field is one flag of
 /// `deepref render`, named in its comment.
@@ -44,7 +60,10 @@ struct RenderOverrides {
   std::optional<std::string> shading;       ///< --shading lambert|unlit|normals|ids
   std::optional<std::string> shadeAt;       ///< --shade-at hits|vertices
   std::optional<uint32_t> seed;             ///< --seed N
-  std::optional<ShutterInterval> shutter;   ///< --shutter OPEN,CLOSE
+  std::optional<ShutterInterval> shutter;   ///< --shutter OPEN,CLOSE (with --frames: relative to each frame's time)
+  std::optional<double> fps;                ///< --fps X (frames per second of --frames)
+  std::optional<PixelCrop> crop;            ///< --crop X0,Y0,X1,Y1
+  std::optional<TileChoice> tile;           ///< --tile I/N (not with --crop)
   std::optional<int> maxLayers;             ///< --max-layers N
   std::optional<int> maxSamples;            ///< --max-samples N
   bool noCluster = false;                   ///< --no-cluster
@@ -68,7 +87,20 @@ struct RenderJob {
   std::string deepPath, beautyPath, previewPath, reportPath;
   std::string legacyPath;            ///< plain OpenEXR 2.0 form of the deep output; empty = none
   std::array<float, 3> background{0.0f, 0.0f, 0.0f};  ///< linear RGB under the PNG preview
+  std::optional<int> frame;          ///< the frame rendered (--frames), its number in the output paths
+  double fps = limits::kFps.def;
+  /// "fnv1a64:" + 16 hex digits over the input files' bytes and every setting
+  /// that shapes a pixel (renderFingerprintText); the same for every part of one image.
+  std::string fingerprint;
 };
+
+/// What the fingerprint hashes (docs/farm.md): a version line, the size and
+/// FNV-1a 64 of each input file (settings file, glTF and its external files),
+/// then every pixel-shaping setting, floats printed exactly (%a); no paths, no
+/// thread count, no region.
+std::string renderFingerprintText(const RenderJob& job, const std::vector<std::string>& inputFiles);
+/// FNV-1a 64-bit of `bytes` (offset basis 0xcbf29ce484222325, prime 0x100000001b3).
+uint64_t fnv1a64(const std::string& bytes, uint64_t hash = 0xcbf29ce484222325ull);
 
 /// Loads `sceneOrSettingsPath` (a .json settings file, else a .gltf/.glb) and
 /// resolves every setting. Outputs: an override, then the settings file's
@@ -76,7 +108,24 @@ struct RenderJob {
 /// (OUT.beauty.exr, OUT.png, OUT.report.json), the deep output defaulting to
 /// the input's stem + ".deep.exr". Throws BadOverride for an override outside
 /// its limit, deepref::Error for a bad file, a bad scene or an unknown camera.
-RenderJob prepareRenderJob(const std::string& sceneOrSettingsPath, const RenderOverrides& overrides);
+/// With `frame`: the shutter is moved to the frame's time (frame / fps seconds
+/// later) and every output path has its frame pattern ('#' runs padded to
+/// their length, or printf's %d / %0Nd) replaced by the number; a path without
+/// one is a BadOverride. Crop or tile: RenderOptions::region (BadOverride when
+/// outside the image). The fingerprint is set.
+RenderJob prepareRenderJob(const std::string& sceneOrSettingsPath, const RenderOverrides& overrides,
+                           std::optional<int> frame = std::nullopt);
+
+/// "X0,Y0,X1,Y1", 0 <= X0 < X1, 0 <= Y0 < Y1 (checked against the image later); BadOverride naming --crop otherwise.
+PixelCrop parseCrop(const std::string& text);
+/// "I/N", 0 <= I < N; BadOverride naming --tile otherwise.
+TileChoice parseTile(const std::string& text);
+/// "A-B[:STEP]" or "A", A <= B, STEP >= 1 (negative frames as "-5--1"); BadOverride naming --frames otherwise.
+FrameRange parseFrames(const std::string& text);
+/// The frame numbers of a range, in order.
+std::vector<int> frameNumbers(const FrameRange& range);
+/// `pattern` with its frame pattern replaced by `frame`; false when it has none.
+bool substituteFrame(const std::string& pattern, int frame, std::string& out);
 
 /// "WxH" (or "WXH") within the resolution limits; BadOverride naming --resolution otherwise.
 Resolution parseResolution(const std::string& text);

@@ -7,3 +7,4 @@ deepref_test(render_flags_test SOURCES render_flags_test.cpp
   LIBS deepref_exr nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)
 # The render job (renderer/render_job.h): settings, overrides, limits, camera choice.
 deepref_test(render_job_test SOURCES render_job_test.cpp LIBS deepref_renderer LABEL unit)
+deepref_test(render_parts_test SOURCES render_parts_test.cpp LIBS deepref_renderer LABEL unit)

@@ -105,9 +105,82 @@ class DeepScanlineWriter {
   Impl* impl_;
 };
 
+/// Reads a deep scanline file (single part) a range of rows at a time, so a
+/// reader's memory stays proportional to the rows asked for. The constructor
+/// refuses a file that is not complete (truncated: its chunk offsets point
+/// past the end) or not one deep scanline part, naming the file.
+class DeepRowReader {
+ public:
+  explicit DeepRowReader(const std::string& path);
+  ~DeepRowReader();
+  DeepRowReader(const DeepRowReader&) = delete;
+  DeepRowReader& operator=(const DeepRowReader&) = delete;
+
+  const DeepFileInfo& info() const;
+  /// String attributes of the header (but "type" and "name"), as readDeep puts in image.attributes().
+  const std::map<std::string, std::string>& stringAttributes() const;
+  const DeepImage::IdManifest& idManifest() const;
+  const ChannelLayout& layout() const;
+  /// Rows y0..y1 (absolute, inside the data window) as an image over the data window's columns.
+  DeepImage readRows(int y0, int y1);
+
+ private:
+  struct Impl;
+  Impl* impl_;
+};
+
+/// Reads a flat scanline file a range of rows at a time (every channel as FLOAT);
+/// the constructor refuses incomplete files.
+class FlatRowReader {
+ public:
+  explicit FlatRowReader(const std::string& path);
+  ~FlatRowReader();
+  FlatRowReader(const FlatRowReader&) = delete;
+  FlatRowReader& operator=(const FlatRowReader&) = delete;
+
+  Box2i dataWindow() const;
+  Box2i displayWindow() const;
+  const std::vector<std::string>& channels() const;
+  std::string compression() const;  ///< e.g. "zips"
+  /// Channel types as stored, in the order of channels().
+  const std::vector<PixelType>& channelTypes() const;
+  const std::map<std::string, std::string>& stringAttributes() const;
+  /// Rows y0..y1 of the data window as a FLOAT image.
+  FlatImage readRows(int y0, int y1);
+
+ private:
+  struct Impl;
+  Impl* impl_;
+};
+
+/// Writes a flat scanline file band by band (increasing Y), every channel
+/// FLOAT, byte for byte what writeFlat writes for the same image; appears at
+/// `path` only after finish().
+class FlatRowWriter {
+ public:
+  FlatRowWriter(const std::string& path, const Box2i& dataWindow, const Box2i& displayWindow,
+                const std::vector<std::string>& channels, Compression compression = Compression::kZips,
+                const std::map<std::string, std::string>& attributes = {});
+  ~FlatRowWriter();
+  FlatRowWriter(const FlatRowWriter&) = delete;
+  FlatRowWriter& operator=(const FlatRowWriter&) = delete;
+
+  /// The next rows: `band` spans the data window's columns and starts at the next unwritten row.
+  void writeRows(const FlatImage& band);
+  void finish();
+
+ private:
+  struct Impl;
+  Impl* impl_;
+};
+
+/// Our compression for its name ("none", "rle", "zips"); false for any other.
+bool compressionFromName(const std::string& name, Compression& out);
+
 /// Reads a flat (non-deep) scanline or tiled EXR: every channel as FLOAT.
 FlatImage readFlat(const std::string& path);
-/// Writes a flat scanline EXR atomically, every channel FLOAT.
-void writeFlat(const std::string& path, const FlatImage& image, Compression compression = Compression::kZips);
+/// Writes a flat scanline EXR atomically, every channel FLOAT, with `attributes` as string attributes.
+void writeFlat(const std::string& path, const FlatImage& image, Compression compression = Compression::kZips,
+               const std::map<std::string, std::string>& attributes = {});
 
 }  // namespace deepref::deep::exr

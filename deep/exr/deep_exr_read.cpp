@@ -188,6 +188,8 @@ class BandReader {
     }
   }
   const std::vector<std::pair<int, int>>& bands() const { return bands_; }
+  /// Scanline parts: the one band rows y0..y1 (for DeepRowReader).
+  void setOnlyBand(int y0, int y1) { bands_.assign(1, {y0, y1}); }
   void setFrameBuffer(const Imf::DeepFrameBuffer& fb) {
     if (tiled_) tiled_->setFrameBuffer(fb);
     else scan_->setFrameBuffer(fb);
@@ -378,6 +380,72 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
 }
 
 }  // namespace
+
+struct DeepRowReader::Impl {
+  std::string path;
+  OpenPart part;
+  DeepFileInfo info;
+  std::map<std::string, std::string> attributes;
+  DeepImage::IdManifest manifest;
+  std::unique_ptr<BandReader> reader;
+  std::vector<DirectSlice> direct;
+};
+
+DeepRowReader::DeepRowReader(const std::string& path) : impl_(nullptr) {
+  auto impl = std::make_unique<Impl>();
+  impl->path = path;
+  detail::guarded(path, [&] {
+    impl->part = openPart(path, ReadOptions{});
+    impl->info = describe(path, impl->part);
+    if (impl->info.partCount != 1 || impl->info.partType != Imf::DEEPSCANLINE)
+      throw Error(path + ": not a single-part deep scanline file (" + impl->info.partType + ", " +
+                  std::to_string(impl->info.partCount) + " parts)");
+    if (!impl->part.file->partComplete(impl->part.index))
+      throw Error(path + ": the file is incomplete (truncated or damaged chunk table)");
+    const Imf::Header& h = impl->part.file->header(impl->part.index);
+    for (auto it = h.begin(); it != h.end(); ++it) {
+      const std::string name = it.name();
+      if (name == "type" || name == "name") continue;
+      if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute())) impl->attributes[name] = s->value();
+    }
+    impl->manifest = detail::readIdManifest(h);
+    impl->reader = std::make_unique<BandReader>(*impl->part.file, impl->part.index, Imf::DEEPSCANLINE, h.dataWindow());
+    impl->direct = directSlices(impl->part.map);
+  });
+  impl_ = impl.release();
+}
+
+DeepRowReader::~DeepRowReader() { delete impl_; }
+const DeepFileInfo& DeepRowReader::info() const { return impl_->info; }
+const std::map<std::string, std::string>& DeepRowReader::stringAttributes() const { return impl_->attributes; }
+const DeepImage::IdManifest& DeepRowReader::idManifest() const { return impl_->manifest; }
+const ChannelLayout& DeepRowReader::layout() const { return impl_->part.map.layout; }
+
+DeepImage DeepRowReader::readRows(int y0, int y1) {
+  Impl& m = *impl_;
+  return detail::guarded(m.path, [&] {
+    const Box2i& dw = m.info.dataWindow;
+    if (y0 < dw.minY || y1 > dw.maxY || y1 < y0)
+      throw Error(m.path + ": rows " + std::to_string(y0) + ".." + std::to_string(y1) + " are not in the data window");
+    const int width = dw.width();
+    m.reader->setOnlyBand(y0, y1);
+    std::vector<uint32_t> counts(static_cast<size_t>(y1 - y0 + 1) * width, 0);
+    Imf::DeepFrameBuffer fb;
+    insertCounts(fb, counts.data(), dw.minX, y0, width);
+    m.reader->setFrameBuffer(fb);
+    m.reader->readCounts(0);
+    uint64_t total = 0;
+    for (uint32_t c : counts) total += c;
+    if (total > ReadOptions{}.maxTotalSamples || std::any_of(counts.begin(), counts.end(), [](uint32_t c) { return c > (1u << 30); }))
+      throw Error(m.path + ": absurd sample counts in rows " + std::to_string(y0) + ".." + std::to_string(y1));
+    checkPlausibleBytes(m.path, m.part.file->header(m.part.index), total * bytesPerSample(m.part.file->header(m.part.index)),
+                        "sample counts claim " + std::to_string(total) + " samples");
+    DeepImage band(Box2i{dw.minX, y0, dw.maxX, y1}, m.info.displayWindow, m.part.map.layout);
+    band.setSampleCounts(counts);
+    readBand(m.path, m.part.map, m.direct, *m.reader, 0, band);
+    return band;
+  });
+}
 
 DeepFileInfo readDeepInfo(const std::string& path, const ReadOptions& options) {
   return detail::guarded(path, [&] {

@@ -40,9 +40,6 @@ static_assert(offsetof(DeepSample, g) == offsetof(DeepSample, r) + sizeof(float)
 
 const char* const kFixedNames[] = {"R", "G", "B", "A", "Z", "ZBack", "deepabuf.sp1", "deepabuf.sp2", "deepmeta.flags",
                                    "spmask.1", "spmask.2", "spmask.flags"};
-const char* const kReservedAttributes[] = {"channels", "compression", "dataWindow", "displayWindow", "lineOrder",
-                                           "pixelAspectRatio", "screenWindowCenter", "screenWindowWidth", "type",
-                                           "name", "version", "chunkCount", "tiles", "deepImageState", "idManifest"};
 
 void checkLayout(const std::string& path, const ChannelLayout& layout) {
   std::set<std::string> seen(std::begin(kFixedNames), std::end(kFixedNames));
@@ -79,12 +76,7 @@ Imf::Header makeHeader(const std::string& path, const Box2i& dataWindow, const B
   for (const std::string& n : layout.extraChannels) channels.insert(n, Imf::Channel(Imf::FLOAT));
   for (const std::string& n : layout.idChannels) channels.insert(n, Imf::Channel(Imf::UINT));
   if (tidy) Imf::addDeepImageState(header, Imf::DIS_TIDY);
-  for (const auto& [name, value] : options.attributes) {
-    if (name.empty()) throw Error(path + ": header attribute with an empty name");
-    for (const char* reserved : kReservedAttributes)
-      if (name == reserved) throw Error(path + ": header attribute '" + name + "' is reserved by OpenEXR");
-    header.insert(name, Imf::StringAttribute(value));
-  }
+  detail::insertStringAttributes(path, header, options.attributes);
   header.insert("deepref/version", Imf::StringAttribute(DEEPREF_VERSION));
   for (const auto& [channel, table] : manifest) {
     if (std::find(layout.idChannels.begin(), layout.idChannels.end(), channel) == layout.idChannels.end()) {

@@ -217,4 +217,20 @@ void writeIdManifest(Imf::Header& header, const DeepImage::IdManifest& manifest)
   Imf::addIDManifest(header, Imf::CompressedIDManifest(out));
 }
 
+namespace {
+const char* const kReservedAttributes[] = {"channels", "compression", "dataWindow", "displayWindow", "lineOrder",
+                                           "pixelAspectRatio", "screenWindowCenter", "screenWindowWidth", "type",
+                                           "name", "version", "chunkCount", "tiles", "deepImageState", "idManifest"};
+}  // namespace
+
+void insertStringAttributes(const std::string& path, Imf::Header& header,
+                            const std::map<std::string, std::string>& attributes) {
+  for (const auto& [name, value] : attributes) {
+    if (name.empty()) throw Error(path + ": header attribute with an empty name");
+    for (const char* reserved : kReservedAttributes)
+      if (name == reserved) throw Error(path + ": header attribute '" + name + "' is reserved by OpenEXR");
+    header.insert(name, Imf::StringAttribute(value));
+  }
+}
+
 }  // namespace deepref::deep::exr::detail

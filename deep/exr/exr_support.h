@@ -66,6 +66,10 @@ inline char* sliceBase(const void* origin, int x0, int y0, size_t xStride, size_
   const intptr_t offset = intptr_t{y0} * static_cast<intptr_t>(yStride) + intptr_t{x0} * static_cast<intptr_t>(xStride);
   return reinterpret_cast<char*>(reinterpret_cast<intptr_t>(origin) - offset);
 }
+/// Adds each of `attributes` as a string attribute; throws Error naming `path`
+/// for an empty name or one of OpenEXR's own (channels, dataWindow, ...).
+void insertStringAttributes(const std::string& path, Imf::Header& header,
+                            const std::map<std::string, std::string>& attributes);
 /// Our box for an Imath one.
 Box2i fromImath(const Imath::Box2i& box);
 /// An Imath box for ours.

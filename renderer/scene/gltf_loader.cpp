@@ -4,6 +4,7 @@
 #include "renderer/scene/gltf_loader.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -276,6 +277,11 @@ Scene loadGltf(const std::string& path, const GltfLoadOptions& options) {
 
   Scene scene;
   scene.sourcePath = path;
+  const std::filesystem::path folder = std::filesystem::path(path).parent_path();
+  for (const tinygltf::Buffer& b : model.buffers)
+    if (!b.uri.empty() && b.uri.rfind("data:", 0) != 0) scene.externalFiles.push_back((folder / b.uri).string());
+  for (const tinygltf::Image& im : model.images)
+    if (!im.uri.empty() && im.uri.rfind("data:", 0) != 0) scene.externalFiles.push_back((folder / im.uri).string());
   const int sceneIndex = chooseScene(ctx, options);
   if (!model.scenes.empty() && (sceneIndex < 0 || size_t(sceneIndex) >= model.scenes.size()))
     ctx.fail("scene " + std::to_string(sceneIndex) + " does not exist (" + std::to_string(model.scenes.size()) +

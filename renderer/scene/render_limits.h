@@ -47,6 +47,10 @@ inline constexpr RealLimit kNormalAngleDegrees{0.0, 180.0, 30.0};
 inline constexpr RealLimit kColorTolerance{0.0, 1e9, 0.05};
 /// Shutter open and close times, animation seconds.
 inline constexpr RealLimit kShutterTime{-1e9, 1e9, 0.0};
+/// Frames per second of an animation rendered with --frames: frame F is at F / fps seconds.
+inline constexpr RealLimit kFps{1e-3, 1e6, 24.0};
+/// Frame numbers of --frames A-B[:STEP] (and STEP from 1 to this).
+inline constexpr IntLimit kFrame{-1000000, 1000000, 0};
 
 }  // namespace limits
 

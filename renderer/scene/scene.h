@@ -137,6 +137,8 @@ struct Volume {
 
 struct Scene {
   std::string sourcePath;           ///< file it was loaded from, for messages
+  /// Files the glTF refers to (external buffers and images), resolved against its folder, in file order.
+  std::vector<std::string> externalFiles;
   std::string sceneName;            ///< the glTF scene chosen (name, or "scene<N>")
   std::vector<Texture> textures;
   std::vector<Material> materials;

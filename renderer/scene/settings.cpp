@@ -293,7 +293,7 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
     throw Error(path + ": invalid JSON: " + e.what());
   }
   const Reader r(path);
-  r.checkKeys(root, "", {"scene", "gltfScene", "gltfAnimation", "resolution", "camera", "apertureRadius", "focusDistance", "shutter",
+  r.checkKeys(root, "", {"scene", "gltfScene", "gltfAnimation", "resolution", "camera", "apertureRadius", "focusDistance", "shutter", "fps",
                          "raysPerCell", "seed", "shading", "shadeAt", "maxLayers", "matte", "volumes", "subdivision",
                          "clustering", "outputs", "background"});
   RenderSettings s;
@@ -304,6 +304,7 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
   if (root.contains("apertureRadius")) s.apertureRadius = float(r.number(root["apertureRadius"], "apertureRadius", 0, 1e9));
   if (root.contains("focusDistance")) s.focusDistance = float(r.number(root["focusDistance"], "focusDistance", 0, 1e30));
   if (root.contains("shutter")) readShutter(r, root["shutter"], s);
+  if (root.contains("fps")) s.fps = r.number(root["fps"], "fps", limits::kFps.min, limits::kFps.max);
   readCounts(r, root, s);
   readShading(r, root, s);
   readObjects(r, root, s);

@@ -56,6 +56,7 @@ struct RenderSettings {
   float apertureRadius = 0.0f;      ///< thin lens radius, scene units; 0 = pinhole
   float focusDistance = 0.0f;       ///< 0 = automatic (target, or the scene bounds' centre)
   float shutterOpen = 0.0f, shutterClose = 0.0f;  ///< animation seconds; equal = no motion blur
+  double fps = limits::kFps.def;    ///< frames per second; used only by --frames (frame F's shutter is F/fps + shutter)
   int raysPerCell = static_cast<int>(limits::kRaysPerCell.def);  ///< rays in each of the 64 subpixel cells
   uint32_t seed = static_cast<uint32_t>(limits::kSeed.def);
   std::string shading = "lambert";  ///< one of kShadingModeNames (checked when read)

@@ -70,6 +70,11 @@ nlohmann::json reportJson(const RenderJob& job, const renderer::RenderResult& re
   j["shadeAt"] = renderer::shadeAtName(o.shadeAt);
   j["seed"] = o.seed;
   j["shutter"] = {o.shutter.x, o.shutter.y};
+  const deep::Box2i region = renderer::renderRegion(o);
+  j["region"] = {{"x0", region.minX}, {"y0", region.minY}, {"x1", region.maxX + 1}, {"y1", region.maxY + 1},
+                 {"note", "half-open pixel ranges of the part rendered"}};
+  j["fingerprint"] = job.fingerprint;
+  if (job.frame) j["frame"] = {{"number", *job.frame}, {"fps", job.fps}};
   j["threads"] = s.threads;
   j["clustering"] = {{"enabled", o.cluster.enabled}, {"maxSamples", o.cluster.maxSamples},
                      {"depthTolerance", o.cluster.depthTolerance}, {"normalAngleDegrees", o.cluster.normalAngleDegrees},
@@ -85,7 +90,7 @@ nlohmann::json reportJson(const RenderJob& job, const renderer::RenderResult& re
   j["vertexShadeSeconds"] = s.vertexShadeSeconds;  // --shade-at vertices, before tracing
   j["fragments"] = s.fragments;
   j["deepSamples"] = s.deepSamples;
-  const double pixels = static_cast<double>(o.width) * o.height;
+  const double pixels = static_cast<double>(region.width()) * region.height();
   j["samplesPerPixel"] = {{"mean", static_cast<double>(s.deepSamples) / pixels},
                           {"max", s.maxSamplesInPixel},
                           {"histogram", s.samplesPerPixel},
@@ -121,14 +126,6 @@ void probeOutputs(const RenderJob& job) {
     if (p->empty()) continue;  // no --legacy
     AtomicOutputFile probe(*p);
     if (!distinct.insert(*p).second) throw UsageError("output '" + *p + "' is given for two outputs");
-  }
-}
-
-RenderJob prepare(const RenderCommandArgs& args) {
-  try {
-    return renderer::prepareRenderJob(args.input, args.overrides);
-  } catch (const renderer::BadOverride& e) {
-    throw UsageError(e.what());
   }
 }
 
@@ -197,6 +194,10 @@ void declareSampling(CLI::App& app, renderer::RenderOverrides& o) {
       ->type_name("OPEN,CLOSE")
       ->default_str("0,0")
       ->check(parsedBy([](const std::string& t) { renderer::parseShutter(t); }, "OPEN,CLOSE with OPEN <= CLOSE (seconds)"));
+  app.add_option("--fps", o.fps, "frames per second of --frames (frame F is at F/fps seconds)")
+      ->type_name("X")
+      ->default_str(orSettings(text(limits::kFps.def)))
+      ->check(finiteNumber(limits::kFps.min, limits::kFps.max));
   app.add_option("--max-layers", o.maxLayers, "surface hits per ray at most")
       ->type_name("N")
       ->default_str(orSettings(std::to_string(limits::kMaxLayers.def)))
@@ -226,9 +227,20 @@ void declareClustering(CLI::App& app, renderer::RenderOverrides& o) {
 
 }  // namespace
 
-int renderCommand(const RenderCommandArgs& args) {
+namespace {
+
+RenderJob prepare(const RenderCommandArgs& args, std::optional<int> frame) {
+  try {
+    return renderer::prepareRenderJob(args.input, args.overrides, frame);
+  } catch (const renderer::BadOverride& e) {
+    throw UsageError(e.what());
+  }
+}
+
+/// One frame (or the one image without --frames): every output of the job.
+void renderOne(const RenderCommandArgs& args, std::optional<int> frame) {
   const Clock::time_point start = Clock::now();
-  const RenderJob job = prepare(args);
+  const RenderJob job = prepare(args, frame);
   const double loadSeconds = std::chrono::duration<double>(Clock::now() - start).count();
   for (const std::string& w : job.scene.warnings) std::cerr << "deepref: warning: " << w << "\n";
   probeOutputs(job);
@@ -239,11 +251,14 @@ int renderCommand(const RenderCommandArgs& args) {
   outputs.attributes["deepref/scene"] = job.scenePath;
   outputs.attributes["deepref/camera"] = job.camera.name;
   outputs.attributes["deepref/renderSettings"] = settingsAttribute(job.options);
+  outputs.attributes["deepref/fingerprint"] = job.fingerprint;
+  std::map<std::string, std::string> beautyAttributes = outputs.attributes;
+  beautyAttributes["deepref/version"] = DEEPREF_VERSION;
   if (!args.quiet) outputs.progress = [](const std::string& line) { std::cerr << line << "\n"; };
 
   const renderer::RenderResult result = renderer::render(job.scene, job.camera, job.options, outputs);
   for (const std::string& w : result.stats.warnings) std::cerr << "deepref: warning: " << w << "\n";
-  deep::exr::writeFlat(job.beautyPath, result.beauty);
+  deep::exr::writeFlat(job.beautyPath, result.beauty, deep::exr::Compression::kZips, beautyAttributes);
   PngOptions png;
   png.alpha = PngAlpha::kOverBackground;
   png.background = job.background;
@@ -262,6 +277,39 @@ int renderCommand(const RenderCommandArgs& args) {
   std::cout << "deep:    " << job.deepPath << "\nbeauty:  " << job.beautyPath << "\npreview: " << job.previewPath
             << "\nreport:  " << job.reportPath << "\n";
   if (!job.legacyPath.empty()) std::cout << "legacy:  " << job.legacyPath << "\n";
+}
+
+/// --crop, --tile and --frames, each parsed by render_job.h.
+void declarePartsAndFrames(CLI::App& app, RenderCommandArgs& args) {
+  renderer::RenderOverrides& o = args.overrides;
+  app.add_option_function<std::string>(
+         "--crop", [&o](const std::string& t) { o.crop = renderer::parseCrop(t); },
+         "render only columns X0..X1-1 and rows Y0..Y1-1 (half-open pixel ranges; the file keeps the whole "
+         "image's display window, the part's data window); `deepref stitch` assembles the parts")
+      ->type_name("X0,Y0,X1,Y1")
+      ->check(parsedBy([](const std::string& t) { renderer::parseCrop(t); },
+                       "X0,Y0,X1,Y1 with 0 <= X0 < X1 and 0 <= Y0 < Y1 (pixels, half-open)"));
+  app.add_option_function<std::string>(
+         "--tile", [&o](const std::string& t) { o.tile = renderer::parseTile(t); },
+         "render only row band I of N (from 0): rows floor(I*H/N) .. floor((I+1)*H/N)-1")
+      ->type_name("I/N")
+      ->check(parsedBy([](const std::string& t) { renderer::parseTile(t); }, "I/N with 0 <= I < N"));
+  app.add_option_function<std::string>(
+         "--frames", [&args](const std::string& t) { args.frames = renderer::parseFrames(t); },
+         "render frames A, A+STEP, .. B; each at F/fps seconds (the shutter relative to it), its number in the "
+         "output names (#### or %04d)")
+      ->type_name("A-B[:STEP]")
+      ->check(parsedBy([](const std::string& t) { renderer::parseFrames(t); }, "A-B[:STEP] with A <= B, STEP >= 1"));
+}
+
+}  // namespace
+
+int renderCommand(const RenderCommandArgs& args) {
+  if (!args.frames) {
+    renderOne(args, std::nullopt);
+    return 0;
+  }
+  for (int frame : renderer::frameNumbers(*args.frames)) renderOne(args, frame);
   return 0;
 }
 
@@ -283,6 +331,7 @@ Runner declareRender(CLI::App& app) {
   declareOutputs(app, args->overrides);
   declareSampling(app, args->overrides);
   declareClustering(app, args->overrides);
+  declarePartsAndFrames(app, *args);
   app.add_flag("--quiet", args->quiet, "no progress lines");
   return [args] { return renderCommand(*args); };
 }

@@ -5,6 +5,7 @@
 // PNG preview, the legacy form and the report.
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "renderer/render_job.h"
@@ -14,7 +15,8 @@ namespace deepref::cli {
 /// `deepref render`'s arguments: SCENE, the flags that override the settings, --quiet.
 struct RenderCommandArgs {
   std::string input;                    ///< SCENE: a .gltf/.glb or a render-settings .json
-  renderer::RenderOverrides overrides;  ///< every other flag but --quiet
+  renderer::RenderOverrides overrides;  ///< every other flag but --quiet and --frames
+  std::optional<renderer::FrameRange> frames;  ///< --frames A-B[:STEP]: one render per frame
   bool quiet = false;                   ///< --quiet: no progress lines
 };
 
