@@ -10,6 +10,7 @@ packages=(
   libgtest-dev libtbb-dev nlohmann-json3-dev libpng-dev libcli11-dev
   openexr openimageio-tools embree-tools
   chromium python3 python3-websocket
+  slurm-wlm munge
 )
 
 missing=()

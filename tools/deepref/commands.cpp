@@ -28,11 +28,13 @@ Runner declareLegacy(CLI::App& app);
 Runner declareExplore(CLI::App& app);
 Runner declareRender(CLI::App& app);
 Runner declareProve(CLI::App& app);
+Runner declareStitch(CLI::App& app);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
       {"version", "print the deepref version", declareVersion},
       {"render", "ray trace a glTF scene (or settings JSON) to a deep EXR with subpixel masks + beauty, preview, report", declareRender},
+      {"stitch", "assemble parts rendered with --tile/--crop into the whole render's file, byte for byte", declareStitch},
       {"flatten", "deep file to a flat RGBA+Z EXR or an sRGB PNG (exact, or --legacy)", declareFlatten},
       {"info", "header, channels and sample statistics of a deep file (--json)", declareInfo},
       {"inspect", "every sample of one pixel, masks drawn as 8x8 grids, flattened values", declareInspect},
