@@ -12,6 +12,7 @@ packages=(
   pybind11-dev python3-dev python3-pybind11 python3-numpy python3-pytest python3-matplotlib
   chromium python3 python3-websocket
   clang libclang-rt-14-dev
+  slurm-wlm munge
 )
 
 missing=()

@@ -79,12 +79,7 @@ Imf::Header makeHeader(const std::string& path, const Box2i& dataWindow, const B
   for (const std::string& n : layout.extraChannels) channels.insert(n, Imf::Channel(Imf::FLOAT));
   for (const std::string& n : layout.idChannels) channels.insert(n, Imf::Channel(Imf::UINT));
   if (tidy) Imf::addDeepImageState(header, Imf::DIS_TIDY);
-  for (const auto& [name, value] : options.attributes) {
-    if (name.empty()) throw Error(path + ": header attribute with an empty name");
-    for (const char* reserved : kReservedAttributes)
-      if (name == reserved) throw Error(path + ": header attribute '" + name + "' is reserved by OpenEXR");
-    header.insert(name, Imf::StringAttribute(value));
-  }
+  detail::insertStringAttributes(path, header, options.attributes);
   header.insert("deepref/version", Imf::StringAttribute(DEEPREF_VERSION));
   for (const auto& [channel, table] : manifest) {
     if (std::find(layout.idChannels.begin(), layout.idChannels.end(), channel) == layout.idChannels.end()) {
