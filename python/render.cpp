@@ -115,6 +115,11 @@ nlohmann::json reportJson(const Job& job, const renderer::RenderResult& result, 
   j["shadeAt"] = renderer::shadeAtName(o.shadeAt);
   j["seed"] = o.seed;
   j["shutter"] = {o.shutter.x, o.shutter.y};
+  const deep::Box2i region = renderer::renderRegion(o);
+  j["region"] = {{"x0", region.minX}, {"y0", region.minY}, {"x1", region.maxX + 1}, {"y1", region.maxY + 1},
+                 {"note", "half-open pixel ranges of the part rendered"}};
+  j["fingerprint"] = job.fingerprint;
+  if (job.frame) j["frame"] = {{"number", *job.frame}, {"fps", job.fps}};
   j["threads"] = s.threads;
   j["clustering"] = {{"enabled", o.cluster.enabled}, {"maxSamples", o.cluster.maxSamples},
                      {"depthTolerance", o.cluster.depthTolerance}, {"normalAngleDegrees", o.cluster.normalAngleDegrees},
