@@ -26,6 +26,7 @@
 #include "python/bindings.h"
 #include "renderer/render.h"
 #include "renderer/render_job.h"
+#include "renderer/render_report.h"
 #include "renderer/scene/render_limits.h"
 
 namespace deepref::python {
@@ -98,58 +99,6 @@ Job prepareJob(const std::string& input, const Keywords& k) {
   o.reportPath = k.reportPath;
   o.legacyPath = k.legacyPath;
   return renderer::prepareRenderJob(input, o);
-}
-
-nlohmann::json reportJson(const Job& job, const renderer::RenderResult& result, double loadSeconds,
-                          double totalSeconds) {
-  // The same keys as `deepref render`'s report (tools/deepref/cmd_render.cpp); no preview PNG here.
-  const renderer::RenderStats& s = result.stats;
-  const renderer::RenderOptions& o = job.options;
-  nlohmann::json j;
-  j["scene"] = job.scenePath;
-  j["camera"] = job.camera.name;
-  j["resolution"] = {o.width, o.height};
-  j["raysPerCell"] = o.raysPerCell;
-  j["raysPerPixel"] = 64 * o.raysPerCell;
-  j["shading"] = renderer::shadingModeName(o.shading);
-  j["shadeAt"] = renderer::shadeAtName(o.shadeAt);
-  j["seed"] = o.seed;
-  j["shutter"] = {o.shutter.x, o.shutter.y};
-  const deep::Box2i region = renderer::renderRegion(o);
-  j["region"] = {{"x0", region.minX}, {"y0", region.minY}, {"x1", region.maxX + 1}, {"y1", region.maxY + 1},
-                 {"note", "half-open pixel ranges of the part rendered"}};
-  j["fingerprint"] = job.fingerprint;
-  if (job.frame) j["frame"] = {{"number", *job.frame}, {"fps", job.fps}};
-  j["threads"] = s.threads;
-  j["clustering"] = {{"enabled", o.cluster.enabled}, {"maxSamples", o.cluster.maxSamples},
-                     {"depthTolerance", o.cluster.depthTolerance}, {"normalAngleDegrees", o.cluster.normalAngleDegrees},
-                     {"colorTolerance", o.cluster.colorTolerance}};
-  j["seconds"] = {{"load", loadSeconds}, {"build", s.buildSeconds}, {"trace", s.traceSeconds},
-                  {"write", s.writeSeconds}, {"total", totalSeconds}};
-  const double rays = static_cast<double>(s.primaryRays + s.shadowRays);
-  j["rays"] = {{"primary", s.primaryRays}, {"shadow", s.shadowRays},
-               {"perSecond", s.traceSeconds > 0 ? rays / s.traceSeconds : 0.0},
-               {"primaryPerSecond", s.traceSeconds > 0 ? static_cast<double>(s.primaryRays) / s.traceSeconds : 0.0}};
-  j["triangles"] = s.triangles;
-  j["micropolygons"] = s.micropolygons;
-  j["diceSeconds"] = s.diceSeconds;
-  j["vertexShadeSeconds"] = s.vertexShadeSeconds;
-  j["fragments"] = s.fragments;
-  j["deepSamples"] = s.deepSamples;
-  const double pixels = static_cast<double>(o.width) * o.height;
-  j["samplesPerPixel"] = {{"mean", static_cast<double>(s.deepSamples) / pixels},
-                          {"max", s.maxSamplesInPixel},
-                          {"histogram", s.samplesPerPixel},
-                          {"histogramNote", "entry k = pixels with k samples; the last entry counts pixels with 64 or more"}};
-  j["integrity"] = {{"meanAbs", s.integrityMeanAbs},
-                    {"maxAbs", s.integrityMaxAbs},
-                    {"at", {{"x", s.integrityMaxX}, {"y", s.integrityMaxY}, {"channel", s.integrityMaxChannel}}},
-                    {"note", "flatten(deep) against the beauty, over R G B A of every pixel"}};
-  j["outputs"] = {{"deep", job.deepPath}, {"beauty", job.beautyPath}, {"report", job.reportPath}};
-  if (!job.legacyPath.empty()) j["outputs"]["legacy"] = job.legacyPath;
-  j["warnings"] = job.scene.warnings;
-  for (const std::string& w : s.warnings) j["warnings"].push_back(w);
-  return j;
 }
 
 void writeText(const std::string& path, const std::string& text) {
@@ -276,7 +225,7 @@ py::object renderScene(const py::object& sceneArg, const py::object& progress, c
     }
   });
   const double totalSeconds = std::chrono::duration<double>(Clock::now() - start).count();
-  const nlohmann::json j = reportJson(job, result, loadSeconds, totalSeconds);
+  const nlohmann::json j = renderer::renderReport(job, result, loadSeconds, totalSeconds, false);
   translate(errorClasses().writeError, [&] { writeText(job.reportPath, j.dump(2) + "\n"); });
   return py::module_::import("json").attr("loads")(j.dump());
 }

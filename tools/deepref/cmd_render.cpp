@@ -19,6 +19,7 @@
 #include "deep/exr/deep_exr.h"
 #include "deep/legacy.h"
 #include "renderer/render.h"
+#include "renderer/render_report.h"
 #include "renderer/scene/render_limits.h"
 #include "tools/common/png.h"
 #include "tools/deepref/cli.h"
@@ -54,57 +55,6 @@ void writeReport(const std::string& path, const nlohmann::json& report) {
     if (std::fclose(f) != 0 || !ok) throw Error(path + ": cannot write");
   }
   out.commit();
-}
-
-nlohmann::json reportJson(const RenderJob& job, const renderer::RenderResult& result, double loadSeconds,
-                          double totalSeconds) {
-  const renderer::RenderStats& s = result.stats;
-  const renderer::RenderOptions& o = job.options;
-  nlohmann::json j;
-  j["scene"] = job.scenePath;
-  j["camera"] = job.camera.name;
-  j["resolution"] = {o.width, o.height};
-  j["raysPerCell"] = o.raysPerCell;
-  j["raysPerPixel"] = 64 * o.raysPerCell;
-  j["shading"] = renderer::shadingModeName(o.shading);
-  j["shadeAt"] = renderer::shadeAtName(o.shadeAt);
-  j["seed"] = o.seed;
-  j["shutter"] = {o.shutter.x, o.shutter.y};
-  const deep::Box2i region = renderer::renderRegion(o);
-  j["region"] = {{"x0", region.minX}, {"y0", region.minY}, {"x1", region.maxX + 1}, {"y1", region.maxY + 1},
-                 {"note", "half-open pixel ranges of the part rendered"}};
-  j["fingerprint"] = job.fingerprint;
-  if (job.frame) j["frame"] = {{"number", *job.frame}, {"fps", job.fps}};
-  j["threads"] = s.threads;
-  j["clustering"] = {{"enabled", o.cluster.enabled}, {"maxSamples", o.cluster.maxSamples},
-                     {"depthTolerance", o.cluster.depthTolerance}, {"normalAngleDegrees", o.cluster.normalAngleDegrees},
-                     {"colorTolerance", o.cluster.colorTolerance}};
-  j["seconds"] = {{"load", loadSeconds}, {"build", s.buildSeconds}, {"trace", s.traceSeconds},
-                  {"write", s.writeSeconds}, {"total", totalSeconds}};
-  const double raysPerSecond = s.traceSeconds > 0 ? static_cast<double>(s.primaryRays + s.shadowRays) / s.traceSeconds : 0;
-  j["rays"] = {{"primary", s.primaryRays}, {"shadow", s.shadowRays}, {"perSecond", raysPerSecond},
-               {"primaryPerSecond", s.traceSeconds > 0 ? static_cast<double>(s.primaryRays) / s.traceSeconds : 0.0}};
-  j["triangles"] = s.triangles;
-  j["micropolygons"] = s.micropolygons;  // faces diced from subdivision meshes (part of triangles)
-  j["diceSeconds"] = s.diceSeconds;
-  j["vertexShadeSeconds"] = s.vertexShadeSeconds;  // --shade-at vertices, before tracing
-  j["fragments"] = s.fragments;
-  j["deepSamples"] = s.deepSamples;
-  const double pixels = static_cast<double>(region.width()) * region.height();
-  j["samplesPerPixel"] = {{"mean", static_cast<double>(s.deepSamples) / pixels},
-                          {"max", s.maxSamplesInPixel},
-                          {"histogram", s.samplesPerPixel},
-                          {"histogramNote", "entry k = pixels with k samples; the last entry counts pixels with 64 or more"}};
-  j["integrity"] = {{"meanAbs", s.integrityMeanAbs},
-                    {"maxAbs", s.integrityMaxAbs},
-                    {"at", {{"x", s.integrityMaxX}, {"y", s.integrityMaxY}, {"channel", s.integrityMaxChannel}}},
-                    {"note", "flatten(deep) against the beauty, over R G B A of every pixel"}};
-  j["outputs"] = {{"deep", job.deepPath}, {"beauty", job.beautyPath}, {"preview", job.previewPath},
-                  {"report", job.reportPath}};
-  if (!job.legacyPath.empty()) j["outputs"]["legacy"] = job.legacyPath;
-  j["warnings"] = job.scene.warnings;
-  for (const std::string& w : s.warnings) j["warnings"].push_back(w);
-  return j;
 }
 
 /// The deep file's "deepref/renderSettings" attribute: every option that shapes the output.
@@ -274,7 +224,7 @@ void renderOne(const RenderCommandArgs& args, std::optional<int> frame) {
       std::cerr << "render: legacy form " << legacy.inputSamples << " -> " << legacy.outputSamples << " samples\n";
   }
   const double totalSeconds = std::chrono::duration<double>(Clock::now() - start).count();
-  writeReport(job.reportPath, reportJson(job, result, loadSeconds, totalSeconds));
+  writeReport(job.reportPath, renderer::renderReport(job, result, loadSeconds, totalSeconds, true));
   outputSet.commit();
 
   const renderer::RenderStats& s = result.stats;
