@@ -42,4 +42,15 @@ FlatPixel flattenPixelLegacy(const DeepSample* samples, size_t count);
 /// windows and channels R, G, B, A, Z. Bit-identical whatever the thread count.
 FlatImage flattenImage(const DeepImage& image, FlattenMode mode = FlattenMode::kExact);
 
+/// Largest subpixel image flattenSubpixels() builds (8W x 8H cells), to keep memory bounded.
+inline constexpr size_t kMaxSubpixelCells = size_t{1} << 24;
+
+/// What the masks say, magnified: each subpixel flattened alone with the exact flattener
+/// (the samples whose mask covers it, as docs/deep-format.md section 5 does before
+/// averaging). Subpixel (sx, sy) of pixel (x, y) lands at (8x + sx, 8y + 7 - sy) (sy counts
+/// from the bottom, rows from the top); channels R, G, B, A, Z; both windows scaled by 8.
+/// The mean of a pixel's 64 cells is its flattened value. tbb::parallel_for over rows,
+/// bit-identical whatever the thread count. Throws deepref::Error past kMaxSubpixelCells.
+FlatImage flattenSubpixels(const DeepImage& image);
+
 }  // namespace deepref::deep

@@ -16,7 +16,6 @@
 #include "deep/testcases.h"
 #include "deep/validate.h"
 #include "python/bindings.h"
-#include "python/subpixels.h"
 
 namespace deepref::python {
 
@@ -91,7 +90,7 @@ void bindOperations(py::module_& m) {
           throw py::value_error("subpixels=True shows the masks and mode='legacy' ignores them: use one or the other");
         auto flat = std::make_unique<FlatImage>(translate(errorClasses().imageError, [&] {
           py::gil_scoped_release release;
-          return subpixels ? flattenSubpixels(image) : deep::flattenImage(image, fm);
+          return subpixels ? deep::flattenSubpixels(image) : deep::flattenImage(image, fm);
         }));
         return flatView(std::move(flat), depth);
       },

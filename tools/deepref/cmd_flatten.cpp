@@ -17,7 +17,6 @@
 #include "deep/flatten.h"
 #include "tools/common/png.h"
 #include "tools/deepref/cli.h"
-#include "tools/deepref/subpixel_view.h"
 
 namespace deepref::cli {
 
@@ -77,7 +76,7 @@ int run(const FlattenArgs& args) {
   read.part = args.part;
   { AtomicOutputFile probe(out); }  // a missing or read-only folder fails before the work
   const deep::DeepImage image = deep::exr::readDeep(in, read);
-  const deep::FlatImage flat = subpixels ? flattenSubpixels(image) : deep::flattenImage(image, mode);
+  const deep::FlatImage flat = subpixels ? deep::flattenSubpixels(image) : deep::flattenImage(image, mode);
   if (kind == FlatOutput::kExr) deep::exr::writeFlat(out, flat);
   else writePngSrgb(out, flat, png);
   std::cout << "wrote " << out << ": " << flat.width() << "x" << flat.height() << " from " << image.totalSamples()
