@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <limits>
+#include <vector>
 
 #include "deep/flat_image.h"
 #include "deep/image.h"
@@ -41,6 +42,11 @@ FlatPixel flattenPixelLegacy(const DeepSample* samples, size_t count);
 /// Flattens every pixel (tbb::parallel_for over rows). The result has the deep image's
 /// windows and channels R, G, B, A, Z. Bit-identical whatever the thread count.
 FlatImage flattenImage(const DeepImage& image, FlattenMode mode = FlattenMode::kExact);
+
+/// One subpixel alone: the samples of a pixel whose mask covers subpixel `bit`, their masks
+/// cleared (each now covers all of this one cell), through the exact flattener. `scratch`
+/// is storage reused between calls. flattenSubpixels() and the explorer call it.
+FlatPixel flattenSubpixel(const DeepSample* samples, size_t count, int bit, std::vector<DeepSample>& scratch);
 
 /// Largest subpixel image flattenSubpixels() builds (8W x 8H cells), to keep memory bounded.
 inline constexpr size_t kMaxSubpixelCells = size_t{1} << 24;

@@ -19,6 +19,16 @@ Box2i scaled(const Box2i& b) {
 
 }  // namespace
 
+FlatPixel flattenSubpixel(const DeepSample* samples, size_t count, int bit, std::vector<DeepSample>& scratch) {
+  scratch.clear();
+  for (size_t i = 0; i < count; ++i) {
+    if (!samples[i].mask.covers(bit)) continue;
+    scratch.push_back(samples[i]);
+    scratch.back().mask = SubpixelMask::empty();  // covers all of this one cell
+  }
+  return flattenPixel(scratch.data(), scratch.size());
+}
+
 FlatImage flattenSubpixels(const DeepImage& image) {
   const size_t cells = image.pixelCount() * SubpixelMask::kBits;
   if (cells > kMaxSubpixelCells)
@@ -32,13 +42,7 @@ FlatImage flattenSubpixels(const DeepImage& image) {
     for (int x = w.minX; x <= w.maxX; ++x) {
       const ConstPixelRef p = image.pixel(x, y);
       for (int bit = 0; bit < SubpixelMask::kBits; ++bit) {
-        covering.clear();
-        for (size_t i = 0; i < p.count; ++i) {
-          if (!p.samples[i].mask.covers(bit)) continue;
-          covering.push_back(p.samples[i]);
-          covering.back().mask = SubpixelMask::empty();  // covers all of this one cell
-        }
-        const FlatPixel f = flattenPixel(covering.data(), covering.size());
+        const FlatPixel f = flattenSubpixel(p.samples, p.count, bit, covering);
         const int cx = x * kN + bit % kN, cy = y * kN + (kN - 1 - bit / kN);
         const float v[5] = {f.r, f.g, f.b, f.a, f.z};
         for (size_t c = 0; c < 5; ++c) out.at(cx, cy, c) = v[c];

@@ -143,9 +143,8 @@ PixelResult computePixel(const Input& in, int x, int y) {
     if (legacyShare != js["ce"]) js["cl"] = legacyShare;  // absent: the same as the exact share
     samples.push_back(std::move(js));
   }
-  // Subpixels: as deepref flatten --subpixels does, each one flattens the
-  // samples covering it, their masks cleared. Subpixels covered by the same
-  // samples form one group, flattened once.
+  // Subpixels: as deepref flatten --subpixels does (deep::flattenSubpixel).
+  // Subpixels covered by the same samples form one group, flattened once.
   std::map<std::vector<size_t>, int> groupOf;
   json groups = json::array();
   std::vector<int> sp;
@@ -156,12 +155,7 @@ PixelResult computePixel(const Input& in, int x, int y) {
       if (p.samples[i].mask.covers(bit)) which.push_back(i);
     auto found = groupOf.find(which);
     if (found == groupOf.end()) {
-      covering.clear();
-      for (size_t i : which) {
-        covering.push_back(p.samples[i]);
-        covering.back().mask = deep::SubpixelMask::empty();
-      }
-      const deep::FlatPixel f = deep::flattenPixel(covering.data(), covering.size());
+      const deep::FlatPixel f = deep::flattenSubpixel(p.samples, p.count, bit, covering);
       found = groupOf.emplace(which, static_cast<int>(groups.size())).first;
       const std::string value = flatText(f);
       // "=": the same text as the pixel's exact value (one group covering everything)
