@@ -97,7 +97,7 @@ for _ in $(seq 120); do
   if sinfo -h -N -o '%T' 2>/dev/null | grep -qE '^(idle|mixed|allocated)'; then up=1; break; fi
   sleep 0.25
 done
-[ "$up" -eq 1 ] || fail "the node did not come up: $(tail -3 "$work/slurmctld.log" "$work/slurmd.log" 2>/dev/null)"
+[ "$up" -eq 1 ] || fail "the node did not come up: $(grep -h "error" "$work/slurmctld.log" "$work/slurmd.log" 2>/dev/null | tail -4 | tr "\n" " ")"
 echo "FarmSlurm: cluster up (slurmctld port $ctld_port, slurmd port $slurmd_port)"
 
 # deepref behind a wrapper that fails the first attempt of tile 1 of each frame, so
