@@ -9,9 +9,13 @@
 // sum of "each tile against its own share + fixed"; <= 1.05 is what
 // docs/farm.md asks; row bands differ in content, so one tile against whole/N
 // is not its share) and the stitch times; no assertions. CPU seconds are the
-// fairer figure on a shared machine.
+// fairer figure on a shared machine. With --repeat K every render (whole, fixed,
+// each tile) is done K times, interleaved (whole, then every tile set, K
+// rounds), and the least time of each is used: the usual way to take a
+// machine's passing noise (frequency changes, other processes) out of a
+// comparison; each round's whole-render time is printed so drift shows.
 //
-//   bench_tiles [SCENE.json] [--resolution WxH] [--threads N] [--tiles 1,4,16] [--dir DIR]
+//   bench_tiles [SCENE.json] [--resolution WxH] [--threads N] [--tiles 1,4,16] [--repeat K] [--dir DIR]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -72,6 +76,23 @@ std::vector<int> parseList(const std::string& text) {
   return list;
 }
 
+/// Keeps the lesser of two costs, field by field (each is a least time over rounds).
+void keepLeast(Cost& best, const Cost& c, bool first) {
+  if (first) {
+    best = c;
+    return;
+  }
+  best.load = std::min(best.load, c.load);
+  best.build = std::min(best.build, c.build);
+  best.trace = std::min(best.trace, c.trace);
+  best.total = std::min(best.total, c.total);
+  best.cpu = std::min(best.cpu, c.cpu);
+}
+
+std::string tilePath(const std::string& dir, int n, int i) {
+  return dir + "/t" + std::to_string(n) + "_" + std::to_string(i) + ".exr";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -81,34 +102,51 @@ int main(int argc, char** argv) {
     r::RenderOverrides o;
     o.resolution = r::Resolution{1280, 720};
     std::vector<int> counts = {1, 4, 16};
+    int repeat = 1;
     for (int i = 1; i < argc; ++i) {
       const std::string a = argv[i];
       const bool more = i + 1 < argc;
       if (a == "--resolution" && more) o.resolution = r::parseResolution(argv[++i]);
       else if (a == "--threads" && more) o.threads = std::atoi(argv[++i]);
       else if (a == "--tiles" && more) counts = parseList(argv[++i]);
+      else if (a == "--repeat" && more) repeat = std::max(1, std::atoi(argv[++i]));
       else if (a == "--dir" && more) dir = argv[++i];
       else if (a[0] != '-') scene = a;
       else throw deepref::Error("bench_tiles: unknown argument " + a);
     }
     std::filesystem::create_directories(dir);
-    const Cost whole = renderOnce(scene, o, dir + "/whole.exr");
-    std::printf("whole: %.3f s wall, %.3f s CPU (load %.3f, build %.3f, trace %.3f)\n", whole.total, whole.cpu,
-                whole.load, whole.build, whole.trace);
     // A process's fixed cost: the same job for one pixel (load, dicing, BVH build, open and write the files).
     r::RenderOverrides one = o;
     one.crop = r::PixelCrop{0, 0, 1, 1};
-    const Cost fixed = renderOnce(scene, one, dir + "/pixel.exr");
+    Cost whole, fixed;
+    std::vector<std::vector<Cost>> tiles(counts.size());
+    for (std::size_t k = 0; k < counts.size(); ++k) tiles[k].resize(counts[k]);
+    for (int round = 0; round < repeat; ++round) {
+      const bool first = round == 0;
+      const Cost w = renderOnce(scene, o, dir + "/whole.exr");
+      keepLeast(whole, w, first);
+      keepLeast(fixed, renderOnce(scene, one, dir + "/pixel.exr"), first);
+      std::fprintf(stderr, "round %d/%d: whole %.3f s wall, %.3f s CPU\n", round + 1, repeat, w.total, w.cpu);
+      for (std::size_t k = 0; k < counts.size(); ++k) {
+        for (int i = 0; i < counts[k]; ++i) {
+          r::RenderOverrides t = o;
+          t.tile = r::TileChoice{i, counts[k]};
+          keepLeast(tiles[k][i], renderOnce(scene, t, tilePath(dir, counts[k], i)), first);
+        }
+      }
+    }
+    if (repeat > 1) std::printf("least of %d interleaved rounds of every render\n", repeat);
+    std::printf("whole: %.3f s wall, %.3f s CPU (load %.3f, build %.3f, trace %.3f)\n", whole.total, whole.cpu,
+                whole.load, whole.build, whole.trace);
     std::printf("fixed (a 1-pixel crop): %.3f s wall, %.3f s CPU (load %.3f, build %.3f)\n", fixed.total, fixed.cpu,
                 fixed.load, fixed.build);
-    for (int n : counts) {
+    for (std::size_t k = 0; k < counts.size(); ++k) {
+      const int n = counts[k];
       std::vector<std::string> deep, beauty;
       double worst = 0, worstCpu = 0, sum = 0, sumCpu = 0;
       for (int i = 0; i < n; ++i) {
-        r::RenderOverrides t = o;
-        t.tile = r::TileChoice{i, n};
-        const std::string path = dir + "/t" + std::to_string(n) + "_" + std::to_string(i) + ".exr";
-        const Cost c = renderOnce(scene, t, path);
+        const Cost& c = tiles[k][i];
+        const std::string path = tilePath(dir, n, i);
         deep.push_back(path);
         beauty.push_back(path.substr(0, path.size() - 4) + ".beauty.exr");
         const double allowance = whole.total / n + fixed.total, allowanceCpu = whole.cpu / n + fixed.cpu;
