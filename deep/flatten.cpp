@@ -155,16 +155,26 @@ FlatPixel flattenPixelLegacy(const DeepSample* samples, size_t count) {
 }
 
 FlatImage flattenImage(const DeepImage& image, FlattenMode mode) {
-  FlatImage flat(image.dataWindow(), image.displayWindow(), {"R", "G", "B", "A", "Z"});
+  const bool dcx = mode == FlattenMode::kOpenDcx;
+  std::vector<std::string> names{"R", "G", "B", "A", "Z"};
+  if (dcx) names.push_back("ZBack");
+  FlatImage flat(image.dataWindow(), image.displayWindow(), names);
+  const size_t stride = names.size();
   const int width = image.width();
   tbb::parallel_for(tbb::blocked_range<int>(0, image.height()), [&](const tbb::blocked_range<int>& rows) {
     for (int row = rows.begin(); row != rows.end(); ++row) {
       for (int col = 0; col < width; ++col) {
         const size_t index = static_cast<size_t>(row) * width + col;
         const ConstPixelRef px = image.pixel(index);
+        float* out = flat.data.data() + index * stride;
+        if (dcx) {
+          const OpenDcxPixel p = flattenPixelOpenDcx(px.samples, px.count);
+          const float v[6] = {p.r, p.g, p.b, p.a, p.z, p.zBack};
+          std::copy(v, v + 6, out);
+          continue;
+        }
         const FlatPixel p = mode == FlattenMode::kExact ? flattenPixel(px.samples, px.count)
                                                         : flattenPixelLegacy(px.samples, px.count);
-        float* out = flat.data.data() + index * 5;
         out[0] = p.r;
         out[1] = p.g;
         out[2] = p.b;

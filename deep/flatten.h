@@ -25,7 +25,21 @@ struct FlatPixel {
 enum class FlattenMode {
   kExact,   ///< the contract's masked flattener
   kLegacy,  ///< plain "over" in (Z) order; masks and flags ignored, as a mask-unaware reader does
+  kOpenDcx, ///< what OpenDCX 2.2.2's DeepPixel::flatten shows (flatten_opendcx.cpp); adds a ZBack channel
 };
+
+/// One pixel as OpenDCX 2.2.2 flattens it: RGBA, its ZFront and ZBack (+inf where it has none).
+struct OpenDcxPixel {
+  float r = 0.0f, g = 0.0f, b = 0.0f, a = 0.0f;
+  float z = std::numeric_limits<float>::infinity();
+  float zBack = std::numeric_limits<float>::infinity();
+};
+
+/// OpenDCX 2.2.2's DeepPixel::flatten(Mask_RGBA, out, INTERP_AUTO), reproduced from its documented
+/// behaviour (docs/flattening.md section 8): its four-step approximation of hard/hard and
+/// volume/hard overlaps, stored order for coincident samples, matte colour added, its ADDITIVE
+/// rule and its ZBack. Samples as stored (any order). Thread safe.
+OpenDcxPixel flattenPixelOpenDcx(const DeepSample* samples, size_t count);
 
 /// Exact flattening of one pixel (docs/flattening.md). Samples may be in any order and
 /// the result is bit-identical for every order; NaN Z drops a sample, alpha is clamped
@@ -40,7 +54,8 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count);
 FlatPixel flattenPixelLegacy(const DeepSample* samples, size_t count);
 
 /// Flattens every pixel (tbb::parallel_for over rows). The result has the deep image's
-/// windows and channels R, G, B, A, Z. Bit-identical whatever the thread count.
+/// windows and channels R, G, B, A, Z (kOpenDcx: R, G, B, A, Z, ZBack). Bit-identical whatever
+/// the thread count.
 FlatImage flattenImage(const DeepImage& image, FlattenMode mode = FlattenMode::kExact);
 
 /// One subpixel alone: the samples of a pixel whose mask covers subpixel `bit`, their masks

@@ -73,4 +73,59 @@ TEST(OpenDcxOracle, PremultByCoverageMeansTheSameToOpenDcx) {
   EXPECT_NEAR(b.at(0, 0, b.channelIndex("A")), 1.0, 1e-6);
 }
 
+/// For every file of ../shared/testdata/opendcx/, `flatten --opendcx` gives OpenDCX's own
+/// *.flat.exr (written by OpenDCX's library, independent of deepref) within 1e-6 on R, G, B, A,
+/// and on Z and ZBack where OpenDCX's are finite (infinite where OpenDCX's are).
+TEST(OpenDcxOracle, FlattenOpenDcxReproducesEveryOpenDcxFile) {
+  DEEPREF_REQUIRE_TESTDATA("opendcx/hardhard.deep.exr");
+  const std::string dir = scratchDir("cli_opendcx_mode");
+  int files = 0;
+  for (const char* name :
+       {"overlapA", "overlapB", "partial", "matte", "matteleft", "volumes", "logsplit", "linsplit", "hardhard", "mixed",
+        "additive", "additiveflags0", "legacy", "pattern", "additive_depths", "additive_saturate",
+        "additive_over_solid", "additive_masks", "partial_no_additive_bit", "matte_coloured", "matte_coloured_full",
+        "additive_volume"}) {
+    const std::string in = testdata(std::string("opendcx/") + name + ".deep.exr");
+    const std::string out = dir + "/" + name + ".exr";
+    ASSERT_EQ(runDeepref("flatten '" + in + "' --opendcx -o '" + out + "'").exitCode, 0) << name;
+    const dd::FlatImage ours = dd::exr::readFlat(out);
+    const dd::FlatImage dcx = dd::exr::readFlat(testdata(std::string("opendcx/") + name + ".flat.exr"));
+    ASSERT_EQ(ours.dataWindow, dcx.dataWindow) << name;
+    for (const char* c : {"R", "G", "B", "A", "Z", "ZBack"}) {
+      ASSERT_GE(ours.channelIndex(c), 0) << name << " " << c;
+      ASSERT_GE(dcx.channelIndex(c), 0) << name << " " << c;
+      for (int y = ours.dataWindow.minY; y <= ours.dataWindow.maxY; ++y)
+        for (int x = ours.dataWindow.minX; x <= ours.dataWindow.maxX; ++x) {
+          const float a = ours.at(x, y, ours.channelIndex(c)), b = dcx.at(x, y, dcx.channelIndex(c));
+          if (std::isfinite(b)) EXPECT_NEAR(a, b, 1e-6) << name << " " << c << " at " << x << "," << y;
+          else EXPECT_EQ(a, b) << name << " " << c << " at " << x << "," << y;
+        }
+    }
+    ++files;
+  }
+  EXPECT_EQ(files, 22);
+}
+
+/// `flatten` (exact) keeps the contract's values on the files where OpenDCX departs from it:
+/// hardhard and mixed (hand-derived in the README beside the files), matte_coloured_full.
+TEST(OpenDcxOracle, ExactFlattenKeepsTheContractOnOpenDcxFiles) {
+  DEEPREF_REQUIRE_TESTDATA("opendcx/hardhard.deep.exr");
+  const std::string dir = scratchDir("cli_opendcx_exact");
+  struct Case { const char* name; float r, g, b, a; };
+  const Case cases[] = {{"hardhard", 0.875f, 0.0f, 0.125f, 1.0f},
+                        {"mixed", 0.694663f, 0.0f, 0.305337f, 1.0f},
+                        {"matte_coloured_full", 0.0f, 0.0f, 0.0f, 0.0f},
+                        {"additive_depths", 0.5f, 0.0f, 0.5f, 1.0f}};
+  for (const Case& c : cases) {
+    const std::string out = dir + "/" + c.name + ".exr";
+    ASSERT_EQ(runDeepref("flatten '" + testdata(std::string("opendcx/") + c.name + ".deep.exr") + "' -o '" + out + "'")
+                  .exitCode, 0);
+    const dd::FlatImage f = dd::exr::readFlat(out);
+    EXPECT_NEAR(f.at(0, 0, f.channelIndex("R")), c.r, 2e-6) << c.name;
+    EXPECT_NEAR(f.at(0, 0, f.channelIndex("G")), c.g, 2e-6) << c.name;
+    EXPECT_NEAR(f.at(0, 0, f.channelIndex("B")), c.b, 2e-6) << c.name;
+    EXPECT_NEAR(f.at(0, 0, f.channelIndex("A")), c.a, 2e-6) << c.name;
+  }
+}
+
 }  // namespace

@@ -50,7 +50,7 @@ std::array<float, 3> parseColour(const std::string& text) {
 
 struct FlattenArgs {
   std::string input, output, part, background;
-  bool legacy = false, subpixels = false;
+  bool legacy = false, subpixels = false, opendcx = false;
   int zoom = 1;
   CLI::Option* backgroundGiven = nullptr;
   CLI::Option* zoomGiven = nullptr;
@@ -69,7 +69,9 @@ int run(const FlattenArgs& args) {
   if (args.zoomGiven->count() > 0 && kind != FlatOutput::kPng)
     throw UsageError("option --zoom applies to .png output only");
   png.zoom = args.zoom;
-  const deep::FlattenMode mode = args.legacy ? deep::FlattenMode::kLegacy : deep::FlattenMode::kExact;
+  const deep::FlattenMode mode = args.legacy    ? deep::FlattenMode::kLegacy
+                                 : args.opendcx ? deep::FlattenMode::kOpenDcx
+                                                : deep::FlattenMode::kExact;
   const bool subpixels = args.subpixels;
 
   deep::exr::ReadOptions read;
@@ -80,7 +82,7 @@ int run(const FlattenArgs& args) {
   if (kind == FlatOutput::kExr) deep::exr::writeFlat(out, flat);
   else writePngSrgb(out, flat, png);
   std::cout << "wrote " << out << ": " << flat.width() << "x" << flat.height() << " from " << image.totalSamples()
-            << " samples, " << (mode == deep::FlattenMode::kLegacy ? "legacy" : "exact")
+            << " samples, " << (mode == deep::FlattenMode::kLegacy ? "legacy" : mode == deep::FlattenMode::kOpenDcx ? "OpenDCX 2.2.2" : "exact")
             << (subpixels ? " per-subpixel" : "") << " flattening\n";
   return 0;
 }
@@ -89,15 +91,19 @@ int run(const FlattenArgs& args) {
 
 Runner declareFlatten(CLI::App& app) {
   auto args = std::make_shared<FlattenArgs>();
-  describe(app, "IN.exr -o OUT.(exr|png) [--legacy] [--part NAME] [--subpixels] [--background R,G,B] [--zoom N]",
+  describe(app, "IN.exr -o OUT.(exr|png) [--legacy | --opendcx] [--part NAME] [--subpixels] [--background R,G,B] [--zoom N]",
            "Flattens every pixel of a deep file (the exact masked flattener of docs/deep-format.md\n"
-           "section 5, or with --legacy the plain in-order \"over\" that ignores masks and flags).\n"
-           "OUT.exr: flat FLOAT R, G, B, A, Z with the deep file's windows. OUT.png: 8-bit sRGB of the\n"
+           "section 5, or with --legacy the plain in-order \"over\" that ignores masks and flags, or with\n"
+           "--opendcx what OpenDCX 2.2.2 shows: docs/flattening.md section 8).\n"
+           "OUT.exr: flat FLOAT R, G, B, A, Z (and ZBack with --opendcx) with the deep file's windows. OUT.png: 8-bit sRGB of the\n"
            "display window, RGBA with straight alpha, or RGB over --background.");
   app.add_option("IN.exr", args->input, "deep OpenEXR file (scanline or tiled)")->required();
   addOutput(app, args->output, "OUT", "output file: .exr or .png");
   CLI::Option* legacy =
       app.add_flag("--legacy", args->legacy, "plain in-order \"over\" (what OpenEXR's CompositeDeepScanLine does)");
+  CLI::Option* opendcx = app.add_flag(
+      "--opendcx", args->opendcx,
+      "what OpenDCX 2.2.2 shows (its overlap approximation, matte colour, ADDITIVE rule; writes ZBack too)");
   app.add_option("--part", args->part, "part of a multi-part file, by name or index")->type_name("NAME");
   args->backgroundGiven =
       app.add_option("--background", args->background, "PNG only: composite over this linear colour and drop alpha")
@@ -108,7 +114,10 @@ Runner declareFlatten(CLI::App& app) {
                         ->type_name("N")
                         ->default_str("1")
                         ->check(wholeNumber(1, kMaxPngZoom));
-  addCheck(app, [legacy, subpixels] {
+  addCheck(app, [legacy, subpixels, opendcx] {
+    if (legacy->count() > 0 && opendcx->count() > 0) throw UsageError("--legacy and --opendcx: use one or the other");
+    if (opendcx->count() > 0 && subpixels->count() > 0)
+      throw UsageError("--subpixels uses the exact flattener; it does not combine with --opendcx");
     if (legacy->count() > 0 && subpixels->count() > 0)
       throw UsageError("--subpixels shows the masks; --legacy ignores them: use one or the other");
   });
