@@ -32,7 +32,44 @@ long discCount(long reach, double r2) {
   return n;
 }
 
+// Integer weights, in 1/256 of a subpixel, of the disc's lattice offsets (row-major over
+// [-reach, reach]^2, 0 outside the disc): offset k of n gets floor(256(k+1)/n) - floor(256k/n),
+// so they sum to exactly 256 and the coverage counts of every splat landing on one target
+// subpixel of a fully covered surface add up to exactly 256 (docs/deep-format.md section 4).
+std::vector<int> discWeights(long reach, double r2, long n) {
+  const long side = 2 * reach + 1;
+  std::vector<int> w(static_cast<size_t>(side * side), 0);
+  long k = 0;
+  for (long dy = -reach; dy <= reach; ++dy)
+    for (long dx = -reach; dx <= reach; ++dx) {
+      if (static_cast<double>(dx * dx + dy * dy) > r2) continue;
+      w[static_cast<size_t>((dy + reach) * side + dx + reach)] = static_cast<int>((256 * (k + 1)) / n - (256 * k) / n);
+      ++k;
+    }
+  return w;
+}
+
+// Sum of the weights of the source subpixels (in `bits`) whose offset to target subpixel
+// (cx, cy) (relative to the source pixel's first subpixel, rows down) lies in the disc.
+long splatWeight(uint64_t bits, long cx, long cy, long reach, const std::vector<int>& weights) {
+  const long side = 2 * reach + 1;
+  long sum = 0;
+  for (long row = 0; row < 8; ++row) {  // source rows, top down
+    const long dy = row - cy;
+    if (dy < -reach || dy > reach) continue;
+    const uint64_t rowBits = (bits >> ((7 - row) * 8)) & 0xFFu;
+    for (long col = 0; col < 8; ++col) {
+      const long dx = col - cx;
+      if (!((rowBits >> col) & 1u) || dx < -reach || dx > reach) continue;
+      sum += weights[static_cast<size_t>((dy + reach) * side + dx + reach)];
+    }
+  }
+  return sum;
+}
+
 // Splats sample `s` (source pixel (px, py), absolute) with subpixel radius R into `out`.
+// Each target subpixel's share is its integer weight / 256 (discWeights), so the coverage
+// count written is exact.
 void splatSample(const DeepSample& s, size_t sourceIndex, int px, int py, double radius, int levels,
                  const Box2i& outWindow, std::vector<Splat>& out) {
   const uint64_t bits = s.mask.isEmpty() ? ~uint64_t{0} : s.mask.bits();
@@ -40,25 +77,15 @@ void splatSample(const DeepSample& s, size_t sourceIndex, int px, int py, double
   const long reach = static_cast<long>(std::floor(radius));
   const double r2 = radius * radius;
   const long n = discCount(reach, r2);
-  // counts[tx][ty] over the target region [8px - reach, 8px + 7 + reach]^2, relative.
+  const std::vector<int> weights = discWeights(reach, r2, n);
+  // Weights over the target region [8px - reach, 8px + 7 + reach]^2, relative.
   const long side = 8 + 2 * reach;
-  std::map<std::pair<int, int>, std::map<long, uint64_t>> groups;  // target pixel -> count -> mask
+  std::map<std::pair<int, int>, std::map<long, uint64_t>> groups;  // target pixel -> weight -> mask
   for (long ty = 0; ty < side; ++ty)
     for (long tx = 0; tx < side; ++tx) {
       const long cx = tx - reach, cy = ty - reach;  // relative to the source pixel's first subpixel
-      long count = 0;
-      for (long row = 0; row < 8; ++row) {  // source rows, top down
-        const long dy = row - cy;
-        const double rest = r2 - static_cast<double>(dy * dy);
-        if (rest < 0) continue;
-        const long half = static_cast<long>(std::floor(std::sqrt(rest) + 1e-9));
-        const long lo = std::max<long>(0, cx - half), hi = std::min<long>(7, cx + half);
-        if (lo > hi) continue;
-        const int sy = 7 - static_cast<int>(row);
-        const uint64_t rowBits = (bits >> (sy * 8)) & 0xFFu;
-        const uint64_t span = ((uint64_t{1} << (hi - lo + 1)) - 1) << lo;
-        count += __builtin_popcountll(rowBits & span);
-      }
+      const long count = n == 1 ? (((bits >> ((7 - cy) * 8 + cx)) & 1u) ? 256 : 0)
+                                : splatWeight(bits, cx, cy, reach, weights);
       if (count == 0) continue;
       const long ax = 8L * px + cx, ay = 8L * py + cy;  // absolute subpixel column and row
       const long tpx = ax >= 0 ? ax / 8 : -((-ax + 7) / 8), tpy = ay >= 0 ? ay / 8 : -((-ay + 7) / 8);
@@ -82,7 +109,7 @@ void splatSample(const DeepSample& s, size_t sourceIndex, int px, int py, double
     for (const auto& [key, group] : banded) {
       const uint64_t mask = group.first;
       DeepSample d = s;
-      const double share = static_cast<double>(group.second) / __builtin_popcountll(mask) / static_cast<double>(n);
+      const double share = static_cast<double>(group.second) / __builtin_popcountll(mask) / 256.0;
       if (n == 1) {
         d.mask = (s.mask.isEmpty() && mask == ~uint64_t{0}) ? s.mask : SubpixelMask(mask);
       } else {

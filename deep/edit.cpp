@@ -104,8 +104,78 @@ size_t setSurfaceType(DeepImage& image, bool hard, const SampleSelector& where) 
   return forSelected(image, where, [&](size_t, DeepSample& s) { s.flags = s.flags.withHardSurface(hard); });
 }
 
+namespace {
+
+/// Adds the kMatteColour AOVs to the layout when missing.
+void ensureMatteColour(DeepImage& image) {
+  ChannelLayout layout = image.layout();
+  bool missing = false;
+  for (const char* name : kMatteColour)
+    if (extraIndex(image, name) < 0) layout.extraChannels.push_back(name), missing = true;
+  if (missing) image = relayout(image, layout);
+}
+
+/// Moves sample i's colour into the AOVs (added before) and writes it black.
+void storeMatteColour(DeepImage& image, size_t i, DeepSample& s) {
+  const size_t ne = image.layout().extraChannels.size();
+  float* aov = image.allExtras().data() + i * ne;
+  const float rgb[3] = {s.r, s.g, s.b};
+  if (rgb[0] == 0.0f && rgb[1] == 0.0f && rgb[2] == 0.0f) return;  // black already (or stored before)
+  for (int c = 0; c < 3; ++c) aov[extraIndex(image, kMatteColour[c])] = rgb[c];
+  s.r = s.g = s.b = 0.0f;
+}
+
+/// Drops the kMatteColour AOVs when no sample holds a non-zero value in them.
+void dropUnusedMatteColour(DeepImage& image) {
+  long idx[3];
+  for (int c = 0; c < 3; ++c) idx[c] = extraIndex(image, kMatteColour[c]);
+  if (idx[0] < 0 && idx[1] < 0 && idx[2] < 0) return;
+  const size_t ne = image.layout().extraChannels.size();
+  for (size_t i = 0; i < image.totalSamples(); ++i)
+    for (long c : idx)
+      if (c >= 0 && image.allExtras()[i * ne + static_cast<size_t>(c)] != 0.0f) return;
+  ChannelLayout layout = image.layout();
+  std::vector<std::string>& e = layout.extraChannels;
+  for (const char* name : kMatteColour) e.erase(std::remove(e.begin(), e.end(), name), e.end());
+  image = relayout(image, layout);
+}
+
+}  // namespace
+
 size_t setMatte(DeepImage& image, bool matte, const SampleSelector& where) {
-  return forSelected(image, where, [&](size_t, DeepSample& s) { s.flags = s.flags.withMatte(matte); });
+  selectorChannel(where, image);  // reject a bad selector before changing anything
+  if (matte) {
+    ensureMatteColour(image);
+    return forSelected(image, where, [&](size_t i, DeepSample& s) {
+      s.flags = s.flags.withMatte(true);
+      storeMatteColour(image, i, s);
+    });
+  }
+  long idx[3];
+  for (int c = 0; c < 3; ++c) idx[c] = extraIndex(image, kMatteColour[c]);
+  const size_t ne = image.layout().extraChannels.size();
+  const size_t n = forSelected(image, where, [&](size_t i, DeepSample& s) {
+    if (s.flags.matte() && idx[0] >= 0 && idx[1] >= 0 && idx[2] >= 0) {
+      float* aov = image.allExtras().data() + i * ne;
+      float* rgb[3] = {&s.r, &s.g, &s.b};
+      const bool stored = aov[idx[0]] != 0.0f || aov[idx[1]] != 0.0f || aov[idx[2]] != 0.0f;
+      for (int c = 0; c < 3 && stored; ++c) *rgb[c] = aov[idx[c]], aov[idx[c]] = 0.0f;
+    }
+    s.flags = s.flags.withMatte(false);
+  });
+  dropUnusedMatteColour(image);
+  return n;
+}
+
+void blackenMattes(DeepImage& image) {
+  bool any = false;
+  for (const DeepSample& s : image.allSamples())
+    any = any || (s.flags.matte() && (s.r != 0.0f || s.g != 0.0f || s.b != 0.0f));
+  if (!any) return;
+  ensureMatteColour(image);
+  std::vector<DeepSample>& samples = image.allSamples();
+  for (size_t i = 0; i < samples.size(); ++i)
+    if (samples[i].flags.matte()) storeMatteColour(image, i, samples[i]);
 }
 
 PremultStats premultiplyByCoverage(DeepImage& image, const SampleSelector& where) {

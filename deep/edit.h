@@ -31,9 +31,22 @@ struct SampleSelector {
 /// Returns how many samples were selected. Throws when the selector's channel is missing.
 size_t setSurfaceType(DeepImage& image, bool hard, const SampleSelector& where = {});
 
-/// Sets or clears the matte flag of the selected samples; colour and alpha are
-/// kept (a matte still holds out by its alpha). Returns the selected count.
+/// AOV channels that keep a matte sample's colour while its R, G, B are written 0 (OpenDCX
+/// adds a whole matte sample's stored colour to its result, so mattes are written black;
+/// docs/deep-format.md section 3). Names OpenDCX does not alias (checked with dcxflat chans).
+inline constexpr const char* kMatteColour[3] = {"deepref.matte.colourR", "deepref.matte.colourG",
+                                                "deepref.matte.colourB"};
+
+/// Sets or clears the matte flag of the selected samples. Setting moves a sample's colour
+/// into the kMatteColour AOVs (added to the layout) and writes R = G = B = 0; alpha is kept
+/// (a matte holds out by its alpha). Clearing restores the colour from those AOVs where
+/// present (a file written before matte colour moved keeps its colour in R, G, B and is left
+/// as it is) and drops the AOVs once no matte sample needs them. Returns the selected count.
 size_t setMatte(DeepImage& image, bool matte, const SampleSelector& where = {});
+
+/// Writes every matte sample of `image` black, its colour kept in the kMatteColour AOVs (as
+/// setMatte(image, true) does for the samples already matte). Used by holdout and merge inputs.
+void blackenMattes(DeepImage& image);
 
 /// AOV channels in which premultiplyByCoverage() keeps each folded sample's mask words
 /// (bits 0..31 and 32..63). OpenDCX matches channels by the last part of the name,

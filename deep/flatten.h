@@ -36,10 +36,26 @@ struct OpenDcxPixel {
 };
 
 /// OpenDCX 2.2.2's DeepPixel::flatten(Mask_RGBA, out, INTERP_AUTO), reproduced from its documented
-/// behaviour (docs/flattening.md section 8): its four-step approximation of hard/hard and
+/// behaviour (docs/flattening.md section 9): its four-step approximation of hard/hard and
 /// volume/hard overlaps, stored order for coincident samples, matte colour added, its ADDITIVE
 /// rule and its ZBack. Samples as stored (any order). Thread safe.
 OpenDcxPixel flattenPixelOpenDcx(const DeepSample* samples, size_t count);
+
+/// Why OpenDCX 2.2.2 may show a pixel differently from the exact flattener: the rules of
+/// docs/deep-format.md section 7, in this order of precedence.
+enum class OpenDcxDeparture {
+  kNone,            ///< OpenDCX computes the contract's value (to float rounding)
+  kMatteColour,     ///< a matte sample stores colour, which OpenDCX adds (writers avoid it)
+  kCoincidentOrder, ///< coincident non-additive samples share a subpixel: OpenDCX composites them in stored order
+  kOverlap,         ///< a hard sample overlaps another thick sample in depth: OpenDCX's four-step approximation
+  kAdditive,        ///< ADDITIVE or partial-coverage samples: OpenDCX's own additive rule
+};
+const char* openDcxDepartureName(OpenDcxDeparture d);
+
+/// The first rule of OpenDcxDeparture that applies to this pixel (samples as stored), judged
+/// per subpixel on the samples that cover it. kNone means OpenDCX must agree with
+/// flattenPixel() within float rounding.
+OpenDcxDeparture openDcxDeparture(const DeepSample* samples, size_t count);
 
 /// Exact flattening of one pixel (docs/flattening.md). Samples may be in any order and
 /// the result is bit-identical for every order; NaN Z drops a sample, alpha is clamped

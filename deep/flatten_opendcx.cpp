@@ -1,6 +1,5 @@
 // What OpenDCX 2.2.2 shows: DeepPixel::flatten(Mask_RGBA, out, INTERP_AUTO), reproduced from
-// its documented behaviour (docs/flattening.md section "OpenDCX mode", docs/deep-format.md
-// section 9). Written for deepref; no OpenDCX code is included. The arithmetic follows
+// its documented behaviour (docs/flattening.md section 9, docs/deep-format.md section 7). Written for deepref; no OpenDCX code is included. The arithmetic follows
 // OpenDCX's precision (float accumulators, double where it interpolates linearly) so that the
 // result agrees with dcxflat to about 1e-7. Quirks kept on purpose:
 //  - hard/hard and volume/hard overlaps: four fixed steps per depth section, each an
@@ -509,6 +508,46 @@ OpenDcxPixel flattenPixelOpenDcx(const DeepSample* samples, size_t count) {
   const float n = static_cast<float>(SubpixelMask::kBits);
   result = {sum[0] / n, sum[1] / n, sum[2] / n, sum[3] / n, front, kInf};
   return result;
+}
+
+const char* openDcxDepartureName(OpenDcxDeparture d) {
+  switch (d) {
+    case OpenDcxDeparture::kNone: return "none";
+    case OpenDcxDeparture::kMatteColour: return "matte colour";
+    case OpenDcxDeparture::kCoincidentOrder: return "coincident order";
+    case OpenDcxDeparture::kOverlap: return "overlap approximation";
+    case OpenDcxDeparture::kAdditive: return "additive rule";
+  }
+  return "?";
+}
+
+OpenDcxDeparture openDcxDeparture(const DeepSample* samples, size_t count) {
+  bool matteColour = false, coincident = false, overlap = false, additive = false;
+  for (size_t i = 0; i < count; ++i) {
+    const DeepSample& x = samples[i];
+    if (std::isnan(x.z) || x.z < 0.0f) continue;
+    const uint32_t fx = x.flags.bits();
+    matteColour = matteColour || ((fx & kMatte) && (x.r != 0.0f || x.g != 0.0f || x.b != 0.0f));
+    additive = additive || (fx & (kAdditive | kCountBits));
+    const float xb = std::isnan(x.zBack) || x.zBack < x.z ? x.z : x.zBack;
+    for (size_t j = i + 1; j < count; ++j) {
+      const DeepSample& y = samples[j];
+      if (std::isnan(y.z) || y.z < 0.0f) continue;
+      const uint64_t mx = x.mask.bits() == 0 ? kFull : x.mask.bits(), my = y.mask.bits() == 0 ? kFull : y.mask.bits();
+      if ((mx & my) == 0) continue;
+      const uint32_t fy = y.flags.bits();
+      const float yb = std::isnan(y.zBack) || y.zBack < y.z ? y.z : y.zBack;
+      const bool eitherAdditive = (fx | fy) & (kAdditive | kCountBits);
+      if (x.z == y.z && xb == yb && !eitherAdditive) coincident = true;
+      const bool thick = xb > x.z && yb > y.z;
+      if (thick && x.z < yb && y.z < xb && ((fx | fy) & kHard)) overlap = true;
+    }
+  }
+  if (matteColour) return OpenDcxDeparture::kMatteColour;
+  if (coincident) return OpenDcxDeparture::kCoincidentOrder;
+  if (overlap) return OpenDcxDeparture::kOverlap;
+  if (additive) return OpenDcxDeparture::kAdditive;
+  return OpenDcxDeparture::kNone;
 }
 
 }  // namespace deepref::deep

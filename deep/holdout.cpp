@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "common/error.h"
+#include "deep/edit.h"
 #include "deep/merge.h"
 #include "deep/pixel_work.h"
 #include "deep/sample_model.h"
@@ -199,6 +200,7 @@ void cutPixel(ConstPixelRef in, const DeepSample* hold, size_t holdCount, PixelW
 DeepImage markMatte(const DeepImage& holdout) {
   DeepImage out = holdout;
   for (DeepSample& s : out.allSamples()) s.flags = s.flags.withMatte(true);
+  blackenMattes(out);  // written black, colour kept for `matte --clear` (OpenDCX adds a matte's colour)
   return out;
 }
 

@@ -27,12 +27,7 @@ namespace {
 deep::FlattenMode parseMode(const std::string& mode) {
   if (mode == "exact") return deep::FlattenMode::kExact;
   if (mode == "legacy") return deep::FlattenMode::kLegacy;
-  if (mode == "opendcx") {
-    PyErr_SetString(PyExc_NotImplementedError,
-                    "flatten mode 'opendcx' (OpenDCX's own flattener) is not in the deepref C++ library yet; "
-                    "use mode='exact' (the contract's masked flattener) or mode='legacy'");
-    throw py::error_already_set();
-  }
+  if (mode == "opendcx") return deep::FlattenMode::kOpenDcx;
   throw py::value_error("flatten mode must be 'exact', 'legacy' or 'opendcx', not '" + mode + "'");
 }
 
@@ -88,6 +83,8 @@ void bindOperations(py::module_& m) {
         const deep::FlattenMode fm = parseMode(mode);
         if (subpixels && fm == deep::FlattenMode::kLegacy)
           throw py::value_error("subpixels=True shows the masks and mode='legacy' ignores them: use one or the other");
+        if (subpixels && fm == deep::FlattenMode::kOpenDcx)
+          throw py::value_error("subpixels=True uses the exact flattener; it does not combine with mode='opendcx'");
         auto flat = std::make_unique<FlatImage>(translate(errorClasses().imageError, [&] {
           py::gil_scoped_release release;
           return subpixels ? deep::flattenSubpixels(image) : deep::flattenImage(image, fm);
@@ -98,7 +95,8 @@ void bindOperations(py::module_& m) {
       "Flattens every pixel: float32 (height, width, 4) premultiplied R, G, B, A over the data window's\n"
       "rows (y down); depth=True adds Z (nearest visible depth, inf when none) as a fifth channel.\n"
       "mode 'exact' is the contract's masked flattener, 'legacy' the plain in-order \"over\" of\n"
-      "mask-unaware readers; 'opendcx' raises NotImplementedError (not in the C++ library yet).\n"
+      "mask-unaware readers, 'opendcx' what OpenDCX 2.2.2 shows (as `deepref flatten --opendcx`; Z is\n"
+      "its ZFront).\n"
       "subpixels=True flattens each of the 64 subpixels alone: (8*height, 8*width, 4), as\n"
       "`deepref flatten --subpixels` (exact mode only).");
 
@@ -107,8 +105,14 @@ void bindOperations(py::module_& m) {
       [](const py::array& samples, const std::string& mode, bool depth) {
         const deep::FlattenMode fm = parseMode(mode);
         const std::vector<deep::DeepSample> s = samplesFromArray(samples);
-        const deep::FlatPixel f = fm == deep::FlattenMode::kExact ? deep::flattenPixel(s.data(), s.size())
-                                                                  : deep::flattenPixelLegacy(s.data(), s.size());
+        deep::FlatPixel f;
+        if (fm == deep::FlattenMode::kOpenDcx) {
+          const deep::OpenDcxPixel d = deep::flattenPixelOpenDcx(s.data(), s.size());
+          f = {d.r, d.g, d.b, d.a, d.z};
+        } else {
+          f = fm == deep::FlattenMode::kExact ? deep::flattenPixel(s.data(), s.size())
+                                              : deep::flattenPixelLegacy(s.data(), s.size());
+        }
         py::array_t<float> out(depth ? 5 : 4);
         const float v[5] = {f.r, f.g, f.b, f.a, f.z};
         for (int c = 0; c < (depth ? 5 : 4); ++c) out.mutable_at(c) = v[c];

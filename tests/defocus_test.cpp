@@ -119,6 +119,34 @@ TEST(DefocusImage, AFrontoParallelOpaqueWallStaysOpaqueInside) {
   EXPECT_LT(flattenPixel(corner.samples, corner.count).a, 0.2);
 }
 
+TEST(DefocusImage, CoverageCountsOfAFullyCoveredSubpixelSumToExactly256) {
+  // The wall of the test above: every subpixel of the centre pixel is reached by splats of
+  // the one depth from every subpixel within the CoC, so, per subpixel, the coverage counts
+  // of the splats covering it must add up to exactly 256 (1 in 1/256 steps; docs/toolset.md
+  // "Defocus"). Rounding each share alone gave 9 x 28 = 252 with a 3-subpixel radius.
+  for (double coc : {0.75, 2.0}) {
+    LensSettings lens;
+    lens.focusDistance = 10.0;
+    lens.fStop = 1.4;
+    lens.maxCocPixels = coc;
+    std::vector<std::vector<DeepSample>> pixels(81, {sample(1, 1, 1)});
+    const DeepImage in = DeepImage::fromPixels(Box2i::fromSize(9, 9), Box2i::fromSize(100, 100), pixels);
+    const DeepImage out = defocusImage(in, lens);
+    const ConstPixelRef centre = out.pixel(4, 4);
+    ASSERT_GT(centre.count, 1u) << coc;
+    for (int bit = 0; bit < 64; ++bit) {
+      int counts = 0;
+      for (size_t i = 0; i < centre.count; ++i) {
+        const DeepSample& s = centre.samples[i];
+        if (!s.mask.covers(bit)) continue;
+        ASSERT_TRUE(s.flags.additive());
+        counts += s.flags.coverageCount() == 0 ? 256 : s.flags.coverageCount();
+      }
+      EXPECT_EQ(counts, 256) << "coc " << coc << " subpixel " << bit;
+    }
+  }
+}
+
 TEST(DefocusImage, ASlantedSurfaceStaysOpaqueWhenItsSplatsAreMadeCoincident) {
   // A 9x9 opaque wall whose depth rises 0.1% per column (1.000 ... 1.008), CoC 2 px.
   // With the default 1% surface tolerance its splats in the centre pixel share one

@@ -72,6 +72,42 @@ TEST(SetMatte, AMatteSampleHoldsOutWithoutContributing) {
   EXPECT_EQ(image.allSamples()[0].flags.bits(), 1u);
 }
 
+TEST(SetMatte, WritesMattesBlackAndClearRestoresTheColour) {
+  // OpenDCX adds a matte sample's stored colour (docs/deep-format.md section 7), so --set
+  // moves it to the deepref.matte.colour AOVs; --clear puts it back and drops the AOVs.
+  DeepImage image = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{sample(1, 0.5f, 0.4f, 0.2f, 0.1f, {}, 1)}});
+  setMatte(image, true);
+  const DeepSample& s = image.allSamples()[0];
+  EXPECT_TRUE(s.flags.matte());
+  EXPECT_EQ(s.r, 0.0f);
+  EXPECT_EQ(s.g, 0.0f);
+  EXPECT_EQ(s.b, 0.0f);
+  EXPECT_EQ(s.a, 0.5f);
+  ASSERT_EQ(image.layout().extraChannels,
+            (std::vector<std::string>{kMatteColour[0], kMatteColour[1], kMatteColour[2]}));
+  EXPECT_EQ(image.allExtras(), (std::vector<float>{0.4f, 0.2f, 0.1f}));
+  setMatte(image, true);  // again: the stored colour stays
+  EXPECT_EQ(image.allExtras(), (std::vector<float>{0.4f, 0.2f, 0.1f}));
+  setMatte(image, false);
+  const DeepSample& c = image.allSamples()[0];
+  EXPECT_FALSE(c.flags.matte());
+  EXPECT_EQ(c.r, 0.4f);
+  EXPECT_EQ(c.g, 0.2f);
+  EXPECT_EQ(c.b, 0.1f);
+  EXPECT_TRUE(image.layout().extraChannels.empty());
+}
+
+TEST(SetMatte, ClearKeepsTheColourOfAMatteWrittenBeforeTheChange) {
+  // A file written before: a coloured matte (flags 3), no AOVs. --clear only clears the flag.
+  DeepImage image = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{sample(1, 1, 0.8f, 0.2f, 0.2f, {}, 3)}});
+  EXPECT_EQ(setMatte(image, false), 1u);
+  const DeepSample& s = image.allSamples()[0];
+  EXPECT_EQ(s.flags.bits(), 1u);
+  EXPECT_EQ(s.r, 0.8f);
+  EXPECT_EQ(s.g, 0.2f);
+  EXPECT_TRUE(image.layout().extraChannels.empty());
+}
+
 TEST(PremultiplyByCoverage, FoldsCoverageIntoAWeightedLegacySample) {
   // The contract's partial case (1,1,0.5,(0.5,0.5,0.5),left,1): 32 of 64 bits, so colour
   // and alpha halve, the mask clears, flags = 1 | 4 | (128 << 8) = 32773; flattened

@@ -5,6 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include "deep/edit.h"
+
 #include <cmath>
 
 #include "deep/flatten.h"
@@ -26,6 +32,25 @@ DeepImage onePixel(std::vector<DeepSample> samples) {
 FlatPixel flat(const DeepImage& image) {
   const ConstPixelRef p = image.pixel(0, 0);
   return flattenPixel(p.samples, p.count);
+}
+
+TEST(HoldoutImage, MatteModeWritesTheHoldoutBlackAndKeepsItsColour) {
+  // OpenDCX adds a matte's stored colour (docs/deep-format.md section 7): the holdout's
+  // samples are written black, their colour kept in the deepref.matte.colour AOVs.
+  const DeepImage in = onePixel({sample(2, 2, 1, 1, SubpixelMask::full(), 1)});
+  const DeepImage hold = onePixel({sample(1, 1, 1, 0.75f, SubpixelMask::full(), 1)});
+  const DeepImage out = holdoutImage(in, hold, HoldoutMode::kMatte);
+  ASSERT_EQ(out.sampleCount(0, 0), 2u);
+  const ConstPixelRef p = out.pixel(0, 0);
+  const std::vector<std::string>& e = out.layout().extraChannels;
+  const auto at = [&](const char* n) { return static_cast<size_t>(std::find(e.begin(), e.end(), n) - e.begin()); };
+  ASSERT_LT(at(kMatteColour[0]), e.size());
+  for (size_t i = 0; i < p.count; ++i) {
+    if (!p.samples[i].flags.matte()) continue;
+    EXPECT_EQ(p.samples[i].r, 0.0f);
+    EXPECT_EQ(p.samples[i].b, 0.0f);
+    EXPECT_EQ(p.extras[i * p.extraCount + at(kMatteColour[0])], 0.75f);
+  }
 }
 
 TEST(HoldoutImage, MatteSampleHoldsOutExactlyWhatItCovers) {

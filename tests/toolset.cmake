@@ -10,3 +10,4 @@ deepref_test(cli_toolset_test SOURCES cli_toolset_test.cpp cli_status_test.cpp
 deepref_test(cli_opendcx_test SOURCES cli_opendcx_test.cpp LIBS deepref_exr deepref_deep LABEL tool NEEDS_CLI)
 deepref_test(raster_test SOURCES raster_test.cpp ${PROJECT_SOURCE_DIR}/tools/deepref/raster.cpp
   LIBS deepref_toolcommon LABEL unit)
+deepref_test(opendcx_writers_test SOURCES opendcx_writers_test.cpp LIBS deepref_exr deepref_deep LABEL tool NEEDS_CLI)

@@ -11,8 +11,7 @@ README's "Python" section.
 
 Errors are Python exceptions carrying the library's message: deepref.Error and its
 subclasses ReadError (MissingFileError is also a FileNotFoundError), WriteError,
-ImageError, RenderError; TypeError / ValueError / IndexError for bad arguments;
-NotImplementedError for flatten(mode="opendcx"), which the C++ library lacks.
+ImageError, RenderError; TypeError / ValueError / IndexError for bad arguments.
 """
 
 import re as _re

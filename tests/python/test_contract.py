@@ -78,3 +78,20 @@ def test_overlap_cases_differ_masked_and_agree_legacy(cases):
     lb = deepref.flatten(deepref.testcase("legacyB"))[0, 0]
     assert np.array_equal(la, lb)
     assert np.allclose(la, expected_array(cases[1]["legacyA"])[0, 0, :4], atol=1e-6)
+
+
+def test_flatten_opendcx_mode_reproduces_opendcx_files():
+    """mode="opendcx" against OpenDCX's own flattened files (written by OpenDCX 2.2.2, README
+    beside them): hardhard 0.922409534 / 0.0775904059 where the exact flattener gives 0.875 / 0.125,
+    and the coloured full matte's colour with alpha 0."""
+    from conftest import shared_data
+    hard = deepref.read(str(shared_data("opendcx", "hardhard.deep.exr")))
+    flat = deepref.flatten(hard, mode="opendcx", depth=True)
+    assert flat.shape == (4, 4, 5)
+    np.testing.assert_allclose(flat[0, 0], [0.922409534, 0.0, 0.0775904059, 1.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(deepref.flatten(hard)[0, 0], [0.875, 0.0, 0.125, 1.0], atol=1e-6)
+    np.testing.assert_allclose(deepref.flatten_pixel(hard.pixel(1, 2), mode="opendcx"),
+                               [0.922409534, 0.0, 0.0775904059, 1.0], atol=1e-6)
+    matte = deepref.read(str(shared_data("opendcx", "matte_coloured_full.deep.exr")))
+    np.testing.assert_allclose(deepref.flatten(matte, mode="opendcx")[3, 3],
+                               [0.7998046875, 0.199951171875, 0.199951171875, 0.0], atol=1e-6)

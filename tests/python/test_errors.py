@@ -166,10 +166,8 @@ def test_from_arrays_values_out_of_range():
 
 def test_flatten_modes_and_arguments():
     img = deepref.testcase("overlapA")
-    with pytest.raises(NotImplementedError, match="'opendcx'"):
-        deepref.flatten(img, mode="opendcx")
-    with pytest.raises(NotImplementedError, match="not in the deepref C\\+\\+ library yet"):
-        deepref.flatten_pixel(img.pixel(0, 0), mode="opendcx")
+    with pytest.raises(ValueError, match="does not combine with mode='opendcx'"):
+        deepref.flatten(img, mode="opendcx", subpixels=True)
     with pytest.raises(ValueError, match="'exact', 'legacy' or 'opendcx', not 'fast'"):
         deepref.flatten(img, mode="fast")
     with pytest.raises(ValueError, match="use one or the other"):

@@ -44,8 +44,14 @@ void printList(const char* label, const std::vector<std::string>& names) {
   std::cout << "\n";
 }
 
+deep::FlattenMode flattenMode(const std::string& name) {
+  if (name == "exact") return deep::FlattenMode::kExact;
+  if (name == "legacy") return deep::FlattenMode::kLegacy;
+  return deep::FlattenMode::kOpenDcx;  // the option's check admits only these three
+}
+
 struct DiffArgs {
-  std::string a, b, png;
+  std::string a, b, png, modeA = "exact", modeB = "exact";
   bool flat = false;
   deep::CompareThresholds thresholds;  ///< the options bind to its fields
 };
@@ -58,13 +64,18 @@ int run(const DiffArgs& args) {
   const bool flat = args.flat;
   deep::CompareSummary s;
   try {
-    s = flat ? deep::compareFlat(deep::flattenImage(a), deep::flattenImage(b), t, {"R", "G", "B", "A"})
+    s = flat ? deep::compareFlat(deep::flattenImage(a, flattenMode(args.modeA)),
+                                 deep::flattenImage(b, flattenMode(args.modeB)), t, {"R", "G", "B", "A"})
              : deep::compareDeep(a, b, t);
   } catch (const Error& e) {  // the library calls the files "A" and "B"
     throw Error("diff " + pathA + " " + pathB + ": " + e.what());
   }
   const deep::Verdict v = s.verdict(t);
-  std::cout << std::setprecision(6) << (flat ? "flattened " : "deep ") << pathA << " vs " << pathB << ":\n"
+  std::cout << std::setprecision(6) << (flat ? "flattened " : "deep ") << pathA;
+  if (flat && args.modeA != "exact") std::cout << " (" << args.modeA << ")";
+  std::cout << " vs " << pathB;
+  if (flat && args.modeB != "exact") std::cout << " (" << args.modeB << ")";
+  std::cout << ":\n"
             << "  pixels: " << s.pixels << ", differing: " << s.differingPixels << ", over warn (" << t.warn
             << "): " << s.pixelsOverWarn << ", over fail (" << t.fail << "): " << s.pixelsOverFail << "\n"
             << "  max abs diff: " << s.maxAbs;
@@ -93,10 +104,11 @@ int run(const DiffArgs& args) {
 
 Runner declareDiff(CLI::App& app) {
   auto args = std::make_shared<DiffArgs>();
-  describe(app, "A.exr B.exr [--flat] [--warn T] [--fail T] [--png OUT.png]",
+  describe(app, "A.exr B.exr [--flat [--mode-a M] [--mode-b M]] [--warn T] [--fail T] [--png OUT.png]",
            "Compares two deep files: sample counts, then every sample's R G B A Z ZBack and common\n"
            "AOVs after sorting each pixel, masks, flags and ids; or, with --flat, the R G B A of their\n"
-           "exact flattened results. Prints the largest and mean absolute difference, the worst\n"
+           "flattened results (exact unless --mode-a / --mode-b say legacy or opendcx: `diff F F --flat\n"
+           "--mode-b opendcx` shows where OpenDCX 2.2.2 departs from the exact result). Prints the largest and mean absolute difference, the worst\n"
            "pixel and how many pixels differ, and writes a difference picture with --png.\n"
            "Exit status: 0 same (every difference within --warn), 1 warning (some exceed --warn but\n"
            "none --fail), 2 failure (one exceeds --fail), as idiff; 3 structural difference (sample\n"
@@ -104,7 +116,15 @@ Runner declareDiff(CLI::App& app) {
            "picture cannot be written), 5 usage error.");
   app.add_option("A.exr", args->a, "first deep file")->required();
   app.add_option("B.exr", args->b, "second deep file")->required();
-  app.add_flag("--flat", args->flat, "compare the flattened results instead of the samples");
+  CLI::Option* flatFlag = app.add_flag("--flat", args->flat, "compare the flattened results instead of the samples");
+  CLI::Option* modeA = app.add_option("--mode-a", args->modeA, "with --flat: how A is flattened (exact, legacy, opendcx)")
+                           ->type_name("M")
+                           ->default_str("exact")
+                           ->check(CLI::IsMember({"exact", "legacy", "opendcx"}));
+  CLI::Option* modeB = app.add_option("--mode-b", args->modeB, "with --flat: how B is flattened (exact, legacy, opendcx)")
+                           ->type_name("M")
+                           ->default_str("exact")
+                           ->check(CLI::IsMember({"exact", "legacy", "opendcx"}));
   app.add_option("--warn", args->thresholds.warn, "warning threshold on absolute differences")
       ->type_name("T")
       ->default_str("1e-6")
@@ -115,6 +135,10 @@ Runner declareDiff(CLI::App& app) {
                           ->check(finiteNumber(0.0, 1e30));
   app.add_option("--png", args->png, "write the difference picture (heat ramp; red = structural difference)")
       ->type_name("OUT.png");
+  addCheck(app, [flatFlag, modeA, modeB] {
+    if (flatFlag->count() == 0 && (modeA->count() > 0 || modeB->count() > 0))
+      throw UsageError("--mode-a and --mode-b choose a flattener: they need --flat");
+  });
   addCheck(app, [args, fail] {
     deep::CompareThresholds& t = args->thresholds;
     if (fail->count() == 0) t.fail = std::max(1e-6, t.warn);  // --fail defaults to --warn when that is larger

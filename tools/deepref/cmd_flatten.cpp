@@ -94,7 +94,7 @@ Runner declareFlatten(CLI::App& app) {
   describe(app, "IN.exr -o OUT.(exr|png) [--legacy | --opendcx] [--part NAME] [--subpixels] [--background R,G,B] [--zoom N]",
            "Flattens every pixel of a deep file (the exact masked flattener of docs/deep-format.md\n"
            "section 5, or with --legacy the plain in-order \"over\" that ignores masks and flags, or with\n"
-           "--opendcx what OpenDCX 2.2.2 shows: docs/flattening.md section 8).\n"
+           "--opendcx what OpenDCX 2.2.2 shows: docs/flattening.md section 9).\n"
            "OUT.exr: flat FLOAT R, G, B, A, Z (and ZBack with --opendcx) with the deep file's windows. OUT.png: 8-bit sRGB of the\n"
            "display window, RGBA with straight alpha, or RGB over --background.");
   app.add_option("IN.exr", args->input, "deep OpenEXR file (scanline or tiled)")->required();

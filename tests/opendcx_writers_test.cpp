@@ -1,0 +1,126 @@
+// Every kind of file deepref writes, flattened by OpenDCX 2.2.2 itself (dcxflat, an independent
+// oracle): within 1e-5 of `deepref flatten --opendcx` on every pixel, and within 1e-5 of the
+// exact `deepref flatten` except in pixels where deep::openDcxDeparture names one of the rules
+// by which OpenDCX departs from the contract (docs/deep-format.md section 7). The pixels are
+// counted by reason and printed; the reasons a writer can avoid (matte colour, coincident
+// non-additive samples) must not occur, and `dcxflat chans` must show no channel of any file
+// aliased onto another (OpenDCX matches names by their last part). Skipped, with a message,
+// without dcxflat.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "deep/exr/deep_exr.h"
+#include "deep/flatten.h"
+#include "tests/test_support.h"
+
+namespace {
+
+namespace dd = deepref::deep;
+using deepref::testing::runCommand;
+using deepref::testing::runDeepref;
+using deepref::testing::scratchDir;
+
+std::string dcxflat() { return std::string(DEEPREF_SOURCE_DIR) + "/../shared/tools/opendcx/dcxflat"; }
+std::string scene(const std::string& name) { return std::string(DEEPREF_SOURCE_DIR) + "/scenes/" + name + ".json"; }
+
+struct Tally {
+  std::map<std::string, long> byReason;  // pixels where exact and OpenDCX differ, by reason
+  long pixels = 0;
+};
+
+/// Checks one written file and adds its differing pixels to `tally`.
+void checkFile(const std::string& path, const std::string& label, Tally& tally) {
+  SCOPED_TRACE(label);
+  const std::string dcx = path + ".dcx.exr", mine = path + ".mine.exr";
+  ASSERT_EQ(runCommand("'" + dcxflat() + "' flat '" + path + "' '" + dcx + "'").exitCode, 0);
+  ASSERT_EQ(runDeepref("flatten '" + path + "' --opendcx -o '" + mine + "'").exitCode, 0);
+  const auto chans = runCommand("'" + dcxflat() + "' chans '" + path + "'");
+  EXPECT_EQ(chans.exitCode, 0);
+  EXPECT_EQ(chans.output.find("COLLISION"), std::string::npos) << label << ": OpenDCX aliases a channel:\n"
+                                                               << chans.output;
+  const dd::DeepImage deep = dd::exr::readDeep(path);
+  const dd::FlatImage theirs = dd::exr::readFlat(dcx), predicted = dd::exr::readFlat(mine);
+  const dd::FlatImage exact = dd::flattenImage(deep);
+  ASSERT_EQ(theirs.dataWindow, deep.dataWindow());
+  const char* names[] = {"R", "G", "B", "A"};
+  const dd::Box2i& w = deep.dataWindow();
+  long worstPredicted = 0;
+  for (int y = w.minY; y <= w.maxY; ++y)
+    for (int x = w.minX; x <= w.maxX; ++x) {
+      double dPredicted = 0.0, dExact = 0.0;
+      for (const char* n : names) {
+        const double t = theirs.at(x, y, theirs.channelIndex(n));
+        dPredicted = std::max(dPredicted, std::fabs(t - predicted.at(x, y, predicted.channelIndex(n))));
+        dExact = std::max(dExact, std::fabs(t - exact.at(x, y, exact.channelIndex(n))));
+      }
+      if (dPredicted > 1e-5) ++worstPredicted;
+      ++tally.pixels;
+      if (dExact <= 1e-5) continue;
+      const dd::ConstPixelRef px = deep.pixel(x, y);
+      const dd::OpenDcxDeparture why = dd::openDcxDeparture(px.samples, px.count);
+      ++tally.byReason[dd::openDcxDepartureName(why)];
+      EXPECT_NE(why, dd::OpenDcxDeparture::kNone)
+          << label << " pixel (" << x << ", " << y << ") differs by " << dExact << " with no OpenDCX rule to explain it";
+    }
+  EXPECT_EQ(worstPredicted, 0) << label << ": pixels where flatten --opendcx misses dcxflat by more than 1e-5";
+}
+
+TEST(OpenDcxWriters, EveryWrittenFileFlattensInOpenDcxAsPredicted) {
+  if (runCommand("test -x '" + dcxflat() + "'").exitCode != 0)
+    GTEST_SKIP() << "no OpenDCX oracle (dcxflat) at " << dcxflat();
+  const std::string dir = scratchDir("opendcx_writers");
+  std::vector<std::pair<std::string, std::string>> files;  // label, path
+  for (const char* s : {"demo", "depth_of_field", "displaced_blob", "intersecting_planes", "motion_blur", "overlap_a",
+                        "overlap_b", "transparent_sphere", "volume_object"})
+    for (int spp : {1, 4}) {
+      const std::string out = dir + "/" + s + "." + std::to_string(spp) + ".exr";
+      ASSERT_EQ(runDeepref("render '" + scene(s) + "' -o '" + out + "' --resolution 24x18 --spp-per-cell " +
+                           std::to_string(spp) + " --threads 2 --quiet")
+                    .exitCode, 0) << s;
+      files.push_back({std::string("render ") + s + " spp " + std::to_string(spp), out});
+    }
+  const std::string a = dir + "/overlap_a.1.exr", b = dir + "/overlap_b.1.exr", v = dir + "/volume_object.1.exr";
+  struct Op { const char* label; std::string command, out; };
+  const std::vector<Op> ops = {
+      {"merge", "merge '" + a + "' '" + b + "' -o '" + dir + "/merge.exr'", dir + "/merge.exr"},
+      {"merge --tidy", "merge '" + a + "' '" + b + "' --tidy -o '" + dir + "/tidy.exr'", dir + "/tidy.exr"},
+      {"holdout", "holdout '" + a + "' --by '" + b + "' -o '" + dir + "/holdout.exr'", dir + "/holdout.exr"},
+      {"holdout --destructive", "holdout '" + a + "' --by '" + b + "' --destructive -o '" + dir + "/cut.exr'",
+       dir + "/cut.exr"},
+      {"matte --set", "matte '" + b + "' --set -o '" + dir + "/matte.exr'", dir + "/matte.exr"},
+      {"surface-type", "surface-type '" + v + "' --hard -o '" + dir + "/hard.exr'", dir + "/hard.exr"},
+      {"premult --by-coverage", "premult '" + a + "' --by-coverage -o '" + dir + "/folded.exr'", dir + "/folded.exr"},
+      {"premult --inverse", "premult '" + dir + "/folded.exr' --inverse -o '" + dir + "/unfolded.exr'",
+       dir + "/unfolded.exr"},
+      {"defocus", "defocus '" + dir + "/depth_of_field.1.exr' --fstop 2 --focus 6 -o '" + dir + "/defocus.exr'",
+       dir + "/defocus.exr"},
+      {"legacy", "legacy '" + a + "' -o '" + dir + "/legacy.exr'", dir + "/legacy.exr"},
+  };
+  for (const Op& op : ops) {
+    ASSERT_EQ(runDeepref(op.command).exitCode, 0) << op.label;
+    files.push_back({op.label, op.out});
+  }
+  Tally total;
+  for (const auto& [label, path] : files) {
+    Tally one;
+    checkFile(path, label, one);
+    std::cout << "[opendcx] " << label << ": " << one.pixels << " pixels";
+    for (const auto& [reason, n] : one.byReason) std::cout << ", " << reason << " " << n;
+    std::cout << "\n";
+    total.pixels += one.pixels;
+    for (const auto& [reason, n] : one.byReason) total.byReason[reason] += n;
+  }
+  std::cout << "[opendcx] all " << files.size() << " files: " << total.pixels << " pixels";
+  for (const auto& [reason, n] : total.byReason) std::cout << ", " << reason << " " << n;
+  std::cout << "\n";
+  EXPECT_EQ(total.byReason.count(dd::openDcxDepartureName(dd::OpenDcxDeparture::kMatteColour)), 0u);
+  EXPECT_EQ(total.byReason.count(dd::openDcxDepartureName(dd::OpenDcxDeparture::kCoincidentOrder)), 0u);
+}
+
+}  // namespace
