@@ -152,10 +152,11 @@ TEST(DefocusImage, ASlantedSurfaceStaysOpaqueWhenItsSplatsAreMadeCoincident) {
   // With the default 1% surface tolerance its splats in the centre pixel share one
   // depth and sum to alpha 1. With tolerance 0 they stay at their own depths, where
   // they are ADDITIVE groups of partial coverage (docs/deep-format.md section 5):
-  // side by side, not "over" each other, so the wall stays nearly opaque; what is
-  // missing is the 1/256 rounding of the splats' counts (a group short of 256 counts
-  // leaves its remainder open). Under the old rule (additive samples summing only
-  // when coincident) this pixel thinned to alpha 1 - prod(1 - share) < 0.9.
+  // side by side, not "over" each other. The splats' counts add up to exactly 256 per
+  // subpixel (discWeights), so each group fills its subpixel and the wall stays opaque
+  // (when each count was rounded alone, groups fell short of 256 and alpha was just under
+  // 1). Under the old rule (additive samples summing only when coincident) this pixel
+  // thinned to alpha 1 - prod(1 - share) < 0.9.
   LensSettings lens;
   lens.focusDistance = 10.0;
   lens.fStop = 1.4;
@@ -171,8 +172,7 @@ TEST(DefocusImage, ASlantedSurfaceStaysOpaqueWhenItsSplatsAreMadeCoincident) {
   const DeepImage apart = defocusImage(in, lens);
   const ConstPixelRef d = apart.pixel(4, 4);
   const double apartAlpha = flattenPixel(d.samples, d.count).a;
-  EXPECT_GT(apartAlpha, 0.99);
-  EXPECT_LT(apartAlpha, 1.0);
+  EXPECT_NEAR(apartAlpha, 1.0, 1e-6);
 }
 
 TEST(DefocusImage, GivesBitIdenticalResultsWithOneOrManyThreads) {

@@ -86,19 +86,23 @@ TEST(OpenDcxWriters, EveryWrittenFileFlattensInOpenDcxAsPredicted) {
       files.push_back({std::string("render ") + s + " spp " + std::to_string(spp), out});
     }
   const std::string a = dir + "/overlap_a.1.exr", b = dir + "/overlap_b.1.exr", v = dir + "/volume_object.1.exr";
+  // The holdout: a different scene (overlap_b shares overlap_a's red plane, so holding one out
+  // by the other makes coincident image and matte samples, which the contract merges and
+  // OpenDCX composites in stored order: a property of those inputs, not of the writer).
+  const std::string h = dir + "/transparent_sphere.1.exr";
   struct Op { const char* label; std::string command, out; };
   const std::vector<Op> ops = {
       {"merge", "merge '" + a + "' '" + b + "' -o '" + dir + "/merge.exr'", dir + "/merge.exr"},
       {"merge --tidy", "merge '" + a + "' '" + b + "' --tidy -o '" + dir + "/tidy.exr'", dir + "/tidy.exr"},
-      {"holdout", "holdout '" + a + "' --by '" + b + "' -o '" + dir + "/holdout.exr'", dir + "/holdout.exr"},
-      {"holdout --destructive", "holdout '" + a + "' --by '" + b + "' --destructive -o '" + dir + "/cut.exr'",
+      {"holdout", "holdout '" + a + "' --by '" + h + "' -o '" + dir + "/holdout.exr'", dir + "/holdout.exr"},
+      {"holdout --destructive", "holdout '" + a + "' --by '" + h + "' --destructive -o '" + dir + "/cut.exr'",
        dir + "/cut.exr"},
       {"matte --set", "matte '" + b + "' --set -o '" + dir + "/matte.exr'", dir + "/matte.exr"},
       {"surface-type", "surface-type '" + v + "' --hard -o '" + dir + "/hard.exr'", dir + "/hard.exr"},
       {"premult --by-coverage", "premult '" + a + "' --by-coverage -o '" + dir + "/folded.exr'", dir + "/folded.exr"},
       {"premult --inverse", "premult '" + dir + "/folded.exr' --inverse -o '" + dir + "/unfolded.exr'",
        dir + "/unfolded.exr"},
-      {"defocus", "defocus '" + dir + "/depth_of_field.1.exr' --fstop 2 --focus 6 -o '" + dir + "/defocus.exr'",
+      {"defocus", "defocus '" + dir + "/depth_of_field.1.exr' --fstop 1 --focus 2 --max-coc 3 -o '" + dir + "/defocus.exr'",
        dir + "/defocus.exr"},
       {"legacy", "legacy '" + a + "' -o '" + dir + "/legacy.exr'", dir + "/legacy.exr"},
   };
