@@ -128,4 +128,19 @@ TEST(OpenDcxOracle, ExactFlattenKeepsTheContractOnOpenDcxFiles) {
   }
 }
 
+/// `diff --flat --mode-b opendcx --explain` names the rule: hardhard's 16 pixels (4x4) differ by
+/// OpenDCX's overlap approximation (0.0474, README beside the file), matte_coloured_full's by
+/// the matte colour it adds.
+TEST(OpenDcxOracle, DiffExplainsWhereOpenDcxDeparts) {
+  DEEPREF_REQUIRE_TESTDATA("opendcx/hardhard.deep.exr");
+  const std::string hard = testdata("opendcx/hardhard.deep.exr");
+  const auto r = runDeepref("diff '" + hard + "' '" + hard + "' --flat --mode-b opendcx --explain --warn 1e-5");
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.output.find("overlap approximation 16;"), std::string::npos) << r.output;
+  const std::string matte = testdata("opendcx/matte_coloured_full.deep.exr");
+  const auto m = runDeepref("diff '" + matte + "' '" + matte + "' --flat --mode-b opendcx --explain --warn 1e-5");
+  EXPECT_NE(m.output.find("matte colour 16;"), std::string::npos) << m.output;
+  EXPECT_EQ(runDeepref("diff '" + hard + "' '" + hard + "' --explain").exitCode, 5);
+}
+
 }  // namespace

@@ -3,9 +3,11 @@
 // and exits with a CompareStatus (compare_status.h): 0 same, 1 warn, 2 fail
 // as idiff, 3 a structural difference, 4 an unreadable input, 5 a usage error.
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -50,9 +52,31 @@ deep::FlattenMode flattenMode(const std::string& name) {
   return deep::FlattenMode::kOpenDcx;  // the option's check admits only these three
 }
 
+/// --explain: the pixels whose flattened R, G, B, A differ by more than `warn`, counted by the
+/// rule of docs/deep-format.md section 7 (deep::openDcxDeparture of A's samples) that applies.
+void printExplanation(const deep::DeepImage& a, const deep::FlatImage& fa, const deep::FlatImage& fb, double warn) {
+  std::map<std::string, long> counts;
+  const char* names[] = {"R", "G", "B", "A"};
+  const deep::Box2i& w = fa.dataWindow;
+  for (int y = w.minY; y <= w.maxY; ++y)
+    for (int x = w.minX; x <= w.maxX; ++x) {
+      if (!fb.dataWindow.contains(x, y)) continue;
+      double d = 0.0;
+      for (const char* n : names)
+        d = std::max(d, std::fabs(static_cast<double>(fa.at(x, y, fa.channelIndex(n))) - fb.at(x, y, fb.channelIndex(n))));
+      if (!(d > warn)) continue;
+      const deep::ConstPixelRef px = a.pixel(x, y);
+      ++counts[deep::openDcxDepartureName(deep::openDcxDeparture(px.samples, px.count))];
+    }
+  std::cout << "  pixels over warn by OpenDCX rule (A's samples, docs/deep-format.md section 7):";
+  if (counts.empty()) std::cout << " none";
+  for (const auto& [name, n] : counts) std::cout << " " << name << " " << n << ";";
+  std::cout << "\n";
+}
+
 struct DiffArgs {
   std::string a, b, png, modeA = "exact", modeB = "exact";
-  bool flat = false;
+  bool flat = false, explain = false;
   deep::CompareThresholds thresholds;  ///< the options bind to its fields
 };
 
@@ -63,10 +87,15 @@ int run(const DiffArgs& args) {
   const deep::DeepImage b = deep::exr::readDeep(pathB);
   const bool flat = args.flat;
   deep::CompareSummary s;
+  deep::FlatImage fa, fb;
   try {
-    s = flat ? deep::compareFlat(deep::flattenImage(a, flattenMode(args.modeA)),
-                                 deep::flattenImage(b, flattenMode(args.modeB)), t, {"R", "G", "B", "A"})
-             : deep::compareDeep(a, b, t);
+    if (flat) {
+      fa = deep::flattenImage(a, flattenMode(args.modeA));
+      fb = deep::flattenImage(b, flattenMode(args.modeB));
+      s = deep::compareFlat(fa, fb, t, {"R", "G", "B", "A"});
+    } else {
+      s = deep::compareDeep(a, b, t);
+    }
   } catch (const Error& e) {  // the library calls the files "A" and "B"
     throw Error("diff " + pathA + " " + pathB + ": " + e.what());
   }
@@ -85,6 +114,7 @@ int run(const DiffArgs& args) {
     std::cout << "  sample-count mismatches: " << s.countMismatchPixels << " pixels; mask mismatches: "
               << s.maskMismatches << "; flag mismatches: " << s.flagMismatches << "; id mismatches: "
               << s.idMismatches << "\n";
+  if (args.explain && !s.structural()) printExplanation(a, fa, fb, t.warn);
   printList("channels only in A", s.onlyInA);
   printList("channels only in B", s.onlyInB);
   if (!args.png.empty()) {
@@ -104,11 +134,12 @@ int run(const DiffArgs& args) {
 
 Runner declareDiff(CLI::App& app) {
   auto args = std::make_shared<DiffArgs>();
-  describe(app, "A.exr B.exr [--flat [--mode-a M] [--mode-b M]] [--warn T] [--fail T] [--png OUT.png]",
+  describe(app, "A.exr B.exr [--flat [--mode-a M] [--mode-b M] [--explain]] [--warn T] [--fail T] [--png OUT.png]",
            "Compares two deep files: sample counts, then every sample's R G B A Z ZBack and common\n"
            "AOVs after sorting each pixel, masks, flags and ids; or, with --flat, the R G B A of their\n"
            "flattened results (exact unless --mode-a / --mode-b say legacy or opendcx: `diff F F --flat\n"
-           "--mode-b opendcx` shows where OpenDCX 2.2.2 departs from the exact result). Prints the largest and mean absolute difference, the worst\n"
+           "--mode-b opendcx --explain` shows where OpenDCX 2.2.2 departs from the exact result and\n"
+           "by which of its rules). Prints the largest and mean absolute difference, the worst\n"
            "pixel and how many pixels differ, and writes a difference picture with --png.\n"
            "Exit status: 0 same (every difference within --warn), 1 warning (some exceed --warn but\n"
            "none --fail), 2 failure (one exceeds --fail), as idiff; 3 structural difference (sample\n"
@@ -135,6 +166,12 @@ Runner declareDiff(CLI::App& app) {
                           ->check(finiteNumber(0.0, 1e30));
   app.add_option("--png", args->png, "write the difference picture (heat ramp; red = structural difference)")
       ->type_name("OUT.png");
+  CLI::Option* explain = app.add_flag(
+      "--explain", args->explain,
+      "with --flat: count the differing pixels by the OpenDCX rule that explains them (docs/deep-format.md section 7)");
+  addCheck(app, [flatFlag, explain] {
+    if (flatFlag->count() == 0 && explain->count() > 0) throw UsageError("--explain needs --flat");
+  });
   addCheck(app, [flatFlag, modeA, modeB] {
     if (flatFlag->count() == 0 && (modeA->count() > 0 || modeB->count() > 0))
       throw UsageError("--mode-a and --mode-b choose a flattener: they need --flat");
