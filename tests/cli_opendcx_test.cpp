@@ -143,4 +143,18 @@ TEST(OpenDcxOracle, DiffExplainsWhereOpenDcxDeparts) {
   EXPECT_EQ(runDeepref("diff '" + hard + "' '" + hard + "' --explain").exitCode, 5);
 }
 
+/// --opendcx is one flattener among three: it does not combine with --legacy or --subpixels
+/// (usage errors, exit 2, one line naming both options).
+TEST(OpenDcxOracle, FlattenOpenDcxRefusesOtherModes) {
+  DEEPREF_REQUIRE_TESTDATA("opendcx/hardhard.deep.exr");
+  const std::string in = testdata("opendcx/hardhard.deep.exr"), out = scratchDir("cli_opendcx_usage") + "/x.exr";
+  const auto legacy = runDeepref("flatten '" + in + "' --opendcx --legacy -o '" + out + "'");
+  EXPECT_EQ(legacy.exitCode, 2);
+  EXPECT_NE(legacy.output.find("--legacy and --opendcx"), std::string::npos) << legacy.output;
+  const auto sub = runDeepref("flatten '" + in + "' --opendcx --subpixels -o '" + out + "'");
+  EXPECT_EQ(sub.exitCode, 2);
+  EXPECT_NE(sub.output.find("--opendcx"), std::string::npos) << sub.output;
+  EXPECT_NE(runCommand("test -e '" + out + "'").exitCode, 0);  // nothing written
+}
+
 }  // namespace
