@@ -70,6 +70,9 @@ void checkOptions(const RenderOptions& o) {
     throw Error("render: region x " + std::to_string(o.region.minX) + ".." + std::to_string(o.region.maxX) + ", y " +
                 std::to_string(o.region.minY) + ".." + std::to_string(o.region.maxY) + " is not inside the " +
                 sizeText(o.width, o.height) + " image");
+  if (!limits::kMotionSegments.contains(o.motionSegments))
+    throw Error("render: motion segments " + std::to_string(o.motionSegments) + " is not in " +
+                rangeText(limits::kMotionSegments));
   if (!std::isfinite(o.shutter.x) || !std::isfinite(o.shutter.y) || o.shutter.y < o.shutter.x)
     throw Error("render: shutter [" + std::to_string(o.shutter.x) + ", " + std::to_string(o.shutter.y) +
                 "] is not an interval");
@@ -371,7 +374,7 @@ RenderResult render(const Scene& input, const Camera& camera, const RenderOption
   // Skinned and morphed meshes are posed on the CPU before dicing and the BVH.
   const bool deforming = std::any_of(input.instances.begin(), input.instances.end(),
                                      [&](const Instance& i) { return input.deforms(i); });
-  const Scene posed = deforming ? posedScene(input, options.shutter.x) : Scene{};
+  const Scene posed = deforming ? posedScene(input, options.shutter, options.motionSegments) : Scene{};
   const Scene& scene = deforming ? posed : input;
   const int threads = options.threads > 0 ? options.threads : std::max(1, tbb::info::default_concurrency());
   const deep::Box2i display = deep::Box2i::fromSize(options.width, options.height);
@@ -383,8 +386,11 @@ RenderResult render(const Scene& input, const Camera& camera, const RenderOption
   stats.threads = threads;
   const CameraModel cameraModel(scene, camera, options.width, options.height, options.shutter);
   const Clock::time_point buildStart = Clock::now();
-  TraceScene traceScene(scene, options.shutter, threads, options.motionSteps);
+  TraceScene traceScene(scene, options.shutter, threads, options.motionSteps, options.cullBackFaces);
   buildAccel(traceScene, scene, dice(scene, camera, cameraModel, options, outputs.progress), options.shadeAt, stats);
+  if (deforming)  // what posing warned about (a deforming mesh that is diced)
+    stats.warnings.insert(stats.warnings.end(), posed.warnings.begin() + std::ptrdiff_t(input.warnings.size()),
+                          posed.warnings.end());
   stats.buildSeconds = secondsSince(buildStart);
 
   const Shader shader(traceScene, options.shading, options.shutter);

@@ -40,6 +40,10 @@ struct RenderOptions {
   int maxLayers = static_cast<int>(limits::kMaxLayers.def);  ///< surface hits per ray
   int tileSize = 16;
   int motionSteps = 9;               ///< transform time steps of an animated instance over the shutter
+  /// Deformation motion blur: a skinned or morphed mesh that moves over the shutter is
+  /// posed at this many + 1 evenly spaced times (render_limits.h kMotionSegments).
+  int motionSegments = static_cast<int>(limits::kMotionSegments.def);
+  bool cullBackFaces = true;         ///< back faces of single-sided (doubleSided false) materials are not seen
   ClusterOptions cluster;            ///< with raysPerCell above: the deep::ClusterSettings of the render
   /// The part of the image to trace (inclusive pixel box inside width x height);
   /// empty = the whole image. Every pixel is a pure function of its position, so

@@ -101,6 +101,8 @@ void applyOverrides(const RenderOverrides& o, RenderSettings& s) {
     s.shutterClose = o.shutter->close;
   }
   s.maxLayers = whole(o.maxLayers, limits::kMaxLayers, "--max-layers", s.maxLayers);
+  s.motionSegments = whole(o.motionSegments, limits::kMotionSegments, "--motion-segments", s.motionSegments);
+  if (o.noCullBackFaces) s.cullBackFaces = false;
   ClusterOptions& c = s.clustering;
   c.maxSamples = whole(o.maxSamples, limits::kMaxSamples, "--max-samples", c.maxSamples);
   if (o.noCluster) c.enabled = false;
@@ -132,6 +134,8 @@ RenderOptions renderOptions(const RenderSettings& s, const RenderOverrides& o) {
   options.seed = s.seed;
   options.shutter = glm::vec2(s.shutterOpen, s.shutterClose);
   options.maxLayers = s.maxLayers;
+  options.motionSegments = s.motionSegments;
+  options.cullBackFaces = s.cullBackFaces;
   options.cluster = s.clustering;
   options.threads = whole(o.threads, limits::kThreads, "--threads", options.threads);
   return options;
@@ -225,7 +229,8 @@ std::string renderFingerprintText(const RenderJob& job, const std::vector<std::s
   t << "camera " << job.camera.name << "\nresolution " << o.width << "x" << o.height << "\nraysPerCell "
     << o.raysPerCell << "\nseed " << o.seed << "\nshading " << shadingModeName(o.shading) << "\nshadeAt "
     << shadeAtName(o.shadeAt) << "\nshutter " << exact(o.shutter.x) << " " << exact(o.shutter.y) << "\nmaxLayers "
-    << o.maxLayers << "\ntileSize " << o.tileSize << "\nmotionSteps " << o.motionSteps << "\ncluster "
+    << o.maxLayers << "\ntileSize " << o.tileSize << "\nmotionSteps " << o.motionSteps << "\nmotionSegments "
+    << o.motionSegments << "\ncullBackFaces " << (o.cullBackFaces ? "on" : "off") << "\ncluster "
     << (c.enabled ? "on" : "off") << " " << c.maxSamples << " " << exact(c.depthTolerance) << " "
     << exact(c.normalAngleDegrees) << " " << exact(c.colorTolerance) << "\n";
   if (job.frame) t << "frame " << *job.frame << " fps " << exact(job.fps) << "\n";

@@ -65,6 +65,8 @@ struct RenderOverrides {
   std::optional<PixelCrop> crop;            ///< --crop X0,Y0,X1,Y1
   std::optional<TileChoice> tile;           ///< --tile I/N (not with --crop)
   std::optional<int> maxLayers;             ///< --max-layers N
+  std::optional<int> motionSegments;        ///< --motion-segments N
+  bool noCullBackFaces = false;             ///< --no-cull-back-faces
   std::optional<int> maxSamples;            ///< --max-samples N
   bool noCluster = false;                   ///< --no-cluster
   std::optional<double> depthTolerance;     ///< --depth-tolerance X

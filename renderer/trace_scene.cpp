@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 
 #include "common/error.h"
 
@@ -16,6 +17,24 @@ struct TraceScene::MeshRecord {
   int accelMesh = -1;
   size_t faceCount = 0;
   bool vertexShaded = false;      // diced: shaded at vertices (markVertexShaded)
+  size_t timeSteps = 1;           // > 1: mesh.motionPositions (and motionNormals) over the shutter
+  /// Position of vertex i at shutter fraction `time`, as Embree interpolates the steps.
+  glm::vec3 position(uint32_t i, float time) const {
+    if (timeSteps < 2) return mesh.positions[i];
+    const auto [s, a] = segment(time);
+    return (1.0f - a) * mesh.motionPositions[s][i] + a * mesh.motionPositions[s + 1][i];
+  }
+  glm::vec3 normal(uint32_t i, float time) const {
+    if (timeSteps < 2 || mesh.motionNormals.empty()) return mesh.normals[i];
+    const auto [s, a] = segment(time);
+    return (1.0f - a) * mesh.motionNormals[s][i] + a * mesh.motionNormals[s + 1][i];
+  }
+  /// The segment holding shutter fraction `time` and the fraction inside it.
+  std::pair<size_t, float> segment(float time) const {
+    const float f = std::clamp(time, 0.0f, 1.0f) * static_cast<float>(timeSteps - 1);
+    const size_t s = std::min(static_cast<size_t>(f), timeSteps - 2);
+    return {s, f - static_cast<float>(s)};
+  }
 };
 
 struct TraceScene::InstanceRecord {
@@ -44,8 +63,8 @@ struct TraceScene::Classifier : HitClassifier {
   }
 };
 
-TraceScene::TraceScene(const Scene& scene, glm::vec2 shutter, int threads, int motionSteps)
-    : scene_(scene), shutter_(shutter), motionSteps_(std::max(2, motionSteps)),
+TraceScene::TraceScene(const Scene& scene, glm::vec2 shutter, int threads, int motionSteps, bool cullBackFaces)
+    : scene_(scene), shutter_(shutter), motionSteps_(std::max(2, motionSteps)), cullBackFaces_(cullBackFaces),
       accel_(std::make_unique<Accel>(threads)), classifier_(std::make_unique<Classifier>()) {
   classifier_->owner = this;
   // glTF 2.0 section 3.9.6: a primitive without a material uses the default
@@ -109,21 +128,42 @@ int TraceScene::addMesh(const Mesh& mesh) {
       throw Error(where + ": normal " + std::to_string(i) + " is not finite");
   }
   record->faceCount = record->indices.size() / static_cast<size_t>(record->verticesPerFace);
-  if (record->faceCount > 0) {
-    AccelMesh am;
-    am.name = mesh.name;
-    am.positions = mesh.positions.data();
-    am.vertexCount = nv;
-    am.indices = record->indices.data();
-    am.faceCount = record->faceCount;
-    am.verticesPerFace = record->verticesPerFace;
-    const Material& material =
-        mesh.material >= 0 ? scene_.materials[static_cast<size_t>(mesh.material)] : defaultMaterial_;
-    am.alwaysOpaque = material.alphaMode == Material::AlphaMode::kOpaque;
-    record->accelMesh = accel_->addMesh(am);
-  }
+  if (record->faceCount > 0) addAccelMesh(*record);
   meshes_.push_back(std::move(record));
   return static_cast<int>(meshes_.size() - 1);
+}
+
+// The record's mesh into Embree: its time steps (checked against the vertex count), opacity and culling.
+void TraceScene::addAccelMesh(MeshRecord& record) {
+  const Mesh& mesh = record.mesh;
+  const std::string where = "mesh '" + mesh.name + "'";
+  const size_t nv = mesh.positions.size();
+  std::vector<glm::vec3> steps;
+  if (mesh.motionPositions.size() >= 2) {
+    if (!mesh.motionNormals.empty() && mesh.motionNormals.size() != mesh.motionPositions.size())
+      throw Error(where + ": " + std::to_string(mesh.motionNormals.size()) + " normal time steps for " +
+                  std::to_string(mesh.motionPositions.size()) + " position time steps");
+    for (size_t s = 0; s < mesh.motionPositions.size(); ++s) {
+      const bool normalsBad = !mesh.motionNormals.empty() && mesh.motionNormals[s].size() != mesh.normals.size();
+      if (mesh.motionPositions[s].size() != nv || normalsBad)
+        throw Error(where + ": time step " + std::to_string(s) + " has " + std::to_string(mesh.motionPositions[s].size()) +
+                    " positions for " + std::to_string(nv) + " vertices");
+      steps.insert(steps.end(), mesh.motionPositions[s].begin(), mesh.motionPositions[s].end());
+    }
+    record.timeSteps = mesh.motionPositions.size();
+  }
+  AccelMesh am;
+  am.name = mesh.name;
+  am.positions = steps.empty() ? mesh.positions.data() : steps.data();
+  am.vertexCount = nv;
+  am.timeSteps = record.timeSteps;
+  am.indices = record.indices.data();
+  am.faceCount = record.faceCount;
+  am.verticesPerFace = record.verticesPerFace;
+  const Material& material = materialOf(record);
+  am.alwaysOpaque = material.alphaMode == Material::AlphaMode::kOpaque;
+  am.cullBackFaces = cullBackFaces_ && !material.doubleSided;
+  record.accelMesh = accel_->addMesh(am);
 }
 
 void TraceScene::addInstance(int meshIndex, const Instance& instance) {
@@ -248,15 +288,14 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const
   float w[4];
   int n = 0;
   interpolate(rec, hit, idx, w, n);
+  const float time = ray.time;
   glm::vec3 p(0.0f);
-  for (int i = 0; i < n; ++i) p += w[i] * m.positions[idx[i]];
+  for (int i = 0; i < n; ++i) p += w[i] * rec.position(idx[i], time);
 
   const uint32_t* face = &rec.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(rec.verticesPerFace)];
-  glm::vec3 ng;
-  if (rec.verticesPerFace == 3)
-    ng = glm::cross(m.positions[face[1]] - m.positions[face[0]], m.positions[face[2]] - m.positions[face[0]]);
-  else
-    ng = glm::cross(m.positions[face[2]] - m.positions[face[0]], m.positions[face[3]] - m.positions[face[1]]);
+  auto at = [&](int k) { return rec.position(face[k], time); };
+  const glm::vec3 ng = rec.verticesPerFace == 3 ? glm::cross(at(1) - at(0), at(2) - at(0))
+                                                : glm::cross(at(2) - at(0), at(3) - at(1));
 
   SurfacePoint sp;
   sp.position = glm::vec3(xf * glm::vec4(p, 1.0f));
@@ -266,13 +305,13 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const
   sp.shadingNormal = sp.geometricNormal;
   if (!m.normals.empty()) {
     glm::vec3 ns(0.0f);
-    for (int i = 0; i < n; ++i) ns += w[i] * m.normals[idx[i]];
+    for (int i = 0; i < n; ++i) ns += w[i] * rec.normal(idx[i], time);
     ns = nm * ns;
     const float l = glm::length(ns);
     if (l > 0.0f && std::isfinite(l)) sp.shadingNormal = ns / l;
   }
-  // Back faces are rendered (glTF makes culling optional) and lit as seen:
-  // both normals turn to face the ray, for single- and double-sided materials alike.
+  // Back faces reach here when they are double-sided (or culling is off): lit as
+  // seen, both normals turn to face the ray.
   if (glm::dot(sp.geometricNormal, ray.direction) > 0.0f) {
     sp.backFace = true;
     sp.geometricNormal = -sp.geometricNormal;

@@ -37,8 +37,11 @@ class TraceScene {
  public:
   /// Prepares (not yet builds) the tracer's view of `scene`, which must outlive
   /// this object. `shutter` = [open, close] in animation seconds; animated
-  /// instances get `motionSteps` transforms over it (>= 2), static ones one.
-  TraceScene(const Scene& scene, glm::vec2 shutter, int threads = 0, int motionSteps = 9);
+  /// instances get `motionSteps` transforms over it (>= 2), static ones one. A mesh with
+  /// Mesh::motionPositions becomes a multi-segment Embree mesh (deformation motion blur).
+  /// `cullBackFaces`: camera rays do not see the back faces of single-sided materials
+  /// (glTF doubleSided false); shadow rays always see both sides.
+  TraceScene(const Scene& scene, glm::vec2 shutter, int threads = 0, int motionSteps = 9, bool cullBackFaces = true);
   ~TraceScene();
   TraceScene(const TraceScene&) = delete;
   TraceScene& operator=(const TraceScene&) = delete;
@@ -90,12 +93,14 @@ class TraceScene {
   struct Classifier;
   const Material& materialOf(const MeshRecord& mesh) const;
   void interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const;
+  void addAccelMesh(MeshRecord& record);
   glm::vec4 baseColor(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n) const;
   void fillMaterial(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n, SurfacePoint& sp) const;
 
   const Scene& scene_;
   glm::vec2 shutter_;
   int motionSteps_;
+  bool cullBackFaces_;
   std::unique_ptr<Accel> accel_;
   std::vector<std::unique_ptr<MeshRecord>> meshes_;
   std::vector<InstanceRecord> instances_;

@@ -29,17 +29,41 @@ const char* errorName(RTCError code) {
 // must come first so the callback can cast its argument back.
 struct QueryContext {
   RTCIntersectContext base;
+  bool cull = true;                            // back faces of culling meshes are no hits
   const HitClassifier* classifier = nullptr;  // null: accept every candidate
   std::vector<AccelHit>* hits = nullptr;       // one ray's list, or (batches) one list per ray id
   uint64_t candidates = 0;
 };
 
+// What the filter knows of a mesh (Embree's geometry user data).
+struct GeometryInfo {
+  bool opaque = false;  // hits are accepted as they are (only culling runs)
+  bool cull = false;    // single-sided
+};
+
+// A back face: the ray runs along the face's counter-clockwise normal. Embree's Ng is
+// (v1 - v0) x (v2 - v0) for a triangle; the filter sees the ray and Ng in the same
+// (instance) space, and the sign of their dot product does not depend on the space.
+bool backFacing(const RTCFilterFunctionNArguments* args, unsigned n, unsigned i) {
+  const float d = RTCRayN_dir_x(args->ray, n, i) * RTCHitN_Ng_x(args->hit, n, i) +
+                  RTCRayN_dir_y(args->ray, n, i) * RTCHitN_Ng_y(args->hit, n, i) +
+                  RTCRayN_dir_z(args->ray, n, i) * RTCHitN_Ng_z(args->hit, n, i);
+  return d > 0.0f;
+}
+
 void intersectFilter(const RTCFilterFunctionNArguments* args) {
   auto* ctx = reinterpret_cast<QueryContext*>(args->context);
-  if (ctx->classifier == nullptr) return;
+  const auto* info = static_cast<const GeometryInfo*>(args->geometryUserPtr);
+  const bool cull = ctx->cull && info != nullptr && info->cull;
+  if (!cull && (ctx->classifier == nullptr || (info != nullptr && info->opaque))) return;
   const unsigned n = args->N;
   for (unsigned i = 0; i < n; ++i) {
     if (args->valid[i] != -1) continue;
+    if (cull && backFacing(args, n, i)) {
+      args->valid[i] = 0;  // not there: traversal goes on behind it
+      continue;
+    }
+    if (ctx->classifier == nullptr || (info != nullptr && info->opaque)) continue;
     std::vector<AccelHit>& list = ctx->hits[RTCRayN_id(args->ray, n, i)];
     AccelHit hit;
     hit.t = RTCRayN_tfar(args->ray, n, i);  // Embree sets tfar to the candidate's distance
@@ -72,6 +96,7 @@ struct Accel::Impl {
   std::vector<RTCScene> prototypes;
   std::vector<size_t> prototypeFaces;
   std::vector<bool> prototypeOpaque;
+  std::vector<std::unique_ptr<GeometryInfo>> geometryInfo;  // user data of the filter, stable addresses
   std::vector<RTCGeometry> instances;
   std::vector<int> instanceMesh;
   bool committed = false;
@@ -95,6 +120,7 @@ struct Accel::Impl {
     if (!message.empty()) throw Error("embree: " + what + ": " + message);
   }
   void initContext(QueryContext& ctx) const { rtcInitIntersectContext(&ctx.base); }
+  RTCGeometry newMeshGeometry(const AccelMesh& mesh, const std::string& where);
 
   ~Impl() {
     for (RTCGeometry g : instances) rtcReleaseGeometry(g);
@@ -103,6 +129,33 @@ struct Accel::Impl {
     if (device) rtcReleaseDevice(device);
   }
 };
+
+// The Embree geometry of `mesh`: its index buffer and one vertex buffer per time step.
+RTCGeometry Accel::Impl::newMeshGeometry(const AccelMesh& mesh, const std::string& where) {
+  const bool quads = mesh.verticesPerFace == 4;
+  RTCGeometry geom = rtcNewGeometry(device, quads ? RTC_GEOMETRY_TYPE_QUAD : RTC_GEOMETRY_TYPE_TRIANGLE);
+  check("creating the geometry of " + where);
+  if (mesh.timeSteps > 1) rtcSetGeometryTimeStepCount(geom, static_cast<unsigned>(mesh.timeSteps));
+  for (size_t step = 0; step < mesh.timeSteps; ++step) {
+    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(step),
+                                                                 RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                                 std::max<size_t>(mesh.vertexCount, 1)));
+    check("allocating the vertices of " + where);
+    if (mesh.vertexCount == 0) vertices[0] = vertices[1] = vertices[2] = 0.0f;
+    const glm::vec3* p = mesh.positions + step * mesh.vertexCount;
+    for (size_t i = 0; i < mesh.vertexCount; ++i) {
+      vertices[3 * i + 0] = p[i].x;
+      vertices[3 * i + 1] = p[i].y;
+      vertices[3 * i + 2] = p[i].z;
+    }
+  }
+  auto* indices = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_INDEX, 0, quads ? RTC_FORMAT_UINT4 : RTC_FORMAT_UINT3,
+      mesh.verticesPerFace * sizeof(uint32_t), mesh.faceCount));
+  check("allocating the indices of " + where);
+  std::copy(mesh.indices, mesh.indices + mesh.faceCount * static_cast<size_t>(mesh.verticesPerFace), indices);
+  return geom;
+}
 
 Accel::Accel(int threads) : impl_(std::make_unique<Impl>()) {
   const std::string config = threads > 0 ? "threads=" + std::to_string(threads) : std::string();
@@ -123,35 +176,29 @@ int Accel::addMesh(const AccelMesh& mesh) {
     throw Error(where + ": " + std::to_string(mesh.verticesPerFace) + " vertices per face (3 or 4 expected)");
   if (mesh.vertexCount > 0xFFFFFFFFull || mesh.faceCount > 0x7FFFFFFFull)
     throw Error(where + ": too many vertices or faces for Embree");
-  for (size_t i = 0; i < mesh.vertexCount; ++i) {
+  if (mesh.timeSteps < 1 || mesh.timeSteps > 129)
+    throw Error(where + ": " + std::to_string(mesh.timeSteps) + " time steps (1..129 expected)");
+  const size_t positionCount = mesh.vertexCount * mesh.timeSteps;
+  for (size_t i = 0; i < positionCount; ++i) {
     const glm::vec3& p = mesh.positions[i];
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-      throw Error(where + ": vertex " + std::to_string(i) + " is not finite (" + std::to_string(p.x) + ", " +
-                  std::to_string(p.y) + ", " + std::to_string(p.z) + ")");
+      throw Error(where + ": vertex " + std::to_string(i % std::max<size_t>(mesh.vertexCount, 1)) +
+                  (mesh.timeSteps > 1 ? " at time step " + std::to_string(i / mesh.vertexCount) : std::string()) +
+                  " is not finite (" + std::to_string(p.x) + ", " + std::to_string(p.y) + ", " +
+                  std::to_string(p.z) + ")");
   }
   const size_t indexCount = mesh.faceCount * static_cast<size_t>(mesh.verticesPerFace);
   for (size_t i = 0; i < indexCount; ++i)
     if (mesh.indices[i] >= mesh.vertexCount)
       throw Error(where + ": index " + std::to_string(i) + " = " + std::to_string(mesh.indices[i]) +
                   " is out of range (" + std::to_string(mesh.vertexCount) + " vertices)");
-
-  const bool quads = mesh.verticesPerFace == 4;
-  RTCGeometry geom = rtcNewGeometry(impl_->device, quads ? RTC_GEOMETRY_TYPE_QUAD : RTC_GEOMETRY_TYPE_TRIANGLE);
-  impl_->check("creating the geometry of " + where);
-  auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-      geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), std::max<size_t>(mesh.vertexCount, 1)));
-  auto* indices = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
-      geom, RTC_BUFFER_TYPE_INDEX, 0, quads ? RTC_FORMAT_UINT4 : RTC_FORMAT_UINT3,
-      mesh.verticesPerFace * sizeof(uint32_t), mesh.faceCount));
-  impl_->check("allocating the buffers of " + where);
-  if (mesh.vertexCount == 0) vertices[0] = vertices[1] = vertices[2] = 0.0f;
-  for (size_t i = 0; i < mesh.vertexCount; ++i) {
-    vertices[3 * i + 0] = mesh.positions[i].x;
-    vertices[3 * i + 1] = mesh.positions[i].y;
-    vertices[3 * i + 2] = mesh.positions[i].z;
-  }
-  std::copy(mesh.indices, mesh.indices + indexCount, indices);
-  if (!mesh.alwaysOpaque) rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
+  RTCGeometry geom = impl_->newMeshGeometry(mesh, where);
+  auto info = std::make_unique<GeometryInfo>();
+  info->opaque = mesh.alwaysOpaque;
+  info->cull = mesh.cullBackFaces;
+  rtcSetGeometryUserData(geom, info.get());
+  impl_->geometryInfo.push_back(std::move(info));
+  if (!mesh.alwaysOpaque || mesh.cullBackFaces) rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
   rtcCommitGeometry(geom);
   RTCScene scene = rtcNewScene(impl_->device);
   rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
@@ -231,6 +278,7 @@ void fillRay(const AccelRay& in, RTCRayHit& rh) {
 bool Accel::closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counters) const {
   QueryContext ctx;
   impl_->initContext(ctx);
+  ctx.cull = ray.cullBackFaces;
   RTCRayHit rh;
   fillRay(ray, rh);
   rtcIntersect1(impl_->top, &ctx.base, &rh);
@@ -250,6 +298,7 @@ bool Accel::allHits(const AccelRay& ray, const HitClassifier& classifier, std::v
   QueryContext ctx;
   impl_->initContext(ctx);
   ctx.classifier = &classifier;
+  ctx.cull = ray.cullBackFaces;
   ctx.hits = &hits;
   RTCRayHit rh;
   fillRay(ray, rh);
@@ -277,6 +326,7 @@ void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier
   impl_->initContext(ctx);
   ctx.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   ctx.classifier = &classifier;
+  ctx.cull = count == 0 || rays[0].cullBackFaces;
   ctx.hits = hits.data();
   if (count > 0)
     rtcIntersect1M(impl_->top, &ctx.base, stream.data(), static_cast<unsigned>(count), sizeof(RTCRayHit));

@@ -24,14 +24,20 @@ namespace deepref::renderer {
 /// A mesh in its own (object) space, as Embree takes it: triangles or quads.
 struct AccelMesh {
   std::string name;                 ///< for error messages
+  /// timeSteps * vertexCount positions, step by step: step s is the mesh at shutter
+  /// fraction s / (timeSteps - 1) (deformation motion blur; Embree interpolates linearly).
   const glm::vec3* positions = nullptr;
   size_t vertexCount = 0;
+  size_t timeSteps = 1;             ///< 1: a still mesh; 2..129: a multi-segment motion-blur mesh
   const uint32_t* indices = nullptr;  ///< verticesPerFace indices per face
   size_t faceCount = 0;
   int verticesPerFace = 3;          ///< 3 (triangles) or 4 (quads)
   /// Every hit on this mesh is opaque: its candidates skip the classifier (no
   /// filter callback, Embree's fastest path) and all-hits queries end on it.
   bool alwaysOpaque = false;
+  /// Single-sided: a face seen from behind (the ray along its counter-clockwise normal)
+  /// is no hit for rays that cull (AccelRay::cullBackFaces), as if it were not there.
+  bool cullBackFaces = false;
 };
 
 /// One ray: origin, direction (not necessarily unit), parametric range, time in [0,1] over the shutter.
@@ -41,6 +47,9 @@ struct AccelRay {
   float tnear = 0.0f;
   float tfar = 1e30f;
   float time = 0.0f;
+  /// Back faces of culling meshes (AccelMesh::cullBackFaces) are not hits. Camera rays
+  /// cull; shadow rays do not (docs/renderer.md). One batch (allHitsBatch) shares rays[0]'s choice.
+  bool cullBackFaces = true;
 };
 
 /// One intersection: parametric distance, which instance and face, the face's own coordinates.

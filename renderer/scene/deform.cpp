@@ -114,19 +114,46 @@ void Scene::deformedVertices(const Instance& inst, float t, std::vector<glm::vec
   }
 }
 
-Scene posedScene(const Scene& scene, float t) {
+namespace {
+
+/// `mesh` (a copy of the instance's source) posed at `t`, and at `segments` + 1 times over the shutter when `blur`.
+void poseMesh(const Scene& scene, const Instance& inst, glm::vec2 shutter, int segments, bool blur, Mesh& mesh) {
+  scene.deformedVertices(inst, shutter.x, mesh.positions, mesh.normals);
+  if (blur) {
+    mesh.motionPositions.resize(size_t(segments) + 1);
+    mesh.motionNormals.resize(mesh.normals.empty() ? 0 : size_t(segments) + 1);
+    for (int s = 0; s <= segments; ++s) {
+      const float t = s == 0 ? shutter.x : shutter.x + (shutter.y - shutter.x) * (float(s) / float(segments));
+      std::vector<glm::vec3> p, n;
+      scene.deformedVertices(inst, t, p, n);
+      mesh.motionPositions[size_t(s)] = std::move(p);
+      if (!mesh.normals.empty()) mesh.motionNormals[size_t(s)] = std::move(n);
+    }
+  }
+  mesh.morphTargets.clear();
+  mesh.morphWeights.clear();
+  mesh.influences = 0;
+  mesh.skinJoints.clear();
+  mesh.skinWeights.clear();
+}
+
+}  // namespace
+
+Scene posedScene(const Scene& scene, float t) { return posedScene(scene, glm::vec2(t, t), 1); }
+
+Scene posedScene(const Scene& scene, glm::vec2 shutter, int segments) {
   Scene posed = scene;
   std::vector<char> replaced(scene.meshes.size(), 0);
   for (Instance& inst : posed.instances) {
     if (!scene.deforms(inst)) continue;
     replaced[size_t(inst.mesh)] = 1;
     Mesh mesh = scene.meshes[size_t(inst.mesh)];
-    scene.deformedVertices(inst, t, mesh.positions, mesh.normals);
-    mesh.morphTargets.clear();
-    mesh.morphWeights.clear();
-    mesh.influences = 0;
-    mesh.skinJoints.clear();
-    mesh.skinWeights.clear();
+    const bool moves = shutter.y > shutter.x && segments >= 1 && scene.deformsOverTime(inst);
+    const bool blur = moves && !mesh.subdivision.enabled;
+    if (moves && !blur)
+      posed.warnings.push_back("mesh '" + mesh.name + "' deforms but is subdivided: diced once at shutter open, "
+                               "without deformation motion blur");
+    poseMesh(scene, inst, shutter, segments, blur, mesh);
     if (inst.skin >= 0) inst.node = -1;  // glTF: a skinned mesh's node transform is ignored
     inst.skin = -1;
     inst.mesh = int(posed.meshes.size());

@@ -29,11 +29,25 @@ class Warnings {
   std::map<std::string, std::pair<std::string, int>> byKey_;
 };
 
+/// One glTF image as decodeImage() left it: the decoded pixels, taken out of tinygltf's Image.
+struct DecodedImage {
+  int width = 0, height = 0, component = 0, bits = 0;
+  std::vector<unsigned char> pixels;  ///< width * height * component * bits / 8 bytes, rows top to bottom
+};
+
+/// tinygltf's image callback (TinyGLTF::SetImageLoader; `user` is a std::vector<DecodedImage>
+/// indexed by image): decodes with tinygltf's own loader (stb_image, expanded to RGBA) and
+/// moves the pixels out of tinygltf's Image into `user`, so that a decoded image exists once
+/// (loadTextures moves it on into the Texture), not as tinygltf's copy plus ours.
+bool decodeImage(tinygltf::Image* image, int imageIndex, std::string* err, std::string* warn, int reqWidth,
+                 int reqHeight, const unsigned char* bytes, int size, void* user);
+
 struct Context {
   const tinygltf::Model& model;
   std::string file;  ///< the path as given, the prefix of every message
   Warnings warnings;
   bool quantized = false;  ///< KHR_mesh_quantization is used: integer positions, normals, UVs allowed
+  std::vector<DecodedImage> images;  ///< per glTF image, from decodeImage (emptied as textures take them)
 
   /// Throws deepref::Error("<file>: <what>").
   [[noreturn]] void fail(const std::string& what) const;

@@ -350,6 +350,8 @@ Scene loadGltf(const std::string& path, const GltfLoadOptions& options) {
 
   tinygltf::Model model;
   tinygltf::TinyGLTF reader;
+  std::vector<gltf::DecodedImage> images;  // the decoded pixels, out of tinygltf's model
+  reader.SetImageLoader(&gltf::decodeImage, &images);
   std::string err, warn;
   const bool ok = binary ? reader.LoadBinaryFromFile(&model, &err, &warn, path)
                          : reader.LoadASCIIFromFile(&model, &err, &warn, path);
@@ -357,7 +359,7 @@ Scene loadGltf(const std::string& path, const GltfLoadOptions& options) {
   // tinygltf reports unreadable images and similar losses as warnings: refuse them.
   if (!warn.empty()) throw Error(path + ": " + oneLine(warn));
 
-  Context ctx{model, path, {}};
+  Context ctx{model, path, {}, false, std::move(images)};
   for (const std::string& e : model.extensionsUsed) ctx.quantized = ctx.quantized || e == "KHR_mesh_quantization";
   for (const std::string& e : model.extensionsRequired)
     if (!isSupportedGltfExtension(e)) ctx.fail("extension '" + e + "' is required but not supported");

@@ -1,7 +1,8 @@
 // glTF textures and materials to Scene textures and materials. Images come
-// decoded by tinygltf (its stb_image loader, expanded to RGBA, 8 or 16 bits per
-// channel); colour textures (base colour, emissive) are converted from sRGB to
-// linear with the exact IEC 61966-2-1 transfer function.
+// decoded by tinygltf's stb_image loader (expanded to RGBA, 8 or 16 bits per
+// channel) through decodeImage, which takes the pixels out of tinygltf's model,
+// and are kept at that precision: colour textures (base colour, emissive) are
+// decoded from sRGB to linear on lookup (Texture::texel).
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -69,12 +70,58 @@ void readTextureTransform(const Context& ctx, const tinygltf::TextureInfo& info,
   }
 }
 
+/// `img`'s pixels into `tex` as RGBA at the source precision (grey expanded): moved when
+/// they are RGBA already and no later texture uses the image, else copied.
+void takePixels(const Context& ctx, const std::string& iwho, DecodedImage& img, bool lastUser, Texture& tex) {
+  const int comps = img.component;
+  const int bytesPer = img.bits == 16 ? 2 : img.bits == 8 ? 1 : 0;
+  if (comps < 1 || comps > 4 || bytesPer == 0)
+    ctx.fail(iwho + ": unsupported pixel layout (" + std::to_string(comps) + " channels, " +
+             std::to_string(img.bits) + " bits)");
+  const size_t pixels = size_t(img.width) * size_t(img.height);
+  if (img.pixels.size() < pixels * size_t(comps * bytesPer))
+    ctx.fail(iwho + ": pixel data is shorter than " + std::to_string(img.width) + "x" + std::to_string(img.height) +
+             "x" + std::to_string(comps));
+  const size_t b = size_t(bytesPer);
+  tex.bytesPerChannel = bytesPer;
+  if (comps == 4 && lastUser) {
+    img.pixels.resize(pixels * 4 * b);
+    tex.bytes.swap(img.pixels);  // one decoded copy: tinygltf's buffer becomes the texture's
+    return;
+  }
+  tex.bytes.assign(pixels * 4 * b, 0xff);
+  for (size_t i = 0; i < pixels; ++i) {
+    const unsigned char* src = &img.pixels[i * size_t(comps) * b];
+    unsigned char* dst = &tex.bytes[i * 4 * b];
+    const int grey = comps <= 2 ? 1 : 0;  // grey (+ alpha): R = G = B
+    for (int c = 0; c < 3; ++c) std::memcpy(dst + size_t(c) * b, src + size_t(grey ? 0 : std::min(c, comps - 1)) * b, b);
+    if (comps == 2 || comps == 4) std::memcpy(dst + 3 * b, src + size_t(comps - 1) * b, b);
+  }
+  if (lastUser) std::vector<unsigned char>().swap(img.pixels);
+}
+
 std::string materialLabel(const Context& ctx, size_t m) {
   const std::string& name = ctx.model.materials[m].name;
   return name.empty() ? "material " + std::to_string(m) : "material " + std::to_string(m) + " '" + name + "'";
 }
 
 }  // namespace
+
+bool decodeImage(tinygltf::Image* image, int imageIndex, std::string* err, std::string* warn, int reqWidth,
+                 int reqHeight, const unsigned char* bytes, int size, void* user) {
+  if (!tinygltf::LoadImageData(image, imageIndex, err, warn, reqWidth, reqHeight, bytes, size, nullptr)) return false;
+  auto& store = *static_cast<std::vector<DecodedImage>*>(user);
+  if (imageIndex < 0) return true;
+  if (store.size() <= size_t(imageIndex)) store.resize(size_t(imageIndex) + 1);
+  DecodedImage& d = store[size_t(imageIndex)];
+  d.width = image->width;
+  d.height = image->height;
+  d.component = image->component;
+  d.bits = image->bits;
+  d.pixels.swap(image->image);
+  std::vector<unsigned char>().swap(image->image);
+  return true;
+}
 
 void loadTextures(Context& ctx, Scene& scene) {
   const tinygltf::Model& model = ctx.model;
@@ -117,31 +164,15 @@ void loadTextures(Context& ctx, Scene& scene) {
                                                                         ? std::string()
                                                                         : " ('" + img.uri + "')");
     if (tex.name.empty()) tex.name = img.name.empty() ? "texture" + std::to_string(t) : img.name;
-    if (img.width <= 0 || img.height <= 0 || img.image.empty())
+    DecodedImage* decoded = size_t(gt.source) < ctx.images.size() ? &ctx.images[size_t(gt.source)] : nullptr;
+    if (decoded == nullptr || decoded->width <= 0 || decoded->height <= 0 || decoded->pixels.empty())
       ctx.fail(iwho + ": could not be decoded (no pixel data)");
-    const int comps = img.component;
-    const int bytesPer = img.bits == 16 ? 2 : img.bits == 8 ? 1 : 0;
-    if (comps < 1 || comps > 4 || bytesPer == 0)
-      ctx.fail(iwho + ": unsupported pixel layout (" + std::to_string(comps) + " channels, " +
-               std::to_string(img.bits) + " bits)");
-    const size_t pixels = size_t(img.width) * size_t(img.height);
-    if (img.image.size() < pixels * size_t(comps * bytesPer))
-      ctx.fail(iwho + ": pixel data is shorter than " + std::to_string(img.width) + "x" +
-               std::to_string(img.height) + "x" + std::to_string(comps));
-    tex.width = img.width;
-    tex.height = img.height;
+    tex.width = decoded->width;
+    tex.height = decoded->height;
     tex.srgb = colour.count(int(t)) != 0;
-    // Kept at the source precision as RGBA (texel() decodes on lookup).
-    const size_t b = size_t(bytesPer);
-    tex.bytesPerChannel = bytesPer;
-    tex.bytes.assign(pixels * 4 * b, 0xff);
-    for (size_t i = 0; i < pixels; ++i) {
-      const unsigned char* src = &img.image[i * size_t(comps) * b];
-      unsigned char* dst = &tex.bytes[i * 4 * b];
-      const int grey = comps <= 2 ? 1 : 0;  // grey (+ alpha): R = G = B
-      for (int c = 0; c < 3; ++c) std::memcpy(dst + size_t(c) * b, src + size_t(grey ? 0 : std::min(c, comps - 1)) * b, b);
-      if (comps == 2 || comps == 4) std::memcpy(dst + 3 * b, src + size_t(comps - 1) * b, b);
-    }
+    const bool lastUser = std::none_of(model.textures.begin() + std::ptrdiff_t(t) + 1, model.textures.end(),
+                                       [&](const tinygltf::Texture& o) { return o.source == gt.source; });
+    takePixels(ctx, iwho, *decoded, lastUser, tex);
     scene.textures.push_back(std::move(tex));
   }
 }

@@ -39,6 +39,9 @@ inline constexpr IntLimit kSeed{0, 4294967295LL, 0};
 inline constexpr IntLimit kMaxLayers{1, 4096, 64};
 /// Deep samples per pixel after clustering, 0 = no cap.
 inline constexpr IntLimit kMaxSamples{0, 1 << 20, 0};
+/// Deformation motion blur: segments (time steps - 1) of a deforming mesh over the shutter.
+/// Embree takes at most 129 time steps.
+inline constexpr IntLimit kMotionSegments{1, 128, 4};
 /// Render threads, 0 = every core.
 inline constexpr IntLimit kThreads{0, 1024, 0};
 /// Clustering tolerances (docs/clustering.md).

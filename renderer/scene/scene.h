@@ -88,6 +88,10 @@ struct Mesh {
   int influences = 0;
   std::vector<uint32_t> skinJoints;
   std::vector<float> skinWeights;
+  /// Deformation motion blur (posedScene with segments): positions, and normals when the mesh
+  /// has them, at evenly spaced shutter fractions 0..1, step by step; step 0 equals `positions`.
+  /// Empty: the mesh is still (Embree interpolates linearly between steps).
+  std::vector<std::vector<glm::vec3>> motionPositions, motionNormals;
   int sourceMesh = -1;              ///< glTF mesh index it came from, or -1
   int sourcePrimitive = -1;         ///< primitive index within that glTF mesh, or -1
 };
@@ -224,6 +228,11 @@ struct Scene {
 /// A copy of `scene` with every deforming instance given its own mesh posed at time `t`
 /// (skinned ones in world space, their node dropped). Scenes without deformers are copied as they are.
 Scene posedScene(const Scene& scene, float t);
+/// posedScene at `shutter.x`, and every instance that deforms over [open, close] (animated
+/// joints or weights, close > open) also posed at `segments` + 1 evenly spaced times
+/// (Mesh::motionPositions/motionNormals) for deformation motion blur. Meshes marked for
+/// subdivision keep the shutter-open pose only (they are diced once; docs/gltf-support.md).
+Scene posedScene(const Scene& scene, glm::vec2 shutter, int segments);
 
 /// The sRGB transfer function's inverse (IEC 61966-2-1), for one channel in [0, 1].
 float srgbToLinear(float c);

@@ -275,12 +275,14 @@ void readSource(const Reader& r, const json& root, RenderSettings& s) {
   if (root.contains("gltfAnimation")) s.gltfAnimation = int(r.integer(root["gltfAnimation"], "gltfAnimation", 0, 1 << 20));
 }
 
-/// raysPerCell, seed and maxLayers: whole numbers within render_limits.h.
+/// raysPerCell, seed, maxLayers and motionSegments (whole numbers within render_limits.h), cullBackFaces.
 void readCounts(const Reader& r, const json& root, RenderSettings& s) {
   auto whole = [&](const char* key, const IntLimit& l) { return r.integer(root[key], key, l.min, l.max); };
   if (root.contains("raysPerCell")) s.raysPerCell = int(whole("raysPerCell", limits::kRaysPerCell));
   if (root.contains("seed")) s.seed = uint32_t(whole("seed", limits::kSeed));
   if (root.contains("maxLayers")) s.maxLayers = int(whole("maxLayers", limits::kMaxLayers));
+  if (root.contains("motionSegments")) s.motionSegments = int(whole("motionSegments", limits::kMotionSegments));
+  if (root.contains("cullBackFaces")) s.cullBackFaces = r.boolean(root["cullBackFaces"], "cullBackFaces");
 }
 
 }  // namespace
@@ -294,7 +296,7 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
   }
   const Reader r(path);
   r.checkKeys(root, "", {"scene", "gltfScene", "gltfAnimation", "resolution", "camera", "apertureRadius", "focusDistance", "shutter", "fps",
-                         "raysPerCell", "seed", "shading", "shadeAt", "maxLayers", "matte", "volumes", "subdivision",
+                         "raysPerCell", "seed", "shading", "shadeAt", "maxLayers", "motionSegments", "cullBackFaces", "matte", "volumes", "subdivision",
                          "clustering", "outputs", "background"});
   RenderSettings s;
   s.settingsPath = path;

@@ -62,6 +62,8 @@ struct RenderSettings {
   std::string shading = "lambert";  ///< one of kShadingModeNames (checked when read)
   std::string shadeAt = "hits";     ///< "hits" or "vertices" (diced meshes shaded at their vertices)
   int maxLayers = static_cast<int>(limits::kMaxLayers.def);  ///< hits collected per ray at most
+  int motionSegments = static_cast<int>(limits::kMotionSegments.def);  ///< deformation motion blur segments
+  bool cullBackFaces = true;        ///< back faces of single-sided materials unseen (false: debugging)
   std::vector<std::string> matteObjects;  ///< node (instance) or volume names
   std::vector<Volume> volumes;
   std::vector<ObjectSubdivision> subdivision;

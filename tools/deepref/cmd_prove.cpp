@@ -206,6 +206,8 @@ int prove(ProveArgs& args) {
   std::vector<Entry> entries = {{s.sceneDir, "abut", "opaque", true},       {s.sceneDir, "hide", "opaque", true},
                                 {s.sceneDir, "intersect", "opaque", true},  {s.sceneDir, "spheres", "opaque", true},
                                 {s.sceneDir, "transparent", "transparent", true}, {s.sceneDir, "motion", "motion", false}};
+  // A skinned, motion-blurred character (scenes/make_character.py) rendered apart from its set.
+  entries.push_back({s.sceneDir, "character", "character", true});
   // The shipped scenes (every settings file directly in --shipped): integrity and collapsing only.
   const std::string shipped = args.shipped.value_or(args.quick ? "" : "scenes");
   if (!shipped.empty() && fs::is_directory(shipped)) {

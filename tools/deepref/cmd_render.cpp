@@ -153,6 +153,13 @@ void declareSampling(CLI::App& app, renderer::RenderOverrides& o) {
       ->type_name("N")
       ->default_str(orSettings(std::to_string(limits::kMaxLayers.def)))
       ->check(wholeNumber(limits::kMaxLayers.min, limits::kMaxLayers.max));
+  app.add_option("--motion-segments", o.motionSegments,
+                 "deformation motion blur: a skinned or morphed mesh moving over the shutter is posed at N+1 times")
+      ->type_name("N")
+      ->default_str(orSettings(std::to_string(limits::kMotionSegments.def)))
+      ->check(wholeNumber(limits::kMotionSegments.min, limits::kMotionSegments.max));
+  app.add_flag("--no-cull-back-faces", o.noCullBackFaces,
+               "debugging: camera rays also see the back faces of single-sided (doubleSided false) materials");
 }
 
 void declareClustering(CLI::App& app, renderer::RenderOverrides& o) {
