@@ -169,4 +169,34 @@ TEST(RenderSkin, DeformingMeshesBecomeMultiSegmentMeshes) {
   EXPECT_THROW(renderer::parseRenderSettings(R"({"motionSegments": 129})", "s.json"), Error);
 }
 
+TEST(RenderSkin, ShippedCharacterAlphaChangesWhereItsJointsMove) {
+  // scenes/character.gltf, the character alone (glTF scene "A") seen from the front: between
+  // 0.5 s and 1.0 s the hips walk 0.35 units in x and the chain sways, so pixels along the
+  // body change alpha; rows below the floor line (nothing there) stay empty.
+  const std::string path = std::string(DEEPREF_SOURCE_DIR) + "/scenes/character.gltf";
+  renderer::GltfLoadOptions lo;
+  lo.scene = "A";
+  const renderer::Scene scene = renderer::loadGltf(path, lo);
+  renderer::Camera cam = deepref::testing::orthoCamera(1.2f, 1.2f);
+  cam.transform[3] = glm::vec4(0.0f, 0.9f, 5.0f, 1.0f);
+  const std::string dir = deepref::testing::scratchDir("render_character");
+  renderer::RenderOptions o = deepref::testing::tinyOptions(24, 24);
+  o.shutter = glm::vec2(0.5f);
+  const auto early = deepref::testing::renderToFile(scene, cam, o, dir + "/t05.exr");
+  o.shutter = glm::vec2(1.0f);
+  const auto late = deepref::testing::renderToFile(scene, cam, o, dir + "/t10.exr");
+  int changed = 0, changedTop = 0;
+  for (int y = 0; y < 24; ++y)
+    for (int x = 0; x < 24; ++x) {
+      const bool differs = std::fabs(early.beauty.at(x, y, 3) - late.beauty.at(x, y, 3)) > 0.1f;
+      changed += differs;
+      changedTop += differs && y < 8;  // world y above 1.3: the neck joint's part
+      if (y >= 22) {
+        EXPECT_EQ(early.beauty.at(x, y, 3), 0.0f) << "below the feet: " << x << "," << y;
+      }
+    }
+  EXPECT_GT(changed, 20);
+  EXPECT_GT(changedTop, 3);
+}
+
 }  // namespace

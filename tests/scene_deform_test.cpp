@@ -121,26 +121,31 @@ void expectNear(const std::vector<glm::vec3>& got, const std::vector<glm::vec3>&
       ASSERT_NEAR(got[v][c], want[v][c], tol) << what << " vertex " << v << " axis " << c;
 }
 
-/// Skinned vertices of the file's one skinned instance at keys k0 and k1 match the
-/// specification, and the two poses differ (the joints move).
-void checkSkin(const std::string& file, size_t k0, size_t k1) {
-  const std::string path = deepref::testing::testdata("gltf/" + file);
+/// Skinned vertices of the file's one skinned instance (mesh 0, skin 0) at keys k0 and k1
+/// match the specification, and the two poses differ (the joints move).
+void checkSkinAt(const std::string& path, const std::string& file, size_t k0, size_t k1) {
   const tinygltf::Model m = readModel(path);
   const Scene s = renderer::loadGltf(path);
-  ASSERT_EQ(s.instances.size(), 1u);
-  ASSERT_GE(s.instances[0].skin, 0);
+  size_t skinned = 0, index = 0;
+  for (size_t i = 0; i < s.instances.size(); ++i)
+    if (s.instances[i].skin >= 0) ++skinned, index = i;
+  ASSERT_EQ(skinned, 1u);
   for (const std::string& w : s.warnings) EXPECT_EQ(w.find("skin"), std::string::npos) << w;
   float moved = 0.0f;
   std::vector<glm::vec3> first;
   for (size_t key : {k0, k1}) {
     std::vector<glm::vec3> p, n;
-    s.deformedVertices(s.instances[0], keyTime(m, key), p, n);
+    s.deformedVertices(s.instances[index], keyTime(m, key), p, n);
     expectNear(p, expectedSkinned(m, key), 1e-5f, file.c_str());
     if (first.empty()) first = p;
     else
       for (size_t v = 0; v < p.size(); ++v) moved = std::max(moved, glm::length(p[v] - first[v]));
   }
   EXPECT_GT(moved, 0.1f) << file << ": the joints should move the vertices between the two keys";
+}
+
+void checkSkin(const std::string& file, size_t k0, size_t k1) {
+  checkSkinAt(deepref::testing::testdata("gltf/" + file), file, k0, k1);
 }
 
 TEST(Skin, RiggedSimpleMatchesItsJointMatricesAtTwoKeys) {
@@ -151,6 +156,23 @@ TEST(Skin, RiggedSimpleMatchesItsJointMatricesAtTwoKeys) {
 TEST(Skin, SimpleSkinMatchesItsJointMatricesAtTwoKeys) {
   DEEPREF_REQUIRE_TESTDATA("gltf/SimpleSkin.gltf");
   checkSkin("SimpleSkin.gltf", 0, 3);
+}
+
+TEST(Skin, ShippedCharacterMatchesItsJointMatricesAtTwoKeys) {
+  // scenes/character.gltf (scenes/make_character.py): four joints, four influences per
+  // vertex, walking and swaying; keys 3 and 12 (0.3 s and 1.2 s).
+  checkSkinAt(std::string(DEEPREF_SOURCE_DIR) + "/scenes/character.gltf", "character.gltf", 3, 12);
+  const Scene s = renderer::loadGltf(std::string(DEEPREF_SOURCE_DIR) + "/scenes/character.gltf");
+  ASSERT_FALSE(s.meshes.empty());
+  EXPECT_EQ(s.meshes[0].influences, 4);
+  EXPECT_EQ(s.skins.at(0).joints.size(), 4u);
+  size_t fourWay = 0;  // vertices whose four weights are all non-zero
+  for (size_t v = 0; v < s.meshes[0].positions.size(); ++v) {
+    int nonZero = 0;
+    for (int i = 0; i < 4; ++i) nonZero += s.meshes[0].skinWeights[v * 4 + size_t(i)] > 0.0f;
+    fourWay += nonZero == 4;
+  }
+  EXPECT_GT(fourWay, s.meshes[0].positions.size() / 2);
 }
 
 /// Appends `bytes` to buffer 0 as a new buffer view and accessor; returns the accessor index.
