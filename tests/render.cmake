@@ -9,5 +9,5 @@ deepref_test(render_flags_test SOURCES render_flags_test.cpp
 deepref_test(render_job_test SOURCES render_job_test.cpp LIBS deepref_renderer LABEL unit)
 # Skinned and morphed glTF models rendered (renderer/scene/deform.cpp posing before the BVH).
 deepref_test(render_deform_test SOURCES render_deform_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
-deepref_test(render_cull_test SOURCES render_cull_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
+deepref_test(render_gltf_test SOURCES render_gltf_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
 deepref_test(render_parts_test SOURCES render_parts_test.cpp LIBS deepref_renderer LABEL unit)

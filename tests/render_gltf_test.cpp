@@ -1,4 +1,6 @@
-// Back-face culling of single-sided materials (glTF doubleSided false): camera rays do
+// Khronos samples rendered as ../shared/testdata/gltf/SOURCES.md says (TwoSidedPlane shows
+// its texture from both sides; TextureTransformTest applies KHR_texture_transform), and
+// back-face culling of single-sided materials (glTF doubleSided false): camera rays do
 // not see a face from behind, in the beauty or in the deep output; shadow rays do (a
 // single-sided surface still blocks light). Expected coverage follows from the geometry:
 // an orthographic 8x8 view of [-1, 1]^2 has pixels 0.25 units wide, so the square
@@ -170,6 +172,59 @@ TEST(RenderCull, TwoSidedPlaneShowsItsTextureFromBothSides) {
       meanDiff += std::fabs(up - down) / 36.0;
     }
   EXPECT_LT(meanDiff, 0.005);
+}
+
+/// KHR_texture_transform's matrix T * R * S as the extension's README defines it (column-major 3x3).
+glm::mat3 textureTransform(glm::vec2 offset, float rotation, glm::vec2 scale) {
+  const glm::mat3 t(glm::vec3(1, 0, 0), glm::vec3(0, 1, 0), glm::vec3(offset, 1));
+  const float c = std::cos(rotation), s = std::sin(rotation);
+  const glm::mat3 r(glm::vec3(c, -s, 0), glm::vec3(s, c, 0), glm::vec3(0, 0, 1));
+  const glm::mat3 sc(glm::vec3(scale.x, 0, 0), glm::vec3(0, scale.y, 0), glm::vec3(0, 0, 1));
+  return t * r * sc;
+}
+
+TEST(RenderGltf, TextureTransformTestAppliesEachTransformAsSpecified) {
+  // TextureTransformTest's six planes carry KHR_texture_transform on their base colour
+  // textures (values as in the file: materials 0..5). Rendering the file must give the same
+  // image as the same scene with each transform applied by this test to the plane's UVs and
+  // the extension dropped, and a different image from the extension ignored (the arrows then
+  // miss the "Correct" markers).
+  DEEPREF_REQUIRE_TESTDATA("gltf/TextureTransformTest/TextureTransformTest.gltf");
+  const renderer::Scene scene =
+      renderer::loadGltf(deepref::testing::testdata("gltf/TextureTransformTest/TextureTransformTest.gltf"));
+  ASSERT_GE(scene.materials.size(), 9u);
+  const glm::mat3 expected[6] = {textureTransform({0.5f, 0.0f}, 0.0f, {1, 1}),
+                                 textureTransform({0.0f, 0.5f}, 0.0f, {1, 1}),
+                                 textureTransform({0.5f, 0.5f}, 0.0f, {1, 1}),
+                                 textureTransform({0.0f, 0.0f}, 0.39269908169872414f, {1, 1}),
+                                 textureTransform({0.0f, 0.0f}, 0.0f, {1.5f, 1.5f}),
+                                 textureTransform({-0.2f, -0.1f}, 0.3f, {1.5f, 1.5f})};
+  renderer::Scene baked = scene, ignored = scene;
+  for (renderer::Material& m : baked.materials) m.baseColorTransform = glm::mat3(1.0f);
+  for (renderer::Material& m : ignored.materials) m.baseColorTransform = glm::mat3(1.0f);
+  int transformed = 0;
+  for (renderer::Mesh& mesh : baked.meshes) {
+    if (mesh.material < 0 || mesh.material >= 6) continue;
+    for (glm::vec2& uv : mesh.uv0) uv = glm::vec2(expected[mesh.material] * glm::vec3(uv, 1.0f));
+    ++transformed;
+  }
+  EXPECT_EQ(transformed, 6);
+  renderer::Camera cam = orthoCamera(1.6f, 1.2f);
+  cam.transform[3] = glm::vec4(0.0f, 0.0f, 5.0f, 1.0f);
+  const std::string dir = deepref::testing::scratchDir("render_texture_transform");
+  const renderer::RenderOptions o = tinyOptions(64, 48);
+  const auto got = renderToFile(scene, cam, o, dir + "/file.exr");
+  const auto want = renderToFile(baked, cam, o, dir + "/baked.exr");
+  const auto without = renderToFile(ignored, cam, o, dir + "/ignored.exr");
+  double maxDiff = 0.0, ignoredDiff = 0.0;
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x)
+      for (size_t c = 0; c < 4; ++c) {
+        maxDiff = std::max(maxDiff, double(std::fabs(got.beauty.at(x, y, c) - want.beauty.at(x, y, c))));
+        ignoredDiff += std::fabs(got.beauty.at(x, y, c) - without.beauty.at(x, y, c));
+      }
+  EXPECT_LT(maxDiff, 1e-4);
+  EXPECT_GT(ignoredDiff, 50.0) << "ignoring the extension must change the picture";
 }
 
 }  // namespace
