@@ -18,6 +18,8 @@ nlohmann::json renderReport(const RenderJob& job, const RenderResult& result, do
   j["shadeAt"] = shadeAtName(o.shadeAt);
   j["seed"] = o.seed;
   j["shutter"] = {o.shutter.x, o.shutter.y};
+  j["motionSegments"] = o.motionSegments;   // deformation motion blur (docs/render-settings.md)
+  j["cullBackFaces"] = o.cullBackFaces;
   const deep::Box2i region = renderRegion(o);
   j["region"] = {{"x0", region.minX}, {"y0", region.minY}, {"x1", region.maxX + 1}, {"y1", region.maxY + 1},
                  {"note", "half-open pixel ranges of the part rendered"}};

@@ -199,4 +199,53 @@ TEST(RenderSkin, ShippedCharacterAlphaChangesWhereItsJointsMove) {
   EXPECT_GT(changedTop, 3);
 }
 
+TEST(RenderMorph, MorphBlurCombinesWithTheNodesTransformBlur) {
+  // A unit square morphed +1 in x (weight 0 -> 1) on a node translated +1 in y, both LINEAR
+  // over the shutter [0, 1]: it slides along the diagonal. Pixel (12, 3) covers x and y in
+  // [1, 1.25]; the square reaches it only after t = 0.5, by (4t - 2)^2 of it until t = 0.75,
+  // then wholly: 0.25 / 3 + 0.25 = 1/3 on average. Without the morph blur (or without the
+  // node's) the square would never get there.
+  renderer::Scene scene;
+  renderer::Node node;
+  node.name = "slider";
+  renderer::AnimationChannel up;
+  up.path = renderer::AnimationChannel::Path::kTranslation;
+  up.times = {0.0f, 1.0f};
+  up.values = {glm::vec4(0.0f), glm::vec4(0.0f, 1.0f, 0.0f, 0.0f)};
+  node.animation.push_back(up);
+  node.weightAnimation.times = {0.0f, 1.0f};
+  node.weightAnimation.count = 1;
+  node.weightAnimation.values = {0.0f, 1.0f};
+  scene.nodes.push_back(node);
+  scene.materials.push_back(renderer::Material{});
+  renderer::Mesh mesh;
+  mesh.name = "square";
+  mesh.positions = {{-0.5f, -0.5f, 0.0f}, {0.5f, -0.5f, 0.0f}, {0.5f, 0.5f, 0.0f}, {-0.5f, 0.5f, 0.0f}};
+  mesh.indices = {0, 1, 2, 0, 2, 3};
+  mesh.material = 0;
+  renderer::MorphTarget right;
+  right.positions.assign(4, glm::vec3(1.0f, 0.0f, 0.0f));
+  mesh.morphTargets.push_back(right);
+  scene.meshes.push_back(mesh);
+  renderer::Instance inst;
+  inst.name = "square";
+  inst.mesh = 0;
+  inst.node = 0;
+  inst.objectId = 1;
+  scene.instances.push_back(inst);
+  renderer::Camera cam = deepref::testing::orthoCamera(2.0f, 2.0f);
+  cam.transform[3] = glm::vec4(0.0f, 0.0f, 5.0f, 1.0f);
+  renderer::RenderOptions o = deepref::testing::tinyOptions(16, 16);
+  o.shutter = glm::vec2(0.0f, 1.0f);
+  const auto r = deepref::testing::renderToFile(scene, cam, o,
+                                                deepref::testing::scratchDir("render_morph_blur") + "/blur.exr");
+  EXPECT_NEAR(r.beauty.at(12, 3, 3), 1.0f / 3.0f, 0.1f);
+  EXPECT_NEAR(r.beauty.at(3, 12, 3), 0.0f, 1e-6f) << "x, y in [-1.25, -1]: never covered";
+  double total = 0.0;
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 16; ++x) total += r.beauty.at(x, y, 3);
+  EXPECT_NEAR(total, 16.0, 0.2);
+  EXPECT_LT(r.stats.integrityMaxAbs, 1e-5);
+}
+
 }  // namespace
