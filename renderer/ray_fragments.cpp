@@ -201,7 +201,7 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
     f.a = alpha;
     if (!sp.matte) {
       glm::vec3 c;
-      if (!scene_.shadeFromVertices(hit, c)) {  // diced meshes under --shade-at vertices
+      if (!scene_.shadeFromVertices(hit, ray.time, c)) {  // diced meshes under --shade-at vertices
         AccelCounters shadow;
         c = shader_.shade(sp, ray, scratch.shadowHits, &shadow);
         counters.shadowRays += shadow.queries;

@@ -44,7 +44,8 @@ struct TraceScene::InstanceRecord {
   bool animated = false;
   glm::mat4 transform{1.0f};      // static instances: object to world
   glm::mat3 normalMatrix{1.0f};   // static instances: inverse transpose of its linear part
-  std::vector<glm::vec3> vertexShades;  // shaded colour per mesh vertex (vertex-shaded meshes)
+  std::vector<glm::vec3> vertexShades;  // shaded colour per mesh vertex and time step (vertex-shaded meshes)
+  int shadeSteps = 1;                   // time steps in vertexShades, evenly over the shutter
 };
 
 struct TraceScene::Classifier : HitClassifier {
@@ -362,13 +363,20 @@ size_t TraceScene::vertexShadedCount(uint32_t instance) const {
   return rec.vertexShaded ? rec.mesh.positions.size() : 0;
 }
 
+int TraceScene::transformSteps(uint32_t instance) const { return instances_.at(instance).animated ? motionSteps_ : 1; }
+
 SurfacePoint TraceScene::vertexSurface(uint32_t instance, uint32_t vertex, const AccelRay& eyeRay) const {
   const InstanceRecord& inst = instances_.at(instance);
   const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
-  const Mesh& m = rec.mesh;
+  glm::mat4 xf = inst.transform;
+  glm::mat3 nm = inst.normalMatrix;
+  if (inst.animated) {
+    xf = accel_->instanceTransform(instance, eyeRay.time);
+    nm = glm::transpose(glm::inverse(glm::mat3(xf)));
+  }
   SurfacePoint sp;
-  sp.position = glm::vec3(inst.transform * glm::vec4(m.positions.at(vertex), 1.0f));
-  const glm::vec3 nw = inst.normalMatrix * m.normals.at(vertex);
+  sp.position = glm::vec3(xf * glm::vec4(rec.position(vertex, eyeRay.time), 1.0f));
+  const glm::vec3 nw = nm * rec.normal(vertex, eyeRay.time);
   const float len = glm::length(nw);
   sp.geometricNormal = len > 0.0f && std::isfinite(len) ? nw / len : -glm::normalize(eyeRay.direction);
   if (glm::dot(sp.geometricNormal, eyeRay.direction) > 0.0f) {
@@ -384,20 +392,34 @@ SurfacePoint TraceScene::vertexSurface(uint32_t instance, uint32_t vertex, const
   return sp;
 }
 
-void TraceScene::setVertexShades(uint32_t instance, std::vector<glm::vec3> shades) {
-  if (shades.size() != vertexShadedCount(instance)) throw Error("setVertexShades: one colour per vertex needed");
+void TraceScene::setVertexShades(uint32_t instance, std::vector<glm::vec3> shades, int steps) {
+  if (steps < 1 || shades.size() != vertexShadedCount(instance) * static_cast<size_t>(steps))
+    throw Error("setVertexShades: one colour per vertex and time step needed");
   instances_.at(instance).vertexShades = std::move(shades);
+  instances_.at(instance).shadeSteps = steps;
 }
 
-bool TraceScene::shadeFromVertices(const AccelHit& hit, glm::vec3& colour) const {
+bool TraceScene::shadeFromVertices(const AccelHit& hit, float time, glm::vec3& colour) const {
   const InstanceRecord& inst = instances_[hit.instance];
   if (inst.vertexShades.empty()) return false;
   uint32_t idx[4];
   float w[4];
   int n = 0;
-  interpolate(*meshes_[static_cast<size_t>(inst.mesh)], hit, idx, w, n);
+  const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
+  interpolate(rec, hit, idx, w, n);
+  // The two shaded steps around `time`, blended linearly (as the geometry moves between steps).
+  size_t s0 = 0, s1 = 0;
+  float a = 0.0f;
+  if (inst.shadeSteps > 1) {
+    const float f = std::clamp(time, 0.0f, 1.0f) * static_cast<float>(inst.shadeSteps - 1);
+    s0 = std::min(static_cast<size_t>(f), static_cast<size_t>(inst.shadeSteps - 2));
+    s1 = s0 + 1;
+    a = f - static_cast<float>(s0);
+  }
+  const size_t nv = rec.mesh.positions.size();
   colour = glm::vec3(0.0f);
-  for (int i = 0; i < n; ++i) colour += w[i] * inst.vertexShades[idx[i]];
+  for (int i = 0; i < n; ++i)
+    colour += w[i] * ((1.0f - a) * inst.vertexShades[s0 * nv + idx[i]] + a * inst.vertexShades[s1 * nv + idx[i]]);
   return true;
 }
 

@@ -78,14 +78,21 @@ class TraceScene {
   size_t instanceCount() const;
   /// Vertices of instance `instance`'s mesh if it is marked vertex-shaded, else 0.
   size_t vertexShadedCount(uint32_t instance) const;
-  /// The surface at vertex `vertex` of `instance` at shutter open, normals facing `eyeRay`
-  /// (a ray from the eye towards the vertex; only its direction is used). Thread safe.
+  /// Transform time steps of `instance` over the shutter (1: still; motionSteps() when animated).
+  int transformSteps(uint32_t instance) const;
+  /// The transform time steps of an animated instance (>= 2).
+  int motionSteps() const { return motionSteps_; }
+  /// The surface at vertex `vertex` of `instance` at the shutter time of `eyeRay` (in [0, 1]),
+  /// normals facing `eyeRay` (a ray from the eye towards the vertex; only its direction and
+  /// time are used). Thread safe.
   SurfacePoint vertexSurface(uint32_t instance, uint32_t vertex, const AccelRay& eyeRay) const;
-  /// Stores the shaded colours (one per vertex) of a vertex-shaded instance.
-  void setVertexShades(uint32_t instance, std::vector<glm::vec3> shades);
+  /// Stores the shaded colours of a vertex-shaded instance: `steps` sets of one colour per
+  /// vertex, set s shaded at shutter fraction s / (steps - 1) (one set: at shutter open).
+  void setVertexShades(uint32_t instance, std::vector<glm::vec3> shades, int steps = 1);
   /// If `hit` is on an instance with vertex shades, its colour interpolated over the
-  /// micropolygon with Embree's u, v (as surface() interpolates), and true; else false.
-  bool shadeFromVertices(const AccelHit& hit, glm::vec3& colour) const;
+  /// micropolygon with Embree's u, v (as surface() interpolates) and between the two shaded
+  /// time steps around shutter fraction `time`, and true; else false.
+  bool shadeFromVertices(const AccelHit& hit, float time, glm::vec3& colour) const;
 
  private:
   struct MeshRecord;

@@ -4,8 +4,11 @@
 // hit on a micropolygon then takes the colour interpolated from its vertices
 // with Embree's u, v (TraceScene::shadeFromVertices). Shading cost follows the
 // micropolygon count, not the ray count, and the colour is continuous across
-// micropolygons. Vertices are shaded at shutter open, seen from the camera at
-// shutter open. Non-diced meshes keep shading at hits.
+// micropolygons. A still instance seen by a still camera is shaded once (at
+// shutter open); a moving instance (or any, under a moving camera) is shaded at
+// each of its transform time steps over the shutter, seen from the camera at
+// that time, and a hit blends the two steps around its ray's time. Non-diced
+// meshes keep shading at hits.
 #pragma once
 
 #include <cstdint>
@@ -25,7 +28,7 @@ ShadeAt parseShadeAt(const std::string& name);
 const char* shadeAtName(ShadeAt where);
 
 /// Shades each vertex of every vertex-shaded instance of `scene` (TraceScene::markVertexShaded,
-/// committed) with `shader`, seen from `camera` at shutter open, in parallel on the calling
+/// committed) with `shader`, seen from `camera`, at shutter open or at each time step (above), in parallel on the calling
 /// task arena, and stores the colours in `scene`. Returns the shadow rays traced. The result
 /// does not depend on the thread count.
 uint64_t shadeVertices(TraceScene& scene, const Shader& shader, const CameraModel& camera);

@@ -200,4 +200,39 @@ TEST(RenderShadeAt, FragmentsKeepMicropolygonIdsAndInterpolatedShades) {
   EXPECT_FLOAT_EQ(f.a, 1.0f);
 }
 
+TEST(RenderShadeAt, MovingMeshesAreShadedAtEachTimeStep) {
+  // The quad turns about +Y from 0 to 60 degrees over the shutter [0, 1] (its node's rotation,
+  // LINEAR) under a light shining straight down -Z: N.L = cos(angle(t)) changes across the
+  // shutter. Shaded at its 9 transform time steps and blended between the two around each
+  // ray's time, the vertex shades follow the hits' shading (same rays, same times) within the
+  // interpolation error of cos over 7.5 degree steps (1 - cos 3.75 degrees < 0.0022, times a
+  // base colour of at most 1); shaded at shutter open only they would be cos 0 = 1 throughout,
+  // up to 0.5 brighter.
+  Scene s = quadScene(false, false);
+  Light l;
+  l.type = Light::Type::kDirectional;
+  s.lights = {l};
+  AnimationChannel turn;
+  turn.path = AnimationChannel::Path::kRotation;
+  turn.times = {0.0f, 1.0f};
+  turn.values = {glm::vec4(0, 0, 0, 1), glm::vec4(0.0f, std::sin(float(M_PI) / 6), 0.0f, std::cos(float(M_PI) / 6))};
+  s.nodes[0].animation = {turn};
+  RenderOptions o;
+  o.width = o.height = kSize;
+  o.threads = 1;
+  o.shading = ShadingMode::kLambert;
+  o.shutter = glm::vec2(0.0f, 1.0f);
+  o.shadeAt = ShadeAt::kVertices;
+  const RenderResult verts = render(s, eyeCamera(), o, RenderOutputs{});
+  o.shadeAt = ShadeAt::kHits;
+  const RenderResult hits = render(s, eyeCamera(), o, RenderOutputs{});
+  for (int c = 0; c < 3; ++c) EXPECT_LT(maxDiff(verts, hits, c), 0.0025) << "channel " << c;
+  EXPECT_LT(maxDiff(verts, hits, 3), 1e-6);
+  EXPECT_EQ(verts.stats.shadowRays, 9u * 289u) << "every vertex shaded at each of the 9 time steps";
+  // The shading does change over the shutter: the open-only (still) render is brighter.
+  o.shutter = glm::vec2(0.0f, 0.0f);
+  const RenderResult still = render(s, eyeCamera(), o, RenderOutputs{});
+  EXPECT_GT(maxDiff(still, hits, 0), 0.05);
+}
+
 }  // namespace
