@@ -37,8 +37,11 @@ class TraceScene {
  public:
   /// Prepares (not yet builds) the tracer's view of `scene`, which must outlive
   /// this object. `shutter` = [open, close] in animation seconds; animated
-  /// instances get `motionSteps` transforms over it (>= 2), static ones one.
-  TraceScene(const Scene& scene, glm::vec2 shutter, int threads = 0, int motionSteps = 9);
+  /// instances get `motionSteps` transforms over it (>= 2), static ones one. A mesh with
+  /// Mesh::motionPositions becomes a multi-segment Embree mesh (deformation motion blur).
+  /// `cullBackFaces`: camera rays do not see the back faces of single-sided materials
+  /// (glTF doubleSided false); shadow rays always see both sides.
+  TraceScene(const Scene& scene, glm::vec2 shutter, int threads = 0, int motionSteps = 9, bool cullBackFaces = true);
   ~TraceScene();
   TraceScene(const TraceScene&) = delete;
   TraceScene& operator=(const TraceScene&) = delete;
@@ -75,14 +78,21 @@ class TraceScene {
   size_t instanceCount() const;
   /// Vertices of instance `instance`'s mesh if it is marked vertex-shaded, else 0.
   size_t vertexShadedCount(uint32_t instance) const;
-  /// The surface at vertex `vertex` of `instance` at shutter open, normals facing `eyeRay`
-  /// (a ray from the eye towards the vertex; only its direction is used). Thread safe.
+  /// Transform time steps of `instance` over the shutter (1: still; motionSteps() when animated).
+  int transformSteps(uint32_t instance) const;
+  /// The transform time steps of an animated instance (>= 2).
+  int motionSteps() const { return motionSteps_; }
+  /// The surface at vertex `vertex` of `instance` at the shutter time of `eyeRay` (in [0, 1]),
+  /// normals facing `eyeRay` (a ray from the eye towards the vertex; only its direction and
+  /// time are used). Thread safe.
   SurfacePoint vertexSurface(uint32_t instance, uint32_t vertex, const AccelRay& eyeRay) const;
-  /// Stores the shaded colours (one per vertex) of a vertex-shaded instance.
-  void setVertexShades(uint32_t instance, std::vector<glm::vec3> shades);
+  /// Stores the shaded colours of a vertex-shaded instance: `steps` sets of one colour per
+  /// vertex, set s shaded at shutter fraction s / (steps - 1) (one set: at shutter open).
+  void setVertexShades(uint32_t instance, std::vector<glm::vec3> shades, int steps = 1);
   /// If `hit` is on an instance with vertex shades, its colour interpolated over the
-  /// micropolygon with Embree's u, v (as surface() interpolates), and true; else false.
-  bool shadeFromVertices(const AccelHit& hit, glm::vec3& colour) const;
+  /// micropolygon with Embree's u, v (as surface() interpolates) and between the two shaded
+  /// time steps around shutter fraction `time`, and true; else false.
+  bool shadeFromVertices(const AccelHit& hit, float time, glm::vec3& colour) const;
 
  private:
   struct MeshRecord;
@@ -90,12 +100,14 @@ class TraceScene {
   struct Classifier;
   const Material& materialOf(const MeshRecord& mesh) const;
   void interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const;
+  void addAccelMesh(MeshRecord& record);
   glm::vec4 baseColor(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n) const;
   void fillMaterial(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n, SurfacePoint& sp) const;
 
   const Scene& scene_;
   glm::vec2 shutter_;
   int motionSteps_;
+  bool cullBackFaces_;
   std::unique_ptr<Accel> accel_;
   std::vector<std::unique_ptr<MeshRecord>> meshes_;
   std::vector<InstanceRecord> instances_;
