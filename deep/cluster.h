@@ -24,6 +24,9 @@ struct ClusterSettings {
   float normalAngleDegrees = 30;  ///< largest angle between normals that join
   float colorTolerance = 0.05f;   ///< largest difference of premultiplied RGBA that joins
   int maxSamples = 0;             ///< cap on samples per pixel, 0 = no cap
+  /// Bound on |flatten(pixel) - exact composite| per channel R G B A, enforced by
+  /// clusterPixelBounded() (docs/clustering.md "The error bound"); 0 = unclustered output.
+  float maxError = 1e-3f;
 };
 
 struct ClusteredPixel {
@@ -41,5 +44,22 @@ struct ClusteredPixel {
 /// index not below raysPerCell, a NaN depth, zBack < z or non-finite colour.
 void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings,
                   ClusteredPixel& out);
+
+/// What clusterPixelBounded() did to one pixel.
+struct BoundOutcome {
+  float flat[4] = {0, 0, 0, 0};  ///< flattenPixel(out) R G B A
+  double error = 0.0;            ///< max over R G B A of |flat - target|
+  int level = 0;                 ///< 0: first clustering kept; 1, 2: tighter tolerances; 3: cells split out; 4: unclustered
+  size_t firstSamples = 0;       ///< samples of the first clustering (out has at least as many when refined)
+};
+
+/// clusterPixel(), then verified: flattenPixel(out) must lie within settings.maxError
+/// of `target` (the exact per-ray composite, R G B A) in every channel. Where it does
+/// not, the pixel is clustered again more finely: tolerances / 4, then / 16, then the
+/// cells with the largest error emitted unclustered (1, 2, 4, ... cells; unclustered
+/// cells are exact), finally everything unclustered (exact to float round-off).
+/// maxError 0 (or enabled false) gives the unclustered output at once. Deterministic.
+BoundOutcome clusterPixelBounded(const Fragment* fragments, size_t count, const ClusterSettings& settings,
+                                 const float target[4], ClusteredPixel& out);
 
 }  // namespace deepref::deep

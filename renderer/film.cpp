@@ -93,7 +93,7 @@ void PixelFilm::finish(int rayCount, FilmPixel& out) {
   out.beauty[4] = hasZ_ ? nearest_ : std::numeric_limits<float>::infinity();
   out.fragmentCount = fragments_.size();
   out.deep.clear();
-  deep::clusterPixel(fragments_.data(), fragments_.size(), settings_, out.deep);
+  out.bound = deep::clusterPixelBounded(fragments_.data(), fragments_.size(), settings_, out.beauty, out.deep);
 }
 
 deep::ChannelLayout renderChannelLayout() {

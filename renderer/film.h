@@ -35,6 +35,7 @@ RayComposite compositeRay(const deep::Fragment* fragments, size_t count);
 /// One finished pixel.
 struct FilmPixel {
   deep::ClusteredPixel deep;     ///< samples sorted by (z, zBack), with object ids
+  deep::BoundOutcome bound;      ///< deep flattened (R G B A), its error against the beauty, the refinement
   float beauty[5] = {0, 0, 0, 0, 0};  ///< R G B A Z (Z = nearest visible depth, +inf when empty)
   size_t fragmentCount = 0;
 };
@@ -50,7 +51,8 @@ class PixelFilm {
   std::vector<deep::Fragment>& fragments() { return fragments_; }
   /// Composites the fragments appended since index `firstOfRay` as one ray.
   void endRay(size_t firstOfRay);
-  /// Averages the beauty over `rayCount` rays and clusters the fragments into `out`.
+  /// Averages the beauty over `rayCount` rays and clusters the fragments into `out`,
+  /// within the settings' maxError of the beauty (deep::clusterPixelBounded).
   void finish(int rayCount, FilmPixel& out);
 
  private:

@@ -15,7 +15,6 @@
 
 #include "common/error.h"
 #include "deep/exr/deep_exr.h"
-#include "deep/flatten.h"
 #include "renderer/camera.h"
 #include "renderer/film.h"
 #include "renderer/ray_fragments.h"
@@ -188,8 +187,7 @@ class PixelTracer {
       st.film.endRay(first);
     }
     st.film.finish(64 * raysPerCell_, out);
-    const deep::FlatPixel f = deep::flattenPixel(out.deep.samples.data(), out.deep.samples.size());
-    flatOut = {f.r, f.g, f.b, f.a};
+    flatOut = {out.bound.flat[0], out.bound.flat[1], out.bound.flat[2], out.bound.flat[3]};
   }
 
  private:
@@ -274,6 +272,11 @@ class BandFinisher {
     stats_.deepSamples += n;
     stats_.samplesPerPixel[std::min<size_t>(n, kHistogramBins - 1)]++;
     stats_.maxSamplesInPixel = std::max(stats_.maxSamplesInPixel, static_cast<int>(n));
+    if (p.bound.level > 0) {
+      stats_.refinedPixels++;
+      stats_.refinedAtLevel[static_cast<size_t>(p.bound.level)]++;
+      stats_.extraSamples += n - p.bound.firstSamples;
+    }
   }
 
   void measure(const FilmPixel& p, const std::array<float, 4>& flat, int x, int y) {

@@ -11,6 +11,7 @@
 // them with the beauty: the integrity error of the report.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -68,6 +69,11 @@ struct RenderStats {
   double integrityMaxAbs = 0.0;
   int integrityMaxX = -1, integrityMaxY = -1;
   std::string integrityMaxChannel;
+  // The error bound (deep::clusterPixelBounded): pixels clustered again to hold it,
+  // how many at each level (1, 2: tighter tolerances; 3: cells split out; 4: unclustered),
+  // and the samples they gained over their first clustering.
+  uint64_t refinedPixels = 0, extraSamples = 0;
+  std::array<uint64_t, 5> refinedAtLevel{};
 };
 
 /// Progress lines ("render: 45% (12/27 tiles) 3.2 s elapsed, ETA 4.0 s"), a few per second at most.

@@ -70,6 +70,7 @@ struct RenderOverrides {
   std::optional<double> depthTolerance;     ///< --depth-tolerance X
   std::optional<double> normalAngle;        ///< --normal-angle DEGREES
   std::optional<double> colorTolerance;     ///< --color-tolerance X
+  std::optional<double> maxError;           ///< --max-error X
   std::optional<std::string> camera;        ///< --camera NAME (name, node name or index); replaces the file's choice
   std::optional<int> threads;               ///< --threads N
   std::optional<std::string> deepPath;      ///< -o, --output

@@ -26,7 +26,8 @@ nlohmann::json renderReport(const RenderJob& job, const RenderResult& result, do
   j["threads"] = s.threads;
   j["clustering"] = {{"enabled", o.cluster.enabled}, {"maxSamples", o.cluster.maxSamples},
                      {"depthTolerance", o.cluster.depthTolerance}, {"normalAngleDegrees", o.cluster.normalAngleDegrees},
-                     {"colorTolerance", o.cluster.colorTolerance}};
+                     {"colorTolerance", o.cluster.colorTolerance},
+                     {"maxError", o.cluster.maxError}};
   j["seconds"] = {{"load", loadSeconds}, {"build", s.buildSeconds}, {"trace", s.traceSeconds},
                   {"write", s.writeSeconds}, {"total", totalSeconds}};
   const double raysPerSecond = s.traceSeconds > 0 ? static_cast<double>(s.primaryRays + s.shadowRays) / s.traceSeconds : 0;
@@ -47,6 +48,15 @@ nlohmann::json renderReport(const RenderJob& job, const RenderResult& result, do
                     {"maxAbs", s.integrityMaxAbs},
                     {"at", {{"x", s.integrityMaxX}, {"y", s.integrityMaxY}, {"channel", s.integrityMaxChannel}}},
                     {"note", "flatten(deep) against the beauty, over R G B A of every pixel"}};
+  j["errorBound"] = {{"bound", o.cluster.maxError},
+                     {"achievedMax", s.integrityMaxAbs},
+                     {"achievedMean", s.integrityMeanAbs},
+                     {"pixelsRefined", s.refinedPixels},
+                     {"pixelsRefinedByLevel", {{"tighter4", s.refinedAtLevel[1]}, {"tighter16", s.refinedAtLevel[2]},
+                                               {"cellsSplit", s.refinedAtLevel[3]}, {"unclustered", s.refinedAtLevel[4]}}},
+                     {"extraSamples", s.extraSamples},
+                     {"note", "|flatten(deep) - beauty| <= bound per pixel and channel R G B A; pixels over it were "
+                              "clustered again more finely (docs/clustering.md)"}};
   j["outputs"] = {{"deep", job.deepPath}, {"beauty", job.beautyPath}};
   if (withPreview) j["outputs"]["preview"] = job.previewPath;
   j["outputs"]["report"] = job.reportPath;

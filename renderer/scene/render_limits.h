@@ -45,6 +45,8 @@ inline constexpr IntLimit kThreads{0, 1024, 0};
 inline constexpr RealLimit kDepthTolerance{0.0, 1e9, 0.05};
 inline constexpr RealLimit kNormalAngleDegrees{0.0, 180.0, 30.0};
 inline constexpr RealLimit kColorTolerance{0.0, 1e9, 0.05};
+/// Bound on |flatten(deep) - beauty| per pixel and channel; 0 = unclustered output.
+inline constexpr RealLimit kMaxError{0.0, 1.0, 1e-3};
 /// Shutter open and close times, animation seconds.
 inline constexpr RealLimit kShutterTime{-1e9, 1e9, 0.0};
 /// Frames per second of an animation rendered with --frames: frame F is at F / fps seconds.
@@ -63,12 +65,14 @@ struct ClusterOptions {
   float normalAngleDegrees = static_cast<float>(limits::kNormalAngleDegrees.def);
   float colorTolerance = static_cast<float>(limits::kColorTolerance.def);
   int maxSamples = static_cast<int>(limits::kMaxSamples.def);
+  float maxError = static_cast<float>(limits::kMaxError.def);
 };
 
 static_assert(deep::ClusterSettings{}.depthTolerance == ClusterOptions{}.depthTolerance &&
                   deep::ClusterSettings{}.normalAngleDegrees == ClusterOptions{}.normalAngleDegrees &&
                   deep::ClusterSettings{}.colorTolerance == ClusterOptions{}.colorTolerance &&
-                  deep::ClusterSettings{}.maxSamples == ClusterOptions{}.maxSamples,
+                  deep::ClusterSettings{}.maxSamples == ClusterOptions{}.maxSamples &&
+                  deep::ClusterSettings{}.maxError == ClusterOptions{}.maxError,
               "deep/cluster.h and the limits table agree on the clustering defaults");
 
 /// The settings deep::clusterPixel takes for a render of `raysPerCell` rays per cell.
@@ -80,6 +84,7 @@ inline deep::ClusterSettings clusterSettings(const ClusterOptions& o, int raysPe
   s.normalAngleDegrees = o.normalAngleDegrees;
   s.colorTolerance = o.colorTolerance;
   s.maxSamples = o.maxSamples;
+  s.maxError = o.maxError;
   return s;
 }
 

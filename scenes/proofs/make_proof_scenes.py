@@ -189,7 +189,18 @@ def main():
     # A transparent (BLEND, alpha 0.5) sphere over an opaque box.
     two_part_scene("transparent", ("glassBall", sphere([0.0, 0.0, 0.8], 0.6), [0.1, 0.8, 0.2, 0.5], True),
                    ("box", box([-0.8, -0.7, -1.0], [0.8, 0.7, -0.2]), [0.9, 0.6, 0.1, 1.0], False))
-    for name in ("abut", "hide", "intersect", "spheres", "transparent"):
+    # Two equal opaque spheres overlapping by about half their radius (centres 1.5 r apart),
+    # their centre line at about 70 degrees to the view axis and tilted in y: the intersection
+    # curve and both silhouettes cross pixels obliquely, where the surfaces are seen at grazing angles.
+    two_part_scene("twin_spheres", ("twinA", sphere([-0.42, -0.05, 0.15], 0.6, 32, 64), red, False),
+                   ("twinB", sphere([0.42, 0.05, -0.15], 0.6, 32, 64), blue, False))
+    # A sloped plane (z = 1.5 x + 0.2 y, 56 degrees to the view) crossing a sphere.
+    def sloped(x, y):
+        return [x, y, 1.5 * x + 0.2 * y - 0.05]
+    two_part_scene("plane_sphere", ("slopedPlane", quad([sloped(-1.5, y0), sloped(1.5, y0), sloped(1.5, y1),
+                                                         sloped(-1.5, y1)]), red, False),
+                   ("planeBall", sphere([0.1, 0.05, 0.0], 0.6, 32, 64), blue, False))
+    for name in ("abut", "hide", "intersect", "spheres", "transparent", "twin_spheres", "plane_sphere"):
         for part in ("AB", "A", "B"):
             settings(name, part)
 

@@ -125,9 +125,11 @@ std::string report(const ProveSettings& s, const std::vector<SceneProof>& proofs
        << where(p.integrityClustered) << " |\n";
     claims.check(p.integrityUnclustered.maxAbs <= 1e-5,
                  p.name + ": unclustered flattens to the beauty within 1e-5 max (" + num(p.integrityUnclustered.maxAbs) + ")");
-    claims.check(p.integrityClustered.meanAbs <= 1e-3,
-                 p.name + ": clustered within 1e-3 mean (" + num(p.integrityClustered.meanAbs) + ", max " +
-                     num(p.integrityClustered.maxAbs) + " at " + where(p.integrityClustered) + ")");
+    const double bound = static_cast<float>(renderer::limits::kMaxError.def);
+    claims.check(p.integrityClustered.maxAbs <= bound,
+                 p.name + ": clustered within the default error bound " + num(bound) + " on every pixel (max " +
+                     num(p.integrityClustered.maxAbs) + " at " + where(p.integrityClustered) + ", mean " +
+                     num(p.integrityClustered.meanAbs) + ")");
   }
 
   md << "\n## 2. Deep compositing: render A and B apart, merge, flatten, compare with A and B rendered together\n\n"
@@ -144,12 +146,9 @@ std::string report(const ProveSettings& s, const std::vector<SceneProof>& proofs
       claims.check(p.maskedDiff.meanAbs <= 1e-4, p.name + ": masked merge within 1e-4 mean (" + m + ")");
       claims.check(p.legacyDiff.meanAbs >= 10.0 * p.maskedDiff.meanAbs && p.legacyDiff.meanAbs > 0,
                    p.name + ": masked merge at least 10x closer than legacy (" + m + " vs " + l + ")");
-    } else if (p.kind == "transparent") {
-      claims.check(p.maskedDiff.meanAbs <= p.legacyDiff.meanAbs + 1e-7,
-                   p.name + ": masked merge no worse than legacy (" + m + " vs " + l + ")");
     } else {
-      claims.check(p.maskedDiff.meanAbs < p.legacyDiff.meanAbs,
-                   p.name + ": masked merge closer than legacy (" + m + " vs " + l + ")");
+      claims.check(p.maskedDiff.meanAbs <= p.legacyDiff.meanAbs,
+                   p.name + ": masked merge no worse than legacy (" + m + " vs " + l + ")");
     }
   }
   md << "\nPictures (zoomed " << kZoom << "x; difference pictures: black 0, white " << kDiffScale
@@ -205,7 +204,8 @@ int prove(ProveArgs& args) {
   struct Entry { std::string dir, name, kind; bool split; };
   std::vector<Entry> entries = {{s.sceneDir, "abut", "opaque", true},       {s.sceneDir, "hide", "opaque", true},
                                 {s.sceneDir, "intersect", "opaque", true},  {s.sceneDir, "spheres", "opaque", true},
-                                {s.sceneDir, "transparent", "transparent", true}, {s.sceneDir, "motion", "motion", false}};
+                                {s.sceneDir, "transparent", "transparent", true}, {s.sceneDir, "twin_spheres", "opaque", true},
+                                {s.sceneDir, "plane_sphere", "opaque", true},     {s.sceneDir, "motion", "motion", false}};
   // The shipped scenes (every settings file directly in --shipped): integrity and collapsing only.
   const std::string shipped = args.shipped.value_or(args.quick ? "" : "scenes");
   if (!shipped.empty() && fs::is_directory(shipped)) {

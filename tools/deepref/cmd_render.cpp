@@ -65,6 +65,7 @@ std::string settingsAttribute(const renderer::RenderOptions& o) {
        << " shutter=" << o.shutter.x << "," << o.shutter.y << " cluster=" << (o.cluster.enabled ? "on" : "off")
        << " maxSamples=" << o.cluster.maxSamples << " depthTolerance=" << o.cluster.depthTolerance
        << " normalAngle=" << o.cluster.normalAngleDegrees << " colorTolerance=" << o.cluster.colorTolerance
+       << " maxError=" << o.cluster.maxError
        << " maxLayers=" << o.maxLayers;
   return text.str();
 }
@@ -173,6 +174,10 @@ void declareClustering(CLI::App& app, renderer::RenderOverrides& o) {
        limits::kNormalAngleDegrees);
   real("--color-tolerance", o.colorTolerance, "X", "largest premultiplied RGBA difference that joins (>= 0)",
        limits::kColorTolerance);
+  real("--max-error", o.maxError, "X",
+       "bound on |flatten(deep) - beauty| per pixel and channel; pixels over it are clustered again more "
+       "finely (0 = unclustered output)",
+       limits::kMaxError);
   app.add_flag("--no-cluster", o.noCluster, "one deep sample per fragment (no sample collapsing)");
 }
 

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# The clustering error bound on real renders, measured independently: every
+# scene of a set rendered small at the default --max-error and at 1e-4, the deep
+# file flattened with `deepref flatten`, and the flattened file compared with
+# the written beauty by `oiiotool --diff` on R, G, B, A. Passes when oiiotool's
+# max error is at most the bound on every render. Scenes that cannot render
+# (glTF extensions the loader refuses, e.g. Duck-Draco) must be listed in
+# MUST_FAIL and must fail with one error line.
+#   cluster_bound_files.sh DEEPREF WORK_DIR DEFAULT_BOUND SCENE... [--must-fail SCENE...]
+set -euo pipefail
+deepref="$1" work="$2" default_bound="$3"
+shift 3
+scenes=() must_fail=()
+target=scenes
+for a in "$@"; do
+  if [[ "$a" == --must-fail ]]; then target=must_fail; continue; fi
+  if [[ $target == scenes ]]; then scenes+=("$a"); else must_fail+=("$a"); fi
+done
+rm -rf "$work" && mkdir -p "$work"
+W=24 H=18
+fail=0 count=0
+for scene in "${scenes[@]}"; do
+  name=$(basename "${scene%.*}")
+  for bound in "$default_bound" 1e-4; do
+    out="$work/$name.$bound"
+    flags=(--resolution ${W}x${H} --threads 2 --quiet -o "$out.exr" --beauty "$out.beauty.exr"
+           --preview "$out.png" --report "$out.json")
+    [[ "$bound" == "$default_bound" ]] || flags+=(--max-error "$bound")
+    if ! "$deepref" render "$scene" "${flags[@]}" >/dev/null 2>"$out.err"; then
+      echo "RENDER FAILED: $scene: $(head -1 "$out.err")"; fail=1; continue
+    fi
+    "$deepref" flatten "$out.exr" -o "$out.flat.exr" >/dev/null
+    # oiiotool prints "Max error  = X @ (x, y, c)"; --fail sets its own failure threshold too.
+    report=$(oiiotool "$out.flat.exr" --ch R,G,B,A "$out.beauty.exr" --ch R,G,B,A --fail "$bound" --diff 2>&1 || true)
+    max=$(sed -n 's/.*Max error *= *\([-0-9.eE+]*\).*/\1/p' <<<"$report" | head -1)
+    if [[ -z "$max" ]]; then
+      echo "NO DIFF: $scene (bound $bound): $report"; fail=1; continue
+    fi
+    count=$((count + 1))
+    if awk -v m="$max" -v b="$bound" 'BEGIN { exit !(m <= b) }' && ! grep -q FAILURE <<<"$report"; then
+      echo "ok: $name bound $bound: oiiotool max error $max"
+    else
+      echo "OVER THE BOUND: $name bound $bound: oiiotool max error $max"; fail=1
+    fi
+  done
+done
+for scene in "${must_fail[@]}"; do
+  name=$(basename "${scene%.*}")
+  if "$deepref" render "$scene" --resolution ${W}x${H} --quiet -o "$work/$name.exr" >/dev/null 2>"$work/$name.err"; then
+    echo "RENDERED, BUT MUST FAIL: $scene"; fail=1
+  elif [[ $(wc -l <"$work/$name.err") -ne 1 || -e "$work/$name.exr" ]]; then
+    echo "BAD FAILURE: $scene: $(cat "$work/$name.err")"; fail=1
+  else
+    echo "ok: $name fails as it must: $(cat "$work/$name.err")"
+  fi
+done
+echo "$count renders compared"
+[[ $count -gt 0 ]] || fail=1
+exit $fail
