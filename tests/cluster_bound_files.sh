@@ -19,9 +19,11 @@ done
 rm -rf "$work" && mkdir -p "$work"
 W=24 H=18
 fail=0 count=0
+bounds=("$default_bound" 1e-4)
+declare -A pairs  # per bound: the oiiotool arguments comparing each flattened file with its beauty
 for scene in "${scenes[@]}"; do
   name=$(basename "${scene%.*}")
-  for bound in "$default_bound" 1e-4; do
+  for bound in "${bounds[@]}"; do
     out="$work/$name.$bound"
     flags=(--resolution ${W}x${H} --threads 2 --quiet -o "$out.exr" --beauty "$out.beauty.exr"
            --preview "$out.png" --report "$out.json")
@@ -30,19 +32,30 @@ for scene in "${scenes[@]}"; do
       echo "RENDER FAILED: $scene: $(head -1 "$out.err")"; fail=1; continue
     fi
     "$deepref" flatten "$out.exr" -o "$out.flat.exr" >/dev/null
-    # oiiotool prints "Max error  = X @ (x, y, c)"; --fail sets its own failure threshold too.
-    report=$(oiiotool "$out.flat.exr" --ch R,G,B,A "$out.beauty.exr" --ch R,G,B,A --fail "$bound" --diff 2>&1 || true)
-    max=$(sed -n 's/.*Max error *= *\([-0-9.eE+]*\).*/\1/p' <<<"$report" | head -1)
-    if [[ -z "$max" ]]; then
-      echo "NO DIFF: $scene (bound $bound): $report"; fail=1; continue
-    fi
+    pairs[$bound]+=" $out.flat.exr --ch R,G,B,A $out.beauty.exr --ch R,G,B,A --diff --pop --pop"
     count=$((count + 1))
-    if awk -v m="$max" -v b="$bound" 'BEGIN { exit !(m <= b) }' && ! grep -q FAILURE <<<"$report"; then
-      echo "ok: $name bound $bound: oiiotool max error $max"
-    else
-      echo "OVER THE BOUND: $name bound $bound: oiiotool max error $max"; fail=1
-    fi
   done
+done
+# One oiiotool run per bound (it is slow to start): a block per pair, from
+# 'Computing diff of "A" vs "B"' to PASS / WARNING / FAILURE, with "Max error = X"
+# when the images differ at all (none when they are identical).
+for bound in "${bounds[@]}"; do
+  [[ -n "${pairs[$bound]:-}" ]] || continue
+  # shellcheck disable=SC2086  # the pair list is split on purpose (no spaces in the paths)
+  oiiotool --fail "$bound" ${pairs[$bound]} >"$work/diff.$bound.txt" 2>&1 || true
+  verdicts=$(awk -v b="$bound" '
+    /^Computing diff of/ { if (file != "") print "NO VERDICT: " file; file = $4; max = 0; next }
+    /Max error/ { for (i = 1; i <= NF; ++i) if ($i == "=") { max = $(i + 1); break } }
+    /^(PASS|WARNING|FAILURE)/ {
+      ok = (max + 0 <= b + 0) && $1 != "FAILURE"
+      printf "%s: %s bound %s: oiiotool max error %s\n", ok ? "ok" : "OVER THE BOUND", file, b, max
+      file = ""
+    }
+    END { if (file != "") print "NO VERDICT: " file }' "$work/diff.$bound.txt")
+  echo "$verdicts"
+  if grep -qv '^ok: ' <<<"$verdicts"; then fail=1; fi
+  n=$(grep -c '^ok: ' <<<"$verdicts" || true)
+  echo "bound $bound: $n compared within the bound"
 done
 for scene in "${must_fail[@]}"; do
   name=$(basename "${scene%.*}")
