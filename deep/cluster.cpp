@@ -102,6 +102,10 @@ double fitDistance(const Fragment& f, const Cluster& c, const ClusterSettings& s
       if (overlap < 0.5 * shorter) return kInfinity;
       depthTerm = 1.0 - std::min(1.0, overlap / shorter);
     }
+    if (s.volumeEndTolerance > 0.0f && c.zMin <= c.zMax) {
+      const double tol = s.volumeEndTolerance * std::max(std::fabs(lo), 1e-6);
+      if (std::fabs(f.z - c.zMin) > tol || std::fabs(f.zBack - c.zMax) > tol) return kInfinity;
+    }
   }
   const double fn[3] = {f.nx, f.ny, f.nz};
   const double angle = angleDegrees(fn, c.normal);

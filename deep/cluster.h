@@ -27,6 +27,9 @@ struct ClusterSettings {
   /// Bound on |flatten(pixel) - exact composite| per channel R G B A, enforced by
   /// clusterPixelBounded() (docs/clustering.md "The error bound"); 0 = unclustered output.
   float maxError = 1e-3f;
+  /// Relative: volume pieces join only when both their ends lie within this times z of
+  /// the cluster's; 0 = the overlap rule alone. Set by the refinement of clusterPixelBounded().
+  float volumeEndTolerance = 0.0f;
 };
 
 struct ClusteredPixel {

@@ -44,6 +44,7 @@ ClusterSettings tightened(const ClusterSettings& s, float factor) {
   ClusterSettings t = s;
   t.depthTolerance = s.depthTolerance / factor;
   t.colorTolerance = s.colorTolerance / factor;
+  t.volumeEndTolerance = s.depthTolerance / factor;  // volume pieces that end apart stay apart
   return t;
 }
 
@@ -97,19 +98,20 @@ void rankCells(const ClusteredPixel& p, const ClusteredPixel& exact, BoundScratc
   });
 }
 
-/// Level 3: the worst 1, 2, 4, ... cells of `out` (clustered with `tight`) split out
-/// unclustered until the bound holds; false when it never does before all of them are.
+/// Level 3: the worst 1, then 2, 4, ... more cells of `out` (clustered with `tight`,
+/// ranked again after each step) split out unclustered until the bound holds; false
+/// when it still does not once every cell in error would be split.
 bool splitWorstCells(const Fragment* fragments, size_t count, const ClusterSettings& tight, const float target[4],
                      BoundScratch& s, ClusteredPixel& out, BoundOutcome& o) {
-  rankCells(out, s.unclustered, s);
-  for (size_t take = 1; take < s.cellError.size(); take *= 2) {
-    uint64_t cells = 0;
+  uint64_t cells = 0;
+  for (size_t take = 1;; take *= 2) {
+    rankCells(out, s.unclustered, s);  // split cells are exact: never ranked again
+    if (s.cellError.size() <= take) return false;
     for (size_t k = 0; k < take; ++k) cells |= uint64_t{1} << s.cellError[k].second;
     splitPixel(fragments, count, tight, cells, s, out);
     o.error = measure(out, target, o.flat);
     if (o.error <= tight.maxError) return true;
   }
-  return false;
 }
 
 }  // namespace
@@ -122,7 +124,7 @@ BoundOutcome clusterPixelBounded(const Fragment* fragments, size_t count, const 
   o.firstSamples = out.samples.size();
   o.error = measure(out, target, o.flat);
   if (unclustered || o.error <= settings.maxError) return o;
-  const float factors[2] = {4.0f, 16.0f};
+  const float factors[2] = {4.0f, 32.0f};
   for (int level = 1; level <= 2; ++level) {
     clusterPixel(fragments, count, tightened(settings, factors[level - 1]), out);
     o.error = measure(out, target, o.flat);
