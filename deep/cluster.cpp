@@ -18,6 +18,7 @@ constexpr uint32_t kKindBits = SampleFlags::kHardSurface | SampleFlags::kMatte;
 /// One group of a cluster's cells that share a coverage count (0 = full): one output sample.
 struct CellGroup {
   int count = 0;  ///< the coverage count
+  long band = 0;  ///< hard surfaces: the depth band of its cells (docs/clustering.md "Depth bands")
   SubpixelMask mask;
   double value[4] = {0, 0, 0, 0};  ///< sum over cells of the cell's share-weighted colour
   double weight = 0.0;             ///< sum over cells of the cell's share
@@ -166,7 +167,7 @@ void absorb(Cluster& into, Cluster& from) {
 /// relative to what reaches the cluster's front in that cell (the rays' mean
 /// holdout there), the members sum to the cell's weight s (docs/clustering.md).
 /// With one ray per cell s = 1. Cells of equal count are then summed into one group.
-void cellGroups(Cluster& c, const Fragment* fragments, const detail::CellRays& rays) {
+void cellGroups(Cluster& c, const Fragment* fragments, const detail::CellRays& rays, float depthBand) {
   struct Cell {
     double value[4] = {0, 0, 0, 0};
     double weight = 0.0;  ///< sum of H_r(f-)/n over the cell's members
@@ -186,6 +187,7 @@ void cellGroups(Cluster& c, const Fragment* fragments, const detail::CellRays& r
     cell.zMin = std::min(cell.zMin, f.z), cell.zMax = std::max(cell.zMax, f.zBack);
   }
   c.groups.clear();
+  const double bandWidth = depthBand > 0.0f && c.isSurface() ? depthBand * std::max(std::fabs(c.zMin), 1e-6) : 0.0;
   for (uint64_t bits = touched; bits != 0; bits &= bits - 1) {
     const int index = __builtin_ctzll(bits);
     Cell& cell = cells[index];
@@ -196,10 +198,13 @@ void cellGroups(Cluster& c, const Fragment* fragments, const detail::CellRays& r
       cell.weight = std::min(1.0, cell.weight * scale);
     }
     const int count = detail::coverageCountForShare(cell.weight);
-    auto it = std::find_if(c.groups.begin(), c.groups.end(), [&](const CellGroup& g) { return g.count == count; });
+    const long band = bandWidth > 0.0 ? static_cast<long>(std::floor((cell.zMin - c.zMin) / bandWidth)) : 0;
+    auto it = std::find_if(c.groups.begin(), c.groups.end(),
+                           [&](const CellGroup& g) { return g.count == count && g.band == band; });
     if (it == c.groups.end()) {
       c.groups.emplace_back();
       c.groups.back().count = count;
+      c.groups.back().band = band;
       it = c.groups.end() - 1;
     }
     CellGroup& g = *it;
@@ -209,7 +214,9 @@ void cellGroups(Cluster& c, const Fragment* fragments, const detail::CellRays& r
     g.cells += 1;
     g.zMin = std::min(g.zMin, cell.zMin), g.zMax = std::max(g.zMax, cell.zMax);
   }
-  std::sort(c.groups.begin(), c.groups.end(), [](const CellGroup& x, const CellGroup& y) { return x.count < y.count; });
+  std::sort(c.groups.begin(), c.groups.end(), [](const CellGroup& x, const CellGroup& y) {
+    return x.count != y.count ? x.count < y.count : x.band < y.band;
+  });
 }
 
 /// Appends the sample of group g and records it for the members whose cell it covers.
@@ -297,7 +304,7 @@ void capSamples(const Fragment* fragments, const ClusterSettings& settings, size
     s.alive[b] = 0;
     --aliveCount;
     total -= s.clusters[a].groups.size() + s.clusters[b].groups.size();
-    cellGroups(s.clusters[a], fragments, s.rays);
+    cellGroups(s.clusters[a], fragments, s.rays, settings.depthBand);
     s.clusters[b].groups.clear();
     total += s.clusters[a].groups.size();
     for (size_t j = 0; j < k; ++j) {
@@ -355,7 +362,7 @@ void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings
   // Coverage groups (= output samples) of each cluster; the cap counts those.
   size_t total = 0;
   for (size_t k = 0; k < s.count; ++k) {
-    cellGroups(s.clusters[k], fragments, s.rays);
+    cellGroups(s.clusters[k], fragments, s.rays, settings.depthBand);
     total += s.clusters[k].groups.size();
   }
   const size_t cap = settings.maxSamples > 0 ? static_cast<size_t>(settings.maxSamples) : 0;

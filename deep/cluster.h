@@ -30,6 +30,10 @@ struct ClusterSettings {
   /// Relative: volume pieces join only when both their ends lie within this times z of
   /// the cluster's; 0 = the overlap rule alone. Set by the refinement of clusterPixelBounded().
   float volumeEndTolerance = 0.0f;
+  /// Relative: a hard-surface cluster's cells are split into depth bands this times z wide,
+  /// one sample each, so that no sample's [Z, ZBack] is wider; 0 = no bands (docs/clustering.md
+  /// "Depth bands").
+  float depthBand = 0.0f;
 };
 
 struct ClusteredPixel {

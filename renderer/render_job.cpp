@@ -108,6 +108,7 @@ void applyOverrides(const RenderOverrides& o, RenderSettings& s) {
   c.normalAngleDegrees = real(o.normalAngle, limits::kNormalAngleDegrees, "--normal-angle", c.normalAngleDegrees);
   c.colorTolerance = real(o.colorTolerance, limits::kColorTolerance, "--color-tolerance", c.colorTolerance);
   c.maxError = real(o.maxError, limits::kMaxError, "--max-error", c.maxError);
+  c.depthBand = real(o.depthBand, limits::kDepthBand, "--depth-band", c.depthBand);
   if (o.camera) {
     s.cameraOverride.enabled = false;
     s.camera = *o.camera;
@@ -228,7 +229,8 @@ std::string renderFingerprintText(const RenderJob& job, const std::vector<std::s
     << shadeAtName(o.shadeAt) << "\nshutter " << exact(o.shutter.x) << " " << exact(o.shutter.y) << "\nmaxLayers "
     << o.maxLayers << "\ntileSize " << o.tileSize << "\nmotionSteps " << o.motionSteps << "\ncluster "
     << (c.enabled ? "on" : "off") << " " << c.maxSamples << " " << exact(c.depthTolerance) << " "
-    << exact(c.normalAngleDegrees) << " " << exact(c.colorTolerance) << " maxError " << exact(c.maxError) << "\n";
+    << exact(c.normalAngleDegrees) << " " << exact(c.colorTolerance) << " maxError " << exact(c.maxError)
+    << " depthBand " << exact(c.depthBand) << "\n";
   if (job.frame) t << "frame " << *job.frame << " fps " << exact(job.fps) << "\n";
   return t.str();
 }

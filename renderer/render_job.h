@@ -71,6 +71,7 @@ struct RenderOverrides {
   std::optional<double> normalAngle;        ///< --normal-angle DEGREES
   std::optional<double> colorTolerance;     ///< --color-tolerance X
   std::optional<double> maxError;           ///< --max-error X
+  std::optional<double> depthBand;          ///< --depth-band X
   std::optional<std::string> camera;        ///< --camera NAME (name, node name or index); replaces the file's choice
   std::optional<int> threads;               ///< --threads N
   std::optional<std::string> deepPath;      ///< -o, --output

@@ -27,7 +27,7 @@ nlohmann::json renderReport(const RenderJob& job, const RenderResult& result, do
   j["clustering"] = {{"enabled", o.cluster.enabled}, {"maxSamples", o.cluster.maxSamples},
                      {"depthTolerance", o.cluster.depthTolerance}, {"normalAngleDegrees", o.cluster.normalAngleDegrees},
                      {"colorTolerance", o.cluster.colorTolerance},
-                     {"maxError", o.cluster.maxError}};
+                     {"maxError", o.cluster.maxError}, {"depthBand", o.cluster.depthBand}};
   j["seconds"] = {{"load", loadSeconds}, {"build", s.buildSeconds}, {"trace", s.traceSeconds},
                   {"write", s.writeSeconds}, {"total", totalSeconds}};
   const double raysPerSecond = s.traceSeconds > 0 ? static_cast<double>(s.primaryRays + s.shadowRays) / s.traceSeconds : 0;

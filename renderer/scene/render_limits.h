@@ -47,6 +47,8 @@ inline constexpr RealLimit kNormalAngleDegrees{0.0, 180.0, 30.0};
 inline constexpr RealLimit kColorTolerance{0.0, 1e9, 0.05};
 /// Bound on |flatten(deep) - beauty| per pixel and channel; 0 = unclustered output.
 inline constexpr RealLimit kMaxError{0.0, 1.0, 1e-3};
+/// Width of the depth bands of hard-surface samples, relative; 0 = none.
+inline constexpr RealLimit kDepthBand{0.0, 1e9, 0.0};
 /// Shutter open and close times, animation seconds.
 inline constexpr RealLimit kShutterTime{-1e9, 1e9, 0.0};
 /// Frames per second of an animation rendered with --frames: frame F is at F / fps seconds.
@@ -66,13 +68,15 @@ struct ClusterOptions {
   float colorTolerance = static_cast<float>(limits::kColorTolerance.def);
   int maxSamples = static_cast<int>(limits::kMaxSamples.def);
   float maxError = static_cast<float>(limits::kMaxError.def);
+  float depthBand = static_cast<float>(limits::kDepthBand.def);
 };
 
 static_assert(deep::ClusterSettings{}.depthTolerance == ClusterOptions{}.depthTolerance &&
                   deep::ClusterSettings{}.normalAngleDegrees == ClusterOptions{}.normalAngleDegrees &&
                   deep::ClusterSettings{}.colorTolerance == ClusterOptions{}.colorTolerance &&
                   deep::ClusterSettings{}.maxSamples == ClusterOptions{}.maxSamples &&
-                  deep::ClusterSettings{}.maxError == ClusterOptions{}.maxError,
+                  deep::ClusterSettings{}.maxError == ClusterOptions{}.maxError &&
+                  deep::ClusterSettings{}.depthBand == ClusterOptions{}.depthBand,
               "deep/cluster.h and the limits table agree on the clustering defaults");
 
 /// The settings deep::clusterPixel takes for a render of `raysPerCell` rays per cell.
@@ -85,6 +89,7 @@ inline deep::ClusterSettings clusterSettings(const ClusterOptions& o, int raysPe
   s.colorTolerance = o.colorTolerance;
   s.maxSamples = o.maxSamples;
   s.maxError = o.maxError;
+  s.depthBand = o.depthBand;
   return s;
 }
 

@@ -246,7 +246,7 @@ void readObjects(const Reader& r, const json& root, RenderSettings& s) {
 
 void readClustering(const Reader& r, const json& v, ClusterOptions& c) {
   r.checkKeys(v, "clustering", {"enabled", "depthTolerance", "normalAngleDegrees", "colorTolerance", "maxSamples",
-                                  "maxError"});
+                                  "maxError", "depthBand"});
   auto real = [&](const char* key, const RealLimit& l) {
     return float(r.number(v[key], std::string("clustering.") + key, l.min, l.max));
   };
@@ -255,6 +255,7 @@ void readClustering(const Reader& r, const json& v, ClusterOptions& c) {
   if (v.contains("normalAngleDegrees")) c.normalAngleDegrees = real("normalAngleDegrees", limits::kNormalAngleDegrees);
   if (v.contains("colorTolerance")) c.colorTolerance = real("colorTolerance", limits::kColorTolerance);
   if (v.contains("maxError")) c.maxError = real("maxError", limits::kMaxError);
+  if (v.contains("depthBand")) c.depthBand = real("depthBand", limits::kDepthBand);
   if (v.contains("maxSamples"))
     c.maxSamples = int(r.integer(v["maxSamples"], "clustering.maxSamples", limits::kMaxSamples.min, limits::kMaxSamples.max));
 }

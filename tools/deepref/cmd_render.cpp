@@ -65,7 +65,7 @@ std::string settingsAttribute(const renderer::RenderOptions& o) {
        << " shutter=" << o.shutter.x << "," << o.shutter.y << " cluster=" << (o.cluster.enabled ? "on" : "off")
        << " maxSamples=" << o.cluster.maxSamples << " depthTolerance=" << o.cluster.depthTolerance
        << " normalAngle=" << o.cluster.normalAngleDegrees << " colorTolerance=" << o.cluster.colorTolerance
-       << " maxError=" << o.cluster.maxError
+       << " maxError=" << o.cluster.maxError << " depthBand=" << o.cluster.depthBand
        << " maxLayers=" << o.maxLayers;
   return text.str();
 }
@@ -178,6 +178,8 @@ void declareClustering(CLI::App& app, renderer::RenderOverrides& o) {
        "bound on |flatten(deep) - beauty| per pixel and channel; pixels over it are clustered again more "
        "finely (0 = unclustered output)",
        limits::kMaxError);
+  real("--depth-band", o.depthBand, "X",
+       "relative width of the depth bands a hard-surface sample is split into (0 = none)", limits::kDepthBand);
   app.add_flag("--no-cluster", o.noCluster, "one deep sample per fragment (no sample collapsing)");
 }
 
