@@ -52,7 +52,7 @@ nlohmann::json renderReport(const RenderJob& job, const RenderResult& result, do
                      {"achievedMax", s.integrityMaxAbs},
                      {"achievedMean", s.integrityMeanAbs},
                      {"pixelsRefined", s.refinedPixels},
-                     {"pixelsRefinedByLevel", {{"tighter4", s.refinedAtLevel[1]}, {"tighter16", s.refinedAtLevel[2]},
+                     {"pixelsRefinedByLevel", {{"tighter4", s.refinedAtLevel[1]}, {"tighter32", s.refinedAtLevel[2]},
                                                {"cellsSplit", s.refinedAtLevel[3]}, {"unclustered", s.refinedAtLevel[4]}}},
                      {"extraSamples", s.extraSamples},
                      {"note", "|flatten(deep) - beauty| <= bound per pixel and channel R G B A; pixels over it were "

@@ -159,5 +159,33 @@ TEST(ClusterBound, ZeroBoundGivesTheUnclusteredOutput) {
   for (size_t i = 0; i < f.size(); ++i) EXPECT_EQ(bounded.samples[i].z, unclustered.samples[i].z);
 }
 
+// Depth bands: an opaque plane tilted across the pixel (depth 4.0 to 4.063, one cluster
+// at the default 5% tolerance) becomes one sample without bands and, with bands of
+// 0.5% of z (0.02 here), samples no wider than a band that still cover every cell once.
+TEST(ClusterBound, DepthBandsLimitEachHardSurfaceRange) {
+  std::vector<Fragment> f;
+  for (int cell = 0; cell < 64; ++cell) f.push_back(surface(cell, 0, 4.0f + 0.009f * (cell % 8), 0.5f, 0.5f, 0.5f, 1.0f));
+  deep::ClusterSettings settings;
+  deep::ClusteredPixel out;
+  deep::clusterPixel(f.data(), f.size(), settings, out);
+  ASSERT_EQ(out.samples.size(), 1u);
+  EXPECT_NEAR(out.samples[0].zBack - out.samples[0].z, 0.063f, 1e-6f);
+  settings.depthBand = 0.005f;
+  deep::clusterPixel(f.data(), f.size(), settings, out);
+  // Columns k at 4.0 + 0.009 k fall in bands floor(0.009 k / 0.02): {0,1,2} {3,4} {5,6} {7},
+  // 8 rows each; sorted by depth.
+  ASSERT_EQ(out.samples.size(), 4u);
+  const int cells[4] = {24, 16, 16, 8};
+  uint64_t covered = 0;
+  for (size_t k = 0; k < 4; ++k) {
+    const deep::DeepSample& s = out.samples[k];
+    EXPECT_LE(s.zBack - s.z, 0.005f * 4.0f);
+    EXPECT_EQ(covered & s.mask.bits(), 0u);
+    covered |= s.mask.bits();
+    EXPECT_EQ(s.mask.count(), cells[k]);
+  }
+  EXPECT_EQ(covered, ~uint64_t{0});
+}
+
 }  // namespace
 }  // namespace deepref
