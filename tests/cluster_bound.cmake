@@ -23,3 +23,8 @@ foreach(set shipped proofs gltf)
       --must-fail ${deepref_bound_${set}_fail})
   set_tests_properties(ClusterBoundFiles.${set} PROPERTIES LABELS tool TIMEOUT 300)
 endforeach()
+# ClusterBoundCli: --max-error, --depth-band and their settings keys refused out of range, and reaching the report.
+add_test(NAME ClusterBoundCli
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_bound_cli.sh $<TARGET_FILE:deepref> ${PROJECT_SOURCE_DIR}/scenes
+    ${DEEPREF_TEST_SCRATCH}/cluster_bound_cli)
+set_tests_properties(ClusterBoundCli PROPERTIES LABELS tool TIMEOUT 120)
