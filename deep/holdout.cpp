@@ -202,13 +202,18 @@ DeepImage markMatte(const DeepImage& holdout) {
   return out;
 }
 
-DeepImage holdoutImage(const DeepImage& image, const DeepImage& holdout, HoldoutMode mode, HoldoutStats* stats) {
+DeepImage holdoutImage(const DeepImage& image, const DeepImage& holdout, HoldoutMode mode, HoldoutStats* stats,
+                       bool remapIds) {
   HoldoutStats local;
   local.inputSamples = image.totalSamples();
   DeepImage out;
   if (mode == HoldoutMode::kMatte) {
     const DeepImage matte = markMatte(holdout);
-    out = mergeImages({&image, &matte}, {}, {"image", "holdout"});
+    MergeOptions mergeOptions;
+    mergeOptions.remapIds = remapIds;
+    MergeStats mergeStats;
+    out = mergeImages({&image, &matte}, mergeOptions, {"image", "holdout"}, &mergeStats);
+    local.remappedIds = std::move(mergeStats.remappedIds);
   } else {
     DeepImage sortedHoldout = holdout;
     sortSamples(sortedHoldout, "holdout");

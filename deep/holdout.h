@@ -8,8 +8,10 @@
 #pragma once
 
 #include <cstddef>
+#include <vector>
 
 #include "deep/image.h"
+#include "deep/merge.h"
 
 namespace deepref::deep {
 
@@ -23,6 +25,7 @@ struct HoldoutStats {
   size_t outputSamples = 0;
   size_t removedSamples = 0;   ///< destructive: samples (or pieces) held out completely
   size_t splitSamples = 0;     ///< destructive: volume samples cut at holdout depths
+  std::vector<IdRemap> remappedIds;  ///< matte: the holdout's ids renumbered (remapIds)
 };
 
 /// Returns the holdout's samples with the matte flag set (colour, alpha, depth,
@@ -41,7 +44,10 @@ DeepImage markMatte(const DeepImage& holdout);
 /// Flattened alone, the destructive result equals the matte result exactly when
 /// no partial holdout (0 < alpha < 1) has two or more samples of `image` behind it
 /// in one subpixel (see docs/toolset.md). Throws deepref::Error on NaN depths.
+/// kMatte merges, so ids follow mergeImages(): an id naming different objects in
+/// `image` and `holdout` is an error unless `remapIds`, which renumbers the
+/// holdout's (listed in stats->remappedIds). kDestructive keeps `image`'s ids and manifest.
 DeepImage holdoutImage(const DeepImage& image, const DeepImage& holdout, HoldoutMode mode,
-                       HoldoutStats* stats = nullptr);
+                       HoldoutStats* stats = nullptr, bool remapIds = false);
 
 }  // namespace deepref::deep

@@ -66,4 +66,10 @@ ConstPixelRef DeepImage::pixel(size_t p) const {
                        counts_[p], ne, ni};
 }
 
+
+std::string DeepImage::IdManifest::hashScheme(const std::string& channel) const {
+  const auto it = hashSchemes.find(channel);
+  return it == hashSchemes.end() ? std::string(kHashNone) : it->second;
+}
+
 }  // namespace deepref::deep

@@ -122,8 +122,21 @@ class DeepImage {
   std::map<std::string, std::string>& attributes() { return attributes_; }
   const std::map<std::string, std::string>& attributes() const { return attributes_; }
 
-  /// OpenEXR ID manifest: for each UINT ID channel, the name of each id value.
-  using IdManifest = std::map<std::string, std::map<uint32_t, std::string>>;
+  /// OpenEXR ID manifest: for each UINT ID channel, the name of each id value,
+  /// and (hashSchemes) how a channel's ids relate to their names: kHashMurmur3_32
+  /// when every id is the MurmurHash3_x86_32 (seed 0) of its name (the Cryptomatte
+  /// convention, deepref's renders), absent or kHashNone when they are just
+  /// numbers (files of deepref before stable ids, most other tools). Equality
+  /// compares the names only.
+  struct IdManifest : std::map<std::string, std::map<uint32_t, std::string>> {
+    using std::map<std::string, std::map<uint32_t, std::string>>::map;
+    std::map<std::string, std::string> hashSchemes;
+    /// The hash scheme of `channel` (kHashNone when none is recorded).
+    std::string hashScheme(const std::string& channel) const;
+  };
+  /// OpenEXR's names for the hash schemes (Imf::IDManifest::MURMURHASH3_32, NOTHASHED).
+  static constexpr const char* kHashMurmur3_32 = "MurmurHash3_32";
+  static constexpr const char* kHashNone = "none";
   IdManifest& idManifest() { return idManifest_; }
   const IdManifest& idManifest() const { return idManifest_; }
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 #include <numeric>
@@ -150,6 +151,110 @@ bool pixelNonOverlapping(ConstPixelRef p) {
   return true;
 }
 
+// For each input, for each id channel, the renumbering of its ids (empty when none).
+using IdRemapTables = std::vector<std::map<std::string, std::map<uint32_t, uint32_t>>>;
+
+// Every value of id channel `channel` that any input uses, in its manifest or its pixels; sorted, unique.
+std::vector<uint32_t> usedIds(const std::vector<const DeepImage*>& inputs, const std::string& channel) {
+  std::vector<uint32_t> used;
+  for (const DeepImage* in : inputs) {
+    const std::vector<std::string>& ids = in->layout().idChannels;
+    const auto at = std::find(ids.begin(), ids.end(), channel);
+    if (at != ids.end()) {
+      const size_t n = ids.size();
+      const std::vector<uint32_t>& all = in->allIds();
+      for (size_t i = static_cast<size_t>(at - ids.begin()); i < all.size(); i += n) used.push_back(all[i]);
+    }
+    const auto m = in->idManifest().find(channel);
+    if (m != in->idManifest().end())
+      for (const auto& entry : m->second) used.push_back(entry.first);
+  }
+  std::sort(used.begin(), used.end());
+  used.erase(std::unique(used.begin(), used.end()), used.end());
+  return used;
+}
+
+// The united manifest of one id channel, built input by input.
+struct ChannelIds {
+  std::map<uint32_t, std::pair<std::string, size_t>> owner;  // id -> (name, first input naming it)
+  std::map<std::string, uint32_t> idOfName;                 // smallest id of each name
+  std::vector<uint32_t> used;                                // usedIds(), computed at the first renumbering
+  bool usedKnown = false;
+
+  void add(uint32_t id, const std::string& name, size_t input) {
+    owner.emplace(id, std::make_pair(name, input));
+    const auto [it, inserted] = idOfName.emplace(name, id);
+    if (!inserted && id < it->second) it->second = id;
+  }
+  uint32_t nextFree(uint32_t from) const {
+    for (uint32_t v = from + 1;; ++v)
+      if (v != 0 && !owner.count(v) && !std::binary_search(used.begin(), used.end(), v)) return v;
+  }
+};
+
+// Unites `channel`'s manifests into `out`, throwing on a clash or renumbering it (mergeImages()).
+void mergeChannelManifest(const std::string& channel, const std::vector<const DeepImage*>& inputs,
+                          const std::function<std::string(size_t)>& nameOf, bool remap, DeepImage& out,
+                          IdRemapTables& tables, std::vector<IdRemap>& remapped) {
+  ChannelIds ids;
+  std::set<std::string> schemes;
+  const size_t before = remapped.size();
+  for (size_t k = 0; k < inputs.size(); ++k) {
+    const DeepImage::IdManifest& manifest = inputs[k]->idManifest();
+    const std::vector<std::string>& layoutIds = inputs[k]->layout().idChannels;
+    const auto table = manifest.find(channel);
+    if (table != manifest.end() || std::count(layoutIds.begin(), layoutIds.end(), channel))
+      schemes.insert(manifest.hashScheme(channel));
+    if (table == manifest.end()) continue;
+    for (const auto& [id, name] : table->second) {
+      const auto known = ids.owner.find(id);
+      if (known == ids.owner.end()) {
+        ids.add(id, name, k);
+        continue;
+      }
+      if (known->second.first == name) continue;
+      const std::string earlier = known->second.first, earlierInput = nameOf(known->second.second);
+      if (!remap)
+        throw Error("merge: " + channel + " " + std::to_string(id) + " is '" + earlier + "' in " + earlierInput +
+                    " but '" + name + "' in " + nameOf(k) + " (with --remap-ids the later one's id is renumbered)");
+      if (!ids.usedKnown) {
+        ids.used = usedIds(inputs, channel);
+        ids.usedKnown = true;
+      }
+      const auto named = ids.idOfName.find(name);
+      const uint32_t to = named != ids.idOfName.end() ? named->second : ids.nextFree(id);
+      ids.add(to, name, k);
+      tables[k][channel][id] = to;
+      remapped.push_back(IdRemap{k, channel, id, to, name, earlier});
+    }
+  }
+  std::map<uint32_t, std::string>& merged = out.idManifest()[channel];
+  for (const auto& [id, owner] : ids.owner) merged[id] = owner.first;
+  if (merged.empty()) out.idManifest().erase(channel);
+  if (schemes.size() == 1 && remapped.size() == before && *schemes.begin() != DeepImage::kHashNone &&
+      !merged.empty())
+    out.idManifest().hashSchemes[channel] = *schemes.begin();
+}
+
+// Copies input k's samples of one pixel into dst starting at sample n; returns the next n.
+size_t copyPixel(ConstPixelRef src, PixelRef dst, size_t n, const std::vector<size_t>& extraMap,
+                 const std::vector<size_t>& idMap, const std::vector<const std::map<uint32_t, uint32_t>*>& idRemap) {
+  const size_t ne = dst.extraCount, ni = dst.idCount;
+  for (size_t s = 0; s < src.count; ++s, ++n) {
+    dst.samples[n] = src.samples[s];
+    for (size_t c = 0; c < src.extraCount; ++c) dst.extras[n * ne + extraMap[c]] = src.extras[s * src.extraCount + c];
+    for (size_t c = 0; c < src.idCount; ++c) {
+      uint32_t id = src.ids[s * src.idCount + c];
+      if (idRemap[c]) {
+        const auto to = idRemap[c]->find(id);
+        if (to != idRemap[c]->end()) id = to->second;
+      }
+      dst.ids[n * ni + idMap[c]] = id;
+    }
+  }
+  return n;
+}
+
 }  // namespace
 
 void sortSamples(DeepImage& image, const std::string& name) {
@@ -166,10 +271,10 @@ bool isNonOverlapping(const DeepImage& image) {
   return true;
 }
 
-DeepImage mergeImages(const std::vector<const DeepImage*>& inputs, const MergeOptions& options,
-                      const std::vector<std::string>& names, MergeStats* stats) {
-  if (inputs.empty()) throw Error("merge: no input images");
-  auto nameOf = [&](size_t k) { return k < names.size() ? names[k] : "input " + std::to_string(k + 1); };
+namespace {
+
+// The merged image's windows and channel layout, without samples (mergeImages()).
+DeepImage mergedShape(const std::vector<const DeepImage*>& inputs, const std::function<std::string(size_t)>& nameOf) {
   std::set<std::string> extraSet, idSet;
   Box2i data, display;
   bool anySamples = false;
@@ -187,8 +292,42 @@ DeepImage mergeImages(const std::vector<const DeepImage*>& inputs, const MergeOp
   }
   for (const std::string& n : extraSet)
     if (idSet.count(n)) throw Error("merge: channel '" + n + "' is FLOAT in one input and UINT (an id) in another");
-  ChannelLayout layout{{extraSet.begin(), extraSet.end()}, {idSet.begin(), idSet.end()}};
-  DeepImage out(data, display, layout);
+  return DeepImage(data, display, ChannelLayout{{extraSet.begin(), extraSet.end()}, {idSet.begin(), idSet.end()}});
+}
+
+using IdRemapPointers = std::vector<std::vector<const std::map<uint32_t, uint32_t>*>>;
+
+// Unites the inputs' manifests into `out`; per input and per its own id channel, its renumbering or null.
+IdRemapPointers mergeManifests(const std::vector<const DeepImage*>& inputs,
+                               const std::function<std::string(size_t)>& nameOf, bool remap, DeepImage& out,
+                               IdRemapTables& tables, std::vector<IdRemap>& remapped) {
+  tables.assign(inputs.size(), {});
+  std::set<std::string> channels;
+  for (const DeepImage* in : inputs)
+    for (const auto& entry : in->idManifest()) channels.insert(entry.first);
+  for (const std::string& channel : channels)
+    mergeChannelManifest(channel, inputs, nameOf, remap, out, tables, remapped);
+  IdRemapPointers pointers(inputs.size());
+  for (size_t k = 0; k < inputs.size(); ++k)
+    for (const std::string& channel : inputs[k]->layout().idChannels) {
+      const auto t = tables[k].find(channel);
+      pointers[k].push_back(t == tables[k].end() ? nullptr : &t->second);
+    }
+  return pointers;
+}
+
+}  // namespace
+
+DeepImage mergeImages(const std::vector<const DeepImage*>& inputs, const MergeOptions& options,
+                      const std::vector<std::string>& names, MergeStats* stats) {
+  if (inputs.empty()) throw Error("merge: no input images");
+  auto nameOf = [&](size_t k) { return k < names.size() ? names[k] : "input " + std::to_string(k + 1); };
+  DeepImage out = mergedShape(inputs, nameOf);
+  const ChannelLayout& layout = out.layout();
+  const Box2i data = out.dataWindow();
+  MergeStats local;
+  IdRemapTables tables;
+  const IdRemapPointers idRemap = mergeManifests(inputs, nameOf, options.remapIds, out, tables, local.remappedIds);
   std::vector<std::vector<size_t>> extraMap, idMap;
   for (const DeepImage* in : inputs) {
     extraMap.push_back(channelMap(in->layout().extraChannels, layout.extraChannels));
@@ -204,38 +343,28 @@ DeepImage mergeImages(const std::vector<const DeepImage*>& inputs, const MergeOp
   }
   out.setSampleCounts(counts);
 
-  const size_t ne = layout.extraChannels.size(), ni = layout.idChannels.size();
   tbb::parallel_for(0, out.height(), [&](int row) {
     const int y = data.minY + row;
     for (int x = data.minX; x <= data.maxX; ++x) {
       PixelRef dst = out.pixel(x, y);
       size_t n = 0;
-      for (size_t k = 0; k < inputs.size(); ++k) {
-        if (!inputs[k]->dataWindow().contains(x, y)) continue;
-        const ConstPixelRef src = inputs[k]->pixel(x, y);
-        for (size_t s = 0; s < src.count; ++s, ++n) {
-          dst.samples[n] = src.samples[s];
-          for (size_t c = 0; c < src.extraCount; ++c)
-            dst.extras[n * ne + extraMap[k][c]] = src.extras[s * src.extraCount + c];
-          for (size_t c = 0; c < src.idCount; ++c) dst.ids[n * ni + idMap[k][c]] = src.ids[s * src.idCount + c];
-        }
-      }
+      for (size_t k = 0; k < inputs.size(); ++k)
+        if (inputs[k]->dataWindow().contains(x, y))
+          n = copyPixel(inputs[k]->pixel(x, y), dst, n, extraMap[k], idMap[k], idRemap[k]);
       if (dst.count > 1) sortPixel(dst);
     }
   });
 
-  for (size_t k = inputs.size(); k-- > 0;) {
+  for (size_t k = inputs.size(); k-- > 0;)
     for (const auto& [key, value] : inputs[k]->attributes()) out.attributes()[key] = value;  // first input wins
-    for (const auto& [channel, ids] : inputs[k]->idManifest())
-      for (const auto& [id, text] : ids) out.idManifest()[channel][id] = text;
-  }
   size_t inputSamples = 0;
   for (const DeepImage* in : inputs) inputSamples += in->totalSamples();
-  MergeStats local;
   local.inputSamples = inputSamples;
   if (options.tidy) {
+    std::vector<IdRemap> remapped = std::move(local.remappedIds);
     out = tidyImage(out, &local);
     local.inputSamples = inputSamples;
+    local.remappedIds = std::move(remapped);
   } else {
     out.setTidy(isNonOverlapping(out));
     local.outputSamples = out.totalSamples();

@@ -18,6 +18,18 @@ namespace deepref::deep {
 struct MergeOptions {
   /// Split overlapping volumes and points into non-overlapping pieces (see tidyImage()).
   bool tidy = false;
+  /// An id that names different objects in two inputs is renumbered in the later
+  /// input instead of being an error (see mergeImages()).
+  bool remapIds = false;
+};
+
+/// One id of one input renumbered by MergeOptions::remapIds.
+struct IdRemap {
+  size_t input = 0;      ///< index of the input whose id was renumbered
+  std::string channel;   ///< id channel, e.g. "objectid"
+  uint32_t from = 0, to = 0;
+  std::string name;      ///< the object's name in that input's manifest
+  std::string clashWith; ///< the name `from` has in an earlier input
 };
 
 /// Counts of what merge and tidy did, for reports.
@@ -27,6 +39,7 @@ struct MergeStats {
   size_t splitSamples = 0;        ///< volume samples cut into pieces by tidy
   size_t mergedPieces = 0;        ///< coincident pieces combined by tidy
   size_t overlappingPixels = 0;   ///< pixels whose samples still overlap in depth after tidy
+  std::vector<IdRemap> remappedIds; ///< ids renumbered by MergeOptions::remapIds, in input and id order
 };
 
 /// Merges any number of images (none may be null). Data window: the union of
@@ -38,6 +51,17 @@ struct MergeStats {
 /// `names` (optional, one per input) label inputs in error messages; a NaN depth
 /// throws deepref::Error naming the input and pixel. The result is marked tidy
 /// when no two samples of any pixel overlap in depth.
+///
+/// Ids are never relabelled silently. Id manifests are united input by input; an
+/// id that an earlier input's manifest gives one name and a later input's another
+/// throws deepref::Error naming the id, both names and both inputs, unless
+/// options.remapIds: then the later input's id becomes the id its name already has
+/// in an earlier input (the smallest, if several), or else the next value above it
+/// (wrapping past 2^32-1, skipping 0) that no input uses in its manifest or pixels
+/// and no earlier renumbering took; each renumbering is listed in stats->remappedIds.
+/// Ids without a manifest entry are kept as they are. A channel's hash scheme is
+/// kept when every input holding that channel records the same one and none of its
+/// ids was renumbered; otherwise it becomes DeepImage::kHashNone.
 DeepImage mergeImages(const std::vector<const DeepImage*>& inputs, const MergeOptions& options = {},
                       const std::vector<std::string>& names = {}, MergeStats* stats = nullptr);
 

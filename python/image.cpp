@@ -84,8 +84,14 @@ void bindImage(py::module_& m) {
       .def_property("attributes", [](const DeepImage& i) { return i.attributes(); },
                     [](DeepImage& i, const std::map<std::string, std::string>& a) { i.attributes() = a; },
                     "string header attributes (a copy; assign a dict to change them)")
-      .def_property_readonly("id_manifest", [](const DeepImage& i) { return i.idManifest(); },
-                             "{id channel: {id: name}} from the file's idManifest")
+      .def_property_readonly(
+          "id_manifest",
+          [](const DeepImage& i) {
+            return static_cast<const std::map<std::string, std::map<uint32_t, std::string>>&>(i.idManifest());
+          },
+          "{id channel: {id: name}} from the file's idManifest")
+      .def_property_readonly("id_hash_schemes", [](const DeepImage& i) { return i.idManifest().hashSchemes; },
+                             "{id channel: hash scheme} from the idManifest ('MurmurHash3_32': id = hash of name)")
       .def_property("tidy", &DeepImage::tidy, &DeepImage::setTidy,
                     "True when every pixel is sorted and non-overlapping (deepImageState TIDY)")
       .def_property_readonly(

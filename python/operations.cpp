@@ -120,31 +120,34 @@ void bindOperations(py::module_& m) {
 
   m.def(
       "merge",
-      [](const std::vector<const DeepImage*>& images, bool tidy) {
+      [](const std::vector<const DeepImage*>& images, bool tidy, bool remapIds) {
         for (const DeepImage* i : images)
           if (!i) throw py::type_error("merge() takes DeepImage objects, not None");
         if (images.empty()) throw py::value_error("merge() needs at least one image");
         deep::MergeOptions o;
         o.tidy = tidy;
+        o.remapIds = remapIds;
         return translate(errorClasses().imageError, [&] {
           py::gil_scoped_release release;
           return deep::mergeImages(images, o);
         });
       },
-      py::arg("images"), py::arg("tidy") = false,
+      py::arg("images"), py::arg("tidy") = false, py::arg("remap_ids") = false,
       "Merges images (a sequence of DeepImage) as `deepref merge`: union of windows and channels,\n"
-      "every sample kept and sorted by depth; tidy=True splits overlapping volumes.");
+      "every sample kept and sorted by depth; tidy=True splits overlapping volumes. An id two images'\n"
+      "manifests name differently is an error unless remap_ids=True (the later image's is renumbered).");
 
   m.def(
       "holdout",
-      [](const DeepImage& image, const DeepImage& by, bool destructive) {
+      [](const DeepImage& image, const DeepImage& by, bool destructive, bool remapIds) {
         return translate(errorClasses().imageError, [&] {
           py::gil_scoped_release release;
           return deep::holdoutImage(image, by,
-                                    destructive ? deep::HoldoutMode::kDestructive : deep::HoldoutMode::kMatte);
+                                    destructive ? deep::HoldoutMode::kDestructive : deep::HoldoutMode::kMatte,
+                                    nullptr, remapIds);
         });
       },
-      py::arg("image"), py::arg("by"), py::arg("destructive") = false,
+      py::arg("image"), py::arg("by"), py::arg("destructive") = false, py::arg("remap_ids") = false,
       "Holds image out by `by` as `deepref holdout`: by default by's samples become mattes merged in\n"
       "(cut per subpixel at flattening); destructive=True attenuates image's samples instead.");
 

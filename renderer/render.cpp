@@ -75,14 +75,21 @@ void checkOptions(const RenderOptions& o) {
                 "] is not an interval");
 }
 
+/// The "objectid" manifest: each object's id and name (objectName, else name). Its hash
+/// scheme is MurmurHash3_32 when every id is the hash of its name, as assignObjectIds()
+/// makes them in a render job; a scene numbered otherwise (built by hand) says "none".
 deep::DeepImage::IdManifest objectManifest(const Scene& scene) {
   std::map<uint32_t, std::string> names;
   for (const Instance& inst : scene.instances)
-    if (inst.objectId != 0) names[inst.objectId] = inst.name;
+    if (inst.objectId != 0) names[inst.objectId] = inst.objectName.empty() ? inst.name : inst.objectName;
   for (const Volume& v : scene.volumes)
-    if (v.objectId != 0) names[v.objectId] = v.name;
+    if (v.objectId != 0) names[v.objectId] = v.objectName.empty() ? v.name : v.objectName;
   deep::DeepImage::IdManifest manifest;
-  if (!names.empty()) manifest["objectid"] = names;
+  if (names.empty()) return manifest;
+  manifest["objectid"] = names;
+  bool hashed = true;
+  for (const auto& [id, name] : names) hashed = hashed && deep::exr::objectIdHash(name) == id;
+  if (hashed) manifest.hashSchemes["objectid"] = deep::DeepImage::kHashMurmur3_32;
   return manifest;
 }
 

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "renderer/object_ids.h"
 #include "renderer/scene/gltf_loader.h"
 #include "renderer/scene/settings.h"
 
@@ -368,6 +369,7 @@ RenderJob prepareRenderJob(const std::string& sceneOrSettingsPath, const RenderO
   job.scenePath = settings.scenePath;
   job.scene = loadGltf(settings.scenePath, gltfLoadOptions(settings));
   applySettingsToScene(job.scene, settings);
+  assignObjectIds(job.scene);  // after the settings' volumes are added: every object hashed once
   job.camera = chooseCamera(job.scene, settings, settings.width, settings.height);  // the one camera choice
   warnOrthographicAspect(job, settings);
   job.background = {settings.background.r, settings.background.g, settings.background.b};

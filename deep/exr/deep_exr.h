@@ -62,6 +62,12 @@ struct WriteOptions {
   std::map<std::string, std::string> attributes;
 };
 
+/// MurmurHash3_x86_32 with seed 0 of `name`'s bytes: the id of an object named
+/// `name` (the Cryptomatte convention; the manifest's hash scheme "MurmurHash3_32").
+/// OpenEXR's own implementation (Imf::IDManifest::MurmurHash32), so every module
+/// that needs an object id asks deep/exr rather than keeping a copy of the hash.
+uint32_t objectIdHash(const std::string& name);
+
 /// Reads the header of the chosen deep part. Throws deepref::Error naming the file.
 DeepFileInfo readDeepInfo(const std::string& path, const ReadOptions& options = {});
 

@@ -187,6 +187,7 @@ DeepImage::IdManifest readIdManifest(const Imf::Header& header) {
     int word = 0;
     for (const std::string& channel : group.getChannels()) {
       std::map<uint32_t, std::string>& table = result[channel];
+      result.hashSchemes[channel] = group.getHashScheme();
       for (auto it = group.begin(); it != group.end(); ++it) {
         std::string text;
         const std::vector<std::string>& parts = it.text();
@@ -210,8 +211,10 @@ void writeIdManifest(Imf::Header& header, const DeepImage::IdManifest& manifest)
     Imf::IDManifest::ChannelGroupManifest& group = out.add(channel);
     group.setComponent(channel);
     group.setEncodingScheme(Imf::IDManifest::ID_SCHEME);
-    group.setHashScheme(Imf::IDManifest::NOTHASHED);
-    group.setLifetime(Imf::IDManifest::LIFETIME_FRAME);
+    // Only the two schemes deepref knows are written; anything else read from a file is not vouched for.
+    const bool hashed = manifest.hashScheme(channel) == Imf::IDManifest::MURMURHASH3_32;
+    group.setHashScheme(hashed ? Imf::IDManifest::MURMURHASH3_32 : Imf::IDManifest::NOTHASHED);
+    group.setLifetime(hashed ? Imf::IDManifest::LIFETIME_STABLE : Imf::IDManifest::LIFETIME_FRAME);
     for (const auto& [id, text] : table) group.insert(id, text);
   }
   Imf::addIDManifest(header, Imf::CompressedIDManifest(out));

@@ -80,7 +80,9 @@ Imath::Box2i toImath(const Box2i& box);
 /// group (64-bit ids over two channels) the first channel maps the low words, the second the high.
 DeepImage::IdManifest readIdManifest(const Imf::Header& header);
 /// Adds an idManifest attribute describing `manifest` (one group per channel,
-/// "id" encoding, not hashed). Does nothing for an empty manifest.
+/// "id" encoding; hash scheme MurmurHash3_32 with lifetime "stable" where
+/// manifest.hashScheme(channel) says so, else "none" with lifetime "frame").
+/// Does nothing for an empty manifest.
 void writeIdManifest(Imf::Header& header, const DeepImage::IdManifest& manifest);
 
 }  // namespace deepref::deep::exr::detail

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <map>
 #include <sstream>
 
 #include <glm/gtc/type_ptr.hpp>
@@ -249,6 +250,36 @@ void loadSkins(const Context& ctx, Scene& scene) {
   }
 }
 
+/// The object name of each mesh node of the scene (docs/gltf-support.md, "Object names"), "" for
+/// other nodes: the node's name when no other mesh node of the scene has it; else, or when the node
+/// has no name, its node path (the names from its root down, "/"-separated, an unnamed node as
+/// "node<N>"); and "#<N>" added to a path that is still not unique (N: the glTF node index).
+std::vector<std::string> objectNames(const tinygltf::Model& model, const Scene& scene,
+                                     const std::vector<char>& inScene) {
+  std::vector<std::string> names(model.nodes.size());
+  std::map<std::string, int> count;
+  auto isObject = [&](size_t i) { return inScene[i] && model.nodes[i].mesh >= 0; };
+  for (size_t i = 0; i < model.nodes.size(); ++i)
+    if (isObject(i) && !model.nodes[i].name.empty()) ++count[model.nodes[i].name];
+  std::vector<char> isPath(model.nodes.size(), 0);
+  for (size_t i = 0; i < model.nodes.size(); ++i) {
+    if (!isObject(i)) continue;
+    if (!model.nodes[i].name.empty() && count[model.nodes[i].name] == 1) {
+      names[i] = model.nodes[i].name;
+      continue;
+    }
+    isPath[i] = 1;
+    for (int n = int(i); n >= 0; n = scene.nodes[size_t(n)].parent)
+      names[i] = scene.nodes[size_t(n)].name + (names[i].empty() ? "" : "/" + names[i]);
+  }
+  std::map<std::string, int> uses;
+  for (size_t i = 0; i < model.nodes.size(); ++i)
+    if (isObject(i)) ++uses[names[i]];
+  for (size_t i = 0; i < model.nodes.size(); ++i)
+    if (isPath[i] && uses[names[i]] > 1) names[i] += "#" + std::to_string(i);
+  return names;
+}
+
 /// Adds instances, cameras and lights for the nodes of the chosen scene, in node order.
 void placeObjects(Context& ctx, Scene& scene, int sceneIndex, const std::vector<std::vector<int>>& meshMap) {
   const tinygltf::Model& model = ctx.model;
@@ -281,6 +312,7 @@ void placeObjects(Context& ctx, Scene& scene, int sceneIndex, const std::vector<
     if (inScene[i] && model.nodes[i].mesh >= 0 && size_t(model.nodes[i].mesh) < model.meshes.size())
       ++meshUsers[size_t(model.nodes[i].mesh)];
 
+  const std::vector<std::string> objectName = objectNames(model, scene, inScene);
   uint32_t nextId = 1;
   for (size_t i = 0; i < model.nodes.size(); ++i) {
     if (!inScene[i]) continue;
@@ -302,6 +334,7 @@ void placeObjects(Context& ctx, Scene& scene, int sceneIndex, const std::vector<
           if (subdivided) scene.meshes[size_t(m)].subdivision = nodeSubdivision;
           Instance inst;
           inst.name = scene.nodes[i].name;
+          inst.objectName = objectName[i];
           inst.mesh = m;
           inst.node = int(i);
           inst.objectId = id;

@@ -202,4 +202,12 @@ int runDeepref(int argc, char** argv) {
   return fail("unknown command '" + name + "' (deepref --help lists them)", 2);
 }
 
+void printRemappedIds(const std::string& command, const std::vector<deep::IdRemap>& remapped,
+                      const std::vector<std::string>& files) {
+  for (const deep::IdRemap& r : remapped)
+    std::cerr << command << ": --remap-ids: " << (r.input < files.size() ? files[r.input] : "input") << ": "
+              << r.channel << " " << r.from << " ('" << r.name << "'; " << r.from << " is '" << r.clashWith
+              << "' in an earlier file) is now " << r.to << "\n";
+}
+
 }  // namespace deepref::cli

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "deep/merge.h"
 #include "tools/deepref/usage_error.h"
 
 namespace deepref::cli {
@@ -60,6 +61,11 @@ void exactlyOneOf(CLI::App& app, const std::vector<CLI::Option*>& options);
 /// A check of the parsed arguments that CLI11 cannot declare; runs after
 /// parsing, before the command, and throws UsageError for a mistake.
 void addCheck(CLI::App& app, std::function<void()> check);
+
+/// One line on stderr per id renumbered by --remap-ids (merge, holdout): "COMMAND:
+/// --remap-ids: FILE: CHANNEL FROM ('NAME'; FROM is 'OTHER' in an earlier file) is now TO".
+void printRemappedIds(const std::string& command, const std::vector<deep::IdRemap>& remapped,
+                      const std::vector<std::string>& files);
 
 /// Parses `deepref COMMAND ARGS...` and runs the command: the process's exit
 /// status. Errors become one line "deepref: error: ..." on stderr.

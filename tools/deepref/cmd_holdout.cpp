@@ -15,7 +15,7 @@ namespace {
 
 struct HoldoutArgs {
   std::string input, by, output;
-  bool destructive = false;
+  bool destructive = false, remapIds = false;
 };
 
 int run(const HoldoutArgs& args) {
@@ -29,10 +29,12 @@ int run(const HoldoutArgs& args) {
   deep::DeepImage out;
   try {
     out = deep::holdoutImage(image, holdout,
-                             destructive ? deep::HoldoutMode::kDestructive : deep::HoldoutMode::kMatte, &stats);
+                             destructive ? deep::HoldoutMode::kDestructive : deep::HoldoutMode::kMatte, &stats,
+                             args.remapIds);
   } catch (const Error& e) {  // name the files: the library only knows "image" and "holdout"
     throw Error("holdout " + inPath + " --by " + byPath + ": " + e.what());
   }
+  printRemappedIds("holdout", stats.remappedIds, {inPath, byPath});
   deep::exr::writeDeep(output, out);
   std::cout << (destructive ? "destructive holdout: " : "matte holdout: ") << stats.inputSamples
             << " samples in, " << stats.outputSamples << " out";
@@ -53,11 +55,14 @@ Runner declareHoldout(CLI::App& app) {
            "so the cut happens exactly, per subpixel, when the result is flattened.\n"
            "--destructive bakes the cut instead: each sample of IN is multiplied by the holdout's\n"
            "transmission in front of it (volumes split at the holdout's depths; partial holdouts\n"
-           "attenuate), and the output holds no holdout samples. See docs/toolset.md for its limit.");
+           "attenuate), and the output holds no holdout samples. See docs/toolset.md for its limit.\n"
+           "The matte holdout merges ids as `deepref merge` does: an id the two files name differently\n"
+           "is an error unless --remap-ids, which renumbers MATTE's and says so on stderr.");
   app.add_option("IN.exr", args->input, "deep input to hold out")->required();
   app.add_option("--by", args->by, "deep file whose samples hold IN out")->type_name("MATTE.exr")->required();
   addOutput(app, args->output, "OUT.exr", "deep output file");
   app.add_flag("--destructive", args->destructive, "attenuate IN's samples instead of merging matte samples");
+  app.add_flag("--remap-ids", args->remapIds, "renumber MATTE's ids that IN names differently (else an error)");
   return [args] { return run(*args); };
 }
 

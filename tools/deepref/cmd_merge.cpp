@@ -16,7 +16,7 @@ namespace {
 struct MergeArgs {
   std::vector<std::string> inputs;
   std::string output;
-  bool tidy = false, half = false;
+  bool tidy = false, half = false, remapIds = false;
 };
 
 int run(const MergeArgs& args) {
@@ -31,8 +31,10 @@ int run(const MergeArgs& args) {
   for (const deep::DeepImage& image : images) inputs.push_back(&image);
   deep::MergeOptions options;
   options.tidy = args.tidy;
+  options.remapIds = args.remapIds;
   deep::MergeStats stats;
   const deep::DeepImage merged = deep::mergeImages(inputs, options, args.inputs, &stats);
+  printRemappedIds("merge", stats.remappedIds, args.inputs);
 
   deep::exr::WriteOptions writeOptions;
   writeOptions.halfColor = args.half;
@@ -58,10 +60,17 @@ Runner declareMerge(CLI::App& app) {
            "mask, flags and ids, sorted by depth. Flattening the result composites the inputs.\n"
            "--tidy also splits overlapping volumes into non-overlapping pieces (OpenEXR tidy, done\n"
            "per group of subpixels); hard-surface and additive samples stay whole, and the file is\n"
-           "marked TIDY only when no samples of any pixel overlap any more.");
+           "marked TIDY only when no samples of any pixel overlap any more.\n"
+           "Ids are never relabelled silently: an id (e.g. objectid) that two files' id manifests give\n"
+           "different names is an error naming both, and nothing is written. --remap-ids renumbers the\n"
+           "later file's id instead (to the id its name has in an earlier file, else the next unused\n"
+           "value above it) and lists each renumbering on stderr. deepref renders hash object names\n"
+           "(MurmurHash3), so the same object has the same id in every render; see docs/toolset.md.");
   app.add_option("A.exr", args->inputs, "deep input files (one or more)")->required();
   addOutput(app, args->output, "OUT.exr", "deep output file");
   app.add_flag("--tidy", args->tidy, "split overlapping volumes and combine coincident pieces");
+  app.add_flag("--remap-ids", args->remapIds,
+               "renumber a later file's id that an earlier file gives another name (else an error)");
   app.add_flag("--half", args->half, "store R, G, B as HALF (A, depths and masks stay FLOAT)");
   return [args] { return run(*args); };
 }
