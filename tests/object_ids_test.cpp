@@ -6,6 +6,11 @@
 // MurmurHash3 checked there against the algorithm's published test vectors (its
 // table REFERENCE holds the same numbers as kHash below; the ctest
 // murmur3_reference fails if the two disagree with the hash).
+#include <OpenEXR/ImfDeepScanLineInputFile.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIDManifest.h>
+#include <OpenEXR/ImfIDManifestAttribute.h>
+#include <OpenEXR/ImfStandardAttributes.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -167,6 +172,18 @@ TEST(RenderIds, SplitRendersMergeWithOneIdPerName) {
   const std::set<uint32_t> jointIds(j.allIds().begin(), j.allIds().end());
   const std::set<uint32_t> mergedIds(merged.allIds().begin(), merged.allIds().end());
   EXPECT_EQ(jointIds, mergedIds);
+  // OpenEXR's own reading of the header: one group "objectid", hashed, stable, both names.
+  {
+    Imf::DeepScanLineInputFile file((dir + "/ab.exr").c_str());
+    ASSERT_TRUE(Imf::hasIDManifest(file.header()));
+    Imf::IDManifest manifest(Imf::idManifestAttribute(file.header()).value());
+    ASSERT_EQ(manifest.size(), 1u);
+    EXPECT_EQ(manifest[0].getHashScheme(), Imf::IDManifest::MURMURHASH3_32);
+    EXPECT_EQ(manifest[0].getLifetime(), Imf::IDManifest::LIFETIME_STABLE);
+    EXPECT_EQ(manifest[0].getEncodingScheme(), Imf::IDManifest::ID_SCHEME);
+    EXPECT_EQ(manifest[0].size(), 2u);
+    EXPECT_EQ(manifest[0][kHash.at("farRight")], std::vector<std::string>{"farRight"});
+  }
   // Other readers take the new manifest.
   if (deepref::testing::haveProgram("oiiotool")) {
     const auto info = runCommand("oiiotool --info -v '" + dir + "/ab.exr'");

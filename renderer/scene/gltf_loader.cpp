@@ -10,6 +10,7 @@
 #include <iterator>
 #include <limits>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include <glm/gtc/type_ptr.hpp>
@@ -250,34 +251,32 @@ void loadSkins(const Context& ctx, Scene& scene) {
   }
 }
 
-/// The object name of each mesh node of the scene (docs/gltf-support.md, "Object names"), "" for
-/// other nodes: the node's name when no other mesh node of the scene has it; else, or when the node
-/// has no name, its node path (the names from its root down, "/"-separated, an unnamed node as
+/// Sets every instance's objectName (docs/gltf-support.md, "Object names"), over the nodes that
+/// have instances: the node's name when no other such node has it; else, or when the node has no
+/// name, its node path (the names from its root down, "/"-separated, an unnamed node as
 /// "node<N>"); and "#<N>" added to a path that is still not unique (N: the glTF node index).
-std::vector<std::string> objectNames(const tinygltf::Model& model, const Scene& scene,
-                                     const std::vector<char>& inScene) {
-  std::vector<std::string> names(model.nodes.size());
+void nameObjects(const tinygltf::Model& model, Scene& scene) {
+  std::map<int, std::string> names;  // object node -> name
+  for (const Instance& inst : scene.instances) names[inst.node];
   std::map<std::string, int> count;
-  auto isObject = [&](size_t i) { return inScene[i] && model.nodes[i].mesh >= 0; };
-  for (size_t i = 0; i < model.nodes.size(); ++i)
-    if (isObject(i) && !model.nodes[i].name.empty()) ++count[model.nodes[i].name];
-  std::vector<char> isPath(model.nodes.size(), 0);
-  for (size_t i = 0; i < model.nodes.size(); ++i) {
-    if (!isObject(i)) continue;
-    if (!model.nodes[i].name.empty() && count[model.nodes[i].name] == 1) {
-      names[i] = model.nodes[i].name;
+  for (const auto& entry : names)
+    if (!model.nodes[size_t(entry.first)].name.empty()) ++count[model.nodes[size_t(entry.first)].name];
+  std::set<int> isPath;
+  for (auto& [node, name] : names) {
+    const std::string& own = model.nodes[size_t(node)].name;
+    if (!own.empty() && count[own] == 1) {
+      name = own;
       continue;
     }
-    isPath[i] = 1;
-    for (int n = int(i); n >= 0; n = scene.nodes[size_t(n)].parent)
-      names[i] = scene.nodes[size_t(n)].name + (names[i].empty() ? "" : "/" + names[i]);
+    isPath.insert(node);
+    for (int n = node; n >= 0; n = scene.nodes[size_t(n)].parent)
+      name = scene.nodes[size_t(n)].name + (name.empty() ? "" : "/" + name);
   }
   std::map<std::string, int> uses;
-  for (size_t i = 0; i < model.nodes.size(); ++i)
-    if (isObject(i)) ++uses[names[i]];
-  for (size_t i = 0; i < model.nodes.size(); ++i)
-    if (isPath[i] && uses[names[i]] > 1) names[i] += "#" + std::to_string(i);
-  return names;
+  for (const auto& entry : names) ++uses[entry.second];
+  for (auto& [node, name] : names)
+    if (isPath.count(node) && uses[name] > 1) name += "#" + std::to_string(node);
+  for (Instance& inst : scene.instances) inst.objectName = names[inst.node];
 }
 
 /// Adds instances, cameras and lights for the nodes of the chosen scene, in node order.
@@ -312,7 +311,6 @@ void placeObjects(Context& ctx, Scene& scene, int sceneIndex, const std::vector<
     if (inScene[i] && model.nodes[i].mesh >= 0 && size_t(model.nodes[i].mesh) < model.meshes.size())
       ++meshUsers[size_t(model.nodes[i].mesh)];
 
-  const std::vector<std::string> objectName = objectNames(model, scene, inScene);
   uint32_t nextId = 1;
   for (size_t i = 0; i < model.nodes.size(); ++i) {
     if (!inScene[i]) continue;
@@ -334,7 +332,6 @@ void placeObjects(Context& ctx, Scene& scene, int sceneIndex, const std::vector<
           if (subdivided) scene.meshes[size_t(m)].subdivision = nodeSubdivision;
           Instance inst;
           inst.name = scene.nodes[i].name;
-          inst.objectName = objectName[i];
           inst.mesh = m;
           inst.node = int(i);
           inst.objectId = id;
@@ -419,6 +416,7 @@ Scene loadGltf(const std::string& path, const GltfLoadOptions& options) {
   gltf::loadMaterials(ctx, scene);
   const std::vector<std::vector<int>> meshMap = gltf::loadMeshes(ctx, scene);
   placeObjects(ctx, scene, sceneIndex, meshMap);
+  nameObjects(ctx.model, scene);
   gltf::loadAnimation(ctx, scene, options.animation);
   scene.warnings = ctx.warnings.finish();
   return scene;

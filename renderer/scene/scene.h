@@ -137,9 +137,6 @@ struct Node {
 /// A mesh placed in the world by a node. One instance = one object id.
 struct Instance {
   std::string name;                 ///< node name, or "node<N>" (what settings refer to)
-  /// The object's name in the id manifest, unique in the scene: the node name, or
-  /// its node path where the name is missing or repeated (docs/gltf-support.md).
-  std::string objectName;
   int mesh = -1;                    ///< index into Scene::meshes
   int node = -1;                    ///< index into Scene::nodes (its world transform, animated)
   /// The loader numbers objects from 1 (0 means "no object"); a render job replaces
@@ -147,6 +144,9 @@ struct Instance {
   uint32_t objectId = 0;
   bool matte = false;               ///< a holdout: written with the matte flag
   int skin = -1;                    ///< index into Scene::skins: posed by joints, the node's transform ignored
+  /// The object's name in the id manifest, unique in the scene: the node name, or
+  /// its node path where the name is missing or repeated (docs/gltf-support.md); "" = `name`.
+  std::string objectName;
 };
 
 struct Camera {
@@ -182,9 +182,9 @@ struct Volume {
   float radius = 1.0f;
   float density = 1.0f;             ///< extinction per scene unit: alpha over length L is 1 - exp(-density L)
   glm::vec3 color{1.0f};            ///< emitted/scattered colour per unit alpha (unlit)
-  std::string objectName;           ///< name in the id manifest ("" = `name`; see Instance::objectName)
   uint32_t objectId = 0;
   bool matte = false;
+  std::string objectName;           ///< name in the id manifest ("" = `name`; see Instance::objectName)
 };
 
 struct Scene {
