@@ -19,8 +19,9 @@ def test_render_ids_are_the_hashes_of_their_names(renders):
         assert table, name
         for oid, text in table.items():
             assert oid == murmur3_32(text.encode()), (name, oid, text)
-        s = img.samples
-        assert set(int(v) for v in s["objectid"]) <= set(table) | {0}
+        ids = img.table()["objectid"]
+        assert len(ids) == img.total_samples
+        assert set(int(v) for v in ids) <= set(table) | {0}
 
 
 def test_merged_renders_keep_one_id_per_name(renders):
