@@ -49,7 +49,7 @@ int run(const HoldoutArgs& args) {
 
 Runner declareHoldout(CLI::App& app) {
   auto args = std::make_shared<HoldoutArgs>();
-  describe(app, "IN.exr --by MATTE.exr -o OUT.exr [--destructive]",
+  describe(app, "IN.exr --by MATTE.exr -o OUT.exr [--destructive] [--remap-ids]",
            "Holds IN out by the samples of MATTE. By default (non-destructive, the paper's way) the\n"
            "holdout's samples are marked matte (flag 0x02, colour and alpha kept) and merged into IN,\n"
            "so the cut happens exactly, per subpixel, when the result is flattened.\n"

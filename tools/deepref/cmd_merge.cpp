@@ -54,7 +54,7 @@ int run(const MergeArgs& args) {
 
 Runner declareMerge(CLI::App& app) {
   auto args = std::make_shared<MergeArgs>();
-  describe(app, "A.exr [B.exr ...] -o OUT.exr [--tidy]",
+  describe(app, "A.exr [B.exr ...] -o OUT.exr [--tidy] [--remap-ids]",
            "Merges deep files: the union of their data and display windows and of their channels\n"
            "(matched by full name; a file lacking one contributes 0), every sample kept with its\n"
            "mask, flags and ids, sorted by depth. Flattening the result composites the inputs.\n"
