@@ -9,6 +9,8 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <map>
+#include <set>
 #include <sstream>
 
 #include <glm/gtc/type_ptr.hpp>
@@ -249,6 +251,34 @@ void loadSkins(const Context& ctx, Scene& scene) {
   }
 }
 
+/// Sets every instance's objectName (docs/gltf-support.md, "Object names"), over the nodes that
+/// have instances: the node's name when no other such node has it; else, or when the node has no
+/// name, its node path (the names from its root down, "/"-separated, an unnamed node as
+/// "node<N>"); and "#<N>" added to a path that is still not unique (N: the glTF node index).
+void nameObjects(const tinygltf::Model& model, Scene& scene) {
+  std::map<int, std::string> names;  // object node -> name
+  for (const Instance& inst : scene.instances) names[inst.node];
+  std::map<std::string, int> count;
+  for (const auto& entry : names)
+    if (!model.nodes[size_t(entry.first)].name.empty()) ++count[model.nodes[size_t(entry.first)].name];
+  std::set<int> isPath;
+  for (auto& [node, name] : names) {
+    const std::string& own = model.nodes[size_t(node)].name;
+    if (!own.empty() && count[own] == 1) {
+      name = own;
+      continue;
+    }
+    isPath.insert(node);
+    for (int n = node; n >= 0; n = scene.nodes[size_t(n)].parent)
+      name = scene.nodes[size_t(n)].name + (name.empty() ? "" : "/" + name);
+  }
+  std::map<std::string, int> uses;
+  for (const auto& entry : names) ++uses[entry.second];
+  for (auto& [node, name] : names)
+    if (isPath.count(node) && uses[name] > 1) name += "#" + std::to_string(node);
+  for (Instance& inst : scene.instances) inst.objectName = names[inst.node];
+}
+
 /// Adds instances, cameras and lights for the nodes of the chosen scene, in node order.
 void placeObjects(Context& ctx, Scene& scene, int sceneIndex, const std::vector<std::vector<int>>& meshMap) {
   const tinygltf::Model& model = ctx.model;
@@ -388,6 +418,7 @@ Scene loadGltf(const std::string& path, const GltfLoadOptions& options) {
   gltf::loadMaterials(ctx, scene);
   const std::vector<std::vector<int>> meshMap = gltf::loadMeshes(ctx, scene);
   placeObjects(ctx, scene, sceneIndex, meshMap);
+  nameObjects(ctx.model, scene);
   gltf::loadAnimation(ctx, scene, options.animation);
   scene.warnings = ctx.warnings.finish();
   return scene;
