@@ -65,12 +65,12 @@ std::string pathArg(const py::object& o) { return py::str(o).cast<std::string>()
 /// deepref.render's keywords, checked and converted (messages name the keywords).
 struct Keywords {
   std::optional<std::pair<int, int>> resolution;
-  std::optional<int> raysPerCell, maxLayers, maxSamples;
+  std::optional<int> raysPerCell, maxLayers, maxSamples, motionSegments;
   std::optional<std::string> shading, shadeAt, camera;
   std::optional<uint32_t> seed;
   std::optional<std::pair<float, float>> shutter;
-  std::optional<double> depthTolerance, normalAngle, colorTolerance;
-  bool noCluster = false;
+  std::optional<double> depthTolerance, normalAngle, colorTolerance, maxError, depthBand;
+  bool noCluster = false, noCullBackFaces = false;
   int threads = 0;
   std::optional<std::string> deepPath, beautyPath, reportPath, legacyPath;
 };
@@ -92,6 +92,10 @@ Job prepareJob(const std::string& input, const Keywords& k) {
   o.depthTolerance = k.depthTolerance;
   o.normalAngle = k.normalAngle;
   o.colorTolerance = k.colorTolerance;
+  o.maxError = k.maxError;
+  o.depthBand = k.depthBand;
+  o.motionSegments = k.motionSegments;
+  o.noCullBackFaces = k.noCullBackFaces;
   o.camera = k.camera;
   o.threads = k.threads;
   o.deepPath = k.deepPath;
@@ -153,6 +157,11 @@ Keywords parseKeywords(const py::dict& kw) {
   if (py::object v = get("depth_tolerance"); !v.is_none()) k.depthTolerance = inRange<double>(v, "depth_tolerance", L::kDepthTolerance);
   if (py::object v = get("normal_angle"); !v.is_none()) k.normalAngle = inRange<double>(v, "normal_angle", L::kNormalAngleDegrees);
   if (py::object v = get("color_tolerance"); !v.is_none()) k.colorTolerance = inRange<double>(v, "color_tolerance", L::kColorTolerance);
+  if (py::object v = get("max_error"); !v.is_none()) k.maxError = inRange<double>(v, "max_error", L::kMaxError);
+  if (py::object v = get("depth_band"); !v.is_none()) k.depthBand = inRange<double>(v, "depth_band", L::kDepthBand);
+  if (py::object v = get("motion_segments"); !v.is_none())
+    k.motionSegments = inRange<int>(v, "motion_segments", L::kMotionSegments);
+  if (py::object v = get("cull_back_faces"); !v.is_none()) k.noCullBackFaces = !v.cast<bool>();
   if (py::object v = get("camera"); !v.is_none())
     k.camera = py::isinstance<py::int_>(v) ? std::to_string(inRange<int>(v, "camera", 0, 1 << 20)) : v.cast<std::string>();
   if (py::object v = get("threads"); !v.is_none()) k.threads = inRange<int>(v, "threads", L::kThreads);
@@ -210,6 +219,7 @@ py::object renderScene(const py::object& sceneArg, const py::object& progress, c
 
   renderer::RenderOutputs outputs;
   outputs.deepPath = job.deepPath;
+  outputs.attributes = renderer::renderAttributes(job, DEEPREF_VERSION);  // the same header as `deepref render`'s
   outputs.progress = progressCallback(progress);
   renderer::RenderResult result = translate(errorClasses().renderError, [&] {
     py::gil_scoped_release release;
@@ -217,7 +227,7 @@ py::object renderScene(const py::object& sceneArg, const py::object& progress, c
   });
   translate(errorClasses().writeError, [&] {
     py::gil_scoped_release release;
-    deep::exr::writeFlat(job.beautyPath, result.beauty);
+    deep::exr::writeFlat(job.beautyPath, result.beauty, deep::exr::Compression::kZips, outputs.attributes);
     if (!job.legacyPath.empty()) {
       deep::exr::WriteOptions lo;
       lo.writeMaskAndFlags = false;
@@ -236,7 +246,8 @@ void bindRender(py::module_& m) {
   static const char* const kKeywords[] = {"output", "beauty", "report", "legacy", "resolution", "spp_per_cell",
                                           "shading", "shade_at", "camera", "threads", "seed", "shutter",
                                           "max_layers", "max_samples", "cluster", "depth_tolerance",
-                                          "normal_angle", "color_tolerance"};
+                                          "normal_angle", "color_tolerance", "max_error", "depth_band",
+                                          "motion_segments", "cull_back_faces"};
   m.def(
       "_render",
       [](const py::object& scene, const py::object& progress, const py::kwargs& kwargs) {

@@ -1,8 +1,35 @@
 #include "renderer/render_report.h"
 
+#include <sstream>
 #include <string>
 
 namespace deepref::renderer {
+
+namespace {
+
+/// The "deepref/renderSettings" attribute: every option that shapes the output.
+std::string settingsText(const RenderOptions& o) {
+  std::ostringstream text;
+  text << "resolution=" << o.width << "x" << o.height << " raysPerCell=" << o.raysPerCell << " seed=" << o.seed
+       << " shading=" << shadingModeName(o.shading) << " shadeAt=" << shadeAtName(o.shadeAt)
+       << " shutter=" << o.shutter.x << "," << o.shutter.y << " motionSegments=" << o.motionSegments
+       << " cullBackFaces=" << (o.cullBackFaces ? "on" : "off") << " cluster=" << (o.cluster.enabled ? "on" : "off")
+       << " maxSamples=" << o.cluster.maxSamples << " depthTolerance=" << o.cluster.depthTolerance
+       << " normalAngle=" << o.cluster.normalAngleDegrees << " colorTolerance=" << o.cluster.colorTolerance
+       << " maxError=" << o.cluster.maxError << " depthBand=" << o.cluster.depthBand
+       << " maxLayers=" << o.maxLayers;
+  return text.str();
+}
+
+}  // namespace
+
+std::map<std::string, std::string> renderAttributes(const RenderJob& job, const std::string& version) {
+  return {{"deepref/version", version},
+          {"deepref/scene", job.scenePath},
+          {"deepref/camera", job.camera.name},
+          {"deepref/renderSettings", settingsText(job.options)},
+          {"deepref/fingerprint", job.fingerprint}};
+}
 
 nlohmann::json renderReport(const RenderJob& job, const RenderResult& result, double loadSeconds,
                             double totalSeconds, bool withPreview) {

@@ -4,6 +4,9 @@
 // the integrity error of flatten(deep) against the beauty, outputs, warnings).
 #pragma once
 
+#include <map>
+#include <string>
+
 #include <nlohmann/json.hpp>
 
 #include "renderer/render.h"
@@ -16,5 +19,11 @@ namespace deepref::renderer {
 /// the outputs list the PNG preview (the command writes one, Python does not).
 nlohmann::json renderReport(const RenderJob& job, const RenderResult& result, double loadSeconds,
                             double totalSeconds, bool withPreview);
+
+/// The header attributes of every file a render writes (deep, beauty), the same from the
+/// command and from Python: deepref/version (`version`, the caller's build), deepref/scene,
+/// deepref/camera, deepref/renderSettings (every option that shapes the output, as text) and
+/// deepref/fingerprint (what `deepref stitch` compares).
+std::map<std::string, std::string> renderAttributes(const RenderJob& job, const std::string& version);
 
 }  // namespace deepref::renderer

@@ -112,7 +112,9 @@ def render(scene, *, progress=None, **settings):
     shading ("lambert", "unlit", "normals", "ids"), shade_at ("hits", "vertices"), camera
     (name or index), threads (0 = every core), seed, shutter=(open, close), max_layers,
     max_samples, cluster (False = one sample per fragment), depth_tolerance, normal_angle,
-    color_tolerance.
+    color_tolerance, max_error (the clustering error bound; 0 = unclustered), depth_band,
+    motion_segments (deformation motion blur), cull_back_faces (False = see back faces).
+    The files carry the same deepref/* header attributes as `deepref render`'s.
 
     progress: None (quiet), a callable receiving each progress line ("render: 45% (12/27 tiles)
     ..."), or True for a progress bar on stderr (tqdm's when it is installed).

@@ -25,6 +25,10 @@ def test_render_matches_the_command(tmp_path):
     run_cli("render", SCENE, "-o", theirs, "--resolution", "40x30", "--threads", "2", "--seed", "3", "--quiet")
     r = run_cli("diff", ours, theirs, check=False)
     assert r.returncode == 0, r.stdout + r.stderr
+    # The same header attributes (deepref/version, scene, camera, renderSettings, fingerprint),
+    # so the same bytes: deep and beauty files both.
+    assert ours.read_bytes() == theirs.read_bytes()
+    assert (tmp_path / "py.beauty.exr").read_bytes() == (tmp_path / "cli.beauty.exr").read_bytes()
     # The beauty and report beside the deep file, as the command names them.
     assert report["outputs"] == {"deep": str(ours), "beauty": str(tmp_path / "py.beauty.exr"),
                                  "report": str(tmp_path / "py.report.json")}
@@ -59,6 +63,20 @@ def test_render_settings_and_legacy_output(tmp_path):
     theirs = tmp_path / "l.cli.exr"
     run_cli("legacy", tmp_path / "d.exr", "-o", theirs)
     assert run_cli("diff", tmp_path / "l.exr", theirs, check=False).returncode == 0
+
+
+def test_bound_motion_and_culling_keywords_match_the_flags(tmp_path):
+    scene = str(SOURCE_DIR / "scenes" / "demo.json")
+    report = deepref.render(scene, output=str(tmp_path / "k.exr"), resolution=(32, 18), max_error=1e-4,
+                            depth_band=0.01, motion_segments=2, cull_back_faces=False)
+    run_cli("render", scene, "-o", tmp_path / "c.exr", "--resolution", "32x18", "--max-error", "1e-4",
+            "--depth-band", "0.01", "--motion-segments", "2", "--no-cull-back-faces", "--quiet")
+    assert (tmp_path / "k.exr").read_bytes() == (tmp_path / "c.exr").read_bytes()
+    assert report["motionSegments"] == 2 and report["cullBackFaces"] is False
+    with pytest.raises(ValueError, match="max_error"):
+        deepref.render(scene, output=str(tmp_path / "bad.exr"), max_error=2.0)
+    with pytest.raises(ValueError, match="motion_segments"):
+        deepref.render(scene, output=str(tmp_path / "bad.exr"), motion_segments=0)
 
 
 def test_progress_callback_and_bar(tmp_path, capsys):

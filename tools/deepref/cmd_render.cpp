@@ -57,19 +57,6 @@ void writeReport(const std::string& path, const nlohmann::json& report) {
   out.commit();
 }
 
-/// The deep file's "deepref/renderSettings" attribute: every option that shapes the output.
-std::string settingsAttribute(const renderer::RenderOptions& o) {
-  std::ostringstream text;
-  text << "resolution=" << o.width << "x" << o.height << " raysPerCell=" << o.raysPerCell << " seed=" << o.seed
-       << " shading=" << renderer::shadingModeName(o.shading) << " shadeAt=" << renderer::shadeAtName(o.shadeAt)
-       << " shutter=" << o.shutter.x << "," << o.shutter.y << " cluster=" << (o.cluster.enabled ? "on" : "off")
-       << " maxSamples=" << o.cluster.maxSamples << " depthTolerance=" << o.cluster.depthTolerance
-       << " normalAngle=" << o.cluster.normalAngleDegrees << " colorTolerance=" << o.cluster.colorTolerance
-       << " maxError=" << o.cluster.maxError << " depthBand=" << o.cluster.depthBand
-       << " maxLayers=" << o.maxLayers;
-  return text.str();
-}
-
 /// Every output must be writable before any work starts (nothing is created here).
 void probeOutputs(const RenderJob& job) {
   std::set<std::string> distinct;
@@ -216,13 +203,8 @@ void renderOne(const RenderCommandArgs& args, std::optional<int> frame) {
 
   renderer::RenderOutputs outputs;
   outputs.deepPath = job.deepPath;
-  outputs.attributes["deepref/version"] = DEEPREF_VERSION;
-  outputs.attributes["deepref/scene"] = job.scenePath;
-  outputs.attributes["deepref/camera"] = job.camera.name;
-  outputs.attributes["deepref/renderSettings"] = settingsAttribute(job.options);
-  outputs.attributes["deepref/fingerprint"] = job.fingerprint;
-  std::map<std::string, std::string> beautyAttributes = outputs.attributes;
-  beautyAttributes["deepref/version"] = DEEPREF_VERSION;
+  outputs.attributes = renderer::renderAttributes(job, DEEPREF_VERSION);
+  const std::map<std::string, std::string> beautyAttributes = outputs.attributes;
   if (!args.quiet) outputs.progress = [](const std::string& line) { std::cerr << line << "\n"; };
 
   const renderer::RenderResult result = renderer::render(job.scene, job.camera, job.options, outputs);
