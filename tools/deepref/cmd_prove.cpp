@@ -215,7 +215,12 @@ int prove(ProveArgs& args) {
     for (const fs::directory_entry& f : fs::directory_iterator(shipped))
       if (f.is_regular_file() && f.path().extension() == ".json") names.push_back(f.path().stem().string());
     std::sort(names.begin(), names.end());
-    for (const std::string& n : names) entries.push_back({shipped, n, "shipped", false});
+    // A shipped scene that is also a proof scene (character) is proved once, as the proof.
+    const auto proved = [&entries](const std::string& n) {
+      return std::any_of(entries.begin(), entries.end(), [&n](const Entry& e) { return e.name == n; });
+    };
+    for (const std::string& n : names)
+      if (!proved(n)) entries.push_back({shipped, n, "shipped", false});
   }
   std::vector<SceneProof> proofs;
   for (const Entry& e : entries) {
