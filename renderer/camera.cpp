@@ -3,14 +3,45 @@
 #include <cmath>
 #include <string>
 
+#include <cstdint>
+#include <sstream>
+
 #include "common/error.h"
+#include "renderer/scene/render_limits.h"
 #include "renderer/sampler.h"
 
 namespace deepref::renderer {
 
+namespace {
+
+/// The thin lens within render_limits.h: aperture radius in kApertureRadius,
+/// and with an aperture a focus distance in kFocusDistance.
+void checkLens(const std::string& where, const Camera& camera) {
+  const bool aperture = limits::kApertureRadius.contains(camera.apertureRadius);
+  if (!aperture || (camera.apertureRadius > 0.0f && !limits::kFocusDistance.contains(camera.focusDistance))) {
+    std::ostringstream m;
+    m << where << ": aperture radius " << camera.apertureRadius << " / focus distance " << camera.focusDistance
+      << " are not valid (aperture radius in [" << limits::kApertureRadius.min << ", " << limits::kApertureRadius.max
+      << "], with an aperture a focus distance in [" << limits::kFocusDistance.min << ", "
+      << limits::kFocusDistance.max << "])";
+    throw Error(m.str());
+  }
+}
+
+/// What Embree accepts (renderer/accel checks it again): coordinates and
+/// direction components within 1.8e18, tnear and tfar not NaN.
+bool traceable(const CameraRay& r) {
+  const float big = 1.8e18f;
+  for (int k = 0; k < 3; ++k)
+    if (!(std::fabs(r.origin[k]) <= big && std::fabs(r.direction[k]) <= big)) return false;
+  return r.tnear >= 0.0f && !std::isnan(r.tfar);
+}
+
+}  // namespace
+
 CameraModel::CameraModel(const Scene& scene, const Camera& camera, int width, int height, glm::vec2 shutter)
     : scene_(scene), camera_(camera), width_(width), height_(height), shutter_(shutter) {
-  const std::string where = "camera '" + camera.name + "'";
+  const std::string where = "camera " + quotedName(camera.name);
   if (width <= 0 || height <= 0)
     throw Error(where + ": image size " + std::to_string(width) + "x" + std::to_string(height) + " is not positive");
   if (!(shutter.y >= shutter.x) || !std::isfinite(shutter.x) || !std::isfinite(shutter.y))
@@ -26,14 +57,16 @@ CameraModel::CameraModel(const Scene& scene, const Camera& camera, int width, in
     throw Error(where + ": orthographic xmag/ymag " + std::to_string(camera.xmag) + "/" +
                 std::to_string(camera.ymag) + " must be positive");
   }
-  if (!(camera.apertureRadius >= 0.0f) || (camera.apertureRadius > 0.0f && !(camera.focusDistance > 0.0f)))
-    throw Error(where + ": aperture " + std::to_string(camera.apertureRadius) + " / focus distance " +
-                std::to_string(camera.focusDistance) + " are not valid");
+  checkLens(where, camera);
   animated_ = camera.node >= 0 && scene.isAnimated(camera.node);
   staticTransform_ = camera.node >= 0 ? scene.worldTransform(camera.node, shutter.x) : camera.transform;
   staticForward_ = glm::normalize(glm::mat3(staticTransform_) * glm::vec3(0.0f, 0.0f, -1.0f));
   if (!std::isfinite(glm::dot(staticForward_, staticForward_)))
     throw Error(where + ": its transform is not finite or not invertible");
+  const glm::vec3 position(staticTransform_[3]);
+  if (!(glm::length(position) <= float(limits::kWorldSize)))
+    throw Error(where + ": its position is beyond the world-size limit of " +
+                std::to_string(int64_t(limits::kWorldSize)) + " scene units");
 }
 
 glm::mat4 CameraModel::cameraToWorld(float time) const {
@@ -69,6 +102,10 @@ CameraRay CameraModel::generate(float rasterX, float rasterY, float lensU, float
   if (!(ray.depthPerT > 0.0f)) ray.depthPerT = 1e-30f;
   ray.tnear = std::fmax(camera_.znear, 0.0f) / ray.depthPerT;
   ray.tfar = camera_.zfar > 0.0f && std::isfinite(camera_.zfar) ? camera_.zfar / ray.depthPerT : 1e30f;
+  if (!traceable(ray))
+    throw Error("camera " + quotedName(camera_.name) + ": a ray at raster (" + std::to_string(rasterX) + ", " +
+                std::to_string(rasterY) + ") and time " + std::to_string(time) +
+                " is not finite or beyond what the tracer accepts (transform, lens or animation values too large)");
   return ray;
 }
 

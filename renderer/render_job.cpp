@@ -8,6 +8,12 @@
 #include <fstream>
 #include <sstream>
 
+#include <algorithm>
+#include <thread>
+
+#include "common/memory_budget.h"
+#include "deep/fragment.h"
+#include "deep/sample.h"
 #include "renderer/scene/gltf_loader.h"
 #include "renderer/scene/settings.h"
 
@@ -336,6 +342,25 @@ ShutterInterval parseShutter(const std::string& text) {
 /// glTF's orthographic projection maps xmag and ymag to the image edges, so an xmag/ymag
 /// that differs from the image's aspect would stretch; deepref keeps ymag (xmag = ymag *
 /// aspect, as chooseCamera documents) and says so.
+/// What a render of `job` may hold at once, in bytes, as an upper bound from its
+/// settings alone: the flat beauty (5 floats a pixel) and preview of the region;
+/// per thread, one pixel's fragments and samples at maxLayers hits on every ray;
+/// and the two row bands of deep samples the streaming writer holds, at the same
+/// worst case (or maxSamples a pixel). The scene's meshes are not counted.
+uint64_t renderMemoryEstimate(const RenderOptions& o) {
+  const deep::Box2i region = o.region.isEmpty() ? deep::Box2i{0, 0, o.width - 1, o.height - 1} : o.region;
+  const uint64_t pixels = uint64_t(region.width()) * uint64_t(region.height());
+  const uint64_t fragmentsPerPixel = uint64_t(64) * uint64_t(o.raysPerCell) * uint64_t(o.maxLayers);
+  const uint64_t samplesPerPixel =
+      o.cluster.maxSamples > 0 ? std::min<uint64_t>(fragmentsPerPixel, uint64_t(o.cluster.maxSamples)) : fragmentsPerPixel;
+  const uint64_t perSample = sizeof(deep::DeepSample) + 32;  // a sample and its normal and id channels
+  const uint64_t threads = o.threads > 0 ? uint64_t(o.threads) : std::max(1u, std::thread::hardware_concurrency());
+  const uint64_t bandRows = uint64_t(std::min(o.tileSize, region.height()));
+  return pixels * (5 * sizeof(float) + 4) +
+         threads * fragmentsPerPixel * (sizeof(deep::Fragment) + perSample) +
+         2 * bandRows * uint64_t(region.width()) * samplesPerPixel * perSample;
+}
+
 static void warnOrthographicAspect(RenderJob& job, const RenderSettings& settings) {
   if (job.camera.type != Camera::Type::kOrthographic || job.camera.node < 0) return;
   const float aspect = float(settings.width) / float(settings.height);
@@ -350,6 +375,7 @@ static void warnOrthographicAspect(RenderJob& job, const RenderSettings& setting
 RenderJob prepareRenderJob(const std::string& sceneOrSettingsPath, const RenderOverrides& overrides,
                            std::optional<int> frame) {
   RenderSettings settings = readInput(sceneOrSettingsPath);
+  if (settings.maxMemory != 0 && !memoryBudgetFromCommandLine()) setMemoryBudget(settings.maxMemory, false);
   applyOverrides(overrides, settings);
   RenderJob job;
   job.fps = settings.fps;
@@ -366,7 +392,13 @@ RenderJob prepareRenderJob(const std::string& sceneOrSettingsPath, const RenderO
   job.options = renderOptions(settings, overrides);
   job.options.region = chooseRegion(overrides, settings.width, settings.height);
   job.scenePath = settings.scenePath;
-  job.scene = loadGltf(settings.scenePath, gltfLoadOptions(settings));
+  checkMemoryBudget("render of " + std::to_string(job.options.width) + "x" + std::to_string(job.options.height) +
+                        " at maxLayers " + std::to_string(job.options.maxLayers) + ", " +
+                        std::to_string(64 * job.options.raysPerCell) + " rays a pixel",
+                    renderMemoryEstimate(job.options));
+  GltfLoadOptions loadOptions = gltfLoadOptions(settings);
+  loadOptions.allowExternalPaths = overrides.allowExternalPaths;
+  job.scene = loadGltf(settings.scenePath, loadOptions);
   applySettingsToScene(job.scene, settings);
   job.camera = chooseCamera(job.scene, settings, settings.width, settings.height);  // the one camera choice
   warnOrthographicAspect(job, settings);

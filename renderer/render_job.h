@@ -77,6 +77,7 @@ struct RenderOverrides {
   std::optional<std::string> previewPath;   ///< --preview
   std::optional<std::string> reportPath;    ///< --report
   std::optional<std::string> legacyPath;    ///< --legacy
+  bool allowExternalPaths = false;          ///< --allow-external-paths (the glTF may read files outside its folder)
 };
 
 struct RenderJob {
@@ -99,6 +100,11 @@ struct RenderJob {
 /// then every pixel-shaping setting, floats printed exactly (%a); no paths, no
 /// thread count, no region.
 std::string renderFingerprintText(const RenderJob& job, const std::vector<std::string>& inputFiles);
+/// An upper bound, from the options alone, of the bytes a render holds at
+/// once (the film, each thread's deepest pixel, the two streamed bands of deep
+/// samples); prepareRenderJob refuses a job over the memory budget with it.
+uint64_t renderMemoryEstimate(const RenderOptions& options);
+
 /// FNV-1a 64-bit of `bytes` (offset basis 0xcbf29ce484222325, prime 0x100000001b3).
 uint64_t fnv1a64(const std::string& bytes, uint64_t hash = 0xcbf29ce484222325ull);
 

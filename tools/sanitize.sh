@@ -2,7 +2,7 @@
 # Builds the whole suite with AddressSanitizer and UndefinedBehaviorSanitizer
 # in build-asan/ (or $DEEPREF_SANITIZE_BUILD_DIR) and runs it; any sanitizer
 # report fails its test. Extra arguments go to ctest (e.g. -L unit). Prints
-# the build and run times. Not part of tools/test.sh or CI yet.
+# the build and run times. tools/test.sh (and so CI) runs it after the normal suite.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${DEEPREF_SANITIZE_BUILD_DIR:-$root/build-asan}"

@@ -20,6 +20,7 @@
 #include <memory>
 
 #include "deep/exr/deep_exr.h"
+#include "common/memory_budget.h"
 #include "deep/exr/exr_support.h"
 
 namespace deepref::deep::exr {
@@ -48,7 +49,7 @@ int choosePart(const std::string& path, const Imf::MultiPartInputFile& file, con
   auto listParts = [&] {
     std::string list;
     for (size_t i = 0; i < names.size(); ++i) {
-      list += (i ? ", " : "") + std::to_string(i) + ":'" + names[i] + "' (" + partTypeOf(file.header(int(i))) + ")";
+      list += (i ? ", " : "") + std::to_string(i) + ":" + quotedName(names[i]) + " (" + escapeText(partTypeOf(file.header(int(i)))) + ")";
     }
     return list;
   };
@@ -65,9 +66,9 @@ int choosePart(const std::string& path, const Imf::MultiPartInputFile& file, con
     for (int i = 0; i < file.parts() && chosen < 0; ++i) {
       if (names[i] == request || (numeric && std::stoi(request) == i)) chosen = i;
     }
-    if (chosen < 0) throw Error(path + ": no part '" + request + "' (parts: " + listParts() + ")");
+    if (chosen < 0) throw Error(path + ": no part " + quotedName(request) + " (parts: " + listParts() + ")");
     if (!Imf::isDeepData(partTypeOf(file.header(chosen)))) {
-      throw Error(path + ": part '" + request + "' is " + partTypeOf(file.header(chosen)) + ", not a deep image");
+      throw Error(path + ": part " + quotedName(request) + " is " + escapeText(partTypeOf(file.header(chosen))) + ", not a deep image");
     }
   }
   return chosen;
@@ -103,19 +104,19 @@ ChannelMap mapChannels(const std::string& path, const Imf::ChannelList& channels
     const std::string name = it.name();
     const Imf::Channel& c = it.channel();
     if (c.xSampling != 1 || c.ySampling != 1) {
-      throw Error(path + ": channel " + name + " is subsampled (" + std::to_string(c.xSampling) + "x" +
+      throw Error(path + ": channel " + quotedName(name) + " is subsampled (" + std::to_string(c.xSampling) + "x" +
                   std::to_string(c.ySampling) + "), which deep images do not allow");
     }
     bool claimed = false;
     for (const Role& role : roles) {
       if (name != role.name) continue;
-      if (c.type == Imf::UINT) throw Error(path + ": channel " + name + " is UINT; it must be HALF or FLOAT");
+      if (c.type == Imf::UINT) throw Error(path + ": channel " + quotedName(name) + " is UINT; it must be HALF or FLOAT");
       *role.slot = name;
       claimed = true;
     }
     if (name == map.sp1 || name == map.sp2) {
       if (c.type != Imf::FLOAT) {
-        throw Error(path + ": mask channel " + name + " is " + detail::pixelTypeName(detail::fromImfPixelType(c.type)) +
+        throw Error(path + ": mask channel " + quotedName(name) + " is " + detail::pixelTypeName(detail::fromImfPixelType(c.type)) +
                     "; subpixel mask words must be FLOAT (raw 32-bit patterns)");
       }
       claimed = true;
@@ -139,6 +140,7 @@ struct OpenPart {
 
 OpenPart openPart(const std::string& path, const ReadOptions& options) {
   OpenPart p;
+  detail::checkHeaderSizes(path);
   p.file = std::make_unique<Imf::MultiPartInputFile>(path.c_str(), detail::kExrThreads, true);
   p.index = choosePart(path, *p.file, options.part, p.names);
   const Imf::Header& h = p.file->header(p.index);
@@ -189,6 +191,19 @@ class BandReader {
     }
   }
   const std::vector<std::pair<int, int>>& bands() const { return bands_; }
+  /// Scanline parts: the stored (compressed) bytes of the chunks holding rows
+  /// y0..y1, read from the chunks' own headers (no data is read). Tiled parts:
+  /// unknown (UINT64_MAX).
+  uint64_t storedBytes(int y0, int y1) const {
+    if (!scan_) return UINT64_MAX;
+    uint64_t total = 0;
+    for (int y = scan_->firstScanLineInChunk(y0); y <= y1; y = scan_->lastScanLineInChunk(y) + 1) {
+      uint64_t size = 0;
+      scan_->rawPixelData(y, nullptr, size);  // too small a size: only the chunk's header is read
+      total += size;
+    }
+    return total;
+  }
   /// Scanline parts: the one band rows y0..y1 (for DeepRowReader).
   void setOnlyBand(int y0, int y1) { bands_.assign(1, {y0, y1}); }
   void setFrameBuffer(const Imf::DeepFrameBuffer& fb) {
@@ -236,9 +251,49 @@ uint64_t bytesPerSample(const Imf::Header& h) {
   return bytes;
 }
 
+/// The most a byte of `compression` can expand to (deep files allow only these).
+uint64_t expansionRatio(Imf::Compression compression) {
+  switch (compression) {
+    case Imf::NO_COMPRESSION: return 1;
+    case Imf::RLE_COMPRESSION: return 64;
+    default: return 1032;  // ZIPS, ZIP: deflate
+  }
+}
+
+/// Per chunk (scanline parts): the counts of rows y0..y1 claim `samples`
+/// samples; the chunks holding them must be able to hold that many bytes
+/// once decompressed. Padding at the end of a file does not help a lie here.
+void checkChunkBytes(const std::string& path, const Imf::Header& h, const BandReader& reader, int y0, int y1,
+                     uint64_t samples) {
+  const uint64_t stored = reader.storedBytes(y0, y1);
+  if (stored == UINT64_MAX) return;
+  const uint64_t claimed = samples * bytesPerSample(h);
+  if (claimed / expansionRatio(h.compression()) > stored + 64)
+    throw Error(path + ": sample counts of rows " + std::to_string(y0) + ".." + std::to_string(y1) + " claim " +
+                std::to_string(samples) + " samples (" + std::to_string(claimed) + " bytes), more than their " +
+                std::to_string(stored) + " stored bytes can hold as " + detail::compressionName(h.compression()));
+}
+
+/// Bytes a DeepImage of the reader holds per pixel: the counts read (4), the
+/// image's copy of them (4) and its sample offsets (8).
+constexpr uint64_t kBytesPerPixel = 16;
+
+/// Bytes a DeepImage holds per sample: the DeepSample, its extra and id channels.
+uint64_t memoryPerSample(const ChannelMap& map) {
+  return sizeof(DeepSample) + 4 * (map.layout.extraChannels.size() + map.layout.idChannels.size());
+}
+
+/// Refuses, before allocating, a read needing more than the memory budget.
+void checkReadBudget(const std::string& path, const Box2i& window, uint64_t samples, const ChannelMap& map) {
+  const uint64_t pixels = uint64_t(window.width()) * uint64_t(window.height());
+  checkMemoryBudget(path + ": reading its " + std::to_string(window.width()) + "x" + std::to_string(window.height()) +
+                        " deep image" + (samples ? " of " + std::to_string(samples) + " samples" : std::string()),
+                    pixels * kBytesPerPixel + samples * memoryPerSample(map));
+}
+
 /// Phase one: every band's counts, summed in 64 bits against the limits.
 std::vector<uint32_t> readAllCounts(const std::string& path, const ReadOptions& options, const Imf::Header& h,
-                                    BandReader& reader) {
+                                    const ChannelMap& map, BandReader& reader) {
   const Imath::Box2i dw = h.dataWindow();
   const int width = dw.max.x - dw.min.x + 1;
   std::vector<uint32_t> counts;
@@ -250,17 +305,21 @@ std::vector<uint32_t> readAllCounts(const std::string& path, const ReadOptions& 
     insertCounts(fb, bandCounts.data(), dw.min.x, y0, width);
     reader.setFrameBuffer(fb);
     reader.readCounts(band);
+    uint64_t bandTotal = 0;
     for (uint32_t c : bandCounts) {
       if (c > (1u << 30)) {
         throw Error(path + ": absurd sample count " + std::to_string(c) + " in rows " + std::to_string(y0) + ".." +
                     std::to_string(y1));
       }
-      total += c;
+      bandTotal += c;
     }
+    checkChunkBytes(path, h, reader, y0, y1, bandTotal);
+    total += bandTotal;
     if (total > options.maxTotalSamples) {
       throw Error(path + ": more than " + std::to_string(options.maxTotalSamples) + " samples (limit reached by row " +
                   std::to_string(y1) + ")");
     }
+    checkReadBudget(path, detail::fromImath(dw), total, map);  // the rows so far already need this much
     counts.insert(counts.end(), bandCounts.begin(), bandCounts.end());
   }
   checkPlausibleBytes(path, h, total * bytesPerSample(h), "sample counts claim " + std::to_string(total) + " samples");
@@ -362,8 +421,9 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
   const Box2i window = detail::fromImath(dw);
   checkPlausibleBytes(path, h, uint64_t{4} * window.width() * window.height(),
                      "a " + std::to_string(window.width()) + "x" + std::to_string(window.height()) + " data window");
+  checkReadBudget(path, window, 0, p.map);
   BandReader reader(*p.file, p.index, partTypeOf(h), dw);
-  const std::vector<uint32_t> counts = readAllCounts(path, options, h, reader);
+  const std::vector<uint32_t> counts = readAllCounts(path, options, h, p.map, reader);
 
   DeepImage image(window, detail::fromImath(h.displayWindow()), p.map.layout);
   image.setSampleCounts(counts);
@@ -429,6 +489,7 @@ DeepImage DeepRowReader::readRows(int y0, int y1) {
     if (y0 < dw.minY || y1 > dw.maxY || y1 < y0)
       throw Error(m.path + ": rows " + std::to_string(y0) + ".." + std::to_string(y1) + " are not in the data window");
     const int width = dw.width();
+    checkReadBudget(m.path, Box2i{dw.minX, y0, dw.maxX, y1}, 0, m.part.map);
     m.reader->setOnlyBand(y0, y1);
     std::vector<uint32_t> counts(static_cast<size_t>(y1 - y0 + 1) * width, 0);
     Imf::DeepFrameBuffer fb;
@@ -441,6 +502,8 @@ DeepImage DeepRowReader::readRows(int y0, int y1) {
       throw Error(m.path + ": absurd sample counts in rows " + std::to_string(y0) + ".." + std::to_string(y1));
     checkPlausibleBytes(m.path, m.part.file->header(m.part.index), total * bytesPerSample(m.part.file->header(m.part.index)),
                         "sample counts claim " + std::to_string(total) + " samples");
+    checkChunkBytes(m.path, m.part.file->header(m.part.index), *m.reader, y0, y1, total);
+    checkReadBudget(m.path, Box2i{dw.minX, y0, dw.maxX, y1}, total, m.part.map);
     DeepImage band(Box2i{dw.minX, y0, dw.maxX, y1}, m.info.displayWindow, m.part.map.layout);
     band.setSampleCounts(counts);
     readBand(m.path, m.part.map, m.direct, *m.reader, 0, band);

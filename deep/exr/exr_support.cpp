@@ -1,5 +1,8 @@
 #include "deep/exr/exr_support.h"
 
+#include <fstream>
+#include <istream>
+
 #include <OpenEXR/ImfBoxAttribute.h>
 #include <OpenEXR/ImfChannelListAttribute.h>
 #include <OpenEXR/ImfCompressionAttribute.h>
@@ -230,6 +233,86 @@ void insertStringAttributes(const std::string& path, Imf::Header& header,
     for (const char* reserved : kReservedAttributes)
       if (name == reserved) throw Error(path + ": header attribute '" + name + "' is reserved by OpenEXR");
     header.insert(name, Imf::StringAttribute(value));
+  }
+}
+
+namespace {
+
+/// The header bytes of a file, read in order, never past `size`.
+class HeaderScanner {
+ public:
+  explicit HeaderScanner(std::istream& in, uint64_t size) : in_(in), size_(size) {}
+  uint64_t position() const { return pos_; }
+  uint64_t size() const { return size_; }
+  /// A NUL-terminated string of at most `maxLength` characters; false at the end of the file or when too long.
+  bool text(std::string& out, size_t maxLength) {
+    out.clear();
+    for (char c; in_.get(c);) {
+      ++pos_;
+      if (c == '\0') return true;
+      if (out.size() == maxLength) return false;
+      out += c;
+    }
+    return false;
+  }
+  bool int32(int32_t& v) {
+    unsigned char b[4];
+    if (!in_.read(reinterpret_cast<char*>(b), 4)) return false;
+    pos_ += 4;
+    v = int32_t(uint32_t(b[0]) | uint32_t(b[1]) << 8 | uint32_t(b[2]) << 16 | uint32_t(b[3]) << 24);
+    return true;
+  }
+  bool skip(uint64_t n) {
+    pos_ += n;
+    return bool(in_.seekg(static_cast<std::streamoff>(pos_)));
+  }
+  bool peekEnd() {  // a NUL where the next header would start: the end of a multi-part header list
+    const int c = in_.peek();
+    if (c != 0) return false;
+    in_.get();
+    ++pos_;
+    return true;
+  }
+
+ private:
+  std::istream& in_;
+  uint64_t size_;
+  uint64_t pos_ = 0;
+};
+
+/// One header's attributes; false when the scan cannot go on (left to OpenEXR).
+bool scanHeader(const std::string& path, HeaderScanner& s, size_t maxName) {
+  std::string name, type;
+  for (;;) {
+    if (!s.text(name, maxName)) return false;
+    if (name.empty()) return true;
+    int32_t size = 0;
+    if (!s.text(type, maxName) || !s.int32(size)) return false;
+    const uint64_t left = s.size() - s.position();
+    if (size < 0 || uint64_t(size) > left)
+      throw Error(path + ": header attribute " + quotedName(name) + " (" + escapeText(type) + ") declares " +
+                  std::to_string(size) + " bytes, but only " + std::to_string(left) + " bytes of the " +
+                  std::to_string(s.size()) + "-byte file follow");
+    if (!s.skip(uint64_t(size))) return false;
+  }
+}
+
+}  // namespace
+
+void checkHeaderSizes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return;  // OpenEXR says why it cannot open it
+  in.seekg(0, std::ios::end);
+  const std::streamoff end = in.tellg();
+  in.seekg(0);
+  if (end < 8) return;
+  HeaderScanner s(in, uint64_t(end));
+  int32_t magic = 0, version = 0;
+  if (!s.int32(magic) || !s.int32(version) || magic != 20000630) return;
+  const bool longNames = (version & 0x400) != 0, multiPart = (version & 0x1000) != 0;
+  const size_t maxName = longNames ? 255 : 31;
+  for (;;) {
+    if (!scanHeader(path, s, maxName) || !multiPart || s.peekEnd()) return;
   }
 }
 

@@ -58,6 +58,14 @@ std::string lineOrderName(int lineOrder);
 /// Text of one header attribute, e.g. "(0 0) - (3 3)" for a box2i; unknown
 /// types print as "<typeName>".
 std::string attributeText(const Imf::Attribute& attribute);
+/// Reads the header attribute list of the file at `path` itself (magic,
+/// version, then per part: name\0 type\0 int32 size, value...) and throws
+/// Error naming the file, the attribute and the sizes when an attribute
+/// declares a negative size or more bytes than the file has after it. Run
+/// before OpenEXR opens a file: OpenEXR 3.1 allocates a declared size before
+/// reading it (a 1 KB file declaring 2 GB). A file that is not OpenEXR, or
+/// ends inside its header, is left to OpenEXR's own message.
+void checkHeaderSizes(const std::string& path);
 /// Pixel count of a box, 64-bit; throws Error naming `path` when it exceeds kMaxPixels.
 size_t checkedPixelCount(const std::string& path, const Imath::Box2i& box);
 /// The slice base pointer OpenEXR wants: base + y*yStride + x*xStride equals

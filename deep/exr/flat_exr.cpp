@@ -13,6 +13,7 @@
 
 #include "common/atomic_file.h"
 #include "deep/exr/deep_exr.h"
+#include "common/memory_budget.h"
 #include "deep/exr/exr_support.h"
 
 namespace deepref::deep::exr {
@@ -32,16 +33,17 @@ void insertInterleaved(Imf::FrameBuffer& fb, FlatImage& image) {
 
 FlatImage readFlat(const std::string& path) {
   return detail::guarded(path, [&] {
+    detail::checkHeaderSizes(path);
     Imf::InputFile file(path.c_str(), detail::kExrThreads);
     const Imf::Header& h = file.header();
     if (h.hasType() && Imf::isDeepData(h.type())) {
-      throw Error(path + ": is a deep image (" + h.type() + "), not a flat one");
+      throw Error(path + ": is a deep image (" + escapeText(h.type()) + "), not a flat one");
     }
     const size_t pixels = detail::checkedPixelCount(path, h.dataWindow());
     std::vector<std::string> names;
     for (auto it = h.channels().begin(); it != h.channels().end(); ++it) {
       if (it.channel().xSampling != 1 || it.channel().ySampling != 1) {
-        throw Error(path + ": channel " + std::string(it.name()) + " is subsampled (" +
+        throw Error(path + ": channel " + quotedName(it.name()) + " is subsampled (" +
                     std::to_string(it.channel().xSampling) + "x" + std::to_string(it.channel().ySampling) +
                     "), which deepref does not read");
       }
@@ -52,6 +54,9 @@ FlatImage readFlat(const std::string& path) {
       throw Error(path + ": " + std::to_string(pixels) + " pixels x " + std::to_string(names.size()) +
                   " channels is more than the limit of " + std::to_string(detail::kMaxFlatValues) + " values");
     }
+    checkMemoryBudget(path + ": reading its " + std::to_string(pixels) + " pixels x " + std::to_string(names.size()) +
+                          " channels",
+                      uint64_t(pixels) * names.size() * sizeof(float));
     FlatImage image(detail::fromImath(h.dataWindow()), detail::fromImath(h.displayWindow()), names);
     if (pixels == 0 || names.empty()) return image;
     Imf::FrameBuffer fb;
@@ -113,6 +118,7 @@ FlatRowReader::FlatRowReader(const std::string& path) : impl_(nullptr) {
   auto impl = std::make_unique<Impl>();
   impl->path = path;
   detail::guarded(path, [&] {
+    detail::checkHeaderSizes(path);
     impl->file = std::make_unique<Imf::InputFile>(path.c_str(), detail::kExrThreads);
     const Imf::Header& h = impl->file->header();
     if ((h.hasType() && h.type() != Imf::SCANLINEIMAGE) || h.hasTileDescription())

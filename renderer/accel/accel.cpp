@@ -208,7 +208,21 @@ glm::mat4 Accel::instanceTransform(uint32_t instance, float time) const {
 
 namespace {
 
+/// Embree's own ray check (all(valid, ray.valid()) in its intersectors, an
+/// assertion): every origin and direction component within FLT_LARGE (1.844e18),
+/// tnear and tfar not NaN. A ray failing it is refused here, before Embree sees it.
+void checkRay(const AccelRay& in) {
+  const float large = 1.844e18f;
+  bool ok = in.tnear >= 0.0f && !std::isnan(in.tfar);  // tnear: not NaN either
+  for (int k = 0; k < 3; ++k) ok = ok && std::fabs(in.origin[k]) <= large && std::fabs(in.direction[k]) <= large;
+  if (!ok)
+    throw Error("render: a ray is not finite or lies beyond 1.8e18 (origin " + std::to_string(in.origin.x) + ", " +
+                std::to_string(in.origin.y) + ", " + std::to_string(in.origin.z) +
+                "): the scene's transforms or vertices are beyond the world-size limit");
+}
+
 void fillRay(const AccelRay& in, RTCRayHit& rh) {
+  checkRay(in);
   rh.ray.org_x = in.origin.x;
   rh.ray.org_y = in.origin.y;
   rh.ray.org_z = in.origin.z;

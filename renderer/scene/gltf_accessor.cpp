@@ -30,16 +30,16 @@ std::vector<std::string> Warnings::finish() const {
   return out;
 }
 
-void Context::fail(const std::string& what) const { throw Error(file + ": " + what); }
+void Context::fail(const std::string& what) const { throw Error(file + ": " + escapeText(what)); }
 
 std::string Context::meshLabel(int mesh) const {
   const std::string& name = model.meshes.at(size_t(mesh)).name;
-  return name.empty() ? "mesh " + std::to_string(mesh) : "mesh '" + name + "'";
+  return name.empty() ? "mesh " + std::to_string(mesh) : "mesh " + quotedName(name);
 }
 
 std::string Context::nodeLabel(int node) const {
   const std::string& name = model.nodes.at(size_t(node)).name;
-  return name.empty() ? "node " + std::to_string(node) : "node " + std::to_string(node) + " '" + name + "'";
+  return name.empty() ? "node " + std::to_string(node) : "node " + std::to_string(node) + " " + quotedName(name);
 }
 
 namespace {

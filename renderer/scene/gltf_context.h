@@ -35,7 +35,7 @@ struct Context {
   Warnings warnings;
   bool quantized = false;  ///< KHR_mesh_quantization is used: integer positions, normals, UVs allowed
 
-  /// Throws deepref::Error("<file>: <what>").
+  /// Throws deepref::Error("<file>: <what>"), `what` escaped (escapeText: names from the file in it cannot break the line).
   [[noreturn]] void fail(const std::string& what) const;
   /// "mesh 'Name'" or "mesh 3" for messages.
   std::string meshLabel(int mesh) const;

@@ -3,6 +3,8 @@
 // meshes, materials, textures and animation to the other gltf_*.cpp parts.
 #include "renderer/scene/gltf_loader.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -14,7 +16,9 @@
 #include <glm/gtc/type_ptr.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/memory_budget.h"
 #include "renderer/scene/gltf_context.h"
+#include "renderer/scene/render_limits.h"
 
 namespace deepref::renderer {
 namespace {
@@ -29,8 +33,75 @@ std::string oneLine(std::string s) {
   while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
   for (char& c : s)
     if (c == '\n') c = ';';
-  return s;
+  return escapeText(s);
 }
+
+unsigned char uchar(char c) { return static_cast<unsigned char>(c); }
+
+/// Which files a glTF may read: those inside its own folder tree (after
+/// following symlinks), or any with allowExternalPaths. Also tinygltf's file
+/// access (FsCallbacks), so that nothing else is opened whatever the URI.
+class ExternalFiles {
+ public:
+  ExternalFiles(const std::string& gltfPath, bool allowAny) : allowAny_(allowAny) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    folder_ = fs::path(gltfPath).parent_path();
+    root_ = fs::weakly_canonical(fs::absolute(folder_.empty() ? fs::path(".") : folder_, ec), ec);
+  }
+  /// `uri` (decoded) as a path: relative to the glTF's folder.
+  std::filesystem::path resolve(const std::string& uri) const {
+    const std::filesystem::path p(uri);
+    return p.is_absolute() || folder_.empty() ? p : folder_ / p;
+  }
+  bool allowed(const std::string& uri) const {
+    return allowAny_ || (!std::filesystem::path(uri).is_absolute() && inside(resolve(uri)));
+  }
+  /// A path (as tinygltf builds it) lies inside the folder tree, symlinks followed.
+  bool inside(const std::filesystem::path& p) const {
+    if (allowAny_) return true;
+    std::error_code ec;
+    const std::filesystem::path c = std::filesystem::weakly_canonical(std::filesystem::absolute(p, ec), ec);
+    if (ec) return false;
+    auto a = root_.begin(), b = c.begin();
+    for (; a != root_.end(); ++a, ++b)
+      if (b == c.end() || *a != *b) return false;
+    return true;
+  }
+  tinygltf::FsCallbacks callbacks() {
+    tinygltf::FsCallbacks fs{};
+    fs.FileExists = [](const std::string& p, void* self) {
+      std::error_code ec;
+      return static_cast<ExternalFiles*>(self)->inside(p) && std::filesystem::is_regular_file(p, ec);
+    };
+    fs.ExpandFilePath = [](const std::string& p, void*) { return p; };  // no ~ or shell expansion
+    fs.ReadWholeFile = [](std::vector<unsigned char>* out, std::string* err, const std::string& p, void* self) {
+      return static_cast<ExternalFiles*>(self)->read(out, err, p);
+    };
+    fs.WriteWholeFile = [](std::string* err, const std::string&, const std::vector<unsigned char>&, void*) {
+      if (err) *err = "the glTF loader writes no files";
+      return false;
+    };
+    fs.user_data = this;
+    return fs;
+  }
+
+ private:
+  bool read(std::vector<unsigned char>* out, std::string* err, const std::string& p) const {
+    std::error_code ec;
+    if (!inside(p) || !std::filesystem::is_regular_file(p, ec)) {
+      if (err) *err = "refused (not a regular file inside the glTF file's folder)";
+      return false;
+    }
+    std::ifstream in(p, std::ios::binary);
+    out->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    if (in.bad() && err) *err = "cannot read it";
+    return !in.bad();
+  }
+
+  bool allowAny_;
+  std::filesystem::path folder_, root_;
+};
 
 /// The file's JSON text (a .glb's first chunk), or "" when it cannot be had.
 std::string jsonText(const std::string& path, bool binary) {
@@ -45,26 +116,158 @@ std::string jsonText(const std::string& path, bool binary) {
   return bytes.substr(20, length);
 }
 
+/// JSON arrays and objects nested deeper than this are refused before any
+/// parser sees them (tinygltf's recursive parser overflows the stack at about 20,000).
+constexpr size_t kMaxJsonDepth = 512;
+/// Bytes the two JSON documents (ours and tinygltf's) may take per byte of JSON
+/// text, for the memory budget: a DOM node is 16-48 bytes, a value in the text 2 or more.
+constexpr uint64_t kJsonMemoryPerByte = 32;
+
+/// Refuses JSON nested deeper than kMaxJsonDepth: one pass over the text,
+/// strings skipped (with their escapes), brackets counted.
+void checkJsonDepth(const std::string& path, const std::string& text) {
+  size_t depth = 0;
+  bool inString = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (inString) {
+      if (c == '\\') ++i;
+      else if (c == '"') inString = false;
+    } else if (c == '"') {
+      inString = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxJsonDepth)
+        throw Error(path + ": JSON nests more than " + std::to_string(kMaxJsonDepth) + " arrays/objects deep (at byte " +
+                    std::to_string(i) + ")");
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+}
+
 /// Refuses, before tinygltf parses (and fails on, say, Draco's accessors without a
 /// bufferView), a file whose extensionsRequired names an extension deepref lacks:
-/// one line naming every such extension. Unparseable JSON is left to tinygltf.
-void refuseRequiredExtensions(const std::string& path, bool binary) {
-  const nlohmann::json doc = nlohmann::json::parse(jsonText(path, binary), nullptr, false);
+/// one line naming every such extension.
+void refuseRequiredExtensions(const std::string& path, const nlohmann::json& doc) {
   if (!doc.is_object() || !doc.contains("extensionsRequired") || !doc["extensionsRequired"].is_array()) return;
   std::vector<std::string> missing;
   for (const nlohmann::json& e : doc["extensionsRequired"])
     if (e.is_string() && !isSupportedGltfExtension(e.get<std::string>())) missing.push_back(e.get<std::string>());
   if (missing.empty()) return;
   std::string names;
-  for (const std::string& m : missing) names += (names.empty() ? "'" : ", '") + m + "'";
+  for (const std::string& m : missing) names += (names.empty() ? "" : ", ") + quotedName(m);
   throw Error(path + ": " + (missing.size() == 1 ? "extension " : "extensions ") + names +
               (missing.size() == 1 ? " is" : " are") + " required but not supported by deepref");
+}
+
+/// A URI's %XX escapes and '+' decoded, as tinygltf decodes them.
+std::string decodeUri(const std::string& uri) {
+  std::string out;
+  for (size_t i = 0; i < uri.size(); ++i) {
+    if (uri[i] == '%' && i + 2 < uri.size() && std::isxdigit(uchar(uri[i + 1])) && std::isxdigit(uchar(uri[i + 2]))) {
+      out += char(std::stoi(uri.substr(i + 1, 2), nullptr, 16));
+      i += 2;
+    } else {
+      out += uri[i] == '+' ? ' ' : uri[i];
+    }
+  }
+  return out;
+}
+
+/// Checks the external URIs of `list` ("buffers" or "images"): inside the file's
+/// folder tree (unless allowed) and, when they exist, regular files. Returns the
+/// byteLength sum of the list's entries (buffers).
+uint64_t checkUris(const std::string& path, const nlohmann::json& doc, const char* list, const ExternalFiles& files) {
+  if (!doc.is_object() || !doc.contains(list) || !doc[list].is_array()) return 0;
+  uint64_t bytes = 0;
+  for (size_t i = 0; i < doc[list].size(); ++i) {
+    const nlohmann::json& item = doc[list][i];
+    if (!item.is_object()) continue;
+    if (item.contains("byteLength") && item["byteLength"].is_number_unsigned())
+      bytes += std::min<uint64_t>(item["byteLength"].get<uint64_t>(), uint64_t{1} << 50);
+    if (!item.contains("uri") || !item["uri"].is_string()) continue;
+    const std::string uri = item["uri"].get<std::string>();
+    if (uri.rfind("data:", 0) == 0) continue;
+    const std::string who = std::string(list, std::strlen(list) - 1) + " " + std::to_string(i) + ": uri " + quotedName(uri);
+    const std::string decoded = decodeUri(uri);
+    if (!files.allowed(decoded))
+      throw Error(path + ": " + who + " is outside the glTF file's folder (absolute, or leading out of it); "
+                  "deepref reads a glTF's files only from its own folder tree unless --allow-external-paths is given");
+    std::error_code ec;
+    const auto status = std::filesystem::status(files.resolve(decoded), ec);
+    if (!ec && std::filesystem::exists(status) && !std::filesystem::is_regular_file(status))
+      throw Error(path + ": " + who + " names " +
+                  (std::filesystem::is_directory(status) ? "a directory" : "something other than a regular file") +
+                  ", not a file");
+  }
+  return bytes;
+}
+
+/// Everything checked on the raw file before tinygltf parses it: JSON depth,
+/// the memory the parse and the buffers need, required extensions, external URIs.
+void precheck(const std::string& path, bool binary, const ExternalFiles& files) {
+  std::error_code ec;
+  const uint64_t fileBytes = std::filesystem::file_size(path, ec);
+  if (!ec) checkMemoryBudget(path + ": loading its " + std::to_string(fileBytes) + "-byte file", 2 * fileBytes);
+  const std::string text = jsonText(path, binary);
+  checkJsonDepth(path, text);
+  checkMemoryBudget(path + ": parsing its " + std::to_string(text.size()) + " bytes of JSON",
+                    kJsonMemoryPerByte * uint64_t(text.size()));
+  const nlohmann::json doc = nlohmann::json::parse(text, nullptr, false);
+  if (doc.is_discarded()) return;  // tinygltf gives the parse error
+  refuseRequiredExtensions(path, doc);
+  const uint64_t bufferBytes = checkUris(path, doc, "buffers", files);
+  checkUris(path, doc, "images", files);
+  checkMemoryBudget(path + ": loading its buffers (" + std::to_string(bufferBytes) + " bytes)", bufferBytes);
 }
 
 bool finiteAll(const std::vector<double>& v) {
   for (double x : v)
     if (!std::isfinite(x)) return false;
   return true;
+}
+
+/// Every value finite and within the world-size limit (render_limits.h).
+bool boundedAll(const std::vector<double>& v) {
+  for (double x : v)
+    if (!(std::fabs(x) <= limits::kWorldSize)) return false;
+  return true;
+}
+
+bool bounded(const glm::vec3& v) {
+  const float w = float(limits::kWorldSize);
+  return std::fabs(v.x) <= w && std::fabs(v.y) <= w && std::fabs(v.z) <= w;  // false for NaN
+}
+
+std::string worldLimitText() {
+  return "the world-size limit of " + std::to_string(int64_t(limits::kWorldSize)) + " scene units";
+}
+
+/// Decoded vertex positions and morph offsets within the world-size limit
+/// (scrambled buffer data decodes to finite but huge values), naming the mesh.
+void checkMeshBounds(const Context& ctx, const Scene& scene) {
+  for (const Mesh& mesh : scene.meshes) {
+    const std::string who = "mesh " + quotedName(mesh.name);
+    for (size_t i = 0; i < mesh.positions.size(); ++i)
+      if (!bounded(mesh.positions[i]))
+        ctx.fail(who + ": vertex " + std::to_string(i) + " position is beyond " + worldLimitText() +
+                 " (damaged or misaligned buffer data?)");
+    for (size_t t = 0; t < mesh.morphTargets.size(); ++t)
+      for (const glm::vec3& d : mesh.morphTargets[t].positions)
+        if (!bounded(d)) ctx.fail(who + ": morph target " + std::to_string(t) + " moves a vertex beyond " + worldLimitText());
+  }
+}
+
+/// Animated translations and scales within the world-size limit, naming the node.
+void checkAnimationBounds(const Context& ctx, const Scene& scene) {
+  for (size_t n = 0; n < scene.nodes.size(); ++n)
+    for (const AnimationChannel& c : scene.nodes[n].animation) {
+      if (c.path == AnimationChannel::Path::kRotation) continue;
+      for (const glm::vec4& v : c.values)
+        if (!bounded(glm::vec3(v)))
+          ctx.fail(ctx.nodeLabel(int(n)) + ": an animated " +
+                   (c.path == AnimationChannel::Path::kScale ? "scale" : "translation") + " is beyond " + worldLimitText());
+    }
 }
 
 void loadNodes(Context& ctx, Scene& scene) {
@@ -77,6 +280,8 @@ void loadNodes(Context& ctx, Scene& scene) {
     n.name = g.name.empty() ? "node" + std::to_string(i) : g.name;
     if (!finiteAll(g.matrix) || !finiteAll(g.translation) || !finiteAll(g.rotation) || !finiteAll(g.scale))
       ctx.fail(who + ": transform is not finite");
+    if (!boundedAll(g.matrix) || !boundedAll(g.translation) || !boundedAll(g.scale))
+      ctx.fail(who + ": transform has a value beyond " + worldLimitText());
     if (!g.matrix.empty()) {
       if (g.matrix.size() != 16) ctx.fail(who + ": matrix must have 16 numbers");
       if (!g.translation.empty() || !g.rotation.empty() || !g.scale.empty())
@@ -141,7 +346,7 @@ Camera convertCamera(const Context& ctx, int cameraIndex, int node) {
   if (g.type == "perspective") {
     const auto& p = g.perspective;
     if (!(p.yfov > 0.0 && p.yfov < M_PI)) ctx.fail(who + ": yfov " + std::to_string(p.yfov) + " is not in (0, pi)");
-    if (!(p.znear > 0.0)) ctx.fail(who + ": znear must be > 0");
+    if (!(p.znear > 0.0 && p.znear <= limits::kWorldSize)) ctx.fail(who + ": znear must be > 0 and within " + worldLimitText());
     if (p.zfar != 0.0 && !(p.zfar > p.znear)) ctx.fail(who + ": zfar must be greater than znear");
     if (p.aspectRatio < 0.0) ctx.fail(who + ": aspectRatio must be > 0");
     c.type = Camera::Type::kPerspective;
@@ -152,6 +357,8 @@ Camera convertCamera(const Context& ctx, int cameraIndex, int node) {
   } else if (g.type == "orthographic") {
     const auto& o = g.orthographic;
     if (o.xmag == 0.0 || o.ymag == 0.0) ctx.fail(who + ": xmag and ymag must not be zero");
+    if (!(std::fabs(o.xmag) <= limits::kWorldSize && std::fabs(o.ymag) <= limits::kWorldSize && o.znear <= limits::kWorldSize))
+      ctx.fail(who + ": xmag, ymag and znear must be within " + worldLimitText());
     if (!(o.zfar > o.znear) || o.znear < 0.0) ctx.fail(who + ": needs 0 <= znear < zfar");
     c.type = Camera::Type::kOrthographic;
     c.xmag = float(std::fabs(o.xmag));
@@ -346,10 +553,12 @@ Scene loadGltf(const std::string& path, const GltfLoadOptions& options) {
   probe.read(magic, 4);
   const bool binary = probe.gcount() == 4 && std::string(magic, 4) == "glTF";
   probe.close();
-  refuseRequiredExtensions(path, binary);
+  ExternalFiles files(path, options.allowExternalPaths);
+  precheck(path, binary, files);
 
   tinygltf::Model model;
   tinygltf::TinyGLTF reader;
+  reader.SetFsCallbacks(files.callbacks());
   std::string err, warn;
   const bool ok = binary ? reader.LoadBinaryFromFile(&model, &err, &warn, path)
                          : reader.LoadASCIIFromFile(&model, &err, &warn, path);
@@ -385,8 +594,10 @@ Scene loadGltf(const std::string& path, const GltfLoadOptions& options) {
   gltf::loadTextures(ctx, scene);
   gltf::loadMaterials(ctx, scene);
   const std::vector<std::vector<int>> meshMap = gltf::loadMeshes(ctx, scene);
+  checkMeshBounds(ctx, scene);
   placeObjects(ctx, scene, sceneIndex, meshMap);
   gltf::loadAnimation(ctx, scene, options.animation);
+  checkAnimationBounds(ctx, scene);
   scene.warnings = ctx.warnings.finish();
   return scene;
 }

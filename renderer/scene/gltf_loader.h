@@ -21,6 +21,10 @@ struct GltfLoadOptions {
   std::string scene;
   /// Which glTF animation to play (index); the others are ignored with a warning.
   int animation = 0;
+  /// Buffers and images may be read from outside the glTF file's own folder tree
+  /// (absolute URIs, `../` escapes, symlinks leading out). Off: such a URI is refused
+  /// with a message that reveals nothing of the file it names (render --allow-external-paths).
+  bool allowExternalPaths = false;
 };
 
 /// Loads a .gltf or .glb file (chosen by its content, not its extension).

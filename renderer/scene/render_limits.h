@@ -52,6 +52,20 @@ inline constexpr RealLimit kFps{1e-3, 1e6, 24.0};
 /// Frame numbers of --frames A-B[:STEP] (and STEP from 1 to this).
 inline constexpr IntLimit kFrame{-1000000, 1000000, 0};
 
+/// The world-size limit, in scene units: no coordinate may exceed it in absolute
+/// value. It bounds camera positions and targets (settings and glTF), node
+/// translations, matrix elements and scales (static and animated), vertex
+/// positions and morph target offsets (checked per mesh after decoding) and
+/// every vector of a settings file. Finite is not enough: scrambled buffer data
+/// decodes to finite but huge numbers. 1e9 keeps the products of a transform and
+/// a vertex far below 1.8e18, the largest coordinate Embree accepts in a ray;
+/// the accelerator refuses any ray beyond that anyway (renderer/accel).
+inline constexpr double kWorldSize = 1e9;
+/// Thin lens radius, scene units (0 = pinhole).
+inline constexpr RealLimit kApertureRadius{0.0, 1e6, 0.0};
+/// Focus distance in scene units when given (0 in a settings file = automatic).
+inline constexpr RealLimit kFocusDistance{1e-6, kWorldSize, 0.0};
+
 }  // namespace limits
 
 /// The clustering choices of a render (docs/clustering.md). The rays per cell

@@ -4,6 +4,8 @@
 // the key path ("volumes[1].density").
 #include "renderer/scene/settings.h"
 
+#include "common/memory_budget.h"
+
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
@@ -21,7 +23,7 @@ class Reader {
   explicit Reader(std::string file) : file_(std::move(file)) {}
 
   [[noreturn]] void fail(const std::string& keyPath, const std::string& what) const {
-    throw Error(file_ + ": '" + keyPath + "' " + what);
+    throw Error(file_ + ": " + quotedName(keyPath) + " " + what);
   }
 
   static std::string join(const std::string& path, const std::string& key) {
@@ -38,7 +40,7 @@ class Reader {
     for (auto it = v.begin(); it != v.end(); ++it) {
       bool known = false;
       for (const char* a : allowed) known = known || it.key() == a;
-      if (!known) throw Error(file_ + ": unknown key '" + join(path, it.key()) + "'");
+      if (!known) throw Error(file_ + ": unknown key " + quotedName(join(path, it.key())));
     }
   }
 
@@ -79,7 +81,7 @@ class Reader {
       fail(path, "must be an array of " + shape + " numbers");
     for (size_t i = 0; i < v.size(); ++i) {
       if (!v[i].is_number()) fail(path, "must be an array of " + shape + " numbers");
-      out[i] = float(number(v[i], path + "[" + std::to_string(i) + "]", -1e30, 1e30));
+      out[i] = float(number(v[i], path + "[" + std::to_string(i) + "]", -limits::kWorldSize, limits::kWorldSize));
     }
     return v.size();
   }
@@ -116,7 +118,7 @@ void readCamera(const Reader& r, const json& v, RenderSettings& s) {
       const std::string t = r.string(v["type"], "camera.type");
       if (t == "perspective") c.type = Camera::Type::kPerspective;
       else if (t == "orthographic") c.type = Camera::Type::kOrthographic;
-      else r.fail("camera.type", "must be \"perspective\" or \"orthographic\" (got \"" + t + "\")");
+      else r.fail("camera.type", "must be \"perspective\" or \"orthographic\" (got \"" + escapeText(t) + "\")");
     }
     if (v.contains("position")) c.position = r.vec3(v["position"], "camera.position");
     if (v.contains("target")) c.target = r.vec3(v["target"], "camera.target");
@@ -150,7 +152,7 @@ Volume readVolume(const Reader& r, const json& v, const std::string& path) {
     if (v.contains("center")) vol.center = r.vec3(v["center"], path + ".center");
     if (v.contains("radius")) vol.radius = float(r.number(v["radius"], path + ".radius", 1e-9, 1e30));
   } else {
-    r.fail(path + ".shape", "must be \"box\" or \"sphere\" (got \"" + shape + "\")");
+    r.fail(path + ".shape", "must be \"box\" or \"sphere\" (got \"" + escapeText(shape) + "\")");
   }
   if (v.contains("density")) vol.density = float(r.number(v["density"], path + ".density", 0, 1e30));
   if (v.contains("color")) vol.color = r.vec3(v["color"], path + ".color");
@@ -168,13 +170,13 @@ ObjectSubdivision readSubdivision(const Reader& r, const json& v, const std::str
     const std::string scheme = r.string(v["scheme"], path + ".scheme");
     if (scheme == "catmark") s.scheme = SubdivisionSettings::Scheme::kCatmark;
     else if (scheme == "loop") s.scheme = SubdivisionSettings::Scheme::kLoop;
-    else r.fail(path + ".scheme", "must be \"catmark\" or \"loop\" (got \"" + scheme + "\")");
+    else r.fail(path + ".scheme", "must be \"catmark\" or \"loop\" (got \"" + escapeText(scheme) + "\")");
   }
   if (v.contains("boundary")) {
     const std::string b = r.string(v["boundary"], path + ".boundary");
     if (b == "edgeOnly") s.boundary = SubdivisionSettings::Boundary::kEdgeOnly;
     else if (b == "edgeAndCorner") s.boundary = SubdivisionSettings::Boundary::kEdgeAndCorner;
-    else r.fail(path + ".boundary", "must be \"edgeOnly\" or \"edgeAndCorner\" (got \"" + b + "\")");
+    else r.fail(path + ".boundary", "must be \"edgeOnly\" or \"edgeAndCorner\" (got \"" + escapeText(b) + "\")");
   }
   if (v.contains("level") && v.contains("shadingRate")) r.fail(path, "give level or shadingRate, not both");
   if (v.contains("level")) s.level = int(r.integer(v["level"], path + ".level", 0, 10));
@@ -215,12 +217,12 @@ void readShading(const Reader& r, const json& root, RenderSettings& s) {
     bool found = false;
     for (const char* name : kShadingModeNames) found = found || m == name;
     s.shading = m;
-    if (!found) r.fail("shading", "must be \"lambert\", \"unlit\", \"normals\" or \"ids\" (got \"" + m + "\")");
+    if (!found) r.fail("shading", "must be \"lambert\", \"unlit\", \"normals\" or \"ids\" (got \"" + escapeText(m) + "\")");
   }
   if (root.contains("shadeAt")) {
     s.shadeAt = r.string(root["shadeAt"], "shadeAt");
     if (s.shadeAt != "hits" && s.shadeAt != "vertices")
-      r.fail("shadeAt", "must be \"hits\" or \"vertices\" (got \"" + s.shadeAt + "\")");
+      r.fail("shadeAt", "must be \"hits\" or \"vertices\" (got \"" + escapeText(s.shadeAt) + "\")");
   }
 }
 
@@ -293,7 +295,7 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
     throw Error(path + ": invalid JSON: " + e.what());
   }
   const Reader r(path);
-  r.checkKeys(root, "", {"scene", "gltfScene", "gltfAnimation", "resolution", "camera", "apertureRadius", "focusDistance", "shutter", "fps",
+  r.checkKeys(root, "", {"maxMemory", "scene", "gltfScene", "gltfAnimation", "resolution", "camera", "apertureRadius", "focusDistance", "shutter", "fps",
                          "raysPerCell", "seed", "shading", "shadeAt", "maxLayers", "matte", "volumes", "subdivision",
                          "clustering", "outputs", "background"});
   RenderSettings s;
@@ -301,9 +303,20 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
   readSource(r, root, s);
   if (root.contains("resolution")) readResolution(r, root["resolution"], s);
   if (root.contains("camera")) readCamera(r, root["camera"], s);
-  if (root.contains("apertureRadius")) s.apertureRadius = float(r.number(root["apertureRadius"], "apertureRadius", 0, 1e9));
-  if (root.contains("focusDistance")) s.focusDistance = float(r.number(root["focusDistance"], "focusDistance", 0, 1e30));
+  if (root.contains("apertureRadius"))
+    s.apertureRadius = float(r.number(root["apertureRadius"], "apertureRadius", limits::kApertureRadius.min,
+                                      limits::kApertureRadius.max));
+  if (root.contains("focusDistance")) {  // 0 = automatic, else kFocusDistance
+    s.focusDistance = float(r.number(root["focusDistance"], "focusDistance", 0, limits::kFocusDistance.max));
+    if (s.focusDistance != 0.0f && !(s.focusDistance >= limits::kFocusDistance.min))
+      r.fail("focusDistance", "must be 0 (automatic) or at least " + std::to_string(limits::kFocusDistance.min));
+  }
   if (root.contains("shutter")) readShutter(r, root["shutter"], s);
+  if (root.contains("maxMemory")) {
+    const json& m = root["maxMemory"];
+    if (!m.is_string() || !parseMemorySize(m.get<std::string>(), s.maxMemory))
+      r.fail("maxMemory", "must be a size from 1M to 1024T as a string, e.g. \"256M\" or \"8G\"");
+  }
   if (root.contains("fps")) s.fps = r.number(root["fps"], "fps", limits::kFps.min, limits::kFps.max);
   readCounts(r, root, s);
   readShading(r, root, s);

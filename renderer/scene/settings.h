@@ -62,6 +62,7 @@ struct RenderSettings {
   std::string shading = "lambert";  ///< one of kShadingModeNames (checked when read)
   std::string shadeAt = "hits";     ///< "hits" or "vertices" (diced meshes shaded at their vertices)
   int maxLayers = static_cast<int>(limits::kMaxLayers.def);  ///< hits collected per ray at most
+  uint64_t maxMemory = 0;  ///< the memory budget in bytes (settings key maxMemory); 0 = not given (common/memory_budget.h)
   std::vector<std::string> matteObjects;  ///< node (instance) or volume names
   std::vector<Volume> volumes;
   std::vector<ObjectSubdivision> subdivision;

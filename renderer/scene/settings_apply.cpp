@@ -65,8 +65,8 @@ std::string cameraList(const Scene& scene) {
   std::string list;
   for (size_t i = 0; i < scene.cameras.size(); ++i) {
     const std::string node = nodeName(scene, scene.cameras[i]);
-    list += (i ? ", " : "") + std::to_string(i) + " '" + scene.cameras[i].name + "'" +
-            (node.empty() ? "" : " on node '" + node + "'");
+    list += (i ? ", " : "") + std::to_string(i) + " " + quotedName(scene.cameras[i].name) +
+            (node.empty() ? "" : " on node " + quotedName(node));
   }
   return list;
 }
@@ -80,7 +80,7 @@ size_t resolveCamera(const Scene& scene, const std::string& choice, const std::s
     if (!choice.empty() && nodeName(scene, scene.cameras[i]) == choice) return i;
   const bool digits = !choice.empty() && choice.size() < 9 && choice.find_first_not_of("0123456789") == std::string::npos;
   if (digits && size_t(std::stoul(choice)) < scene.cameras.size()) return size_t(std::stoul(choice));
-  throw Error(source + ": unknown camera '" + choice + "' (" +
+  throw Error(source + ": unknown camera " + quotedName(choice) + " (" +
               (scene.cameras.empty() ? sceneName(scene) + " has no cameras"
                                      : sceneName(scene) + " has cameras " + cameraList(scene)) +
               "; give a camera name, the name of its node, or its index)");
@@ -92,9 +92,9 @@ void applySettingsToScene(Scene& scene, const RenderSettings& s) {
   for (const Volume& v : s.volumes) {
     for (const Instance& inst : scene.instances)
       if (inst.name == v.name)
-        throw Error(settingsName(s) + ": volume '" + v.name + "' has the name of a node in " + sceneName(scene));
+        throw Error(settingsName(s) + ": volume " + quotedName(v.name) + " has the name of a node in " + sceneName(scene));
     for (const Volume& existing : scene.volumes)
-      if (existing.name == v.name) throw Error(settingsName(s) + ": two volumes are named '" + v.name + "'");
+      if (existing.name == v.name) throw Error(settingsName(s) + ": two volumes are named " + quotedName(v.name));
     Volume added = v;
     added.objectId = nextId++;
     scene.volumes.push_back(added);
@@ -107,7 +107,7 @@ void applySettingsToScene(Scene& scene, const RenderSettings& s) {
     for (Volume& v : scene.volumes)
       if (v.name == name) v.matte = found = true;
     if (!found)
-      throw Error(settingsName(s) + ": matte object '" + name + "' is neither a node with a mesh in " +
+      throw Error(settingsName(s) + ": matte object " + quotedName(name) + " is neither a node with a mesh in " +
                   sceneName(scene) + " nor a volume");
   }
 
@@ -145,7 +145,7 @@ void applySettingsToScene(Scene& scene, const RenderSettings& s) {
         }
     }
     if (!found)
-      throw Error(settingsName(s) + ": subdivision: unknown object '" + o.object + "' (no node or mesh of that name in " +
+      throw Error(settingsName(s) + ": subdivision: unknown object " + quotedName(o.object) + " (no node or mesh of that name in " +
                   sceneName(scene) + ")");
   }
 }

@@ -7,8 +7,12 @@
 #include <exception>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <new>
 #include <sstream>
+
+#include "common/error.h"
+#include "common/memory_budget.h"
 
 namespace deepref::cli {
 
@@ -84,11 +88,29 @@ void printOverview(std::ostream& out) {
   }
 }
 
-/// The one error line; a message of several lines is joined into one.
+/// The one error line: control characters and inner newlines of the message
+/// (which may quote an input) are shown escaped, so it stays one line.
 int fail(std::string message, int status) {
-  std::replace(message.begin(), message.end(), '\n', ' ');
-  std::cerr << "deepref: error: " << message << "\n";
+  while (!message.empty() && (message.back() == '\n' || message.back() == ' ')) message.pop_back();
+  std::cerr << "deepref: error: " << escapeText(message) << "\n";
   return status;
+}
+
+/// --max-memory SIZE, on every command: the process's memory budget (common/memory_budget.h).
+void addMemoryBudget(CLI::App& app, std::shared_ptr<std::string> text) {
+  app.add_option("--max-memory", *text,
+                 "memory budget: inputs and renders that would need more are refused before "
+                 "allocating; bytes with an optional K, M, G or T suffix (powers of 1024); overrides "
+                 "a settings file's maxMemory")
+      ->type_name("SIZE")
+      ->default_str("8G");
+  addCheck(app, [text] {
+    if (text->empty()) return;
+    uint64_t bytes = 0;
+    if (!parseMemorySize(*text, bytes))
+      throw UsageError("--max-memory wants a size from 1M to 1024T (e.g. 256M, 8G), not '" + escapeText(*text) + "'");
+    setMemoryBudget(bytes, true);
+  });
 }
 
 /// Parses the arguments after the command name and runs it.
@@ -101,6 +123,7 @@ int runCommand(const Command& command, int argc, char** argv) {
   const std::string hint = " (see deepref " + std::string(command.name) + " --help)";
   try {
     const Runner run = command.declare(app);
+    addMemoryBudget(app, std::make_shared<std::string>());
     app.parse_complete_callback([&app] {
       for (const std::function<void()>& check : checks()[&app]) check();
     });

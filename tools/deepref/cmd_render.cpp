@@ -174,6 +174,9 @@ void declareClustering(CLI::App& app, renderer::RenderOverrides& o) {
   real("--color-tolerance", o.colorTolerance, "X", "largest premultiplied RGBA difference that joins (>= 0)",
        limits::kColorTolerance);
   app.add_flag("--no-cluster", o.noCluster, "one deep sample per fragment (no sample collapsing)");
+  app.add_flag("--allow-external-paths", o.allowExternalPaths,
+               "let the glTF read buffers and images outside its own folder tree (absolute URIs, ../, "
+               "symlinks leading out); refused by default");
 }
 
 }  // namespace
