@@ -5,6 +5,7 @@
 #include <string>
 
 #include "common/error.h"
+#include "fuzz/fuzz_support.h"
 #include "renderer/scene/settings.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -8,3 +8,5 @@ deepref_test(hostile_fuzz_regress_test SOURCES hostile_fuzz_regress_test.cpp LIB
 # The reproducers of issue 18, each made by the test: damaged and hostile scenes
 # and deep files refused with one escaped line under 256 MB, memory budget, external paths.
 deepref_test(hostile_input_test SOURCES hostile_input_test.cpp LIBS deepref_exr LABEL tool NEEDS_CLI)
+# The guards before Embree: rays Embree would assert on, lens and camera limits.
+deepref_test(hostile_ray_test SOURCES hostile_ray_test.cpp LIBS deepref_renderer deepref_accel LABEL unit)

@@ -48,6 +48,7 @@ class ExternalFiles {
     std::error_code ec;
     folder_ = fs::path(gltfPath).parent_path();
     root_ = fs::weakly_canonical(fs::absolute(folder_.empty() ? fs::path(".") : folder_, ec), ec);
+    self_ = fs::weakly_canonical(fs::absolute(gltfPath, ec), ec);  // the file itself (maybe through a symlink)
   }
   /// `uri` (decoded) as a path: relative to the glTF's folder.
   std::filesystem::path resolve(const std::string& uri) const {
@@ -63,6 +64,7 @@ class ExternalFiles {
     std::error_code ec;
     const std::filesystem::path c = std::filesystem::weakly_canonical(std::filesystem::absolute(p, ec), ec);
     if (ec) return false;
+    if (c == self_) return true;
     auto a = root_.begin(), b = c.begin();
     for (; a != root_.end(); ++a, ++b)
       if (b == c.end() || *a != *b) return false;
@@ -100,7 +102,7 @@ class ExternalFiles {
   }
 
   bool allowAny_;
-  std::filesystem::path folder_, root_;
+  std::filesystem::path folder_, root_, self_;
 };
 
 /// The file's JSON text (a .glb's first chunk), or "" when it cannot be had.
