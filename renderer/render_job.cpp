@@ -342,23 +342,33 @@ ShutterInterval parseShutter(const std::string& text) {
 /// glTF's orthographic projection maps xmag and ymag to the image edges, so an xmag/ymag
 /// that differs from the image's aspect would stretch; deepref keeps ymag (xmag = ymag *
 /// aspect, as chooseCamera documents) and says so.
-/// What a render of `job` may hold at once, in bytes, as an upper bound from its
-/// settings alone: the flat beauty (5 floats a pixel) and preview of the region;
-/// per thread, one pixel's fragments and samples at maxLayers hits on every ray;
-/// and the two row bands of deep samples the streaming writer holds, at the same
-/// worst case (or maxSamples a pixel). The scene's meshes are not counted.
-uint64_t renderMemoryEstimate(const RenderOptions& o) {
+uint64_t renderMemoryEstimate(const RenderOptions& o, uint64_t layers) {
   const deep::Box2i region = o.region.isEmpty() ? deep::Box2i{0, 0, o.width - 1, o.height - 1} : o.region;
   const uint64_t pixels = uint64_t(region.width()) * uint64_t(region.height());
-  const uint64_t fragmentsPerPixel = uint64_t(64) * uint64_t(o.raysPerCell) * uint64_t(o.maxLayers);
-  const uint64_t samplesPerPixel =
-      o.cluster.maxSamples > 0 ? std::min<uint64_t>(fragmentsPerPixel, uint64_t(o.cluster.maxSamples)) : fragmentsPerPixel;
+  const uint64_t fragmentsPerPixel = uint64_t(64) * uint64_t(o.raysPerCell) * layers;
   const uint64_t perSample = sizeof(deep::DeepSample) + 32;  // a sample and its normal and id channels
-  const uint64_t threads = o.threads > 0 ? uint64_t(o.threads) : std::max(1u, std::thread::hardware_concurrency());
+  const uint64_t cores = std::max(1u, std::thread::hardware_concurrency());
+  const uint64_t threads = o.threads > 0 ? std::min<uint64_t>(uint64_t(o.threads), cores) : cores;
   const uint64_t bandRows = uint64_t(std::min(o.tileSize, region.height()));
-  return pixels * (5 * sizeof(float) + 4) +
-         threads * fragmentsPerPixel * (sizeof(deep::Fragment) + perSample) +
-         2 * bandRows * uint64_t(region.width()) * samplesPerPixel * perSample;
+  const uint64_t bands = o.cluster.enabled ? 0 : 2 * bandRows * uint64_t(region.width()) * fragmentsPerPixel * perSample;
+  return pixels * (5 * sizeof(float) + 4) + threads * fragmentsPerPixel * (sizeof(deep::Fragment) + perSample) + bands;
+}
+
+uint64_t layersBound(const Scene& scene, int maxLayers) {
+  const auto cap = uint64_t(std::max(1, maxLayers));
+  if (!scene.volumes.empty()) return cap;  // volume pieces are split by their alpha, not counted here
+  uint64_t hits = 0;
+  for (const Instance& inst : scene.instances) {
+    const Mesh& m = scene.meshes.at(size_t(inst.mesh));
+    if (m.subdivision.enabled) return cap;  // diced: more faces than the mesh has
+    if (m.faceSizes.empty()) {
+      hits += m.indices.size() / 3;
+    } else {
+      for (uint32_t n : m.faceSizes) hits += n > 2 ? n - 2 : 0;
+    }
+    if (hits >= cap) return cap;
+  }
+  return std::max<uint64_t>(1, hits);
 }
 
 static void warnOrthographicAspect(RenderJob& job, const RenderSettings& settings) {
@@ -392,14 +402,14 @@ RenderJob prepareRenderJob(const std::string& sceneOrSettingsPath, const RenderO
   job.options = renderOptions(settings, overrides);
   job.options.region = chooseRegion(overrides, settings.width, settings.height);
   job.scenePath = settings.scenePath;
-  checkMemoryBudget("render of " + std::to_string(job.options.width) + "x" + std::to_string(job.options.height) +
-                        " at maxLayers " + std::to_string(job.options.maxLayers) + ", " +
-                        std::to_string(64 * job.options.raysPerCell) + " rays a pixel",
-                    renderMemoryEstimate(job.options));
   GltfLoadOptions loadOptions = gltfLoadOptions(settings);
   loadOptions.allowExternalPaths = overrides.allowExternalPaths;
   job.scene = loadGltf(settings.scenePath, loadOptions);
   applySettingsToScene(job.scene, settings);
+  checkMemoryBudget(sceneOrSettingsPath + ": render of " + std::to_string(job.options.width) + "x" +
+                        std::to_string(job.options.height) + " at maxLayers " + std::to_string(job.options.maxLayers) +
+                        ", " + std::to_string(64 * job.options.raysPerCell) + " rays a pixel",
+                    renderMemoryEstimate(job.options, layersBound(job.scene, job.options.maxLayers)));
   job.camera = chooseCamera(job.scene, settings, settings.width, settings.height);  // the one camera choice
   warnOrthographicAspect(job, settings);
   job.background = {settings.background.r, settings.background.g, settings.background.b};

@@ -100,10 +100,16 @@ struct RenderJob {
 /// then every pixel-shaping setting, floats printed exactly (%a); no paths, no
 /// thread count, no region.
 std::string renderFingerprintText(const RenderJob& job, const std::vector<std::string>& inputFiles);
-/// An upper bound, from the options alone, of the bytes a render holds at
-/// once (the film, each thread's deepest pixel, the two streamed bands of deep
-/// samples); prepareRenderJob refuses a job over the memory budget with it.
-uint64_t renderMemoryEstimate(const RenderOptions& options);
+/// The bytes a render holds at once, estimated before it starts: the flat
+/// beauty and preview (24 bytes a pixel of the region), one pixel's fragments
+/// and samples per running thread (at most the machine's cores) at `layers`
+/// hits on every ray, and, unclustered (one sample per fragment), the two row
+/// bands of deep samples the streaming writer holds at the same worst case.
+/// prepareRenderJob refuses a job over the memory budget with it.
+uint64_t renderMemoryEstimate(const RenderOptions& options, uint64_t layers);
+/// Hits a ray can have at most: maxLayers, or fewer when the scene has fewer
+/// triangles (a ray hits each once); maxLayers when a mesh is subdivided or there are volumes.
+uint64_t layersBound(const Scene& scene, int maxLayers);
 
 /// FNV-1a 64-bit of `bytes` (offset basis 0xcbf29ce484222325, prime 0x100000001b3).
 uint64_t fnv1a64(const std::string& bytes, uint64_t hash = 0xcbf29ce484222325ull);

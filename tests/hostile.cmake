@@ -4,7 +4,7 @@ deepref_test(hostile_atomic_test SOURCES hostile_atomic_test.cpp LIBS deepref_co
 deepref_test(hostile_cli_test SOURCES hostile_cli_test.cpp
   LIBS deepref_exr PNG::PNG nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)
 # The fuzz targets' findings (fuzz/, tools/fuzz.sh), each as a test that makes its reproducer.
-deepref_test(hostile_fuzz_regress_test SOURCES hostile_fuzz_regress_test.cpp LIBS deepref_scene LABEL unit)
+deepref_test(hostile_fuzz_regress_test SOURCES hostile_fuzz_regress_test.cpp LIBS deepref_scene deepref_exr LABEL unit)
 # The reproducers of issue 18, each made by the test: damaged and hostile scenes
 # and deep files refused with one escaped line under 256 MB, memory budget, external paths.
 deepref_test(hostile_input_test SOURCES hostile_input_test.cpp LIBS deepref_exr LABEL tool NEEDS_CLI)

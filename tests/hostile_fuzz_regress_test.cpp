@@ -3,11 +3,17 @@
 // must reject bad input with deepref::Error naming the file, nothing else.
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <exception>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include "common/error.h"
+#include "deep/exr/deep_exr.h"
 #include "renderer/scene/settings.h"
+#include "tests/test_support.h"
 
 namespace {
 
@@ -46,4 +52,37 @@ TEST(FuzzRegression, SettingsExponentsADoubleHoldsStillParse) {
   EXPECT_NO_THROW(deepref::renderer::parseRenderSettings("{\"apertureRadius\": 0.1e1}", "/nonexistent/ok.json"));
   EXPECT_NE(settingsError("{\"apertureRadius\": 1e300}", "/nonexistent/big.json").find("apertureRadius"),
             std::string::npos);
+}
+
+// fuzz_deep_exr, 2026-12-17 (timeout after 10 s in OpenEXR's header reader):
+// a header attribute named with 35 bytes in a file without the long-names
+// flag, declaring 926365095 bytes. The pre-check parsed it as a long name and
+// left it to OpenEXR, which reads names of at most 31 bytes, so it saw
+// different fields, allocated 926 MB and spent seconds freeing it under ASan.
+// Now refused before OpenEXR opens the file.
+TEST(FuzzRegression, OverlongAttributeNameWithoutTheLongNamesFlagIsRefused) {
+  namespace fs = std::filesystem;
+  const std::string dir = deepref::testing::scratchDir("fuzz_long_name");
+  deepref::deep::DeepSample d;
+  d.z = d.zBack = 1.0f;
+  deepref::deep::exr::writeDeep(dir + "/ok.exr",
+                                deepref::deep::DeepImage::fromPixels(deepref::deep::Box2i::fromSize(1, 1), {{d}}));
+  std::ifstream in(dir + "/ok.exr", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_EQ(bytes.substr(0, 4), std::string("\x76\x2f\x31\x01", 4));
+  ASSERT_EQ(bytes[5] & 0x04, 0);  // no long-names flag (0x400 of the version)
+  const int32_t size = 926365095;
+  std::string attribute = std::string(35, 'x') + std::string("\0string\0", 8);
+  attribute.append(reinterpret_cast<const char*>(&size), 4);
+  bytes.insert(8, attribute);  // the first attribute of the header
+  const std::string path = dir + "/long.exr";
+  std::ofstream(path, std::ios::binary) << bytes;
+  try {
+    deepref::deep::exr::readDeep(path);
+    ADD_FAILURE() << "accepted";
+  } catch (const deepref::Error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ": header attribute name 'xxxxxxxxxxxxxxxx'... is longer than 31 bytes"),
+              std::string::npos)
+        << e.what();
+  }
 }

@@ -204,7 +204,9 @@ TEST(HostileScene, ExternalPathsAreRefusedWithoutRevealingTheFile) {
                                                              "--allow-external-paths"});
     EXPECT_EQ(o.err.find("37"), std::string::npos) << "the size is revealed: " << o.err;
     EXPECT_EQ(o.err.find(secret.substr(0, 4)), std::string::npos);
-    // Allowed on request: the same scene renders.
+    // Allowed on request: the same scene renders (tinygltf itself joins an
+    // absolute URI to the glTF's folder, so that one is not found either way).
+    if (uri[0] == '/') continue;
     std::vector<std::string> args = render(gltf, dir);
     args.push_back("--allow-external-paths");
     const Outcome allowed = run(dir, args);
@@ -353,25 +355,72 @@ TEST(HostileDeepFile, PartNamesAndTypesFromTheFileAreShownEscaped) {
   expectRefused(dir, {"stats", dir + "/flat.exr"}, {"not a deep image", "'evil\\x1b[2J\\nname'"});
 }
 
-TEST(HostileDeepFile, EmptySixteenThousandSquaredDeepFileUnderA256MBudget) {
-  const std::string dir = scratchDir("empty_huge");
-  const int side = 16384;
+namespace {
+
+/// Replaces the 4-byte int at `at` of `bytes`.
+void putInt(std::string& bytes, size_t at, int32_t v) { bytes.replace(at, 4, reinterpret_cast<const char*>(&v), 4); }
+
+/// An empty deep file `side` x `side` (ZIPS, one Z channel): OpenEXR writes one
+/// empty row of that width; the file is that header with the windows and the
+/// chunk count made `side` rows, then `side` copies of the row's chunk, each
+/// with its own y (writing 16384 rows through OpenEXR takes a minute here).
+void writeEmptySquare(const std::string& path, int side) {
   {
-    Imf::Header h(side, side);
+    Imf::Header h(side, 1);
     h.setType(Imf::DEEPSCANLINE);
     h.compression() = Imf::ZIPS_COMPRESSION;
     h.channels().insert("Z", Imf::Channel(Imf::FLOAT));
-    Imf::DeepScanLineOutputFile out((dir + "/empty.exr").c_str(), h);
-    std::vector<uint32_t> counts(side, 0);
-    std::vector<float*> z(side, nullptr);
-    for (int y = 0; y < side; ++y) {
-      Imf::DeepFrameBuffer fb;  // y stride 0: the one row buffer serves every row
-      fb.insertSampleCountSlice(Imf::Slice(Imf::UINT, reinterpret_cast<char*>(counts.data()), 4, 0));
-      fb.insert("Z", Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(z.data()), sizeof(float*), 0, 4));
-      out.setFrameBuffer(fb);
-      out.writePixels(1);
-    }
+    Imf::DeepScanLineOutputFile out(path.c_str(), h);
+    std::vector<uint32_t> counts(size_t(side), 0);
+    std::vector<float*> z(size_t(side), nullptr);
+    Imf::DeepFrameBuffer fb;
+    fb.insertSampleCountSlice(Imf::Slice(Imf::UINT, reinterpret_cast<char*>(counts.data()), 4, 0));
+    fb.insert("Z", Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(z.data()), sizeof(float*), 0, 4));
+    out.setFrameBuffer(fb);
+    out.writePixels(1);
   }
+  const std::string row = readAll(path);
+  size_t table = 0;  // the one-entry offset table: the offset just after itself
+  for (uint64_t v = 0; table + 8 < row.size(); ++table) {
+    std::memcpy(&v, row.data() + table, 8);
+    if (v == table + 8) break;
+  }
+  ASSERT_LT(table + 8, row.size());
+  std::string header = row.substr(0, table);
+  const std::string chunk = row.substr(table + 8);
+  for (const char* window : {"dataWindow", "displayWindow"}) {
+    const size_t at = header.find(std::string(window) + std::string("\0box2i\0", 7));
+    ASSERT_NE(at, std::string::npos);
+    putInt(header, at + std::strlen(window) + 7 + 4 + 12, side - 1);  // maxY
+  }
+  const size_t count = header.find(std::string("chunkCount\0int\0", 15));
+  ASSERT_NE(count, std::string::npos);
+  putInt(header, count + 15 + 4, side);
+  std::string file = header;
+  for (int y = 0; y < side; ++y) {
+    const uint64_t offset = header.size() + uint64_t(side) * 8 + uint64_t(y) * chunk.size();
+    file.append(reinterpret_cast<const char*>(&offset), 8);
+  }
+  for (int y = 0; y < side; ++y) {
+    std::string c = chunk;
+    putInt(c, 0, y);
+    file += c;
+  }
+  writeText(path, file);
+}
+
+}  // namespace
+
+TEST(HostileDeepFile, EmptySixteenThousandSquaredDeepFileUnderA256MBudget) {
+  const std::string dir = scratchDir("empty_huge");
+  const int side = 16384;
+  writeEmptySquare(dir + "/empty.exr", side);
+  // The file is valid: OpenEXR's own reader gives its size and rows.
+  const deep::exr::DeepFileInfo info = deep::exr::readDeepInfo(dir + "/empty.exr");
+  EXPECT_EQ(info.dataWindow.width(), side);
+  EXPECT_EQ(info.dataWindow.height(), side);
+  deep::exr::DeepRowReader rows(dir + "/empty.exr");
+  EXPECT_EQ(rows.readRows(side - 1, side - 1).totalSamples(), 0u);
   ASSERT_LT(fs::file_size(dir + "/empty.exr"), 8u << 20);
   for (const char* command : {"stats", "flatten"}) {
     SCOPED_TRACE(command);

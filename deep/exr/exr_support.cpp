@@ -244,13 +244,18 @@ class HeaderScanner {
   explicit HeaderScanner(std::istream& in, uint64_t size) : in_(in), size_(size) {}
   uint64_t position() const { return pos_; }
   uint64_t size() const { return size_; }
-  /// A NUL-terminated string of at most `maxLength` characters; false at the end of the file or when too long.
-  bool text(std::string& out, size_t maxLength) {
+  /// A NUL-terminated string; false at the end of the file. Throws when it is
+  /// longer than `maxLength` (31, or 255 with the long-names flag): OpenEXR would
+  /// read such a file's header differently from the format (and from here).
+  bool text(const std::string& path, std::string& out, size_t maxLength, const char* what) {
     out.clear();
     for (char c; in_.get(c);) {
       ++pos_;
       if (c == '\0') return true;
-      if (out.size() == maxLength) return false;
+      if (out.size() == maxLength)
+        throw Error(path + ": header " + what + " " + quotedName(out.substr(0, 16)) + "... is longer than " +
+                    std::to_string(maxLength) + " bytes" +
+                    (maxLength < 255 ? " (the file does not set the long-names flag)" : ""));
       out += c;
     }
     return false;
@@ -284,10 +289,10 @@ class HeaderScanner {
 bool scanHeader(const std::string& path, HeaderScanner& s, size_t maxName) {
   std::string name, type;
   for (;;) {
-    if (!s.text(name, maxName)) return false;
+    if (!s.text(path, name, maxName, "attribute name")) return false;
     if (name.empty()) return true;
     int32_t size = 0;
-    if (!s.text(type, maxName) || !s.int32(size)) return false;
+    if (!s.text(path, type, maxName, "attribute type name") || !s.int32(size)) return false;
     const uint64_t left = s.size() - s.position();
     if (size < 0 || uint64_t(size) > left)
       throw Error(path + ": header attribute " + quotedName(name) + " (" + escapeText(type) + ") declares " +

@@ -61,7 +61,8 @@ std::string attributeText(const Imf::Attribute& attribute);
 /// Reads the header attribute list of the file at `path` itself (magic,
 /// version, then per part: name\0 type\0 int32 size, value...) and throws
 /// Error naming the file, the attribute and the sizes when an attribute
-/// declares a negative size or more bytes than the file has after it. Run
+/// declares a negative size or more bytes than the file has after it, or
+/// whose name or type name is longer than the file's names may be. Run
 /// before OpenEXR opens a file: OpenEXR 3.1 allocates a declared size before
 /// reading it (a 1 KB file declaring 2 GB). A file that is not OpenEXR, or
 /// ends inside its header, is left to OpenEXR's own message.
