@@ -312,7 +312,7 @@ TEST(HostileDeepFile, CountsTheirChunkCannotHoldAreRefusedEvenWhenTheFileIsPadde
     if (std::string(command) == "flatten") args.insert(args.end(), {"-o", dir + "/flat.exr"});
     const Outcome o = run(dir, args);
     if (std::string(command) == "info" && o.status == 0) continue;  // info reads the header only
-    expectOneCleanErrorLine(o, {dir + "/bomb.exr", "claim 42000000 samples", "stored bytes can hold as zips"});
+    expectOneCleanErrorLine(o, {dir + "/bomb.exr", "claim 42000000 samples", "bytes can hold as zips"});
     EXPECT_FALSE(fs::exists(dir + "/flat.exr"));
   }
 }

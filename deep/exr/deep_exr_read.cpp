@@ -186,6 +186,10 @@ class BandReader {
       }
     } else {
       scan_ = std::make_unique<Imf::DeepScanLineInputPart>(file, index);
+      // A second reader of the same part for the chunks' stored sizes: rawPixelData
+      // moves the file position under OpenEXR's cached one, so not on the reader used.
+      sizeFile_ = std::make_unique<Imf::MultiPartInputFile>(scan_->fileName(), detail::kExrThreads, true);
+      sizes_ = std::make_unique<Imf::DeepScanLineInputPart>(*sizeFile_, index);
       for (int y = dw.min.y; y <= dw.max.y; y += kBandRows)
         bands_.push_back({y, std::min(dw.max.y, y + kBandRows - 1)});
     }
@@ -197,9 +201,9 @@ class BandReader {
   uint64_t storedBytes(int y0, int y1) const {
     if (!scan_) return UINT64_MAX;
     uint64_t total = 0;
-    for (int y = scan_->firstScanLineInChunk(y0); y <= y1; y = scan_->lastScanLineInChunk(y) + 1) {
+    for (int y = sizes_->firstScanLineInChunk(y0); y <= y1; y = sizes_->lastScanLineInChunk(y) + 1) {
       uint64_t size = 0;
-      scan_->rawPixelData(y, nullptr, size);  // too small a size: only the chunk's header is read
+      sizes_->rawPixelData(y, nullptr, size);  // too small a size: only the chunk's header is read
       total += size;
     }
     return total;
@@ -221,6 +225,8 @@ class BandReader {
 
  private:
   std::unique_ptr<Imf::DeepScanLineInputPart> scan_;
+  std::unique_ptr<Imf::MultiPartInputFile> sizeFile_;
+  std::unique_ptr<Imf::DeepScanLineInputPart> sizes_;
   std::unique_ptr<Imf::DeepTiledInputPart> tiled_;
   std::vector<std::pair<int, int>> bands_;
 };
@@ -270,8 +276,8 @@ void checkChunkBytes(const std::string& path, const Imf::Header& h, const BandRe
   const uint64_t claimed = samples * bytesPerSample(h);
   if (claimed / expansionRatio(h.compression()) > stored + 64)
     throw Error(path + ": sample counts of rows " + std::to_string(y0) + ".." + std::to_string(y1) + " claim " +
-                std::to_string(samples) + " samples (" + std::to_string(claimed) + " bytes), more than their " +
-                std::to_string(stored) + " stored bytes can hold as " + detail::compressionName(h.compression()));
+                std::to_string(samples) + " samples (" + std::to_string(claimed) + " bytes), more than a stored size of " +
+                std::to_string(stored) + " bytes can hold as " + detail::compressionName(h.compression()));
 }
 
 /// Bytes a DeepImage of the reader holds per pixel: the counts read (4), the

@@ -63,8 +63,9 @@ class HelpFormatter : public CLI::Formatter {
     }
     out << "\noptions:\n";
     const CLI::Option* help = app->get_help_ptr();
+    const CLI::Option* budget = app->get_option_no_throw("--max-memory");
     for (const CLI::Option* o : app->get_options([](const CLI::Option* o) { return o->nonpositional(); })) {
-      if (o == help) continue;
+      if (o == help || o == budget) continue;  // the options of every command come last
       out << "  " << optionNames(o);
       if (o->get_type_size() != 0 && !o->get_type_name().empty()) out << " " << o->get_type_name();
       out << "\n      " << o->get_description();
@@ -72,6 +73,9 @@ class HelpFormatter : public CLI::Formatter {
       out << "\n";
     }
     out << "  -h, --help\n      show this help\n";
+    if (budget)
+      out << "  --max-memory SIZE\n      " << budget->get_description() << " (default: " << budget->get_default_str()
+          << ")\n";
     return out.str();
   }
 };
