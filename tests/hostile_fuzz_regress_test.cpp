@@ -86,3 +86,22 @@ TEST(FuzzRegression, OverlongAttributeNameWithoutTheLongNamesFlagIsRefused) {
         << e.what();
   }
 }
+
+// fuzz_deep_exr, 2026-12-17 (UBSan: "applying non-zero offset 8 to null
+// pointer" in readBand): a band of rows without a single sample. The reader
+// built slice pointers by offsetting the sample arrays, which are null when
+// the image holds no samples. Now a band without samples is not read at all.
+// (Under the normal build this passes either way; tools/sanitize.sh, in CI,
+// is where it fails without the fix.)
+TEST(FuzzRegression, DeepFileWithoutSamplesReadsAsEmpty) {
+  const std::string dir = deepref::testing::scratchDir("fuzz_no_samples");
+  const std::string path = dir + "/empty.exr";
+  deepref::deep::exr::writeDeep(path,
+                                deepref::deep::DeepImage::fromPixels(deepref::deep::Box2i::fromSize(3, 2), {{}, {}, {}, {}, {}, {}}));
+  const deepref::deep::DeepImage image = deepref::deep::exr::readDeep(path);
+  EXPECT_EQ(image.totalSamples(), 0u);
+  EXPECT_EQ(image.dataWindow().width(), 3);
+  EXPECT_EQ(image.dataWindow().height(), 2);
+  deepref::deep::exr::DeepRowReader rows(path);
+  EXPECT_EQ(rows.readRows(1, 1).totalSamples(), 0u);
+}

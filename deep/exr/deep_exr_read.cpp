@@ -364,6 +364,9 @@ void readBand(const std::string& path, const ChannelMap& map, const std::vector<
   const size_t s0 = image.firstSample(p0);
   const size_t s1 = p0 + bandPixels < image.pixelCount() ? image.firstSample(p0 + bandPixels) : image.totalSamples();
   const size_t bandSamples = s1 - s0;
+  // No samples: nothing to read (and an empty image's sample arrays are null,
+  // which the slice pointers below must not be offset from).
+  if (bandSamples == 0) return;
   const size_t wordSlices = (hasMask ? 2 : 0) + (hasFlags ? 1 : 0);
   std::vector<float> words(bandSamples * wordSlices);
   const size_t sliceCount = direct.size() + wordSlices + ne + ni;
