@@ -18,10 +18,10 @@
 
 namespace deepref::fuzz {
 
-/// Every target runs with a memory budget of 1 GiB (common/memory_budget.h),
+/// Every target runs with a memory budget of 256 MiB (common/memory_budget.h),
 /// under tools/fuzz.sh's -malloc_limit_mb=2048: an input the budget refuses
 /// is a clean rejection, one it lets through must fit in libFuzzer's limit.
-[[maybe_unused]] static const bool kBudgetSet = (setMemoryBudget(uint64_t{1} << 30, true), true);
+[[maybe_unused]] static const bool kBudgetSet = (setMemoryBudget(uint64_t{256} << 20, true), true);
 
 /// The bytes in an anonymous in-memory file, reachable as `/proc/self/fd/N`.
 class MemoryFile {
