@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -104,4 +105,38 @@ TEST(FuzzRegression, DeepFileWithoutSamplesReadsAsEmpty) {
   EXPECT_EQ(image.dataWindow().height(), 2);
   deepref::deep::exr::DeepRowReader rows(path);
   EXPECT_EQ(rows.readRows(1, 1).totalSamples(), 0u);
+}
+
+// fuzz_deep_exr, 2026-12-17 (out-of-memory, malloc(1946157069) in OpenEXR's
+// string attribute reader): OpenEXR reads a channel list by its own structure,
+// not by its declared size; a 767-byte file whose chlist's declared size did
+// not match its channels made OpenEXR read the next "attribute" out of step,
+// with a 1.9 GB size the pre-check (skipping by the declared size) never saw.
+// Now a channel list whose channels do not fill exactly its declared size is refused.
+TEST(FuzzRegression, ChannelListNotMatchingItsDeclaredSizeIsRefused) {
+  const std::string dir = deepref::testing::scratchDir("fuzz_chlist");
+  deepref::deep::DeepSample d;
+  d.z = d.zBack = 1.0f;
+  deepref::deep::exr::writeDeep(dir + "/ok.exr",
+                                deepref::deep::DeepImage::fromPixels(deepref::deep::Box2i::fromSize(1, 1), {{d}}));
+  std::ifstream in(dir + "/ok.exr", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string key = std::string("channels\0chlist\0", 16);
+  const size_t at = bytes.find(key);
+  ASSERT_NE(at, std::string::npos);
+  int32_t size = 0;
+  std::memcpy(&size, bytes.data() + at + key.size(), 4);
+  const int32_t shorter = size - 17;  // one channel entry and its terminator's worth less
+  bytes.replace(at + key.size(), 4, reinterpret_cast<const char*>(&shorter), 4);
+  const std::string path = dir + "/chlist.exr";
+  std::ofstream(path, std::ios::binary) << bytes;
+  try {
+    deepref::deep::exr::readDeep(path);
+    ADD_FAILURE() << "accepted";
+  } catch (const deepref::Error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ": header attribute 'channels' (chlist) holds " + std::to_string(size) +
+                                         " bytes of channels but declares " + std::to_string(shorter)),
+              std::string::npos)
+        << e.what();
+  }
 }

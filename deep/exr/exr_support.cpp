@@ -298,6 +298,21 @@ bool scanHeader(const std::string& path, HeaderScanner& s, size_t maxName) {
       throw Error(path + ": header attribute " + quotedName(name) + " (" + escapeText(type) + ") declares " +
                   std::to_string(size) + " bytes, but only " + std::to_string(left) + " bytes of the " +
                   std::to_string(s.size()) + "-byte file follow");
+    if (type == "chlist") {
+      // OpenEXR reads a channel list by its own structure, not by the declared
+      // size, so the two must agree or it reads the rest of the header elsewhere.
+      const uint64_t start = s.position();
+      std::string channel;
+      for (;;) {  // name\0, then type, pLinear, 3 reserved bytes, xSampling, ySampling: 16 bytes
+        if (!s.text(path, channel, maxName, "channel name")) return false;
+        if (channel.empty()) break;
+        if (!s.skip(16)) return false;
+      }
+      if (s.position() - start != uint64_t(size))
+        throw Error(path + ": header attribute " + quotedName(name) + " (chlist) holds " +
+                    std::to_string(s.position() - start) + " bytes of channels but declares " + std::to_string(size));
+      continue;
+    }
     if (!s.skip(uint64_t(size))) return false;
   }
 }
