@@ -1,5 +1,8 @@
 #include "deep/exr/exr_support.h"
 
+#include <fstream>
+#include <istream>
+
 #include <OpenEXR/ImfBoxAttribute.h>
 #include <OpenEXR/ImfChannelListAttribute.h>
 #include <OpenEXR/ImfCompressionAttribute.h>
@@ -233,6 +236,106 @@ void insertStringAttributes(const std::string& path, Imf::Header& header,
     for (const char* reserved : kReservedAttributes)
       if (name == reserved) throw Error(path + ": header attribute '" + name + "' is reserved by OpenEXR");
     header.insert(name, Imf::StringAttribute(value));
+  }
+}
+
+namespace {
+
+/// The header bytes of a file, read in order, never past `size`.
+class HeaderScanner {
+ public:
+  explicit HeaderScanner(std::istream& in, uint64_t size) : in_(in), size_(size) {}
+  uint64_t position() const { return pos_; }
+  uint64_t size() const { return size_; }
+  /// A NUL-terminated string; false at the end of the file. Throws when it is
+  /// longer than `maxLength` (31, or 255 with the long-names flag): OpenEXR would
+  /// read such a file's header differently from the format (and from here).
+  bool text(const std::string& path, std::string& out, size_t maxLength, const char* what) {
+    out.clear();
+    for (char c; in_.get(c);) {
+      ++pos_;
+      if (c == '\0') return true;
+      if (out.size() == maxLength)
+        throw Error(path + ": header " + what + " " + quotedName(out.substr(0, 16)) + "... is longer than " +
+                    std::to_string(maxLength) + " bytes" +
+                    (maxLength < 255 ? " (the file does not set the long-names flag)" : ""));
+      out += c;
+    }
+    return false;
+  }
+  bool int32(int32_t& v) {
+    unsigned char b[4];
+    if (!in_.read(reinterpret_cast<char*>(b), 4)) return false;
+    pos_ += 4;
+    v = int32_t(uint32_t(b[0]) | uint32_t(b[1]) << 8 | uint32_t(b[2]) << 16 | uint32_t(b[3]) << 24);
+    return true;
+  }
+  bool skip(uint64_t n) {
+    pos_ += n;
+    return bool(in_.seekg(static_cast<std::streamoff>(pos_)));
+  }
+  bool peekEnd() {  // a NUL where the next header would start: the end of a multi-part header list
+    const int c = in_.peek();
+    if (c != 0) return false;
+    in_.get();
+    ++pos_;
+    return true;
+  }
+
+ private:
+  std::istream& in_;
+  uint64_t size_;
+  uint64_t pos_ = 0;
+};
+
+/// One header's attributes; false when the scan cannot go on (left to OpenEXR).
+bool scanHeader(const std::string& path, HeaderScanner& s, size_t maxName) {
+  std::string name, type;
+  for (;;) {
+    if (!s.text(path, name, maxName, "attribute name")) return false;
+    if (name.empty()) return true;
+    int32_t size = 0;
+    if (!s.text(path, type, maxName, "attribute type name") || !s.int32(size)) return false;
+    const uint64_t left = s.size() - s.position();
+    if (size < 0 || uint64_t(size) > left)
+      throw Error(path + ": header attribute " + quotedName(name) + " (" + escapeText(type) + ") declares " +
+                  std::to_string(size) + " bytes, but only " + std::to_string(left) + " bytes of the " +
+                  std::to_string(s.size()) + "-byte file follow");
+    if (type == "chlist") {
+      // OpenEXR reads a channel list by its own structure, not by the declared
+      // size, so the two must agree or it reads the rest of the header elsewhere.
+      const uint64_t start = s.position();
+      std::string channel;
+      for (;;) {  // name\0, then type, pLinear, 3 reserved bytes, xSampling, ySampling: 16 bytes
+        if (!s.text(path, channel, maxName, "channel name")) return false;
+        if (channel.empty()) break;
+        if (!s.skip(16)) return false;
+      }
+      if (s.position() - start != uint64_t(size))
+        throw Error(path + ": header attribute " + quotedName(name) + " (chlist) holds " +
+                    std::to_string(s.position() - start) + " bytes of channels but declares " + std::to_string(size));
+      continue;
+    }
+    if (!s.skip(uint64_t(size))) return false;
+  }
+}
+
+}  // namespace
+
+void checkHeaderSizes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return;  // OpenEXR says why it cannot open it
+  in.seekg(0, std::ios::end);
+  const std::streamoff end = in.tellg();
+  in.seekg(0);
+  if (end < 8) return;
+  HeaderScanner s(in, uint64_t(end));
+  int32_t magic = 0, version = 0;
+  if (!s.int32(magic) || !s.int32(version) || magic != 20000630) return;
+  const bool longNames = (version & 0x400) != 0, multiPart = (version & 0x1000) != 0;
+  const size_t maxName = longNames ? 255 : 31;
+  for (;;) {
+    if (!scanHeader(path, s, maxName) || !multiPart || s.peekEnd()) return;
   }
 }
 

@@ -49,7 +49,7 @@ struct Context {
   bool quantized = false;  ///< KHR_mesh_quantization is used: integer positions, normals, UVs allowed
   std::vector<DecodedImage> images;  ///< per glTF image, from decodeImage (emptied as textures take them)
 
-  /// Throws deepref::Error("<file>: <what>").
+  /// Throws deepref::Error("<file>: <what>"), `what` escaped (escapeText: names from the file in it cannot break the line).
   [[noreturn]] void fail(const std::string& what) const;
   /// "mesh 'Name'" or "mesh 3" for messages.
   std::string meshLabel(int mesh) const;

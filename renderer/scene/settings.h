@@ -64,6 +64,7 @@ struct RenderSettings {
   int maxLayers = static_cast<int>(limits::kMaxLayers.def);  ///< hits collected per ray at most
   int motionSegments = static_cast<int>(limits::kMotionSegments.def);  ///< deformation motion blur segments
   bool cullBackFaces = true;        ///< back faces of single-sided materials unseen (false: debugging)
+  uint64_t maxMemory = 0;  ///< the memory budget in bytes (settings key maxMemory); 0 = not given (common/memory_budget.h)
   std::vector<std::string> matteObjects;  ///< node (instance) or volume names
   std::vector<Volume> volumes;
   std::vector<ObjectSubdivision> subdivision;

@@ -175,6 +175,9 @@ void declareClustering(CLI::App& app, renderer::RenderOverrides& o) {
   real("--depth-band", o.depthBand, "X",
        "relative width of the depth bands a hard-surface sample is split into (0 = none)", limits::kDepthBand);
   app.add_flag("--no-cluster", o.noCluster, "one deep sample per fragment (no sample collapsing)");
+  app.add_flag("--allow-external-paths", o.allowExternalPaths,
+               "let the glTF read buffers and images outside its own folder tree (absolute URIs, ../, "
+               "symlinks leading out); refused by default");
 }
 
 }  // namespace
