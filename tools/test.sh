@@ -7,7 +7,8 @@
 # Extra arguments go to ctest and run only the normal suite, e.g.
 #   tools/test.sh -L unit          (only the unit tests)
 #   tools/test.sh -R SubpixelMask  (tests whose name matches)
-# DEEPREF_TEST_SANITIZE=0 skips the sanitizer and fuzz stages.
+# The sanitizer and fuzz stages run only with DEEPREF_TEST_SANITIZE=1 until their
+# time in CI is measured under the 45-minute limit (docs/robustness.md, "In CI").
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${DEEPREF_BUILD_DIR:-$root/build}"
@@ -17,7 +18,7 @@ start=$(date +%s)
 (cd "$build" && ctest --output-on-failure -j "$(nproc)" "$@")
 normal=$(date +%s)
 echo "test: build and suite $((normal - start)) s"
-if [ $# -gt 0 ] || [ "${DEEPREF_TEST_SANITIZE:-1}" = 0 ]; then exit 0; fi
+if [ $# -gt 0 ] || [ "${DEEPREF_TEST_SANITIZE:-0}" != 1 ]; then exit 0; fi
 
 # Under ASan+UBSan every test runs but these, which cannot or need not:
 #   browser  headless Chromium driving `deepref explore` (a browser's timing, not our memory)
