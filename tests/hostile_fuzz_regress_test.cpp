@@ -140,3 +140,40 @@ TEST(FuzzRegression, ChannelListNotMatchingItsDeclaredSizeIsRefused) {
         << e.what();
   }
 }
+
+// fuzz_deep_exr, 2026-12-17, the fourth 10-minute run (ASan: negative-size
+// allocation in OpenEXR's DeepTiledInputFile::initialize): a 527-byte deep tiled
+// header whose "tiles" attribute gives 64x16775744-pixel tiles; OpenEXR sizes a
+// tile's buffers from that in 32-bit arithmetic. The pre-check now refuses a
+// tile description with a side outside 1..16384 or unknown modes, before OpenEXR
+// reads the header. The reproducer: a valid 1x1 deep file with such an
+// attribute put first in its header.
+TEST(FuzzRegression, TileDescriptionWithAHugeSideIsRefused) {
+  const std::string dir = deepref::testing::scratchDir("fuzz_tiledesc");
+  deepref::deep::DeepSample d;
+  d.z = d.zBack = 1.0f;
+  deepref::deep::exr::writeDeep(dir + "/ok.exr",
+                                deepref::deep::DeepImage::fromPixels(deepref::deep::Box2i::fromSize(1, 1), {{d}}));
+  std::ifstream in(dir + "/ok.exr", std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  struct Case { uint32_t x, y; unsigned char mode; const char* says; };
+  for (const Case& c : {Case{64, 16775744, 0, "gives tiles of 64x16775744 pixels; each side must be 1..16384"},
+                        Case{0, 64, 0, "gives tiles of 0x64 pixels"},
+                        Case{64, 64, 3, "has an unknown level or rounding mode (3)"}}) {
+    std::string attribute = std::string("tiles\0tiledesc\0", 15);
+    const int32_t size = 9;
+    attribute.append(reinterpret_cast<const char*>(&size), 4);
+    attribute.append(reinterpret_cast<const char*>(&c.x), 4);
+    attribute.append(reinterpret_cast<const char*>(&c.y), 4);
+    attribute.push_back(static_cast<char>(c.mode));
+    const std::string path = dir + "/tiles.exr";
+    std::ofstream(path, std::ios::binary) << bytes.substr(0, 8) + attribute + bytes.substr(8);
+    try {
+      deepref::deep::exr::readDeep(path);
+      ADD_FAILURE() << "accepted " << c.x << "x" << c.y;
+    } catch (const deepref::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(path + ": header attribute 'tiles' (tiledesc) " + c.says), std::string::npos)
+          << e.what();
+    }
+  }
+}

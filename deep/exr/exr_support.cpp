@@ -24,6 +24,8 @@
 
 #include <sstream>
 
+#include "common/memory_budget.h"
+
 namespace deepref::deep::exr::detail {
 
 PixelType fromImfPixelType(Imf::PixelType type) {
@@ -270,6 +272,13 @@ class HeaderScanner {
     v = int32_t(uint32_t(b[0]) | uint32_t(b[1]) << 8 | uint32_t(b[2]) << 16 | uint32_t(b[3]) << 24);
     return true;
   }
+  bool byte(unsigned char& v) {
+    char c = 0;
+    if (!in_.get(c)) return false;
+    ++pos_;
+    v = static_cast<unsigned char>(c);
+    return true;
+  }
   bool skip(uint64_t n) {
     pos_ += n;
     return bool(in_.seekg(static_cast<std::streamoff>(pos_)));
@@ -287,6 +296,31 @@ class HeaderScanner {
   uint64_t size_;
   uint64_t pos_ = 0;
 };
+
+/// Largest tile side accepted (deepref's largest image side): OpenEXR sizes a
+/// tile's buffers from the tile description in 32-bit arithmetic, so a crafted
+/// side (16775744 rows, found by fuzz_deep_exr) gives it a negative allocation.
+constexpr uint32_t kMaxTileSide = 16384;
+
+/// A "tiledesc" attribute: 9 bytes (x size, y size, level and rounding mode),
+/// sides 1..kMaxTileSide, a level mode OpenEXR knows (one level, mipmap, ripmap)
+/// and a rounding mode (down, up); the tile's sample-count table (4 bytes a
+/// pixel) within the memory budget.
+void checkTileDescription(const std::string& path, HeaderScanner& s, const std::string& name, int32_t size) {
+  const std::string what = path + ": header attribute " + quotedName(name) + " (tiledesc)";
+  if (size != 9) throw Error(what + " declares " + std::to_string(size) + " bytes, not 9");
+  int32_t x = 0, y = 0;
+  unsigned char mode = 0;
+  if (!s.int32(x) || !s.int32(y) || !s.byte(mode)) throw Error(what + " is cut short by the end of the file");
+  const uint32_t ux = uint32_t(x), uy = uint32_t(y);
+  if (ux < 1 || ux > kMaxTileSide || uy < 1 || uy > kMaxTileSide)
+    throw Error(what + " gives tiles of " + std::to_string(ux) + "x" + std::to_string(uy) +
+                " pixels; each side must be 1.." + std::to_string(kMaxTileSide));
+  if ((mode & 0x0f) > 2 || (mode >> 4) > 1)
+    throw Error(what + " has an unknown level or rounding mode (" + std::to_string(int(mode)) + ")");
+  checkMemoryBudget(what + ": a tile's sample-count table of " + std::to_string(ux) + "x" + std::to_string(uy),
+                    uint64_t(ux) * uy * 4);
+}
 
 /// One header's attributes; false when the scan cannot go on (left to OpenEXR).
 bool scanHeader(const std::string& path, HeaderScanner& s, size_t maxName) {
@@ -314,6 +348,10 @@ bool scanHeader(const std::string& path, HeaderScanner& s, size_t maxName) {
       if (s.position() - start != uint64_t(size))
         throw Error(path + ": header attribute " + quotedName(name) + " (chlist) holds " +
                     std::to_string(s.position() - start) + " bytes of channels but declares " + std::to_string(size));
+      continue;
+    }
+    if (type == "tiledesc") {
+      checkTileDescription(path, s, name, size);
       continue;
     }
     if (!s.skip(uint64_t(size))) return false;
