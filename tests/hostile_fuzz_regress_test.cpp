@@ -177,3 +177,48 @@ TEST(FuzzRegression, TileDescriptionWithAHugeSideIsRefused) {
     }
   }
 }
+
+// fuzz_deep_exr, 2026-12-17, the run after the tile fix (libFuzzer out-of-memory,
+// malloc(1073742025) in OpenEXR's DeepScanLineInputFile::readPixels): a 58 KB deep
+// scanline file whose chunk header declares a packed data size of about 1 GiB.
+// OpenEXR allocates a chunk's declared size before reading it (a normal build then
+// failed with "Early end of file", after taking the memory). Now a chunk declaring
+// more bytes than the whole file is refused before OpenEXR reads it. The
+// reproducer: a valid 1x1 deep file whose one chunk's packed data size is 2^30.
+TEST(FuzzRegression, ChunkDeclaringMoreThanTheFileIsRefused) {
+  const std::string dir = deepref::testing::scratchDir("fuzz_chunk");
+  deepref::deep::DeepSample d;
+  d.z = d.zBack = 1.0f;
+  deepref::deep::exr::WriteOptions none;
+  none.compression = deepref::deep::exr::Compression::kNone;
+  deepref::deep::exr::writeDeep(dir + "/ok.exr",
+                                deepref::deep::DeepImage::fromPixels(deepref::deep::Box2i::fromSize(1, 1), {{d}}), none);
+  std::ifstream in(dir + "/ok.exr", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // The header ends with a NUL after the last attribute; then the one-entry offset
+  // table (uint64), then the chunk: int32 y, uint64 packed table size, uint64 packed
+  // data size, uint64 unpacked data size, the data.
+  ASSERT_GT(bytes.size(), 8u);
+  const size_t tableAt = [&] {  // the offset table: the first 8 bytes that point at a plausible chunk start
+    for (size_t at = 8; at + 8 <= bytes.size(); ++at) {
+      uint64_t v = 0;
+      std::memcpy(&v, bytes.data() + at, 8);
+      if (v == at + 8 && bytes[at - 1] == '\0') return at;
+    }
+    return size_t{0};
+  }();
+  ASSERT_NE(tableAt, 0u) << "no offset table found";
+  const size_t chunk = tableAt + 8;
+  const uint64_t huge = uint64_t{1} << 30;
+  bytes.replace(chunk + 4 + 8, 8, reinterpret_cast<const char*>(&huge), 8);
+  const std::string path = dir + "/chunk.exr";
+  std::ofstream(path, std::ios::binary) << bytes;
+  const std::string want = path + ": the chunk of row 0 declares ";
+  try {
+    deepref::deep::exr::readDeep(path);
+    ADD_FAILURE() << "accepted";
+  } catch (const deepref::Error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(want, 0), 0u) << e.what();
+    EXPECT_NE(std::string(e.what()).find("-byte file holds"), std::string::npos) << e.what();
+  }
+}

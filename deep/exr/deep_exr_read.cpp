@@ -190,6 +190,9 @@ class BandReader {
       // moves the file position under OpenEXR's cached one, so not on the reader used.
       sizeFile_ = std::make_unique<Imf::MultiPartInputFile>(scan_->fileName(), detail::kExrThreads, true);
       sizes_ = std::make_unique<Imf::DeepScanLineInputPart>(*sizeFile_, index);
+      std::error_code ec;
+      fileSize_ = std::filesystem::file_size(scan_->fileName(), ec);
+      if (ec) fileSize_ = UINT64_MAX;  // not a file we can measure: the other limits alone apply
       for (int y = dw.min.y; y <= dw.max.y; y += kBandRows)
         bands_.push_back({y, std::min(dw.max.y, y + kBandRows - 1)});
     }
@@ -197,13 +200,17 @@ class BandReader {
   const std::vector<std::pair<int, int>>& bands() const { return bands_; }
   /// Scanline parts: the stored (compressed) bytes of the chunks holding rows
   /// y0..y1, read from the chunks' own headers (no data is read). Tiled parts:
-  /// unknown (UINT64_MAX).
-  uint64_t storedBytes(int y0, int y1) const {
+  /// unknown (UINT64_MAX). A chunk declaring more bytes than the whole file
+  /// is refused here: OpenEXR would allocate its declared size before reading.
+  uint64_t storedBytes(const std::string& path, int y0, int y1) const {
     if (!scan_) return UINT64_MAX;
     uint64_t total = 0;
     for (int y = sizes_->firstScanLineInChunk(y0); y <= y1; y = sizes_->lastScanLineInChunk(y) + 1) {
       uint64_t size = 0;
       sizes_->rawPixelData(y, nullptr, size);  // too small a size: only the chunk's header is read
+      if (size > fileSize_)
+        throw Error(path + ": the chunk of row " + std::to_string(y) + " declares " + std::to_string(size) +
+                    " bytes, more than the " + std::to_string(fileSize_) + "-byte file holds");
       total += size;
     }
     return total;
@@ -215,6 +222,8 @@ class BandReader {
     else scan_->setFrameBuffer(fb);
   }
   void readCounts(size_t band) {
+    // Every chunk's declared size against the file first: OpenEXR allocates it before reading.
+    if (scan_) storedBytes(scan_->fileName(), bands_[band].first, bands_[band].second);
     if (tiled_) tiled_->readPixelSampleCounts(0, tiled_->numXTiles(0) - 1, int(band), int(band), 0, 0);
     else scan_->readPixelSampleCounts(bands_[band].first, bands_[band].second);
   }
@@ -229,6 +238,7 @@ class BandReader {
   std::unique_ptr<Imf::DeepScanLineInputPart> sizes_;
   std::unique_ptr<Imf::DeepTiledInputPart> tiled_;
   std::vector<std::pair<int, int>> bands_;
+  uint64_t fileSize_ = UINT64_MAX;  ///< scanline parts: the file's size in bytes
 };
 
 void insertCounts(Imf::DeepFrameBuffer& fb, const uint32_t* rowStart, int minX, int y0, int width) {
@@ -271,7 +281,7 @@ uint64_t expansionRatio(Imf::Compression compression) {
 /// once decompressed. Padding at the end of a file does not help a lie here.
 void checkChunkBytes(const std::string& path, const Imf::Header& h, const BandReader& reader, int y0, int y1,
                      uint64_t samples) {
-  const uint64_t stored = reader.storedBytes(y0, y1);
+  const uint64_t stored = reader.storedBytes(path, y0, y1);
   if (stored == UINT64_MAX) return;
   const uint64_t claimed = samples * bytesPerSample(h);
   if (claimed / expansionRatio(h.compression()) > stored + 64)
