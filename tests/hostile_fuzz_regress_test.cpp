@@ -222,3 +222,42 @@ TEST(FuzzRegression, ChunkDeclaringMoreThanTheFileIsRefused) {
     EXPECT_NE(std::string(e.what()).find("-byte file holds"), std::string::npos) << e.what();
   }
 }
+
+// fuzz_deep_exr, 2026-12-17, the same run (libFuzzer out-of-memory, malloc(1879113728)
+// in OpenEXR's OpaqueAttribute::readValueFrom): a 904-byte header whose "chunkCount"
+// (int) declares 2 bytes. OpenEXR reads an int's 4 bytes whatever the declared size,
+// so it read the rest of the header out of step with the pre-check and met an
+// "attribute" declaring 1.9 GB. Now a fixed-size type declaring another size is
+// refused, and so is a preview whose width and height do not fill its size (OpenEXR
+// allocates 4 bytes a pixel from them before reading).
+TEST(FuzzRegression, FixedSizeAttributeDeclaringAnotherSizeIsRefused) {
+  const std::string dir = deepref::testing::scratchDir("fuzz_fixed");
+  deepref::deep::DeepSample d;
+  d.z = d.zBack = 1.0f;
+  deepref::deep::exr::writeDeep(dir + "/ok.exr",
+                                deepref::deep::DeepImage::fromPixels(deepref::deep::Box2i::fromSize(1, 1), {{d}}));
+  std::ifstream in(dir + "/ok.exr", std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto attribute = [](const std::string& name, const std::string& type, const std::string& value, int32_t size) {
+    std::string a = name + std::string(1, '\0') + type + std::string(1, '\0');
+    a.append(reinterpret_cast<const char*>(&size), 4);
+    return a + value;
+  };
+  const int32_t w = 1000, h = 1000;
+  std::string preview(reinterpret_cast<const char*>(&w), 4);
+  preview.append(reinterpret_cast<const char*>(&h), 4);
+  struct Case { std::string attribute, says; };
+  for (const Case& c : {Case{attribute("chunkCount", "int", std::string("\0\0", 2), 2),
+                             "header attribute 'chunkCount' (int) declares 2 bytes, but the type int is 4 bytes"},
+                        Case{attribute("thumb", "preview", preview + std::string(8, '\0'), 16),
+                             "header attribute 'thumb' (preview) of 1000x1000 pixels declares 16 bytes, not 4000008"}}) {
+    const std::string path = dir + "/fixed.exr";
+    std::ofstream(path, std::ios::binary) << bytes.substr(0, 8) + c.attribute + bytes.substr(8);
+    try {
+      deepref::deep::exr::readDeep(path);
+      ADD_FAILURE() << "accepted: " << c.says;
+    } catch (const deepref::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(path + ": " + c.says), std::string::npos) << e.what();
+    }
+  }
+}

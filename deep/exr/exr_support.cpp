@@ -23,6 +23,7 @@
 #include <OpenEXR/ImfVecAttribute.h>
 
 #include <sstream>
+#include <utility>
 
 #include "common/memory_budget.h"
 
@@ -322,6 +323,37 @@ void checkTileDescription(const std::string& path, HeaderScanner& s, const std::
                     uint64_t(ux) * uy * 4);
 }
 
+/// OpenEXR reads an attribute of a fixed-size type by its type, whatever size it
+/// declares, and then reads the rest of the header from there: a declared size
+/// other than the type's (an `int` declaring 2 bytes, found by fuzz_deep_exr)
+/// puts OpenEXR out of step with the file and with this check, and it read a
+/// later "attribute" declaring 1.9 GB. Such an attribute is refused.
+void checkFixedSize(const std::string& path, const std::string& name, const std::string& type, int32_t size) {
+  static const std::pair<const char*, int32_t> kFixed[] = {
+      {"int", 4},        {"float", 4},       {"double", 8},      {"box2i", 16},     {"box2f", 16},
+      {"v2i", 8},        {"v2f", 8},         {"v2d", 16},        {"v3i", 12},       {"v3f", 12},
+      {"v3d", 24},       {"m33f", 36},       {"m33d", 72},       {"m44f", 64},      {"m44d", 128},
+      {"compression", 1}, {"lineOrder", 1},  {"envmap", 1},      {"deepImageState", 1}, {"rational", 8},
+      {"timecode", 8},   {"keycode", 28},    {"chromaticities", 32}};
+  for (const auto& [fixedType, fixedSize] : kFixed)
+    if (type == fixedType && size != fixedSize)
+      throw Error(path + ": header attribute " + quotedName(name) + " (" + type + ") declares " + std::to_string(size) +
+                  " bytes, but the type " + type + " is " + std::to_string(fixedSize) + " bytes");
+}
+
+/// A "preview" attribute: width and height, then 4 bytes a pixel, which OpenEXR
+/// allocates from the width and height before reading: they must fill the size.
+void checkPreview(const std::string& path, HeaderScanner& s, const std::string& name, int32_t size) {
+  const std::string what = path + ": header attribute " + quotedName(name) + " (preview)";
+  int32_t w = 0, h = 0;
+  if (size < 8 || !s.int32(w) || !s.int32(h)) throw Error(what + " is shorter than its width and height");
+  const uint64_t pixels = uint64_t(uint32_t(w)) * uint32_t(h);
+  if (8 + 4 * pixels != uint64_t(size))
+    throw Error(what + " of " + std::to_string(uint32_t(w)) + "x" + std::to_string(uint32_t(h)) + " pixels declares " +
+                std::to_string(size) + " bytes, not " + std::to_string(8 + 4 * pixels));
+  if (!s.skip(uint64_t(size) - 8)) throw Error(what + " is cut short by the end of the file");
+}
+
 /// One header's attributes; false when the scan cannot go on (left to OpenEXR).
 bool scanHeader(const std::string& path, HeaderScanner& s, size_t maxName) {
   std::string name, type;
@@ -352,6 +384,11 @@ bool scanHeader(const std::string& path, HeaderScanner& s, size_t maxName) {
     }
     if (type == "tiledesc") {
       checkTileDescription(path, s, name, size);
+      continue;
+    }
+    checkFixedSize(path, name, type, size);
+    if (type == "preview") {
+      checkPreview(path, s, name, size);
       continue;
     }
     if (!s.skip(uint64_t(size))) return false;
