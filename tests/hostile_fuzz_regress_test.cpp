@@ -33,6 +33,19 @@ std::string settingsError(const std::string& text, const std::string& path) {
   return "";
 }
 
+/// The bytes of a valid 1x1 deep file with one sample (written to DIR/ok.exr):
+/// the base every crafted reproducer below changes.
+std::string validDeepFileBytes(const std::string& dir,
+                               const deepref::deep::exr::WriteOptions& options = deepref::deep::exr::WriteOptions{}) {
+  deepref::deep::DeepSample d;
+  d.z = d.zBack = 1.0f;
+  deepref::deep::exr::writeDeep(dir + "/ok.exr",
+                                deepref::deep::DeepImage::fromPixels(deepref::deep::Box2i::fromSize(1, 1), {{d}}),
+                                options);
+  std::ifstream in(dir + "/ok.exr", std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
 }  // namespace
 
 // fuzz_settings, first minute: a number too large for a double. nlohmann::json
@@ -64,12 +77,7 @@ TEST(FuzzRegression, SettingsExponentsADoubleHoldsStillParse) {
 TEST(FuzzRegression, OverlongAttributeNameWithoutTheLongNamesFlagIsRefused) {
   namespace fs = std::filesystem;
   const std::string dir = deepref::testing::scratchDir("fuzz_long_name");
-  deepref::deep::DeepSample d;
-  d.z = d.zBack = 1.0f;
-  deepref::deep::exr::writeDeep(dir + "/ok.exr",
-                                deepref::deep::DeepImage::fromPixels(deepref::deep::Box2i::fromSize(1, 1), {{d}}));
-  std::ifstream in(dir + "/ok.exr", std::ios::binary);
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string bytes = validDeepFileBytes(dir);
   ASSERT_EQ(bytes.substr(0, 4), std::string("\x76\x2f\x31\x01", 4));
   ASSERT_EQ(bytes[5] & 0x04, 0);  // no long-names flag (0x400 of the version)
   const int32_t size = 926365095;
@@ -115,12 +123,7 @@ TEST(FuzzRegression, DeepFileWithoutSamplesReadsAsEmpty) {
 // Now a channel list whose channels do not fill exactly its declared size is refused.
 TEST(FuzzRegression, ChannelListNotMatchingItsDeclaredSizeIsRefused) {
   const std::string dir = deepref::testing::scratchDir("fuzz_chlist");
-  deepref::deep::DeepSample d;
-  d.z = d.zBack = 1.0f;
-  deepref::deep::exr::writeDeep(dir + "/ok.exr",
-                                deepref::deep::DeepImage::fromPixels(deepref::deep::Box2i::fromSize(1, 1), {{d}}));
-  std::ifstream in(dir + "/ok.exr", std::ios::binary);
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string bytes = validDeepFileBytes(dir);
   const std::string key = std::string("channels\0chlist\0", 16);
   const size_t at = bytes.find(key);
   ASSERT_NE(at, std::string::npos);
@@ -150,12 +153,7 @@ TEST(FuzzRegression, ChannelListNotMatchingItsDeclaredSizeIsRefused) {
 // attribute put first in its header.
 TEST(FuzzRegression, TileDescriptionWithAHugeSideIsRefused) {
   const std::string dir = deepref::testing::scratchDir("fuzz_tiledesc");
-  deepref::deep::DeepSample d;
-  d.z = d.zBack = 1.0f;
-  deepref::deep::exr::writeDeep(dir + "/ok.exr",
-                                deepref::deep::DeepImage::fromPixels(deepref::deep::Box2i::fromSize(1, 1), {{d}}));
-  std::ifstream in(dir + "/ok.exr", std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string bytes = validDeepFileBytes(dir);
   struct Case { uint32_t x, y; unsigned char mode; const char* says; };
   for (const Case& c : {Case{64, 16775744, 0, "gives tiles of 64x16775744 pixels; each side must be 1..16384"},
                         Case{0, 64, 0, "gives tiles of 0x64 pixels"},
@@ -187,14 +185,9 @@ TEST(FuzzRegression, TileDescriptionWithAHugeSideIsRefused) {
 // reproducer: a valid 1x1 deep file whose one chunk's packed data size is 2^30.
 TEST(FuzzRegression, ChunkDeclaringMoreThanTheFileIsRefused) {
   const std::string dir = deepref::testing::scratchDir("fuzz_chunk");
-  deepref::deep::DeepSample d;
-  d.z = d.zBack = 1.0f;
   deepref::deep::exr::WriteOptions none;
   none.compression = deepref::deep::exr::Compression::kNone;
-  deepref::deep::exr::writeDeep(dir + "/ok.exr",
-                                deepref::deep::DeepImage::fromPixels(deepref::deep::Box2i::fromSize(1, 1), {{d}}), none);
-  std::ifstream in(dir + "/ok.exr", std::ios::binary);
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string bytes = validDeepFileBytes(dir, none);
   // The header ends with a NUL after the last attribute; then the one-entry offset
   // table (uint64), then the chunk: int32 y, uint64 packed table size, uint64 packed
   // data size, uint64 unpacked data size, the data.
@@ -232,12 +225,7 @@ TEST(FuzzRegression, ChunkDeclaringMoreThanTheFileIsRefused) {
 // allocates 4 bytes a pixel from them before reading).
 TEST(FuzzRegression, FixedSizeAttributeDeclaringAnotherSizeIsRefused) {
   const std::string dir = deepref::testing::scratchDir("fuzz_fixed");
-  deepref::deep::DeepSample d;
-  d.z = d.zBack = 1.0f;
-  deepref::deep::exr::writeDeep(dir + "/ok.exr",
-                                deepref::deep::DeepImage::fromPixels(deepref::deep::Box2i::fromSize(1, 1), {{d}}));
-  std::ifstream in(dir + "/ok.exr", std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string bytes = validDeepFileBytes(dir);
   auto attribute = [](const std::string& name, const std::string& type, const std::string& value, int32_t size) {
     std::string a = name + std::string(1, '\0') + type + std::string(1, '\0');
     a.append(reinterpret_cast<const char*>(&size), 4);
