@@ -217,13 +217,15 @@ class BandReader {
   }
   /// Scanline parts: the one band rows y0..y1 (for DeepRowReader).
   void setOnlyBand(int y0, int y1) { bands_.assign(1, {y0, y1}); }
+  /// storedBytes of the rows of the last readCounts (UINT64_MAX for tiled parts).
+  uint64_t countedStoredBytes() const { return countedStored_; }
   void setFrameBuffer(const Imf::DeepFrameBuffer& fb) {
     if (tiled_) tiled_->setFrameBuffer(fb);
     else scan_->setFrameBuffer(fb);
   }
   void readCounts(size_t band) {
     // Every chunk's declared size against the file first: OpenEXR allocates it before reading.
-    if (scan_) storedBytes(scan_->fileName(), bands_[band].first, bands_[band].second);
+    countedStored_ = scan_ ? storedBytes(scan_->fileName(), bands_[band].first, bands_[band].second) : UINT64_MAX;
     if (tiled_) tiled_->readPixelSampleCounts(0, tiled_->numXTiles(0) - 1, int(band), int(band), 0, 0);
     else scan_->readPixelSampleCounts(bands_[band].first, bands_[band].second);
   }
@@ -239,6 +241,7 @@ class BandReader {
   std::unique_ptr<Imf::DeepTiledInputPart> tiled_;
   std::vector<std::pair<int, int>> bands_;
   uint64_t fileSize_ = UINT64_MAX;  ///< scanline parts: the file's size in bytes
+  uint64_t countedStored_ = UINT64_MAX;  ///< storedBytes of the band readCounts read last
 };
 
 void insertCounts(Imf::DeepFrameBuffer& fb, const uint32_t* rowStart, int minX, int y0, int width) {
@@ -281,7 +284,7 @@ uint64_t expansionRatio(Imf::Compression compression) {
 /// once decompressed. Padding at the end of a file does not help a lie here.
 void checkChunkBytes(const std::string& path, const Imf::Header& h, const BandReader& reader, int y0, int y1,
                      uint64_t samples) {
-  const uint64_t stored = reader.storedBytes(path, y0, y1);
+  const uint64_t stored = reader.countedStoredBytes();  // rows y0..y1: what readCounts just read
   if (stored == UINT64_MAX) return;
   const uint64_t claimed = samples * bytesPerSample(h);
   if (claimed / expansionRatio(h.compression()) > stored + 64)
