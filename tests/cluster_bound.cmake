@@ -21,7 +21,7 @@ foreach(set shipped proofs gltf)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_bound_files.sh $<TARGET_FILE:deepref>
       ${DEEPREF_TEST_SCRATCH}/cluster_bound/${set} 1e-3 ${deepref_bound_${set}}
       --must-fail ${deepref_bound_${set}_fail})
-  set_tests_properties(ClusterBoundFiles.${set} PROPERTIES LABELS tool TIMEOUT 300)
+  set_tests_properties(ClusterBoundFiles.${set} PROPERTIES LABELS tool TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()
 # ClusterBoundCli: --max-error, --depth-band and their settings keys refused out of range, and reaching the report.
 add_test(NAME ClusterBoundCli

@@ -16,6 +16,11 @@ for a in "$@"; do
   if [[ "$a" == --must-fail ]]; then target=must_fail; continue; fi
   if [[ $target == scenes ]]; then scenes+=("$a"); else must_fail+=("$a"); fi
 done
+if [[ ${#scenes[@]} -eq 0 && ${#must_fail[@]} -eq 0 ]]; then
+  # Only the glTF set can be empty: its models are ../shared/testdata/gltf, absent on a machine without the test data.
+  echo "SKIP: no scenes to render (the glTF set comes from ../shared/testdata/gltf, which is not here)"
+  exit 77
+fi
 rm -rf "$work" && mkdir -p "$work"
 W=24 H=18
 fail=0 count=0
