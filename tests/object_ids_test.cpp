@@ -32,6 +32,8 @@ namespace {
 
 using deepref::testing::runCommand;
 using deepref::testing::runDeepref;
+using deepref::testing::runDeeprefSplit;
+using deepref::testing::SplitResult;
 using deepref::testing::scratchDir;
 using Table = std::map<uint32_t, std::string>;
 
@@ -151,6 +153,30 @@ std::string render(const std::string& dir, const std::string& stem) {
                             ".json' --resolution 48x36 --threads 2 -o '" + out + "'");
   EXPECT_EQ(r.exitCode, 0) << r.output;
   return out;
+}
+
+// `deepref info` shows the manifest: each id with its name, and the hash scheme,
+// ids from the independent MurmurHash3 (kHash), in JSON and in the text form.
+TEST(RenderIds, InfoListsTheManifest) {
+  const std::string dir = scratchDir("info");
+  const std::string joint = render(dir, "abut");
+  const SplitResult j = runDeeprefSplit("info --json '" + joint + "'");
+  ASSERT_EQ(j.exitCode, 0) << j.err;
+  const nlohmann::json m = nlohmann::json::parse(j.out)["idManifest"];
+  ASSERT_EQ(m.size(), 1u) << m.dump();
+  const nlohmann::json& group = m.begin().value();
+  EXPECT_EQ(group["hashScheme"], "MurmurHash3_32");
+  const nlohmann::json expected = {{std::to_string(kHash.at("nearLeft")), "nearLeft"},
+                                   {std::to_string(kHash.at("farRight")), "farRight"}};
+  EXPECT_EQ(group["names"], expected);
+  const SplitResult t = runDeeprefSplit("info '" + joint + "'");
+  ASSERT_EQ(t.exitCode, 0) << t.err;
+  EXPECT_NE(t.out.find("id manifest:"), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find(std::to_string(kHash.at("farRight")) + "  farRight"), std::string::npos) << t.out;
+  // A file without ids says so.
+  ASSERT_EQ(runDeeprefSplit("testcase --all '" + dir + "/cases'").exitCode, 0);
+  const SplitResult none = runDeeprefSplit("info '" + dir + "/cases/overlapA.deep.exr'");
+  EXPECT_NE(none.out.find("id manifest:     (none)"), std::string::npos) << none.out;
 }
 
 // The paper's split render: abut_a holds nearLeft, abut_b farRight. Before stable ids both

@@ -40,9 +40,6 @@ static_assert(offsetof(DeepSample, g) == offsetof(DeepSample, r) + sizeof(float)
 
 const char* const kFixedNames[] = {"R", "G", "B", "A", "Z", "ZBack", "deepabuf.sp1", "deepabuf.sp2", "deepmeta.flags",
                                    "spmask.1", "spmask.2", "spmask.flags", "spmask.3"};
-const char* const kReservedAttributes[] = {"channels", "compression", "dataWindow", "displayWindow", "lineOrder",
-                                           "pixelAspectRatio", "screenWindowCenter", "screenWindowWidth", "type",
-                                           "name", "version", "chunkCount", "tiles", "deepImageState", "idManifest"};
 
 void checkLayout(const std::string& path, const ChannelLayout& layout) {
   std::set<std::string> seen(std::begin(kFixedNames), std::end(kFixedNames));

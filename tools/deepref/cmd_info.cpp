@@ -1,7 +1,9 @@
 // `deepref info`: what is in a deep file, at a glance or as JSON: the header
 // (parts, type, windows, compression, line order, tiles, deepImageState,
-// attributes), the channels with their types, and sample statistics (counts,
-// samples-per-pixel histogram, depth range, masks, flags).
+// attributes, the ID manifest), the channels with their types, and sample
+// statistics (counts, samples-per-pixel histogram, depth range, masks, flags).
+// Text from the file (attribute values, manifest names) is printed escaped
+// (escapeText), so a crafted file cannot drive the terminal.
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -11,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/error.h"
 #include "deep/exr/deep_exr.h"
 #include "tools/deepref/cli.h"
 #include "tools/deepref/image_stats.h"
@@ -41,7 +44,31 @@ ordered_json boxJson(const deep::Box2i& b) {
           {"height", b.height()}};
 }
 
-ordered_json toJson(const deep::exr::DeepFileInfo& info, const ImageStats& s) {
+/// {channel: {"hashScheme": ..., "names": {"id": name, ...}}}, ids as decimal strings.
+ordered_json manifestJson(const deep::DeepImage::IdManifest& manifest) {
+  ordered_json j = ordered_json::object();
+  for (const auto& [channel, table] : manifest) {
+    ordered_json names = ordered_json::object();
+    for (const auto& [id, name] : table) names[std::to_string(id)] = name;
+    j[channel] = {{"hashScheme", manifest.hashScheme(channel)}, {"names", names}};
+  }
+  return j;
+}
+
+void printManifest(std::ostream& out, const deep::DeepImage::IdManifest& manifest) {
+  if (manifest.empty()) {
+    out << "  id manifest:     (none)\n";
+    return;
+  }
+  out << "  id manifest:\n";
+  for (const auto& [channel, table] : manifest) {
+    out << "    " << escapeText(channel) << " (" << manifest.hashScheme(channel) << ", " << table.size()
+        << (table.size() == 1 ? " name" : " names") << ")\n";
+    for (const auto& [id, name] : table) out << "      " << std::setw(10) << id << "  " << escapeText(name) << "\n";
+  }
+}
+
+ordered_json toJson(const deep::exr::DeepFileInfo& info, const deep::DeepImage& image, const ImageStats& s) {
   ordered_json j;
   j["file"] = info.path;
   j["parts"] = {{"count", info.partCount}, {"index", info.partIndex}, {"names", info.partNames}};
@@ -58,6 +85,7 @@ ordered_json toJson(const deep::exr::DeepFileInfo& info, const ImageStats& s) {
   for (const deep::exr::ChannelInfo& c : info.channels) channels.push_back({{"name", c.name}, {"type", typeName(c.type)}});
   j["channels"] = channels;
   j["attributes"] = info.attributes;
+  j["idManifest"] = manifestJson(image.idManifest());
 
   ordered_json histogram;
   for (size_t i = 0; i < ImageStats::kBuckets; ++i) histogram[ImageStats::kBucketLabels[i]] = s.histogram[i];
@@ -75,25 +103,27 @@ ordered_json toJson(const deep::exr::DeepFileInfo& info, const ImageStats& s) {
   return j;
 }
 
-void printText(std::ostream& out, const deep::exr::DeepFileInfo& info, const ImageStats& s) {
+void printText(std::ostream& out, const deep::exr::DeepFileInfo& info, const deep::DeepImage& image,
+               const ImageStats& s) {
   out << info.path << "\n";
   out << "  part:            " << info.partIndex << " of " << info.partCount;
   if (info.partIndex >= 0 && static_cast<size_t>(info.partIndex) < info.partNames.size() &&
       !info.partNames[info.partIndex].empty())
-    out << " (\"" << info.partNames[info.partIndex] << "\")";
-  out << "\n  type:            " << info.partType;
+    out << " (\"" << escapeText(info.partNames[info.partIndex]) << "\")";
+  out << "\n  type:            " << escapeText(info.partType);
   if (info.tileWidth > 0) out << ", tiles " << info.tileWidth << "x" << info.tileHeight;
   out << "\n  data window:     " << boxText(info.dataWindow) << "\n";
   out << "  display window:  " << boxText(info.displayWindow) << "\n";
   out << "  compression:     " << info.compression << "\n";
   out << "  line order:      " << info.lineOrder << "\n";
-  out << "  deepImageState:  " << (info.deepImageState.empty() ? "(absent)" : info.deepImageState) << "\n";
+  out << "  deepImageState:  " << (info.deepImageState.empty() ? "(absent)" : escapeText(info.deepImageState)) << "\n";
   out << "  masks:           " << (info.maskChannels.empty() ? "(none: legacy file)" : info.maskChannels) << "\n";
   out << "  flags:           " << (info.flagsChannel.empty() ? "(none)" : info.flagsChannel) << "\n";
   out << "  channels (" << info.channels.size() << "):";
-  for (const deep::exr::ChannelInfo& c : info.channels) out << " " << c.name << ":" << typeName(c.type);
+  for (const deep::exr::ChannelInfo& c : info.channels) out << " " << escapeText(c.name) << ":" << typeName(c.type);
   out << "\n  attributes:\n";
-  for (const auto& kv : info.attributes) out << "    " << kv.first << " = " << kv.second << "\n";
+  for (const auto& kv : info.attributes) out << "    " << escapeText(kv.first) << " = " << escapeText(kv.second) << "\n";
+  printManifest(out, image.idManifest());
 
   out << "samples\n";
   out << "  total:           " << s.totalSamples << " in " << s.pixels << " pixels (" << s.pointSamples
@@ -128,8 +158,8 @@ int run(const InfoArgs& args) {
   deep::exr::DeepFileInfo info;
   const deep::DeepImage image = deep::exr::readDeep(args.input, read, &info);
   const ImageStats stats = computeStats(image);
-  if (args.json) std::cout << toJson(info, stats).dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
-  else printText(std::cout, info, stats);
+  if (args.json) std::cout << toJson(info, image, stats).dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
+  else printText(std::cout, info, image, stats);
   return 0;
 }
 
@@ -137,7 +167,7 @@ int run(const InfoArgs& args) {
 
 Runner declareInfo(CLI::App& app) {
   auto args = std::make_shared<InfoArgs>();
-  describe(app, "IN.exr [--json] [--part NAME]", "Prints a deep file's header, channels and sample statistics.");
+  describe(app, "IN.exr [--json] [--part NAME]", "Prints a deep file's header, channels, ID manifest and sample statistics.");
   app.add_option("IN.exr", args->input, "deep OpenEXR file (scanline or tiled)")->required();
   app.add_flag("--json", args->json, "print the same as one JSON object");
   app.add_option("--part", args->part, "part of a multi-part file, by name or index")->type_name("NAME");
