@@ -12,7 +12,6 @@ usage: explore_browser_test.py --deepref BIN --hostile-generator BIN --source DI
                                --work DIR --screenshots DIR [--testdata DIR]
 Exit 0 pass, 1 fail, 77 skipped (no chromium or websocket module).
 """
-import argparse
 import base64
 import json
 import os
@@ -26,7 +25,7 @@ import time
 import urllib.request
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from explore_support import inspect, run, subpixel_values  # noqa: E402
+from explore_support import inspect, run, script_parser, skip_without_oiiotool, subpixel_values  # noqa: E402
 
 try:
     import websocket  # python3-websocket
@@ -310,11 +309,8 @@ def explore(deepref, out, inputs, extra=()):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--deepref", required=True)
+    ap = script_parser()
     ap.add_argument("--hostile-generator", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--work", required=True)
     ap.add_argument("--screenshots", required=True)
     ap.add_argument("--chromium", default=shutil.which("chromium") or "")
     ap.add_argument("--testdata", default="", help="../shared/testdata, for a real file (optional)")
@@ -322,8 +318,7 @@ def main():
     if not a.chromium:
         print("SKIP: chromium is not installed (tools/install-deps.sh installs it)")
         return 77
-    if not shutil.which("oiiotool"):
-        print("SKIP: oiiotool is not installed (tools/install-deps.sh installs it)")
+    if skip_without_oiiotool():
         return 77
     started = time.time()
     shutil.rmtree(a.work, ignore_errors=True)

@@ -10,7 +10,6 @@ the page shows these strings.
 
 usage: explore_data_test.py --deepref BIN --source DIR --work DIR
 """
-import argparse
 import json
 import os
 import shutil
@@ -18,7 +17,7 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from explore_support import inspect, run, subpixel_values  # noqa: E402
+from explore_support import inspect, run, script_parser, skip_without_oiiotool, subpixel_values  # noqa: E402
 
 GROUP_DIGITS = "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz+/"
 failures = []
@@ -31,13 +30,8 @@ def check(ok, message):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--deepref", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--work", required=True)
-    a = ap.parse_args()
-    if not shutil.which("oiiotool"):
-        print("SKIP: oiiotool is not installed (tools/install-deps.sh installs it)")
+    a = script_parser().parse_args()
+    if skip_without_oiiotool():
         return 77
     d, w = a.deepref, a.work
     shutil.rmtree(w, ignore_errors=True)

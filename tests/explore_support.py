@@ -1,8 +1,28 @@
-"""Shared by the explorer tests: running deepref, `deepref inspect` parsed, and the
-values of `deepref flatten --subpixels` read back with oiiotool."""
+"""Shared by the script tests (explorer data and browser, tutorial): their common
+arguments, running deepref, `deepref inspect` parsed, and the values of
+`deepref flatten --subpixels` read back with oiiotool."""
+import argparse
 import os
 import re
+import shutil
 import subprocess
+
+
+def script_parser():
+    """The arguments every script test takes: --deepref BIN --source DIR --work DIR."""
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--deepref", required=True)
+    ap.add_argument("--source", required=True)
+    ap.add_argument("--work", required=True)
+    return ap
+
+
+def skip_without_oiiotool():
+    """True (after printing the SKIP line CTest looks for) when oiiotool is missing."""
+    if shutil.which("oiiotool"):
+        return False
+    print("SKIP: oiiotool is not installed (tools/install-deps.sh installs it)")
+    return True
 
 
 def run(cmd, **kw):

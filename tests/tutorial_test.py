@@ -6,7 +6,6 @@ under it; and that every explorer page the tutorial links was written.
 
 usage: tutorial_test.py --deepref BIN --source DIR --work DIR
 """
-import argparse
 import filecmp
 import os
 import re
@@ -14,15 +13,13 @@ import shutil
 import subprocess
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from explore_support import script_parser, skip_without_oiiotool  # noqa: E402
+
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--deepref", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--work", required=True)
-    a = ap.parse_args()
-    if not shutil.which("oiiotool"):
-        print("SKIP: oiiotool is not installed (tools/install-deps.sh installs it)")
+    a = script_parser().parse_args()
+    if skip_without_oiiotool():
         return 77
     shutil.rmtree(a.work, ignore_errors=True)
     out, images = os.path.join(a.work, "out"), os.path.join(a.work, "images")
