@@ -1,5 +1,7 @@
 // deepref under hostile conditions, as a real process: renders killed with
-// SIGKILL at pseudo-random moments never leave a temporary or a partial file;
+// SIGKILL at pseudo-random moments never leave a partial file, nor a temporary
+// but the complete hidden link of the two-system-call commit window when an
+// output is replaced (swept by the next run);
 // SIGINT, SIGTERM and SIGHUP remove the temporaries and exit 128 + signal; the
 // named fallback's leftovers of a killed run are swept by the next run; an
 // output that is a FIFO or a device is refused.
@@ -12,6 +14,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <thread>
 #include <vector>
@@ -72,29 +75,56 @@ std::vector<std::string> temporaries(const std::string& dir) {
   return found;
 }
 
+/// `path` reads back as the complete output `name` (one of render's five).
+void expectComplete(const std::string& path, const std::string& name, const std::string& when) {
+  try {
+    if (name == "out.exr" || name == "out.legacy.exr") {
+      deepref::deep::exr::readDeep(path);
+    } else if (name == "out.beauty.exr") {
+      deepref::deep::exr::readFlat(path);
+    } else if (name == "out.png") {
+      EXPECT_EQ(readPng(path).width, 160) << when << ": " << name;
+    } else if (name == "out.report.json") {
+      EXPECT_TRUE(nlohmann::json::parse(readText(path)).contains("outputs")) << when;
+    } else {
+      ADD_FAILURE() << when << ": unexpected file " << name;
+    }
+  } catch (const std::exception& ex) {
+    ADD_FAILURE() << when << ": " << name << " is not complete: " << ex.what();
+  }
+}
+
+/// The output a commit-window link `.NAME.tmp-PID-N` of process `pid` stands for, or "".
+std::string commitLinkOf(const std::string& temporary, pid_t pid) {
+  const std::string tag = ".tmp-" + std::to_string(pid) + "-";
+  const size_t at = temporary.rfind(tag);
+  if (temporary[0] != '.' || at == std::string::npos || at < 2) return "";
+  const std::string n = temporary.substr(at + tag.size());
+  if (n.empty() || n.find_first_not_of("0123456789") != std::string::npos) return "";
+  return temporary.substr(1, at - 1);
+}
+
 /// Every file in `dir` is a complete output and none is a temporary; returns how many there are.
-int expectOnlyCompleteOutputs(const std::string& dir, const std::string& when) {
+/// With `killed`, the one thing a SIGKILL may leave (docs/robustness.md, "Commit") is allowed:
+/// the hidden link of a finished output made to replace an existing one, killed between its
+/// linkat() and rename(); it must be complete, and `*commitLinks` counts it.
+int expectOnlyCompleteOutputs(const std::string& dir, const std::string& when, pid_t killed = 0,
+                              int* commitLinks = nullptr) {
   int files = 0;
-  for (const std::string& t : temporaries(dir)) ADD_FAILURE() << when << ": temporary left: " << t;
+  for (const std::string& t : temporaries(dir)) {
+    const std::string output = killed ? commitLinkOf(t, killed) : "";
+    if (output.empty() || !fs::exists(dir + "/" + output)) {
+      ADD_FAILURE() << when << ": temporary left: " << t;
+      continue;
+    }
+    expectComplete(dir + "/" + t, output, when + " (commit link " + t + ")");
+    if (commitLinks) ++*commitLinks;
+  }
   for (const auto& e : fs::directory_iterator(dir)) {
-    const std::string path = e.path().string(), name = e.path().filename().string();
+    const std::string name = e.path().filename().string();
     if (name[0] == '.') continue;
     ++files;
-    try {
-      if (name == "out.exr" || name == "out.legacy.exr") {
-        deepref::deep::exr::readDeep(path);
-      } else if (name == "out.beauty.exr") {
-        deepref::deep::exr::readFlat(path);
-      } else if (name == "out.png") {
-        EXPECT_EQ(readPng(path).width, 160) << when << ": " << name;
-      } else if (name == "out.report.json") {
-        EXPECT_TRUE(nlohmann::json::parse(readText(path)).contains("outputs")) << when;
-      } else {
-        ADD_FAILURE() << when << ": unexpected file " << name;
-      }
-    } catch (const std::exception& ex) {
-      ADD_FAILURE() << when << ": " << name << " is not complete: " << ex.what();
-    }
+    expectComplete(e.path().string(), name, when);
   }
   return files;
 }
@@ -128,6 +158,7 @@ TEST(HostileRender, SigkillAtTwentyMomentsNeverLeavesATemporaryOrAPartialFile) {
   const double seconds = timedRender(dir, log);
   ASSERT_EQ(expectOnlyCompleteOutputs(dir, "complete render"), 5);
   std::uint64_t state = 18;  // fixed seed: the same moments every run
+  int commitLinks = 0;
   for (int i = 0; i < 20; ++i) {
     state = state * 6364136223846793005ull + 1442695040888963407ull;
     const double u = (i + static_cast<double>(state >> 11) / 9007199254740992.0) / 20.0;  // stratified over the run
@@ -137,8 +168,13 @@ TEST(HostileRender, SigkillAtTwentyMomentsNeverLeavesATemporaryOrAPartialFile) {
     kill(pid, SIGKILL);
     const int status = waitFor(pid);
     EXPECT_TRUE(status == -SIGKILL || status == 0) << "kill " << i << ": " << status << " " << readText(log);
-    expectOnlyCompleteOutputs(dir, "kill " + std::to_string(i) + " at " + std::to_string(delay.count()) + " s");
+    expectOnlyCompleteOutputs(dir, "kill " + std::to_string(i) + " at " + std::to_string(delay.count()) + " s", pid,
+                              &commitLinks);
   }
+  // A commit link left by a kill is swept by the next run, which leaves nothing but its outputs.
+  EXPECT_EQ(waitFor(spawn(renderArgs(dir), log, false)), 0) << readText(log);
+  EXPECT_EQ(expectOnlyCompleteOutputs(dir, "after a last complete run"), 5);
+  std::printf("kills that landed in a commit window (linkat to rename): %d of 20\n", commitLinks);
 }
 
 TEST(HostileRender, NamedFallbackLeftoversOfAKilledRunAreSweptByTheNext) {
