@@ -113,8 +113,12 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
   for (size_t g = 0; g < groupCount; ++g) {
     const int bit = __builtin_ctzll(groups[g]);
     scratch.subset.clear();
-    for (const detail::PreparedSample& p : prepared)
-      if (p.mask == 0 || ((p.mask >> bit) & 1u)) scratch.subset.push_back(p);
+    scratch.subsetAdditive = false;
+    for (const detail::PreparedSample& p : prepared) {
+      if (p.mask != 0 && !((p.mask >> bit) & 1u)) continue;
+      scratch.subset.push_back(p);
+      scratch.subsetAdditive |= p.additive;
+    }
     if (scratch.subset.empty()) continue;
     const detail::SubpixelResult r = detail::flattenSubset(scratch);
     const double weight = static_cast<double>(__builtin_popcountll(groups[g])) / SubpixelMask::kBits;

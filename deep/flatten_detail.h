@@ -43,7 +43,9 @@ struct FlattenScratch {
   std::vector<PreparedSample> prepared;  ///< the pixel's samples, canonical order
   std::vector<PreparedSample> subset;    ///< the samples covering one subpixel group
   std::vector<double> bounds;            ///< sorted unique depth boundaries
+  bool subsetAdditive = false;           ///< some sample of `subset` is additive
   std::vector<size_t> active;            ///< indices into `subset` of open volumes / hards
+  std::vector<double> x, dx;             ///< per open sample: its fraction at the sweep's depth, its step
   std::vector<double> hardF0, hardF1;    ///< open hard samples' factors (1 - a) at an interval's ends
   std::vector<double> hardIntegrals;     ///< per open hard sample: the integral without its own factor
   std::vector<double> suffix;            ///< suffix products at one quadrature node

@@ -18,9 +18,11 @@ double fraction(const PreparedSample& p, double d) { return depthFraction(p.z, p
 /// g_k(t) = f0[k] + (f1[k] - f0[k]) t are the open hard samples' factors.
 /// Closed form with none or one hard factor; otherwise 8-node Gauss-Legendre on
 /// pieces short enough for about 1e-13 (exact when lambda == 0 and degree <= 15).
+/// `expLambda` = e^lambda, computed once here for the caller's T.
 void integrateInterval(double lambda, size_t hardCount, const double* f0, const double* f1, double& all,
-                       double* without, std::vector<double>& suffix) {
+                       double* without, std::vector<double>& suffix, double& expLambda) {
   const double m0 = lambda == 0.0 ? 1.0 : std::expm1(lambda) / lambda;  // integral of e^(lambda t)
+  expLambda = lambda != 0.0 ? std::exp(lambda) : 1.0;  // e^0 = 1 exactly
   if (hardCount == 0) {
     all = m0;
     return;
@@ -35,7 +37,7 @@ void integrateInterval(double lambda, size_t hardCount, const double* f0, const 
         power *= lambda / (n + 1);
       }
     } else {
-      m1 = (std::exp(lambda) * (lambda - 1.0) + 1.0) / (lambda * lambda);
+      m1 = (expLambda * (lambda - 1.0) + 1.0) / (lambda * lambda);
     }
     all = f0[0] * m0 + (f1[0] - f0[0]) * m1;
     without[0] = m0;
@@ -101,39 +103,46 @@ struct Sweep {
 };
 
 /// Drops the open samples that end at or before d; a hard one's whole factor moves into T.
-void closeEnded(const std::vector<PreparedSample>& v, double d, std::vector<size_t>& active, Sweep& sweep) {
+/// `x` (each open sample's fraction at the current depth) is compacted alike.
+void closeEnded(const std::vector<PreparedSample>& v, double d, FlattenScratch& s, Sweep& sweep) {
   size_t keep = 0;
-  for (size_t idx : active) {
+  for (size_t i = 0; i < s.active.size(); ++i) {
+    const size_t idx = s.active[i];
     const PreparedSample& p = v[idx];
     if (p.zBack <= d) {
       if (p.kind == SampleKind::kHard) sweep.T *= 1.0 - p.alpha;
     } else {
-      active[keep++] = idx;
+      s.x[keep] = s.x[i];
+      s.active[keep++] = idx;
     }
   }
-  active.resize(keep);
+  s.active.resize(keep);
+  s.x.resize(keep);
 }
 
-/// Product of the open hard samples' factors at depth d.
-double openHardTransmission(const std::vector<PreparedSample>& v, const std::vector<size_t>& active, double d) {
+/// Product of the open hard samples' factors at the current depth (their fractions `x`).
+double openHardTransmission(const std::vector<PreparedSample>& v, const FlattenScratch& s) {
   double hardAtD = 1.0;
-  for (size_t idx : active)
-    if (v[idx].kind == SampleKind::kHard) hardAtD *= hardTransmissionAt(v[idx].alpha, fraction(v[idx], d));
+  for (size_t i = 0; i < s.active.size(); ++i) {
+    const PreparedSample& p = v[s.active[i]];
+    if (p.kind == SampleKind::kHard) hardAtD *= hardTransmissionAt(p.alpha, s.x[i]);
+  }
   return hardAtD;
 }
 
 /// The steps at one boundary: the points there merged into one, and the opaque
 /// volumes starting there (a step just behind the points, the limit alpha -> 1,
-/// shared by density 1/(zBack - z)).
+/// shared by density 1/(zBack - z)). The emission arrays are set when their flag is.
 struct Steps {
   bool havePoint = false;
-  double pointAlpha = 0.0, pointEmit[4] = {0.0, 0.0, 0.0, 0.0};
-  double opaqueWeight = 0.0, opaqueEmit[4] = {0.0, 0.0, 0.0, 0.0};
+  bool haveOpaque = false;
+  double pointAlpha = 0.0, opaqueWeight = 0.0;
+  double pointEmit[4], opaqueEmit[4];
 };
 
-/// Starts every sample with z <= d: points and opaque volumes into the steps, others into `active`.
-Steps startSamples(const std::vector<PreparedSample>& v, double d, std::vector<size_t>& active, Sweep& sweep) {
-  Steps st;
+/// Starts every sample with z <= d: points and opaque volumes into the steps, others into
+/// `active` with their fraction at d.
+void startSamples(const std::vector<PreparedSample>& v, double d, FlattenScratch& s, Sweep& sweep, Steps& st) {
   for (; sweep.next < v.size() && v[sweep.next].z <= d; ++sweep.next) {
     const PreparedSample& p = v[sweep.next];
     if (p.kind == SampleKind::kPoint) {
@@ -145,14 +154,15 @@ Steps startSamples(const std::vector<PreparedSample>& v, double d, std::vector<s
         mergeCoincident(st.pointAlpha, st.pointEmit, p.alpha, p.emit);
       }
     } else if (p.kind == SampleKind::kVolume && p.alpha >= 1.0) {
+      if (!st.haveOpaque) std::fill(st.opaqueEmit, st.opaqueEmit + 4, 0.0), st.haveOpaque = true;
       const double density = 1.0 / (p.zBack - p.z);
       st.opaqueWeight += density;
       for (int c = 0; c < 4; ++c) st.opaqueEmit[c] += density * p.emit[c];
     } else {
-      active.push_back(sweep.next);
+      s.active.push_back(sweep.next);
+      s.x.push_back(fraction(p, d));
     }
   }
-  return st;
 }
 
 /// Adds the steps' emission seen through T and the open hard factors, and applies their absorption.
@@ -162,23 +172,28 @@ void applySteps(const Steps& st, double hardAtD, Sweep& sweep) {
     for (int c = 0; c < 4; ++c) sweep.acc[c] += t * st.pointEmit[c];
     sweep.T *= 1.0 - st.pointAlpha;
   }
-  if (st.opaqueWeight > 0.0) {
+  if (st.haveOpaque && st.opaqueWeight > 0.0) {
     const double t = sweep.T * hardAtD / st.opaqueWeight;
     for (int c = 0; c < 4; ++c) sweep.acc[c] += t * st.opaqueEmit[c];
     sweep.T = 0.0;
   }
 }
 
-/// Integrates the open samples over [d, d1] and moves T to d1.
-void integrateOpen(const std::vector<PreparedSample>& v, double d, double d1, FlattenScratch& s, Sweep& sweep) {
+/// Integrates the open samples over [d, d1] and moves T to d1; each open sample's
+/// fraction `x` moves from d to d1 (computed once per boundary).
+void integrateOpen(const std::vector<PreparedSample>& v, double d1, FlattenScratch& s, Sweep& sweep) {
   double lambda = 0.0;
+  const size_t open = s.active.size();
   s.hardF0.clear();
   s.hardF1.clear();
-  for (size_t idx : s.active) {
-    const PreparedSample& p = v[idx];
-    const double x0 = fraction(p, d), x1 = fraction(p, d1);
+  s.dx.resize(open);
+  for (size_t i = 0; i < open; ++i) {
+    const PreparedSample& p = v[s.active[i]];
+    const double x0 = s.x[i], x1 = fraction(p, d1);
+    s.x[i] = x1;
+    s.dx[i] = x1 - x0;
     if (p.kind == SampleKind::kVolume) {
-      lambda -= p.u * (x1 - x0);
+      lambda -= p.u * s.dx[i];
     } else {
       s.hardF0.push_back(hardTransmissionAt(p.alpha, x0));
       s.hardF1.push_back(hardTransmissionAt(p.alpha, x1));
@@ -186,42 +201,40 @@ void integrateOpen(const std::vector<PreparedSample>& v, double d, double d1, Fl
   }
   const size_t hardCount = s.hardF0.size();
   s.hardIntegrals.resize(hardCount);
-  double all = 0.0;
-  integrateInterval(lambda, hardCount, s.hardF0.data(), s.hardF1.data(), all, s.hardIntegrals.data(), s.suffix);
+  double all = 0.0, expLambda = 0.0;
+  integrateInterval(lambda, hardCount, s.hardF0.data(), s.hardF1.data(), all, s.hardIntegrals.data(), s.suffix,
+                    expLambda);
   size_t h = 0;
-  for (size_t idx : s.active) {
-    const PreparedSample& p = v[idx];
-    const double dx = fraction(p, d1) - fraction(p, d);
-    double weight;
-    if (p.kind == SampleKind::kVolume) {
-      // dc = colour/alpha * da and da = u * dx * (own factor): weight u/alpha.
-      weight = p.v * dx * all;
-    } else {
-      weight = dx * s.hardIntegrals[h++];
-    }
+  for (size_t i = 0; i < open; ++i) {
+    const PreparedSample& p = v[s.active[i]];
+    // dc = colour/alpha * da and da = u * dx * (own factor): weight u/alpha for a volume.
+    const double weight = p.kind == SampleKind::kVolume ? p.v * s.dx[i] * all : s.dx[i] * s.hardIntegrals[h++];
     for (int c = 0; c < 4; ++c) sweep.acc[c] += sweep.T * weight * p.emit[c];
   }
-  sweep.T *= std::exp(lambda);
+  sweep.T *= expLambda;
 }
 
 }  // namespace
 
 SubpixelResult flattenSubset(FlattenScratch& s) {
   std::vector<PreparedSample>& v = s.subset;
-  if (formAdditiveGroups(v)) return flattenGrouped(v);
+  if (s.subsetAdditive && formAdditiveGroups(v)) return flattenGrouped(v);
   SubpixelResult result;
   collectBounds(v, s.bounds);
   Sweep sweep;
   sweep.acc = result.rgba;
   s.active.clear();
+  s.x.clear();
   for (size_t b = 0; b < s.bounds.size(); ++b) {
     const double d = s.bounds[b];
-    closeEnded(v, d, s.active, sweep);
-    const double hardAtD = openHardTransmission(v, s.active, d);
-    applySteps(startSamples(v, d, s.active, sweep), hardAtD, sweep);
+    closeEnded(v, d, s, sweep);
+    const double hardAtD = openHardTransmission(v, s);
+    Steps st;
+    startSamples(v, d, s, sweep, st);
+    applySteps(st, hardAtD, sweep);
     if (sweep.T == 0.0) break;  // nothing behind can show
     if (b + 1 == s.bounds.size() || s.active.empty()) continue;
-    integrateOpen(v, d, s.bounds[b + 1], s, sweep);
+    integrateOpen(v, s.bounds[b + 1], s, sweep);
   }
   return result;
 }

@@ -1,10 +1,15 @@
 // bench_flatten: how fast the exact masked flattener is next to the legacy
 // in-order "over", on Weta's Leaves file (points, no masks) and on a synthetic
 // 512x512 image with masks, volumes and intersecting hard surfaces. Prints
-// pixels per second for each and the exact/legacy time ratio; no assertions.
+// pixels per second for each, the exact/legacy time ratio, and the exact
+// flattener's samples per second per core two ways: total samples / (wall
+// seconds x threads), and total samples / CPU seconds the process used (which a
+// busy machine's other work does not inflate). No assertions.
 //
 //   bench_flatten [LEAVES.exr] [--threads N]
+#include <sys/resource.h>
 #include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
@@ -62,27 +67,44 @@ DeepImage syntheticImage() {
   return DeepImage::fromPixels(deepref::deep::Box2i::fromSize(size, size), pixels);
 }
 
-/// Best of `runs` timings of flattenImage, in seconds.
-double timeFlatten(const DeepImage& image, FlattenMode mode, int runs) {
-  double best = 1e30;
+/// CPU seconds (user + system) this process has used so far, every thread included.
+double cpuSeconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+}
+
+/// Best of `runs` timings of flattenImage: wall seconds and CPU seconds (each the minimum over the runs).
+struct Timing {
+  double wall = 1e30, cpu = 1e30;
+};
+
+Timing timeFlatten(const DeepImage& image, FlattenMode mode, int runs) {
+  Timing best;
   for (int i = 0; i < runs; ++i) {
+    const double cpuStart = cpuSeconds();
     const auto start = std::chrono::steady_clock::now();
     const deepref::deep::FlatImage flat = deepref::deep::flattenImage(image, mode);
     const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
-    best = std::min(best, took.count());
+    best.wall = std::min(best.wall, took.count());
+    best.cpu = std::min(best.cpu, cpuSeconds() - cpuStart);
     if (flat.data.empty() && image.pixelCount() != 0) std::fprintf(stderr, "bench_flatten: empty result\n");
   }
   return best;
 }
 
-void report(const char* name, const DeepImage& image) {
+void report(const char* name, const DeepImage& image, int threads) {
   const int runs = 5;
-  const double exact = timeFlatten(image, FlattenMode::kExact, runs);
-  const double legacy = timeFlatten(image, FlattenMode::kLegacy, runs);
+  const Timing exact = timeFlatten(image, FlattenMode::kExact, runs);
+  const Timing legacy = timeFlatten(image, FlattenMode::kLegacy, runs);
   const double pixels = static_cast<double>(image.pixelCount());
+  const double samples = static_cast<double>(image.totalSamples());
   std::printf("%-28s %8zu px %9zu samples  exact %10.0f px/s (%.4f s)  legacy %10.0f px/s (%.4f s)  exact/legacy time %.2f\n",
-              name, image.pixelCount(), image.totalSamples(), pixels / exact, exact, pixels / legacy, legacy,
-              exact / legacy);
+              name, image.pixelCount(), image.totalSamples(), pixels / exact.wall, exact.wall, pixels / legacy.wall,
+              legacy.wall, exact.wall / legacy.wall);
+  std::printf("%-28s exact: %.2f M samples/s per core (wall, %d threads), %.2f M samples/s per CPU second (%.4f CPU s)\n",
+              name, samples / (exact.wall * threads) * 1e-6, threads, samples / exact.cpu * 1e-6, exact.cpu);
 }
 
 }  // namespace
@@ -102,14 +124,14 @@ int main(int argc, char** argv) {
     std::unique_ptr<tbb::global_control> limit;
     if (threads > 0)
       limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads);
-    std::fprintf(stderr, "bench_flatten: best of 5 runs each, %s threads\n",
-                 threads > 0 ? std::to_string(threads).c_str() : "all");
+    if (threads <= 0) threads = tbb::this_task_arena::max_concurrency();
+    std::fprintf(stderr, "bench_flatten: best of 5 runs each, %d threads\n", threads);
     if (!leaves.empty()) {
       std::fprintf(stderr, "bench_flatten: reading %s\n", leaves.c_str());
-      report("Leaves (points, no masks)", deepref::deep::exr::readDeep(leaves));
+      report("Leaves (points, no masks)", deepref::deep::exr::readDeep(leaves), threads);
     }
     std::fprintf(stderr, "bench_flatten: building the synthetic 512x512 image\n");
-    report("synthetic 512x512 masked", syntheticImage());
+    report("synthetic 512x512 masked", syntheticImage(), threads);
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_flatten: error: %s\n", e.what());
