@@ -67,7 +67,7 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
     const bool point = s.isPoint() || !std::isfinite(s.z) || !std::isfinite(s.zBack);
     p.kind = point ? SampleKind::kPoint : kindOf(s.z, s.zBack, s.flags);
     p.zBack = point ? p.z : static_cast<double>(s.zBack);
-    p.updateOpticalDepth();
+    if (p.kind == SampleKind::kVolume) p.updateOpticalDepth();  // only a volume's sweep reads u and v
     if (!p.matte) {
       p.emit[0] = s.r;
       p.emit[1] = s.g;
@@ -114,10 +114,15 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
     const int bit = __builtin_ctzll(groups[g]);
     scratch.subset.clear();
     scratch.subsetAdditive = false;
-    for (const detail::PreparedSample& p : prepared) {
-      if (p.mask != 0 && !((p.mask >> bit) & 1u)) continue;
-      scratch.subset.push_back(p);
-      scratch.subsetAdditive |= p.additive;
+    if (groupCount == 1) {  // every sample covers every subpixel: the pixel's samples are the subset
+      scratch.subset.swap(scratch.prepared);
+      for (const detail::PreparedSample& p : scratch.subset) scratch.subsetAdditive |= p.additive;
+    } else {
+      for (const detail::PreparedSample& p : prepared) {
+        if (p.mask != 0 && !((p.mask >> bit) & 1u)) continue;
+        scratch.subset.push_back(p);
+        scratch.subsetAdditive |= p.additive;
+      }
     }
     if (scratch.subset.empty()) continue;
     const detail::SubpixelResult r = detail::flattenSubset(scratch);

@@ -214,11 +214,31 @@ void integrateOpen(const std::vector<PreparedSample>& v, double d1, FlattenScrat
   sweep.T *= expLambda;
 }
 
+/// The sweep of a subset of points only (no additive sample), in canonical (z) order: at each
+/// depth the points there merged, seen through T, then T times their 1 - alpha. The same
+/// arithmetic as the general sweep (where every open-hard factor is 1), without its bookkeeping.
+SubpixelResult flattenPoints(const std::vector<PreparedSample>& v) {
+  SubpixelResult result;
+  double T = 1.0;
+  for (size_t i = 0; i < v.size();) {
+    const double d = v[i].z;
+    double alpha = v[i].alpha, emit[4];
+    std::copy(v[i].emit, v[i].emit + 4, emit);
+    for (++i; i < v.size() && v[i].z <= d; ++i) mergeCoincident(alpha, emit, v[i].alpha, v[i].emit);
+    for (int c = 0; c < 4; ++c) result.rgba[c] += T * emit[c];
+    T *= 1.0 - alpha;
+    if (T == 0.0) break;  // nothing behind can show
+  }
+  return result;
+}
+
 }  // namespace
 
 SubpixelResult flattenSubset(FlattenScratch& s) {
   std::vector<PreparedSample>& v = s.subset;
   if (s.subsetAdditive && formAdditiveGroups(v)) return flattenGrouped(v);
+  if (std::all_of(v.begin(), v.end(), [](const PreparedSample& p) { return p.kind == SampleKind::kPoint; }))
+    return flattenPoints(v);
   SubpixelResult result;
   collectBounds(v, s.bounds);
   Sweep sweep;
