@@ -138,10 +138,11 @@ struct OpenPart {
   ChannelMap map;
 };
 
-OpenPart openPart(const std::string& path, const ReadOptions& options) {
+/// `threads`: OpenEXR worker threads decoding the part's chunks (detail::codecThreads() for a whole-file read).
+OpenPart openPart(const std::string& path, const ReadOptions& options, int threads = detail::kExrThreads) {
   OpenPart p;
   detail::checkHeaderSizes(path);
-  p.file = std::make_unique<Imf::MultiPartInputFile>(path.c_str(), detail::kExrThreads, true);
+  p.file = std::make_unique<Imf::MultiPartInputFile>(path.c_str(), threads, true);
   p.index = choosePart(path, *p.file, options.part, p.names);
   const Imf::Header& h = p.file->header(p.index);
   detail::checkedPixelCount(path, h.dataWindow());
@@ -542,7 +543,7 @@ DeepFileInfo readDeepInfo(const std::string& path, const ReadOptions& options) {
 
 DeepImage readDeep(const std::string& path, const ReadOptions& options, DeepFileInfo* info) {
   return detail::guarded(path, [&] {
-    OpenPart p = openPart(path, options);
+    OpenPart p = openPart(path, options, detail::codecThreads());
     if (info) *info = describe(path, p);
     return readPart(path, options, p);
   });

@@ -20,14 +20,25 @@
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfStringVectorAttribute.h>
 #include <OpenEXR/ImfTileDescriptionAttribute.h>
+#include <OpenEXR/ImfThreading.h>
 #include <OpenEXR/ImfVecAttribute.h>
 
 #include <sstream>
+#include <thread>
 #include <utility>
 
 #include "common/memory_budget.h"
 
 namespace deepref::deep::exr::detail {
+
+int codecThreads() {
+  static const int threads = [] {
+    const int hardware = static_cast<int>(std::thread::hardware_concurrency());
+    if (hardware > 1 && Imf::globalThreadCount() < hardware) Imf::setGlobalThreadCount(hardware);
+    return hardware > 1 ? Imf::globalThreadCount() : 0;
+  }();
+  return threads;
+}
 
 PixelType fromImfPixelType(Imf::PixelType type) {
   switch (type) {

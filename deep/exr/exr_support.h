@@ -25,6 +25,12 @@ namespace deepref::deep::exr::detail {
 /// global pool shared with other users (callers parallelise across files or tiles).
 inline constexpr int kExrThreads = 0;
 
+/// OpenEXR worker threads for decoding a whole deep file read by readDeep() and for encoding a
+/// flat file written by writeFlat(): one per hardware thread (OpenEXR's global pool is sized on
+/// the first call). The bytes never depend on them: every chunk is decoded or encoded alone and
+/// a scanline file's chunks are written in their order.
+int codecThreads();
+
 /// Largest data window (in pixels) any reader accepts before allocating.
 inline constexpr size_t kMaxPixels = size_t{1} << 28;
 /// Largest flat image (pixels x channels) readFlat accepts before allocating.

@@ -88,7 +88,7 @@ void writeFlat(const std::string& path, const FlatImage& image, Compression comp
     detail::insertStringAttributes(path, header, attributes);
     FlatImage& source = const_cast<FlatImage&>(image);  // OpenEXR slices take char*; writing only reads
     {
-      Imf::OutputFile file(out.tempPath().c_str(), header, detail::kExrThreads);
+      Imf::OutputFile file(out.tempPath().c_str(), header, detail::codecThreads());
       Imf::FrameBuffer fb;
       insertInterleaved(fb, source);
       file.setFrameBuffer(fb);
