@@ -7,10 +7,14 @@
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfThreading.h>
 #include <OpenEXR/ImfTiledOutputFile.h>
 #include <Imath/half.h>
 
+#include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -113,6 +117,45 @@ TEST(WriteFlat, RejectsInconsistentImagesAndLeavesNothing) {
   EXPECT_TRUE(std::filesystem::is_empty(dir));
   exr::writeFlat(dir + "/ok.exr", ok, exr::Compression::kNone);
   EXPECT_EQ(exr::readFlat(dir + "/ok.exr").channels, std::vector<std::string>{"R"});
+}
+
+std::string fileBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+TEST(WriteFlat, BytesDoNotDependOnOpenExrThreads) {
+  // writeFlat encodes on OpenEXR's thread pool; the same header written by OpenEXR with no
+  // worker threads and with four must give the same bytes (zips chunks, written in order).
+  const std::string dir = scratchDir("exr_flat_threads");
+  FlatImage image(Box2i{-3, 2, 97, 70}, Box2i::fromSize(100, 80), {"R", "G", "B", "A", "Z"});
+  for (size_t i = 0; i < image.data.size(); ++i)
+    image.data[i] = i % 5 == 4 && i % 3 == 0 ? INFINITY : std::sin(0.001f * static_cast<float>(i)) * 0.5f;
+  exr::writeFlat(dir + "/pool.exr", image);
+  for (int threads : {0, 4}) {
+    if (threads > Imf::globalThreadCount()) Imf::setGlobalThreadCount(threads);
+    const std::string path = dir + "/threads" + std::to_string(threads) + ".exr";
+    Imf::Header header(Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(99, 79)), Imath::Box2i(Imath::V2i(-3, 2), Imath::V2i(97, 70)));
+    header.compression() = Imf::ZIPS_COMPRESSION;
+    for (const std::string& name : image.channels) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+    {
+      Imf::OutputFile file(path.c_str(), header, threads);
+      Imf::FrameBuffer fb;
+      const size_t xs = 5 * sizeof(float), ys = xs * 101;
+      for (size_t c = 0; c < 5; ++c) {
+        char* base = reinterpret_cast<char*>(image.data.data() + c) - 2 * static_cast<ptrdiff_t>(ys) + 3 * static_cast<ptrdiff_t>(xs);
+        fb.insert(image.channels[c], Imf::Slice(Imf::FLOAT, base, xs, ys));
+      }
+      file.setFrameBuffer(fb);
+      file.writePixels(69);
+    }
+    EXPECT_EQ(fileBytes(path), fileBytes(dir + "/pool.exr")) << threads << " threads";
+  }
+  const FlatImage back = exr::readFlat(dir + "/pool.exr");  // channels come back in name order
+  for (size_t c = 0; c < 5; ++c)
+    for (int y = 2; y <= 70; ++y)
+      for (int x = -3; x <= 97; ++x)
+        ASSERT_EQ(back.at(x, y, back.channelIndex(image.channels[c])), image.at(x, y, c)) << x << "," << y;
 }
 
 }  // namespace

@@ -210,4 +210,30 @@ TEST(ReadDeep, SyntheticTrickyFile) {
   EXPECT_FALSE(image.pixel(1, 0).samples[0].isPoint());
 }
 
+TEST(ReadDeep, SamplesDoNotDependOnOpenExrThreads) {
+  // readDeep decodes a whole file's chunks on OpenEXR's thread pool; DeepRowReader decodes on
+  // the calling thread. Every sample of Leaves (291861 points) must come out bit for bit alike.
+  DEEPREF_REQUIRE_TESTDATA("openexr-images/v2/LowResLeftView/Leaves.exr");
+  const std::string path = testdata("openexr-images/v2/LowResLeftView/Leaves.exr");
+  const DeepImage whole = exr::readDeep(path);
+  exr::DeepRowReader rows(path);
+  const Box2i& w = whole.dataWindow();
+  ASSERT_EQ(rows.info().dataWindow, w);
+  size_t compared = 0;
+  for (int y0 = w.minY; y0 <= w.maxY; y0 += 100) {
+    const int y1 = std::min(w.maxY, y0 + 99);
+    const DeepImage band = rows.readRows(y0, y1);
+    for (int y = y0; y <= y1; ++y) {
+      for (int x = w.minX; x <= w.maxX; ++x) {
+        const auto a = whole.pixel(x, y), b = band.pixel(x, y);
+        ASSERT_EQ(a.count, b.count) << "pixel " << x << "," << y;
+        for (size_t i = 0; i < a.count; ++i, ++compared)
+          ASSERT_TRUE(deepref::testing::sameSampleBits(a.samples[i], b.samples[i])) << "pixel " << x << "," << y;
+      }
+    }
+  }
+  EXPECT_EQ(compared, whole.totalSamples());
+  EXPECT_EQ(compared, size_t{291861});
+}
+
 }  // namespace

@@ -283,6 +283,41 @@ TEST(FlattenPixel, SurvivesHostileValues) {
   }
 }
 
+TEST(FlattenPixel, PointsOnlyPixelsGiveTheGeneralSweepsAnswerBitForBit) {
+  // A pixel of points alone takes a shorter loop than one with thick samples. A hard sample of
+  // alpha 0 and colour 0 behind every point changes nothing (it emits 0 and lets everything
+  // through), but sends the pixel through the general sweep: both must agree to the bit.
+  std::mt19937 rng(77);
+  std::uniform_int_distribution<int> count(1, 9), depthStep(0, 4), choice(0, 9);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  const uint64_t masks[] = {0, ~uint64_t{0}, 0x0F0F0F0F0F0F0F0Full, 0x00000000FFFFFFFFull, 0x8000000000000001ull};
+  int coincident = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    std::vector<DeepSample> v(static_cast<size_t>(count(rng)));
+    for (DeepSample& s : v) {
+      s.z = s.zBack = 1.0f + 0.5f * depthStep(rng);  // a coarse grid: coincident points happen
+      const int c = choice(rng);
+      s.a = c == 0 ? 0.0f : (c == 1 ? 1.0f : unit(rng));
+      s.r = s.a * unit(rng);
+      s.g = s.a * unit(rng);
+      s.b = s.a * unit(rng);
+      if (choice(rng) == 0) s.flags = SampleFlags(SampleFlags::kMatte);
+      s.mask = SubpixelMask(masks[std::uniform_int_distribution<int>(0, 4)(rng)]);
+    }
+    for (size_t i = 1; i < v.size(); ++i) coincident += v[i].z == v[0].z;
+    std::vector<DeepSample> withHard = v;
+    DeepSample nothing;
+    nothing.z = 10.0f;
+    nothing.zBack = 11.0f;
+    nothing.flags = SampleFlags(SampleFlags::kHardSurface);
+    withHard.push_back(nothing);
+    const FlatPixel a = flatten(v), b = flatten(withHard);
+    const float av[5] = {a.r, a.g, a.b, a.a, a.z}, bv[5] = {b.r, b.g, b.b, b.a, b.z};
+    EXPECT_EQ(0, std::memcmp(av, bv, sizeof av)) << "trial " << trial << ": " << a.r << " " << a.a << " vs " << b.r << " " << b.a;
+  }
+  EXPECT_GT(coincident, 100);  // the merge of coincident points was exercised
+}
+
 TEST(FlattenImage, IsBitIdenticalWhateverTheThreadCount) {
   std::mt19937 rng(2026);
   const int w = 37, h = 23;
