@@ -13,6 +13,35 @@ namespace {
 /// Position x in [0,1] of depth d inside a volume or hard sample.
 double fraction(const PreparedSample& p, double d) { return depthFraction(p.z, p.zBack, d); }
 
+/// m1 = integral_0^1 t e^(lambda t) dt for |lambda| < 0.5 as the series sum_n lambda^n / (n! (n + 2)),
+/// summed while the power lambda^n / n! is above 1e-18 (at most 30 terms). The divisions go two at
+/// a time (lane-wise IEEE division gives the same quotients as one at a time), the sum in order:
+/// the same value, bit for bit, as one loop doing m1 += power / (n + 2), power *= lambda / (n + 1).
+double seriesM1(double lambda) {
+  using Pair = double __attribute__((vector_size(16)));
+  double power[31], quotient[31];
+  power[0] = 1.0;
+  int terms = 0;
+  while (terms < 30 && std::fabs(power[terms]) > 1e-18) {
+    if (terms % 2 == 0) {
+      const Pair q = Pair{lambda, lambda} / Pair{terms + 1.0, terms + 2.0};
+      quotient[terms] = q[0];
+      quotient[terms + 1] = q[1];
+    }
+    power[terms + 1] = power[terms] * quotient[terms];
+    ++terms;
+  }
+  double m1 = 0.0;
+  int n = 0;
+  for (; n + 1 < terms; n += 2) {
+    const Pair t = Pair{power[n], power[n + 1]} / Pair{n + 2.0, n + 3.0};
+    m1 += t[0];
+    m1 += t[1];
+  }
+  if (n < terms) m1 += power[n] / (n + 2);
+  return m1;
+}
+
 /// For t in [0,1] over one depth interval: `all` = integral of
 /// e^(lambda t) prod_k g_k(t), and without[j] = the same without g_j, where
 /// g_k(t) = f0[k] + (f1[k] - f0[k]) t are the open hard samples' factors.
@@ -30,12 +59,7 @@ void integrateInterval(double lambda, size_t hardCount, const double* f0, const 
   if (hardCount == 1) {  // one linear factor: f0 m0 + (f1 - f0) m1, m1 = integral of t e^(lambda t)
     double m1;
     if (std::fabs(lambda) < 0.5) {  // series sum_n lambda^n / (n! (n + 2)): no cancellation
-      m1 = 0.0;
-      double power = 1.0;
-      for (int n = 0; n < 30 && std::fabs(power) > 1e-18; ++n) {
-        m1 += power / (n + 2);
-        power *= lambda / (n + 1);
-      }
+      m1 = seriesM1(lambda);
     } else {
       m1 = (expLambda * (lambda - 1.0) + 1.0) / (lambda * lambda);
     }
@@ -184,9 +208,8 @@ void applySteps(const Steps& st, double hardAtD, Sweep& sweep) {
 void integrateOpen(const std::vector<PreparedSample>& v, double d1, FlattenScratch& s, Sweep& sweep) {
   double lambda = 0.0;
   const size_t open = s.active.size();
-  s.hardF0.clear();
-  s.hardF1.clear();
-  s.dx.resize(open);
+  if (s.dx.size() < open) s.dx.resize(open), s.hardF0.resize(open), s.hardF1.resize(open), s.hardIntegrals.resize(open);
+  size_t hardCount = 0;
   for (size_t i = 0; i < open; ++i) {
     const PreparedSample& p = v[s.active[i]];
     const double x0 = s.x[i], x1 = fraction(p, d1);
@@ -195,12 +218,10 @@ void integrateOpen(const std::vector<PreparedSample>& v, double d1, FlattenScrat
     if (p.kind == SampleKind::kVolume) {
       lambda -= p.u * s.dx[i];
     } else {
-      s.hardF0.push_back(hardTransmissionAt(p.alpha, x0));
-      s.hardF1.push_back(hardTransmissionAt(p.alpha, x1));
+      s.hardF0[hardCount] = hardTransmissionAt(p.alpha, x0);
+      s.hardF1[hardCount++] = hardTransmissionAt(p.alpha, x1);
     }
   }
-  const size_t hardCount = s.hardF0.size();
-  s.hardIntegrals.resize(hardCount);
   double all = 0.0, expLambda = 0.0;
   integrateInterval(lambda, hardCount, s.hardF0.data(), s.hardF1.data(), all, s.hardIntegrals.data(), s.suffix,
                     expLambda);
