@@ -13,14 +13,45 @@ namespace {
 /// Position x in [0,1] of depth d inside a volume or hard sample.
 double fraction(const PreparedSample& p, double d) { return depthFraction(p.z, p.zBack, d); }
 
+/// m1 = integral_0^1 t e^(lambda t) dt for |lambda| < 0.5 as the series sum_n lambda^n / (n! (n + 2)),
+/// summed while the power lambda^n / n! is above 1e-18 (at most 30 terms). The divisions go two at
+/// a time (lane-wise IEEE division gives the same quotients as one at a time), the sum in order:
+/// the same value, bit for bit, as one loop doing m1 += power / (n + 2), power *= lambda / (n + 1).
+double seriesM1(double lambda) {
+  using Pair = double __attribute__((vector_size(16)));
+  double power[31], quotient[31];
+  power[0] = 1.0;
+  int terms = 0;
+  while (terms < 30 && std::fabs(power[terms]) > 1e-18) {
+    if (terms % 2 == 0) {
+      const Pair q = Pair{lambda, lambda} / Pair{terms + 1.0, terms + 2.0};
+      quotient[terms] = q[0];
+      quotient[terms + 1] = q[1];
+    }
+    power[terms + 1] = power[terms] * quotient[terms];
+    ++terms;
+  }
+  double m1 = 0.0;
+  int n = 0;
+  for (; n + 1 < terms; n += 2) {
+    const Pair t = Pair{power[n], power[n + 1]} / Pair{n + 2.0, n + 3.0};
+    m1 += t[0];
+    m1 += t[1];
+  }
+  if (n < terms) m1 += power[n] / (n + 2);
+  return m1;
+}
+
 /// For t in [0,1] over one depth interval: `all` = integral of
 /// e^(lambda t) prod_k g_k(t), and without[j] = the same without g_j, where
 /// g_k(t) = f0[k] + (f1[k] - f0[k]) t are the open hard samples' factors.
 /// Closed form with none or one hard factor; otherwise 8-node Gauss-Legendre on
 /// pieces short enough for about 1e-13 (exact when lambda == 0 and degree <= 15).
+/// `expLambda` = e^lambda, computed once here for the caller's T.
 void integrateInterval(double lambda, size_t hardCount, const double* f0, const double* f1, double& all,
-                       double* without, std::vector<double>& suffix) {
+                       double* without, std::vector<double>& suffix, double& expLambda) {
   const double m0 = lambda == 0.0 ? 1.0 : std::expm1(lambda) / lambda;  // integral of e^(lambda t)
+  expLambda = lambda != 0.0 ? std::exp(lambda) : 1.0;  // e^0 = 1 exactly
   if (hardCount == 0) {
     all = m0;
     return;
@@ -28,14 +59,9 @@ void integrateInterval(double lambda, size_t hardCount, const double* f0, const 
   if (hardCount == 1) {  // one linear factor: f0 m0 + (f1 - f0) m1, m1 = integral of t e^(lambda t)
     double m1;
     if (std::fabs(lambda) < 0.5) {  // series sum_n lambda^n / (n! (n + 2)): no cancellation
-      m1 = 0.0;
-      double power = 1.0;
-      for (int n = 0; n < 30 && std::fabs(power) > 1e-18; ++n) {
-        m1 += power / (n + 2);
-        power *= lambda / (n + 1);
-      }
+      m1 = seriesM1(lambda);
     } else {
-      m1 = (std::exp(lambda) * (lambda - 1.0) + 1.0) / (lambda * lambda);
+      m1 = (expLambda * (lambda - 1.0) + 1.0) / (lambda * lambda);
     }
     all = f0[0] * m0 + (f1[0] - f0[0]) * m1;
     without[0] = m0;
@@ -101,39 +127,46 @@ struct Sweep {
 };
 
 /// Drops the open samples that end at or before d; a hard one's whole factor moves into T.
-void closeEnded(const std::vector<PreparedSample>& v, double d, std::vector<size_t>& active, Sweep& sweep) {
+/// `x` (each open sample's fraction at the current depth) is compacted alike.
+void closeEnded(const std::vector<PreparedSample>& v, double d, FlattenScratch& s, Sweep& sweep) {
   size_t keep = 0;
-  for (size_t idx : active) {
+  for (size_t i = 0; i < s.active.size(); ++i) {
+    const size_t idx = s.active[i];
     const PreparedSample& p = v[idx];
     if (p.zBack <= d) {
       if (p.kind == SampleKind::kHard) sweep.T *= 1.0 - p.alpha;
     } else {
-      active[keep++] = idx;
+      s.x[keep] = s.x[i];
+      s.active[keep++] = idx;
     }
   }
-  active.resize(keep);
+  s.active.resize(keep);
+  s.x.resize(keep);
 }
 
-/// Product of the open hard samples' factors at depth d.
-double openHardTransmission(const std::vector<PreparedSample>& v, const std::vector<size_t>& active, double d) {
+/// Product of the open hard samples' factors at the current depth (their fractions `x`).
+double openHardTransmission(const std::vector<PreparedSample>& v, const FlattenScratch& s) {
   double hardAtD = 1.0;
-  for (size_t idx : active)
-    if (v[idx].kind == SampleKind::kHard) hardAtD *= hardTransmissionAt(v[idx].alpha, fraction(v[idx], d));
+  for (size_t i = 0; i < s.active.size(); ++i) {
+    const PreparedSample& p = v[s.active[i]];
+    if (p.kind == SampleKind::kHard) hardAtD *= hardTransmissionAt(p.alpha, s.x[i]);
+  }
   return hardAtD;
 }
 
 /// The steps at one boundary: the points there merged into one, and the opaque
 /// volumes starting there (a step just behind the points, the limit alpha -> 1,
-/// shared by density 1/(zBack - z)).
+/// shared by density 1/(zBack - z)). The emission arrays are set when their flag is.
 struct Steps {
   bool havePoint = false;
-  double pointAlpha = 0.0, pointEmit[4] = {0.0, 0.0, 0.0, 0.0};
-  double opaqueWeight = 0.0, opaqueEmit[4] = {0.0, 0.0, 0.0, 0.0};
+  bool haveOpaque = false;
+  double pointAlpha = 0.0, opaqueWeight = 0.0;
+  double pointEmit[4], opaqueEmit[4];
 };
 
-/// Starts every sample with z <= d: points and opaque volumes into the steps, others into `active`.
-Steps startSamples(const std::vector<PreparedSample>& v, double d, std::vector<size_t>& active, Sweep& sweep) {
-  Steps st;
+/// Starts every sample with z <= d: points and opaque volumes into the steps, others into
+/// `active` with their fraction at d.
+void startSamples(const std::vector<PreparedSample>& v, double d, FlattenScratch& s, Sweep& sweep, Steps& st) {
   for (; sweep.next < v.size() && v[sweep.next].z <= d; ++sweep.next) {
     const PreparedSample& p = v[sweep.next];
     if (p.kind == SampleKind::kPoint) {
@@ -145,14 +178,15 @@ Steps startSamples(const std::vector<PreparedSample>& v, double d, std::vector<s
         mergeCoincident(st.pointAlpha, st.pointEmit, p.alpha, p.emit);
       }
     } else if (p.kind == SampleKind::kVolume && p.alpha >= 1.0) {
+      if (!st.haveOpaque) std::fill(st.opaqueEmit, st.opaqueEmit + 4, 0.0), st.haveOpaque = true;
       const double density = 1.0 / (p.zBack - p.z);
       st.opaqueWeight += density;
       for (int c = 0; c < 4; ++c) st.opaqueEmit[c] += density * p.emit[c];
     } else {
-      active.push_back(sweep.next);
+      s.active.push_back(sweep.next);
+      s.x.push_back(fraction(p, d));
     }
   }
-  return st;
 }
 
 /// Adds the steps' emission seen through T and the open hard factors, and applies their absorption.
@@ -162,66 +196,86 @@ void applySteps(const Steps& st, double hardAtD, Sweep& sweep) {
     for (int c = 0; c < 4; ++c) sweep.acc[c] += t * st.pointEmit[c];
     sweep.T *= 1.0 - st.pointAlpha;
   }
-  if (st.opaqueWeight > 0.0) {
+  if (st.haveOpaque && st.opaqueWeight > 0.0) {
     const double t = sweep.T * hardAtD / st.opaqueWeight;
     for (int c = 0; c < 4; ++c) sweep.acc[c] += t * st.opaqueEmit[c];
     sweep.T = 0.0;
   }
 }
 
-/// Integrates the open samples over [d, d1] and moves T to d1.
-void integrateOpen(const std::vector<PreparedSample>& v, double d, double d1, FlattenScratch& s, Sweep& sweep) {
+/// Integrates the open samples over [d, d1] and moves T to d1; each open sample's
+/// fraction `x` moves from d to d1 (computed once per boundary).
+void integrateOpen(const std::vector<PreparedSample>& v, double d1, FlattenScratch& s, Sweep& sweep) {
   double lambda = 0.0;
-  s.hardF0.clear();
-  s.hardF1.clear();
-  for (size_t idx : s.active) {
-    const PreparedSample& p = v[idx];
-    const double x0 = fraction(p, d), x1 = fraction(p, d1);
+  const size_t open = s.active.size();
+  if (s.dx.size() < open) s.dx.resize(open), s.hardF0.resize(open), s.hardF1.resize(open), s.hardIntegrals.resize(open);
+  size_t hardCount = 0;
+  for (size_t i = 0; i < open; ++i) {
+    const PreparedSample& p = v[s.active[i]];
+    const double x0 = s.x[i], x1 = fraction(p, d1);
+    s.x[i] = x1;
+    s.dx[i] = x1 - x0;
     if (p.kind == SampleKind::kVolume) {
-      lambda -= p.u * (x1 - x0);
+      lambda -= p.u * s.dx[i];
     } else {
-      s.hardF0.push_back(hardTransmissionAt(p.alpha, x0));
-      s.hardF1.push_back(hardTransmissionAt(p.alpha, x1));
+      s.hardF0[hardCount] = hardTransmissionAt(p.alpha, x0);
+      s.hardF1[hardCount++] = hardTransmissionAt(p.alpha, x1);
     }
   }
-  const size_t hardCount = s.hardF0.size();
-  s.hardIntegrals.resize(hardCount);
-  double all = 0.0;
-  integrateInterval(lambda, hardCount, s.hardF0.data(), s.hardF1.data(), all, s.hardIntegrals.data(), s.suffix);
+  double all = 0.0, expLambda = 0.0;
+  integrateInterval(lambda, hardCount, s.hardF0.data(), s.hardF1.data(), all, s.hardIntegrals.data(), s.suffix,
+                    expLambda);
   size_t h = 0;
-  for (size_t idx : s.active) {
-    const PreparedSample& p = v[idx];
-    const double dx = fraction(p, d1) - fraction(p, d);
-    double weight;
-    if (p.kind == SampleKind::kVolume) {
-      // dc = colour/alpha * da and da = u * dx * (own factor): weight u/alpha.
-      weight = p.v * dx * all;
-    } else {
-      weight = dx * s.hardIntegrals[h++];
-    }
+  for (size_t i = 0; i < open; ++i) {
+    const PreparedSample& p = v[s.active[i]];
+    // dc = colour/alpha * da and da = u * dx * (own factor): weight u/alpha for a volume.
+    const double weight = p.kind == SampleKind::kVolume ? p.v * s.dx[i] * all : s.dx[i] * s.hardIntegrals[h++];
     for (int c = 0; c < 4; ++c) sweep.acc[c] += sweep.T * weight * p.emit[c];
   }
-  sweep.T *= std::exp(lambda);
+  sweep.T *= expLambda;
+}
+
+/// The sweep of a subset of points only (no additive sample), in canonical (z) order: at each
+/// depth the points there merged, seen through T, then T times their 1 - alpha. The same
+/// arithmetic as the general sweep (where every open-hard factor is 1), without its bookkeeping.
+SubpixelResult flattenPoints(const std::vector<PreparedSample>& v) {
+  SubpixelResult result;
+  double T = 1.0;
+  for (size_t i = 0; i < v.size();) {
+    const double d = v[i].z;
+    double alpha = v[i].alpha, emit[4];
+    std::copy(v[i].emit, v[i].emit + 4, emit);
+    for (++i; i < v.size() && v[i].z <= d; ++i) mergeCoincident(alpha, emit, v[i].alpha, v[i].emit);
+    for (int c = 0; c < 4; ++c) result.rgba[c] += T * emit[c];
+    T *= 1.0 - alpha;
+    if (T == 0.0) break;  // nothing behind can show
+  }
+  return result;
 }
 
 }  // namespace
 
 SubpixelResult flattenSubset(FlattenScratch& s) {
   std::vector<PreparedSample>& v = s.subset;
-  if (formAdditiveGroups(v)) return flattenGrouped(v);
+  if (s.subsetAdditive && formAdditiveGroups(v)) return flattenGrouped(v);
+  if (std::all_of(v.begin(), v.end(), [](const PreparedSample& p) { return p.kind == SampleKind::kPoint; }))
+    return flattenPoints(v);
   SubpixelResult result;
   collectBounds(v, s.bounds);
   Sweep sweep;
   sweep.acc = result.rgba;
   s.active.clear();
+  s.x.clear();
   for (size_t b = 0; b < s.bounds.size(); ++b) {
     const double d = s.bounds[b];
-    closeEnded(v, d, s.active, sweep);
-    const double hardAtD = openHardTransmission(v, s.active, d);
-    applySteps(startSamples(v, d, s.active, sweep), hardAtD, sweep);
+    closeEnded(v, d, s, sweep);
+    const double hardAtD = openHardTransmission(v, s);
+    Steps st;
+    startSamples(v, d, s, sweep, st);
+    applySteps(st, hardAtD, sweep);
     if (sweep.T == 0.0) break;  // nothing behind can show
     if (b + 1 == s.bounds.size() || s.active.empty()) continue;
-    integrateOpen(v, d, s.bounds[b + 1], s, sweep);
+    integrateOpen(v, s.bounds[b + 1], s, sweep);
   }
   return result;
 }
