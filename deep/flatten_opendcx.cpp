@@ -4,8 +4,8 @@
 // result agrees with dcxflat to about 1e-7. Quirks kept on purpose:
 //  - hard/hard and volume/hard overlaps: four fixed steps per depth section, each an
 //    alpha-weighted average of the pieces, composited "under";
-//  - samples are ordered by (Z, coverage count, ZBack) with the C++ library's std::sort, so
-//    coincident samples composite in stored order (for up to 16 samples, as std::sort does);
+//  - samples are ordered by (Z, coverage count, ZBack) as the C++ library's std::sort does
+//    for up to 16 samples, so coincident samples composite in stored order (sortAsOpenDcx);
 //  - a whole matte sample adds its stored colour (only its alpha is cut out);
 //  - ADDITIVE / partial-coverage samples add at the visibility held since the last update,
 //    which happens when the accumulated weight reaches 1 - FLT_EPSILON;
@@ -69,6 +69,7 @@ struct Seg {
 
 struct PixelState {
   std::vector<Seg> segs;  // sorted
+  std::vector<Seg> sortBuffer;  // sortAsOpenDcx's, reused
   bool overlaps = false, allFull = false, legacy = false;
 };
 
@@ -438,6 +439,37 @@ Accum flattenOverlapping(const PixelState& px, uint64_t spmask) {
   return out;
 }
 
+/// OpenDCX's comparison of two samples: by Z, then coverage count, then ZBack. It is not a
+/// strict weak order: at equal Z a sample of higher count and nearer ZBack is "before" the
+/// other and the other "before" it. Nothing is before a sample at Z = -inf, and a sample at
+/// Z = ZBack = +inf of count 256 is before nothing (the sentinels of sortAsOpenDcx).
+bool openDcxBefore(const Seg& x, const Seg& y) {
+  if (x.zf < y.zf) return true;
+  if (x.zf > y.zf) return false;
+  if (x.count() < y.count()) return true;
+  return x.zb < y.zb;
+}
+
+/// The order OpenDCX gives a pixel's samples: the C++ library's std::sort with OpenDCX's
+/// comparison, as OpenDCX runs it. Where that comparison contradicts itself, std::sort's
+/// scans can run past either end of the range (in OpenDCX they then read whatever memory
+/// lies there). Here the range sits in `buffer` between two sentinels that end every scan,
+/// a low one that nothing is before and a high one that is before nothing, so the result is
+/// OpenDCX's wherever OpenDCX stays inside its array, and memory-safe everywhere. Up to 16
+/// samples std::sort is an insertion sort, which puts coincident samples in stored order.
+void sortAsOpenDcx(std::vector<Seg>& segs, std::vector<Seg>& buffer) {
+  Seg low{}, high{};
+  low.zf = low.zb = -kInf;
+  high.zf = high.zb = kInf;
+  high.flags = kAdditive;  // count 256, the highest
+  buffer.clear();
+  buffer.push_back(low);
+  buffer.insert(buffer.end(), segs.begin(), segs.end());
+  buffer.push_back(high);
+  std::sort(buffer.begin() + 1, buffer.end() - 1, openDcxBefore);
+  std::copy(buffer.begin() + 1, buffer.end() - 1, segs.begin());
+}
+
 /// Reads the samples as OpenDCX's DeepImageInputTile does, sorts them and gathers the
 /// pixel-wide overlap and coverage state.
 void prepare(const DeepSample* samples, size_t count, PixelState& px) {
@@ -449,12 +481,7 @@ void prepare(const DeepSample* samples, size_t count, PixelState& px) {
     if (std::isnan(s.zb) || s.zb < s.zf) s.zb = s.zf;
     px.segs.push_back(s);
   }
-  std::sort(px.segs.begin(), px.segs.end(), [](const Seg& x, const Seg& y) {
-    if (x.zf < y.zf) return true;
-    if (x.zf > y.zf) return false;
-    if (x.count() < y.count()) return true;
-    return x.zb < y.zb;
-  });
+  sortAsOpenDcx(px.segs, px.sortBuffer);
   px.overlaps = false;
   if (px.segs.empty()) {
     px.allFull = true;  // OpenDCX: the OR of no masks is zero coverage
