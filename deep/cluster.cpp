@@ -221,7 +221,7 @@ void cellGroups(Cluster& c, const Fragment* fragments, const detail::CellRays& r
 
 /// Appends the sample of group g and records it for the members whose cell it covers.
 void emitGroup(const Cluster& c, const CellGroup& g, int count, bool severalRays, const Fragment* fragments,
-               ClusteredPixel& out) {
+               std::vector<double>& shares, ClusteredPixel& out) {
   for (size_t m : c.members) {
     if (g.mask.test(fragments[m].cell)) out.fragmentSample[m] = static_cast<int32_t>(out.samples.size());
   }
@@ -233,10 +233,12 @@ void emitGroup(const Cluster& c, const CellGroup& g, int count, bool severalRays
   s.g = static_cast<float>(g.value[1] / g.cells);
   s.b = static_cast<float>(g.value[2] / g.cells);
   s.a = std::min(1.0f, static_cast<float>(g.value[3] / g.cells));
-  // n > 1: ADDITIVE at weight 1, no count (see shareFlags in cluster_cells.cpp).
-  s.flags = severalRays ? SampleFlags(c.kind).withAdditive(true) : SampleFlags(c.kind).withCoverageCount(count);
+  // n > 1: plain, the share already in colour and alpha (see shareFlags in cluster_cells.cpp);
+  // coincident samples of one cell are resolved afterwards (detail::resolveCoincidentShares).
+  s.flags = severalRays ? SampleFlags(c.kind) : SampleFlags(c.kind).withCoverageCount(count);
   out.samples.push_back(s);
   out.objectIds.push_back(c.objectId);
+  shares.push_back(g.cells > 0 ? g.weight / g.cells : 0.0);
 }
 
 /// The fragments not hidden behind opaque hits of their own ray, in canonical order.
@@ -324,9 +326,11 @@ void capSamples(const Fragment* fragments, const ClusterSettings& settings, size
 /// One sample per coverage group of every live cluster; a cluster still over
 /// the cap (only one left) becomes one sample of mean weight.
 void emitSamples(const Fragment* fragments, size_t count, const ClusterSettings& settings, bool overCap,
-                 const ClusterScratch& s, ClusteredPixel& out) {
+                 ClusterScratch& s, ClusteredPixel& out) {
   const bool severalRays = settings.raysPerCell > 1;
   out.fragmentSample.assign(count, -1);
+  std::vector<double>& shares = s.unclustered.shares;
+  shares.clear();
   for (size_t k = 0; k < s.count; ++k) {
     if (!s.alive[k]) continue;
     const Cluster& c = s.clusters[k];
@@ -338,10 +342,10 @@ void emitSamples(const Fragment* fragments, size_t count, const ClusterSettings&
         all.weight += g.weight, all.cells += g.cells;
         all.zMin = std::min(all.zMin, g.zMin), all.zMax = std::max(all.zMax, g.zMax);
       }
-      emitGroup(c, all, detail::coverageCountForShare(all.weight / all.cells), severalRays, fragments, out);
+      emitGroup(c, all, detail::coverageCountForShare(all.weight / all.cells), severalRays, fragments, shares, out);
       continue;
     }
-    for (const CellGroup& g : c.groups) emitGroup(c, g, g.count, severalRays, fragments, out);
+    for (const CellGroup& g : c.groups) emitGroup(c, g, g.count, severalRays, fragments, shares, out);
   }
 }
 
@@ -369,6 +373,7 @@ void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings
   s.alive.assign(s.count, 1);
   capSamples(fragments, settings, cap, total, s);
   emitSamples(fragments, count, settings, cap > 0 && total > cap, s, out);
+  if (settings.raysPerCell > 1) detail::resolveCoincidentShares(fragments, s.unclustered.shares, s.unclustered.coincident, out);
   // Sort by (z, zBack); ties keep the deterministic construction order.
   detail::sortByDepth(out, s.sort);
 }

@@ -147,20 +147,160 @@ int coverageCountForShare(double share) {
   return c < 1 ? 1 : static_cast<int>(c);
 }
 
+void coincidentCounts(const double* shares, size_t n, int* counts) {
+  double total = 0.0;
+  for (size_t i = 0; i < n; ++i) total += std::max(0.0, shares[i]);
+  auto quota = [&](size_t i) {
+    return total > 0.0 ? 256.0 * std::max(0.0, shares[i]) / total : 256.0 / static_cast<double>(n);
+  };
+  int used = 0;
+  for (size_t i = 0; i < n; ++i) used += counts[i] = static_cast<int>(std::floor(quota(i)));
+  for (; used < 256; ++used) {  // the largest remainders take the counts left, ties to the lower index
+    size_t best = 0;
+    for (size_t i = 1; i < n; ++i)
+      if (quota(i) - counts[i] > quota(best) - counts[best]) best = i;
+    ++counts[best];
+  }
+  if (n > 256) return;  // cannot give each a count (never: a cell has at most 255 rays)
+  for (size_t i = 0; i < n; ++i) {
+    if (counts[i] > 0) continue;
+    size_t most = 0;  // the largest count gives one (ties to the lower index)
+    for (size_t k = 1; k < n; ++k)
+      if (counts[k] > counts[most]) most = k;
+    --counts[most];
+    counts[i] = 1;
+  }
+}
+
 namespace {
 
-/// n > 1: a share's flags: ADDITIVE at weight 1 (no coverage count). A share is a
-/// visibility share, not a coverage fraction: with a count, the contract's additive
-/// groups (docs/deep-format.md section 5) would set samples of different depths side by
-/// side. At weight 1 each one is its own group, and coincident ones still sum.
-SampleFlags shareFlags(SampleFlags f) { return f.withCoverageCount(0).withAdditive(true); }
+/// The kind that coincidence depends on (as the flattener sees it): point, hard or
+/// volume range, each matte or not.
+int coincidentKind(const DeepSample& s) {
+  const int matte = s.flags.matte() ? 3 : 0;
+  return s.isPoint() ? matte : matte + (s.flags.hardSurface() ? 1 : 2);
+}
+
+bool sameRange(const DeepSample& x, const DeepSample& y) {
+  return x.z == y.z && x.zBack == y.zBack && coincidentKind(x) == coincidentKind(y);
+}
+
+/// The cells of run [first, last) of scratch.order, each with the run members covering it,
+/// and the classes of cells covered by the same members. Returns the number of classes.
+size_t cellClasses(const ClusteredPixel& out, size_t first, size_t last, CoincidentScratch& s) {
+  s.cellStart.assign(65, 0);
+  s.cellMembers.clear();
+  for (int c = 0; c < 64; ++c) {
+    s.cellStart[static_cast<size_t>(c)] = s.cellMembers.size();
+    for (size_t k = first; k < last; ++k)
+      if (out.samples[s.order[k]].mask.test(c)) s.cellMembers.push_back(s.order[k]);
+  }
+  s.cellStart[64] = s.cellMembers.size();
+  s.classMask.clear();
+  s.classOfCell.assign(64, -1);
+  auto members = [&](int c) { return std::make_pair(s.cellStart[c], s.cellStart[c + 1]); };
+  for (int c = 0; c < 64; ++c) {
+    const auto [b, e] = members(c);
+    if (b == e) continue;
+    for (int d = 0; d < c && s.classOfCell[c] < 0; ++d) {
+      const auto [db, de] = members(d);
+      if (s.classOfCell[d] >= 0 && de - db == e - b &&
+          std::equal(s.cellMembers.begin() + db, s.cellMembers.begin() + de, s.cellMembers.begin() + b))
+        s.classOfCell[c] = s.classOfCell[d];
+    }
+    if (s.classOfCell[c] < 0) {
+      s.classOfCell[c] = static_cast<int>(s.classMask.size());
+      s.classMask.push_back(0);
+    }
+    s.classMask[static_cast<size_t>(s.classOfCell[c])] |= uint64_t{1} << c;
+  }
+  return s.classMask.size();
+}
+
+/// The pieces of one class of cells (mask) covered by members [b, e) of cellMembers:
+/// per object, one sample summing its members; ADDITIVE with counts adding up to 256
+/// when there are several objects. Records each member's piece in `pairs`.
+void classPieces(uint64_t mask, size_t b, size_t e, std::vector<double>& shares, CoincidentScratch& s,
+                 ClusteredPixel& out) {
+  const size_t firstPiece = out.samples.size();
+  for (size_t k = b; k < e; ++k) {
+    const size_t m = s.cellMembers[k];
+    size_t piece = firstPiece;
+    while (piece < out.samples.size() && out.objectIds[piece] != out.objectIds[m]) ++piece;
+    const DeepSample src = out.samples[m];
+    if (piece == out.samples.size()) {
+      DeepSample d = src;
+      d.mask = SubpixelMask(mask);
+      d.r = d.g = d.b = d.a = 0.0f;
+      d.flags = src.flags.withCoverageCount(0).withAdditive(false);
+      out.samples.push_back(d);
+      out.objectIds.push_back(out.objectIds[m]);
+      shares.push_back(0.0);
+    }
+    DeepSample& d = out.samples[piece];
+    d.r += src.r, d.g += src.g, d.b += src.b, d.a = std::min(1.0f, d.a + src.a);
+    shares[piece] += shares[m];
+    s.pairNext.push_back(s.pairHead[m]);
+    s.pairHead[m] = static_cast<int32_t>(s.pairs.size());
+    s.pairs.push_back({mask, static_cast<int32_t>(piece)});
+  }
+  const size_t pieces = out.samples.size() - firstPiece;
+  if (pieces < 2) return;
+  s.objectCount.resize(pieces);
+  coincidentCounts(shares.data() + firstPiece, pieces, s.objectCount.data());
+  for (size_t p = 0; p < pieces; ++p) {
+    DeepSample& d = out.samples[firstPiece + p];
+    d.flags = d.flags.withCoverageCount(s.objectCount[p]);
+  }
+}
+
+/// Removes the replaced samples, keeps the order of the rest (pieces last) and points
+/// each fragment of a replaced sample at the piece holding its cell.
+void compactPieces(const Fragment* fragments, size_t before, std::vector<double>& shares, CoincidentScratch& s,
+                   ClusteredPixel& out) {
+  const std::vector<uint8_t>& replaced = s.replaced;
+  std::vector<int32_t>& newIndex = s.newIndex;
+  const size_t total = out.samples.size();
+  newIndex.assign(total, -1);
+  size_t kept = 0;
+  for (size_t k = 0; k < total; ++k) {
+    if (k < before && replaced[k]) continue;
+    newIndex[k] = static_cast<int32_t>(kept);
+    out.samples[kept] = out.samples[k];
+    out.objectIds[kept] = out.objectIds[k];
+    shares[kept] = shares[k];
+    ++kept;
+  }
+  out.samples.resize(kept);
+  out.objectIds.resize(kept);
+  shares.resize(kept);
+  for (size_t i = 0; i < out.fragmentSample.size(); ++i) {
+    int32_t& v = out.fragmentSample[i];
+    if (v < 0) continue;
+    const size_t k = static_cast<size_t>(v);
+    if (!(k < before && replaced[k])) {
+      v = newIndex[k];
+      continue;
+    }
+    for (int32_t p = s.pairHead[k]; p >= 0; p = s.pairNext[static_cast<size_t>(p)]) {
+      const auto& [mask, piece] = s.pairs[static_cast<size_t>(p)];
+      if ((mask >> fragments[i].cell) & 1u) v = newIndex[static_cast<size_t>(piece)];
+    }
+  }
+}
+
+/// n > 1: a share's flags: plain, its kind only (hard surface, matte). A share is a
+/// visibility share, not a coverage fraction: each sample is one more layer of the
+/// cell's "over" chain (docs/clustering.md), which plain samples are in the contract and
+/// in OpenDCX alike. Coincident shares are resolved afterwards (resolveCoincidentShares).
+SampleFlags shareFlags(SampleFlags f) { return f.withCoverageCount(0).withAdditive(false); }
 
 /// n > 1: a volume (or hard range) fragment cut at every depth boundary of its
 /// cell (bounds[0..boundCount)), each piece weighted by its ray's share of the
 /// cell at the piece's front. Coincident pieces of different rays are ADDITIVE
 /// and sum, so every sub-interval carries exactly the mean of the rays (docs/clustering.md).
 void emitRangePieces(const Fragment& f, size_t index, const float* bounds, size_t boundCount, const CellRays& rays,
-                     ClusteredPixel& out) {
+                     std::vector<double>& shares, ClusteredPixel& out) {
   const double n = rays.raysPerCell();
   for (size_t k = 0; k + 1 < boundCount; ++k) {
     const double b0 = bounds[k], b1 = bounds[k + 1];
@@ -183,6 +323,7 @@ void emitRangePieces(const Fragment& f, size_t index, const float* bounds, size_
     if (out.fragmentSample[index] < 0) out.fragmentSample[index] = static_cast<int32_t>(out.samples.size());
     out.samples.push_back(s);
     out.objectIds.push_back(f.objectId);
+    shares.push_back(w);
   }
 }
 
@@ -206,8 +347,9 @@ void collectCellBounds(const Fragment* fragments, size_t count, UnclusteredScrat
   }
 }
 
-/// The sample of a point fragment (or of any fragment when n = 1); false when it is hidden.
-bool wholeSample(const Fragment& f, size_t i, bool singleRay, const CellRays& rays, DeepSample& s) {
+/// The sample of a point fragment (or of any fragment when n = 1) and its share of the
+/// cell; share 0 when it is hidden.
+double wholeSample(const Fragment& f, size_t i, bool singleRay, const CellRays& rays, DeepSample& s) {
   s.z = f.z;
   s.zBack = f.zBack;
   s.mask = SubpixelMask(uint64_t{1} << f.cell);
@@ -215,19 +357,55 @@ bool wholeSample(const Fragment& f, size_t i, bool singleRay, const CellRays& ra
     // The cell's only ray: its fragments composite in the cell exactly as along the ray.
     s.r = f.r, s.g = f.g, s.b = f.b, s.a = f.a;
     s.flags = f.flags;
-    return true;
+    return 1.0;
   }
   const double w = rays.share(i);
-  if (w <= 0.0) return false;  // hidden behind opaque fragments on every ray of the cell
+  if (w <= 0.0) return 0.0;  // hidden behind opaque fragments on every ray of the cell
   s.r = static_cast<float>(f.r * w), s.g = static_cast<float>(f.g * w);
   s.b = static_cast<float>(f.b * w), s.a = static_cast<float>(clampAlpha(f.a) * w);
-  // ADDITIVE even at full weight: coincident shares of one cell must sum (the chain
-  // of docs/clustering.md), never merge by OpenEXR's rule.
+  // Plain; coincident shares of one cell must sum (the chain of docs/clustering.md), never
+  // merge by OpenEXR's rule: resolveCoincidentShares() sums them afterwards.
   s.flags = shareFlags(f.flags);
-  return true;
+  return w;
 }
 
 }  // namespace
+
+void resolveCoincidentShares(const Fragment* fragments, std::vector<double>& shares, CoincidentScratch& s,
+                             ClusteredPixel& out) {
+  const size_t before = out.samples.size();
+  s.order.resize(before);
+  for (size_t k = 0; k < before; ++k) s.order[k] = k;
+  std::sort(s.order.begin(), s.order.end(), [&](size_t x, size_t y) {
+    const DeepSample& a = out.samples[x];
+    const DeepSample& b = out.samples[y];
+    return std::make_tuple(a.z, a.zBack, coincidentKind(a), x) < std::make_tuple(b.z, b.zBack, coincidentKind(b), y);
+  });
+  s.replaced.assign(before, 0);
+  s.pairs.clear();
+  s.pairNext.clear();
+  s.pairHead.assign(before, -1);
+  for (size_t first = 0; first < before;) {
+    size_t last = first + 1;
+    uint64_t seen = out.samples[s.order[first]].mask.bits();
+    bool shared = false;
+    for (; last < before && sameRange(out.samples[s.order[first]], out.samples[s.order[last]]); ++last) {
+      const uint64_t m = out.samples[s.order[last]].mask.bits();
+      shared = shared || (seen & m) != 0;
+      seen |= m;
+    }
+    if (shared) {
+      const size_t classes = cellClasses(out, first, last, s);
+      for (size_t c = 0; c < classes; ++c) {
+        const int cell = __builtin_ctzll(s.classMask[c]);
+        classPieces(s.classMask[c], s.cellStart[cell], s.cellStart[cell + 1], shares, s, out);
+      }
+      for (size_t k = first; k < last; ++k) s.replaced[s.order[k]] = 1;
+    }
+    first = last;
+  }
+  if (!s.pairs.empty()) compactPieces(fragments, before, shares, s, out);
+}
 
 void sortByDepth(ClusteredPixel& out, SortScratch& scratch) {
   const size_t n = out.samples.size();
@@ -266,6 +444,7 @@ void unclusteredPixel(const Fragment* fragments, size_t count, const ClusterSett
   out.samples.reserve(count);
   out.objectIds.reserve(count);
   out.fragmentSample.assign(count, -1);
+  scratch.shares.clear();
   if (!singleRay) {
     collectCellBounds(fragments, count, scratch);
     rays.reset(fragments, count, settings.raysPerCell);
@@ -274,17 +453,23 @@ void unclusteredPixel(const Fragment* fragments, size_t count, const ClusterSett
     const Fragment& f = fragments[i];
     if (!singleRay && f.z < f.zBack) {
       const size_t first = scratch.boundStart[f.cell];
-      emitRangePieces(f, i, scratch.bounds.data() + first, scratch.boundEnd[f.cell] - first, rays, out);
+      emitRangePieces(f, i, scratch.bounds.data() + first, scratch.boundEnd[f.cell] - first, rays, scratch.shares,
+                      out);
       continue;
     }
     DeepSample s;
-    if (!wholeSample(f, i, singleRay, rays, s)) continue;
+    const double share = wholeSample(f, i, singleRay, rays, s);
+    if (share <= 0.0) continue;
     out.fragmentSample[i] = static_cast<int32_t>(out.samples.size());
     out.samples.push_back(s);
     out.objectIds.push_back(f.objectId);
+    scratch.shares.push_back(share);
   }
-  // n > 1: range pieces start at cut depths: restore (z, zBack) order, ties in construction order.
-  if (!singleRay) sortByDepth(out, sortScratch);
+  if (singleRay) return;
+  // n > 1: coincident shares summed, then (range pieces start at cut depths) (z, zBack)
+  // order restored, ties in construction order.
+  resolveCoincidentShares(fragments, scratch.shares, scratch.coincident, out);
+  sortByDepth(out, sortScratch);
 }
 
 }  // namespace deepref::deep::detail

@@ -9,6 +9,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "deep/cluster.h"
@@ -63,6 +64,38 @@ class CellRays {
 /// full coverage) when s rounds to 256. Never 0 for s > 0 that is partial.
 int coverageCountForShare(double share);
 
+/// Coverage counts for the coincident shares of one cell: share i's fraction of
+/// the sum, in 1/256 by largest remainder (ties to the lower index), so that the
+/// counts add up to exactly 256, each at least 1. counts.size() = shares.size() >= 2.
+void coincidentCounts(const double* shares, size_t n, int* counts);
+
+/// Buffers of resolveCoincidentShares(), reused across pixels.
+struct CoincidentScratch {
+  std::vector<size_t> order;          ///< sample indices by (z, zBack, kind)
+  std::vector<uint8_t> replaced;      ///< per sample: replaced by pieces
+  std::vector<size_t> cellStart;      ///< per cell of a run: offset of its member list (65 entries)
+  std::vector<size_t> cellMembers;    ///< run member indices covering each cell, in run order
+  std::vector<uint64_t> classMask;    ///< per class of cells with the same members
+  std::vector<int> classOfCell;       ///< per cell: its class, -1 outside the run's cells
+  std::vector<int> objectCount;       ///< per object piece of a class: its count
+  std::vector<std::pair<uint64_t, int32_t>> pairs;  ///< (class mask, piece) of each replaced member
+  std::vector<int32_t> pairHead;      ///< per sample: its last entry in pairs, -1
+  std::vector<int32_t> pairNext;      ///< per entry of pairs: the same member's previous entry, -1
+  std::vector<int32_t> newIndex;      ///< per sample (pieces included): its index after compaction
+};
+
+/// n > 1: every sample is plain (the share chain is plain "over"), except where
+/// samples of one depth range and kind (matte, point, hard or volume) share a cell
+/// (docs/clustering.md "Several rays per cell"): there, per class of cells covered
+/// by the same such samples, the samples of one object are summed into one plain
+/// sample, and those of different objects become ADDITIVE samples whose coverage
+/// counts (coincidentCounts) add up to exactly 256, so that both the contract's
+/// coincident sum and OpenDCX's additive accumulation close the cell's group there.
+/// shares[k] is sample k's share of its cells (aligned with out.samples, which
+/// are not yet sorted); fragmentSample is updated.
+void resolveCoincidentShares(const Fragment* fragments, std::vector<double>& shares, CoincidentScratch& scratch,
+                             ClusteredPixel& out);
+
 /// Buffers for sorting a ClusteredPixel by depth, reused across pixels.
 struct SortScratch {
   std::vector<size_t> order;
@@ -78,9 +111,11 @@ void sortByDepth(ClusteredPixel& out, SortScratch& scratch);
 /// The buffers of the unclustered path (ClusterSettings::enabled == false).
 struct UnclusteredScratch {
   std::vector<size_t> order;
+  std::vector<double> shares;      ///< n > 1: per output sample, its share of its cell
   std::vector<size_t> boundStart;  ///< per cell: offset of its bounds (65 entries)
   std::vector<size_t> boundEnd;    ///< per cell: end of its sorted unique bounds
   std::vector<float> bounds;       ///< per cell, the depths where range fragments are cut
+  CoincidentScratch coincident;    ///< n > 1 (also used by the clustered path)
 };
 
 /// One sample per fragment (ClusterSettings::enabled == false).

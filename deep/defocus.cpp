@@ -36,8 +36,9 @@ long discCount(long reach, double r2) {
 // [-reach, reach]^2, 0 outside the disc): offset k of n gets floor(256(k+1)/n) - floor(256k/n),
 // so they sum to exactly 256 and the coverage counts of every splat landing on one target
 // subpixel of a fully covered surface add up to exactly 256 (docs/deep-format.md section 4).
-// A disc of more than 256 points cannot give each one a whole count: there every offset
-// weighs 1 and the share is (sum of weights) / n, as before (the counts are then rounded).
+// A disc of more than 256 points cannot give each one a whole count: the same formula then
+// gives 256 of its points weight 1 and the others 0, spread evenly in row-major order (every
+// n/256-th point), so the counts still sum to 256 and every weight is a whole 1/256.
 std::vector<int> discWeights(long reach, double r2, long n) {
   const long side = 2 * reach + 1;
   std::vector<int> w(static_cast<size_t>(side * side), 0);
@@ -45,8 +46,7 @@ std::vector<int> discWeights(long reach, double r2, long n) {
   for (long dy = -reach; dy <= reach; ++dy)
     for (long dx = -reach; dx <= reach; ++dx) {
       if (static_cast<double>(dx * dx + dy * dy) > r2) continue;
-      w[static_cast<size_t>((dy + reach) * side + dx + reach)] =
-          n > 256 ? 1 : static_cast<int>((256 * (k + 1)) / n - (256 * k) / n);
+      w[static_cast<size_t>((dy + reach) * side + dx + reach)] = static_cast<int>((256 * (k + 1)) / n - (256 * k) / n);
       ++k;
     }
   return w;
@@ -81,7 +81,7 @@ void splatSample(const DeepSample& s, size_t sourceIndex, int px, int py, double
   const double r2 = radius * radius;
   const long n = discCount(reach, r2);
   const std::vector<int> weights = discWeights(reach, r2, n);
-  const double denominator = n > 256 ? static_cast<double>(n) : 256.0;
+  constexpr double denominator = 256.0;
   // Weights over the target region [8px - reach, 8px + 7 + reach]^2, relative.
   const long side = 8 + 2 * reach;
   std::map<std::pair<int, int>, std::map<long, uint64_t>> groups;  // target pixel -> weight -> mask

@@ -217,12 +217,14 @@ TEST(ClusterPixel, PartialCoverageWithFourRaysPerCell) {
   EXPECT_NEAR(p.g, 0.0, 1e-6);
   EXPECT_NEAR(p.b, 0.875, 1e-6);
   EXPECT_NEAR(p.a, 1.0, 1e-6);
-  // Red: one sample over the left half with a share of 1/4 of each cell (ADDITIVE at weight 1);
-  // blue: one full sample (left: its three rays' shares of 1/3 sum to 1).
+  // Red: one plain sample over the left half with a share of 1/4 of each cell (a layer of
+  // the cells' "over" chain, docs/clustering.md); blue: one full sample (left: its three
+  // rays' shares of 1/3 sum to 1). Nothing coincides, so nothing is ADDITIVE.
   ASSERT_EQ(out.samples.size(), 2u);
   EXPECT_EQ(out.samples[0].mask, kLeftHalfMask);
   EXPECT_EQ(out.samples[0].flags.coverageCount(), 0);
-  EXPECT_TRUE(out.samples[0].flags.additive());
+  EXPECT_FALSE(out.samples[0].flags.additive());
+  EXPECT_FALSE(out.samples[1].flags.additive());
   EXPECT_FLOAT_EQ(out.samples[0].a, 0.25f);
   EXPECT_EQ(out.objectIds[0], 1u);
   EXPECT_TRUE(out.samples[1].mask.isFull());

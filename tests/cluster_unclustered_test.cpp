@@ -138,19 +138,102 @@ TEST(ClusterPixelUnclustered, PartialCoverageWithFourRaysPerCell) {
   EXPECT_NEAR(p.g, 0.0, 1e-7);
   EXPECT_NEAR(p.b, 0.75 / 64, 1e-7);
   EXPECT_NEAR(p.a, 1.0 / 64, 1e-7);
-  // The red hit's share is a quarter of the cell: ADDITIVE at weight 1 (a visibility share
-  // is not a coverage fraction; docs/clustering.md), colour and alpha times 1/4.
-  ASSERT_EQ(out.samples.size(), 4u);
+  // The red hit's share is a quarter of the cell: a plain sample (a visibility share is one
+  // layer of the cell's "over" chain, not a coverage fraction; docs/clustering.md), colour and
+  // alpha times 1/4.
+  ASSERT_EQ(out.samples.size(), 2u);
   EXPECT_EQ(out.samples[0].z, 1.0f);
-  EXPECT_TRUE(out.samples[0].flags.additive());
+  EXPECT_FALSE(out.samples[0].flags.additive());
   EXPECT_EQ(out.samples[0].flags.coverageCount(), 0);
   EXPECT_FLOAT_EQ(out.samples[0].a, 0.25f);
-  // Each blue hit: H = 1 on its ray against a cell mean of 3/4 in front of z 2,
-  // so a share of 1/3; the three coincident shares sum to the rest of the cell.
-  for (int k = 1; k < 4; ++k) {
-    EXPECT_FLOAT_EQ(out.samples[k].a, 1.0f / 3.0f) << k;
+  // Each blue hit: H = 1 on its ray against a cell mean of 3/4 in front of z 2, so a share
+  // of 1/3. The three coincide in one cell and are of one object: summed into one plain
+  // sample of alpha 1 (the contract would merge three plain samples by OpenEXR's rule, and
+  // OpenDCX composites coincident ones in stored order), which holds all three fragments.
+  EXPECT_EQ(out.samples[1].z, 2.0f);
+  EXPECT_FLOAT_EQ(out.samples[1].a, 1.0f);
+  EXPECT_FLOAT_EQ(out.samples[1].b, 1.0f);
+  EXPECT_FALSE(out.samples[1].flags.additive());
+  EXPECT_EQ(out.samples[1].flags.coverageCount(), 0);
+  for (size_t i = 0; i < fragments.size(); ++i) EXPECT_EQ(out.fragmentSample[i], fragments[i].ray == 0 ? 0 : 1) << i;
+}
+
+TEST(ClusterPixelUnclustered, CoincidentSharesOfDifferentObjectsGetCountsSummingTo256) {
+  // Cell 5 only, 3 rays: each hits another object (red, green, blue, opaque) at z 2. The
+  // cell is the rays' mean (1/3, 1/3, 1/3, 1). The shares (1/3 each) coincide but cannot be
+  // summed into one sample (three objects): they are ADDITIVE, with counts by largest
+  // remainder of 256/3 = 85.33: 86, 85, 85 (the extra one to the first), adding up to exactly
+  // 256, so the contract sums them (a group of weight 1) and OpenDCX, which adds additive
+  // samples until their weights reach 1, closes the cell there too.
+  std::vector<Fragment> fragments;
+  for (int ray = 0; ray < 3; ++ray) {
+    Fragment f;
+    f.cell = 5, f.ray = static_cast<uint8_t>(ray), f.a = 1.0f, f.z = f.zBack = 2.0f;
+    f.flags = SampleFlags(SampleFlags::kHardSurface);
+    (ray == 0 ? f.r : ray == 1 ? f.g : f.b) = 1.0f;
+    f.objectId = static_cast<uint32_t>(10 + ray);
+    fragments.push_back(f);
+  }
+  ClusteredPixel out;
+  clusterPixel(fragments.data(), fragments.size(), unclustered(3), out);
+  ASSERT_EQ(out.samples.size(), 3u);
+  int total = 0;
+  for (size_t k = 0; k < 3; ++k) {
     EXPECT_TRUE(out.samples[k].flags.additive()) << k;
-    EXPECT_EQ(out.samples[k].flags.coverageCount(), 0) << k;  // weight 1: the three sum where they coincide
+    EXPECT_EQ(out.samples[k].flags.coverageCount(), out.objectIds[k] == 10 ? 86 : 85) << k;
+    EXPECT_FLOAT_EQ(out.samples[k].a, 1.0f / 3.0f) << k;
+    total += out.samples[k].flags.coverageCount();
+  }
+  EXPECT_EQ(total, 256);
+  const FlatPixel p = flattenClustered(out);
+  const double third = 1.0 / 3.0 / 64.0;
+  expectFlatNear(p, Rgba{third, third, third, 1.0 / 64.0}, 1e-7, "exact");
+  const OpenDcxPixel d = flattenPixelOpenDcx(out.samples.data(), out.samples.size());
+  expectFlatNear(FlatPixel{d.r, d.g, d.b, d.a}, Rgba{third, third, third, 1.0 / 64.0}, 1e-7, "OpenDCX");
+}
+
+TEST(ClusterPixel, CoincidentClustersOfOneCellAreSummedOrCounted) {
+  // Four rays per cell over the whole pixel, all at z 3. Rays 0, 1 see object 1, red on the
+  // left half of the pixel and green on the right (two clusters, A and C, more than the colour
+  // tolerance apart), rays 2, 3 see object 2, blue (one full cluster B). In every cell two
+  // clusters of different objects coincide with shares 1/2, so B is cut in two pieces (left
+  // with A, right with C) and each piece is ADDITIVE with count 128: 128 + 128 = 256 in every
+  // cell. Left cells (0.5, 0, 0.5, 1), right cells (0, 0.5, 0.5, 1): pixel (0.25, 0.25, 0.5, 1).
+  const SubpixelMask left(0x0F0F0F0F0F0F0F0Full);
+  std::vector<Fragment> fragments;
+  for (int cell = 0; cell < 64; ++cell)
+    for (int ray = 0; ray < 4; ++ray) {
+      Fragment f;
+      f.cell = static_cast<uint8_t>(cell), f.ray = static_cast<uint8_t>(ray), f.a = 1.0f, f.nz = 1.0f;
+      f.z = f.zBack = 3.0f;
+      f.flags = SampleFlags(SampleFlags::kHardSurface);
+      if (ray < 2) {
+        f.objectId = 1;
+        (left.test(cell) ? f.r : f.g) = 1.0f;
+      } else {
+        f.objectId = 2, f.b = 1.0f;
+      }
+      fragments.push_back(f);
+    }
+  ClusterSettings settings;
+  settings.raysPerCell = 4;
+  ClusteredPixel out;
+  clusterPixel(fragments.data(), fragments.size(), settings, out);
+  ASSERT_EQ(out.samples.size(), 4u);
+  for (size_t k = 0; k < 4; ++k) {
+    EXPECT_TRUE(out.samples[k].flags.additive()) << k;
+    EXPECT_EQ(out.samples[k].flags.coverageCount(), 128) << k;
+    EXPECT_TRUE(out.samples[k].mask == left || out.samples[k].mask == SubpixelMask(~left.bits())) << k;
+  }
+  const FlatPixel p = flattenClustered(out);
+  expectFlatNear(p, Rgba{0.25, 0.25, 0.5, 1.0}, 1e-6, "exact");
+  const OpenDcxPixel d = flattenPixelOpenDcx(out.samples.data(), out.samples.size());
+  expectFlatNear(FlatPixel{d.r, d.g, d.b, d.a}, Rgba{0.25, 0.25, 0.5, 1.0}, 1e-6, "OpenDCX");
+  for (size_t i = 0; i < fragments.size(); ++i) {
+    const int32_t k = out.fragmentSample[i];
+    ASSERT_GE(k, 0);
+    EXPECT_EQ(out.objectIds[static_cast<size_t>(k)], fragments[i].objectId) << i;
+    EXPECT_TRUE(out.samples[static_cast<size_t>(k)].mask.test(fragments[i].cell)) << i;
   }
 }
 

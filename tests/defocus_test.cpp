@@ -62,9 +62,11 @@ TEST(DefocusImage, AnInFocusImageIsTheIdentity) {
 
 TEST(DefocusImage, APointSizedSampleSpreadsOverItsCircleOfConfusion) {
   // One sample covering one subpixel, far out of focus, CoC clamped to exactly 4 px:
-  // radius 2 px = 16 subpixels. It must cover about pi * 16^2 = 804 subpixels
-  // (pi r^2 = 12.57 pixels; the lattice count differs by under 2%), all within 16
-  // subpixels of its own, and keep its energy: sum of alpha x covered subpixels = 1 * 1.
+  // radius 2 px = 16 subpixels, a disc of 797 lattice points (counted independently:
+  // #{dx^2 + dy^2 <= 256} over [-16, 16]^2). Weights are whole 1/256 counts summing to 256
+  // (docs/toolset.md "Defocus"), so exactly 256 of those points get 1/256 each: it covers
+  // 256 subpixels, each with count 1, all within 16 subpixels of its own, spread over the
+  // disc, and keeps its energy: sum of alpha x covered subpixels = 1 * 1.
   LensSettings lens;
   lens.focusDistance = 10.0;
   lens.fStop = 1.4;
@@ -85,6 +87,8 @@ TEST(DefocusImage, APointSizedSampleSpreadsOverItsCircleOfConfusion) {
         covered += s.mask.count();
         energy += static_cast<double>(s.a) * s.mask.count();
         EXPECT_TRUE(s.flags.additive());
+        EXPECT_EQ(s.flags.coverageCount(), 1);
+        EXPECT_FLOAT_EQ(s.a, 1.0f / 256.0f);
         EXPECT_FLOAT_EQ(s.r, s.a);  // colour stays proportional to alpha
         for (int bit = 0; bit < 64; ++bit)
           if (s.mask.test(bit)) {
@@ -93,8 +97,8 @@ TEST(DefocusImage, APointSizedSampleSpreadsOverItsCircleOfConfusion) {
           }
       }
     }
-  EXPECT_NEAR(covered, M_PI * 256.0, 0.02 * M_PI * 256.0);
-  EXPECT_NEAR(energy, 1.0, 1e-5);
+  EXPECT_EQ(covered, 256.0);
+  EXPECT_NEAR(energy, 1.0, 1e-6);
   EXPECT_LE(maxDistance, 16.0 + 1e-9);
   EXPECT_GE(maxDistance, 15.0);
 }
@@ -123,8 +127,9 @@ TEST(DefocusImage, CoverageCountsOfAFullyCoveredSubpixelSumToExactly256) {
   // The wall of the test above: every subpixel of the centre pixel is reached by splats of
   // the one depth from every subpixel within the CoC, so, per subpixel, the coverage counts
   // of the splats covering it must add up to exactly 256 (1 in 1/256 steps; docs/toolset.md
-  // "Defocus"). Rounding each share alone gave 9 x 28 = 252 with a 3-subpixel radius.
-  for (double coc : {0.75, 2.0}) {
+  // "Defocus"). Rounding each share alone gave 9 x 28 = 252 with a 3-subpixel radius. A CoC of
+  // 4 px is a disc of 797 points (more than 256), which once had weights 1/797 and rounded counts.
+  for (double coc : {0.75, 2.0, 4.0}) {
     LensSettings lens;
     lens.focusDistance = 10.0;
     lens.fStop = 1.4;
@@ -204,13 +209,15 @@ TEST(DefocusImage, GivesBitIdenticalResultsWithOneOrManyThreads) {
 }
 
 TEST(DefocusImage, BandedSharesKeepEachPixelsEnergyWithFewerSamples) {
-  // The point of APointSizedSample... with 3 share bands: every output pixel must hold
-  // the same energy (sum of alpha x covered subpixels) as with exact shares, since a
-  // band carries its subpixels' mean share, in at most 3 samples per pixel.
+  // A 2x2-subpixel sample blurred by a CoC of 2 px (a disc of 197 points, weights of 1 or 2
+  // counts, so many distinct shares per target pixel; a disc of more than 256 points has
+  // weights of 0 or 1 and too few distinct shares to band) with 3 share bands: every output
+  // pixel must hold the same energy (sum of alpha x covered subpixels) as with exact shares,
+  // since a band carries its subpixels' mean share, in at most 3 samples per pixel.
   LensSettings lens;
   lens.focusDistance = 10.0;
   lens.fStop = 1.4;
-  lens.maxCocPixels = 4.0;
+  lens.maxCocPixels = 2.0;
   const DeepImage in = DeepImage::fromPixels(Box2i{5, 5, 5, 5}, Box2i::fromSize(100, 100),
                                              {{sample(1, 1, 1, SubpixelMask(0x0000001818000000ull))}});
   const DeepImage exact = defocusImage(in, lens);

@@ -125,6 +125,11 @@ TEST(OpenDcxWriters, EveryWrittenFileFlattensInOpenDcxAsPredicted) {
   std::cout << "\n";
   EXPECT_EQ(total.byReason.count(dd::openDcxDepartureName(dd::OpenDcxDeparture::kMatteColour)), 0u);
   EXPECT_EQ(total.byReason.count(dd::openDcxDepartureName(dd::OpenDcxDeparture::kCoincidentOrder)), 0u);
+  // The writers' weights: renders at 4 rays per cell write plain share samples (ADDITIVE only
+  // where shares of different objects coincide, with counts adding up to 256), defocus counts
+  // add up to 256, so no pixel departs by OpenDCX's additive rule (432 did when shares were
+  // ADDITIVE at weight 1). Only the overlap approximation remains (411 pixels when measured).
+  EXPECT_EQ(total.byReason.count(dd::openDcxDepartureName(dd::OpenDcxDeparture::kAdditive)), 0u);
 }
 
 }  // namespace
