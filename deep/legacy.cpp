@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstring>
 
+#include "deep/sample_model.h"
+
 namespace deepref::deep {
 namespace {
 
@@ -17,6 +19,40 @@ bool summable(const ConstPixelRef& p, size_t a, size_t b) {
   return p.idCount == 0 ||
          std::memcmp(p.ids + a * p.idCount, p.ids + b * p.idCount, p.idCount * sizeof(uint32_t)) == 0;
 }
+
+/// The contract's additive groups (docs/deep-format.md section 5) as a plain "over" chain.
+/// Consecutive additive samples (after the coincident sum) form groups in depth order that
+/// close once their weights reach kAdditiveGroupFull (a weight below the alpha counts as the
+/// alpha). Member j of a group stands beside the members in front of it, not behind them: its
+/// group lets 1 - A through in front of it (A: the alphas of those members), so for "over"
+/// it becomes colour and alpha / (1 - A). Then the chain's factors telescope,
+/// prod (1 - alpha') = 1 - sum alpha, and every member is seen through every other sample
+/// exactly as in the group rule (exact for points; hard and volume ranges of a group are
+/// approximated). A sample that would take its group past 1 starts the next one.
+class AdditiveChain {
+ public:
+  /// Sample s (of coverage weight `summed`: the weights of the coincident samples summed into it).
+  DeepSample apply(const DeepSample& s, double summed) {
+    if (!s.flags.additive()) return s;
+    const double weight = std::max<double>(std::min(1.0, summed), std::clamp(s.a, 0.0f, 1.0f));
+    if (filled_ >= kAdditiveGroupFull || filled_ + weight > 1.0 + 1e-9) filled_ = 0.0, alpha_ = 0.0;
+    DeepSample out = s;
+    const double through = 1.0 - alpha_;
+    if (through > 1e-12) {
+      out.r = static_cast<float>(s.r / through);
+      out.g = static_cast<float>(s.g / through);
+      out.b = static_cast<float>(s.b / through);
+      out.a = static_cast<float>(std::min(1.0, std::clamp(s.a, 0.0f, 1.0f) / through));
+    }
+    filled_ += weight;
+    alpha_ = std::min(1.0, alpha_ + std::clamp(s.a, 0.0f, 1.0f));
+    return out;
+  }
+
+ private:
+  double filled_ = 1.0;  ///< the open group's weight (1: none open)
+  double alpha_ = 0.0;   ///< the open group's summed alpha
+};
 
 }  // namespace
 
@@ -52,15 +88,18 @@ DeepImage toLegacy(const DeepImage& image, LegacyStats* stats) {
     for (size_t s = 0; s < p.count; ++s) order[s] = s;
     std::stable_sort(order.begin(), order.end(),
                      [&](size_t x, size_t y) { return sampleDepthLess(p.samples[x], p.samples[y]); });
+    AdditiveChain chain;
     for (size_t k = 0; k < order.size(); ++k) {
       const size_t s = order[k];
       DeepSample sum = p.samples[s];
+      double weight = sum.flags.coverageWeight();
       // Later samples of the same (z, zBack) that sum into this one.
       size_t j = k + 1;
       while (j < order.size() && p.samples[order[j]].z == sum.z && p.samples[order[j]].zBack == sum.zBack) {
         if (summable(p, s, order[j])) {
           const DeepSample& t = p.samples[order[j]];
           sum.r += t.r, sum.g += t.g, sum.b += t.b, sum.a = std::min(1.0f, sum.a + t.a);
+          weight += t.flags.coverageWeight();
           ++local.additiveSummed;
           order.erase(order.begin() + static_cast<std::ptrdiff_t>(j));
         } else {
@@ -69,7 +108,7 @@ DeepImage toLegacy(const DeepImage& image, LegacyStats* stats) {
       }
       if (sum.flags.matte()) ++local.mattesBlackened;
       kept[i].push_back(s);
-      values[i].push_back(foldCoverage(sum));
+      values[i].push_back(foldCoverage(chain.apply(sum, weight)));
     }
     counts[i] = static_cast<uint32_t>(kept[i].size());
     local.inputSamples += p.count;

@@ -32,7 +32,10 @@ DeepSample foldCoverage(const DeepSample& sample);
 /// The legacy form of a whole image: every sample folded with foldCoverage();
 /// coincident ADDITIVE samples of one pixel with equal depth range, mask and
 /// ids are first summed into one (as the masked flattener sums them; a plain
-/// "over" would not), keeping the first one's AOV values. Pixels come out
+/// "over" would not), keeping the first one's AOV values; then the additive
+/// groups of docs/deep-format.md section 5 are turned into an "over" chain (a
+/// member's colour and alpha divided by what its group lets through in front of
+/// it: exact for points whose masks are full or 0, docs/clustering.md "Legacy export"). Pixels come out
 /// sorted by (z, zBack), ties in input order. Windows, channels, ids, manifest,
 /// attributes are kept; the result is tidy when the input is. Thread safe.
 DeepImage toLegacy(const DeepImage& image, LegacyStats* stats = nullptr);

@@ -88,6 +88,29 @@ TEST(ToLegacy, SumsCoincidentAdditiveSamplesLikeTheMaskedFlattener) {
   expectRgba(legacyFlatten(plain), 0.75, 0, 0, 0.75);
 }
 
+TEST(ToLegacy, FollowsTheAdditiveGroupRuleAtTwoDepths) {
+  // Contract "additive depths" (docs/deep-format.md section 5, worked by hand): red (1, 0.5,
+  // w 0.5) and blue (2, 0.5, w 0.5), full masks: one group, side by side: (0.5, 0, 0.5, 1).
+  // A plain "over" of the samples as stored would give (0.5, 0, 0.25, 0.75); the legacy form
+  // divides blue by what its group lets through in front of it (1 - 0.5): alpha 1, blue 1.
+  const SubpixelMask full = SubpixelMask::full();
+  const std::vector<DeepSample> depths = {point(1, 0.5f, 0.5f, 0, 0, full, 32772),
+                                          point(2, 0.5f, 0, 0, 0.5f, full, 32772)};
+  expectRgba(legacyFlatten(depths), 0.5, 0, 0.5, 1);
+  const FlatPixel exact = flattenPixel(depths.data(), depths.size());
+  expectRgba(exact, 0.5, 0, 0.5, 1);
+  // A plain green point (alpha 0.5) between them, at 1.5. By hand: red fills its half: 0.5 red;
+  // green is seen through the group's 1 - 0.5 in front of it: 0.25 green; blue, opaque in its
+  // half, is seen through the green: 0.5 * 0.5 = 0.25 blue; alpha 1.
+  const std::vector<DeepSample> between = {depths[0], point(1.5f, 0.5f, 0, 0.5f, 0, full, 1), depths[1]};
+  expectRgba(flattenPixel(between.data(), between.size()), 0.5, 0.25, 0.25, 1);
+  expectRgba(legacyFlatten(between), 0.5, 0.25, 0.25, 1);
+  // Two groups: weights 0.5 + 0.5 close the first at depth 2; a third additive point (3, 0.5
+  // white, w 0.5) starts a new one and is seen through nothing of its own group: alpha stays 1.
+  const std::vector<DeepSample> three = {depths[0], depths[1], point(3, 0.5f, 0.5f, 0.5f, 0.5f, full, 32772)};
+  expectRgba(legacyFlatten(three), 0.5, 0, 0.5, 1);
+}
+
 TEST(ToLegacy, WritesMattesAsBlackHoldouts) {
   // Black matte (1,1,1,0,full,3) over white (2,2,1,1,full,1): masked (0,0,0,0).
   // A plain reader has no matte: the holdout stays black but counts its alpha.
