@@ -11,6 +11,7 @@
 
 #include "common/error.h"
 #include "deep/edit.h"
+#include "deep/legacy.h"
 #include "deep/merge.h"
 #include "deep/pixel_work.h"
 #include "deep/sample_model.h"
@@ -22,13 +23,21 @@ namespace {
 // Cumulative alpha of sample h in front of depth z, a point at z counting.
 double alphaBefore(const DeepSample& h, double z) { return alphaInFront(shapeOf(h), z, PointAtDepth::kInFront); }
 
+// The holdout samples covering one group of subpixels, in depth order, with the
+// contract's additive groups turned into a plain "over" chain (AdditiveChain,
+// deep/legacy.h): their product of (1 - alpha) is then each group's 1 - sum of alphas
+// (docs/deep-format.md section 5), where independent factors would hold out too little.
 struct Holdout {
-  const DeepSample* samples = nullptr;
-  std::vector<uint32_t> members;  // holdout samples covering this group of subpixels
+  std::vector<DeepSample> chain;
+
+  Holdout(const DeepSample* samples, const std::vector<uint32_t>& members) {
+    AdditiveChain groups;
+    for (uint32_t h : members) chain.push_back(groups.apply(samples[h]));
+  }
 
   double transmission(double z) const {
     double t = 1.0;
-    for (uint32_t h : members) t *= 1.0 - alphaBefore(samples[h], z);
+    for (const DeepSample& h : chain) t *= 1.0 - alphaBefore(h, z);
     return t;
   }
 
@@ -38,8 +47,7 @@ struct Holdout {
   // with matte samples (whose own emission is 0), folded in sorted order.
   double pointShare(const DeepSample& s) const {
     double t = 1.0, alpha = s.a, share = 1.0;
-    for (uint32_t h : members) {
-      const DeepSample& p = samples[h];
+    for (const DeepSample& p : chain) {
       if (!(p.isPoint() && p.z == s.z)) {
         t *= 1.0 - alphaBefore(p, s.z);
         continue;
@@ -110,26 +118,63 @@ struct Piece {
   size_t source = 0;    // index of the IN sample it comes from
 };
 
+// The additive group (docs/deep-format.md section 5) of each piece, -1 for the others:
+// pieces sorted by depth, all covering the same subpixels, so the groups are the
+// contract's (coincident additive pieces join one, their weights summed).
+std::vector<int> additiveGroups(const std::vector<Piece>& pieces) {
+  std::vector<int> group(pieces.size(), -1);
+  int current = -1;
+  double filled = 1.0;
+  for (size_t k = 0; k < pieces.size(); ++k) {
+    const DeepSample& s = pieces[k].original;
+    if (!s.flags.additive()) continue;
+    const double weight = std::max<double>(s.flags.coverageWeight(), std::clamp(s.a, 0.0f, 1.0f));
+    const DeepSample* prev = k > 0 && group[k - 1] >= 0 ? &pieces[k - 1].original : nullptr;
+    const bool coincident = prev && prev->z == s.z && prev->zBack == s.zBack &&
+                            prev->flags.matte() == s.flags.matte() && prev->flags.hardSurface() == s.flags.hardSurface();
+    if (!coincident && (filled >= kAdditiveGroupFull || filled + weight > 1.0 + 1e-9)) ++current, filled = 0.0;
+    group[k] = current;
+    filled += weight;
+  }
+  return group;
+}
+
 // A sample attenuated by the holdout would also let more of the samples behind
-// it through than before. Scale each piece by prod(1 - a_j) / prod(1 - a'_j)
-// over the pieces j lying wholly in front of it (a: original alpha, a': cut
-// alpha), so that a plain flatten of the cut pieces gives each piece exactly
-// the contribution it has in the matte (deferred) result. Pieces that overlap
-// in depth keep the factor of what lies wholly in front of them.
+// it through than before. Scale each piece by T / T' over the pieces j lying wholly
+// in front of it (T: what they let through with their original alphas a, T': with
+// their cut alphas a'), so that a plain flatten of the cut pieces gives each piece
+// exactly the contribution it has in the matte (deferred) result. T is the product
+// of (1 - a_j) over plain pieces and of 1 - sum a_j over each additive group's
+// members, leaving out the piece's own group (a member is beside its group, not
+// behind it). Pieces that overlap in depth keep the factor of what lies wholly in
+// front of them.
 void compensateAttenuation(std::vector<Piece>& pieces) {
   std::stable_sort(pieces.begin(), pieces.end(),
                    [](const Piece& x, const Piece& y) { return sampleDepthLess(x.original, y.original); });
-  std::vector<double> cutAlpha(pieces.size());
+  const std::vector<int> group = additiveGroups(pieces);
+  const int groups = group.empty() ? 0 : *std::max_element(group.begin(), group.end()) + 1;
+  std::vector<double> cutAlpha(pieces.size()), sumBefore(static_cast<size_t>(groups)), sumAfter(sumBefore.size());
   for (size_t k = 0; k < pieces.size(); ++k) {
     const DeepSample& sk = pieces[k].original;
     double before = 1.0, after = 1.0;
+    std::fill(sumBefore.begin(), sumBefore.end(), 0.0);
+    std::fill(sumAfter.begin(), sumAfter.end(), 0.0);
     for (size_t j = 0; j < k; ++j) {
       const DeepSample& sj = pieces[j].original;
       const double back = sj.isPoint() ? sj.z : sj.zBack;
       const bool whollyInFront = sj.isPoint() ? back < sk.z : back <= sk.z;
-      if (!whollyInFront) continue;
-      before *= 1.0 - sj.a;
-      after *= 1.0 - cutAlpha[j];
+      if (!whollyInFront || (group[j] >= 0 && group[j] == group[k])) continue;
+      if (group[j] >= 0) {
+        sumBefore[static_cast<size_t>(group[j])] += sj.a;
+        sumAfter[static_cast<size_t>(group[j])] += cutAlpha[j];
+      } else {
+        before *= 1.0 - sj.a;
+        after *= 1.0 - cutAlpha[j];
+      }
+    }
+    for (size_t g = 0; g < sumBefore.size(); ++g) {
+      before *= std::max(0.0, 1.0 - sumBefore[g]);
+      after *= std::max(0.0, 1.0 - sumAfter[g]);
     }
     if (after > 0.0 && before < after) pieces[k].cut = scaled(pieces[k].cut, before / after);
     cutAlpha[k] = pieces[k].cut.a;
@@ -197,9 +242,47 @@ void cutPixel(ConstPixelRef in, const DeepSample* hold, size_t holdCount, PixelW
 
 }  // namespace
 
+// One pixel of the holdout (sorted) as mattes, its additive groups turned into plain
+// "over" chains per class of subpixels covered by the same additive samples.
+void matteChains(ConstPixelRef p, PixelWork& out) {
+  std::map<std::vector<uint32_t>, uint64_t> classes;  // additive samples covering -> subpixels
+  for (int bit = 0; bit < SubpixelMask::kBits; ++bit) {
+    std::vector<uint32_t> key;
+    for (size_t j = 0; j < p.count; ++j)
+      if (p.samples[j].flags.additive() && p.samples[j].mask.covers(bit)) key.push_back(static_cast<uint32_t>(j));
+    if (!key.empty()) classes[key] |= uint64_t{1} << bit;
+  }
+  for (size_t j = 0; j < p.count; ++j) {
+    if (p.samples[j].flags.additive()) continue;
+    out.push(p.samples[j], p.extras + j * p.extraCount, p.ids + j * p.idCount);
+  }
+  for (const auto& [members, bits] : classes) {
+    AdditiveChain chain;
+    for (uint32_t j : members) {
+      DeepSample s = chain.apply(p.samples[j]);
+      if (bits != ~uint64_t{0} || !p.samples[j].mask.coversAll()) s.mask = SubpixelMask(bits);
+      out.push(s, p.extras + j * p.extraCount, p.ids + j * p.idCount);
+    }
+  }
+  out.sort();
+}
+
 DeepImage markMatte(const DeepImage& holdout) {
   DeepImage out = holdout;
-  for (DeepSample& s : out.allSamples()) s.flags = s.flags.withMatte(true);
+  bool additive = false;
+  for (DeepSample& s : out.allSamples()) {
+    s.flags = s.flags.withMatte(true);
+    additive = additive || s.flags.additive();
+  }
+  if (additive) {
+    // The image's own additive groups would take the holdout's in (groups form over every
+    // additive sample of a subpixel): the holdout's become plain "over" chains (AdditiveChain).
+    sortSamples(out, "holdout");
+    std::vector<PixelWork> work(out.pixelCount(),
+                                PixelWork(out.layout().extraChannels.size(), out.layout().idChannels.size()));
+    tbb::parallel_for(size_t{0}, out.pixelCount(), [&](size_t i) { matteChains(std::as_const(out).pixel(i), work[i]); });
+    out = assemble(out, work);
+  }
   blackenMattes(out);  // written black, colour kept for `matte --clear` (OpenDCX adds a matte's colour)
   return out;
 }

@@ -20,41 +20,26 @@ bool summable(const ConstPixelRef& p, size_t a, size_t b) {
          std::memcmp(p.ids + a * p.idCount, p.ids + b * p.idCount, p.idCount * sizeof(uint32_t)) == 0;
 }
 
-/// The contract's additive groups (docs/deep-format.md section 5) as a plain "over" chain.
-/// Consecutive additive samples (after the coincident sum) form groups in depth order that
-/// close once their weights reach kAdditiveGroupFull (a weight below the alpha counts as the
-/// alpha). Member j of a group stands beside the members in front of it, not behind them: its
-/// group lets 1 - A through in front of it (A: the alphas of those members), so for "over"
-/// it becomes colour and alpha / (1 - A). Then the chain's factors telescope,
-/// prod (1 - alpha') = 1 - sum alpha, and every member is seen through every other sample
-/// exactly as in the group rule (exact for points; hard and volume ranges of a group are
-/// approximated). A sample that would take its group past 1 starts the next one.
-class AdditiveChain {
- public:
-  /// Sample s (of coverage weight `summed`: the weights of the coincident samples summed into it).
-  DeepSample apply(const DeepSample& s, double summed) {
-    if (!s.flags.additive()) return s;
-    const double weight = std::max<double>(std::min(1.0, summed), std::clamp(s.a, 0.0f, 1.0f));
-    if (filled_ >= kAdditiveGroupFull || filled_ + weight > 1.0 + 1e-9) filled_ = 0.0, alpha_ = 0.0;
-    DeepSample out = s;
-    const double through = 1.0 - alpha_;
-    if (through > 1e-12) {
-      out.r = static_cast<float>(s.r / through);
-      out.g = static_cast<float>(s.g / through);
-      out.b = static_cast<float>(s.b / through);
-      out.a = static_cast<float>(std::min(1.0, std::clamp(s.a, 0.0f, 1.0f) / through));
-    }
-    filled_ += weight;
-    alpha_ = std::min(1.0, alpha_ + std::clamp(s.a, 0.0f, 1.0f));
-    return out;
-  }
-
- private:
-  double filled_ = 1.0;  ///< the open group's weight (1: none open)
-  double alpha_ = 0.0;   ///< the open group's summed alpha
-};
-
 }  // namespace
+
+DeepSample AdditiveChain::apply(const DeepSample& s, double summed) {
+  if (!s.flags.additive()) return s;
+  const double alpha = std::clamp(static_cast<double>(s.a), 0.0, 1.0);
+  const double weight = std::max(std::min(1.0, summed), alpha);
+  if (filled_ >= kAdditiveGroupFull || filled_ + weight > 1.0 + 1e-9) filled_ = 0.0, alpha_ = 0.0;
+  DeepSample out = s;
+  const double through = 1.0 - alpha_;
+  if (through > 1e-12) {
+    out.r = static_cast<float>(s.r / through);
+    out.g = static_cast<float>(s.g / through);
+    out.b = static_cast<float>(s.b / through);
+    out.a = static_cast<float>(std::min(1.0, alpha / through));
+  }
+  out.flags = s.flags.withCoverageCount(0);  // clears ADDITIVE with the count
+  filled_ += weight;
+  alpha_ = std::min(1.0, alpha_ + alpha);
+  return out;
+}
 
 DeepSample foldCoverage(const DeepSample& sample) {
   DeepSample out = sample;

@@ -23,6 +23,29 @@ struct LegacyStats {
   size_t additiveSummed = 0;   ///< coincident additive samples summed into another one
 };
 
+/// The contract's additive groups (docs/deep-format.md section 5) as a plain "over" chain,
+/// for the samples of one subpixel (or of subpixels covered by the same additive samples),
+/// fed in depth order. Consecutive additive samples form groups that close once their
+/// weights reach kAdditiveGroupFull (a weight below the alpha counts as the alpha). Member j
+/// of a group stands beside the members in front of it, not behind them: its group lets
+/// 1 - A through in front of it (A: the alphas of those members), so for "over" it becomes
+/// colour and alpha / (1 - A), plain (ADDITIVE and count cleared). The chain's factors then
+/// telescope, prod (1 - alpha') = 1 - sum alpha, and every member is seen through every other
+/// sample as in the group rule: exact for points and for hard members that do not overlap
+/// in depth; overlapping hard and volume members are approximated. A sample that would take
+/// its group past 1 starts the next group whole (the contract splits it). Non-additive
+/// samples pass unchanged.
+class AdditiveChain {
+ public:
+  /// Sample s, of coverage weight `summed` (the weights of coincident samples summed into it).
+  DeepSample apply(const DeepSample& s, double summed);
+  DeepSample apply(const DeepSample& s) { return apply(s, s.flags.coverageWeight()); }
+
+ private:
+  double filled_ = 1.0;  ///< the open group's weight (1: none open)
+  double alpha_ = 0.0;   ///< the open group's summed alpha
+};
+
 /// One sample in legacy form: colour and alpha times the mask's coverage
 /// (count/64; 1 for an empty mask), mask 0, flags 0. A matte keeps its folded
 /// alpha with black colour: it still hides what is behind it for a plain

@@ -183,6 +183,51 @@ TEST(HoldoutImage, CoincidentPointsShareAsTheFlattenerMergesThem) {
   }
 }
 
+DeepSample additivePoint(float z, float a, float r, float g, float b) {
+  DeepSample s;
+  s.z = s.zBack = z, s.a = a, s.r = r, s.g = g, s.b = b;
+  s.flags = SampleFlags(32772);  // ADDITIVE, count 128: weight 0.5
+  return s;
+}
+
+void expectRgba(const FlatPixel& f, double r, double g, double b, double a, const std::string& what) {
+  EXPECT_NEAR(f.r, r, 1e-6) << what;
+  EXPECT_NEAR(f.g, g, 1e-6) << what;
+  EXPECT_NEAR(f.b, b, 1e-6) << what;
+  EXPECT_NEAR(f.a, a, 1e-6) << what;
+}
+
+TEST(HoldoutImage, AHoldoutsAdditiveGroupHoldsOutAsOneLayer) {
+  // The holdout is a partial-coverage group at two depths (docs/deep-format.md section 5):
+  // points of alpha 0.5, weight 0.5 at z 1 and z 2, side by side: the group is opaque from
+  // z 2 on, so the opaque white point at z 3 is held out completely: (0, 0, 0, 0). Held out
+  // by independent factors it would keep 0.5 * 0.5 = 0.25.
+  const DeepImage hold = onePixel({additivePoint(1, 0.5f, 0.5f, 0.5f, 0.5f), additivePoint(2, 0.5f, 0.5f, 0.5f, 0.5f)});
+  for (HoldoutMode mode : {HoldoutMode::kMatte, HoldoutMode::kDestructive}) {
+    const std::string what = mode == HoldoutMode::kMatte ? "matte" : "destructive";
+    expectRgba(flat(holdoutImage(onePixel({sample(3, 3, 1, 1, {}, 1)}), hold, mode)), 0, 0, 0, 0, what);
+    // The image's own group and the holdout's stay apart: a holdout group of one point (z 1,
+    // alpha 0.25, weight 0.5, open) in front of the image's red additive point (z 2, alpha 0.5,
+    // weight 0.5, opaque in its half): the red is seen through 1 - 0.25: (0.375, 0, 0, 0.375).
+    // In one merged group the red would stand beside the matte and keep 0.5.
+    const DeepImage red = onePixel({additivePoint(2, 0.5f, 0.5f, 0, 0)});
+    expectRgba(flat(holdoutImage(red, onePixel({additivePoint(1, 0.25f, 0, 0, 0)}), mode)), 0.375, 0, 0, 0.375, what);
+  }
+}
+
+TEST(HoldoutImage, AnImagesAdditiveGroupIsCutBesideItself) {
+  // The image is a group at two depths: red (z 1, alpha 0.5, weight 0.5) and blue (z 3, alpha
+  // 0.5, weight 0.5), each opaque in its half; the holdout plain points of alpha 0.5 at z 0.5
+  // and z 2. By hand: red's half sees the first holdout: 0.5 * 0.5 = 0.25 red; blue's half
+  // sees both: 0.5 * 0.25 = 0.125 blue; alpha 0.375. The destructive cut must not compensate
+  // blue for the red's attenuation (red is beside blue, not in front of it).
+  const DeepImage image = onePixel({additivePoint(1, 0.5f, 0.5f, 0, 0), additivePoint(3, 0.5f, 0, 0, 0.5f)});
+  const DeepImage hold = onePixel({sample(0.5f, 0.5f, 0.5f, 0), sample(2, 2, 0.5f, 0)});
+  for (HoldoutMode mode : {HoldoutMode::kMatte, HoldoutMode::kDestructive})
+    expectRgba(flat(holdoutImage(image, hold, mode)), 0.25, 0, 0.125, 0.375,
+               mode == HoldoutMode::kMatte ? "matte" : "destructive");
+}
+
 TEST(HoldoutImage, MatteModeUnitesWindowsAndKeepsTheHoldoutFlags) {
   const DeepImage in = DeepImage::fromPixels(Box2i{0, 0, 0, 0}, {{sample(2, 2, 1, 1, {}, 1)}});
   const DeepImage hold = DeepImage::fromPixels(Box2i{1, 0, 1, 0}, {{sample(1, 2, 0.5f, 0)}});
