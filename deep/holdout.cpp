@@ -242,31 +242,6 @@ void cutPixel(ConstPixelRef in, const DeepSample* hold, size_t holdCount, PixelW
 
 }  // namespace
 
-// One pixel of the holdout (sorted) as mattes, its additive groups turned into plain
-// "over" chains per class of subpixels covered by the same additive samples.
-void matteChains(ConstPixelRef p, PixelWork& out) {
-  std::map<std::vector<uint32_t>, uint64_t> classes;  // additive samples covering -> subpixels
-  for (int bit = 0; bit < SubpixelMask::kBits; ++bit) {
-    std::vector<uint32_t> key;
-    for (size_t j = 0; j < p.count; ++j)
-      if (p.samples[j].flags.additive() && p.samples[j].mask.covers(bit)) key.push_back(static_cast<uint32_t>(j));
-    if (!key.empty()) classes[key] |= uint64_t{1} << bit;
-  }
-  for (size_t j = 0; j < p.count; ++j) {
-    if (p.samples[j].flags.additive()) continue;
-    out.push(p.samples[j], p.extras + j * p.extraCount, p.ids + j * p.idCount);
-  }
-  for (const auto& [members, bits] : classes) {
-    AdditiveChain chain;
-    for (uint32_t j : members) {
-      DeepSample s = chain.apply(p.samples[j]);
-      if (bits != ~uint64_t{0} || !p.samples[j].mask.coversAll()) s.mask = SubpixelMask(bits);
-      out.push(s, p.extras + j * p.extraCount, p.ids + j * p.idCount);
-    }
-  }
-  out.sort();
-}
-
 DeepImage markMatte(const DeepImage& holdout) {
   DeepImage out = holdout;
   bool additive = false;
@@ -280,7 +255,8 @@ DeepImage markMatte(const DeepImage& holdout) {
     sortSamples(out, "holdout");
     std::vector<PixelWork> work(out.pixelCount(),
                                 PixelWork(out.layout().extraChannels.size(), out.layout().idChannels.size()));
-    tbb::parallel_for(size_t{0}, out.pixelCount(), [&](size_t i) { matteChains(std::as_const(out).pixel(i), work[i]); });
+    tbb::parallel_for(size_t{0}, out.pixelCount(),
+                      [&](size_t i) { additiveGroupsAsChains(std::as_const(out).pixel(i), work[i]); });
     out = assemble(out, work);
   }
   blackenMattes(out);  // written black, colour kept for `matte --clear` (OpenDCX adds a matte's colour)

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cstring>
+#include <map>
+#include <numeric>
 
 #include "deep/sample_model.h"
 
@@ -39,6 +41,31 @@ DeepSample AdditiveChain::apply(const DeepSample& s, double summed) {
   filled_ += weight;
   alpha_ = std::min(1.0, alpha_ + alpha);
   return out;
+}
+
+void additiveGroupsAsChains(ConstPixelRef p, PixelWork& out) {
+  std::vector<uint32_t> order(p.count);
+  std::iota(order.begin(), order.end(), 0u);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](uint32_t x, uint32_t y) { return sampleDepthLess(p.samples[x], p.samples[y]); });
+  std::map<std::vector<uint32_t>, uint64_t> classes;  // additive samples covering (depth order) -> subpixels
+  for (int bit = 0; bit < SubpixelMask::kBits; ++bit) {
+    std::vector<uint32_t> key;
+    for (uint32_t j : order)
+      if (p.samples[j].flags.additive() && p.samples[j].mask.covers(bit)) key.push_back(j);
+    if (!key.empty()) classes[key] |= uint64_t{1} << bit;
+  }
+  for (size_t j = 0; j < p.count; ++j)
+    if (!p.samples[j].flags.additive()) out.push(p.samples[j], p.extras + j * p.extraCount, p.ids + j * p.idCount);
+  for (const auto& [members, bits] : classes) {
+    AdditiveChain chain;
+    for (uint32_t j : members) {
+      DeepSample s = chain.apply(p.samples[j]);
+      if (bits != ~uint64_t{0} || !p.samples[j].mask.coversAll()) s.mask = SubpixelMask(bits);
+      out.push(s, p.extras + j * p.extraCount, p.ids + j * p.idCount);
+    }
+  }
+  out.sort();
 }
 
 DeepSample foldCoverage(const DeepSample& sample) {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "deep/image.h"
+#include "deep/pixel_work.h"
 #include "deep/sample.h"
 
 namespace deepref::deep {
@@ -45,6 +46,12 @@ class AdditiveChain {
   double filled_ = 1.0;  ///< the open group's weight (1: none open)
   double alpha_ = 0.0;   ///< the open group's summed alpha
 };
+
+/// Pixel p with its additive groups as plain "over" chains (AdditiveChain), per class of
+/// subpixels covered by the same additive samples (a sample covering several classes is
+/// written once per class, its AOVs and ids copied); the other samples unchanged. Used where
+/// the groups of two files would otherwise meet (holdout's mattes, merge). Output sorted.
+void additiveGroupsAsChains(ConstPixelRef p, PixelWork& out);
 
 /// One sample in legacy form: colour and alpha times the mask's coverage
 /// (count/64; 1 for an empty mask), mask 0, flags 0. A matte keeps its folded

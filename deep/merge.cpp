@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "common/error.h"
+#include "deep/legacy.h"
 #include "deep/pixel_work.h"
 #include "deep/sample_model.h"
 
@@ -316,13 +317,67 @@ IdRemapPointers mergeManifests(const std::vector<const DeepImage*>& inputs,
   return pointers;
 }
 
+// Per pixel of `in`'s data window: it holds an additive sample.
+std::vector<uint8_t> additivePixels(const DeepImage& in) {
+  std::vector<uint8_t> has(in.pixelCount(), 0);
+  for (size_t i = 0; i < in.pixelCount(); ++i) {
+    const ConstPixelRef p = in.pixel(i);
+    for (size_t j = 0; j < p.count && !has[i]; ++j) has[i] = p.samples[j].flags.additive();
+  }
+  return has;
+}
+
+// The additive groups (docs/deep-format.md section 5) form over every additive sample of a
+// subpixel, so where two inputs both have additive samples in a pixel their groups would
+// mix. There each input's groups become plain "over" chains (deep::additiveGroupsAsChains),
+// which keep each file's meaning. Returns the inputs to merge (converted copies in `store`).
+std::vector<const DeepImage*> separateAdditiveGroups(const std::vector<const DeepImage*>& inputs,
+                                                     std::vector<DeepImage>& store) {
+  std::vector<std::vector<uint8_t>> has;
+  size_t withAdditive = 0;
+  for (const DeepImage* in : inputs) {
+    has.push_back(additivePixels(*in));
+    withAdditive += std::count(has.back().begin(), has.back().end(), 1) > 0;
+  }
+  std::vector<const DeepImage*> use = inputs;
+  if (withAdditive < 2) return use;
+  store.resize(inputs.size());
+  for (size_t k = 0; k < inputs.size(); ++k) {
+    const DeepImage& in = *inputs[k];
+    auto meets = [&](size_t i) {
+      if (!has[k][i]) return false;
+      const int x = in.dataWindow().minX + static_cast<int>(i % static_cast<size_t>(in.width()));
+      const int y = in.dataWindow().minY + static_cast<int>(i / static_cast<size_t>(in.width()));
+      for (size_t j = 0; j < inputs.size(); ++j)
+        if (j != k && inputs[j]->dataWindow().contains(x, y) && has[j][inputs[j]->pixelIndex(x, y)]) return true;
+      return false;
+    };
+    std::vector<PixelWork> work(in.pixelCount(), PixelWork(in.layout().extraChannels.size(), in.layout().idChannels.size()));
+    bool changed = false;
+    for (size_t i = 0; i < in.pixelCount(); ++i) {
+      if (meets(i)) {
+        additiveGroupsAsChains(in.pixel(i), work[i]);
+        changed = true;
+      } else {
+        work[i].pushPixel(in.pixel(i));
+      }
+    }
+    if (!changed) continue;
+    store[k] = assemble(in, work);
+    use[k] = &store[k];
+  }
+  return use;
+}
+
 }  // namespace
 
-DeepImage mergeImages(const std::vector<const DeepImage*>& inputs, const MergeOptions& options,
+DeepImage mergeImages(const std::vector<const DeepImage*>& given, const MergeOptions& options,
                       const std::vector<std::string>& names, MergeStats* stats) {
-  if (inputs.empty()) throw Error("merge: no input images");
+  if (given.empty()) throw Error("merge: no input images");
   auto nameOf = [&](size_t k) { return k < names.size() ? names[k] : "input " + std::to_string(k + 1); };
-  DeepImage out = mergedShape(inputs, nameOf);
+  DeepImage out = mergedShape(given, nameOf);
+  std::vector<DeepImage> chained;
+  const std::vector<const DeepImage*> inputs = separateAdditiveGroups(given, chained);
   const ChannelLayout& layout = out.layout();
   const Box2i data = out.dataWindow();
   MergeStats local;
@@ -358,7 +413,7 @@ DeepImage mergeImages(const std::vector<const DeepImage*>& inputs, const MergeOp
   for (size_t k = inputs.size(); k-- > 0;)
     for (const auto& [key, value] : inputs[k]->attributes()) out.attributes()[key] = value;  // first input wins
   size_t inputSamples = 0;
-  for (const DeepImage* in : inputs) inputSamples += in->totalSamples();
+  for (const DeepImage* in : given) inputSamples += in->totalSamples();
   local.inputSamples = inputSamples;
   if (options.tidy) {
     std::vector<IdRemap> remapped = std::move(local.remappedIds);

@@ -249,5 +249,58 @@ TEST(TidyImage, TrickyFileFlattensToTheValuesOfTheTestDataReadme) {
   }
 }
 
+DeepSample additive(float z, float a, float r, float g, float b) {
+  return sample(z, z, a, r, g, b, {}, 32772);  // ADDITIVE, count 128: weight 0.5
+}
+
+void expectFlat(const DeepImage& image, double r, double g, double b, double a, const char* what) {
+  const ConstPixelRef p = image.pixel(0, 0);
+  const FlatPixel f = flattenPixel(p.samples, p.count);
+  EXPECT_NEAR(f.r, r, 1e-6) << what;
+  EXPECT_NEAR(f.g, g, 1e-6) << what;
+  EXPECT_NEAR(f.b, b, 1e-6) << what;
+  EXPECT_NEAR(f.a, a, 1e-6) << what;
+}
+
+TEST(MergeImages, KeepsEachInputsAdditiveGroupsApart) {
+  // A: a partial-coverage group at two depths (docs/deep-format.md section 5), red (z 1) and
+  // blue (z 3), alpha 0.5, weight 0.5 each; B: green (z 2) and white (z 4), the same. Each
+  // group is one layer: A lets 1 through up to z 1, 0.5 up to z 3, then 0; B 1, 0.5 from z 2,
+  // 0 from z 4. By hand: red 0.5 * 1, green 0.5 * 0.5, blue 0.5 * 0.5, white 0.5 * 0:
+  // (0.5, 0.25, 0.25, 1). Merged as they are, red and green would form one group (opaque
+  // from z 2): (0.5, 0.5, 0, 1).
+  const DeepImage a = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{additive(1, 0.5f, 0.5f, 0, 0), additive(3, 0.5f, 0, 0, 0.5f)}});
+  const DeepImage b = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{additive(2, 0.5f, 0, 0.5f, 0), additive(4, 0.5f, 0.5f, 0.5f, 0.5f)}});
+  expectFlat(a, 0.5, 0, 0.5, 1, "A alone");
+  expectFlat(mergeImages({&a, &b}), 0.5, 0.25, 0.25, 1, "merge");
+  expectFlat(mergeImages({&b, &a}), 0.5, 0.25, 0.25, 1, "merge, other order");
+  MergeOptions tidy;
+  tidy.tidy = true;
+  expectFlat(mergeImages({&a, &b}, tidy), 0.5, 0.25, 0.25, 1, "merge --tidy");
+  // One input with additive samples is merged as it is.
+  const DeepImage plain = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{sample(2, 2, 0.5f, 0, 0.5f, 0, {}, 1)}});
+  const DeepImage ab = mergeImages({&a, &plain});
+  EXPECT_EQ(ab.totalSamples(), 3u);
+  for (const DeepSample& s : ab.allSamples()) EXPECT_EQ(s.flags.additive(), s.z != 2.0f);
+}
+
+TEST(TidyImage, KeepsAnAdditiveGroupAroundAVolume) {
+  // Red (z 1) and blue (z 2) additive points of alpha 0.5, weight 0.5 (one group), and a plain
+  // volume over [1.5, 2.5] of alpha 0.5, green 0.5. Tidy cuts the volume at 2 and leaves the
+  // group whole. By hand: red 0.5 (opaque in its half, nothing in front); the volume is seen
+  // through the group's 1 - 0.5 from z 1 on and 0 from z 2 on: green 0.5 * (1 - 2^-1/2) =
+  // 0.1464466; blue, behind half the volume: 0.5 * 2^-1/2 = 0.3535534; alpha 1.
+  const DeepImage in = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{additive(1, 0.5f, 0.5f, 0, 0),
+                                                                       sample(1.5f, 2.5f, 0.5f, 0, 0.5f, 0),
+                                                                       additive(2, 0.5f, 0, 0, 0.5f)}});
+  const double g = 0.5 * (1.0 - std::sqrt(0.5)), b = 0.5 * std::sqrt(0.5);
+  expectFlat(in, 0.5, g, b, 1, "as given");
+  MergeStats stats;
+  const DeepImage out = tidyImage(in, &stats);
+  EXPECT_EQ(stats.splitSamples, 1u);
+  EXPECT_EQ(out.totalSamples(), 4u);
+  expectFlat(out, 0.5, g, b, 1, "tidy");
+}
+
 }  // namespace
 }  // namespace deepref::deep
