@@ -39,14 +39,21 @@ long discCount(long reach, double r2) {
 // A disc of more than 256 points cannot give each one a whole count: the same formula then
 // gives 256 of its points weight 1 and the others 0, spread evenly in row-major order (every
 // n/256-th point), so the counts still sum to 256 and every weight is a whole 1/256.
-std::vector<int> discWeights(long reach, double r2, long n) {
+//
+// An ADDITIVE source sample of count c (weight c/256, docs/deep-format.md section 5) spreads
+// its c counts instead of 256 (weights floor(c(k+1)/n) - floor(ck/n), summing to c): each
+// splat's count is then the whole number of counts it receives, its colour and alpha the
+// source's times count / c, and the splats of a partial-coverage group of full coverage
+// still add up to exactly 256 per target subpixel (the group fills it once, as before).
+std::vector<int> discWeights(long reach, double r2, long n, long total) {
   const long side = 2 * reach + 1;
   std::vector<int> w(static_cast<size_t>(side * side), 0);
   long k = 0;
   for (long dy = -reach; dy <= reach; ++dy)
     for (long dx = -reach; dx <= reach; ++dx) {
       if (static_cast<double>(dx * dx + dy * dy) > r2) continue;
-      w[static_cast<size_t>((dy + reach) * side + dx + reach)] = static_cast<int>((256 * (k + 1)) / n - (256 * k) / n);
+      w[static_cast<size_t>((dy + reach) * side + dx + reach)] =
+          static_cast<int>((total * (k + 1)) / n - (total * k) / n);
       ++k;
     }
   return w;
@@ -71,8 +78,8 @@ long splatWeight(uint64_t bits, long cx, long cy, long reach, const std::vector<
 }
 
 // Splats sample `s` (source pixel (px, py), absolute) with subpixel radius R into `out`.
-// Each target subpixel's share is its integer weight / 256 (discWeights), so the coverage
-// count written is exact.
+// Each target subpixel's share is its integer weight / total (discWeights: total = 256, or an
+// additive source's count), so the coverage count written is exact.
 void splatSample(const DeepSample& s, size_t sourceIndex, int px, int py, double radius, int levels,
                  const Box2i& outWindow, std::vector<Splat>& out) {
   const uint64_t bits = s.mask.isEmpty() ? ~uint64_t{0} : s.mask.bits();
@@ -80,8 +87,10 @@ void splatSample(const DeepSample& s, size_t sourceIndex, int px, int py, double
   const long reach = static_cast<long>(std::floor(radius));
   const double r2 = radius * radius;
   const long n = discCount(reach, r2);
-  const std::vector<int> weights = discWeights(reach, r2, n);
-  constexpr double denominator = 256.0;
+  // Counts to spread: 256, or an additive source's own count (its weight in 1/256).
+  const long total = s.flags.additive() && s.flags.coverageCount() > 0 ? s.flags.coverageCount() : 256;
+  const std::vector<int> weights = discWeights(reach, r2, n, total);
+  const double denominator = static_cast<double>(total);
   // Weights over the target region [8px - reach, 8px + 7 + reach]^2, relative.
   const long side = 8 + 2 * reach;
   std::map<std::pair<int, int>, std::map<long, uint64_t>> groups;  // target pixel -> weight -> mask
@@ -122,8 +131,9 @@ void splatSample(const DeepSample& s, size_t sourceIndex, int px, int py, double
         d.g = static_cast<float>(s.g * share);
         d.b = static_cast<float>(s.b * share);
         d.a = static_cast<float>(s.a * share);
-        const int c = static_cast<int>(std::lround(share * 256.0));
-        d.flags = share < 1.0 ? s.flags.withCoverageCount(std::clamp(c, 1, 255)) : s.flags.withAdditive(true);
+        // The splat's count: its share of the source's `total` counts (exact unless banded).
+        const int c = static_cast<int>(std::lround(share * static_cast<double>(total)));
+        d.flags = c < 256 ? s.flags.withCoverageCount(std::clamp(c, 1, 255)) : s.flags.withAdditive(true);
       }
       out.push_back({target, d, sourceIndex});
     }

@@ -180,6 +180,46 @@ TEST(DefocusImage, ASlantedSurfaceStaysOpaqueWhenItsSplatsAreMadeCoincident) {
   EXPECT_NEAR(apartAlpha, 1.0, 1e-6);
 }
 
+TEST(DefocusImage, KeepsAPartialCoverageGroupAtTwoDepthsAsOneGroup) {
+  // A 9x9 wall whose every pixel is a partial-coverage group at two depths (docs/deep-format.md
+  // section 5): red (z 1, alpha 0.5, weight 0.5) and blue (z 1.5, alpha 0.5, weight 0.5), side
+  // by side: (0.5, 0, 0.5, 1). Blurred by a CoC of 2 px, the centre pixel is still all wall:
+  // each of its subpixels receives red splats of weights 0.5 x share and blue ones alike, the
+  // shares of each adding up to 1, so red and blue again fill the subpixel once, side by side:
+  // (0.5, 0, 0.5, 1). Were a splat's weight its share alone (the source's 0.5 dropped), the red
+  // splats would close a group by themselves and blue would be seen through them:
+  // (0.5, 0, 0.25, 0.75). An additive source spreads its own count (128) over the disc in
+  // whole counts, so per subpixel the red splats' counts add up to exactly 128 and the blue
+  // ones' too: the group closes exactly at 256.
+  LensSettings lens;
+  lens.focusDistance = 10.0;
+  lens.fStop = 1.4;
+  lens.maxCocPixels = 2.0;
+  lens.surfaceTolerance = 0.0;
+  DeepSample red = sample(1, 0.5f, 0.5f), blue = sample(1.5f, 0.5f, 0.5f);
+  red.g = red.b = 0.0f, blue.r = blue.g = 0.0f;
+  red.flags = blue.flags = SampleFlags(32772);
+  std::vector<std::vector<DeepSample>> pixels(81, {red, blue});
+  const DeepImage in = DeepImage::fromPixels(Box2i::fromSize(9, 9), Box2i::fromSize(100, 100), pixels);
+  const ConstPixelRef source = in.pixel(4, 4);
+  const FlatPixel before = flattenPixel(source.samples, source.count);
+  EXPECT_NEAR(before.b, 0.5, 1e-6);
+  const DeepImage out = defocusImage(in, lens);
+  const ConstPixelRef c = out.pixel(4, 4);
+  const FlatPixel f = flattenPixel(c.samples, c.count);
+  EXPECT_NEAR(f.r, 0.5, 1e-6);
+  EXPECT_NEAR(f.g, 0.0, 1e-6);
+  EXPECT_NEAR(f.b, 0.5, 1e-6);
+  EXPECT_NEAR(f.a, 1.0, 1e-6);
+  for (int bit = 0; bit < 64; ++bit) {
+    int red = 0, blue = 0;
+    for (size_t i = 0; i < c.count; ++i)
+      if (c.samples[i].mask.covers(bit)) (c.samples[i].z < 1.25f ? red : blue) += c.samples[i].flags.coverageCount();
+    EXPECT_EQ(red, 128) << bit;
+    EXPECT_EQ(blue, 128) << bit;
+  }
+}
+
 TEST(DefocusImage, GivesBitIdenticalResultsWithOneOrManyThreads) {
   // A 12x12 image of mixed depths, masks and kinds defocused with 1 thread and with 8.
   LensSettings lens;
