@@ -2,9 +2,15 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
+#include <numeric>
+#include <utility>
+#include <vector>
 
 #include "common/error.h"
+#include "deep/pixel_work.h"
+#include "deep/sample_model.h"
 
 namespace deepref::deep {
 
@@ -178,6 +184,111 @@ void blackenMattes(DeepImage& image) {
     if (samples[i].flags.matte()) storeMatteColour(image, i, samples[i]);
 }
 
+namespace {
+
+// A folded sample's mask: the stored words (its subpixels before folding), or its own mask.
+uint64_t subpixelsOf(const DeepImage& image, size_t i, long c1, long c2) {
+  const DeepSample& s = image.allSamples()[i];
+  if (!s.mask.isEmpty() || c1 < 0 || c2 < 0) return s.mask.isEmpty() ? ~uint64_t{0} : s.mask.bits();
+  const size_t ne = image.layout().extraChannels.size();
+  const SubpixelMask stored = SubpixelMask::fromFloats(image.allExtras()[i * ne + static_cast<size_t>(c1)],
+                                                       image.allExtras()[i * ne + static_cast<size_t>(c2)]);
+  return stored.isEmpty() ? ~uint64_t{0} : stored.bits();
+}
+
+// The zero sample that closes an additive group of weight `filled` behind `last`: a point at
+// its back depth, ADDITIVE with the counts left to 256, no colour, no alpha, stored mask 0.
+DeepSample groupFiller(const DeepSample& last, double filled) {
+  DeepSample f;
+  f.z = f.zBack = last.isPoint() ? last.z : last.zBack;
+  f.mask = SubpixelMask::empty();
+  f.flags = SampleFlags().withCoverageCount(static_cast<int>(std::lround(256.0 * (1.0 - filled))));
+  return f;
+}
+
+// Pixel p after folding: where a folded sample joins an open additive group (docs/deep-format.md
+// section 5) whose members hold some of its subpixels (it lay behind them, not beside them),
+// a filler closes the group first. `folded[k]`: sample k of the pixel was folded. Returns the
+// number of fillers pushed with the samples into `out`.
+size_t closeOverlappingGroups(const DeepImage& image, size_t first, size_t count, const std::vector<uint8_t>& folded,
+                              long c1, long c2, PixelWork& out) {
+  std::vector<size_t> order(count);
+  std::iota(order.begin(), order.end(), size_t{0});
+  const DeepSample* samples = image.allSamples().data() + first;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t x, size_t y) { return sampleDepthLess(samples[x], samples[y]); });
+  const size_t ne = image.layout().extraChannels.size(), ni = image.layout().idChannels.size();
+  double filled = 1.0;
+  uint64_t held = 0;
+  bool holdsFolded = false;
+  const DeepSample* last = nullptr;
+  size_t fillers = 0;
+  for (size_t k : order) {
+    const DeepSample& s = samples[k];
+    if (s.flags.additive()) {
+      const uint64_t bits = subpixelsOf(image, first + k, c1, c2);
+      if (filled >= kAdditiveGroupFull) filled = 0.0, held = 0, holdsFolded = false;
+      if ((held & bits) && (folded[k] || holdsFolded) && last && last->z < s.z) {
+        out.push(groupFiller(*last, filled));
+        ++fillers;
+        filled = 0.0, held = 0, holdsFolded = false;
+      }
+      filled += std::max<double>(s.flags.coverageWeight(), std::clamp(s.a, 0.0f, 1.0f));
+      held |= bits;
+      holdsFolded = holdsFolded || folded[k];
+      last = &s;
+    }
+    const size_t i = first + k;
+    out.push(s, image.allExtras().data() + i * ne, image.allIds().data() + i * ni);
+  }
+  return fillers;
+}
+
+// A filler of closeOverlappingGroups(), as read back.
+bool isFiller(const DeepSample& s, SubpixelMask stored) {
+  return s.flags.additive() && s.flags.coverageCount() > 0 && s.mask.isEmpty() && stored.isEmpty() && s.a == 0.0f &&
+         s.r == 0.0f && s.g == 0.0f && s.b == 0.0f;
+}
+
+// The image without the samples marked in `drop`.
+DeepImage withoutSamples(const DeepImage& image, const std::vector<uint8_t>& drop) {
+  const size_t ne = image.layout().extraChannels.size(), ni = image.layout().idChannels.size();
+  std::vector<PixelWork> work(image.pixelCount(), PixelWork(ne, ni));
+  for (size_t p = 0; p < image.pixelCount(); ++p)
+    for (size_t i = image.firstSample(p), e = i + image.pixel(p).count; i < e; ++i)
+      if (!drop[i]) work[p].push(image.allSamples()[i], image.allExtras().data() + i * ne, image.allIds().data() + i * ni);
+  DeepImage out = assemble(image, work);
+  out.setTidy(image.tidy());
+  return out;
+}
+
+// Adds the fillers of closeOverlappingGroups() to every pixel with a folded sample.
+void closeGroupsAfterFolding(DeepImage& image, const std::vector<uint8_t>& folded, PremultStats& stats) {
+  const long c1 = extraIndex(image, kPremultMaskSp1), c2 = extraIndex(image, kPremultMaskSp2);
+  std::vector<PixelWork> work(image.pixelCount(),
+                              PixelWork(image.layout().extraChannels.size(), image.layout().idChannels.size()));
+  size_t fillers = 0;
+  for (size_t p = 0; p < image.pixelCount(); ++p) {
+    const size_t first = image.firstSample(p), count = image.pixel(p).count;
+    const std::vector<uint8_t> mine(folded.begin() + static_cast<std::ptrdiff_t>(first),
+                                    folded.begin() + static_cast<std::ptrdiff_t>(first + count));
+    if (std::find(mine.begin(), mine.end(), 1) == mine.end()) {
+      work[p].pushPixel(std::as_const(image).pixel(p));
+      continue;
+    }
+    const size_t added = closeOverlappingGroups(image, first, count, mine, c1, c2, work[p]);
+    if (added == 0) {  // no filler: the pixel stays as it is, in its order
+      work[p] = PixelWork(image.layout().extraChannels.size(), image.layout().idChannels.size());
+      work[p].pushPixel(std::as_const(image).pixel(p));
+    }
+    fillers += added;
+  }
+  stats.fillers = fillers;
+  if (fillers > 0) image = assemble(image, work);
+}
+
+}  // namespace
+
 PremultStats premultiplyByCoverage(DeepImage& image, const SampleSelector& where) {
   selectorChannel(where, image);  // reject a bad selector before changing anything
   if (extraIndex(image, kPremultMaskSp1) < 0 || extraIndex(image, kPremultMaskSp2) < 0) {
@@ -190,6 +301,7 @@ PremultStats premultiplyByCoverage(DeepImage& image, const SampleSelector& where
   const size_t c1 = static_cast<size_t>(extraIndex(image, kPremultMaskSp1));
   const size_t c2 = static_cast<size_t>(extraIndex(image, kPremultMaskSp2));
   PremultStats stats;
+  std::vector<uint8_t> folded(image.totalSamples(), 0);
   forSelected(image, where, [&](size_t i, DeepSample& s) {
     const int n = s.mask.count();
     if (s.mask.coversAll()) return;
@@ -206,8 +318,10 @@ PremultStats premultiplyByCoverage(DeepImage& image, const SampleSelector& where
     image.allExtras()[i * ne + c2] = s.mask.sp2();
     s.mask = SubpixelMask::empty();
     s.flags = s.flags.withCoverageCount(4 * n);
+    folded[i] = 1;
     ++stats.changed;
   });
+  closeGroupsAfterFolding(image, folded, stats);
   image.setTidy(false);
   return stats;
 }
@@ -219,6 +333,7 @@ PremultStats unpremultiplyByCoverage(DeepImage& image) {
   const std::string n2 = current ? kPremultMaskSp2 : kPremultMaskSp2Old;
   const long c1 = extraIndex(image, n1.c_str()), c2 = extraIndex(image, n2.c_str());
   const size_t ne = image.layout().extraChannels.size();
+  std::vector<uint8_t> drop(image.totalSamples(), 0);
   for (size_t i = 0; i < image.totalSamples(); ++i) {
     DeepSample& s = image.allSamples()[i];
     const int count = s.flags.coverageCount();
@@ -228,6 +343,11 @@ PremultStats unpremultiplyByCoverage(DeepImage& image) {
                          : SubpixelMask::fromFloats(image.allExtras()[i * ne + static_cast<size_t>(c1)],
                                                     image.allExtras()[i * ne + static_cast<size_t>(c2)]);
     const int n = stored.count();
+    if (c1 >= 0 && c2 >= 0 && isFiller(s, stored)) {
+      drop[i] = 1;
+      ++stats.fillers;
+      continue;
+    }
     if (!s.mask.isEmpty() || n == 0 || n == 64 || 4 * n != count) {
       ++stats.skipped;
       continue;
@@ -241,6 +361,7 @@ PremultStats unpremultiplyByCoverage(DeepImage& image) {
     s.flags = s.flags.withCoverageCount(0);
     ++stats.changed;
   }
+  if (stats.fillers > 0) image = withoutSamples(image, drop);
   if (c1 >= 0 || c2 >= 0) {
     ChannelLayout layout = image.layout();
     layout.extraChannels.erase(std::remove_if(layout.extraChannels.begin(), layout.extraChannels.end(),

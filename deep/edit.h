@@ -61,6 +61,7 @@ inline constexpr const char* kPremultMaskSp2Old = "deepref.premult.sp2";
 struct PremultStats {
   size_t changed = 0;  ///< samples folded (or unfolded)
   size_t skipped = 0;  ///< samples that could not be: see each function
+  size_t fillers = 0;  ///< zero samples closing an additive group: added by the fold, removed by the inverse
 };
 
 /// Folds coverage into every selected sample whose mask is partial (1..63 bits)
@@ -68,14 +69,21 @@ struct PremultStats {
 /// (covers the pixel), flags get ADDITIVE with coverage count 4n (weight n/64,
 /// docs/deep-format.md section 3), and the old mask words go to the AOV channels
 /// kPremultMaskSp1/2 (added to the layout). Full, empty and additive samples
-/// are unchanged (additive ones counted as skipped).
+/// are unchanged (additive ones counted as skipped). Folded samples are additive
+/// groups' members (docs/deep-format.md section 5), side by side: where a folded
+/// sample would join an open group whose members hold some of its subpixels (it
+/// was behind them), a filler (a point at the last member's back depth, ADDITIVE
+/// with the counts left to 256, no colour or alpha, stored mask 0) closes the
+/// group first, so it composites behind them as the legacy form would.
 PremultStats premultiplyByCoverage(DeepImage& image, const SampleSelector& where = {});
 
 /// The inverse: every sample with a coverage count 4n and a stored mask of n
 /// bits gets colour and alpha divided by n/64, its mask back and the ADDITIVE
 /// flag and count cleared; the two AOV channels are removed (today's names, or
 /// kPremultMaskSp1Old/2Old in files written before them). Samples with a
-/// coverage count but no matching stored mask are left as they are (skipped).
+/// coverage count but no matching stored mask are left as they are (skipped);
+/// the fold's fillers (zero ADDITIVE samples with a count, an empty mask and a
+/// stored mask of 0) are removed.
 PremultStats unpremultiplyByCoverage(DeepImage& image);
 
 }  // namespace deepref::deep

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <utility>
+
 #include <cmath>
 
 #include "common/error.h"
@@ -146,6 +148,42 @@ TEST(PremultiplyByCoverage, OverlapBFlattensBackToTheMaskedImageAndComplementary
   const FlatPixel halves = flat(image, 1);
   EXPECT_NEAR(halves.r, 1.0, 1e-6);
   EXPECT_NEAR(halves.a, 1.0, 1e-6);
+}
+
+TEST(PremultiplyByCoverage, ClosesTheGroupBeforeASampleBehindItsMembers) {
+  // Overlap A: red left at 1, blue left at 2 (the masked pixel (0.5, 0, 0, 0.5)). Folded, both
+  // are weight-0.5 members of additive groups (docs/deep-format.md section 5); side by side in
+  // one group they would give (0.5, 0, 0.5, 1), blue beside red where it was behind it. So a
+  // filler (a zero point at red's depth, count 128) closes red's group and blue starts the next:
+  // by hand, red fills its half: 0.5; blue is seen through red's group, 1 - 0.5: 0.25; alpha
+  // 0.75, the legacy row (the position inside the pixel is what folding loses). OpenDCX adds
+  // red and the filler at visibility 1, reaches weight 1 and updates: the same.
+  DeepImage image = DeepImage::fromPixels(
+      Box2i::fromSize(1, 1), {{sample(1, 1, 1, 0, 0, kLeftHalfMask, 1), sample(2, 1, 0, 0, 1, kLeftHalfMask, 1)}});
+  const DeepImage original = image;
+  const PremultStats stats = premultiplyByCoverage(image);
+  EXPECT_EQ(stats.changed, 2u);
+  EXPECT_EQ(stats.fillers, 1u);
+  ASSERT_EQ(image.totalSamples(), 3u);
+  const FlatPixel f = flat(image);
+  EXPECT_NEAR(f.r, 0.5, 1e-6);
+  EXPECT_NEAR(f.b, 0.25, 1e-6);
+  EXPECT_NEAR(f.a, 0.75, 1e-6);
+  const ConstPixelRef p = std::as_const(image).pixel(0, 0);
+  const OpenDcxPixel d = flattenPixelOpenDcx(p.samples, p.count);
+  EXPECT_NEAR(d.r, 0.5, 1e-6);
+  EXPECT_NEAR(d.b, 0.25, 1e-6);
+  EXPECT_NEAR(d.a, 0.75, 1e-6);
+  // The inverse removes the filler and restores both samples.
+  const PremultStats back = unpremultiplyByCoverage(image);
+  EXPECT_EQ(back.changed, 2u);
+  EXPECT_EQ(back.fillers, 1u);
+  ASSERT_EQ(image.totalSamples(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(image.allSamples()[i].mask, kLeftHalfMask) << i;
+    EXPECT_EQ(image.allSamples()[i].flags, original.allSamples()[i].flags) << i;
+    EXPECT_EQ(image.allSamples()[i].b, original.allSamples()[i].b) << i;
+  }
 }
 
 TEST(UnpremultiplyByCoverage, ReadsTheMaskChannelNamesWrittenBeforeTheRename) {

@@ -14,7 +14,9 @@ Runner declarePremult(CLI::App& app) {
       "times n/64, its mask cleared and the partial-coverage flags (ADDITIVE, count 4n), so a\n"
       "plain OpenEXR flattener composites it alone correctly; its old mask words are kept in the\n"
       "AOV channels deepref.premult.maskLow/maskHigh. --inverse divides back and restores the masks\n"
-      "(premult then --inverse is the identity, up to float rounding of colour and alpha).";
+      "(premult then --inverse is the identity, up to float rounding of colour and alpha). Folded\n"
+      "samples are members of additive groups (side by side); where one lay behind another's\n"
+      "subpixels, a zero ADDITIVE sample closes the group first (--inverse removes it).";
   spec.first = {"--by-coverage", "fold mask coverage into colour and alpha"};
   spec.second = {"--inverse", "undo a previous --by-coverage"};
   spec.whereHelp = "--by-coverage only: samples with these ids";
@@ -28,6 +30,9 @@ Runner declarePremult(CLI::App& app) {
       line += " (" + std::to_string(stats.skipped) +
               (fold ? " additive samples left as they were" : " with a coverage count but no stored mask left as they were") +
               ")";
+    if (stats.fillers)
+      line += fold ? ", " + std::to_string(stats.fillers) + " zero samples added to close additive groups"
+                   : ", " + std::to_string(stats.fillers) + " zero group-closing samples removed";
     return line;
   });
 }
