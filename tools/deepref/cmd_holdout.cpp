@@ -56,6 +56,8 @@ Runner declareHoldout(CLI::App& app) {
            "--destructive bakes the cut instead: each sample of IN is multiplied by the holdout's\n"
            "transmission in front of it (volumes split at the holdout's depths; partial holdouts\n"
            "attenuate), and the output holds no holdout samples. See docs/toolset.md for its limit.\n"
+           "The holdout's additive groups (partial coverage) hold out as one layer each: the matte\n"
+           "holdout writes them as plain mattes in an 'over' chain, so they stay apart from IN's.\n"
            "The matte holdout merges ids as `deepref merge` does: an id the two files name differently\n"
            "is an error unless --remap-ids, which renumbers MATTE's and says so on stderr.");
   app.add_option("IN.exr", args->input, "deep input to hold out")->required();

@@ -49,7 +49,9 @@ Runner declareLegacy(CLI::App& app) {
            "Writes the legacy (plain OpenEXR 2.0) form of a deep file for compositors without\n"
            "subpixel-mask support: each sample's colour and alpha are multiplied by its mask's\n"
            "coverage, coincident additive samples are summed first, matte samples become black\n"
-           "holdouts, and the mask and flag channels are not written. Ids and AOVs are kept.");
+           "holdouts, and the mask and flag channels are not written. Ids and AOVs are kept.\n"
+           "Additive groups (partial coverage, side by side) become a plain 'over' chain: a member's\n"
+           "colour and alpha divided by what its group lets through in front of it.");
   app.add_option("IN.exr", args->input, "deep input file")->required();
   addOutput(app, args->output, "OUT.exr", "deep output file");
   app.add_option("--part", args->part, "part of a multi-part input (name or index)")->type_name("NAME");

@@ -61,6 +61,8 @@ Runner declareMerge(CLI::App& app) {
            "--tidy also splits overlapping volumes into non-overlapping pieces (OpenEXR tidy, done\n"
            "per group of subpixels); hard-surface and additive samples stay whole, and the file is\n"
            "marked TIDY only when no samples of any pixel overlap any more.\n"
+           "Where two files both have additive samples (partial-coverage groups) in a pixel, each\n"
+           "file's groups are written as plain 'over' chains first, so the groups do not mix.\n"
            "Ids are never relabelled silently: an id (e.g. objectid) that two files' id manifests give\n"
            "different names is an error naming both, and nothing is written. --remap-ids renumbers the\n"
            "later file's id instead (to the id its name has in an earlier file, else the next unused\n"
