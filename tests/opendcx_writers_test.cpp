@@ -3,7 +3,8 @@
 // exact `deepref flatten` except in pixels where deep::openDcxDeparture names one of the rules
 // by which OpenDCX departs from the contract (docs/deep-format.md section 7). The pixels are
 // counted by reason and printed; the reasons a writer can avoid (matte colour, coincident
-// non-additive samples) must not occur, and `dcxflat chans` must show no channel of any file
+// non-additive samples, the additive rule: the writers' weights) must not occur, and
+// `dcxflat chans` must show no channel of any file
 // aliased onto another (OpenDCX matches names by their last part). Skipped, with a message,
 // without dcxflat.
 #include <gtest/gtest.h>
@@ -106,10 +107,37 @@ TEST(OpenDcxWriters, EveryWrittenFileFlattensInOpenDcxAsPredicted) {
        dir + "/defocus.exr"},
       {"legacy", "legacy '" + a + "' -o '" + dir + "/legacy.exr'", dir + "/legacy.exr"},
   };
-  for (const Op& op : ops) {
-    ASSERT_EQ(runDeepref(op.command).exitCode, 0) << op.label;
-    files.push_back({op.label, op.out});
+  // Partial-coverage groups at two depths as inputs (OpenDCX's own additive_depths and
+  // additive_masks, docs/deep-format.md section 5): the tools that composite must keep
+  // writing files that OpenDCX flattens as predicted.
+  const std::string data = std::string(DEEPREF_SOURCE_DIR) + "/../shared/testdata/opendcx/";
+  const std::string depths = data + "additive_depths.deep.exr", masks = data + "additive_masks.deep.exr";
+  const bool haveGroups = runCommand("test -f '" + depths + "' -a -f '" + masks + "'").exitCode == 0;
+  std::vector<Op> groupOps;
+  if (haveGroups) {
+    groupOps = {
+        {"merge of two files with groups", "merge '" + depths + "' '" + masks + "' -o '" + dir + "/g_merge.exr'",
+         dir + "/g_merge.exr"},
+        {"merge --tidy of two files with groups",
+         "merge '" + depths + "' '" + masks + "' --tidy -o '" + dir + "/g_tidy.exr'", dir + "/g_tidy.exr"},
+        {"holdout by a group", "holdout '" + h + "' --by '" + depths + "' -o '" + dir + "/g_hold.exr'",
+         dir + "/g_hold.exr"},
+        {"holdout --destructive by a group",
+         "holdout '" + h + "' --by '" + depths + "' --destructive -o '" + dir + "/g_cut.exr'", dir + "/g_cut.exr"},
+        {"legacy of groups", "legacy '" + masks + "' -o '" + dir + "/g_legacy.exr'", dir + "/g_legacy.exr"},
+        {"premult of groups", "premult '" + masks + "' --by-coverage -o '" + dir + "/g_premult.exr'",
+         dir + "/g_premult.exr"},
+        {"defocus of groups", "defocus '" + depths + "' --fstop 1 --focus 1.5 --max-coc 2 --sensor-width 1 -o '" + dir + "/g_defocus.exr'",
+         dir + "/g_defocus.exr"},
+    };
+  } else {
+    std::cout << "[opendcx] no " << depths << ": the group inputs are skipped\n";
   }
+  for (const std::vector<Op>* list : {&ops, static_cast<const std::vector<Op>*>(&groupOps)})
+    for (const Op& op : *list) {
+      ASSERT_EQ(runDeepref(op.command).exitCode, 0) << op.label;
+      files.push_back({op.label, op.out});
+    }
   Tally total;
   for (const auto& [label, path] : files) {
     Tally one;
@@ -128,7 +156,8 @@ TEST(OpenDcxWriters, EveryWrittenFileFlattensInOpenDcxAsPredicted) {
   // The writers' weights: renders at 4 rays per cell write plain share samples (ADDITIVE only
   // where shares of different objects coincide, with counts adding up to 256), defocus counts
   // add up to 256, so no pixel departs by OpenDCX's additive rule (432 did when shares were
-  // ADDITIVE at weight 1). Only the overlap approximation remains (411 pixels when measured).
+  // ADDITIVE at weight 1). Only the overlap approximation remains (413 pixels of 13148 over 35
+  // files when measured).
   EXPECT_EQ(total.byReason.count(dd::openDcxDepartureName(dd::OpenDcxDeparture::kAdditive)), 0u);
 }
 
