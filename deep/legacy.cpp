@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <cstring>
+#include <map>
+#include <numeric>
+
+#include "deep/sample_model.h"
 
 namespace deepref::deep {
 namespace {
@@ -19,6 +23,50 @@ bool summable(const ConstPixelRef& p, size_t a, size_t b) {
 }
 
 }  // namespace
+
+DeepSample AdditiveChain::apply(const DeepSample& s, double summed) {
+  if (!s.flags.additive()) return s;
+  const double alpha = std::clamp(static_cast<double>(s.a), 0.0, 1.0);
+  const double weight = std::max(std::min(1.0, summed), alpha);
+  if (filled_ >= kAdditiveGroupFull || filled_ + weight > 1.0 + 1e-9) filled_ = 0.0, alpha_ = 0.0;
+  DeepSample out = s;
+  const double through = 1.0 - alpha_;
+  if (through > 1e-12) {
+    out.r = static_cast<float>(s.r / through);
+    out.g = static_cast<float>(s.g / through);
+    out.b = static_cast<float>(s.b / through);
+    out.a = static_cast<float>(std::min(1.0, alpha / through));
+  }
+  out.flags = s.flags.withCoverageCount(0);  // clears ADDITIVE with the count
+  filled_ += weight;
+  alpha_ = std::min(1.0, alpha_ + alpha);
+  return out;
+}
+
+void additiveGroupsAsChains(ConstPixelRef p, PixelWork& out) {
+  std::vector<uint32_t> order(p.count);
+  std::iota(order.begin(), order.end(), 0u);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](uint32_t x, uint32_t y) { return sampleDepthLess(p.samples[x], p.samples[y]); });
+  std::map<std::vector<uint32_t>, uint64_t> classes;  // additive samples covering (depth order) -> subpixels
+  for (int bit = 0; bit < SubpixelMask::kBits; ++bit) {
+    std::vector<uint32_t> key;
+    for (uint32_t j : order)
+      if (p.samples[j].flags.additive() && p.samples[j].mask.covers(bit)) key.push_back(j);
+    if (!key.empty()) classes[key] |= uint64_t{1} << bit;
+  }
+  for (size_t j = 0; j < p.count; ++j)
+    if (!p.samples[j].flags.additive()) out.push(p.samples[j], p.extras + j * p.extraCount, p.ids + j * p.idCount);
+  for (const auto& [members, bits] : classes) {
+    AdditiveChain chain;
+    for (uint32_t j : members) {
+      DeepSample s = chain.apply(p.samples[j]);
+      if (bits != ~uint64_t{0} || !p.samples[j].mask.coversAll()) s.mask = SubpixelMask(bits);
+      out.push(s, p.extras + j * p.extraCount, p.ids + j * p.idCount);
+    }
+  }
+  out.sort();
+}
 
 DeepSample foldCoverage(const DeepSample& sample) {
   DeepSample out = sample;
@@ -52,15 +100,18 @@ DeepImage toLegacy(const DeepImage& image, LegacyStats* stats) {
     for (size_t s = 0; s < p.count; ++s) order[s] = s;
     std::stable_sort(order.begin(), order.end(),
                      [&](size_t x, size_t y) { return sampleDepthLess(p.samples[x], p.samples[y]); });
+    AdditiveChain chain;
     for (size_t k = 0; k < order.size(); ++k) {
       const size_t s = order[k];
       DeepSample sum = p.samples[s];
+      double weight = sum.flags.coverageWeight();
       // Later samples of the same (z, zBack) that sum into this one.
       size_t j = k + 1;
       while (j < order.size() && p.samples[order[j]].z == sum.z && p.samples[order[j]].zBack == sum.zBack) {
         if (summable(p, s, order[j])) {
           const DeepSample& t = p.samples[order[j]];
           sum.r += t.r, sum.g += t.g, sum.b += t.b, sum.a = std::min(1.0f, sum.a + t.a);
+          weight += t.flags.coverageWeight();
           ++local.additiveSummed;
           order.erase(order.begin() + static_cast<std::ptrdiff_t>(j));
         } else {
@@ -69,7 +120,7 @@ DeepImage toLegacy(const DeepImage& image, LegacyStats* stats) {
       }
       if (sum.flags.matte()) ++local.mattesBlackened;
       kept[i].push_back(s);
-      values[i].push_back(foldCoverage(sum));
+      values[i].push_back(foldCoverage(chain.apply(sum, weight)));
     }
     counts[i] = static_cast<uint32_t>(kept[i].size());
     local.inputSamples += p.count;

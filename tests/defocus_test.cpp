@@ -62,9 +62,11 @@ TEST(DefocusImage, AnInFocusImageIsTheIdentity) {
 
 TEST(DefocusImage, APointSizedSampleSpreadsOverItsCircleOfConfusion) {
   // One sample covering one subpixel, far out of focus, CoC clamped to exactly 4 px:
-  // radius 2 px = 16 subpixels. It must cover about pi * 16^2 = 804 subpixels
-  // (pi r^2 = 12.57 pixels; the lattice count differs by under 2%), all within 16
-  // subpixels of its own, and keep its energy: sum of alpha x covered subpixels = 1 * 1.
+  // radius 2 px = 16 subpixels, a disc of 797 lattice points (counted independently:
+  // #{dx^2 + dy^2 <= 256} over [-16, 16]^2). Weights are whole 1/256 counts summing to 256
+  // (docs/toolset.md "Defocus"), so exactly 256 of those points get 1/256 each: it covers
+  // 256 subpixels, each with count 1, all within 16 subpixels of its own, spread over the
+  // disc, and keeps its energy: sum of alpha x covered subpixels = 1 * 1.
   LensSettings lens;
   lens.focusDistance = 10.0;
   lens.fStop = 1.4;
@@ -85,6 +87,8 @@ TEST(DefocusImage, APointSizedSampleSpreadsOverItsCircleOfConfusion) {
         covered += s.mask.count();
         energy += static_cast<double>(s.a) * s.mask.count();
         EXPECT_TRUE(s.flags.additive());
+        EXPECT_EQ(s.flags.coverageCount(), 1);
+        EXPECT_FLOAT_EQ(s.a, 1.0f / 256.0f);
         EXPECT_FLOAT_EQ(s.r, s.a);  // colour stays proportional to alpha
         for (int bit = 0; bit < 64; ++bit)
           if (s.mask.test(bit)) {
@@ -93,8 +97,8 @@ TEST(DefocusImage, APointSizedSampleSpreadsOverItsCircleOfConfusion) {
           }
       }
     }
-  EXPECT_NEAR(covered, M_PI * 256.0, 0.02 * M_PI * 256.0);
-  EXPECT_NEAR(energy, 1.0, 1e-5);
+  EXPECT_EQ(covered, 256.0);
+  EXPECT_NEAR(energy, 1.0, 1e-6);
   EXPECT_LE(maxDistance, 16.0 + 1e-9);
   EXPECT_GE(maxDistance, 15.0);
 }
@@ -123,8 +127,9 @@ TEST(DefocusImage, CoverageCountsOfAFullyCoveredSubpixelSumToExactly256) {
   // The wall of the test above: every subpixel of the centre pixel is reached by splats of
   // the one depth from every subpixel within the CoC, so, per subpixel, the coverage counts
   // of the splats covering it must add up to exactly 256 (1 in 1/256 steps; docs/toolset.md
-  // "Defocus"). Rounding each share alone gave 9 x 28 = 252 with a 3-subpixel radius.
-  for (double coc : {0.75, 2.0}) {
+  // "Defocus"). Rounding each share alone gave 9 x 28 = 252 with a 3-subpixel radius. A CoC of
+  // 4 px is a disc of 797 points (more than 256), which once had weights 1/797 and rounded counts.
+  for (double coc : {0.75, 2.0, 4.0}) {
     LensSettings lens;
     lens.focusDistance = 10.0;
     lens.fStop = 1.4;
@@ -175,6 +180,46 @@ TEST(DefocusImage, ASlantedSurfaceStaysOpaqueWhenItsSplatsAreMadeCoincident) {
   EXPECT_NEAR(apartAlpha, 1.0, 1e-6);
 }
 
+TEST(DefocusImage, KeepsAPartialCoverageGroupAtTwoDepthsAsOneGroup) {
+  // A 9x9 wall whose every pixel is a partial-coverage group at two depths (docs/deep-format.md
+  // section 5): red (z 1, alpha 0.5, weight 0.5) and blue (z 1.5, alpha 0.5, weight 0.5), side
+  // by side: (0.5, 0, 0.5, 1). Blurred by a CoC of 2 px, the centre pixel is still all wall:
+  // each of its subpixels receives red splats of weights 0.5 x share and blue ones alike, the
+  // shares of each adding up to 1, so red and blue again fill the subpixel once, side by side:
+  // (0.5, 0, 0.5, 1). Were a splat's weight its share alone (the source's 0.5 dropped), the red
+  // splats would close a group by themselves and blue would be seen through them:
+  // (0.5, 0, 0.25, 0.75). An additive source spreads its own count (128) over the disc in
+  // whole counts, so per subpixel the red splats' counts add up to exactly 128 and the blue
+  // ones' too: the group closes exactly at 256.
+  LensSettings lens;
+  lens.focusDistance = 10.0;
+  lens.fStop = 1.4;
+  lens.maxCocPixels = 2.0;
+  lens.surfaceTolerance = 0.0;
+  DeepSample red = sample(1, 0.5f, 0.5f), blue = sample(1.5f, 0.5f, 0.5f);
+  red.g = red.b = 0.0f, blue.r = blue.g = 0.0f;
+  red.flags = blue.flags = SampleFlags(32772);
+  std::vector<std::vector<DeepSample>> pixels(81, {red, blue});
+  const DeepImage in = DeepImage::fromPixels(Box2i::fromSize(9, 9), Box2i::fromSize(100, 100), pixels);
+  const ConstPixelRef source = in.pixel(4, 4);
+  const FlatPixel before = flattenPixel(source.samples, source.count);
+  EXPECT_NEAR(before.b, 0.5, 1e-6);
+  const DeepImage out = defocusImage(in, lens);
+  const ConstPixelRef c = out.pixel(4, 4);
+  const FlatPixel f = flattenPixel(c.samples, c.count);
+  EXPECT_NEAR(f.r, 0.5, 1e-6);
+  EXPECT_NEAR(f.g, 0.0, 1e-6);
+  EXPECT_NEAR(f.b, 0.5, 1e-6);
+  EXPECT_NEAR(f.a, 1.0, 1e-6);
+  for (int bit = 0; bit < 64; ++bit) {
+    int red = 0, blue = 0;
+    for (size_t i = 0; i < c.count; ++i)
+      if (c.samples[i].mask.covers(bit)) (c.samples[i].z < 1.25f ? red : blue) += c.samples[i].flags.coverageCount();
+    EXPECT_EQ(red, 128) << bit;
+    EXPECT_EQ(blue, 128) << bit;
+  }
+}
+
 TEST(DefocusImage, GivesBitIdenticalResultsWithOneOrManyThreads) {
   // A 12x12 image of mixed depths, masks and kinds defocused with 1 thread and with 8.
   LensSettings lens;
@@ -204,13 +249,15 @@ TEST(DefocusImage, GivesBitIdenticalResultsWithOneOrManyThreads) {
 }
 
 TEST(DefocusImage, BandedSharesKeepEachPixelsEnergyWithFewerSamples) {
-  // The point of APointSizedSample... with 3 share bands: every output pixel must hold
-  // the same energy (sum of alpha x covered subpixels) as with exact shares, since a
-  // band carries its subpixels' mean share, in at most 3 samples per pixel.
+  // A 2x2-subpixel sample blurred by a CoC of 2 px (a disc of 197 points, weights of 1 or 2
+  // counts, so many distinct shares per target pixel; a disc of more than 256 points has
+  // weights of 0 or 1 and too few distinct shares to band) with 3 share bands: every output
+  // pixel must hold the same energy (sum of alpha x covered subpixels) as with exact shares,
+  // since a band carries its subpixels' mean share, in at most 3 samples per pixel.
   LensSettings lens;
   lens.focusDistance = 10.0;
   lens.fStop = 1.4;
-  lens.maxCocPixels = 4.0;
+  lens.maxCocPixels = 2.0;
   const DeepImage in = DeepImage::fromPixels(Box2i{5, 5, 5, 5}, Box2i::fromSize(100, 100),
                                              {{sample(1, 1, 1, SubpixelMask(0x0000001818000000ull))}});
   const DeepImage exact = defocusImage(in, lens);
