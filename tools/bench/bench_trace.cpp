@@ -11,13 +11,24 @@
 // It prints rays per second for each and the ratios. For 2 and 3 only the
 // queries are timed (each row's rays are generated first, outside the clock,
 // and the per-row query times are summed and divided by the thread count); the
-// render loop's figure includes generating its rays, whose cost 3 also prints. Usage:
-//   bench_trace [--threads N] [--size PIXELS] [--segments N]
+// render loop's figure includes generating its rays, whose cost 3 also prints.
+//
+// The transparent scene: three nested double-sided UV spheres (radii 1, 0.8,
+// 0.6) of a BLEND material with alpha 0.5, so a ray through the middle crosses
+// six surfaces. The render loop gathers every hit, shades it, clusters with the
+// error bound on (the default maxError); the Embree baseline is rtcIntersect1M
+// over the same rays with an intersection filter that records every hit (t,
+// geometry, primitive, u, v into a per-ray list indexed by ray id) and rejects
+// it so traversal continues: the least work that gathers all hits. Usage:
+//   bench_trace [--threads N] [--size PIXELS] [--segments N] [--scene opaque|transparent|both]
+//               [--only render|embree|all]
+// (--only render: just the render loop, for profiling it with perf.)
 #include <embree3/rtcore.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <tbb/info.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -60,6 +71,74 @@ renderer::Mesh sphereMesh(int segments) {
   return m;
 }
 
+/// `m` scaled by `radius` about the origin (a copy).
+renderer::Mesh scaled(const renderer::Mesh& m, float radius, const std::string& name) {
+  renderer::Mesh out = m;
+  out.name = name;
+  for (glm::vec3& p : out.positions) p *= radius;
+  return out;
+}
+
+struct BenchScene {
+  renderer::Scene scene;
+  size_t triangles = 0;
+  bool transparent = false;
+};
+
+/// The opaque sphere, or the three nested BLEND spheres (alpha 0.5, double-sided).
+BenchScene benchScene(bool transparent, int segments) {
+  BenchScene b;
+  b.transparent = transparent;
+  const renderer::Mesh unit = sphereMesh(segments);
+  if (!transparent) {
+    b.scene.meshes.push_back(unit);
+  } else {
+    renderer::Material glass;
+    glass.name = "glass";
+    glass.baseColorFactor = glm::vec4(0.8f, 0.6f, 0.4f, 0.5f);
+    glass.alphaMode = renderer::Material::AlphaMode::kBlend;
+    glass.doubleSided = true;
+    b.scene.materials.push_back(glass);
+    const float radii[3] = {1.0f, 0.8f, 0.6f};
+    for (int k = 0; k < 3; ++k) {
+      b.scene.meshes.push_back(scaled(unit, radii[k], "bench_sphere_" + std::to_string(k)));
+      b.scene.meshes.back().material = 0;
+    }
+  }
+  for (size_t m = 0; m < b.scene.meshes.size(); ++m) {
+    renderer::Instance inst;
+    inst.name = "sphere" + std::to_string(m);
+    inst.mesh = static_cast<int>(m);
+    inst.objectId = static_cast<uint32_t>(m + 1);
+    b.scene.instances.push_back(inst);
+    b.triangles += b.scene.meshes[m].indices.size() / 3;
+  }
+  return b;
+}
+
+/// What the transparent baseline's filter records of one hit.
+struct RecordedHit {
+  float t, u, v;
+  unsigned geomID, primID;
+};
+
+struct RecordContext {
+  RTCIntersectContext base;  // first, so the filter can cast its argument back
+  std::vector<RecordedHit>* lists = nullptr;  // one per ray id
+};
+
+/// Records every candidate in its ray's list and rejects it: traversal goes on.
+void recordEveryHit(const RTCFilterFunctionNArguments* args) {
+  auto* ctx = reinterpret_cast<RecordContext*>(args->context);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] != -1) continue;
+    ctx->lists[RTCRayN_id(args->ray, args->N, i)].push_back(
+        {RTCRayN_tfar(args->ray, args->N, i), RTCHitN_u(args->hit, args->N, i), RTCHitN_v(args->hit, args->N, i),
+         RTCHitN_geomID(args->hit, args->N, i), RTCHitN_primID(args->hit, args->N, i)});
+    args->valid[i] = 0;
+  }
+}
+
 void fillRay(const renderer::CameraRay& c, float time, RTCRayHit& rh) {
   rh.ray.org_x = c.origin.x;
   rh.ray.org_y = c.origin.y;
@@ -77,157 +156,148 @@ void fillRay(const renderer::CameraRay& c, float time, RTCRayHit& rh) {
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
 }
 
-}  // namespace
 
-int main(int argc, char** argv) {
-  int threads = 0, size = 256, segments = 224;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i];
-    const int v = std::atoi(argv[i + 1]);
-    if (a == "--threads") threads = v;
-    else if (a == "--size") size = v;
-    else if (a == "--segments") segments = v;
-    else {
-      std::fprintf(stderr, "usage: bench_trace [--threads N] [--size PIXELS] [--segments N]\n");
-      return 2;
-    }
-  }
-  if (threads <= 0) threads = tbb::info::default_concurrency();
-  if (size < 1 || segments < 3) return 2;
-
-  renderer::Scene scene;
-  scene.meshes.push_back(sphereMesh(segments));
-  renderer::Instance inst;
-  inst.name = "sphere";
-  inst.mesh = 0;
-  inst.objectId = 1;
-  scene.instances.push_back(inst);
-  renderer::Camera camera;
-  camera.name = "bench";
-  camera.yfov = 0.75f;  // the unit sphere seen from z = 3 fills most of the frame
-  camera.transform[3] = glm::vec4(0.0f, 0.0f, 3.0f, 1.0f);
-  const size_t triangles = scene.meshes[0].indices.size() / 3;
-  const uint64_t rayCount = static_cast<uint64_t>(size) * size * 64;
-  std::printf("bench_trace: UV sphere of %zu triangles, %dx%d pixels, 64 rays per pixel (%llu rays), %d threads\n",
-              triangles, size, size, static_cast<unsigned long long>(rayCount), threads);
-
-  // 1. deepref's render loop.
+/// 1. deepref's render loop over `b`; returns primary rays per second of trace time.
+double renderLoopRate(const BenchScene& b, const renderer::Camera& camera, int size, int threads) {
   renderer::RenderOptions options;
   options.width = options.height = size;
   options.threads = threads;
   options.shading = renderer::ShadingMode::kUnlit;
-  const renderer::RenderResult result = renderer::render(scene, camera, options, renderer::RenderOutputs{});
-  const double oursRate = static_cast<double>(result.stats.primaryRays) / result.stats.traceSeconds;
-  std::printf("  deepref render loop (all hits, shading, film, clustering): %8.2f Mrays/s  (%.2f s trace, %.2f s build)\n",
-              oursRate * 1e-6, result.stats.traceSeconds, result.stats.buildSeconds);
+  const renderer::RenderResult result = renderer::render(b.scene, camera, options, renderer::RenderOutputs{});
+  const double rate = static_cast<double>(result.stats.primaryRays) / result.stats.traceSeconds;
+  std::printf("  deepref render loop (all hits, shading, film, clustering): %8.2f Mrays/s  (%.2f s trace, %.2f s build; "
+              "%.2f fragments and %.2f deep samples per pixel)\n",
+              rate * 1e-6, result.stats.traceSeconds, result.stats.buildSeconds,
+              static_cast<double>(result.stats.fragments) / (static_cast<double>(size) * size),
+              static_cast<double>(result.stats.deepSamples) / (static_cast<double>(size) * size));
+  return rate;
+}
 
-  const renderer::CameraModel cam(scene, camera, size, size, glm::vec2(0.0f));
-  tbb::task_arena arena(threads);
-
-  // 2. deepref's accel, closest hit only, same rays.
-  double accelRate = 0.0;
-  {
-    renderer::Accel accel(threads);
-    renderer::AccelMesh am;
-    am.name = "bench_sphere";
-    am.positions = scene.meshes[0].positions.data();
-    am.vertexCount = scene.meshes[0].positions.size();
-    am.indices = scene.meshes[0].indices.data();
-    am.faceCount = triangles;
-    am.alwaysOpaque = true;  // as the render loop builds an OPAQUE material's mesh
-    accel.addMesh(am);
-    accel.addInstance(0, {glm::mat4(1.0f)});
-    accel.commit();
-    std::atomic<uint64_t> hits{0}, queryNanos{0};
-    arena.execute([&] {
-      tbb::parallel_for(0, size, [&](int y) {
-        std::vector<renderer::AccelRay> rays(static_cast<size_t>(size) * 64);
-        for (int x = 0; x < size; ++x) {
-          const renderer::PixelSampler sampler(x, y, 1, 0);
-          for (int cell = 0; cell < 64; ++cell) {
-            const renderer::SubpixelSample s = sampler.sample(cell, 0);
-            const renderer::CameraRay c = cam.generate(x + s.fx, y + s.fy, s.lensU, s.lensV, s.time);
-            renderer::AccelRay& r = rays[static_cast<size_t>(x) * 64 + static_cast<size_t>(cell)];
-            r.origin = c.origin;
-            r.direction = c.direction;
-            r.tnear = c.tnear;
-            r.tfar = c.tfar;
-          }
-        }
-        uint64_t local = 0;
-        const Clock::time_point t0 = Clock::now();
-        renderer::AccelHit h;
-        for (const renderer::AccelRay& r : rays) local += accel.closestHit(r, h);
-        queryNanos += static_cast<uint64_t>(since(t0) * 1e9);
-        hits += local;
-      });
-    });
-    const double querySeconds = static_cast<double>(queryNanos.load()) * 1e-9 / threads;
-    accelRate = static_cast<double>(rayCount) / querySeconds;
-    std::printf("  deepref accel closest hit (Accel::closestHit per ray):    %8.2f Mrays/s  (%.1f%% of rays hit)\n",
-                accelRate * 1e-6, 100.0 * static_cast<double>(hits.load()) / static_cast<double>(rayCount));
+/// Row y's 64*size camera rays as Embree rays, ray ids 0, 1, ...
+void rowRays(const renderer::CameraModel& cam, int size, int y, std::vector<RTCRayHit>& rays) {
+  rays.resize(static_cast<size_t>(size) * 64);
+  for (int x = 0; x < size; ++x) {
+    const renderer::PixelSampler sampler(x, y, 1, 0);
+    for (int cell = 0; cell < 64; ++cell) {
+      const renderer::SubpixelSample s = sampler.sample(cell, 0);
+      RTCRayHit& r = rays[static_cast<size_t>(x) * 64 + static_cast<size_t>(cell)];
+      fillRay(cam.generate(x + s.fx, y + s.fy, s.lensU, s.lensV, s.time), s.time, r);
+      r.ray.id = static_cast<unsigned>(x * 64 + cell);
+    }
   }
+}
 
-  // 3. Embree on its own: one BVH, rtcIntersect1M over each row's 64*size rays.
-  double embreeRate = 0.0, embreeSingleRate = 0.0, generateSeconds = 0.0;
-  {
-    const std::string config = "threads=" + std::to_string(threads);
-    RTCDevice device = rtcNewDevice(config.c_str());
-    RTCScene rscene = rtcNewScene(device);
+/// 2. deepref's accel, closest hit only, same rays (opaque scene).
+double accelRate(const BenchScene& b, const renderer::CameraModel& cam, int size, int threads,
+                 tbb::task_arena& arena) {
+  renderer::Accel accel(threads);
+  renderer::AccelMesh am;
+  am.name = "bench_sphere";
+  am.positions = b.scene.meshes[0].positions.data();
+  am.vertexCount = b.scene.meshes[0].positions.size();
+  am.indices = b.scene.meshes[0].indices.data();
+  am.faceCount = b.triangles;
+  am.alwaysOpaque = true;  // as the render loop builds an OPAQUE material's mesh
+  accel.addMesh(am);
+  accel.addInstance(0, {glm::mat4(1.0f)});
+  accel.commit();
+  std::atomic<uint64_t> hits{0}, queryNanos{0};
+  arena.execute([&] {
+    tbb::parallel_for(0, size, [&](int y) {
+      std::vector<RTCRayHit> rh;
+      rowRays(cam, size, y, rh);
+      std::vector<renderer::AccelRay> rays(rh.size());
+      for (size_t i = 0; i < rh.size(); ++i) {
+        rays[i].origin = glm::vec3(rh[i].ray.org_x, rh[i].ray.org_y, rh[i].ray.org_z);
+        rays[i].direction = glm::vec3(rh[i].ray.dir_x, rh[i].ray.dir_y, rh[i].ray.dir_z);
+        rays[i].tnear = rh[i].ray.tnear;
+        rays[i].tfar = rh[i].ray.tfar;
+        rays[i].time = rh[i].ray.time;
+      }
+      uint64_t local = 0;
+      const Clock::time_point t0 = Clock::now();
+      renderer::AccelHit h;
+      for (const renderer::AccelRay& r : rays) local += accel.closestHit(r, h);
+      queryNanos += static_cast<uint64_t>(since(t0) * 1e9);
+      hits += local;
+    });
+  });
+  const uint64_t rayCount = static_cast<uint64_t>(size) * size * 64;
+  const double rate = static_cast<double>(rayCount) / (static_cast<double>(queryNanos.load()) * 1e-9 / threads);
+  std::printf("  deepref accel closest hit (Accel::closestHit per ray):    %8.2f Mrays/s  (%.1f%% of rays hit)\n",
+              rate * 1e-6, 100.0 * static_cast<double>(hits.load()) / static_cast<double>(rayCount));
+  return rate;
+}
+
+/// The scene's meshes in one Embree BVH; the transparent scene's with the recording filter.
+RTCScene embreeScene(RTCDevice device, const BenchScene& b) {
+  RTCScene rscene = rtcNewScene(device);
+  for (const renderer::Mesh& mesh : b.scene.meshes) {
+    const size_t triangles = mesh.indices.size() / 3;
     RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
     auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                         3 * sizeof(float), scene.meshes[0].positions.size()));
-    std::memcpy(v, scene.meshes[0].positions.data(), scene.meshes[0].positions.size() * 3 * sizeof(float));
+                                                         3 * sizeof(float), mesh.positions.size()));
+    std::memcpy(v, mesh.positions.data(), mesh.positions.size() * 3 * sizeof(float));
     auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
                                                               3 * sizeof(uint32_t), triangles));
-    std::memcpy(idx, scene.meshes[0].indices.data(), triangles * 3 * sizeof(uint32_t));
+    std::memcpy(idx, mesh.indices.data(), triangles * 3 * sizeof(uint32_t));
+    if (b.transparent) rtcSetGeometryIntersectFilterFunction(geom, &recordEveryHit);
     rtcCommitGeometry(geom);
     rtcAttachGeometry(rscene, geom);
     rtcReleaseGeometry(geom);
-    rtcCommitScene(rscene);
-    if (rtcGetDeviceError(device) != RTC_ERROR_NONE) {
-      std::fprintf(stderr, "bench_trace: embree error\n");
-      return 1;
-    }
-    std::atomic<uint64_t> hits{0}, queryNanos{0}, generateNanos{0};
-    arena.execute([&] {
-      tbb::parallel_for(0, size, [&](int y) {
-        const Clock::time_point g0 = Clock::now();
-        std::vector<RTCRayHit> rays(static_cast<size_t>(size) * 64);
-        for (int x = 0; x < size; ++x) {
-          const renderer::PixelSampler sampler(x, y, 1, 0);
-          for (int cell = 0; cell < 64; ++cell) {
-            const renderer::SubpixelSample s = sampler.sample(cell, 0);
-            fillRay(cam.generate(x + s.fx, y + s.fy, s.lensU, s.lensV, s.time), s.time,
-                    rays[static_cast<size_t>(x) * 64 + static_cast<size_t>(cell)]);
-          }
-        }
-        generateNanos += static_cast<uint64_t>(since(g0) * 1e9);
-        const Clock::time_point t0 = Clock::now();
-        RTCIntersectContext context;
-        rtcInitIntersectContext(&context);
-        context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-        rtcIntersect1M(rscene, &context, rays.data(), static_cast<unsigned>(rays.size()), sizeof(RTCRayHit));
-        queryNanos += static_cast<uint64_t>(since(t0) * 1e9);
-        uint64_t local = 0;
-        for (const RTCRayHit& r : rays) local += r.hit.geomID != RTC_INVALID_GEOMETRY_ID;
-        hits += local;
-      });
+  }
+  rtcCommitScene(rscene);
+  return rscene;
+}
+
+/// 3. Embree on its own: rtcIntersect1M over each row's 64*size rays (closest hit, or
+/// every hit recorded by the filter), and (opaque) the same rays by rtcIntersect1.
+double embreeRate(const BenchScene& b, const renderer::CameraModel& cam, int size, int threads,
+                  tbb::task_arena& arena) {
+  const std::string config = "threads=" + std::to_string(threads);
+  RTCDevice device = rtcNewDevice(config.c_str());
+  RTCScene rscene = embreeScene(device, b);
+  if (rtcGetDeviceError(device) != RTC_ERROR_NONE) {
+    std::fprintf(stderr, "bench_trace: embree error\n");
+    std::exit(1);
+  }
+  const uint64_t rayCount = static_cast<uint64_t>(size) * size * 64;
+  std::atomic<uint64_t> hits{0}, recorded{0}, queryNanos{0}, generateNanos{0};
+  arena.execute([&] {
+    tbb::parallel_for(0, size, [&](int y) {
+      const Clock::time_point g0 = Clock::now();
+      std::vector<RTCRayHit> rays;
+      rowRays(cam, size, y, rays);
+      std::vector<std::vector<RecordedHit>> lists(b.transparent ? rays.size() : 0);
+      for (auto& l : lists) l.reserve(8);
+      generateNanos += static_cast<uint64_t>(since(g0) * 1e9);
+      const Clock::time_point t0 = Clock::now();
+      RecordContext context;
+      rtcInitIntersectContext(&context.base);
+      context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+      context.lists = lists.data();
+      rtcIntersect1M(rscene, &context.base, rays.data(), static_cast<unsigned>(rays.size()), sizeof(RTCRayHit));
+      queryNanos += static_cast<uint64_t>(since(t0) * 1e9);
+      uint64_t local = 0, localRecorded = 0;
+      for (const RTCRayHit& r : rays) local += r.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+      for (const auto& l : lists) localRecorded += l.size(), local += !l.empty();
+      hits += local;
+      recorded += localRecorded;
     });
-    generateSeconds = static_cast<double>(generateNanos.load()) * 1e-9 / threads;
-    // The same rays one at a time (rtcIntersect1), as the render loop queries.
+  });
+  const double rate = static_cast<double>(rayCount) / (static_cast<double>(queryNanos.load()) * 1e-9 / threads);
+  std::printf("  embree rtcIntersect1M %s (same rays, 1M streams): %8.2f Mrays/s  (%.1f%% hit; %.2f hits per ray; "
+              "generating the rays: %.2f s)\n",
+              b.transparent ? "every hit, filter records" : "closest hit", rate * 1e-6,
+              100.0 * static_cast<double>(hits.load()) / static_cast<double>(rayCount),
+              static_cast<double>(recorded.load()) / static_cast<double>(rayCount),
+              static_cast<double>(generateNanos.load()) * 1e-9 / threads);
+  if (!b.transparent) {  // the same rays one at a time (rtcIntersect1)
     std::atomic<uint64_t> singleNanos{0};
     arena.execute([&] {
       tbb::parallel_for(0, size, [&](int y) {
-        std::vector<RTCRayHit> rays(static_cast<size_t>(size) * 64);
-        for (int x = 0; x < size; ++x) {
-          const renderer::PixelSampler sampler(x, y, 1, 0);
-          for (int cell = 0; cell < 64; ++cell) {
-            const renderer::SubpixelSample s = sampler.sample(cell, 0);
-            fillRay(cam.generate(x + s.fx, y + s.fy, s.lensU, s.lensV, s.time), s.time,
-                    rays[static_cast<size_t>(x) * 64 + static_cast<size_t>(cell)]);
-          }
-        }
+        std::vector<RTCRayHit> rays;
+        rowRays(cam, size, y, rays);
         const Clock::time_point t0 = Clock::now();
         RTCIntersectContext context;
         rtcInitIntersectContext(&context);
@@ -235,16 +305,61 @@ int main(int argc, char** argv) {
         singleNanos += static_cast<uint64_t>(since(t0) * 1e9);
       });
     });
-    embreeSingleRate = static_cast<double>(rayCount) / (static_cast<double>(singleNanos.load()) * 1e-9 / threads);
-    embreeRate = static_cast<double>(rayCount) / (static_cast<double>(queryNanos.load()) * 1e-9 / threads);
-    std::printf("  embree rtcIntersect1M closest hit (same rays, 1M streams): %8.2f Mrays/s  (%.1f%% hit; generating the rays: %.2f s)\n",
-                embreeRate * 1e-6, 100.0 * static_cast<double>(hits.load()) / static_cast<double>(rayCount),
-                generateSeconds);
-    std::printf("  embree rtcIntersect1 closest hit (same rays, one by one):  %8.2f Mrays/s\n", embreeSingleRate * 1e-6);
-    rtcReleaseScene(rscene);
-    rtcReleaseDevice(device);
+    const double single = static_cast<double>(rayCount) / (static_cast<double>(singleNanos.load()) * 1e-9 / threads);
+    std::printf("  embree rtcIntersect1 closest hit (same rays, one by one):  %8.2f Mrays/s\n", single * 1e-6);
   }
-  std::printf("  ratio render loop / embree: %.3f   accel closest hit / embree: %.3f\n", oursRate / embreeRate,
-              accelRate / embreeRate);
+  rtcReleaseScene(rscene);
+  rtcReleaseDevice(device);
+  return rate;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int threads = 0, size = 256, segments = 224;
+  std::string sceneChoice = "both", only = "all";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    const int v = std::atoi(argv[i + 1]);
+    if (a == "--threads") threads = v;
+    else if (a == "--size") size = v;
+    else if (a == "--segments") segments = v;
+    else if (a == "--scene") sceneChoice = argv[i + 1];
+    else if (a == "--only") only = argv[i + 1];
+    else {
+      std::fprintf(stderr, "usage: bench_trace [--threads N] [--size PIXELS] [--segments N] "
+                           "[--scene opaque|transparent|both] [--only render|embree|all]\n");
+      return 2;
+    }
+  }
+  if (threads <= 0) threads = tbb::info::default_concurrency();
+  if (size < 1 || segments < 3) return 2;
+  if (sceneChoice != "both" && sceneChoice != "opaque" && sceneChoice != "transparent") return 2;
+  if (only != "all" && only != "render" && only != "embree") return 2;
+
+  renderer::Camera camera;
+  camera.name = "bench";
+  camera.yfov = 0.75f;  // the unit sphere seen from z = 3 fills most of the frame
+  camera.transform[3] = glm::vec4(0.0f, 0.0f, 3.0f, 1.0f);
+  const uint64_t rayCount = static_cast<uint64_t>(size) * size * 64;
+  tbb::task_arena arena(threads);
+  for (const bool transparent : {false, true}) {
+    if (sceneChoice == (transparent ? "opaque" : "transparent")) continue;
+    const BenchScene b = benchScene(transparent, segments);
+    std::printf("bench_trace: %s, %zu triangles, %dx%d pixels, 64 rays per pixel (%llu rays), %d threads\n",
+                transparent ? "three nested BLEND spheres (alpha 0.5, double-sided)" : "opaque UV sphere", b.triangles,
+                size, size, static_cast<unsigned long long>(rayCount), threads);
+    const double ours = only != "embree" ? renderLoopRate(b, camera, size, threads) : 0.0;
+    if (only == "render") continue;
+    const renderer::CameraModel cam(b.scene, camera, size, size, glm::vec2(0.0f));
+    const double accel = !transparent && only == "all" ? accelRate(b, cam, size, threads, arena) : 0.0;
+    const double embree = embreeRate(b, cam, size, threads, arena);
+    if (only != "all") continue;
+    if (!transparent)
+      std::printf("  ratio render loop / embree: %.3f   accel closest hit / embree: %.3f\n", ours / embree,
+                  accel / embree);
+    else
+      std::printf("  ratio render loop / embree (all hits): %.3f\n", ours / embree);
+  }
   return 0;
 }
