@@ -48,6 +48,7 @@ RayFragmentTracer::RayFragmentTracer(const TraceScene& scene, const Shader& shad
     : scene_(scene), shader_(shader), volumes_(volumes), settings_(settings) {
   settings_.maxLayers = std::clamp(settings_.maxLayers, 1, kMaxFragmentsPerRay);
   settings_.maxVolumePieceAlpha = std::clamp(settings_.maxVolumePieceAlpha, 0.01f, 0.99f);
+  maxOpticalDepth_ = deep::opticalDepth(settings_.maxVolumePieceAlpha);
 }
 
 AccelRay toAccelRay(const CameraRay& cray, float time) {
@@ -185,7 +186,7 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
   collectVolumes(volumes_, ray, tEnd, scratch);
 
   const float dirLength = glm::length(ray.direction);
-  const float maxOpticalDepth = deep::opticalDepth(settings_.maxVolumePieceAlpha);
+  const float maxOpticalDepth = maxOpticalDepth_;
   RayState st{out, out.size(), cell, rayIndex, cray.depthPerT};
   float position = ray.tnear;
   for (const AccelHit& hit : hits) {

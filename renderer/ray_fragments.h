@@ -73,6 +73,7 @@ class RayFragmentTracer {
   const Shader& shader_;
   const std::vector<Volume>& volumes_;
   RayTraceSettings settings_;
+  float maxOpticalDepth_ = 0.0f;  ///< of a volume piece of alpha maxVolumePieceAlpha, once (not per ray)
 };
 
 /// The accel's view of a camera ray at shutter time `time`.

@@ -96,8 +96,9 @@ deep::DeepImage::IdManifest objectManifest(const Scene& scene) {
 }
 
 struct ThreadState {
-  explicit ThreadState(const deep::ClusterSettings& cs) : film(cs) {}
+  ThreadState(const deep::ClusterSettings& cs, uint32_t seed) : film(cs), sampler(0, 0, cs.raysPerCell, seed) {}
   PixelFilm film;
+  PixelSampler sampler;  ///< moved from pixel to pixel (no allocation per pixel)
   RayScratch scratch;
   RayCounters counters;
   std::vector<SubpixelSample> samples;
@@ -178,8 +179,7 @@ class PixelTracer {
  public:
   PixelTracer(const TraceScene& traceScene, const RayFragmentTracer& tracer, const CameraModel& camera,
               const RenderOptions& options)
-      : traceScene_(traceScene), tracer_(tracer), camera_(camera), raysPerCell_(options.raysPerCell),
-        seed_(options.seed) {}
+      : traceScene_(traceScene), tracer_(tracer), camera_(camera), raysPerCell_(options.raysPerCell) {}
 
   /// `out` gets the pixel, `flatOut` its deep samples flattened (R G B A). Thread safe per ThreadState.
   void trace(int x, int y, ThreadState& st, FilmPixel& out, std::array<float, 4>& flatOut) const {
@@ -203,7 +203,8 @@ class PixelTracer {
  private:
   /// The pixel's subpixel samples, camera rays and Embree rays into `st`; returns their count.
   size_t generateRays(int x, int y, ThreadState& st) const {
-    const PixelSampler sampler(x, y, raysPerCell_, seed_);
+    PixelSampler& sampler = st.sampler;
+    sampler.moveTo(x, y);
     const size_t count = static_cast<size_t>(64 * raysPerCell_);
     st.samples.resize(count);
     st.cameraRays.resize(count);
@@ -224,7 +225,6 @@ class PixelTracer {
   const RayFragmentTracer& tracer_;
   const CameraModel& camera_;
   const int raysPerCell_;
-  const uint32_t seed_;
 };
 
 /// Two band buffers: band b is traced into one while band b-1 is finished from the other.
@@ -413,7 +413,7 @@ RenderResult render(const Scene& input, const Camera& camera, const RenderOption
   tbb::task_arena arena(threads);
   if (options.shadeAt == ShadeAt::kVertices)
     shadeDicedVertices(arena, traceScene, shader, cameraModel, outputs.progress, stats);
-  ThreadStates states{ThreadState(clusterSettings(options.cluster, options.raysPerCell))};
+  ThreadStates states{ThreadState(clusterSettings(options.cluster, options.raysPerCell), options.seed)};
   BandFinisher finisher(result, writer.get(), region, display);
   stats.traceSeconds = traceBands(arena, PixelTracer(traceScene, tracer, cameraModel, options), states, finisher,
                                   options, outputs.progress);

@@ -30,9 +30,10 @@ uint32_t mix32(uint32_t h) {
 }
 
 // Fisher-Yates with hashed choices: a permutation of 0..n-1 for this pixel and
-// dimension. The choice for element i is mix32 of the pixel's hash with i.
-std::vector<uint16_t> permutation(int n, int x, int y, uint32_t dimension, uint32_t seed) {
-  std::vector<uint16_t> p(static_cast<size_t>(n));
+// dimension, into `p` (resized; no allocation once it holds n). The choice for
+// element i is mix32 of the pixel's hash with i.
+void permutation(int n, int x, int y, uint32_t dimension, uint32_t seed, std::vector<uint16_t>& p) {
+  p.resize(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) p[static_cast<size_t>(i)] = static_cast<uint16_t>(i);
   const uint32_t pixel = sampleHash(static_cast<uint32_t>(x), static_cast<uint32_t>(y), 0xFFFFu, 0, dimension, seed);
   for (int i = n - 1; i > 0; --i) {
@@ -40,8 +41,22 @@ std::vector<uint16_t> permutation(int n, int x, int y, uint32_t dimension, uint3
     const int j = static_cast<int>((static_cast<uint64_t>(h) * static_cast<uint64_t>(i + 1)) >> 32);
     std::swap(p[static_cast<size_t>(i)], p[static_cast<size_t>(j)]);
   }
-  return p;
 }
+
+// The largest float below each cell's upper edge, (k + 1) / 8 for k = 0..7, and below 1:
+// std::nextafter once, not per sample.
+struct CellLimits {
+  float upper[8];
+  float belowOne;
+  CellLimits() {
+    for (int k = 0; k < 8; ++k) upper[k] = std::nextafter(static_cast<float>(k + 1) * 0.125f, 0.0f);
+    belowOne = std::nextafter(1.0f, 0.0f);
+  }
+};
+const CellLimits kCellLimits;
+
+// std::fmin(v, limit) for a limit that is never NaN, inlined.
+inline float atMost(float v, float limit) { return v < limit ? v : limit; }
 
 // The d-th number of one ray: its (pixel, cell, ray, seed) hash mixed with the dimension.
 float rayFloat(uint32_t rayHash, uint32_t dimension) {
@@ -68,8 +83,14 @@ PixelSampler::PixelSampler(int pixelX, int pixelY, int raysPerCell, uint32_t see
     : x_(pixelX), y_(pixelY), raysPerCell_(raysPerCell), seed_(seed) {
   if (raysPerCell < 1 || raysPerCell > 255)
     throw Error("sampler: rays per cell must be in [1, 255], got " + std::to_string(raysPerCell));
-  timeStrata_ = permutation(rayCount(), x_, y_, kTimePermutation, seed_);
-  lensStrata_ = permutation(rayCount(), x_, y_, kLensPermutation, seed_);
+  moveTo(pixelX, pixelY);
+}
+
+void PixelSampler::moveTo(int pixelX, int pixelY) {
+  x_ = pixelX;
+  y_ = pixelY;
+  permutation(rayCount(), x_, y_, kTimePermutation, seed_, timeStrata_);
+  permutation(rayCount(), x_, y_, kLensPermutation, seed_, lensStrata_);
 }
 
 SubpixelSample PixelSampler::sample(int cell, int ray) const {
@@ -83,20 +104,20 @@ SubpixelSample PixelSampler::sample(int cell, int ray) const {
   s.fx = (static_cast<float>(sx) + rayFloat(rayHash, kJitterX)) * 0.125f;
   s.fy = (static_cast<float>(7 - sy) + rayFloat(rayHash, kJitterY)) * 0.125f;
   // Keep the jittered position inside its cell despite float rounding.
-  s.fx = std::fmin(s.fx, std::nextafter((sx + 1) * 0.125f, 0.0f));
-  s.fy = std::fmin(s.fy, std::nextafter((8 - sy) * 0.125f, 0.0f));
+  s.fx = atMost(s.fx, kCellLimits.upper[sx]);
+  s.fy = atMost(s.fy, kCellLimits.upper[7 - sy]);
 
   const size_t index = static_cast<size_t>(cell) * static_cast<size_t>(raysPerCell_) + static_cast<size_t>(ray);
   const float n = static_cast<float>(rayCount());
   s.time = (static_cast<float>(timeStrata_[index]) + rayFloat(rayHash, kTimeJitter)) / n;
-  s.time = std::fmin(s.time, std::nextafter(1.0f, 0.0f));
+  s.time = atMost(s.time, kCellLimits.belowOne);
   // Lens strata: an 8 x (8*raysPerCell) grid over the unit square.
   const int stratum = lensStrata_[index];
   const float rows = static_cast<float>(8 * raysPerCell_);
   s.lensU = (static_cast<float>(stratum % 8) + rayFloat(rayHash, kLensJitterU)) * 0.125f;
   s.lensV = (static_cast<float>(stratum / 8) + rayFloat(rayHash, kLensJitterV)) / rows;
-  s.lensU = std::fmin(s.lensU, std::nextafter(1.0f, 0.0f));
-  s.lensV = std::fmin(s.lensV, std::nextafter(1.0f, 0.0f));
+  s.lensU = atMost(s.lensU, kCellLimits.belowOne);
+  s.lensV = atMost(s.lensV, kCellLimits.belowOne);
   return s;
 }
 

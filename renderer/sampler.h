@@ -35,6 +35,9 @@ class PixelSampler {
  public:
   /// `raysPerCell` in [1, 255]; `seed` changes every random number.
   PixelSampler(int pixelX, int pixelY, int raysPerCell, uint32_t seed);
+  /// The same sampler for another pixel, as if built anew, reusing its buffers
+  /// (no allocation: the render loop keeps one per thread).
+  void moveTo(int pixelX, int pixelY);
 
   int raysPerCell() const { return raysPerCell_; }
   int rayCount() const { return 64 * raysPerCell_; }
