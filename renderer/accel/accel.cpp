@@ -353,7 +353,16 @@ void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier
 
 bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const {
   const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
-  if (opaque && impl_->prototypeOpaque[static_cast<size_t>(impl_->instanceMesh[rh.hit.instID[0]])]) {
+  // The common cases in short (the general path below gives the same): a miss with
+  // at most one recorded hit keeps it; a lone hit on an always-opaque mesh is the result.
+  if (!opaque && hits.size() <= 1) return false;
+  const bool alwaysOpaqueHit =
+      opaque && impl_->prototypeOpaque[static_cast<size_t>(impl_->instanceMesh[rh.hit.instID[0]])];
+  if (alwaysOpaqueHit && hits.empty()) {
+    hits.push_back({rh.ray.tfar, rh.hit.instID[0], rh.hit.primID, rh.hit.u, rh.hit.v});
+    return true;
+  }
+  if (alwaysOpaqueHit) {
     // An always-opaque mesh ran no filter, so its hit is only in the ray.
     AccelHit h;
     h.t = rh.ray.tfar;
