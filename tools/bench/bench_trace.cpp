@@ -21,8 +21,10 @@
 // geometry, primitive, u, v into a per-ray list indexed by ray id) and rejects
 // it so traversal continues: the least work that gathers all hits. Usage:
 //   bench_trace [--threads N] [--size PIXELS] [--segments N] [--scene opaque|transparent|both]
-//               [--only render|embree|all]
-// (--only render: just the render loop, for profiling it with perf.)
+//               [--only render|embree|all] [--repeat R]
+// (--only render: just the render loop, for profiling it with perf. --repeat R: every
+// measurement R times, interleaved, and the ratio of the best rates, which a busy
+// machine disturbs least.)
 #include <embree3/rtcore.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -317,6 +319,7 @@ double embreeRate(const BenchScene& b, const renderer::CameraModel& cam, int siz
 
 int main(int argc, char** argv) {
   int threads = 0, size = 256, segments = 224;
+  int repeat = 1;
   std::string sceneChoice = "both", only = "all";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
@@ -326,14 +329,15 @@ int main(int argc, char** argv) {
     else if (a == "--segments") segments = v;
     else if (a == "--scene") sceneChoice = argv[i + 1];
     else if (a == "--only") only = argv[i + 1];
+    else if (a == "--repeat") repeat = v;
     else {
       std::fprintf(stderr, "usage: bench_trace [--threads N] [--size PIXELS] [--segments N] "
-                           "[--scene opaque|transparent|both] [--only render|embree|all]\n");
+                           "[--scene opaque|transparent|both] [--only render|embree|all] [--repeat R]\n");
       return 2;
     }
   }
   if (threads <= 0) threads = tbb::info::default_concurrency();
-  if (size < 1 || segments < 3) return 2;
+  if (size < 1 || segments < 3 || repeat < 1) return 2;
   if (sceneChoice != "both" && sceneChoice != "opaque" && sceneChoice != "transparent") return 2;
   if (only != "all" && only != "render" && only != "embree") return 2;
 
@@ -349,12 +353,18 @@ int main(int argc, char** argv) {
     std::printf("bench_trace: %s, %zu triangles, %dx%d pixels, 64 rays per pixel (%llu rays), %d threads\n",
                 transparent ? "three nested BLEND spheres (alpha 0.5, double-sided)" : "opaque UV sphere", b.triangles,
                 size, size, static_cast<unsigned long long>(rayCount), threads);
-    const double ours = only != "embree" ? renderLoopRate(b, camera, size, threads) : 0.0;
-    if (only == "render") continue;
     const renderer::CameraModel cam(b.scene, camera, size, size, glm::vec2(0.0f));
-    const double accel = !transparent && only == "all" ? accelRate(b, cam, size, threads, arena) : 0.0;
-    const double embree = embreeRate(b, cam, size, threads, arena);
+    double ours = 0.0, accel = 0.0, embree = 0.0;
+    for (int r = 0; r < repeat; ++r) {
+      if (only != "embree") ours = std::max(ours, renderLoopRate(b, camera, size, threads));
+      if (only == "render") continue;
+      if (!transparent && only == "all") accel = std::max(accel, accelRate(b, cam, size, threads, arena));
+      embree = std::max(embree, embreeRate(b, cam, size, threads, arena));
+    }
     if (only != "all") continue;
+    if (repeat > 1)
+      std::printf("  best of %d runs: render loop %.2f Mrays/s, embree rtcIntersect1M %.2f Mrays/s\n", repeat,
+                  ours * 1e-6, embree * 1e-6);
     if (!transparent)
       std::printf("  ratio render loop / embree: %.3f   accel closest hit / embree: %.3f\n", ours / embree,
                   accel / embree);
