@@ -227,16 +227,19 @@ class PixelTracer {
   const int raysPerCell_;
 };
 
-/// Two band buffers: band b is traced into one while band b-1 is finished from the other.
+/// Band slots: band b is traced into slot b % kBandSlots while up to kBandSlots - 1
+/// earlier bands are still being finished (written) from the others, so a slow
+/// write (a band of many samples) does not hold up the tracer.
+constexpr int kBandSlots = 3;
 struct BandBuffers {
   explicit BandBuffers(size_t pixels) {
-    for (int slot = 0; slot < 2; ++slot) {
+    for (int slot = 0; slot < kBandSlots; ++slot) {
       pixels_[slot].resize(pixels);
       flat_[slot].resize(pixels);
     }
   }
-  std::vector<FilmPixel> pixels_[2];
-  std::vector<std::array<float, 4>> flat_[2];
+  std::vector<FilmPixel> pixels_[kBandSlots];
+  std::vector<std::array<float, 4>> flat_[kBandSlots];
 };
 
 /// Stage 6, per finished band in band order: the beauty, the samples-per-pixel
@@ -331,8 +334,10 @@ void traceBand(tbb::task_arena& arena, const PixelTracer& tracer, ThreadStates& 
   });
 }
 
-/// Stage 5: band b is traced (in the arena) while band b-1 is finished on one
-/// extra thread, in band order. Returns the seconds spent tracing.
+/// Stage 5: band b is traced (in the arena) while earlier bands are finished on
+/// extra threads, one band at a time in band order (each band's task waits for the
+/// previous band's). The tracer waits only for the band that last used its slot.
+/// Returns the seconds spent tracing.
 double traceBands(tbb::task_arena& arena, const PixelTracer& tracer, ThreadStates& states, BandFinisher& finisher,
                   const RenderOptions& options, const ProgressCallback& progress) {
   const deep::Box2i region = renderRegion(options);
@@ -344,23 +349,26 @@ double traceBands(tbb::task_arena& arena, const PixelTracer& tracer, ThreadState
   const Clock::time_point traceStart = Clock::now();
   Clock::time_point lastReport = traceStart;
   double traceSeconds = 0.0;
-  std::future<void> pending;  // destroyed (joined) before the buffers it reads
+  std::shared_future<void> finishing[kBandSlots];  // destroyed (joined) before the buffers they read
+  std::shared_future<void> previous;
   for (int b = 0; b < bands; ++b) {
-    const int y0 = region.minY + b * tile, rows = std::min(tile, region.maxY + 1 - y0), slot = b % 2;
+    const int y0 = region.minY + b * tile, rows = std::min(tile, region.maxY + 1 - y0), slot = b % kBandSlots;
+    if (finishing[slot].valid()) finishing[slot].get();  // the slot's last band is written (rethrows its error)
     const Clock::time_point bandStart = Clock::now();
     traceBand(arena, tracer, states, buffers, slot, region.minX, y0, rows, width, tile);
     traceSeconds += secondsSince(bandStart);
-    if (pending.valid()) pending.get();  // band b-1 is written (rethrows its error)
-    pending = std::async(std::launch::async, [&finisher, &buffers, slot, y0, rows] {
-      finisher.finish(buffers.pixels_[slot], buffers.flat_[slot], y0, rows);
-    });
+    finishing[slot] = std::async(std::launch::async, [&finisher, &buffers, slot, y0, rows, previous] {
+                        if (previous.valid()) previous.get();  // in band order; an earlier error passes on
+                        finisher.finish(buffers.pixels_[slot], buffers.flat_[slot], y0, rows);
+                      }).share();
+    previous = finishing[slot];
     const size_t done = static_cast<size_t>(b + 1) * static_cast<size_t>(tilesX);
     if (progress && (b + 1 == bands || std::chrono::duration<double>(Clock::now() - lastReport).count() >= 0.3)) {
       lastReport = Clock::now();
       progress(formatProgress(done, totalTiles, secondsSince(traceStart)));
     }
   }
-  if (pending.valid()) pending.get();
+  if (previous.valid()) previous.get();  // every band is written (each waited for the one before)
   return traceSeconds;
 }
 
