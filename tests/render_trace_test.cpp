@@ -261,7 +261,9 @@ TEST(Render, FocusPlaneIsSharpAndOtherDepthsBlur) {
   EXPECT_NEAR(blurred.beauty.at(1, 0, 3), 0.17, 0.06);
 }
 
-TEST(Render, OutputIsBitIdenticalForOneAndTwoThreads) {
+// 4-row bands of 13 rows: four bands through the render loop's three band slots, so a
+// slot is reused while earlier bands may still be being written.
+TEST(Render, OutputIsBitIdenticalForOneTwoAndThreeThreads) {
   renderer::Scene scene;
   addRect(scene, -0.6f, 0.3f, -0.7f, 0.2f, -3.0f, addMaterial(scene, glm::vec4(1, 0.2f, 0.1f, 1)));
   addRect(scene, -0.2f, 0.8f, -0.3f, 0.9f, -2.0f,
@@ -281,10 +283,14 @@ TEST(Render, OutputIsBitIdenticalForOneAndTwoThreads) {
   const auto one = renderToFile(scene, orthoCamera(), o, dir + "/t1.exr");
   o.threads = 2;
   const auto two = renderToFile(scene, orthoCamera(), o, dir + "/t2.exr");
+  o.threads = 3;  // more threads than cores: the tasks interleave differently again
+  const auto three = renderToFile(scene, orthoCamera(), o, dir + "/t3.exr");
   EXPECT_EQ(one.beauty.data, two.beauty.data);
-  const std::string a = readBytes(dir + "/t1.exr"), b = readBytes(dir + "/t2.exr");
+  EXPECT_EQ(one.beauty.data, three.beauty.data);
+  const std::string a = readBytes(dir + "/t1.exr"), b = readBytes(dir + "/t2.exr"), c = readBytes(dir + "/t3.exr");
   EXPECT_FALSE(a.empty());
   EXPECT_TRUE(a == b) << "deep files differ between 1 and 2 threads";
+  EXPECT_TRUE(a == c) << "deep files differ between 1 and 3 threads";
   EXPECT_GT(one.stats.shadowRays, 0u);
 }
 
