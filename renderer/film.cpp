@@ -93,7 +93,12 @@ void PixelFilm::finish(int rayCount, FilmPixel& out) {
   out.beauty[4] = hasZ_ ? nearest_ : std::numeric_limits<float>::infinity();
   out.fragmentCount = fragments_.size();
   out.deep.clear();
-  out.bound = deep::clusterPixelBounded(fragments_.data(), fragments_.size(), settings_, out.beauty, out.deep);
+  // Clustered into this film's scratch; the band slot keeps only the samples and their
+  // ids (not the per-fragment sample index, which would hold a band slot's worth of
+  // fragments per slot: 24 MB of the 1920x1080 demo's peak).
+  out.bound = deep::clusterPixelBounded(fragments_.data(), fragments_.size(), settings_, out.beauty, clustered_);
+  out.deep.samples.assign(clustered_.samples.begin(), clustered_.samples.end());
+  out.deep.objectIds.assign(clustered_.objectIds.begin(), clustered_.objectIds.end());
 }
 
 deep::ChannelLayout renderChannelLayout() {

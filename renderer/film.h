@@ -34,7 +34,7 @@ RayComposite compositeRay(const deep::Fragment* fragments, size_t count);
 
 /// One finished pixel.
 struct FilmPixel {
-  deep::ClusteredPixel deep;     ///< samples sorted by (z, zBack), with object ids
+  deep::ClusteredPixel deep;     ///< samples sorted by (z, zBack), with object ids (fragmentSample left empty)
   deep::BoundOutcome bound;      ///< deep flattened (R G B A), its error against the beauty, the refinement
   float beauty[5] = {0, 0, 0, 0, 0};  ///< R G B A Z (Z = nearest visible depth, +inf when empty)
   size_t fragmentCount = 0;
@@ -58,6 +58,7 @@ class PixelFilm {
  private:
   deep::ClusterSettings settings_;
   std::vector<deep::Fragment> fragments_;
+  deep::ClusteredPixel clustered_;  ///< the pixel as clustered (with fragmentSample), reused
   double sum_[4] = {0, 0, 0, 0};
   float nearest_ = 0.0f;
   bool hasZ_ = false;
