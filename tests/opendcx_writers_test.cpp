@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <string>
@@ -77,8 +78,13 @@ TEST(OpenDcxWriters, EveryWrittenFileFlattensInOpenDcxAsPredicted) {
     GTEST_SKIP() << "no OpenDCX oracle (dcxflat) at " << dcxflat();
   const std::string dir = scratchDir("opendcx_writers");
   std::vector<std::pair<std::string, std::string>> files;  // label, path
-  for (const char* s : {"demo", "depth_of_field", "displaced_blob", "intersecting_planes", "motion_blur", "overlap_a",
-                        "overlap_b", "transparent_sphere", "volume_object"})
+  // Every shipped scene: each settings file in scenes/.
+  std::vector<std::string> shipped;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(DEEPREF_SOURCE_DIR) + "/scenes"))
+    if (e.path().extension() == ".json") shipped.push_back(e.path().stem().string());
+  std::sort(shipped.begin(), shipped.end());
+  ASSERT_GE(shipped.size(), 10u);
+  for (const std::string& s : shipped)
     for (int spp : {1, 4}) {
       const std::string out = dir + "/" + s + "." + std::to_string(spp) + ".exr";
       ASSERT_EQ(runDeepref("render '" + scene(s) + "' -o '" + out + "' --resolution 24x18 --spp-per-cell " +
