@@ -370,7 +370,11 @@ uint64_t layersBound(const Scene& scene, int maxLayers) {
   for (const Instance& inst : scene.instances) {
     const Mesh& m = scene.meshes.at(size_t(inst.mesh));
     if (m.subdivision.enabled) return cap;  // diced: more faces than the mesh has
-    if (m.faceSizes.empty()) {
+    if (m.kind == PrimitiveKind::kPoints) {
+      hits += m.indices.size();  // one hit per sphere: no back faces
+    } else if (m.kind == PrimitiveKind::kCurves) {
+      hits += 2 * m.indices.size();  // a bent strand can be entered twice per segment
+    } else if (m.faceSizes.empty()) {
       hits += m.indices.size() / 3;
     } else {
       for (uint32_t n : m.faceSizes) hits += n > 2 ? n - 2 : 0;

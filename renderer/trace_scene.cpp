@@ -12,8 +12,12 @@ namespace deepref::renderer {
 
 struct TraceScene::MeshRecord {
   Mesh mesh;                      // attributes (positions, normals, uv, colours, material)
-  std::vector<uint32_t> indices;  // as given to Embree
-  int verticesPerFace = 3;
+  /// Faces: as given to Embree. Points: the vertex of each sphere. Curves: the two vertices of each segment.
+  std::vector<uint32_t> indices;
+  int verticesPerFace = 3;        // 3, 4 (faces), 1 (points), 2 (curve segments)
+  std::vector<glm::vec4> points;  // points and curves: Embree's (x, y, z, radius) per vertex and time step
+  std::vector<uint8_t> curveFlags;  // curves: kCurveJoins* per segment
+  std::vector<uint32_t> segmentStarts;  // curves: each segment's first vertex in `points`
   int accelMesh = -1;
   size_t faceCount = 0;
   bool vertexShaded = false;      // diced: shaded at vertices (markVertexShaded)
@@ -93,6 +97,11 @@ int TraceScene::addMesh(const Mesh& mesh) {
                 std::to_string(scene_.materials.size()) + " materials)");
   auto record = std::make_unique<MeshRecord>();
   record->mesh = mesh;
+  if (mesh.kind != PrimitiveKind::kTriangles) {
+    addPointsOrCurves(*record);
+    meshes_.push_back(std::move(record));
+    return static_cast<int>(meshes_.size() - 1);
+  }
   if (mesh.faceSizes.empty()) {
     if (mesh.indices.size() % 3 != 0)
       throw Error(where + ": " + std::to_string(mesh.indices.size()) + " triangle indices is not a multiple of 3");
@@ -220,6 +229,18 @@ const Material& TraceScene::materialOf(const MeshRecord& mesh) const {
 void TraceScene::interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const {
   const uint32_t* face = &mesh.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(mesh.verticesPerFace)];
   const float u = hit.u, v = hit.v;
+  if (mesh.verticesPerFace == 1) {  // a sphere: its vertex
+    n = 1;
+    idx[0] = face[0], w[0] = 1.0f;
+    return;
+  }
+  if (mesh.verticesPerFace == 2) {  // a curve segment: u runs from its first vertex to its second
+    n = 2;
+    const float a = std::clamp(u, 0.0f, 1.0f);
+    idx[0] = face[0], idx[1] = face[1];
+    w[0] = 1.0f - a, w[1] = a;
+    return;
+  }
   if (mesh.verticesPerFace == 3) {
     n = 3;
     idx[0] = face[0], idx[1] = face[1], idx[2] = face[2];
@@ -285,6 +306,7 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const
     xf = accel_->instanceTransform(hit.instance, ray.time);
     nm = glm::transpose(glm::inverse(glm::mat3(xf)));
   }
+  if (m.kind != PrimitiveKind::kTriangles) return pointSurface(ray, hit, inst, rec, nm);
   uint32_t idx[4];
   float w[4];
   int n = 0;
@@ -320,6 +342,28 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const
   }
   if (glm::dot(sp.shadingNormal, sp.geometricNormal) < 0.0f) sp.shadingNormal = sp.geometricNormal;
 
+  fillMaterial(rec, idx, w, n, sp);
+  sp.objectId = inst.objectId;
+  sp.primId = hit.prim;
+  sp.matte = inst.matte;
+  return sp;
+}
+
+// Spheres and curves: the hit point along the ray, the surface normal Embree gives (object
+// space, so through the normal matrix), both normals alike; there are no back faces.
+SurfacePoint TraceScene::pointSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
+                                      const MeshRecord& rec, const glm::mat3& normalMatrix) const {
+  uint32_t idx[4];
+  float w[4];
+  int n = 0;
+  interpolate(rec, hit, idx, w, n);
+  SurfacePoint sp;
+  sp.position = ray.origin + hit.t * ray.direction;
+  const glm::vec3 ng = normalMatrix * hit.ng;
+  const float len = glm::length(ng);
+  sp.geometricNormal = len > 0.0f && std::isfinite(len) ? ng / len : -glm::normalize(ray.direction);
+  if (glm::dot(sp.geometricNormal, ray.direction) > 0.0f) sp.geometricNormal = -sp.geometricNormal;
+  sp.shadingNormal = sp.geometricNormal;
   fillMaterial(rec, idx, w, n, sp);
   sp.objectId = inst.objectId;
   sp.primId = hit.prim;
@@ -421,6 +465,127 @@ bool TraceScene::shadeFromVertices(const AccelHit& hit, float time, glm::vec3& c
   for (int i = 0; i < n; ++i)
     colour += w[i] * ((1.0f - a) * inst.vertexShades[s0 * nv + idx[i]] + a * inst.vertexShades[s1 * nv + idx[i]]);
   return true;
+}
+
+namespace {
+
+/// A radius or width: finite, in [0, the world size].
+void checkSize(float v, const std::string& where, const std::string& what) {
+  if (!(v >= 0.0f && v <= static_cast<float>(1e9)))
+    throw Error(where + ": " + what + " is " + std::to_string(v) + " (a size in [0, 1e9] expected)");
+}
+
+}  // namespace
+
+// Points and curves: checks, then the vertices as Embree takes them (`layout`: the mesh
+// vertex of each Embree vertex, `scale`: its taper factor) and what interpolation needs.
+void TraceScene::addPointsOrCurves(MeshRecord& rec) {
+  const Mesh& m = rec.mesh;
+  const std::string where = "mesh '" + m.name + "'";
+  const size_t nv = m.positions.size();
+  const bool points = m.kind == PrimitiveKind::kPoints;
+  if (!m.sizes.empty() && m.sizes.size() != nv)
+    throw Error(where + ": " + std::to_string(m.sizes.size()) + " sizes for " + std::to_string(nv) + " vertices");
+  checkSize(m.size, where, points ? "the radius" : "the width");
+  for (size_t i = 0; i < m.sizes.size(); ++i) checkSize(m.sizes[i], where, "the size of vertex " + std::to_string(i));
+  if (!(m.taper >= 0.0f && m.taper <= 1.0f)) throw Error(where + ": taper " + std::to_string(m.taper) + " is not in [0, 1]");
+  for (size_t i = 0; i < m.indices.size(); ++i)
+    if (m.indices[i] >= nv)
+      throw Error(where + ": index " + std::to_string(i) + " = " + std::to_string(m.indices[i]) + " is out of range (" +
+                  std::to_string(nv) + " vertices)");
+  std::vector<uint32_t> layout;
+  std::vector<float> scale;
+  if (points) {
+    if (m.indices.empty()) throw Error(where + ": no points");
+    layout = m.indices;
+    scale.assign(layout.size(), 1.0f);
+    rec.indices = m.indices;
+    rec.verticesPerFace = 1;
+  } else {
+    buildStrands(rec, layout, scale);
+    rec.verticesPerFace = 2;
+  }
+  rec.faceCount = rec.indices.size() / static_cast<size_t>(rec.verticesPerFace);
+  addAccelPoints(rec, layout, scale);
+}
+
+// Curves: each strand's vertices in order; an open strand's segments join their
+// neighbours and taper by arc length, a closed one (LINE_LOOP) is laid out with the
+// vertex before its first and the two after its last so that every segment has both neighbours.
+void TraceScene::buildStrands(MeshRecord& rec, std::vector<uint32_t>& layout, std::vector<float>& scale) const {
+  const Mesh& m = rec.mesh;
+  const std::string where = "mesh '" + m.name + "'";
+  if (m.faceSizes.empty()) throw Error(where + ": curves without strands");
+  size_t start = 0;
+  for (size_t s = 0; s < m.faceSizes.size(); ++s) {
+    const uint32_t count = m.faceSizes[s];
+    const uint32_t minimum = m.closedCurves ? 3 : 2;
+    if (count < minimum || start + count > m.indices.size())
+      throw Error(where + ": curve " + std::to_string(s) + " has " + std::to_string(count) + " vertices (at least " +
+                  std::to_string(minimum) + " needed, within the " + std::to_string(m.indices.size()) + " indices)");
+    const uint32_t* v = &m.indices[start];
+    const auto base = static_cast<uint32_t>(layout.size());
+    if (m.closedCurves) {
+      layout.push_back(v[count - 1]);
+      layout.insert(layout.end(), v, v + count);
+      layout.insert(layout.end(), {v[0], v[1]});
+      scale.resize(layout.size(), 1.0f);
+      for (uint32_t j = 0; j < count; ++j) {
+        rec.segmentStarts.push_back(base + 1 + j);
+        rec.curveFlags.push_back(kCurveJoinsPrevious | kCurveJoinsNext);
+        rec.indices.insert(rec.indices.end(), {v[j], v[(j + 1) % count]});
+      }
+    } else {
+      std::vector<float> arc(count, 0.0f);
+      for (uint32_t j = 1; j < count; ++j) arc[j] = arc[j - 1] + glm::length(m.positions[v[j]] - m.positions[v[j - 1]]);
+      for (uint32_t j = 0; j < count; ++j) {
+        const float along = arc.back() > 0.0f ? arc[j] / arc.back() : static_cast<float>(j) / static_cast<float>(count - 1);
+        layout.push_back(v[j]);
+        scale.push_back(1.0f + (m.taper - 1.0f) * along);
+      }
+      for (uint32_t j = 0; j + 1 < count; ++j) {
+        rec.segmentStarts.push_back(base + j);
+        rec.curveFlags.push_back(static_cast<uint8_t>((j > 0 ? kCurveJoinsPrevious : 0) | (j + 2 < count ? kCurveJoinsNext : 0)));
+        rec.indices.insert(rec.indices.end(), {v[j], v[j + 1]});
+      }
+    }
+    start += count;
+  }
+  if (start != m.indices.size())
+    throw Error(where + ": strands of " + std::to_string(start) + " vertices for " + std::to_string(m.indices.size()) +
+                " indices");
+}
+
+// Centres and radii of the laid-out vertices at every time step, into Embree.
+void TraceScene::addAccelPoints(MeshRecord& rec, const std::vector<uint32_t>& layout, const std::vector<float>& scale) {
+  const Mesh& m = rec.mesh;
+  const std::string where = "mesh '" + m.name + "'";
+  const size_t steps = m.motionPositions.size() >= 2 ? m.motionPositions.size() : 1;
+  for (size_t s = 0; s < m.motionPositions.size() && steps > 1; ++s)
+    if (m.motionPositions[s].size() != m.positions.size())
+      throw Error(where + ": time step " + std::to_string(s) + " has " + std::to_string(m.motionPositions[s].size()) +
+                  " positions for " + std::to_string(m.positions.size()) + " vertices");
+  rec.timeSteps = steps;
+  const bool points = m.kind == PrimitiveKind::kPoints;
+  rec.points.resize(steps * layout.size());
+  for (size_t s = 0; s < steps; ++s) {
+    const std::vector<glm::vec3>& p = steps > 1 ? m.motionPositions[s] : m.positions;
+    for (size_t k = 0; k < layout.size(); ++k) {
+      const float size = m.sizes.empty() ? m.size : m.sizes[layout[k]];
+      rec.points[s * layout.size() + k] = glm::vec4(p[layout[k]], (points ? size : 0.5f * size) * scale[k]);
+    }
+  }
+  AccelMesh am;
+  am.name = m.name;
+  am.shape = points ? AccelShape::kSpheres : AccelShape::kRoundCurves;
+  am.points = rec.points.data();
+  am.vertexCount = layout.size();
+  am.timeSteps = steps;
+  am.indices = points ? nullptr : rec.segmentStarts.data();
+  am.curveFlags = points ? nullptr : rec.curveFlags.data();
+  am.faceCount = rec.faceCount;
+  am.alwaysOpaque = materialOf(rec).alphaMode == Material::AlphaMode::kOpaque;
+  rec.accelMesh = accel_->addMesh(am);
 }
 
 namespace {

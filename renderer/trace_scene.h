@@ -6,7 +6,8 @@
 // base colour and emission after textures, factors and vertex colours), and it
 // is the HitClassifier that makes MASK materials cut out and BLEND ones
 // transparent. Meshes enter through addMesh(), which also takes meshes diced by
-// renderer/tessellate (object space, triangles or quads) beside the glTF ones.
+// renderer/tessellate (object space, triangles or quads) beside the glTF ones, and
+// points and curves (Mesh::kind), which become Embree spheres and round linear curves.
 #pragma once
 
 #include <cstdint>
@@ -101,6 +102,11 @@ class TraceScene {
   const Material& materialOf(const MeshRecord& mesh) const;
   void interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const;
   void addAccelMesh(MeshRecord& record);
+  void addPointsOrCurves(MeshRecord& record);
+  void buildStrands(MeshRecord& record, std::vector<uint32_t>& layout, std::vector<float>& scale) const;
+  void addAccelPoints(MeshRecord& record, const std::vector<uint32_t>& layout, const std::vector<float>& scale);
+  SurfacePoint pointSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
+                            const MeshRecord& rec, const glm::mat3& normalMatrix) const;
   glm::vec4 baseColor(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n) const;
   void fillMaterial(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n, SurfacePoint& sp) const;
 

@@ -11,3 +11,7 @@ deepref_test(render_job_test SOURCES render_job_test.cpp LIBS deepref_renderer L
 deepref_test(render_deform_test SOURCES render_deform_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
 deepref_test(render_gltf_test SOURCES render_gltf_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
 deepref_test(render_parts_test SOURCES render_parts_test.cpp LIBS deepref_renderer LABEL unit)
+# Points and curves (glTF POINTS, LINES, LINE_STRIP, LINE_LOOP as Embree spheres and round curves).
+deepref_test(render_prims_test SOURCES render_prims_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
+deepref_test(render_prims_cli_test SOURCES render_prims_cli_test.cpp
+  LIBS deepref_exr PNG::PNG nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)

@@ -37,8 +37,9 @@ struct QueryContext {
 
 // What the filter knows of a mesh (Embree's geometry user data).
 struct GeometryInfo {
-  bool opaque = false;  // hits are accepted as they are (only culling runs)
-  bool cull = false;    // single-sided
+  bool opaque = false;     // hits are accepted as they are (only culling runs)
+  bool cull = false;       // single-sided
+  bool frontOnly = false;  // spheres and curves: exit hits are never hits, whatever the ray
 };
 
 // A back face: the ray runs along the face's counter-clockwise normal. Embree's Ng is
@@ -54,7 +55,7 @@ bool backFacing(const RTCFilterFunctionNArguments* args, unsigned n, unsigned i)
 void intersectFilter(const RTCFilterFunctionNArguments* args) {
   auto* ctx = reinterpret_cast<QueryContext*>(args->context);
   const auto* info = static_cast<const GeometryInfo*>(args->geometryUserPtr);
-  const bool cull = ctx->cull && info != nullptr && info->cull;
+  const bool cull = info != nullptr && ((ctx->cull && info->cull) || info->frontOnly);
   if (!cull && (ctx->classifier == nullptr || (info != nullptr && info->opaque))) return;
   const unsigned n = args->N;
   for (unsigned i = 0; i < n; ++i) {
@@ -71,6 +72,7 @@ void intersectFilter(const RTCFilterFunctionNArguments* args) {
     hit.prim = RTCHitN_primID(args->hit, n, i);
     hit.u = RTCHitN_u(args->hit, n, i);
     hit.v = RTCHitN_v(args->hit, n, i);
+    hit.ng = glm::vec3(RTCHitN_Ng_x(args->hit, n, i), RTCHitN_Ng_y(args->hit, n, i), RTCHitN_Ng_z(args->hit, n, i));
     ++ctx->candidates;
     const HitKind kind = ctx->classifier->classify(hit);
     if (kind == HitKind::kIgnore) {
@@ -121,6 +123,7 @@ struct Accel::Impl {
   }
   void initContext(QueryContext& ctx) const { rtcInitIntersectContext(&ctx.base); }
   RTCGeometry newMeshGeometry(const AccelMesh& mesh, const std::string& where);
+  RTCGeometry newPointGeometry(const AccelMesh& mesh, const std::string& where);
 
   ~Impl() {
     for (RTCGeometry g : instances) rtcReleaseGeometry(g);
@@ -157,6 +160,36 @@ RTCGeometry Accel::Impl::newMeshGeometry(const AccelMesh& mesh, const std::strin
   return geom;
 }
 
+// The Embree geometry of spheres or round linear curves: (x, y, z, radius) per vertex and
+// time step, and for curves the segments' first vertices and their neighbour flags.
+RTCGeometry Accel::Impl::newPointGeometry(const AccelMesh& mesh, const std::string& where) {
+  const bool curves = mesh.shape == AccelShape::kRoundCurves;
+  RTCGeometry geom = rtcNewGeometry(device, curves ? RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE : RTC_GEOMETRY_TYPE_SPHERE_POINT);
+  check("creating the geometry of " + where);
+  if (mesh.timeSteps > 1) rtcSetGeometryTimeStepCount(geom, static_cast<unsigned>(mesh.timeSteps));
+  for (size_t step = 0; step < mesh.timeSteps; ++step) {
+    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(step),
+                                                                 RTC_FORMAT_FLOAT4, 4 * sizeof(float), mesh.vertexCount));
+    check("allocating the vertices of " + where);
+    std::copy(&mesh.points[step * mesh.vertexCount].x, &mesh.points[step * mesh.vertexCount].x + 4 * mesh.vertexCount,
+              vertices);
+  }
+  if (!curves) return geom;
+  auto* indices = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT,
+                                                                 sizeof(uint32_t), mesh.faceCount));
+  check("allocating the segments of " + where);
+  std::copy(mesh.indices, mesh.indices + mesh.faceCount, indices);
+  auto* flags = static_cast<uint8_t*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_FLAGS, 0, RTC_FORMAT_UCHAR,
+                                                              sizeof(uint8_t), mesh.faceCount));
+  check("allocating the segment flags of " + where);
+  for (size_t i = 0; i < mesh.faceCount; ++i) {
+    const uint8_t f = mesh.curveFlags != nullptr ? mesh.curveFlags[i] : 0;
+    flags[i] = static_cast<uint8_t>(((f & kCurveJoinsPrevious) ? RTC_CURVE_FLAG_NEIGHBOR_LEFT : 0) |
+                                    ((f & kCurveJoinsNext) ? RTC_CURVE_FLAG_NEIGHBOR_RIGHT : 0));
+  }
+  return geom;
+}
+
 Accel::Accel(int threads) : impl_(std::make_unique<Impl>()) {
   const std::string config = threads > 0 ? "threads=" + std::to_string(threads) : std::string();
   impl_->device = rtcNewDevice(config.empty() ? nullptr : config.c_str());
@@ -169,36 +202,73 @@ Accel::Accel(int threads) : impl_(std::make_unique<Impl>()) {
 
 Accel::~Accel() = default;
 
-int Accel::addMesh(const AccelMesh& mesh) {
-  const std::string where = "mesh '" + mesh.name + "'";
-  if (impl_->committed) throw Error("accel: " + where + " added after commit()");
+namespace {
+
+std::string stepText(size_t i, size_t vertexCount, size_t timeSteps) {
+  return timeSteps > 1 ? " at time step " + std::to_string(i / std::max<size_t>(vertexCount, 1)) : std::string();
+}
+
+/// Spheres and curves: every centre finite, every radius finite and >= 0, every segment's
+/// two vertices in range.
+void checkPoints(const AccelMesh& mesh, const std::string& where) {
+  if (mesh.points == nullptr || mesh.vertexCount == 0) throw Error(where + ": no points");
+  const size_t count = mesh.vertexCount * mesh.timeSteps;
+  for (size_t i = 0; i < count; ++i) {
+    const glm::vec4& p = mesh.points[i];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z) || !std::isfinite(p.w) || p.w < 0.0f)
+      throw Error(where + ": vertex " + std::to_string(i % mesh.vertexCount) + stepText(i, mesh.vertexCount, mesh.timeSteps) +
+                  " has centre (" + std::to_string(p.x) + ", " + std::to_string(p.y) + ", " + std::to_string(p.z) +
+                  ") and radius " + std::to_string(p.w) + " (finite, radius >= 0 expected)");
+  }
+  if (mesh.shape == AccelShape::kSpheres) {
+    if (mesh.faceCount != mesh.vertexCount) throw Error(where + ": one sphere per vertex expected");
+    return;
+  }
+  for (size_t i = 0; i < mesh.faceCount; ++i)
+    if (mesh.indices[i] >= mesh.vertexCount - 1)
+      throw Error(where + ": segment " + std::to_string(i) + " starts at vertex " + std::to_string(mesh.indices[i]) +
+                  ", leaving no vertex after it (" + std::to_string(mesh.vertexCount) + " vertices)");
+}
+
+/// Triangles and quads: face size, finite positions, indices in range.
+void checkFaces(const AccelMesh& mesh, const std::string& where) {
   if (mesh.verticesPerFace != 3 && mesh.verticesPerFace != 4)
     throw Error(where + ": " + std::to_string(mesh.verticesPerFace) + " vertices per face (3 or 4 expected)");
-  if (mesh.vertexCount > 0xFFFFFFFFull || mesh.faceCount > 0x7FFFFFFFull)
-    throw Error(where + ": too many vertices or faces for Embree");
-  if (mesh.timeSteps < 1 || mesh.timeSteps > 129)
-    throw Error(where + ": " + std::to_string(mesh.timeSteps) + " time steps (1..129 expected)");
   const size_t positionCount = mesh.vertexCount * mesh.timeSteps;
   for (size_t i = 0; i < positionCount; ++i) {
     const glm::vec3& p = mesh.positions[i];
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
       throw Error(where + ": vertex " + std::to_string(i % std::max<size_t>(mesh.vertexCount, 1)) +
-                  (mesh.timeSteps > 1 ? " at time step " + std::to_string(i / mesh.vertexCount) : std::string()) +
-                  " is not finite (" + std::to_string(p.x) + ", " + std::to_string(p.y) + ", " +
-                  std::to_string(p.z) + ")");
+                  stepText(i, mesh.vertexCount, mesh.timeSteps) + " is not finite (" + std::to_string(p.x) + ", " +
+                  std::to_string(p.y) + ", " + std::to_string(p.z) + ")");
   }
   const size_t indexCount = mesh.faceCount * static_cast<size_t>(mesh.verticesPerFace);
   for (size_t i = 0; i < indexCount; ++i)
     if (mesh.indices[i] >= mesh.vertexCount)
       throw Error(where + ": index " + std::to_string(i) + " = " + std::to_string(mesh.indices[i]) +
                   " is out of range (" + std::to_string(mesh.vertexCount) + " vertices)");
-  RTCGeometry geom = impl_->newMeshGeometry(mesh, where);
+}
+
+}  // namespace
+
+int Accel::addMesh(const AccelMesh& mesh) {
+  const std::string where = "mesh '" + mesh.name + "'";
+  if (impl_->committed) throw Error("accel: " + where + " added after commit()");
+  if (mesh.vertexCount > 0xFFFFFFFFull || mesh.faceCount > 0x7FFFFFFFull)
+    throw Error(where + ": too many vertices or faces for Embree");
+  if (mesh.timeSteps < 1 || mesh.timeSteps > 129)
+    throw Error(where + ": " + std::to_string(mesh.timeSteps) + " time steps (1..129 expected)");
+  const bool faces = mesh.shape == AccelShape::kFaces;
+  if (faces) checkFaces(mesh, where);
+  else checkPoints(mesh, where);
+  RTCGeometry geom = faces ? impl_->newMeshGeometry(mesh, where) : impl_->newPointGeometry(mesh, where);
   auto info = std::make_unique<GeometryInfo>();
   info->opaque = mesh.alwaysOpaque;
   info->cull = mesh.cullBackFaces;
+  info->frontOnly = !faces;
   rtcSetGeometryUserData(geom, info.get());
   impl_->geometryInfo.push_back(std::move(info));
-  if (!mesh.alwaysOpaque || mesh.cullBackFaces) rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
+  if (!mesh.alwaysOpaque || mesh.cullBackFaces || !faces) rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
   rtcCommitGeometry(geom);
   RTCScene scene = rtcNewScene(impl_->device);
   rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
@@ -303,6 +373,7 @@ bool Accel::closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counte
   hit.prim = rh.hit.primID;
   hit.u = rh.hit.u;
   hit.v = rh.hit.v;
+  hit.ng = glm::vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
   return true;
 }
 
@@ -361,6 +432,7 @@ bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, std
     h.prim = rh.hit.primID;
     h.u = rh.hit.u;
     h.v = rh.hit.v;
+    h.ng = glm::vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
     hits.push_back(h);
   }
   std::sort(hits.begin(), hits.end(), hitLess);

@@ -21,16 +21,36 @@ struct RTCRayHit;  // Embree's ray-and-hit record (embree3/rtcore_ray.h), used o
 
 namespace deepref::renderer {
 
-/// A mesh in its own (object) space, as Embree takes it: triangles or quads.
+/// What a prototype is made of.
+enum class AccelShape {
+  kFaces,        ///< triangles or quads (verticesPerFace), `positions`
+  kSpheres,      ///< RTC_GEOMETRY_TYPE_SPHERE_POINT: one sphere per vertex of `points`
+  kRoundCurves,  ///< RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE: segments of `points`, `indices`, `curveFlags`
+};
+
+/// Curve segment flags (Embree's RTCCurveFlags): the segment joins the one before / after it.
+constexpr uint8_t kCurveJoinsPrevious = 1, kCurveJoinsNext = 2;
+
+/// A mesh in its own (object) space, as Embree takes it: triangles or quads, spheres or
+/// round linear curves. Spheres and curves have no back faces: the exit hit through one
+/// (the ray along its outward normal) is never a hit, for any ray.
 struct AccelMesh {
   std::string name;                 ///< for error messages
+  AccelShape shape = AccelShape::kFaces;
+  /// kSpheres, kRoundCurves: timeSteps * vertexCount centres and radii (x, y, z, radius),
+  /// step by step like `positions` (which they use instead). Radii finite and >= 0.
+  const glm::vec4* points = nullptr;
+  /// kRoundCurves: one per segment (faceCount), RTCCurveFlags-style kCurveJoins* bits.
+  const uint8_t* curveFlags = nullptr;
   /// timeSteps * vertexCount positions, step by step: step s is the mesh at shutter
   /// fraction s / (timeSteps - 1) (deformation motion blur; Embree interpolates linearly).
   const glm::vec3* positions = nullptr;
   size_t vertexCount = 0;
   size_t timeSteps = 1;             ///< 1: a still mesh; 2..129: a multi-segment motion-blur mesh
-  const uint32_t* indices = nullptr;  ///< verticesPerFace indices per face
-  size_t faceCount = 0;
+  /// kFaces: verticesPerFace indices per face; kRoundCurves: one per segment, its first
+  /// vertex (the segment joins it to the next vertex); kSpheres: unused (sphere i = vertex i).
+  const uint32_t* indices = nullptr;
+  size_t faceCount = 0;             ///< faces, spheres (= vertexCount) or curve segments
   int verticesPerFace = 3;          ///< 3 (triangles) or 4 (quads)
   /// Every hit on this mesh is opaque: its candidates skip the classifier (no
   /// filter callback, Embree's fastest path) and all-hits queries end on it.
@@ -57,7 +77,10 @@ struct AccelHit {
   float t = 0.0f;
   uint32_t instance = 0;   ///< index returned by addInstance()
   uint32_t prim = 0;       ///< face index inside the instance's mesh
-  float u = 0.0f, v = 0.0f;  ///< Embree barycentrics (triangles) or quad parameters
+  float u = 0.0f, v = 0.0f;  ///< Embree barycentrics (triangles), quad parameters, or (curves) u along the segment
+  /// Embree's geometric normal (not unit) in the mesh's object space: the surface normal
+  /// of a sphere or round curve at the hit, the counter-clockwise face normal of a face.
+  glm::vec3 ng{0.0f};
 };
 
 /// What a candidate hit means for an all-hits query.

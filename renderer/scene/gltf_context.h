@@ -96,6 +96,10 @@ std::vector<std::vector<int>> loadMeshes(Context& ctx, Scene& scene);
 /// returns false when absent; a malformed one throws naming `where` (a mesh or node).
 bool readSubdivisionExtras(const Context& ctx, const tinygltf::Value& extras, const std::string& where,
                            SubdivisionSettings& out);
+/// Reads a points or curves mesh's `extras.radius` (points) or `extras.width` and
+/// `extras.taper` (curves) into mesh.size and mesh.taper (gltf_extras.cpp); a value of the
+/// wrong type or out of range throws naming `where`. Other keys are ignored.
+void readSizeExtras(const Context& ctx, const tinygltf::Value& extras, const std::string& where, Mesh& mesh);
 /// The chosen animation's node channels into Scene::nodes[*].animation.
 void loadAnimation(Context& ctx, Scene& scene, int animation);
 

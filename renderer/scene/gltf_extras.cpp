@@ -1,11 +1,14 @@
 // glTF `extras` that the renderer understands: {"subdivision": {"scheme":
 // "catmark"|"loop", "level": N, "shadingRate": R}} on a mesh or a node turns on
-// subdivision for it (docs/gltf-support.md). Anything else in `extras` is the
-// author's business and ignored; a malformed "subdivision" object is an error.
+// subdivision for it; "radius" (POINTS) and "width", "taper" (LINES, LINE_STRIP,
+// LINE_LOOP) on a mesh size its points and curves (docs/gltf-support.md). Anything
+// else in `extras` is the author's business and ignored; a malformed value is an error.
 #include <cmath>
+#include <sstream>
 #include <string>
 
 #include "renderer/scene/gltf_context.h"
+#include "renderer/scene/render_limits.h"
 
 namespace deepref::renderer::gltf {
 
@@ -44,6 +47,34 @@ bool readSubdivisionExtras(const Context& ctx, const tinygltf::Value& extras, co
   }
   out = s;
   return true;
+}
+
+namespace {
+
+/// extras[key] as a number in [lo, hi], or `fallback` when absent.
+float extrasNumber(const Context& ctx, const tinygltf::Value& extras, const char* key, double lo, double hi,
+                   const std::string& where, float fallback) {
+  if (!extras.Has(key)) return fallback;
+  const tinygltf::Value& v = extras.Get(key);
+  const double d = v.IsNumber() ? v.GetNumberAsDouble() : std::nan("");
+  if (!v.IsNumber() || !(d >= lo && d <= hi)) {
+    std::ostringstream range;
+    range << "[" << lo << ", " << hi << "]";
+    ctx.fail(where + ": extras." + key + " must be a number in " + range.str());
+  }
+  return float(d);
+}
+
+}  // namespace
+
+void readSizeExtras(const Context& ctx, const tinygltf::Value& extras, const std::string& where, Mesh& mesh) {
+  if (!extras.IsObject()) return;
+  if (mesh.kind == PrimitiveKind::kPoints) {
+    mesh.size = extrasNumber(ctx, extras, "radius", 0.0, limits::kWorldSize, where, mesh.size);
+  } else if (mesh.kind == PrimitiveKind::kCurves) {
+    mesh.size = extrasNumber(ctx, extras, "width", 0.0, limits::kWorldSize, where, mesh.size);
+    mesh.taper = extrasNumber(ctx, extras, "taper", 0.0, 1.0, where, mesh.taper);
+  }
 }
 
 }  // namespace deepref::renderer::gltf

@@ -1,5 +1,7 @@
 // glTF meshes to Scene meshes: one Scene::Mesh per renderable primitive, with
 // strips and fans converted to triangle lists (glTF 2.0 section 3.7.2.1),
+// POINTS kept as points and LINES, LINE_STRIP, LINE_LOOP as curve strands
+// (Mesh::kind; their radius or width from _RADIUS/_WIDTH or extras),
 // non-indexed primitives given 0..n-1 indices, and every attribute checked for
 // its allowed accessor types and its count against POSITION.
 #include <cmath>
@@ -7,6 +9,7 @@
 #include <utility>
 
 #include "renderer/scene/gltf_context.h"
+#include "renderer/scene/render_limits.h"
 
 namespace deepref::renderer::gltf {
 namespace {
@@ -33,6 +36,8 @@ const AccessorRule kWeights{"WEIGHTS", {TINYGLTF_TYPE_VEC4}, {kFloat}, {kUByte, 
 const AccessorRule kMorphDelta{"morph target", {TINYGLTF_TYPE_VEC3}, {kFloat},
                                {TINYGLTF_COMPONENT_TYPE_BYTE, kUByte, TINYGLTF_COMPONENT_TYPE_SHORT, kUShort}, {}};
 const AccessorRule kColor{"COLOR_0", {TINYGLTF_TYPE_VEC3, TINYGLTF_TYPE_VEC4}, {kFloat}, {kUByte, kUShort}, {}};
+const AccessorRule kRadius{"_RADIUS", {TINYGLTF_TYPE_SCALAR}, {kFloat}, {}, {}};
+const AccessorRule kWidth{"_WIDTH", {TINYGLTF_TYPE_SCALAR}, {kFloat}, {}, {}};
 
 const char* modeName(int mode) {
   switch (mode) {
@@ -40,6 +45,9 @@ const char* modeName(int mode) {
     case TINYGLTF_MODE_LINE: return "LINES";
     case TINYGLTF_MODE_LINE_LOOP: return "LINE_LOOP";
     case TINYGLTF_MODE_LINE_STRIP: return "LINE_STRIP";
+    case TINYGLTF_MODE_TRIANGLES: return "TRIANGLES";
+    case TINYGLTF_MODE_TRIANGLE_STRIP: return "TRIANGLE_STRIP";
+    case TINYGLTF_MODE_TRIANGLE_FAN: return "TRIANGLE_FAN";
   }
   return "unknown";
 }
@@ -132,6 +140,81 @@ void readMorphTargets(Context& ctx, const tinygltf::Primitive& p, size_t n, cons
   }
 }
 
+bool isCurveMode(int mode) {
+  return mode == TINYGLTF_MODE_LINE || mode == TINYGLTF_MODE_LINE_STRIP || mode == TINYGLTF_MODE_LINE_LOOP;
+}
+
+/// TRIANGLES as they are; strips and fans as triangle lists.
+void triangles(const Context& ctx, int mode, std::vector<uint32_t> indices, const std::string& where, Mesh& mesh) {
+  if (mode == TINYGLTF_MODE_TRIANGLES) {
+    if (indices.size() % 3 != 0)
+      ctx.fail(where + ": TRIANGLES with " + std::to_string(indices.size()) + " indices (not a multiple of 3)");
+    mesh.indices = std::move(indices);
+    return;
+  }
+  if (indices.size() < 3)
+    ctx.fail(where + ": " + (mode == TINYGLTF_MODE_TRIANGLE_STRIP ? "TRIANGLE_STRIP" : "TRIANGLE_FAN") + " with " +
+             std::to_string(indices.size()) + " vertices (at least 3 needed)");
+  mesh.indices = toTriangleList(indices, mode);
+}
+
+/// POINTS: one point per index. LINES, LINE_STRIP, LINE_LOOP: strands (Mesh::faceSizes),
+/// the segments of LINES chained into one strand where one starts at the vertex the last ended on.
+void pointsOrCurves(const Context& ctx, int mode, std::vector<uint32_t> indices, const std::string& where,
+                    Mesh& mesh) {
+  const std::string count = std::to_string(indices.size());
+  if (mode == TINYGLTF_MODE_POINTS) {
+    mesh.kind = PrimitiveKind::kPoints;
+    mesh.indices = std::move(indices);
+    return;
+  }
+  mesh.kind = PrimitiveKind::kCurves;
+  if (mode == TINYGLTF_MODE_LINE) {
+    if (indices.size() < 2 || indices.size() % 2 != 0)
+      ctx.fail(where + ": LINES with " + count + " vertices (an even number, at least 2, needed)");
+    for (size_t i = 0; i < indices.size(); i += 2) {
+      if (!mesh.faceSizes.empty() && mesh.indices.back() == indices[i]) {
+        mesh.indices.push_back(indices[i + 1]);
+        ++mesh.faceSizes.back();
+        continue;
+      }
+      mesh.indices.insert(mesh.indices.end(), {indices[i], indices[i + 1]});
+      mesh.faceSizes.push_back(2);
+    }
+    return;
+  }
+  const bool loop = mode == TINYGLTF_MODE_LINE_LOOP;
+  if (indices.size() < (loop ? 3u : 2u))
+    ctx.fail(where + ": " + modeName(mode) + " with " + count + " vertices (at least " + (loop ? "3" : "2") +
+             " needed)");
+  mesh.closedCurves = loop;
+  mesh.faceSizes = {uint32_t(indices.size())};
+  mesh.indices = std::move(indices);
+}
+
+/// The radius (points) or width (curves) per vertex from _RADIUS / _WIDTH, the mesh's
+/// extras (radius, width, taper) and the defaults; every value finite, in [0, world size].
+void readSizes(const Context& ctx, const tinygltf::Primitive& p, int mode, size_t n, const std::string& where,
+               Mesh& mesh) {
+  const bool points = mode == TINYGLTF_MODE_POINTS;
+  const AccessorRule& rule = points ? kRadius : kWidth;
+  mesh.size = points ? kDefaultPointRadius : kDefaultCurveWidth;
+  readSizeExtras(ctx, ctx.model.meshes[size_t(mesh.sourceMesh)].extras, ctx.meshLabel(mesh.sourceMesh), mesh);
+  auto attribute = p.attributes.find(rule.use);
+  if (attribute == p.attributes.end()) return;
+  AccessorValues v;
+  try {
+    v = readAttribute(ctx, attribute->second, rule, n, where);
+  } catch (const Error& e) {  // a non-finite value: the accessor's message, and which primitive
+    throw Error(std::string(e.what()) + " (" + escapeText(where) + ")");
+  }
+  mesh.sizes = std::move(v.values);
+  for (size_t i = 0; i < mesh.sizes.size(); ++i)
+    if (!(mesh.sizes[i] >= 0.0f && mesh.sizes[i] <= float(limits::kWorldSize)))
+      ctx.fail(where + ": " + rule.use + " of vertex " + std::to_string(i) + " is " + std::to_string(mesh.sizes[i]) +
+               " (a " + (points ? "radius" : "width") + " in [0, 1e9] needed)");
+}
+
 Mesh loadPrimitive(Context& ctx, int meshIndex, int primIndex) {
   const tinygltf::Mesh& gm = ctx.model.meshes[size_t(meshIndex)];
   const tinygltf::Primitive& p = gm.primitives[size_t(primIndex)];
@@ -143,6 +226,12 @@ Mesh loadPrimitive(Context& ctx, int meshIndex, int primIndex) {
   mesh.sourceMesh = meshIndex;
   mesh.sourcePrimitive = primIndex;
   readSubdivisionExtras(ctx, gm.extras, ctx.meshLabel(meshIndex), mesh.subdivision);
+  if (mesh.subdivision.enabled && mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
+      mode != TINYGLTF_MODE_TRIANGLE_FAN) {
+    mesh.subdivision.enabled = false;
+    ctx.warnings.add("subdivision of points or curves", std::string(modeName(mode)) +
+                                                           " primitives are not subdivided (first: " + where + ")");
+  }
 
   auto pos = p.attributes.find("POSITION");
   if (pos == p.attributes.end()) ctx.fail(where + ": no POSITION attribute");
@@ -171,6 +260,8 @@ Mesh loadPrimitive(Context& ctx, int meshIndex, int primIndex) {
       for (size_t i = 0; i < n; ++i)
         mesh.colors[i] = glm::vec4(v.values[i * c], v.values[i * c + 1], v.values[i * c + 2],
                                    c == 4 ? v.values[i * c + 3] : 1.0f);
+    } else if ((name == "_RADIUS" && mode == TINYGLTF_MODE_POINTS) || (name == "_WIDTH" && isCurveMode(mode))) {
+      // Read by readSizes below.
     } else if (name.rfind("JOINTS_", 0) == 0 || name.rfind("WEIGHTS_", 0) == 0) {
       // Read by readSkinSets below, set by set.
     } else if (name == "TANGENT") {
@@ -190,15 +281,11 @@ Mesh loadPrimitive(Context& ctx, int meshIndex, int primIndex) {
     indices.resize(n);
     for (size_t i = 0; i < n; ++i) indices[i] = uint32_t(i);
   }
-  if (mode == TINYGLTF_MODE_TRIANGLES) {
-    if (indices.size() % 3 != 0)
-      ctx.fail(where + ": TRIANGLES with " + std::to_string(indices.size()) + " indices (not a multiple of 3)");
-    mesh.indices = std::move(indices);
+  if (mode == TINYGLTF_MODE_POINTS || isCurveMode(mode)) {
+    pointsOrCurves(ctx, mode, std::move(indices), where, mesh);
+    readSizes(ctx, p, mode, n, where, mesh);
   } else {
-    if (indices.size() < 3)
-      ctx.fail(where + ": " + (mode == TINYGLTF_MODE_TRIANGLE_STRIP ? "TRIANGLE_STRIP" : "TRIANGLE_FAN") +
-               " with " + std::to_string(indices.size()) + " vertices (at least 3 needed)");
-    mesh.indices = toTriangleList(indices, mode);
+    triangles(ctx, mode, std::move(indices), where, mesh);
   }
 
   if (p.material >= 0) {
@@ -219,16 +306,8 @@ std::vector<std::vector<int>> loadMeshes(Context& ctx, Scene& scene) {
     for (size_t p = 0; p < gm.primitives.size(); ++p) {
       const tinygltf::Primitive& prim = gm.primitives[p];
       const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
-      if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
-          mode != TINYGLTF_MODE_TRIANGLE_FAN) {
-        if (mode < 0 || mode > TINYGLTF_MODE_TRIANGLE_FAN)
-          ctx.fail(ctx.meshLabel(int(m)) + " primitive " + std::to_string(p) + ": invalid mode " +
-                   std::to_string(mode));
-        ctx.warnings.add(std::string("mode ") + modeName(mode),
-                         std::string(modeName(mode)) + " primitives are not supported and were skipped (first: " +
-                             ctx.meshLabel(int(m)) + " primitive " + std::to_string(p) + ")");
-        continue;
-      }
+      if (mode < 0 || mode > TINYGLTF_MODE_TRIANGLE_FAN)
+        ctx.fail(ctx.meshLabel(int(m)) + " primitive " + std::to_string(p) + ": invalid mode " + std::to_string(mode));
       byGltfMesh[m].push_back(int(scene.meshes.size()));
       scene.meshes.push_back(loadPrimitive(ctx, int(m), int(p)));
     }

@@ -67,9 +67,30 @@ struct MorphTarget {
   std::vector<glm::vec3> normals;
 };
 
+/// What a Mesh's indices describe (glTF primitive modes, docs/gltf-support.md).
+enum class PrimitiveKind {
+  kTriangles,  ///< TRIANGLES, TRIANGLE_STRIP, TRIANGLE_FAN, or polygons (faceSizes)
+  kPoints,     ///< POINTS: one sphere per index, radius Mesh::sizes
+  kCurves,     ///< LINES, LINE_STRIP, LINE_LOOP: round linear curves, width Mesh::sizes
+};
+
+/// Defaults of the point radius and the curve width (scene units) when neither the
+/// render settings, the glTF extras nor a per-vertex attribute give one.
+constexpr float kDefaultPointRadius = 0.01f;
+constexpr float kDefaultCurveWidth = 0.005f;
+
 /// One glTF primitive (or a polygon mesh from elsewhere), in object space.
 struct Mesh {
   std::string name;
+  /// Triangles (the default), points or curves. Points: `indices` lists the points' vertices
+  /// (faceSizes empty). Curves: `indices` lists each strand's vertices in order, `faceSizes`
+  /// the vertices of each strand (>= 2); consecutive vertices of a strand are joined.
+  PrimitiveKind kind = PrimitiveKind::kTriangles;
+  /// Points: radius per vertex; curves: width (diameter) per vertex; empty: `size` for all.
+  std::vector<float> sizes;
+  float size = 0.0f;                ///< points: radius, curves: width, for every vertex when `sizes` is empty
+  float taper = 1.0f;               ///< curves: width at each strand's last vertex as a fraction of its width
+  bool closedCurves = false;        ///< curves: every strand is a loop (LINE_LOOP), last vertex joined to the first
   std::vector<glm::vec3> positions;
   std::vector<glm::vec3> normals;   ///< per vertex, or empty (flat shading from the geometry)
   std::vector<glm::vec2> uv0, uv1;  ///< per vertex, or empty

@@ -196,6 +196,24 @@ ObjectSubdivision readSubdivision(const Reader& r, const json& v, const std::str
   return o;
 }
 
+/// One entry of `points` ({"radius": R}) or `curves` ({"width": W, "taper": T}).
+ObjectPrimitiveSize readPrimitiveSize(const Reader& r, const json& v, const std::string& object, PrimitiveKind kind,
+                                      const std::string& path) {
+  ObjectPrimitiveSize o;
+  o.object = object;
+  o.kind = kind;
+  const double world = limits::kWorldSize;
+  if (kind == PrimitiveKind::kPoints) {
+    r.checkKeys(v, path, {"radius"});
+    if (v.contains("radius")) o.size = float(r.number(v["radius"], path + ".radius", 0, world));
+  } else {
+    r.checkKeys(v, path, {"width", "taper"});
+    if (v.contains("width")) o.size = float(r.number(v["width"], path + ".width", 0, world));
+    if (v.contains("taper")) o.taper = float(r.number(v["taper"], path + ".taper", 0, 1));
+  }
+  return o;
+}
+
 void readResolution(const Reader& r, const json& v, RenderSettings& s) {
   if (!v.is_array() || v.size() != 2) r.fail("resolution", "must be an array of 2 integers [width, height]");
   s.width = int(r.integer(v[0], "resolution[0]", limits::kWidth.min, limits::kWidth.max));
@@ -243,6 +261,14 @@ void readObjects(const Reader& r, const json& root, RenderSettings& s) {
     r.requireObject(v, "subdivision");
     for (auto it = v.begin(); it != v.end(); ++it)
       s.subdivision.push_back(readSubdivision(r, it.value(), it.key(), "subdivision." + it.key()));
+  }
+  for (const char* key : {"points", "curves"}) {
+    if (!root.contains(key)) continue;
+    const json& v = root[key];
+    r.requireObject(v, key);
+    const PrimitiveKind kind = std::string(key) == "points" ? PrimitiveKind::kPoints : PrimitiveKind::kCurves;
+    for (auto it = v.begin(); it != v.end(); ++it)
+      s.primitiveSizes.push_back(readPrimitiveSize(r, it.value(), it.key(), kind, std::string(key) + "." + it.key()));
   }
 }
 
@@ -301,7 +327,7 @@ RenderSettings parseRenderSettings(const std::string& text, const std::string& p
   }
   const Reader r(path);
   r.checkKeys(root, "", {"maxMemory", "scene", "gltfScene", "gltfAnimation", "resolution", "camera", "apertureRadius", "focusDistance", "shutter", "fps",
-                         "raysPerCell", "seed", "shading", "shadeAt", "maxLayers", "motionSegments", "cullBackFaces", "matte", "volumes", "subdivision",
+                         "raysPerCell", "seed", "shading", "shadeAt", "maxLayers", "motionSegments", "cullBackFaces", "matte", "volumes", "subdivision", "points", "curves",
                          "clustering", "outputs", "background"});
   RenderSettings s;
   s.settingsPath = path;

@@ -38,6 +38,15 @@ struct ObjectSubdivision {
   std::string displacementTexture;  ///< glTF texture name or decimal index, "" = procedural noise
 };
 
+/// Point radius or curve width and taper asked for one object (settings keys `points` and
+/// `curves`): a node name (its instances) or a mesh name; negative = not given.
+struct ObjectPrimitiveSize {
+  std::string object;
+  PrimitiveKind kind = PrimitiveKind::kPoints;  ///< kPoints (`points`) or kCurves (`curves`)
+  float size = -1.0f;               ///< points: radius; curves: width (every vertex; replaces _RADIUS/_WIDTH and extras)
+  float taper = -1.0f;              ///< curves: width at each strand's end as a fraction of its width
+};
+
 struct OutputPaths {
   std::string deep, beauty, preview, report;  ///< paths ("" = not written), relative paths resolved against the settings file
 };
@@ -68,6 +77,7 @@ struct RenderSettings {
   std::vector<std::string> matteObjects;  ///< node (instance) or volume names
   std::vector<Volume> volumes;
   std::vector<ObjectSubdivision> subdivision;
+  std::vector<ObjectPrimitiveSize> primitiveSizes;  ///< the `points` and `curves` entries, in file order
   ClusterOptions clustering;
   OutputPaths outputs;
   glm::vec4 background{0.0f};       ///< linear premultiplied RGBA behind everything

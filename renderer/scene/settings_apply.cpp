@@ -71,6 +71,53 @@ std::string cameraList(const Scene& scene) {
   return list;
 }
 
+/// The meshes the settings' object `name` means: its node's instances' meshes (a mesh shared
+/// with instances of other names copied first, so only this node changes), else every mesh of that name.
+std::vector<size_t> objectMeshes(Scene& scene, const std::string& name) {
+  std::vector<size_t> out;
+  std::map<int, int> copies;
+  for (Instance& inst : scene.instances) {
+    if (inst.name != name) continue;
+    bool shared = false;
+    for (const Instance& other : scene.instances) shared = shared || (other.mesh == inst.mesh && other.name != name);
+    if (shared) {
+      auto it = copies.find(inst.mesh);
+      if (it == copies.end()) {
+        scene.meshes.push_back(scene.meshes[size_t(inst.mesh)]);
+        it = copies.emplace(inst.mesh, int(scene.meshes.size() - 1)).first;
+      }
+      inst.mesh = it->second;
+    }
+    out.push_back(size_t(inst.mesh));
+  }
+  if (!out.empty()) return out;
+  for (size_t m = 0; m < scene.meshes.size(); ++m)
+    if (scene.meshes[m].name == name) out.push_back(m);
+  return out;
+}
+
+/// The settings' `points` and `curves` entries: radius, width and taper of the named objects' meshes.
+void applyPrimitiveSizes(Scene& scene, const RenderSettings& s) {
+  for (const ObjectPrimitiveSize& o : s.primitiveSizes) {
+    const bool points = o.kind == PrimitiveKind::kPoints;
+    bool found = false;
+    for (size_t m : objectMeshes(scene, o.object)) {
+      Mesh& mesh = scene.meshes[m];
+      if (mesh.kind != o.kind) continue;
+      found = true;
+      if (o.size >= 0.0f) {
+        mesh.size = o.size;
+        mesh.sizes.clear();
+      }
+      if (o.taper >= 0.0f) mesh.taper = o.taper;
+    }
+    if (!found)
+      throw Error(settingsName(s) + ": " + (points ? "points." : "curves.") + escapeText(o.object) + ": " +
+                  sceneName(scene) + " has no node or mesh " + quotedName(o.object) + " with " +
+                  (points ? "POINTS" : "LINES, LINE_STRIP or LINE_LOOP") + " primitives");
+  }
+}
+
 }  // namespace
 
 size_t resolveCamera(const Scene& scene, const std::string& choice, const std::string& source) {
@@ -144,10 +191,16 @@ void applySettingsToScene(Scene& scene, const RenderSettings& s) {
           found = true;
         }
     }
+    for (Mesh& m : scene.meshes)  // points and curves are not subdivided
+      if (m.subdivision.enabled && m.kind != PrimitiveKind::kTriangles) {
+        m.subdivision.enabled = false;
+        scene.warnings.push_back(settingsName(s) + ": subdivision." + escapeText(o.object) +
+                                 ": points and curves are not subdivided (mesh " + quotedName(m.name) + ")");
+      }
     if (!found)
       throw Error(settingsName(s) + ": subdivision: unknown object " + quotedName(o.object) + " (no node or mesh of that name in " +
                   sceneName(scene) + ")");
-  }
+  }  applyPrimitiveSizes(scene, s);
 }
 
 Camera chooseCamera(const Scene& scene, const RenderSettings& s, int width, int height) {

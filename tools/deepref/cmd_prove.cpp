@@ -146,6 +146,9 @@ std::string report(const ProveSettings& s, const std::vector<SceneProof>& proofs
       claims.check(p.maskedDiff.meanAbs <= 1e-4, p.name + ": masked merge within 1e-4 mean (" + m + ")");
       claims.check(p.legacyDiff.meanAbs >= 10.0 * p.maskedDiff.meanAbs && p.legacyDiff.meanAbs > 0,
                    p.name + ": masked merge at least 10x closer than legacy (" + m + " vs " + l + ")");
+    } else if (p.name == "particles" || p.name == "hair") {
+      claims.check(p.maskedDiff.meanAbs < p.legacyDiff.meanAbs,
+                   p.name + ": masked merge closer than legacy (" + m + " vs " + l + ")");
     } else {
       claims.check(p.maskedDiff.meanAbs <= p.legacyDiff.meanAbs,
                    p.name + ": masked merge no worse than legacy (" + m + " vs " + l + ")");
@@ -208,6 +211,10 @@ int prove(ProveArgs& args) {
                                 {s.sceneDir, "plane_sphere", "opaque", true},     {s.sceneDir, "motion", "motion", false}};
   // A skinned, motion-blurred character (scenes/make_character.py) rendered apart from its set.
   entries.push_back({s.sceneDir, "character", "character", true});
+  // Particles (glTF POINTS) and hair (glTF LINES) rendered apart from the wall and the ground
+  // behind them (scenes/make_prims.py), with motion blur.
+  entries.push_back({s.sceneDir, "particles", "particles", true});
+  entries.push_back({s.sceneDir, "hair", "hair", true});
   // The shipped scenes (every settings file directly in --shipped): integrity and collapsing only.
   const std::string shipped = args.shipped.value_or(args.quick ? "" : "scenes");
   if (!shipped.empty() && fs::is_directory(shipped)) {
