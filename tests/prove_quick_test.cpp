@@ -89,6 +89,24 @@ void checkIntegrityAndCollapsing(const std::string& dir_) {
   }
 }
 
+// Particles (POINTS) and hair (LINES) in front of and over a surface rendered apart:
+// flattened unclustered deep files reproduce the beauty, clustered ones within the default
+// bound, and the masked merge with the background is closer to the joint render than the legacy one.
+void checkParticlesAndHair(const std::string& dir_) {
+  for (const char* scene : {"particles", "hair"}) {
+    const std::string d = dir_ + "/" + scene;
+    const FlatImage beauty = exr::readFlat(d + "/AB_unclustered.beauty.exr");
+    EXPECT_LE(flattenedError(exr::readDeep(d + "/AB_unclustered.exr"), beauty, FlattenMode::kExact).first, 1e-5) << scene;
+    const FlatImage clusteredBeauty = exr::readFlat(d + "/AB.beauty.exr");
+    EXPECT_LE(flattenedError(exr::readDeep(d + "/AB.exr"), clusteredBeauty, FlattenMode::kExact).first, 1e-3 + 1e-6)
+        << scene;
+    const FlatImage joint = exr::readFlat(d + "/AB_unlit.beauty.exr");
+    const auto masked = flattenedError(exr::readDeep(d + "/A_plus_B.exr"), joint, FlattenMode::kExact);
+    const auto legacy = flattenedError(exr::readDeep(d + "/A_plus_B_legacy.exr"), joint, FlattenMode::kLegacy);
+    EXPECT_LT(masked.second, legacy.second) << scene;
+  }
+}
+
 void checkObjectIds(const std::string& dir_) {
   const DeepImage image = exr::readDeep(dir_ + "/abut/AB_unlit.exr");
   ASSERT_EQ(image.layout().idChannels, std::vector<std::string>{"objectid"});
@@ -128,6 +146,10 @@ TEST(ProveCommand, HoldsEveryClaimOnTheQuickScenes) {
   {
     SCOPED_TRACE("integrity and sample collapsing, re-measured from the files");
     checkIntegrityAndCollapsing(dir);
+  }
+  {
+    SCOPED_TRACE("particles and hair: integrity, and masked merges closer than legacy ones");
+    checkParticlesAndHair(dir);
   }
   {
     SCOPED_TRACE("objectid channel and idmanifest read back");
