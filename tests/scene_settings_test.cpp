@@ -103,6 +103,38 @@ TEST(RenderSettings, ParsesTheDocumentedExample) {
   EXPECT_EQ(s.matteObjects, (std::vector<std::string>{"ground"}));
   EXPECT_EQ(s.outputs.deep, "/work/scenes/out/robot.deep.exr");
   EXPECT_FALSE(s.clustering.enabled == false);
+  ASSERT_EQ(s.primitiveSizes.size(), 2u);
+  EXPECT_EQ(s.primitiveSizes[0].object, "sparks");
+  EXPECT_FLOAT_EQ(s.primitiveSizes[0].size, 0.004f);
+  EXPECT_EQ(s.primitiveSizes[1].kind, PrimitiveKind::kCurves);
+  EXPECT_FLOAT_EQ(s.primitiveSizes[1].taper, 0.2f);
+}
+
+TEST(RenderSettings, PointsAndCurvesEntriesReplaceTheFilesSizes) {
+  Scene scene;
+  for (PrimitiveKind kind : {PrimitiveKind::kPoints, PrimitiveKind::kCurves}) {
+    Mesh m;
+    m.name = kind == PrimitiveKind::kPoints ? "sparkMesh" : "furMesh";
+    m.kind = kind;
+    m.positions = {{0, 0, 0}, {1, 0, 0}};
+    m.sizes = {0.5f, 0.25f};
+    m.size = 0.1f;
+    scene.meshes.push_back(m);
+    Instance inst;
+    inst.name = kind == PrimitiveKind::kPoints ? "sparks" : "fur";
+    inst.mesh = int(scene.meshes.size() - 1);
+    scene.instances.push_back(inst);
+  }
+  const RenderSettings s = parseRenderSettings(
+      R"({"points": {"sparks": {"radius": 0.004}}, "curves": {"furMesh": {"taper": 0.3}}})", "settings.json");
+  applySettingsToScene(scene, s);
+  EXPECT_FLOAT_EQ(scene.meshes[0].size, 0.004f);
+  EXPECT_TRUE(scene.meshes[0].sizes.empty());  // the settings' radius for every point
+  EXPECT_EQ(scene.meshes[1].sizes.size(), 2u);   // no width given: the file's widths stay
+  EXPECT_FLOAT_EQ(scene.meshes[1].taper, 0.3f);
+  Scene again = scene;
+  const RenderSettings wrongKind = parseRenderSettings(R"({"points": {"fur": {"radius": 1}}})", "w.json");
+  EXPECT_THROW(applySettingsToScene(again, wrongKind), deepref::Error);
 }
 
 TEST(RenderSettings, AppliesMatteVolumesAndSubdivision) {
