@@ -124,14 +124,9 @@ TEST(GltfLoaderWarnings, WarnsOnceForAnUnknownUsedExtension) {
   EXPECT_EQ(s.meshes.size(), 1u);
 }
 
-TEST(GltfLoaderWarnings, SkipsPointsAndLinesWithOneWarningEach) {
-  // One TRIANGLES primitive, then LINES, POINTS, LINES.
-  const Scene s = loadGltf(sceneFile("points_and_lines.gltf"));
-  ASSERT_EQ(s.meshes.size(), 1u);
-  ASSERT_EQ(s.warnings.size(), 2u);
-  EXPECT_NE(s.warnings[0].find("LINES"), std::string::npos);
-  EXPECT_NE(s.warnings[0].find("(2 times)"), std::string::npos);
-  EXPECT_NE(s.warnings[1].find("POINTS"), std::string::npos);
+TEST(GltfLoaderErrors, RejectsLinesWithAnOddVertexCount) {
+  // One TRIANGLES primitive, then LINES over the 3 vertices (not indexed: 3 indices, not pairs).
+  expectError("points_and_lines.gltf", "mesh 'Triangle' primitive 1: LINES with 3 vertices (an even number");
 }
 
 TEST(GltfLoaderWarnings, SkinWithoutJointsIsWarnedAndItsMorphTargetApplied) {
