@@ -215,5 +215,45 @@ TEST(RenderPrims, MattePointsHoldOutWithoutColour) {
   EXPECT_EQ(mattes, 64u);
 }
 
+/// Node 0 of `scene` translating from `from` at t = 0 to `to` at t = 1 (LINEAR).
+void addMovingNode(Scene& scene, glm::vec3 from, glm::vec3 to) {
+  renderer::Node node;
+  node.name = "mover";
+  renderer::AnimationChannel ch;
+  ch.path = renderer::AnimationChannel::Path::kTranslation;
+  ch.times = {0.0f, 1.0f};
+  ch.values = {glm::vec4(from, 0), glm::vec4(to, 0)};
+  node.animation.push_back(ch);
+  scene.nodes.push_back(node);
+}
+
+TEST(RenderPrims, MovingPointsAndCurvesBlurAsTheShutterPredicts) {
+  // A sphere of radius 0.2 moving from x = -0.5 to 0.5 over the shutter: a column of width
+  // dx crossed by the whole disc sees, averaged over time, pi r^2 dx / 1 of coverage, i.e.
+  // pi r^2 / (1 * pixel) pixels of alpha (the disc still at x = 0 would give 2 r / pixel = 12.8).
+  Scene scene;
+  addMovingNode(scene, {-0.5f, 0, 0}, {0.5f, 0, 0});
+  const size_t sphere = addSphere(scene, {0, 0.4f, -2}, 0.2f, addMaterial(scene, glm::vec4(1.0f)));
+  scene.instances[sphere].node = 0;
+  // A horizontal strand of width 0.1 and length 1.2 moving from y = -0.6 to -0.2: a row
+  // crossed by it sees width / 0.4 of coverage along its length (1.2 / pixel columns).
+  addMovingNode(scene, {0, -0.6f, 0}, {0, -0.2f, 0});
+  const size_t strand = addStrand(scene, {{-0.6f, 0, -2}, {0.6f, 0, -2}}, 0.1f, addMaterial(scene, glm::vec4(1.0f)));
+  scene.instances[strand].node = 1;
+  renderer::RenderOptions o = tinyOptions(kSize, kSize);
+  o.shutter = glm::vec2(0.0f, 1.0f);
+  o.raysPerCell = 2;
+  const renderer::RenderResult r =
+      renderToFile(scene, orthoCamera(), o, scratchDir("render_prims") + "/moving.exr");
+  // Column 32 (x in [0, 1/32]), rows 0..31 (y > 0): the sphere only.
+  const double column = M_PI * 0.04 / kPixel;
+  EXPECT_NEAR(alphaSum(r, 32, 32, 0, 31), column, 0.03 * column);
+  // Row 44 (y in [-0.406, -0.375]), columns 0..63: the strand only, 0.1 / 0.4 of the time,
+  // over 1.2 / pixel columns (the end caps add a little: 2 * 0.05 at most).
+  const double row = 0.1 / 0.4 * 1.2 / kPixel;
+  EXPECT_GT(alphaSum(r, 0, kSize - 1, 44, 44), 0.97 * row);
+  EXPECT_LT(alphaSum(r, 0, kSize - 1, 44, 44), 1.03 * 0.1 / 0.4 * 1.3 / kPixel);
+}
+
 }  // namespace
 }  // namespace deepref::testing
