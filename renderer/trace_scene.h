@@ -69,7 +69,7 @@ class TraceScene {
   Material::AlphaMode alphaMode(const AccelHit& hit) const;
   /// The full surface description of `hit` on `ray`. Thread safe.
   SurfacePoint surface(const AccelRay& ray, const AccelHit& hit) const;
-  /// Total faces given to Embree.
+  /// Total primitives given to Embree: faces, spheres and curve segments.
   size_t faceCount() const;
 
   // Shading at vertices (renderer/vertex_shading.h): REYES-style shading of diced meshes.

@@ -255,5 +255,37 @@ TEST(RenderPrims, MovingPointsAndCurvesBlurAsTheShutterPredicts) {
   EXPECT_LT(alphaSum(r, 0, kSize - 1, 44, 44), 1.03 * 0.1 / 0.4 * 1.3 / kPixel);
 }
 
+TEST(RenderPrims, MorphedPointsAndCurvesBlurThroughVertexTimeSteps) {
+  // The moving test's sphere and strand, moved by a morph target (delta (1, 0, 0) for the
+  // sphere, (0, 0.4, 0) for the strand) whose weight goes 0 -> 1 over the shutter on a still
+  // node: the posed vertices at motionSegments + 1 times become Embree vertex time steps.
+  Scene scene;
+  renderer::Node node;
+  node.name = "morpher";
+  node.weightAnimation.times = {0.0f, 1.0f};
+  node.weightAnimation.count = 1;
+  node.weightAnimation.values = {0.0f, 1.0f};
+  scene.nodes.push_back(node);
+  const int white = addMaterial(scene, glm::vec4(1.0f));
+  const size_t sphere = addSphere(scene, {-0.5f, 0.4f, -2}, 0.2f, white);
+  const size_t strand = addStrand(scene, {{-0.6f, -0.6f, -2}, {0.6f, -0.6f, -2}}, 0.1f, white);
+  renderer::MorphTarget right, up;
+  right.positions = {glm::vec3(1, 0, 0)};
+  up.positions.assign(2, glm::vec3(0, 0.4f, 0));
+  scene.meshes[scene.instances[sphere].mesh].morphTargets = {right};
+  scene.meshes[scene.instances[strand].mesh].morphTargets = {up};
+  scene.instances[sphere].node = scene.instances[strand].node = 0;
+  renderer::RenderOptions o = tinyOptions(kSize, kSize);
+  o.shutter = glm::vec2(0.0f, 1.0f);
+  o.raysPerCell = 2;
+  const renderer::RenderResult r = renderToFile(scene, orthoCamera(), o, scratchDir("render_prims") + "/morph.exr");
+  const double column = M_PI * 0.04 / kPixel;
+  EXPECT_NEAR(alphaSum(r, 32, 32, 0, 31), column, 0.03 * column);
+  const double row = 0.1 / 0.4 * 1.2 / kPixel;
+  EXPECT_GT(alphaSum(r, 0, kSize - 1, 44, 44), 0.97 * row);
+  EXPECT_LT(alphaSum(r, 0, kSize - 1, 44, 44), 1.03 * 0.1 / 0.4 * 1.3 / kPixel);
+  EXPECT_LT(r.stats.integrityMaxAbs, 1e-5);
+}
+
 }  // namespace
 }  // namespace deepref::testing
