@@ -338,6 +338,18 @@ void checkRay(const AccelRay& in) {
                 "): the scene's transforms or vertices are beyond the world-size limit");
 }
 
+/// The hit Embree left in the ray itself (the closest accepted one).
+AccelHit rayHit(const RTCRayHit& rh) {
+  AccelHit h;
+  h.t = rh.ray.tfar;
+  h.instance = rh.hit.instID[0];
+  h.prim = rh.hit.primID;
+  h.u = rh.hit.u;
+  h.v = rh.hit.v;
+  h.ng = glm::vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+  return h;
+}
+
 void fillRay(const AccelRay& in, RTCRayHit& rh) {
   checkRay(in);
   rh.ray.org_x = in.origin.x;
@@ -368,12 +380,7 @@ bool Accel::closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counte
   rtcIntersect1(impl_->top, &ctx.base, &rh);
   if (counters) ++counters->queries;
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-  hit.t = rh.ray.tfar;
-  hit.instance = rh.hit.instID[0];
-  hit.prim = rh.hit.primID;
-  hit.u = rh.hit.u;
-  hit.v = rh.hit.v;
-  hit.ng = glm::vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+  hit = rayHit(rh);
   return true;
 }
 
@@ -429,20 +436,11 @@ bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, std
   if (!opaque && hits.size() <= 1) return false;
   const bool alwaysOpaqueHit =
       opaque && impl_->prototypeOpaque[static_cast<size_t>(impl_->instanceMesh[rh.hit.instID[0]])];
-  if (alwaysOpaqueHit && hits.empty()) {
-    hits.push_back({rh.ray.tfar, rh.hit.instID[0], rh.hit.primID, rh.hit.u, rh.hit.v});
-    return true;
-  }
   if (alwaysOpaqueHit) {
     // An always-opaque mesh ran no filter, so its hit is only in the ray.
-    AccelHit h;
-    h.t = rh.ray.tfar;
-    h.instance = rh.hit.instID[0];
-    h.prim = rh.hit.primID;
-    h.u = rh.hit.u;
-    h.v = rh.hit.v;
-    h.ng = glm::vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
-    hits.push_back(h);
+    const bool alone = hits.empty();
+    hits.push_back(rayHit(rh));
+    if (alone) return true;
   }
   std::sort(hits.begin(), hits.end(), hitLess);
   // Keep what lies strictly in front of the accepted opaque hit, then that hit

@@ -161,36 +161,9 @@ void applySettingsToScene(Scene& scene, const RenderSettings& s) {
   for (const ObjectSubdivision& o : s.subdivision) {
     SubdivisionSettings settings = o.settings;
     settings.displacementTexture = resolveTexture(scene, s, o);
-    std::vector<size_t> byNode;
-    for (size_t i = 0; i < scene.instances.size(); ++i)
-      if (scene.instances[i].name == o.object) byNode.push_back(i);
-    bool found = false;
-    if (!byNode.empty()) {
-      found = true;
-      // A mesh shared with instances not named here is copied, so only this node changes.
-      std::map<int, int> copies;
-      for (size_t i : byNode) {
-        Instance& inst = scene.instances[i];
-        bool shared = false;
-        for (const Instance& other : scene.instances)
-          shared = shared || (other.mesh == inst.mesh && other.name != o.object);
-        if (shared) {
-          auto it = copies.find(inst.mesh);
-          if (it == copies.end()) {
-            scene.meshes.push_back(scene.meshes[size_t(inst.mesh)]);
-            it = copies.emplace(inst.mesh, int(scene.meshes.size() - 1)).first;
-          }
-          inst.mesh = it->second;
-        }
-        scene.meshes[size_t(inst.mesh)].subdivision = settings;
-      }
-    } else {
-      for (Mesh& m : scene.meshes)
-        if (m.name == o.object) {
-          m.subdivision = settings;
-          found = true;
-        }
-    }
+    const std::vector<size_t> meshes = objectMeshes(scene, o.object);
+    const bool found = !meshes.empty();
+    for (size_t m : meshes) scene.meshes[m].subdivision = settings;
     for (Mesh& m : scene.meshes)  // points and curves are not subdivided
       if (m.subdivision.enabled && m.kind != PrimitiveKind::kTriangles) {
         m.subdivision.enabled = false;
