@@ -9,10 +9,12 @@ include(CMakePackageConfigHelpers)
 install(TARGETS deepref RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # Header-only dependencies of the renderer's public headers (GLM) and of
-# deepref_tessellate (OpenSubdiv, found by path in cmake/Dependencies.cmake).
+# deepref_tessellate (OpenSubdiv) and deepref_volume (OpenVDB), found by path in
+# cmake/Dependencies.cmake.
 set_target_properties(deepref_glm PROPERTIES EXPORT_NAME glm)
 set_target_properties(deepref_opensubdiv PROPERTIES EXPORT_NAME opensubdiv)
-install(TARGETS deepref_glm deepref_opensubdiv EXPORT deeprefTargets)
+set_target_properties(deepref_openvdb PROPERTIES EXPORT_NAME openvdb)
+install(TARGETS deepref_glm deepref_opensubdiv deepref_openvdb EXPORT deeprefTargets)
 
 install(EXPORT deeprefTargets NAMESPACE deepref:: DESTINATION ${DEEPREF_INSTALL_CMAKEDIR})
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/deeprefConfig.cmake.in

@@ -24,6 +24,15 @@ add_library(deepref_opensubdiv INTERFACE)
 target_include_directories(deepref_opensubdiv SYSTEM INTERFACE ${OSD_INCLUDE_DIR})
 target_link_libraries(deepref_opensubdiv INTERFACE ${OSD_CPU_LIBRARY})
 
+# OpenVDB 10 (libopenvdb-dev): Debian ships only Find modules (with their own
+# FindTBB/FindOpenEXR), so the library and headers are found by path. Only
+# renderer/volume/ includes it (docs/architecture.md).
+find_path(OPENVDB_INCLUDE_DIR openvdb/openvdb.h REQUIRED)
+find_library(OPENVDB_LIBRARY NAMES openvdb REQUIRED)
+add_library(deepref_openvdb INTERFACE)
+target_include_directories(deepref_openvdb SYSTEM INTERFACE ${OPENVDB_INCLUDE_DIR})
+target_link_libraries(deepref_openvdb INTERFACE ${OPENVDB_LIBRARY} Imath::Imath TBB::tbb)  # its headers use Imath::half and TBB
+
 if(DEEPREF_BUILD_TESTS)
   find_package(GTest REQUIRED CONFIG)           # libgtest-dev
   include(GoogleTest)

@@ -1,10 +1,13 @@
 # renderer: each third-party library behind one module.
+#   volume/     OpenVDB (VDB grids: loading, marching, writing test grids)
 #   scene/      tinygltf + nlohmann_json (glTF loader, render settings)
 #   tessellate/ OpenSubdiv
 #   accel/      Embree
 #   (top)       camera, sampler, shading, film, render loop (TBB)
+deepref_module_library(deepref_volume ${CMAKE_CURRENT_SOURCE_DIR}/volume
+  DEPS deepref_common deepref_glm deepref_openvdb)
 deepref_module_library(deepref_scene ${CMAKE_CURRENT_SOURCE_DIR}/scene
-  DEPS deepref_deep deepref_glm TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+  DEPS deepref_deep deepref_volume deepref_glm TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
 deepref_module_library(deepref_tessellate ${CMAKE_CURRENT_SOURCE_DIR}/tessellate
   DEPS deepref_scene deepref_opensubdiv)
 deepref_module_library(deepref_accel ${CMAKE_CURRENT_SOURCE_DIR}/accel

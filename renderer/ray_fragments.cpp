@@ -44,8 +44,8 @@ bool intersectVolume(const Volume& volume, const glm::vec3& origin, const glm::v
 }
 
 RayFragmentTracer::RayFragmentTracer(const TraceScene& scene, const Shader& shader, const std::vector<Volume>& volumes,
-                                     RayTraceSettings settings)
-    : scene_(scene), shader_(shader), volumes_(volumes), settings_(settings) {
+                                     RayTraceSettings settings, const VolumeLighting* lighting)
+    : scene_(scene), shader_(shader), volumes_(volumes), settings_(settings), lighting_(lighting) {
   settings_.maxLayers = std::clamp(settings_.maxLayers, 1, kMaxFragmentsPerRay);
   settings_.maxVolumePieceAlpha = std::clamp(settings_.maxVolumePieceAlpha, 0.01f, 0.99f);
 }
@@ -95,13 +95,24 @@ struct RayState {
   }
 };
 
-/// The volumes along the ray, clipped to [ray.tnear, tEnd], into scratch.active / volumeT0 / volumeT1.
+/// The volumes along the ray, clipped to [ray.tnear, tEnd]: homogeneous ones into
+/// scratch.active / volumeT0 / volumeT1, VDB ones into scratch.vdbRays.
 void collectVolumes(const std::vector<Volume>& volumes, const AccelRay& ray, float tEnd, RayScratch& scratch) {
   scratch.active.clear();
   scratch.volumeT0.clear();
   scratch.volumeT1.clear();
+  scratch.vdbRays.clear();
   for (size_t i = 0; i < volumes.size(); ++i) {
     float t0, t1;
+    if (volumes[i].shape == Volume::Shape::kVdb) {
+      VdbRay vr;
+      if (!(volumes[i].density > 0.0f) || !vdbRay(volumes[i], uint32_t(i), ray.origin, ray.direction, ray.time, vr))
+        continue;
+      vr.t0 = std::max(vr.t0, ray.tnear);
+      vr.t1 = std::min(vr.t1, tEnd);
+      if (vr.t1 > vr.t0) scratch.vdbRays.push_back(vr);
+      continue;
+    }
     if (!(volumes[i].density > 0.0f) || !intersectVolume(volumes[i], ray.origin, ray.direction, t0, t1)) continue;
     t0 = std::max(t0, ray.tnear);
     t1 = std::min(t1, tEnd);
@@ -112,11 +123,12 @@ void collectVolumes(const std::vector<Volume>& volumes, const AccelRay& ray, flo
   }
 }
 
-/// The volumes' fragments of the equal pieces of [s0, s1] (a span inside which
-/// the same volumes are open, of total density sigma), each of optical depth at
-/// most maxOpticalDepth.
+/// The volumes' fragments of the equal pieces of [s0, s1] (a span covered by
+/// the same segments, `covering` of them from `first`, of total extinction
+/// sigma), each of optical depth at most maxOpticalDepth.
 void emitVolumeSpan(float s0, float s1, double sigma, double dirLength, float maxOpticalDepth,
-                    const std::vector<Volume>& volumes, const RayScratch& scratch, RayState& st) {
+                    const std::vector<Volume>& volumes, const RayScratch& scratch, size_t first, size_t covering,
+                    RayState& st) {
   const double length = static_cast<double>(s1 - s0) * dirLength;
   const double pieces = std::floor(sigma * length / maxOpticalDepth) + 1.0;
   const int count = static_cast<int>(std::min(pieces, 1e6));
@@ -126,17 +138,17 @@ void emitVolumeSpan(float s0, float s1, double sigma, double dirLength, float ma
     const float z0 = p0 * st.depthPerT, z1 = p1 * st.depthPerT;
     if (!(z1 > z0)) continue;
     const double pieceLength = static_cast<double>(p1 - p0) * dirLength;
-    for (size_t k = 0; k < scratch.active.size(); ++k) {
-      if (!(scratch.volumeT0[k] <= s0 && scratch.volumeT1[k] >= s1)) continue;
-      const Volume& v = volumes[static_cast<size_t>(scratch.active[k])];
-      const float alpha = static_cast<float>(deep::alphaOfOpticalDepth(static_cast<double>(v.density) * pieceLength));
+    for (size_t k = first; k < first + covering; ++k) {
+      const VolumeSegment& seg = scratch.segments[scratch.spanSegments[k]];
+      const Volume& v = volumes[seg.volume];
+      const float alpha = static_cast<float>(deep::alphaOfOpticalDepth(seg.sigma * pieceLength));
       if (!(alpha > 0.0f)) continue;
       deep::Fragment f = st.base(z0, z1);
       f.a = alpha;
       if (!v.matte) {
-        f.r = v.color.r * alpha;
-        f.g = v.color.g * alpha;
-        f.b = v.color.b * alpha;
+        f.r = seg.color.r * alpha;
+        f.g = seg.color.g * alpha;
+        f.b = seg.color.b * alpha;
       }
       f.objectId = v.objectId;
       f.flags = deep::SampleFlags(v.matte ? deep::SampleFlags::kMatte : 0u);
@@ -146,26 +158,67 @@ void emitVolumeSpan(float s0, float s1, double sigma, double dirLength, float ma
   }
 }
 
-/// Volume pieces over [a, b], split at every volume boundary inside.
-void emitVolumes(float a, float b, double dirLength, float maxOpticalDepth, const std::vector<Volume>& volumes,
-                 RayScratch& scratch, RayState& st) {
-  if (scratch.active.empty() || !(b > a)) return;
+/// The segments of every volume over [a, b], in volume order (homogeneous, then VDB), and the cuts between them.
+void volumeSegmentsOver(float a, float b, double dirLength, float maxOpticalDepth, const std::vector<Volume>& volumes,
+                        const VolumeLighting* lighting, RayScratch& scratch) {
+  scratch.segments.clear();
+  for (size_t k = 0; k < scratch.active.size(); ++k) {
+    const float t0 = std::max(a, scratch.volumeT0[k]), t1 = std::min(b, scratch.volumeT1[k]);
+    if (!(t1 > t0)) continue;
+    const Volume& v = volumes[static_cast<size_t>(scratch.active[k])];
+    scratch.segments.push_back({t0, t1, double(v.density), v.color, uint32_t(scratch.active[k])});
+  }
+  for (const VdbRay& vr : scratch.vdbRays)
+    vdbSegments(volumes[vr.volume], vr, lighting, a, b, dirLength, maxOpticalDepth, scratch.steps, scratch.segments);
   std::vector<float>& cuts = scratch.cuts;
   cuts.assign({a, b});
-  for (size_t k = 0; k < scratch.active.size(); ++k) {
-    if (scratch.volumeT0[k] > a && scratch.volumeT0[k] < b) cuts.push_back(scratch.volumeT0[k]);
-    if (scratch.volumeT1[k] > a && scratch.volumeT1[k] < b) cuts.push_back(scratch.volumeT1[k]);
+  for (const VolumeSegment& seg : scratch.segments) {
+    if (seg.t0 > a && seg.t0 < b) cuts.push_back(seg.t0);
+    if (seg.t1 > a && seg.t1 < b) cuts.push_back(seg.t1);
   }
   std::sort(cuts.begin(), cuts.end());
   cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
-  for (size_t c = 0; c + 1 < cuts.size() && !st.full(); ++c) {
-    const float s0 = cuts[c], s1 = cuts[c + 1];
+}
+
+/// For each span between cuts, the segments covering it (in segment order), as CSR in spanStart / spanSegments.
+void coverSpans(RayScratch& scratch) {
+  const std::vector<float>& cuts = scratch.cuts;
+  const size_t spans = cuts.size() - 1;
+  scratch.spanStart.assign(spans + 1, 0);
+  auto range = [&](const VolumeSegment& seg, size_t& lo, size_t& hi) {
+    lo = size_t(std::lower_bound(cuts.begin(), cuts.end(), seg.t0) - cuts.begin());
+    hi = size_t(std::lower_bound(cuts.begin(), cuts.end(), seg.t1) - cuts.begin());
+  };
+  for (const VolumeSegment& seg : scratch.segments) {
+    size_t lo, hi;
+    range(seg, lo, hi);
+    for (size_t c = lo; c < hi && c < spans; ++c) ++scratch.spanStart[c + 1];
+  }
+  for (size_t c = 0; c < spans; ++c) scratch.spanStart[c + 1] += scratch.spanStart[c];
+  scratch.spanSegments.assign(scratch.spanStart[spans], 0);
+  std::vector<uint32_t>& fill = scratch.spanFill;
+  fill.assign(scratch.spanStart.begin(), scratch.spanStart.end() - 1);
+  for (uint32_t s = 0; s < scratch.segments.size(); ++s) {
+    size_t lo, hi;
+    range(scratch.segments[s], lo, hi);
+    for (size_t c = lo; c < hi && c < spans; ++c) scratch.spanSegments[fill[c]++] = s;
+  }
+}
+
+/// Volume pieces over [a, b], split at every segment boundary inside.
+void emitVolumes(float a, float b, double dirLength, float maxOpticalDepth, const std::vector<Volume>& volumes,
+                 const VolumeLighting* lighting, RayScratch& scratch, RayState& st) {
+  if ((scratch.active.empty() && scratch.vdbRays.empty()) || !(b > a)) return;
+  volumeSegmentsOver(a, b, dirLength, maxOpticalDepth, volumes, lighting, scratch);
+  if (scratch.segments.empty()) return;
+  coverSpans(scratch);
+  for (size_t c = 0; c + 1 < scratch.cuts.size() && !st.full(); ++c) {
+    const size_t first = scratch.spanStart[c], covering = scratch.spanStart[c + 1] - first;
     double sigma = 0.0;
-    for (size_t k = 0; k < scratch.active.size(); ++k)
-      if (scratch.volumeT0[k] <= s0 && scratch.volumeT1[k] >= s1)
-        sigma += volumes[static_cast<size_t>(scratch.active[k])].density;
+    for (size_t k = first; k < first + covering; ++k) sigma += scratch.segments[scratch.spanSegments[k]].sigma;
     if (sigma <= 0.0) continue;
-    emitVolumeSpan(s0, s1, sigma, dirLength, maxOpticalDepth, volumes, scratch, st);
+    emitVolumeSpan(scratch.cuts[c], scratch.cuts[c + 1], sigma, dirLength, maxOpticalDepth, volumes, scratch, first,
+                   covering, st);
   }
 }
 
@@ -190,7 +243,7 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
   float position = ray.tnear;
   for (const AccelHit& hit : hits) {
     if (st.full()) break;
-    emitVolumes(position, hit.t, dirLength, maxOpticalDepth, volumes_, scratch, st);
+    emitVolumes(position, hit.t, dirLength, maxOpticalDepth, volumes_, lighting_, scratch, st);
     position = hit.t;
     if (st.full()) break;
     const SurfacePoint sp = scene_.surface(ray, hit);
@@ -221,7 +274,7 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
     out.push_back(f);
     st.transmittance *= 1.0f - alpha;
   }
-  if (!stopped && !st.full()) emitVolumes(position, tEnd, dirLength, maxOpticalDepth, volumes_, scratch, st);
+  if (!stopped && !st.full()) emitVolumes(position, tEnd, dirLength, maxOpticalDepth, volumes_, lighting_, scratch, st);
   counters.fragments += out.size() - st.first;
   return out.size() - st.first;
 }

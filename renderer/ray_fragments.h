@@ -1,8 +1,9 @@
 // Everything one primary ray sees, as fragments (deep/fragment.h), front to
 // back: each surface hit (OPAQUE stops the ray, BLEND lets it continue with
 // alpha = base colour alpha, MASK cuts out below its cutoff), and the
-// homogeneous volumes it crosses, as pieces over [z, zBack] whose alpha
-// 1 - exp(-density * length) stays below 0.5. Volume pieces are split at every
+// volumes it crosses (homogeneous, or VDB grids marched: renderer/volume_march.h),
+// as pieces over [z, zBack] whose alpha 1 - exp(-density * length) stays below
+// 0.5. Volume pieces are split at every
 // surface hit and at every volume boundary, so surfaces interleave with them
 // by depth and overlapping volumes give coincident pieces. Depth is camera
 // depth (distance along the view axis), not ray t. Fragment colours are
@@ -18,6 +19,7 @@
 #include "renderer/camera.h"
 #include "renderer/shade.h"
 #include "renderer/trace_scene.h"
+#include "renderer/volume_march.h"
 
 namespace deepref::renderer {
 
@@ -47,13 +49,19 @@ struct RayScratch {
   std::vector<float> cuts;
   std::vector<int> active;
   std::vector<float> volumeT0, volumeT1;
+  std::vector<VdbRay> vdbRays;               ///< the ray in each VDB volume it crosses
+  std::vector<VolumeSegment> segments;       ///< of the span being cut
+  std::vector<volume::DensityStep> steps;    ///< of one VDB march
+  std::vector<uint32_t> spanStart, spanSegments, spanFill;  ///< segments covering each cut span (CSR)
 };
 
 class RayFragmentTracer {
  public:
-  /// All references must outlive the tracer. Volumes are world space and static.
+  /// All references must outlive the tracer. Homogeneous volumes are world
+  /// space and static; VDB volumes move with their transforms. `lighting`
+  /// (may be null: VDB colour = emission + albedo) lights the VDB volumes.
   RayFragmentTracer(const TraceScene& scene, const Shader& shader, const std::vector<Volume>& volumes,
-                    RayTraceSettings settings);
+                    RayTraceSettings settings, const VolumeLighting* lighting = nullptr);
 
   /// Traces `ray` at shutter time `time` in [0,1] and appends its fragments,
   /// with `cell` and `rayIndex` filled in and hit = 0, 1, ... in depth order.
@@ -73,6 +81,7 @@ class RayFragmentTracer {
   const Shader& shader_;
   const std::vector<Volume>& volumes_;
   RayTraceSettings settings_;
+  const VolumeLighting* lighting_;
 };
 
 /// The accel's view of a camera ray at shutter time `time`.

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <future>
 #include <memory>
+#include <optional>
 
 #include "common/error.h"
 #include "deep/exr/deep_exr.h"
@@ -406,11 +407,13 @@ RenderResult render(const Scene& input, const Camera& camera, const RenderOption
   const Shader shader(traceScene, options.shading, options.shutter);
   RayTraceSettings traceSettings;
   traceSettings.maxLayers = options.maxLayers;
-  const RayFragmentTracer tracer(traceScene, shader, scene.volumes, traceSettings);
   result.beauty = deep::FlatImage(region, display, {"R", "G", "B", "A", "Z"});
   stats.samplesPerPixel.assign(kHistogramBins, 0);
 
   tbb::task_arena arena(threads);
+  std::optional<VolumeLighting> volumeLighting;  // VDB volumes' in-scattered light, on the render's threads
+  arena.execute([&] { volumeLighting.emplace(scene.volumes, traceScene, shader, options.shading); });
+  const RayFragmentTracer tracer(traceScene, shader, scene.volumes, traceSettings, &*volumeLighting);
   if (options.shadeAt == ShadeAt::kVertices)
     shadeDicedVertices(arena, traceScene, shader, cameraModel, outputs.progress, stats);
   ThreadStates states{ThreadState(clusterSettings(options.cluster, options.raysPerCell))};

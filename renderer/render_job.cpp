@@ -414,6 +414,7 @@ RenderJob prepareRenderJob(const std::string& sceneOrSettingsPath, const RenderO
   GltfLoadOptions loadOptions = gltfLoadOptions(settings);
   loadOptions.allowExternalPaths = overrides.allowExternalPaths;
   job.scene = loadGltf(settings.scenePath, loadOptions);
+  settings.allowExternalPaths = overrides.allowExternalPaths;  // for the volumes' VDB files
   applySettingsToScene(job.scene, settings);
   assignObjectIds(job.scene);  // after the settings' volumes are added: every object hashed once
   checkMemoryBudget(sceneOrSettingsPath + ": render of " + std::to_string(job.options.width) + "x" +

@@ -87,6 +87,37 @@ float Shader::transmittance(const glm::vec3& origin, const glm::vec3& direction,
   return t;
 }
 
+bool Shader::lightToward(size_t index, const glm::vec3& point, float time, LightRay& out) const {
+  const PlacedLight pl = placeAt(lights_[index], time);
+  const Light& l = *pl.light;
+  float falloff = 1.0f;
+  out.distance = 1e30f;
+  if (l.type == Light::Type::kDirectional) {
+    out.direction = -pl.direction;
+  } else {
+    const glm::vec3 d = pl.position - point;
+    const float distance2 = glm::dot(d, d);
+    if (!(distance2 > 0.0f)) return false;
+    const float distance = std::sqrt(distance2);
+    out.direction = d / distance;
+    out.distance = distance;
+    falloff = 1.0f / distance2;
+    if (l.range > 0.0f) {
+      const float r = distance / l.range;
+      falloff *= std::clamp(1.0f - r * r * r * r, 0.0f, 1.0f);
+    }
+    if (l.type == Light::Type::kSpot) {
+      const float cosOuter = std::cos(l.outerConeAngle), cosInner = std::cos(l.innerConeAngle);
+      const float scaleCone = 1.0f / std::max(0.001f, cosInner - cosOuter);
+      const float a = std::clamp((glm::dot(pl.direction, -out.direction) - cosOuter) * scaleCone, 0.0f, 1.0f);
+      falloff *= a * a;
+    }
+  }
+  out.falloff = falloff;
+  out.radiance = (falloff * l.intensity) * l.color;
+  return falloff > 0.0f;
+}
+
 glm::vec3 Shader::shade(const SurfacePoint& sp, const AccelRay& ray, std::vector<AccelHit>& scratch,
                         AccelCounters* counters) const {
   const glm::vec3 base(sp.baseColor);
@@ -105,32 +136,12 @@ glm::vec3 Shader::shade(const SurfacePoint& sp, const AccelRay& ray, std::vector
   const float scale = std::max({1.0f, std::fabs(sp.position.x), std::fabs(sp.position.y), std::fabs(sp.position.z)});
   const float offset = 1e-4f * scale;
   glm::vec3 light(0.0f);
-  for (const PlacedLight& base0 : lights_) {
-    const PlacedLight pl = placeAt(base0, ray.time);
-    const Light& l = *pl.light;
-    glm::vec3 toLight;
-    float distance2 = 0.0f, tfar = 1e30f, falloff = 1.0f;
-    if (l.type == Light::Type::kDirectional) {
-      toLight = -pl.direction;
-    } else {
-      const glm::vec3 d = pl.position - sp.position;
-      distance2 = glm::dot(d, d);
-      if (!(distance2 > 0.0f)) continue;
-      const float distance = std::sqrt(distance2);
-      toLight = d / distance;
-      tfar = distance;
-      falloff = 1.0f / distance2;
-      if (l.range > 0.0f) {
-        const float r = distance / l.range;
-        falloff *= std::clamp(1.0f - r * r * r * r, 0.0f, 1.0f);
-      }
-      if (l.type == Light::Type::kSpot) {
-        const float cosOuter = std::cos(l.outerConeAngle), cosInner = std::cos(l.innerConeAngle);
-        const float scaleCone = 1.0f / std::max(0.001f, cosInner - cosOuter);
-        const float a = std::clamp((glm::dot(pl.direction, -toLight) - cosOuter) * scaleCone, 0.0f, 1.0f);
-        falloff *= a * a;
-      }
-    }
+  for (size_t i = 0; i < lights_.size(); ++i) {
+    LightRay lr;
+    if (!lightToward(i, sp.position, ray.time, lr)) continue;
+    const glm::vec3& toLight = lr.direction;
+    const float tfar = lr.distance, falloff = lr.falloff;
+    const Light& l = *lights_[i].light;
     const float ndotl = glm::dot(n, toLight);
     if (!(ndotl > 0.0f) || !(falloff > 0.0f)) continue;
     const glm::vec3 side = glm::dot(sp.geometricNormal, toLight) >= 0.0f ? sp.geometricNormal : -sp.geometricNormal;

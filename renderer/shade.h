@@ -4,7 +4,8 @@
 // falloff * shadow transmittance) + emission. Point and spot lights fall off as
 // 1/r^2 (with glTF's smooth range window), spots use glTF's cone attenuation;
 // shadow rays see through BLEND surfaces (transmittance 1 - alpha) and are
-// stopped by opaque ones; volumes cast no shadows. A scene without lights gets
+// stopped by opaque ones; volumes cast no shadows on surfaces (VDB volumes are
+// lit through surfaces and volumes, renderer/volume_light.h). A scene without lights gets
 // a headlight: a white directional light of intensity 1 shining along each
 // view ray (no shadow rays: its shadows are hidden from the eye). Other modes:
 // unlit (base colour + emission), normals (N * 0.5 + 0.5), ids (a hash colour
@@ -42,6 +43,25 @@ class Shader {
   /// shutter). `scratch` is per-thread storage for shadow queries. Thread safe.
   glm::vec3 shade(const SurfacePoint& point, const AccelRay& ray, std::vector<AccelHit>& scratch,
                   AccelCounters* counters = nullptr) const;
+
+  /// Where light `index` of the scene is seen from `point` at shutter time
+  /// `time` in [0,1]: the unit direction towards it, the distance (1e30 for a
+  /// directional light) and colour * intensity * falloff (range window, spot
+  /// cone). False when it sends nothing there.
+  struct LightRay {
+    glm::vec3 direction{0.0f};
+    float distance = 0.0f;
+    float falloff = 0.0f;
+    glm::vec3 radiance{0.0f};  ///< colour * intensity * falloff
+  };
+  size_t lightCount() const { return lights_.size(); }
+  bool lightToward(size_t index, const glm::vec3& point, float time, LightRay& out) const;
+  /// What the surfaces let through along origin + t * direction, t in [0, tfar]
+  /// (BLEND: 1 - alpha each, opaque: 0). Thread safe with per-thread `scratch`.
+  float surfaceTransmittance(const glm::vec3& origin, const glm::vec3& direction, float tfar, float time,
+                             std::vector<AccelHit>& scratch, AccelCounters* counters = nullptr) const {
+    return transmittance(origin, direction, tfar, time, scratch, counters);
+  }
 
  private:
   struct PlacedLight {

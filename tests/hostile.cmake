@@ -10,3 +10,5 @@ deepref_test(hostile_fuzz_regress_test SOURCES hostile_fuzz_regress_test.cpp LIB
 deepref_test(hostile_input_test SOURCES hostile_input_test.cpp LIBS deepref_exr LABEL tool NEEDS_CLI)
 # The guards before Embree: rays Embree would assert on, lens and camera limits.
 deepref_test(hostile_ray_test SOURCES hostile_ray_test.cpp LIBS deepref_renderer deepref_accel LABEL unit)
+# Broken VDB volumes (docs/volumes.md): missing file, grid, wrong type, bad step, corrupt or huge grids.
+deepref_test(hostile_vdb_test SOURCES hostile_vdb_test.cpp LIBS deepref_common LABEL tool NEEDS_CLI)

@@ -11,3 +11,5 @@ deepref_test(render_job_test SOURCES render_job_test.cpp LIBS deepref_renderer L
 deepref_test(render_deform_test SOURCES render_deform_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
 deepref_test(render_gltf_test SOURCES render_gltf_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
 deepref_test(render_parts_test SOURCES render_parts_test.cpp LIBS deepref_renderer LABEL unit)
+# OpenVDB volumes (docs/volumes.md): box against the analytic box, threads, merge against the joint render.
+deepref_test(render_vdb_test SOURCES render_vdb_test.cpp LIBS deepref_exr LABEL tool NEEDS_CLI)

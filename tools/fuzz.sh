@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # tools/fuzz.sh TARGET SECONDS [libFuzzer flags...]
 # Builds (if needed) and runs one libFuzzer target of fuzz/ for SECONDS, then
-# prints its executions and coverage. TARGET: deep_exr, gltf or settings.
+# prints its executions and coverage. TARGET: deep_exr, gltf, settings or vdb.
 # The build is clang with ASan+UBSan in build-fuzz/ (or $DEEPREF_FUZZ_BUILD_DIR);
 # the seed corpus is made afresh from ../shared/testdata, the project's scenes
 # and `deepref testcase --all` (nothing binary is committed); the corpus the
@@ -10,11 +10,11 @@
 # and the script exits 1; turn each one into a regression test (docs/robustness.md).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { echo "usage: tools/fuzz.sh deep_exr|gltf|settings SECONDS [libFuzzer flags...]" >&2; exit 2; }
+usage() { echo "usage: tools/fuzz.sh deep_exr|gltf|settings|vdb SECONDS [libFuzzer flags...]" >&2; exit 2; }
 [ $# -ge 2 ] || usage
 target="$1" seconds="$2"
 shift 2
-case "$target" in deep_exr|gltf|settings) ;; *) usage ;; esac
+case "$target" in deep_exr|gltf|settings|vdb) ;; *) usage ;; esac
 [[ "$seconds" =~ ^[0-9]+$ ]] || usage
 build="${DEEPREF_FUZZ_BUILD_DIR:-$root/build-fuzz}"
 testdata="${DEEPREF_TESTDATA_DIR:-$root/../shared/testdata}"
@@ -56,6 +56,18 @@ case "$target" in
   gltf)
     add_seeds "$testdata" \( -name '*.gltf' -o -name '*.glb' \)
     add_seeds "$root/scenes" -name '*.gltf'
+    ;;
+  vdb)
+    # Grids of every kind made by `deepref makevdb` (small: 8 to 16 voxels a side).
+    deepref="${DEEPREF_BUILD_DIR:-$root/build}/tools/deepref"
+    [ -x "$deepref" ] || { echo "fuzz: vdb seeds need $deepref (tools/build.sh builds it)" >&2; exit 1; }
+    mkdir -p "$work/grids"
+    for kind in box sphere cloud sheet; do
+      for n in 8 16; do "$deepref" makevdb "$kind" --resolution "$n" -o "$work/grids/$kind$n.vdb" >/dev/null; done
+    done
+    "$deepref" makevdb box --resolution 8 --type vec3 -o "$work/grids/vec3.vdb" >/dev/null
+    add_seeds "$work/grids" -name '*.vdb'
+    rm -rf "$work/grids"
     ;;
   settings)
     add_seeds "$root/scenes" -name '*.json'

@@ -7,7 +7,7 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config ccache clang-tidy
   libembree-dev libopenexr-dev libtinygltf-dev libglm-dev libosd-dev
-  libgtest-dev libtbb-dev nlohmann-json3-dev libpng-dev libcli11-dev
+  libgtest-dev libtbb-dev nlohmann-json3-dev libpng-dev libcli11-dev libopenvdb-dev
   openexr openimageio-tools embree-tools time
   pybind11-dev python3-dev python3-pybind11 python3-numpy python3-pytest python3-matplotlib
   chromium python3 python3-websocket

@@ -139,6 +139,19 @@ bool Scene::worldBounds(float t, glm::vec3& lo, glm::vec3& hi) const {
     }
   }
   for (const Volume& v : volumes) {
+    if (v.shape == Volume::Shape::kVdb) {
+      if (!v.grid || v.grid->empty()) continue;
+      for (const glm::mat4* xf : {&v.transform, &v.transformClose})
+        for (int c = 0; c < 8; ++c) {
+          const glm::dvec3 lo = v.grid->indexMin(), hi = v.grid->indexMax();
+          const glm::dvec4 corner(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z, 1.0);
+          const glm::vec3 w = glm::vec3(glm::dmat4(*xf) * v.grid->indexToLocal() * corner);
+          l = glm::min(l, w);
+          h = glm::max(h, w);
+          any = true;
+        }
+      continue;
+    }
     const glm::vec3 vl = v.shape == Volume::Shape::kBox ? v.boxMin : v.center - glm::vec3(v.radius);
     const glm::vec3 vh = v.shape == Volume::Shape::kBox ? v.boxMax : v.center + glm::vec3(v.radius);
     l = glm::min(l, vl);

@@ -72,6 +72,11 @@ inline constexpr double kWorldSize = 1e9;
 inline constexpr RealLimit kApertureRadius{0.0, 1e6, 0.0};
 /// Focus distance in scene units when given (0 in a settings file = automatic).
 inline constexpr RealLimit kFocusDistance{1e-6, kWorldSize, 0.0};
+/// A VDB volume's march step along a ray (scene units); the default (0 here) is
+/// half the grid's smallest voxel edge in world units (docs/volumes.md).
+inline constexpr RealLimit kVolumeStep{1e-6, kWorldSize, 0.0};
+/// A VDB volume's density scale (extinction per scene unit = grid value * scale).
+inline constexpr RealLimit kVolumeScale{0.0, 1e30, 1.0};
 
 }  // namespace limits
 

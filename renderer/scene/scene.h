@@ -5,11 +5,14 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <glm/glm.hpp>
 #include <glm/gtc/quaternion.hpp>
+
+#include "renderer/volume/vdb_grid.h"
 
 namespace deepref::renderer {
 
@@ -177,10 +180,11 @@ struct Light {
   glm::mat4 transform{1.0f};
 };
 
-/// A homogeneous volume (from the render settings; glTF has none).
+/// A volume from the render settings (glTF has none): a homogeneous box or
+/// sphere, or an OpenVDB grid (docs/volumes.md).
 struct Volume {
   std::string name;
-  enum class Shape { kBox, kSphere } shape = Shape::kBox;
+  enum class Shape { kBox, kSphere, kVdb } shape = Shape::kBox;
   glm::vec3 boxMin{-1.0f}, boxMax{1.0f};  ///< world space (box)
   glm::vec3 center{0.0f};                 ///< world space (sphere)
   float radius = 1.0f;
@@ -189,6 +193,17 @@ struct Volume {
   uint32_t objectId = 0;
   bool matte = false;
   std::string objectName;           ///< name in the id manifest ("" = `name`; see Instance::objectName)
+
+  // kVdb only. `density` scales the grid's values (extinction per scene unit =
+  // value * density); `color` is the single-scattering albedo, `emission` the
+  // emitted colour per unit alpha.
+  std::string vdbPath;              ///< resolved against the settings file's folder
+  std::string gridName = "density";
+  float step = 0.0f;                ///< march step along a ray, scene units; 0 = half the smallest world voxel edge
+  glm::vec3 emission{0.0f};
+  glm::mat4 transform{1.0f};        ///< local (the grid's world) to scene world, at shutter open
+  glm::mat4 transformClose{1.0f};   ///< at shutter close (linear between, as Embree's instance motion)
+  std::shared_ptr<const volume::VdbGrid> grid;  ///< loaded by applySettingsToScene
 };
 
 struct Scene {

@@ -11,6 +11,7 @@
 #include <initializer_list>
 #include <sstream>
 
+#include <glm/gtc/matrix_transform.hpp>
 #include <nlohmann/json.hpp>
 
 namespace deepref::renderer {
@@ -133,11 +134,75 @@ void readCamera(const Reader& r, const json& v, RenderSettings& s) {
   }
 }
 
+/// A 4x4 matrix: 16 numbers, column-major as glTF, or {translation, rotation (quaternion x, y, z, w), scale}.
+glm::mat4 readTransform(const Reader& r, const json& v, const std::string& path) {
+  if (v.is_array()) {
+    float m[16];
+    r.numbers(v, path, 16, 16, m);
+    glm::mat4 out;
+    for (int c = 0; c < 4; ++c)
+      for (int row = 0; row < 4; ++row) out[c][row] = m[c * 4 + row];
+    if (out[0][3] != 0.0f || out[1][3] != 0.0f || out[2][3] != 0.0f || out[3][3] != 1.0f)
+      r.fail(path, "must be an affine matrix (last row 0, 0, 0, 1)");
+    return out;
+  }
+  r.checkKeys(v, path, {"translation", "rotation", "scale"});
+  glm::vec3 t(0.0f), sc(1.0f);
+  glm::quat q(1.0f, 0.0f, 0.0f, 0.0f);
+  if (v.contains("translation")) t = r.vec3(v["translation"], path + ".translation");
+  if (v.contains("scale")) {
+    if (v["scale"].is_number()) sc = glm::vec3(float(r.number(v["scale"], path + ".scale", 1e-9, 1e9)));
+    else sc = r.vec3(v["scale"], path + ".scale");
+  }
+  if (v.contains("rotation")) {
+    float f[4];
+    r.numbers(v["rotation"], path + ".rotation", 4, 4, f);
+    q = glm::quat(f[3], f[0], f[1], f[2]);
+    if (!(glm::length(q) > 1e-6f)) r.fail(path + ".rotation", "must be a non-zero quaternion [x, y, z, w]");
+    q = glm::normalize(q);
+  }
+  return glm::translate(glm::mat4(1.0f), t) * glm::mat4_cast(q) * glm::scale(glm::mat4(1.0f), sc);
+}
+
+/// A colour of non-negative components.
+glm::vec3 readColor(const Reader& r, const json& v, const std::string& path) {
+  const glm::vec3 c = r.vec3(v, path);
+  if (!(c.r >= 0.0f && c.g >= 0.0f && c.b >= 0.0f)) r.fail(path, "must have components of at least 0");
+  return c;
+}
+
+/// {"vdb": FILE, "grid", "density" (scale), "scale", "step", "emission", "color", "transform", "transformClose"}.
+void readVdbVolume(const Reader& r, const json& v, const std::string& path, Volume& vol) {
+  r.checkKeys(v, path, {"name", "vdb", "grid", "scale", "step", "emission", "color", "transform", "transformClose",
+                        "matte"});
+  vol.shape = Volume::Shape::kVdb;
+  vol.vdbPath = r.resolve(r.string(v["vdb"], path + ".vdb"));
+  if (vol.vdbPath.empty()) r.fail(path + ".vdb", "must not be empty");
+  if (v.contains("grid")) vol.gridName = r.string(v["grid"], path + ".grid");
+  if (vol.gridName.empty()) r.fail(path + ".grid", "must not be empty");
+  vol.density = float(limits::kVolumeScale.def);
+  if (v.contains("scale"))
+    vol.density = float(r.number(v["scale"], path + ".scale", limits::kVolumeScale.min, limits::kVolumeScale.max));
+  if (v.contains("step"))
+    vol.step = float(r.number(v["step"], path + ".step", limits::kVolumeStep.min, limits::kVolumeStep.max));
+  if (v.contains("emission")) vol.emission = readColor(r, v["emission"], path + ".emission");
+  if (v.contains("color")) vol.color = readColor(r, v["color"], path + ".color");
+  if (v.contains("transform")) vol.transform = readTransform(r, v["transform"], path + ".transform");
+  vol.transformClose = vol.transform;
+  if (v.contains("transformClose")) vol.transformClose = readTransform(r, v["transformClose"], path + ".transformClose");
+  if (v.contains("matte")) vol.matte = r.boolean(v["matte"], path + ".matte");
+}
+
 Volume readVolume(const Reader& r, const json& v, const std::string& path) {
-  r.checkKeys(v, path, {"name", "shape", "min", "max", "center", "radius", "density", "color", "matte"});
+  r.requireObject(v, path);
   Volume vol;
   if (!v.contains("name")) r.fail(path + ".name", "is required");
   vol.name = r.string(v["name"], path + ".name");
+  if (v.contains("vdb")) {
+    readVdbVolume(r, v, path, vol);
+    return vol;
+  }
+  r.checkKeys(v, path, {"name", "shape", "min", "max", "center", "radius", "density", "color", "matte"});
   const std::string shape = v.contains("shape") ? r.string(v["shape"], path + ".shape") : "box";
   if (shape == "box") {
     vol.shape = Volume::Shape::kBox;

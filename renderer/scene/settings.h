@@ -67,6 +67,8 @@ struct RenderSettings {
   uint64_t maxMemory = 0;  ///< the memory budget in bytes (settings key maxMemory); 0 = not given (common/memory_budget.h)
   std::vector<std::string> matteObjects;  ///< node (instance) or volume names
   std::vector<Volume> volumes;
+  /// VDB files may lie outside the settings file's folder (--allow-external-paths; not a settings key).
+  bool allowExternalPaths = false;
   std::vector<ObjectSubdivision> subdivision;
   ClusterOptions clustering;
   OutputPaths outputs;

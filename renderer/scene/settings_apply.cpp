@@ -3,6 +3,7 @@
 // framing used when neither the settings nor the glTF file give one.
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <map>
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -86,16 +87,62 @@ size_t resolveCamera(const Scene& scene, const std::string& choice, const std::s
               "; give a camera name, the name of its node, or its index)");
 }
 
+namespace {
+
+/// True when `path` (symlinks followed) lies inside the folder tree of the settings file.
+bool insideSettingsFolder(const RenderSettings& s, const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path folder = fs::path(s.settingsPath).parent_path();
+  const fs::path root = fs::weakly_canonical(fs::absolute(folder.empty() ? fs::path(".") : folder, ec), ec);
+  const fs::path p = fs::weakly_canonical(fs::absolute(path, ec), ec);
+  if (ec) return false;
+  auto a = root.begin(), b = p.begin();
+  for (; a != root.end(); ++a, ++b)
+    if (b == p.end() || *a != *b) return false;
+  return true;
+}
+
+/// The smallest voxel edge of `v`'s grid in world units, under `transform`.
+double worldVoxelEdge(const Volume& v, const glm::mat4& transform) {
+  const glm::dmat4 m = glm::dmat4(transform) * v.grid->indexToLocal();
+  return std::min({glm::length(glm::dvec3(m[0])), glm::length(glm::dvec3(m[1])), glm::length(glm::dvec3(m[2]))});
+}
+
+/// Loads the grid of VDB volume `v` (item `item`, "volumes[2]") and settles its step.
+void loadVdbVolume(const RenderSettings& s, Volume& v, const std::string& item) {
+  const std::string where = settingsName(s) + ": " + item;
+  if (!s.allowExternalPaths && !insideSettingsFolder(s, v.vdbPath))
+    throw Error(where + ".vdb: " + quotedName(v.vdbPath) +
+                " is outside the settings file's folder (--allow-external-paths allows it)");
+  for (const glm::mat4* m : {&v.transform, &v.transformClose})
+    if (!(std::fabs(glm::determinant(glm::mat3(*m))) > 1e-30f))
+      throw Error(where + ": the transform is singular (or not finite)");
+  v.grid = volume::VdbGrid::load(v.vdbPath, v.gridName, where);
+  if (v.grid->empty()) return;
+  const double edge = std::min(worldVoxelEdge(v, v.transform), worldVoxelEdge(v, v.transformClose));
+  if (v.step == 0.0f) v.step = float(std::max(limits::kVolumeStep.min, edge / 2.0));
+  const glm::dmat4 m = glm::dmat4(v.transform) * v.grid->indexToLocal();
+  const double diagonal = glm::length(glm::dvec3(m * glm::dvec4(v.grid->indexMax() - v.grid->indexMin(), 0.0)));
+  if (diagonal / v.step > volume::kMaxMarchSteps)
+    throw Error(where + ".step: " + std::to_string(v.step) + " is too small for the grid: a ray through it would take " +
+                std::to_string(diagonal / v.step) + " steps (at most " + std::to_string(volume::kMaxMarchSteps) + ")");
+}
+
+}  // namespace
+
 void applySettingsToScene(Scene& scene, const RenderSettings& s) {
   uint32_t nextId = 1;
   for (const Instance& inst : scene.instances) nextId = std::max(nextId, inst.objectId + 1);
-  for (const Volume& v : s.volumes) {
+  for (size_t i = 0; i < s.volumes.size(); ++i) {
+    const Volume& v = s.volumes[i];
     for (const Instance& inst : scene.instances)
       if (inst.name == v.name)
         throw Error(settingsName(s) + ": volume " + quotedName(v.name) + " has the name of a node in " + sceneName(scene));
     for (const Volume& existing : scene.volumes)
       if (existing.name == v.name) throw Error(settingsName(s) + ": two volumes are named " + quotedName(v.name));
     Volume added = v;
+    if (added.shape == Volume::Shape::kVdb) loadVdbVolume(s, added, "volumes[" + std::to_string(i) + "]");
     added.objectId = nextId++;
     scene.volumes.push_back(added);
   }

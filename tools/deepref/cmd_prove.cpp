@@ -13,10 +13,13 @@
 #include <optional>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "tools/common/png.h"
 #include "renderer/scene/render_limits.h"
+#include "renderer/volume/vdb_make.h"
 #include "tools/deepref/cli.h"
 #include "tools/deepref/prove.h"
 
@@ -142,7 +145,11 @@ std::string report(const ProveSettings& s, const std::vector<SceneProof>& proofs
        << num(p.legacyDiff.meanAbs) << " | " << num(p.legacyDiff.maxAbs) << " | "
        << (std::isinf(ratio) ? std::string("inf (masked exact)") : num(ratio)) << " |\n";
     const std::string m = num(p.maskedDiff.meanAbs), l = num(p.legacyDiff.meanAbs);
-    if (p.name == "abut" || p.name == "hide") {
+    if (p.name == "vdb_cloud") {
+      claims.check(p.maskedDiff.meanAbs <= 1e-3, p.name + ": masked merge within 1e-3 mean (" + m + ")");
+      claims.check(p.maskedDiff.meanAbs < p.legacyDiff.meanAbs,
+                   p.name + ": masked merge closer than legacy (" + m + " vs " + l + ")");
+    } else if (p.name == "abut" || p.name == "hide") {
       claims.check(p.maskedDiff.meanAbs <= 1e-4, p.name + ": masked merge within 1e-4 mean (" + m + ")");
       claims.check(p.legacyDiff.meanAbs >= 10.0 * p.maskedDiff.meanAbs && p.legacyDiff.meanAbs > 0,
                    p.name + ": masked merge at least 10x closer than legacy (" + m + " vs " + l + ")");
@@ -194,6 +201,48 @@ struct ProveArgs {
   std::optional<std::string> shipped;  ///< --shipped DIR; unset: "scenes", none with --quick
 };
 
+/// The grid of the VDB proof scene: the recipe of scenes/make_vdbs.sh.
+renderer::volume::MakeVdbOptions vdbCloudRecipe() {
+  renderer::volume::MakeVdbOptions o;
+  o.kind = "cloud";
+  o.resolution = 64;
+  o.voxelSize = 0.04;
+  o.density = 1.0f;
+  o.seed = 7;
+  return o;
+}
+
+/// OUTDIR/NAME_scene/: NAME.json, NAME_a.json and NAME_b.json of `sceneDir` with their
+/// `scene` made absolute, beside the grid they read (vdb_cloud.vdb), made here so that
+/// nothing is written into the scenes folder. Returns the folder.
+std::string stageVdbScene(const std::string& sceneDir, const std::string& name, const std::string& outDir) {
+  const fs::path stage = fs::path(outDir) / (name + "_scene");
+  std::error_code ec;
+  fs::create_directories(stage, ec);
+  if (ec) throw Error("prove: cannot create folder " + stage.string());
+  {
+    AtomicOutputFile grid((stage / "vdb_cloud.vdb").string());
+    renderer::volume::writeVdbFile(vdbCloudRecipe(), grid.tempPath());
+    grid.commit();
+  }
+  for (const char* suffix : {"", "_a", "_b"}) {
+    const fs::path from = fs::path(sceneDir) / (name + suffix + ".json");
+    std::ifstream in(from);
+    nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+    if (j.is_discarded() || !j.is_object() || !j.contains("scene") || !j["scene"].is_string())
+      throw Error("prove: " + from.string() + ": not a settings file with a scene");
+    j["scene"] = fs::absolute(fs::path(sceneDir) / j["scene"].get<std::string>()).lexically_normal().string();
+    AtomicOutputFile out((stage / (name + suffix + ".json")).string());
+    {
+      std::ofstream file(out.tempPath());
+      file << j.dump(1) << "\n";
+      if (!file) throw Error("prove: cannot write " + out.tempPath());
+    }
+    out.commit();
+  }
+  return stage.string();
+}
+
 int prove(ProveArgs& args) {
   ProveSettings& s = args.settings;
   if (args.quick) s.width = 48, s.height = 36;
@@ -208,6 +257,8 @@ int prove(ProveArgs& args) {
                                 {s.sceneDir, "plane_sphere", "opaque", true},     {s.sceneDir, "motion", "motion", false}};
   // A skinned, motion-blurred character (scenes/make_character.py) rendered apart from its set.
   entries.push_back({s.sceneDir, "character", "character", true});
+  // The character inside a moving OpenVDB cloud, rendered apart from the cloud (docs/volumes.md).
+  entries.push_back({s.sceneDir, "vdb_cloud", "volume", true});
   // The shipped scenes (every settings file directly in --shipped): integrity and collapsing only.
   const std::string shipped = args.shipped.value_or(args.quick ? "" : "scenes");
   if (!shipped.empty() && fs::is_directory(shipped)) {
@@ -224,7 +275,8 @@ int prove(ProveArgs& args) {
   }
   std::vector<SceneProof> proofs;
   for (const Entry& e : entries) {
-    proofs.push_back(proveScene(s, e.dir, e.name, e.kind, e.split));
+    const std::string dir = e.name == "vdb_cloud" ? stageVdbScene(e.dir, e.name, s.outDir) : e.dir;
+    proofs.push_back(proveScene(s, dir, e.name, e.kind, e.split));
     writePictures(proofs.back());
   }
   Claims claims;

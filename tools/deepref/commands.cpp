@@ -29,6 +29,7 @@ Runner declareExplore(CLI::App& app);
 Runner declareRender(CLI::App& app);
 Runner declareProve(CLI::App& app);
 Runner declareStitch(CLI::App& app);
+Runner declareMakeVdb(CLI::App& app);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
@@ -54,6 +55,7 @@ const std::vector<Command>& commands() {
       {"regress", "run an external flattener on a suite and report its differences from ours",
        declareRegress, kCompareUsage, kCompareUnreadable},
       {"legacy", "plain OpenEXR 2.0 form: coverage folded into alpha, masks and flags dropped", declareLegacy},
+      {"makevdb", "write a test OpenVDB grid (box, sphere, cloud, sheet) for volumes in the settings", declareMakeVdb},
       {"prove", "render the proof scenes; report.md with integrity, compositing and collapsing tables", declareProve},
   };
   return table;
