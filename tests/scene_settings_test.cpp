@@ -97,12 +97,34 @@ TEST(RenderSettings, ParsesTheDocumentedExample) {
   EXPECT_FLOAT_EQ(s.shutterClose, 0.02f);
   EXPECT_EQ(s.raysPerCell, 2);
   EXPECT_EQ(s.maxLayers, 32);
-  ASSERT_EQ(s.volumes.size(), 2u);
+  ASSERT_EQ(s.volumes.size(), 3u);
   EXPECT_EQ(s.volumes[1].shape, Volume::Shape::kSphere);
+  EXPECT_EQ(s.volumes[2].shape, Volume::Shape::kVdb);
+  EXPECT_EQ(s.volumes[2].vdbPath, "/work/scenes/fx/smoke.vdb");
+  EXPECT_FLOAT_EQ(s.volumes[2].density, 2.0f);  // scale
+  EXPECT_FLOAT_EQ(s.volumes[2].step, 0.02f);
+  EXPECT_FLOAT_EQ(s.volumes[2].transform[3][1], 1.0f);
+  EXPECT_FLOAT_EQ(s.volumes[2].transformClose[3][0], 0.1f);
   ASSERT_EQ(s.subdivision.size(), 2u);
   EXPECT_EQ(s.matteObjects, (std::vector<std::string>{"ground"}));
   EXPECT_EQ(s.outputs.deep, "/work/scenes/out/robot.deep.exr");
   EXPECT_FALSE(s.clustering.enabled == false);
+}
+
+TEST(RenderSettings, VdbVolumeRefusesTheHomogeneousKeys) {
+  try {
+    parseRenderSettings(R"({"volumes": [{"name": "s", "vdb": "a.vdb", "density": 2}]})", "v.json");
+    FAIL() << "accepted";
+  } catch (const deepref::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown key 'volumes[0].density'"), std::string::npos) << e.what();
+  }
+  try {
+    parseRenderSettings(R"({"volumes": [{"name": "s", "vdb": "a.vdb", "transform": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,2]}]})",
+                        "v.json");
+    FAIL() << "accepted";
+  } catch (const deepref::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("volumes[0].transform"), std::string::npos) << e.what();
+  }
 }
 
 TEST(RenderSettings, AppliesMatteVolumesAndSubdivision) {

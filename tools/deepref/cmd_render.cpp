@@ -177,7 +177,8 @@ void declareClustering(CLI::App& app, renderer::RenderOverrides& o) {
   app.add_flag("--no-cluster", o.noCluster, "one deep sample per fragment (no sample collapsing)");
   app.add_flag("--allow-external-paths", o.allowExternalPaths,
                "let the glTF read buffers and images outside its own folder tree (absolute URIs, ../, "
-               "symlinks leading out); refused by default");
+               "symlinks leading out), and the settings' volumes read .vdb files outside the settings "
+               "file's folder tree; refused by default");
 }
 
 }  // namespace
