@@ -197,3 +197,29 @@ TEST(VdbVolume, SurfaceInsideCloudRenderedApartMergesLikeTheJointRender) {
   std::cout << "masked merge: mean " << maskedMean << " max " << maskedMax << "; legacy merge: mean " << legacyMean
             << " max " << legacyMax << "\n";
 }
+
+TEST(VdbVolume, MotionBlurSpreadsTheBoxOverItsPathByTimeCovered) {
+  // Orthographic view down -z of a box [-1/4, 1/4]^3 (values 1, scale 2: alpha 1 - e^-1 through
+  // its depth 1/2) moving +1/4 in x over the shutter. A pixel column at x is covered for the
+  // fraction of the shutter when the box spans it: all of it for x in [0, 1/4], and for pixel 27
+  // (x in [0.34375, 0.375]) from s = 4 (x - 1/4) on, 0.5625 on average over the pixel.
+  const std::string dir = scratchDir("vdb_motion");
+  writeScene(dir + "/empty.gltf", false);
+  makeVdb("box -o " + q(dir + "/box.vdb") + " --resolution 16 --voxel-size 0.03125 --density 1");
+  writeText(dir + "/s.json", R"({"scene": "empty.gltf", "resolution": [32, 32], "shading": "unlit",
+    "shutter": {"open": 0, "close": 1},
+    "camera": {"type": "orthographic", "position": [0, 0, 3], "target": [0, 0, 0], "ymag": 0.5},
+    "volumes": [{"name": "fog", "vdb": "box.vdb", "scale": 2, "emission": [1, 1, 1], "color": [0, 0, 0],
+                 "transformClose": {"translation": [0.25, 0, 0]}}]})");
+  const SplitResult r = render(dir + "/s.json", dir + "/s.deep.exr");
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  const deep::FlatImage flat = deep::exr::readFlat(dir + "/s.beauty.exr");
+  const size_t n = flat.channelCount(), a = size_t(flat.channelIndex("A"));
+  auto alphaAt = [&](int x, int y) { return flat.data[(size_t(y) * 32 + size_t(x)) * n + a]; };
+  const double full = 1.0 - std::exp(-1.0);
+  EXPECT_NEAR(alphaAt(17, 16), full, 1e-4);            // x in [1/32, 1/16]: covered all the shutter
+  EXPECT_NEAR(alphaAt(15, 16), 0.9375 * full, 0.02);   // x in [-1/32, 0]: until s = 4 (x + 1/4)
+  EXPECT_NEAR(alphaAt(27, 16), 0.5625 * full, 0.02);
+  EXPECT_NEAR(alphaAt(31, 16), 0.0625 * full, 0.02);  // x in [0.46875, 0.5]: the last eighth of the shutter
+  EXPECT_NEAR(alphaAt(0, 16), 0.0, 1e-6);             // x < -1/4: never covered
+}

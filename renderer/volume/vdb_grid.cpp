@@ -54,8 +54,6 @@ namespace {
 void checkMetadataSize(const openvdb::GridBase& meta, const std::string& what) {
   const auto bytes = meta.getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_MEM_BYTES);
   if (bytes && bytes->value() > 0) checkMemoryBudget(what, uint64_t(bytes->value()));
-  const auto voxels = meta.getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT);
-  if (voxels && voxels->value() > 0) checkMemoryBudget(what, uint64_t(voxels->value()) * sizeof(float));
 }
 
 openvdb::FloatGrid::Ptr readFloatGrid(const std::string& path, const std::string& gridName, const std::string& what) {
@@ -128,6 +126,11 @@ std::shared_ptr<const VdbGrid> VdbGrid::load(const std::string& path, const std:
   out->voxelSize_ = std::min({vs.x(), vs.y(), vs.z()});
   out->activeVoxels_ = grid->activeVoxelCount();
   const openvdb::CoordBBox box = grid->evalActiveVoxelBoundingBox();
+  constexpr int kMaxIndex = 1 << 30;  // keeps every DDA coordinate, + 1, inside an int
+  if (out->activeVoxels_ > 0 && !box.empty() &&
+      (box.min().x() < -kMaxIndex || box.min().y() < -kMaxIndex || box.min().z() < -kMaxIndex ||
+       box.max().x() > kMaxIndex || box.max().y() > kMaxIndex || box.max().z() > kMaxIndex))
+    throw Error(gridWhat + ": active voxels beyond index +-2^30 (the marcher's range)");
   if (out->activeVoxels_ > 0 && !box.empty()) {  // the active voxels' cells: voxel i fills [i - 1/2, i + 1/2]
     out->indexMin_ = glm::dvec3(box.min().x(), box.min().y(), box.min().z()) - 0.5;
     out->indexMax_ = glm::dvec3(box.max().x(), box.max().y(), box.max().z()) + 0.5;
@@ -151,6 +154,24 @@ float activeTrilinear(const Accessor& acc, const openvdb::Vec3d& p) {
   const openvdb::Coord i0 = openvdb::Coord::floor(p);
   const openvdb::Vec3d f = p - i0.asVec3d();
   double sum = 0.0, weights = 0.0;
+  using Leaf = FloatTree::LeafNodeType;
+  constexpr int kLast = int(Leaf::DIM) - 1;
+  if ((i0.x() & kLast) != kLast && (i0.y() & kLast) != kLast && (i0.z() & kLast) != kLast) {
+    // The eight corners lie in one leaf (the common case): read it directly, same sums.
+    if (const Leaf* leaf = acc.probeConstLeaf(i0)) {
+      const openvdb::Index base = Leaf::coordToOffset(i0);
+      for (int c = 0; c < 8; ++c) {
+        const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
+        const openvdb::Index o = base + (openvdb::Index(dx) << (2 * Leaf::LOG2DIM)) +
+                                 (openvdb::Index(dy) << Leaf::LOG2DIM) + openvdb::Index(dz);
+        if (!leaf->isValueOn(o)) continue;
+        const double w = (dx ? f.x() : 1 - f.x()) * (dy ? f.y() : 1 - f.y()) * (dz ? f.z() : 1 - f.z());
+        sum += w * leaf->getValue(o);
+        weights += w;
+      }
+      return weights > 0.0 ? float(std::max(0.0, sum / weights)) : 0.0f;
+    }
+  }
   for (int c = 0; c < 8; ++c) {
     const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
     float v = 0.0f;
