@@ -22,9 +22,10 @@ glm::dmat4 vdbTransformAt(const Volume& v, float time) {
 bool vdbRay(const Volume& v, uint32_t index, const glm::vec3& origin, const glm::vec3& direction, float time,
             VdbRay& out) {
   if (!v.grid || v.grid->empty()) return false;
-  const glm::dmat4 toIndex = glm::inverse(vdbTransformAt(v, time) * v.grid->indexToLocal());
-  out.origin = glm::dvec3(toIndex * glm::dvec4(glm::dvec3(origin), 1.0));
-  out.direction = glm::dvec3(toIndex * glm::dvec4(glm::dvec3(direction), 0.0));
+  const glm::dmat4 toWorld = vdbTransformAt(v, time) * v.grid->indexToLocal();  // affine
+  const glm::dmat3 inverse = glm::inverse(glm::dmat3(toWorld));
+  out.origin = inverse * (glm::dvec3(origin) - glm::dvec3(toWorld[3]));
+  out.direction = inverse * glm::dvec3(direction);
   out.volume = index;
   double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
   const glm::dvec3 bmin = v.grid->indexMin(), bmax = v.grid->indexMax();

@@ -123,3 +123,19 @@ TEST(HostileVdb, FileOutsideTheSettingsFolderNeedsAllowExternalPaths) {
                                          " --allow-external-paths");
   EXPECT_EQ(ok.exitCode, 0) << ok.err;
 }
+
+TEST(HostileVdb, FuzzRegressionBloscChunkSizeTooBigIsRefused) {
+  // fuzz_vdb's finding (tools/fuzz.sh vdb): a makevdb sphere of 8^3 voxels with two bytes
+  // of a compressed chunk's size changed (offsets 8982 and 8985) makes OpenVDB allocate
+  // 0x300120200060200 bytes; std::bad_alloc is caught at the module boundary.
+  const std::string dir = setUp("vdb_fuzz_blosc");
+  const SplitResult r = runDeeprefSplit("makevdb sphere --resolution 8 -o " + q(dir + "/seed.vdb"));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  std::string bytes = readText(dir + "/seed.vdb");
+  ASSERT_EQ(bytes.size(), 10595u) << "the seed's layout changed; re-derive the reproducer";
+  bytes[8982] = 1;
+  bytes[8985] = 7;
+  writeText(dir + "/chunk.vdb", bytes);
+  fs::remove(dir + "/seed.vdb");
+  expectRefused(dir, R"({"name": "fog", "vdb": "chunk.vdb"})", {"volumes[0]", "chunk.vdb", "grid 'density'"});
+}

@@ -68,6 +68,12 @@ case "$target" in
     "$deepref" makevdb box --resolution 8 --type vec3 -o "$work/grids/vec3.vdb" >/dev/null
     add_seeds "$work/grids" -name '*.vdb'
     rm -rf "$work/grids"
+    # Debian's libopenvdb leaks what it allocated when it throws on a damaged file (the
+    # first run found one: a 270 KB buffer, "Expected to read a 56-byte uncompressed chunk");
+    # the loader still refuses the file with one line (HostileVdb tests). That library is not
+    # instrumented and not ours: its leaks are suppressed, ours still count.
+    printf 'leak:libopenvdb.so\n' >"$work/lsan.supp"
+    export LSAN_OPTIONS="suppressions=$work/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
     ;;
   settings)
     add_seeds "$root/scenes" -name '*.json'
