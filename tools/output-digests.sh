@@ -21,6 +21,7 @@ deepref="$build/tools/deepref"
 # the deep file's header, so absolute paths would differ between checkouts.
 cd "$root"
 out="$(cd "$out" && pwd)"
+scenes/make_vdbs.sh "$deepref" >/dev/null  # the grids the VDB scenes read (not committed)
 for json in scenes/*.json scenes/proofs/*.json; do
   name="$(basename "$(dirname "$json")")_$(basename "$json" .json)"
   echo "output-digests: $name" >&2
