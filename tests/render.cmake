@@ -15,3 +15,5 @@ deepref_test(render_parts_test SOURCES render_parts_test.cpp LIBS deepref_render
 deepref_test(render_prims_test SOURCES render_prims_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
 deepref_test(render_prims_cli_test SOURCES render_prims_cli_test.cpp
   LIBS deepref_exr PNG::PNG nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)
+# OpenVDB volumes (docs/volumes.md): box against the analytic box, threads, merge against the joint render.
+deepref_test(render_vdb_test SOURCES render_vdb_test.cpp LIBS deepref_exr LABEL tool NEEDS_CLI)
