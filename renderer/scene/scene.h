@@ -174,7 +174,7 @@ struct Instance {
   int skin = -1;                    ///< index into Scene::skins: posed by joints, the node's transform ignored
   /// The object's name in the id manifest, unique in the scene: the node name, or
   /// its node path where the name is missing or repeated (docs/gltf-support.md); "" = `name`.
-  std::string objectName;
+  std::string objectName{};
 };
 
 struct Camera {
