@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "common/error.h"
+#include "common/hash.h"
 
 namespace deepref::renderer {
 
@@ -18,16 +19,6 @@ enum Dimension : uint32_t {
   kTimePermutation,
   kLensPermutation,
 };
-
-uint32_t mix32(uint32_t h) {
-  // "lowbias32" finaliser (Chris Wellons' hash prospector): good avalanche, cheap.
-  h ^= h >> 16;
-  h *= 0x7feb352dU;
-  h ^= h >> 15;
-  h *= 0x846ca68bU;
-  h ^= h >> 16;
-  return h;
-}
 
 // Fisher-Yates with hashed choices: a permutation of 0..n-1 for this pixel and
 // dimension, into `p` (resized; no allocation once it holds n). The choice for

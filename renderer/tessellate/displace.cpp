@@ -4,20 +4,15 @@
 #include <cmath>
 
 #include "common/error.h"
+#include "common/hash.h"
 
 namespace deepref::renderer {
 namespace {
 
 uint32_t hashLattice(int x, int y, int z) {
   // Integer mix of the three lattice coordinates (a 32-bit finaliser).
-  uint32_t h = static_cast<uint32_t>(x) * 0x8da6b343u ^ static_cast<uint32_t>(y) * 0xd8163841u ^
-               static_cast<uint32_t>(z) * 0xcb1ab31fu;
-  h ^= h >> 16;
-  h *= 0x7feb352du;
-  h ^= h >> 15;
-  h *= 0x846ca68bu;
-  h ^= h >> 16;
-  return h;
+  return mix32(static_cast<uint32_t>(x) * 0x8da6b343u ^ static_cast<uint32_t>(y) * 0xd8163841u ^
+               static_cast<uint32_t>(z) * 0xcb1ab31fu);
 }
 
 /// Dot product of one of the 12 cube-edge gradients with the offset (x, y, z).
