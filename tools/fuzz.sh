@@ -2,10 +2,11 @@
 # tools/fuzz.sh TARGET SECONDS [libFuzzer flags...]
 # Builds (if needed) and runs one libFuzzer target of fuzz/ for SECONDS, then
 # prints its executions and coverage. TARGET: deep_exr, gltf, settings or vdb.
-# The build is clang with ASan+UBSan in build-fuzz/ (or $DEEPREF_FUZZ_BUILD_DIR);
-# the seed corpus is made afresh from ../shared/testdata, the project's scenes
-# and `deepref testcase --all` (nothing binary is committed); the corpus the
-# fuzzer grows is kept in build-fuzz/fuzz-work/TARGET/corpus between runs.
+# The build is clang with ASan+UBSan in build-asan/, the folder tools/sanitize.sh
+# builds the sanitized suite in (tools/sanitized-build.sh); the seed corpus is
+# made afresh from ../shared/testdata, the project's scenes and
+# `deepref testcase --all` (nothing binary is committed); the corpus the
+# fuzzer grows is kept in build-asan/fuzz-work/TARGET/corpus between runs.
 # A crash, sanitizer report, leak, timeout or OOM is left in .../artifacts/
 # and the script exits 1; turn each one into a regression test (docs/robustness.md).
 set -euo pipefail
@@ -16,16 +17,12 @@ target="$1" seconds="$2"
 shift 2
 case "$target" in deep_exr|gltf|settings|vdb) ;; *) usage ;; esac
 [[ "$seconds" =~ ^[0-9]+$ ]] || usage
-build="${DEEPREF_FUZZ_BUILD_DIR:-$root/build-fuzz}"
+# shellcheck source=tools/sanitized-build.sh
+source "$root/tools/sanitized-build.sh"
+build="$(deepref_sanitized_dir "$root")"
 testdata="${DEEPREF_TESTDATA_DIR:-$root/../shared/testdata}"
 work="$build/fuzz-work/$target"
-
-launcher=()
-if command -v ccache >/dev/null 2>&1; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
-if [ ! -f "$build/CMakeCache.txt" ]; then
-  CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DDEEPREF_FUZZ=ON -DDEEPREF_BUILD_TESTS=OFF "${launcher[@]}" >/dev/null
-fi
+deepref_configure_sanitized "$root" "$build"
 cmake --build "$build" --target "fuzz_$target" -j "$(nproc)"
 
 # Seeds: copied under content names, files under $DEEPREF_FUZZ_SEED_KB KB only
@@ -68,12 +65,7 @@ case "$target" in
     "$deepref" makevdb box --resolution 8 --type vec3 -o "$work/grids/vec3.vdb" >/dev/null
     add_seeds "$work/grids" -name '*.vdb'
     rm -rf "$work/grids"
-    # Debian's libopenvdb leaks what it allocated when it throws on a damaged file (the
-    # first run found one: a 270 KB buffer, "Expected to read a 56-byte uncompressed chunk");
-    # the loader still refuses the file with one line (HostileVdb tests). That library is not
-    # instrumented and not ours: its leaks are suppressed, ours still count.
-    printf 'leak:libopenvdb.so\n' >"$work/lsan.supp"
-    export LSAN_OPTIONS="suppressions=$work/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
+    # (Debian's libopenvdb leaks when it throws: tools/lsan.supp, which sanitized-build.sh sets.)
     ;;
   settings)
     add_seeds "$root/scenes" -name '*.json'
