@@ -68,6 +68,7 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
     p.kind = point ? SampleKind::kPoint : kindOf(s.z, s.zBack, s.flags);
     p.zBack = point ? p.z : static_cast<double>(s.zBack);
     if (p.kind == SampleKind::kVolume) p.updateOpticalDepth();  // only a volume's sweep reads u and v
+    if (p.kind != SampleKind::kPoint) p.invLength = 1.0 / (p.zBack - p.z);
     if (!p.matte) {
       p.emit[0] = s.r;
       p.emit[1] = s.g;

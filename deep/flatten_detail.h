@@ -27,6 +27,7 @@ struct PreparedSample {
   uint32_t flags = 0;  ///< raw flag bits, for the canonical order only
   double u = 0.0;      ///< optical depth opticalDepth(alpha) (+inf for alpha 1)
   double v = 1.0;      ///< u / alpha (1 for alpha 0): a volume's colour weight per unit of da
+  double invLength = 0.0;  ///< 1 / (zBack - z) for a volume or hard sample (0 for points)
   double weight = 1.0;  ///< an additive sample's coverage weight (1 for the others)
   int group = -1;       ///< additive group within the subpixel (flattenSubset), -1 for the others
 
@@ -74,6 +75,15 @@ bool formAdditiveGroups(std::vector<PreparedSample>& subset);
 /// (docs/flattening.md, "Additive groups"): each group is one independent unit
 /// whose members stand side by side in fractions of the subpixel.
 SubpixelResult flattenGrouped(const std::vector<PreparedSample>& subset);
+
+/// The closed forms of one sweep interval for t in [0,1]: m0 = integral of e^(lambda t),
+/// m1 = integral of t e^(lambda t), and e^lambda. |lambda| < 0.5: their Taylor series (16
+/// terms, no cancellation, no transcendental call); otherwise one exp() and
+/// m0 = (e^lambda - 1)/lambda, m1 = (e^lambda (lambda - 1) + 1)/lambda^2. Relative error about 1e-15.
+struct IntervalMoments {
+  double m0 = 1.0, m1 = 0.5, exp = 1.0;
+};
+IntervalMoments intervalMoments(double lambda);
 
 /// Exact flattening of the samples in scratch.subset (all covering the same
 /// subpixel, in canonical order); uses the other scratch buffers.

@@ -10,37 +10,57 @@
 namespace deepref::deep::detail {
 namespace {
 
-/// Position x in [0,1] of depth d inside a volume or hard sample.
-double fraction(const PreparedSample& p, double d) { return depthFraction(p.z, p.zBack, d); }
-
-/// m1 = integral_0^1 t e^(lambda t) dt for |lambda| < 0.5 as the series sum_n lambda^n / (n! (n + 2)),
-/// summed while the power lambda^n / n! is above 1e-18 (at most 30 terms). The divisions go two at
-/// a time (lane-wise IEEE division gives the same quotients as one at a time), the sum in order:
-/// the same value, bit for bit, as one loop doing m1 += power / (n + 2), power *= lambda / (n + 1).
-double seriesM1(double lambda) {
-  using Pair = double __attribute__((vector_size(16)));
-  double power[31], quotient[31];
-  power[0] = 1.0;
-  int terms = 0;
-  while (terms < 30 && std::fabs(power[terms]) > 1e-18) {
-    if (terms % 2 == 0) {
-      const Pair q = Pair{lambda, lambda} / Pair{terms + 1.0, terms + 2.0};
-      quotient[terms] = q[0];
-      quotient[terms + 1] = q[1];
-    }
-    power[terms + 1] = power[terms] * quotient[terms];
-    ++terms;
-  }
-  double m1 = 0.0;
-  int n = 0;
-  for (; n + 1 < terms; n += 2) {
-    const Pair t = Pair{power[n], power[n + 1]} / Pair{n + 2.0, n + 3.0};
-    m1 += t[0];
-    m1 += t[1];
-  }
-  if (n < terms) m1 += power[n] / (n + 2);
-  return m1;
+/// Position x in [0,1] of depth d inside a volume or hard sample: exactly 0 at and before z,
+/// exactly 1 at and behind zBack, (d - z) / (zBack - z) between (a multiplication by invLength).
+double fraction(const PreparedSample& p, double d) {
+  if (d >= p.zBack) return 1.0;
+  return d <= p.z ? 0.0 : std::min(1.0, (d - p.z) * p.invLength);
 }
+
+/// Taylor coefficients, lambda^n for n = 0 .. kMomentTerms - 1, of m0 = sum lambda^n / (n + 1)! and
+/// m1 = sum lambda^n / (n! (n + 2)), as pairs (lane 0: m0, lane 1: m1).
+constexpr int kMomentTerms = 16;  // |lambda| < 0.5: the first term left out is below 5e-21 of the sum
+using Pair = double __attribute__((vector_size(16)));
+struct MomentCoefficients {
+  double m0[kMomentTerms], m1[kMomentTerms];
+  constexpr MomentCoefficients() : m0(), m1() {
+    double factorial = 1.0;  // n!
+    for (int n = 0; n < kMomentTerms; ++n) {
+      if (n > 0) factorial *= n;
+      m0[n] = 1.0 / (factorial * (n + 1));
+      m1[n] = 1.0 / (factorial * (n + 2));
+    }
+  }
+};
+constexpr MomentCoefficients kMoments;
+
+}  // namespace
+
+IntervalMoments intervalMoments(double lambda) {
+  IntervalMoments m;
+  if (std::fabs(lambda) < 0.5) {
+    // Both series at once, in lambda^2 (even and odd halves in parallel): no transcendental, no division.
+    const double l2 = lambda * lambda;
+    Pair even = {kMoments.m0[kMomentTerms - 2], kMoments.m1[kMomentTerms - 2]};
+    Pair odd = {kMoments.m0[kMomentTerms - 1], kMoments.m1[kMomentTerms - 1]};
+    for (int n = kMomentTerms - 4; n >= 0; n -= 2) {
+      even = even * l2 + Pair{kMoments.m0[n], kMoments.m1[n]};
+      odd = odd * l2 + Pair{kMoments.m0[n + 1], kMoments.m1[n + 1]};
+    }
+    const Pair sum = even + odd * lambda;
+    m.m0 = sum[0];
+    m.m1 = sum[1];
+    m.exp = 1.0 + lambda * m.m0;  // e^lambda = 1 + lambda m0
+    return m;
+  }
+  // |lambda| >= 0.5: e^lambda - 1 and e^lambda (lambda - 1) + 1 keep at least a tenth of their terms.
+  m.exp = std::exp(lambda);
+  m.m0 = (m.exp - 1.0) / lambda;
+  m.m1 = (m.exp * (lambda - 1.0) + 1.0) / (lambda * lambda);
+  return m;
+}
+
+namespace {
 
 /// For t in [0,1] over one depth interval: `all` = integral of
 /// e^(lambda t) prod_k g_k(t), and without[j] = the same without g_j, where
@@ -50,21 +70,15 @@ double seriesM1(double lambda) {
 /// `expLambda` = e^lambda, computed once here for the caller's T.
 void integrateInterval(double lambda, size_t hardCount, const double* f0, const double* f1, double& all,
                        double* without, std::vector<double>& suffix, double& expLambda) {
-  const double m0 = lambda == 0.0 ? 1.0 : std::expm1(lambda) / lambda;  // integral of e^(lambda t)
-  expLambda = lambda != 0.0 ? std::exp(lambda) : 1.0;  // e^0 = 1 exactly
+  const IntervalMoments moments = intervalMoments(lambda);
+  expLambda = moments.exp;
   if (hardCount == 0) {
-    all = m0;
+    all = moments.m0;
     return;
   }
   if (hardCount == 1) {  // one linear factor: f0 m0 + (f1 - f0) m1, m1 = integral of t e^(lambda t)
-    double m1;
-    if (std::fabs(lambda) < 0.5) {  // series sum_n lambda^n / (n! (n + 2)): no cancellation
-      m1 = seriesM1(lambda);
-    } else {
-      m1 = (expLambda * (lambda - 1.0) + 1.0) / (lambda * lambda);
-    }
-    all = f0[0] * m0 + (f1[0] - f0[0]) * m1;
-    without[0] = m0;
+    all = f0[0] * moments.m0 + (f1[0] - f0[0]) * moments.m1;
+    without[0] = moments.m0;
     return;
   }
   const GaussLegendreRule& rule = gaussLegendreRule();
@@ -126,31 +140,26 @@ struct Sweep {
   double* acc = nullptr;
 };
 
-/// Drops the open samples that end at or before d; a hard one's whole factor moves into T.
+/// Drops the open samples that end at or before d (a hard one's whole factor moves into T) and
+/// returns the product of the remaining open hard samples' factors at d (their fractions `x`).
 /// `x` (each open sample's fraction at the current depth) is compacted alike.
-void closeEnded(const std::vector<PreparedSample>& v, double d, FlattenScratch& s, Sweep& sweep) {
+double closeEnded(const std::vector<PreparedSample>& v, double d, FlattenScratch& s, Sweep& sweep) {
   size_t keep = 0;
+  double hardAtD = 1.0;
   for (size_t i = 0; i < s.active.size(); ++i) {
     const size_t idx = s.active[i];
     const PreparedSample& p = v[idx];
+    const bool hard = p.kind == SampleKind::kHard;
     if (p.zBack <= d) {
-      if (p.kind == SampleKind::kHard) sweep.T *= 1.0 - p.alpha;
-    } else {
-      s.x[keep] = s.x[i];
-      s.active[keep++] = idx;
+      if (hard) sweep.T *= 1.0 - p.alpha;
+      continue;
     }
+    if (hard) hardAtD *= hardTransmissionAt(p.alpha, s.x[i]);
+    s.x[keep] = s.x[i];
+    s.active[keep++] = idx;
   }
   s.active.resize(keep);
   s.x.resize(keep);
-}
-
-/// Product of the open hard samples' factors at the current depth (their fractions `x`).
-double openHardTransmission(const std::vector<PreparedSample>& v, const FlattenScratch& s) {
-  double hardAtD = 1.0;
-  for (size_t i = 0; i < s.active.size(); ++i) {
-    const PreparedSample& p = v[s.active[i]];
-    if (p.kind == SampleKind::kHard) hardAtD *= hardTransmissionAt(p.alpha, s.x[i]);
-  }
   return hardAtD;
 }
 
@@ -268,8 +277,7 @@ SubpixelResult flattenSubset(FlattenScratch& s) {
   s.x.clear();
   for (size_t b = 0; b < s.bounds.size(); ++b) {
     const double d = s.bounds[b];
-    closeEnded(v, d, s, sweep);
-    const double hardAtD = openHardTransmission(v, s);
+    const double hardAtD = closeEnded(v, d, s, sweep);
     Steps st;
     startSamples(v, d, s, sweep, st);
     applySteps(st, hardAtD, sweep);

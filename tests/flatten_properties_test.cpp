@@ -115,6 +115,51 @@ TEST(FlattenPixel, MatchesADirectNumericalIntegrationOfTheDefinition) {
   }
 }
 
+TEST(FlattenPixel, VolumeAndHardSurfaceOnOneRangeMatchTheirClosedFormInLongDouble) {
+  // A volume (alpha a, colour cv) and a hard surface (alpha b, colour ch) on the same range:
+  // one interval, lambda = -u with u = -ln(1 - a). From section 5, with t the depth fraction,
+  //   C = cv (u/a) integral e^(-u t) (1 - b t) dt + ch integral e^(-u t) dt
+  //     = cv (u/a) (m0 - b m1) + ch m0,  m0 = (1 - e^-u)/u,  m1 = (1 - e^-u (1 + u))/u^2,
+  // evaluated here in long double (for u < 1e-3 by their series), for optical depths from 1e-6
+  // to 16, on both sides of the flattener's switch from series to exp() at |lambda| = 0.5.
+  std::mt19937 rng(1215);
+  std::uniform_real_distribution<double> logU(std::log(1e-6), std::log(16.0));
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  int small = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    DeepSample volume, hard;
+    volume.z = hard.z = 1.0f + unit(rng);
+    volume.zBack = hard.zBack = volume.z + 0.5f + unit(rng);
+    volume.a = static_cast<float>(-std::expm1(-std::exp(logU(rng))));
+    if (!(volume.a > 0.0f && volume.a < 1.0f)) continue;
+    hard.a = unit(rng);
+    hard.flags = SampleFlags(SampleFlags::kHardSurface);
+    volume.r = volume.a * unit(rng);
+    hard.r = hard.a * unit(rng);
+    const long double a = volume.a, b = hard.a;
+    const long double u = -log1pl(-a);
+    small += u < 0.5L;
+    long double m0 = 0, m1 = 0;
+    if (u < 1e-3L) {
+      long double term = 1;  // (-u)^n / n!
+      for (int n = 0; n < 12; ++n) {
+        m0 += term / (n + 1);
+        m1 += term / (n + 2);
+        term *= -u / (n + 1);
+      }
+    } else {
+      m0 = -expm1l(-u) / u;
+      m1 = (1 - expl(-u) * (1 + u)) / (u * u);
+    }
+    const long double r = volume.r * (u / a) * (m0 - b * m1) + hard.r * m0;
+    const long double alpha = 1 - (1 - a) * (1 - b);
+    const FlatPixel p = flatten({volume, hard});
+    EXPECT_NEAR(p.r, static_cast<double>(r), 1.2e-7 * static_cast<double>(r) + 1e-30) << "trial " << trial << " u " << static_cast<double>(u);
+    EXPECT_NEAR(p.a, static_cast<double>(alpha), 1.2e-7 * static_cast<double>(alpha)) << "trial " << trial;
+  }
+  EXPECT_GT(small, 500);  // the series side was exercised
+}
+
 TEST(FlattenPixel, IsInvariantToSampleOrder) {
   std::mt19937 rng(20150808);
   for (int trial = 0; trial < 500; ++trial) {
