@@ -10,25 +10,18 @@
 namespace deepref::deep::detail {
 namespace {
 
-/// Position x in [0,1] of depth d inside a volume or hard sample: exactly 0 at and before z,
-/// exactly 1 at and behind zBack, (d - z) / (zBack - z) between (a multiplication by invLength).
-double fraction(const PreparedSample& p, double d) {
-  if (d >= p.zBack) return 1.0;
-  return d <= p.z ? 0.0 : std::min(1.0, (d - p.z) * p.invLength);
-}
-
 /// Taylor coefficients, lambda^n for n = 0 .. kMomentTerms - 1, of m0 = sum lambda^n / (n + 1)! and
 /// m1 = sum lambda^n / (n! (n + 2)), as pairs (lane 0: m0, lane 1: m1).
-constexpr int kMomentTerms = 16;  // |lambda| < 0.5: the first term left out is below 5e-21 of the sum
+constexpr int kMomentTerms = 12;  // |lambda| < 1/8: the first term left out is below 3e-21 of the sum
+constexpr double kSeriesBelow = 0.125;
 using Pair = double __attribute__((vector_size(16)));
 struct MomentCoefficients {
-  double m0[kMomentTerms], m1[kMomentTerms];
-  constexpr MomentCoefficients() : m0(), m1() {
+  Pair c[kMomentTerms];
+  constexpr MomentCoefficients() : c() {
     double factorial = 1.0;  // n!
     for (int n = 0; n < kMomentTerms; ++n) {
       if (n > 0) factorial *= n;
-      m0[n] = 1.0 / (factorial * (n + 1));
-      m1[n] = 1.0 / (factorial * (n + 2));
+      c[n] = Pair{1.0 / (factorial * (n + 1)), 1.0 / (factorial * (n + 2))};
     }
   }
 };
@@ -38,29 +31,24 @@ constexpr MomentCoefficients kMoments;
 
 IntervalMoments intervalMoments(double lambda) {
   IntervalMoments m;
-  if (std::fabs(lambda) < 0.5) {
-    // Both series at once, in lambda^2 (even and odd halves in parallel): no transcendental, no division.
-    const double l2 = lambda * lambda;
-    Pair even = {kMoments.m0[kMomentTerms - 2], kMoments.m1[kMomentTerms - 2]};
-    Pair odd = {kMoments.m0[kMomentTerms - 1], kMoments.m1[kMomentTerms - 1]};
-    for (int n = kMomentTerms - 4; n >= 0; n -= 2) {
-      even = even * l2 + Pair{kMoments.m0[n], kMoments.m1[n]};
-      odd = odd * l2 + Pair{kMoments.m0[n + 1], kMoments.m1[n + 1]};
-    }
-    const Pair sum = even + odd * lambda;
+  m.exp = std::exp(lambda);
+  if (std::fabs(lambda) < kSeriesBelow) {
+    // Both series at once, by Estrin's scheme (short dependency chains): no cancellation.
+    const Pair l = {lambda, lambda}, l2 = l * l, l4 = l2 * l2, l8 = l4 * l4;
+    const Pair* c = kMoments.c;
+    const Pair p01 = c[0] + c[1] * l, p23 = c[2] + c[3] * l, p45 = c[4] + c[5] * l, p67 = c[6] + c[7] * l;
+    const Pair p89 = c[8] + c[9] * l, p1011 = c[10] + c[11] * l;
+    const Pair sum = (p01 + p23 * l2) + (p45 + p67 * l2) * l4 + (p89 + p1011 * l2) * l8;
     m.m0 = sum[0];
     m.m1 = sum[1];
-    m.exp = 1.0 + lambda * m.m0;  // e^lambda = 1 + lambda m0
     return m;
   }
-  // |lambda| >= 0.5: e^lambda - 1 and e^lambda (lambda - 1) + 1 keep at least a tenth of their terms.
-  m.exp = std::exp(lambda);
-  m.m0 = (m.exp - 1.0) / lambda;
-  m.m1 = (m.exp * (lambda - 1.0) + 1.0) / (lambda * lambda);
+  // |lambda| >= 1/8: e^lambda - 1 and e^lambda (lambda - 1) + 1 lose at most 9 bits to cancellation.
+  const double inverse = 1.0 / lambda;
+  m.m0 = (m.exp - 1.0) * inverse;
+  m.m1 = (m.exp * (lambda - 1.0) + 1.0) * inverse * inverse;
   return m;
 }
-
-namespace {
 
 /// For t in [0,1] over one depth interval: `all` = integral of
 /// e^(lambda t) prod_k g_k(t), and without[j] = the same without g_j, where
@@ -121,14 +109,36 @@ void integrateInterval(double lambda, size_t hardCount, const double* f0, const 
 
 /// The sorted unique depth boundaries of the samples: every z, and every zBack of a range.
 void collectBounds(const std::vector<PreparedSample>& v, std::vector<double>& bounds) {
+  // v is in canonical order, so the fronts come sorted; the (few) backs of ranges are sorted
+  // by insertion on the side, then both lists are merged, each value once.
+  constexpr size_t kSmall = 64;
+  double backs[kSmall];
+  size_t backCount = 0;
   bounds.clear();
   for (const PreparedSample& p : v) {
-    bounds.push_back(p.z);
-    if (p.kind != SampleKind::kPoint) bounds.push_back(p.zBack);
+    if (p.kind == SampleKind::kPoint) continue;
+    if (backCount == kSmall) {  // many ranges: sort them all
+      for (const PreparedSample& q : v) bounds.push_back(q.z), bounds.push_back(q.zBack);
+      std::sort(bounds.begin(), bounds.end());
+      bounds.erase(std::unique(bounds.begin(), bounds.end()), bounds.end());
+      return;
+    }
+    size_t k = backCount++;
+    for (; k > 0 && backs[k - 1] > p.zBack; --k) backs[k] = backs[k - 1];
+    backs[k] = p.zBack;
   }
-  std::sort(bounds.begin(), bounds.end());
-  bounds.erase(std::unique(bounds.begin(), bounds.end()), bounds.end());
+  bounds.resize(v.size() + backCount);
+  double* out = bounds.data();
+  size_t n = 0, i = 0, j = 0;
+  while (i < v.size() || j < backCount) {
+    const bool front = j == backCount || (i < v.size() && v[i].z <= backs[j]);
+    const double d = front ? v[i++].z : backs[j++];
+    if (n == 0 || out[n - 1] != d) out[n++] = d;
+  }
+  bounds.resize(n);
 }
+
+namespace {
 
 /// The state of the sweep between boundaries. T: product of the final factors
 /// (1 - alpha) of points passed and hard samples closed, and of every volume's
@@ -137,7 +147,7 @@ void collectBounds(const std::vector<PreparedSample>& v, std::vector<double>& bo
 struct Sweep {
   double T = 1.0;
   size_t next = 0;  ///< first sample of the subset not yet started
-  double* acc = nullptr;
+  double acc[4] = {0.0, 0.0, 0.0, 0.0};  ///< the result so far
 };
 
 /// Drops the open samples that end at or before d (a hard one's whole factor moves into T) and
@@ -193,7 +203,7 @@ void startSamples(const std::vector<PreparedSample>& v, double d, FlattenScratch
       for (int c = 0; c < 4; ++c) st.opaqueEmit[c] += density * p.emit[c];
     } else {
       s.active.push_back(sweep.next);
-      s.x.push_back(fraction(p, d));
+      s.x.push_back(sweepFraction(p, d));
     }
   }
 }
@@ -221,7 +231,7 @@ void integrateOpen(const std::vector<PreparedSample>& v, double d1, FlattenScrat
   size_t hardCount = 0;
   for (size_t i = 0; i < open; ++i) {
     const PreparedSample& p = v[s.active[i]];
-    const double x0 = s.x[i], x1 = fraction(p, d1);
+    const double x0 = s.x[i], x1 = sweepFraction(p, d1);
     s.x[i] = x1;
     s.dx[i] = x1 - x0;
     if (p.kind == SampleKind::kVolume) {
@@ -235,12 +245,14 @@ void integrateOpen(const std::vector<PreparedSample>& v, double d1, FlattenScrat
   integrateInterval(lambda, hardCount, s.hardF0.data(), s.hardF1.data(), all, s.hardIntegrals.data(), s.suffix,
                     expLambda);
   size_t h = 0;
+  double add[4] = {0.0, 0.0, 0.0, 0.0};  // in registers: nothing below writes memory
   for (size_t i = 0; i < open; ++i) {
     const PreparedSample& p = v[s.active[i]];
     // dc = colour/alpha * da and da = u * dx * (own factor): weight u/alpha for a volume.
     const double weight = p.kind == SampleKind::kVolume ? p.v * s.dx[i] * all : s.dx[i] * s.hardIntegrals[h++];
-    for (int c = 0; c < 4; ++c) sweep.acc[c] += sweep.T * weight * p.emit[c];
+    for (int c = 0; c < 4; ++c) add[c] += weight * p.emit[c];
   }
+  for (int c = 0; c < 4; ++c) sweep.acc[c] += sweep.T * add[c];
   sweep.T *= expLambda;
 }
 
@@ -272,7 +284,7 @@ SubpixelResult flattenSubset(FlattenScratch& s) {
   SubpixelResult result;
   collectBounds(v, s.bounds);
   Sweep sweep;
-  sweep.acc = result.rgba;
+
   s.active.clear();
   s.x.clear();
   for (size_t b = 0; b < s.bounds.size(); ++b) {
@@ -285,6 +297,7 @@ SubpixelResult flattenSubset(FlattenScratch& s) {
     if (b + 1 == s.bounds.size() || s.active.empty()) continue;
     integrateOpen(v, s.bounds[b + 1], s, sweep);
   }
+  std::copy(sweep.acc, sweep.acc + 4, result.rgba);
   return result;
 }
 
