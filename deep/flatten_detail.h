@@ -4,7 +4,6 @@
 // nothing outside deep/flatten*.cpp should include it.
 #pragma once
 
-#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -38,13 +37,6 @@ struct PreparedSample {
     v = opticalDepthPerAlpha(alpha, u);
   }
 };
-
-/// Position x in [0,1] of depth d inside a volume or hard sample p: exactly 0 at and before z,
-/// exactly 1 at and behind zBack, (d - z) / (zBack - z) between (a multiplication by invLength).
-inline double sweepFraction(const PreparedSample& p, double d) {
-  if (d >= p.zBack) return 1.0;
-  return d <= p.z ? 0.0 : std::min(1.0, (d - p.z) * p.invLength);
-}
 
 /// Scratch buffers reused across pixels (one set per thread): no heap
 /// allocation per pixel or subpixel once they have grown.
@@ -83,25 +75,6 @@ bool formAdditiveGroups(std::vector<PreparedSample>& subset);
 /// (docs/flattening.md, "Additive groups"): each group is one independent unit
 /// whose members stand side by side in fractions of the subpixel.
 SubpixelResult flattenGrouped(const std::vector<PreparedSample>& subset);
-
-/// The closed forms of one sweep interval for t in [0,1]: m0 = integral of e^(lambda t),
-/// m1 = integral of t e^(lambda t), and e^lambda. |lambda| < 0.5: their Taylor series (16
-/// terms, no cancellation, no transcendental call); otherwise one exp() and
-/// m0 = (e^lambda - 1)/lambda, m1 = (e^lambda (lambda - 1) + 1)/lambda^2. Relative error about 1e-15.
-struct IntervalMoments {
-  double m0 = 1.0, m1 = 0.5, exp = 1.0;
-};
-IntervalMoments intervalMoments(double lambda);
-
-/// For t in [0,1] over one depth interval: `all` = integral of e^(lambda t) prod_k g_k(t), and
-/// without[j] = the same without g_j, where g_k(t) = f0[k] + (f1[k] - f0[k]) t are the open hard
-/// samples' factors. Closed form with none or one hard factor (intervalMoments()); otherwise 8-node
-/// Gauss-Legendre on pieces short enough for about 1e-13. `expLambda` = e^lambda.
-void integrateInterval(double lambda, size_t hardCount, const double* f0, const double* f1, double& all,
-                       double* without, std::vector<double>& suffix, double& expLambda);
-
-/// The sorted unique depth boundaries of the samples: every z, and every zBack of a range.
-void collectBounds(const std::vector<PreparedSample>& v, std::vector<double>& bounds);
 
 /// Exact flattening of the samples in scratch.subset (all covering the same
 /// subpixel, in canonical order); uses the other scratch buffers.

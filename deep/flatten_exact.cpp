@@ -10,6 +10,14 @@
 namespace deepref::deep::detail {
 namespace {
 
+/// Position x in [0,1] of depth d inside a volume or hard sample p: exactly 0 at and before z,
+/// exactly 1 at and behind zBack, (d - z) / (zBack - z) between (a multiplication by invLength).
+double sweepFraction(const PreparedSample& p, double d) {
+  if (d >= p.zBack) return 1.0;
+  return d <= p.z ? 0.0 : std::min(1.0, (d - p.z) * p.invLength);
+}
+
+
 /// Taylor coefficients, lambda^n for n = 0 .. kMomentTerms - 1, of m0 = sum lambda^n / (n + 1)! and
 /// m1 = sum lambda^n / (n! (n + 2)), as pairs (lane 0: m0, lane 1: m1).
 constexpr int kMomentTerms = 12;  // |lambda| < 1/8: the first term left out is below 3e-21 of the sum
@@ -27,9 +35,13 @@ struct MomentCoefficients {
 };
 constexpr MomentCoefficients kMoments;
 
-}  // namespace
+/// The closed forms of one sweep interval for t in [0,1]: m0 = integral of e^(lambda t),
+/// m1 = integral of t e^(lambda t), and e^lambda (docs/flattening.md, section 3).
+struct IntervalMoments {
+  double m0 = 1.0, m1 = 0.5, exp = 1.0;
+};
 
-IntervalMoments intervalMoments(double lambda) {
+inline IntervalMoments intervalMoments(double lambda) {
   IntervalMoments m;
   m.exp = std::exp(lambda);
   if (std::fabs(lambda) < kSeriesBelow) {
@@ -137,8 +149,6 @@ void collectBounds(const std::vector<PreparedSample>& v, std::vector<double>& bo
   }
   bounds.resize(n);
 }
-
-namespace {
 
 /// The state of the sweep between boundaries. T: product of the final factors
 /// (1 - alpha) of points passed and hard samples closed, and of every volume's
