@@ -43,7 +43,6 @@ struct IntervalMoments {
 
 inline IntervalMoments intervalMoments(double lambda) {
   IntervalMoments m;
-  m.exp = std::exp(lambda);
   if (std::fabs(lambda) < kSeriesBelow) {
     // Both series at once, by Estrin's scheme (short dependency chains): no cancellation.
     const Pair l = {lambda, lambda}, l2 = l * l, l4 = l2 * l2, l8 = l4 * l4;
@@ -53,8 +52,10 @@ inline IntervalMoments intervalMoments(double lambda) {
     const Pair sum = (p01 + p23 * l2) + (p45 + p67 * l2) * l4 + (p89 + p1011 * l2) * l8;
     m.m0 = sum[0];
     m.m1 = sum[1];
+    m.exp = 1.0 + lambda * m.m0;  // e^lambda = 1 + lambda m0: no exp() call
     return m;
   }
+  m.exp = std::exp(lambda);
   // |lambda| >= 1/8: e^lambda - 1 and e^lambda (lambda - 1) + 1 lose at most 9 bits to cancellation.
   const double inverse = 1.0 / lambda;
   m.m0 = (m.exp - 1.0) * inverse;
