@@ -27,6 +27,7 @@ struct PreparedSample {
   uint32_t flags = 0;  ///< raw flag bits, for the canonical order only
   double u = 0.0;      ///< optical depth opticalDepth(alpha) (+inf for alpha 1)
   double v = 1.0;      ///< u / alpha (1 for alpha 0): a volume's colour weight per unit of da
+  double invLength = 0.0;  ///< 1 / (zBack - z) for a volume or hard sample (0 for points)
   double weight = 1.0;  ///< an additive sample's coverage weight (1 for the others)
   int group = -1;       ///< additive group within the subpixel (flattenSubset), -1 for the others
 

@@ -10,36 +10,57 @@
 namespace deepref::deep::detail {
 namespace {
 
-/// Position x in [0,1] of depth d inside a volume or hard sample.
-double fraction(const PreparedSample& p, double d) { return depthFraction(p.z, p.zBack, d); }
+/// Position x in [0,1] of depth d inside a volume or hard sample p: exactly 0 at and before z,
+/// exactly 1 at and behind zBack, (d - z) / (zBack - z) between (a multiplication by invLength).
+double sweepFraction(const PreparedSample& p, double d) {
+  if (d >= p.zBack) return 1.0;
+  return d <= p.z ? 0.0 : std::min(1.0, (d - p.z) * p.invLength);
+}
 
-/// m1 = integral_0^1 t e^(lambda t) dt for |lambda| < 0.5 as the series sum_n lambda^n / (n! (n + 2)),
-/// summed while the power lambda^n / n! is above 1e-18 (at most 30 terms). The divisions go two at
-/// a time (lane-wise IEEE division gives the same quotients as one at a time), the sum in order:
-/// the same value, bit for bit, as one loop doing m1 += power / (n + 2), power *= lambda / (n + 1).
-double seriesM1(double lambda) {
-  using Pair = double __attribute__((vector_size(16)));
-  double power[31], quotient[31];
-  power[0] = 1.0;
-  int terms = 0;
-  while (terms < 30 && std::fabs(power[terms]) > 1e-18) {
-    if (terms % 2 == 0) {
-      const Pair q = Pair{lambda, lambda} / Pair{terms + 1.0, terms + 2.0};
-      quotient[terms] = q[0];
-      quotient[terms + 1] = q[1];
+
+/// Taylor coefficients, lambda^n for n = 0 .. kMomentTerms - 1, of m0 = sum lambda^n / (n + 1)! and
+/// m1 = sum lambda^n / (n! (n + 2)), as pairs (lane 0: m0, lane 1: m1).
+constexpr int kMomentTerms = 12;  // |lambda| < 1/8: the first term left out is below 3e-21 of the sum
+constexpr double kSeriesBelow = 0.125;
+using Pair = double __attribute__((vector_size(16)));
+struct MomentCoefficients {
+  Pair c[kMomentTerms];
+  constexpr MomentCoefficients() : c() {
+    double factorial = 1.0;  // n!
+    for (int n = 0; n < kMomentTerms; ++n) {
+      if (n > 0) factorial *= n;
+      c[n] = Pair{1.0 / (factorial * (n + 1)), 1.0 / (factorial * (n + 2))};
     }
-    power[terms + 1] = power[terms] * quotient[terms];
-    ++terms;
   }
-  double m1 = 0.0;
-  int n = 0;
-  for (; n + 1 < terms; n += 2) {
-    const Pair t = Pair{power[n], power[n + 1]} / Pair{n + 2.0, n + 3.0};
-    m1 += t[0];
-    m1 += t[1];
+};
+constexpr MomentCoefficients kMoments;
+
+/// The closed forms of one sweep interval for t in [0,1]: m0 = integral of e^(lambda t),
+/// m1 = integral of t e^(lambda t), and e^lambda (docs/flattening.md, section 3).
+struct IntervalMoments {
+  double m0 = 1.0, m1 = 0.5, exp = 1.0;
+};
+
+inline IntervalMoments intervalMoments(double lambda) {
+  IntervalMoments m;
+  if (std::fabs(lambda) < kSeriesBelow) {
+    // Both series at once, by Estrin's scheme (short dependency chains): no cancellation.
+    const Pair l = {lambda, lambda}, l2 = l * l, l4 = l2 * l2, l8 = l4 * l4;
+    const Pair* c = kMoments.c;
+    const Pair p01 = c[0] + c[1] * l, p23 = c[2] + c[3] * l, p45 = c[4] + c[5] * l, p67 = c[6] + c[7] * l;
+    const Pair p89 = c[8] + c[9] * l, p1011 = c[10] + c[11] * l;
+    const Pair sum = (p01 + p23 * l2) + (p45 + p67 * l2) * l4 + (p89 + p1011 * l2) * l8;
+    m.m0 = sum[0];
+    m.m1 = sum[1];
+    m.exp = 1.0 + lambda * m.m0;  // e^lambda = 1 + lambda m0: no exp() call
+    return m;
   }
-  if (n < terms) m1 += power[n] / (n + 2);
-  return m1;
+  m.exp = std::exp(lambda);
+  // |lambda| >= 1/8: e^lambda - 1 and e^lambda (lambda - 1) + 1 lose at most 9 bits to cancellation.
+  const double inverse = 1.0 / lambda;
+  m.m0 = (m.exp - 1.0) * inverse;
+  m.m1 = (m.exp * (lambda - 1.0) + 1.0) * inverse * inverse;
+  return m;
 }
 
 /// For t in [0,1] over one depth interval: `all` = integral of
@@ -50,21 +71,15 @@ double seriesM1(double lambda) {
 /// `expLambda` = e^lambda, computed once here for the caller's T.
 void integrateInterval(double lambda, size_t hardCount, const double* f0, const double* f1, double& all,
                        double* without, std::vector<double>& suffix, double& expLambda) {
-  const double m0 = lambda == 0.0 ? 1.0 : std::expm1(lambda) / lambda;  // integral of e^(lambda t)
-  expLambda = lambda != 0.0 ? std::exp(lambda) : 1.0;  // e^0 = 1 exactly
+  const IntervalMoments moments = intervalMoments(lambda);
+  expLambda = moments.exp;
   if (hardCount == 0) {
-    all = m0;
+    all = moments.m0;
     return;
   }
   if (hardCount == 1) {  // one linear factor: f0 m0 + (f1 - f0) m1, m1 = integral of t e^(lambda t)
-    double m1;
-    if (std::fabs(lambda) < 0.5) {  // series sum_n lambda^n / (n! (n + 2)): no cancellation
-      m1 = seriesM1(lambda);
-    } else {
-      m1 = (expLambda * (lambda - 1.0) + 1.0) / (lambda * lambda);
-    }
-    all = f0[0] * m0 + (f1[0] - f0[0]) * m1;
-    without[0] = m0;
+    all = f0[0] * moments.m0 + (f1[0] - f0[0]) * moments.m1;
+    without[0] = moments.m0;
     return;
   }
   const GaussLegendreRule& rule = gaussLegendreRule();
@@ -107,13 +122,33 @@ void integrateInterval(double lambda, size_t hardCount, const double* f0, const 
 
 /// The sorted unique depth boundaries of the samples: every z, and every zBack of a range.
 void collectBounds(const std::vector<PreparedSample>& v, std::vector<double>& bounds) {
+  // v is in canonical order, so the fronts come sorted; the (few) backs of ranges are sorted
+  // by insertion on the side, then both lists are merged, each value once.
+  constexpr size_t kSmall = 64;
+  double backs[kSmall];
+  size_t backCount = 0;
   bounds.clear();
   for (const PreparedSample& p : v) {
-    bounds.push_back(p.z);
-    if (p.kind != SampleKind::kPoint) bounds.push_back(p.zBack);
+    if (p.kind == SampleKind::kPoint) continue;
+    if (backCount == kSmall) {  // many ranges: sort them all
+      for (const PreparedSample& q : v) bounds.push_back(q.z), bounds.push_back(q.zBack);
+      std::sort(bounds.begin(), bounds.end());
+      bounds.erase(std::unique(bounds.begin(), bounds.end()), bounds.end());
+      return;
+    }
+    size_t k = backCount++;
+    for (; k > 0 && backs[k - 1] > p.zBack; --k) backs[k] = backs[k - 1];
+    backs[k] = p.zBack;
   }
-  std::sort(bounds.begin(), bounds.end());
-  bounds.erase(std::unique(bounds.begin(), bounds.end()), bounds.end());
+  bounds.resize(v.size() + backCount);
+  double* out = bounds.data();
+  size_t n = 0, i = 0, j = 0;
+  while (i < v.size() || j < backCount) {
+    const bool front = j == backCount || (i < v.size() && v[i].z <= backs[j]);
+    const double d = front ? v[i++].z : backs[j++];
+    if (n == 0 || out[n - 1] != d) out[n++] = d;
+  }
+  bounds.resize(n);
 }
 
 /// The state of the sweep between boundaries. T: product of the final factors
@@ -123,34 +158,29 @@ void collectBounds(const std::vector<PreparedSample>& v, std::vector<double>& bo
 struct Sweep {
   double T = 1.0;
   size_t next = 0;  ///< first sample of the subset not yet started
-  double* acc = nullptr;
+  double acc[4] = {0.0, 0.0, 0.0, 0.0};  ///< the result so far
 };
 
-/// Drops the open samples that end at or before d; a hard one's whole factor moves into T.
+/// Drops the open samples that end at or before d (a hard one's whole factor moves into T) and
+/// returns the product of the remaining open hard samples' factors at d (their fractions `x`).
 /// `x` (each open sample's fraction at the current depth) is compacted alike.
-void closeEnded(const std::vector<PreparedSample>& v, double d, FlattenScratch& s, Sweep& sweep) {
+double closeEnded(const std::vector<PreparedSample>& v, double d, FlattenScratch& s, Sweep& sweep) {
   size_t keep = 0;
+  double hardAtD = 1.0;
   for (size_t i = 0; i < s.active.size(); ++i) {
     const size_t idx = s.active[i];
     const PreparedSample& p = v[idx];
+    const bool hard = p.kind == SampleKind::kHard;
     if (p.zBack <= d) {
-      if (p.kind == SampleKind::kHard) sweep.T *= 1.0 - p.alpha;
-    } else {
-      s.x[keep] = s.x[i];
-      s.active[keep++] = idx;
+      if (hard) sweep.T *= 1.0 - p.alpha;
+      continue;
     }
+    if (hard) hardAtD *= hardTransmissionAt(p.alpha, s.x[i]);
+    s.x[keep] = s.x[i];
+    s.active[keep++] = idx;
   }
   s.active.resize(keep);
   s.x.resize(keep);
-}
-
-/// Product of the open hard samples' factors at the current depth (their fractions `x`).
-double openHardTransmission(const std::vector<PreparedSample>& v, const FlattenScratch& s) {
-  double hardAtD = 1.0;
-  for (size_t i = 0; i < s.active.size(); ++i) {
-    const PreparedSample& p = v[s.active[i]];
-    if (p.kind == SampleKind::kHard) hardAtD *= hardTransmissionAt(p.alpha, s.x[i]);
-  }
   return hardAtD;
 }
 
@@ -184,7 +214,7 @@ void startSamples(const std::vector<PreparedSample>& v, double d, FlattenScratch
       for (int c = 0; c < 4; ++c) st.opaqueEmit[c] += density * p.emit[c];
     } else {
       s.active.push_back(sweep.next);
-      s.x.push_back(fraction(p, d));
+      s.x.push_back(sweepFraction(p, d));
     }
   }
 }
@@ -212,7 +242,7 @@ void integrateOpen(const std::vector<PreparedSample>& v, double d1, FlattenScrat
   size_t hardCount = 0;
   for (size_t i = 0; i < open; ++i) {
     const PreparedSample& p = v[s.active[i]];
-    const double x0 = s.x[i], x1 = fraction(p, d1);
+    const double x0 = s.x[i], x1 = sweepFraction(p, d1);
     s.x[i] = x1;
     s.dx[i] = x1 - x0;
     if (p.kind == SampleKind::kVolume) {
@@ -226,12 +256,14 @@ void integrateOpen(const std::vector<PreparedSample>& v, double d1, FlattenScrat
   integrateInterval(lambda, hardCount, s.hardF0.data(), s.hardF1.data(), all, s.hardIntegrals.data(), s.suffix,
                     expLambda);
   size_t h = 0;
+  double add[4] = {0.0, 0.0, 0.0, 0.0};  // in registers: nothing below writes memory
   for (size_t i = 0; i < open; ++i) {
     const PreparedSample& p = v[s.active[i]];
     // dc = colour/alpha * da and da = u * dx * (own factor): weight u/alpha for a volume.
     const double weight = p.kind == SampleKind::kVolume ? p.v * s.dx[i] * all : s.dx[i] * s.hardIntegrals[h++];
-    for (int c = 0; c < 4; ++c) sweep.acc[c] += sweep.T * weight * p.emit[c];
+    for (int c = 0; c < 4; ++c) add[c] += weight * p.emit[c];
   }
+  for (int c = 0; c < 4; ++c) sweep.acc[c] += sweep.T * add[c];
   sweep.T *= expLambda;
 }
 
@@ -263,13 +295,12 @@ SubpixelResult flattenSubset(FlattenScratch& s) {
   SubpixelResult result;
   collectBounds(v, s.bounds);
   Sweep sweep;
-  sweep.acc = result.rgba;
+
   s.active.clear();
   s.x.clear();
   for (size_t b = 0; b < s.bounds.size(); ++b) {
     const double d = s.bounds[b];
-    closeEnded(v, d, s, sweep);
-    const double hardAtD = openHardTransmission(v, s);
+    const double hardAtD = closeEnded(v, d, s, sweep);
     Steps st;
     startSamples(v, d, s, sweep, st);
     applySteps(st, hardAtD, sweep);
@@ -277,6 +308,7 @@ SubpixelResult flattenSubset(FlattenScratch& s) {
     if (b + 1 == s.bounds.size() || s.active.empty()) continue;
     integrateOpen(v, s.bounds[b + 1], s, sweep);
   }
+  std::copy(sweep.acc, sweep.acc + 4, result.rgba);
   return result;
 }
 
