@@ -189,12 +189,14 @@ void DeepScanlineWriter::Impl::writeChunk(const DeepImage& band, int y0, int y1)
     if (!options.writeZBack && std::string(name) == "ZBack") continue;
     const size_t off = offset;
     if (options.halfColor && off <= offsetof(DeepSample, b) && off >= offsetof(DeepSample, r)) {
-      const half* base = halves.data() + (off - offsetof(DeepSample, r)) / sizeof(float);
-      addSlice(name, Imf::HALF, 3 * sizeof(half), [&](size_t px) { return base + 3 * (band.firstSample(px) - s0); });
+      const half* base = halves.empty() ? nullptr : halves.data() + (off - offsetof(DeepSample, r)) / sizeof(float);
+      addSlice(name, Imf::HALF, 3 * sizeof(half),
+               [&](size_t px) { return base ? base + 3 * (band.firstSample(px) - s0) : nullptr; });
       continue;
     }
+    // Rows without samples have no storage (samples may be null): their pointers, never read, stay null.
     addSlice(name, Imf::FLOAT, sizeof(DeepSample), [&](size_t px) {
-      return reinterpret_cast<const char*>(samples + band.firstSample(px)) + off;
+      return samples ? reinterpret_cast<const char*>(samples + band.firstSample(px)) + off : nullptr;
     });
   }
   if (words) {
@@ -208,12 +210,12 @@ void DeepScanlineWriter::Impl::writeChunk(const DeepImage& band, int y0, int y1)
   for (size_t e = 0; e < ne; ++e) {
     const float* extras = band.allExtras().data();
     addSlice(layout.extraChannels[e], Imf::FLOAT, ne * sizeof(float),
-             [&](size_t px) { return extras + band.firstSample(px) * ne + e; });
+             [&](size_t px) { return extras ? extras + band.firstSample(px) * ne + e : nullptr; });
   }
   for (size_t k = 0; k < ni; ++k) {
     const uint32_t* ids = band.allIds().data();
     addSlice(layout.idChannels[k], Imf::UINT, ni * sizeof(uint32_t),
-             [&](size_t px) { return ids + band.firstSample(px) * ni + k; });
+             [&](size_t px) { return ids ? ids + band.firstSample(px) * ni + k : nullptr; });
   }
   file->setFrameBuffer(fb);
   file->writePixels(y1 - y0 + 1);
