@@ -12,6 +12,7 @@
 
 #include "common/error.h"
 #include "common/memory_budget.h"
+#include "renderer/volume/vdb_precheck.h"
 #include "renderer/volume/vdb_support.h"
 
 namespace deepref::renderer::volume {
@@ -57,7 +58,10 @@ void checkMetadataSize(const openvdb::GridBase& meta, const std::string& what) {
 }
 
 openvdb::FloatGrid::Ptr readFloatGrid(const std::string& path, const std::string& gridName, const std::string& what) {
-  detail::initializeOpenVdb();
+  // Every byte OpenVDB is about to read, checked by our own walk first, and
+  // what it will allocate held to the budget (vdb_precheck.h).
+  const detail::VdbPrecheck pre = detail::precheckVdbFile(path, gridName, what);
+  if (pre.found) checkMemoryBudget(what + ": grid " + quotedName(gridName), pre.memoryBytes);
   openvdb::io::File file(path);
   file.open(false);  // no delayed loading: every voxel is read (and checked) now, not while rendering
   if (!file.hasGrid(gridName))

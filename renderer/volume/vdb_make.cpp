@@ -81,6 +81,18 @@ void checkOptions(const MakeVdbOptions& o) {
   if (!(o.voxelSize > 0.0) || !(o.voxelSize < 1e6)) throw Error("makevdb: voxel size must be in (0, 1e6)");
   if (!(o.density >= 0.0f) || !(o.density < 1e30f)) throw Error("makevdb: density must be in [0, 1e30)");
   if (o.gridName.empty()) throw Error("makevdb: the grid name must not be empty");
+  if (o.halfFloat && o.valueType != "float") throw Error("makevdb: --half needs a float grid");
+  if (o.compression != "blosc" && o.compression != "zip" && o.compression != "mask" && o.compression != "none")
+    throw Error("makevdb: compression must be blosc, zip, mask or none (got " + quotedName(o.compression) + ")");
+  if (o.instanceName == o.gridName) throw Error("makevdb: the instance needs another name than the grid");
+}
+
+uint32_t compressionFlags(const std::string& name) {
+  using namespace openvdb::io;
+  if (name == "blosc") return COMPRESS_BLOSC | COMPRESS_ACTIVE_MASK;
+  if (name == "zip") return COMPRESS_ZIP | COMPRESS_ACTIVE_MASK;
+  if (name == "mask") return COMPRESS_ACTIVE_MASK;
+  return COMPRESS_NONE;
 }
 
 }  // namespace
@@ -94,9 +106,17 @@ void writeVdbFile(const MakeVdbOptions& o, const std::string& path) {
   else if (o.valueType == "int") grid = buildGrid<openvdb::Int32Grid>(o, [](double v) { return int32_t(std::lround(v)); });
   else throw Error("makevdb: value type must be float, vec3 or int (got " + quotedName(o.valueType) + ")");
   grid->addStatsMetadata();
+  if (o.halfFloat) grid->setSaveFloatAsHalf(true);  // (it adds a metadata item even when false)
+  if (o.compression == "zip") grid->setGridClass(openvdb::GRID_UNKNOWN);  // OpenVDB never zips a fog volume
   openvdb::GridPtrVec grids{grid};
+  if (!o.instanceName.empty()) {
+    openvdb::GridBase::Ptr instance = grid->copyGrid();  // shares the tree
+    instance->setName(o.instanceName);
+    grids.push_back(instance);
+  }
   try {
     openvdb::io::File file(path);
+    file.setCompression(compressionFlags(o.compression));
     file.write(grids);
     file.close();
   } catch (const std::exception& e) {

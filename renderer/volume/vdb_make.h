@@ -22,6 +22,16 @@ struct MakeVdbOptions {
   std::string gridName = "density";
   /// "float" (a FloatGrid), or for broken-input tests "vec3" (Vec3SGrid) or "int" (Int32Grid), same shape.
   std::string valueType = "float";
+  /// Stored as 16-bit halves (OpenVDB's saveFloatAsHalf; float grids only).
+  bool halfFloat = false;
+  /// How OpenVDB compresses the values: "blosc" (with active-mask compression,
+  /// OpenVDB's default), "zip" (the same with zlib; OpenVDB does not zip fog
+  /// volumes, so such a grid's class is left unknown), "mask" (active-mask
+  /// compression only) or "none".
+  std::string compression = "blosc";
+  /// When not empty, a second grid of this name sharing the first grid's tree
+  /// (OpenVDB writes it as an instance: its metadata and transform only).
+  std::string instanceName;
 };
 
 /// Writes `path` (opened and truncated here: give it an AtomicOutputFile's

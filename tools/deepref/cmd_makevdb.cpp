@@ -33,13 +33,19 @@ int run(const MakeVdbArgs& args) {
 
 Runner declareMakeVdb(CLI::App& app) {
   auto args = std::make_shared<MakeVdbArgs>();
-  describe(app, "box|sphere|cloud|sheet -o OUT.vdb [--resolution N] [--voxel-size V] [--density D] [--seed S]",
+  describe(app,
+           "box|sphere|cloud|sheet -o OUT.vdb [--resolution N] [--voxel-size V] [--density D] [--seed S]\n"
+           "  [--grid NAME] [--type float|vec3|int] [--half] [--compression C] [--instance NAME]",
            "Writes a .vdb file of one grid made with the OpenVDB API (docs/volumes.md), centred on the\n"
            "origin: box, a constant density in N^3 voxels filling exactly [-N V/2, N V/2] on each axis;\n"
            "sphere, density * (1 - r/R) inside the sphere of radius R = N V/2; cloud, value noise\n"
            "(--seed) fading out towards that sphere; sheet, the one voxel thick layer of voxels of\n"
            "y index N/2. --type vec3 or int writes a grid of another value type (for broken-input\n"
-           "tests). The output is written atomically.");
+           "tests). --half stores the values as 16-bit halves; --compression blosc (default), zip,\n"
+           "mask or none chooses how OpenVDB compresses them (zip leaves the grid's class unknown,\n"
+           "since OpenVDB does not zip fog volumes); --instance NAME adds a second grid NAME that\n"
+           "shares the first one's tree (OpenVDB writes it as an instance). The output is written\n"
+           "atomically.");
   app.add_option("KIND", args->options.kind, "box, sphere, cloud or sheet")->required();
   app.add_option("-o,--output", args->output, "the .vdb file to write")->required();
   app.add_option("--resolution", args->options.resolution, "voxels along an edge, 1..1024 (default 32)");
@@ -48,6 +54,9 @@ Runner declareMakeVdb(CLI::App& app) {
   app.add_option("--seed", args->options.seed, "the cloud's noise seed (default 0)");
   app.add_option("--grid", args->options.gridName, "the grid's name (default density)");
   app.add_option("--type", args->options.valueType, "float (default), vec3 or int");
+  app.add_flag("--half", args->options.halfFloat, "store the values as 16-bit halves");
+  app.add_option("--compression", args->options.compression, "blosc (default), zip, mask or none");
+  app.add_option("--instance", args->options.instanceName, "add a grid of this name sharing the tree");
   return [args] { return run(*args); };
 }
 
