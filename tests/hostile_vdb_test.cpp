@@ -300,12 +300,20 @@ TEST_F(DamagedVdb, UncompressedChunkLongerThanTheLeaf) {
 
 TEST_F(DamagedVdb, BloscHeaderClaimingMoreBytesThanItsChunk) {
   // blosc_decompress_ctx is not told the chunk's size: it trusts the header's.
-  std::string bytes = seed("vdbd_blosc_header", "box --resolution 16");
+  const std::string seedBytes = seed("vdbd_blosc_header", "box --resolution 16");
+  std::string bytes = seedBytes;
   const Layout l = layout(bytes);
   const size_t chunk = l.firstLeafBuffer + 64 + 1;
   ASSERT_GT(get<int64_t>(bytes, chunk), 16) << "the constant leaf should be blosc-compressed";
   put<uint32_t>(bytes, chunk + 8 + 12, 1u << 30);
   expectRefused(bytes, {"a blosc chunk's header", "the header says 1073741824 bytes"});
+  bytes = seedBytes;
+  put<uint32_t>(bytes, chunk + 8 + 8, 0u);  // its block size
+  expectRefused(bytes, {"a blosc chunk's header", "an empty block size"});
+  bytes = seedBytes;
+  put<uint32_t>(bytes, chunk + 8 + 16, 3u);  // its first block's start, inside the header
+  expectRefused(bytes, {"a blosc block offset", "outside the chunk"});
+  expectRefused("", {"the magic number at byte 0", "needs 8 bytes, the file has 0 left"});
 }
 
 TEST_F(DamagedVdb, MetadataNameAndStringLengthsBeyondTheFile) {
@@ -326,6 +334,15 @@ TEST_F(DamagedVdb, MetadataNameAndStringLengthsBeyondTheFile) {
   put<uint32_t>(bytes, type + 6, 0xfffffff0u);
   expectRefused(bytes, {"metadata 'file_compression' ('strinX')", "needs 4294967280 bytes"});
   bytes = seedBytes;
+  put<uint32_t>(bytes, after(bytes, "Tree_float_5_4_3") - 16 - 4, 0x65544c10u);  // the descriptor's type name
+  expectRefused(bytes, {"a grid type name", "needs 1700023312 bytes"});
+  bytes = seedBytes;
+  put<uint32_t>(bytes, after(bytes, "Tree_float_5_4_3"), 0x6f616c5fu);  // its instance parent's name
+  expectRefused(bytes, {"a grid's instance parent name", "needs 1868655711 bytes"});
+  bytes = seedBytes;
+  put<uint32_t>(bytes, after(bytes, "class"), 0x5f656c69u);  // a metadata type name
+  expectRefused(bytes, {"a metadata type name", "needs 1600482409 bytes"});
+  bytes = seedBytes;
   put<uint32_t>(bytes, after(bytes, "UniformScaleTranslateMap") - 24 - 4, 0x10000000u);  // the map type name
   expectRefused(bytes, {"the transform's map type", "needs 268435456 bytes"});
 }
@@ -344,6 +361,9 @@ TEST_F(DamagedVdb, CountsAndOffsetsBeyondTheFile) {
   std::string bytes = seedBytes;
   put<uint32_t>(bytes, l.gridMetaCount, 0x40000000u);
   expectRefused(bytes, {"the metadata count", "1073741824 items cannot fit"});
+  bytes = seedBytes;
+  put<uint32_t>(bytes, l.gridCount - 4, 0x23000000u);  // the file's metadata count
+  expectRefused(bytes, {"the metadata count at byte 57", "587202560 items cannot fit"});
   bytes = seedBytes;
   put<int32_t>(bytes, l.gridCount, 0x01000000);
   expectRefused(bytes, {"the grid count", "16777216 grids cannot fit"});
@@ -374,6 +394,14 @@ TEST_F(DamagedVdb, NodesAtUnalignedOrFarCoordinatesAndMasksThatDisagree) {
   bytes[l.tree + 28] = 1;         // the upper node's child mask, bit 0 (already set) ...
   bytes[l.tree + 28 + 4096] = 1;  // ... and its value mask: a child slot that is also an active tile
   expectRefused(bytes, {"an upper node's value mask", "a child slot marked as an active tile"});
+  bytes = seedBytes;
+  // The lower node follows the upper node's masks, its flag, its chunk's size and
+  // the chunk (blosc's 16-byte header of no data).
+  const size_t upperChunk = l.tree + 28 + 8192 + 1;
+  const size_t lower = upperChunk + 8 + size_t(get<int64_t>(bytes, upperChunk));
+  ASSERT_EQ(bytes[lower] & 1, 1) << "the lower node's child mask should hold the leaf at bit 0";
+  bytes[lower + 512] = 1;
+  expectRefused(bytes, {"a lower node's value mask", "a child slot marked as an active tile"});
   bytes = seedBytes;
   bytes[l.firstLeafBuffer] = char(bytes[l.firstLeafBuffer] ^ 1);  // the leaf's second copy of its mask
   expectRefused(bytes, {"a leaf's buffer mask", "differs from the leaf's topology (511 vs 512 active voxels)"});

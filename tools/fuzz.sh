@@ -66,6 +66,13 @@ case "$target" in
       for n in 8 16; do "$deepref" makevdb "$kind" --resolution "$n" -o "$work/grids/$kind$n.vdb" >/dev/null; done
     done
     "$deepref" makevdb box --resolution 8 --type vec3 -o "$work/grids/vec3.vdb" >/dev/null
+    # The other encodings the loader's pre-check walks (renderer/volume/vdb_precheck.h): half
+    # floats, zip, mask-only and no compression, and an instanced second grid.
+    "$deepref" makevdb sphere --resolution 8 --half -o "$work/grids/half.vdb" >/dev/null
+    for c in zip mask none; do
+      "$deepref" makevdb cloud --resolution 8 --compression "$c" -o "$work/grids/$c.vdb" >/dev/null
+    done
+    "$deepref" makevdb sphere --resolution 8 --grid original --instance density -o "$work/grids/instance.vdb" >/dev/null
     add_seeds "$work/grids" -name '*.vdb'
     rm -rf "$work/grids"
     # Debian's libopenvdb leaks what it allocated when it throws on a damaged file (the
