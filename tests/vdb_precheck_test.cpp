@@ -56,7 +56,7 @@ TEST(VdbPrecheck, EveryKindCompressionAndHalfFloatPassesAndLoadsTheSameGrid) {
           o.compression = compression;
           o.halfFloat = half;
           const std::string path = write(dir, o, "variant");
-          const detail::VdbPrecheck pre = detail::precheckVdbFile(path, "density", "test");
+          const VdbPrecheck pre = precheckVdbFile(path, "density", "test");
           EXPECT_TRUE(pre.found);
           EXPECT_EQ(pre.halfFloat, half);
           const auto grid = VdbGrid::load(path, "density", "test");
@@ -82,7 +82,7 @@ TEST(VdbPrecheck, NodeCountsOfABoxMatchItsShape) {
   for (const int n : {8, 20, 136}) {
     MakeVdbOptions o;
     o.resolution = n;
-    const detail::VdbPrecheck pre = detail::precheckVdbFile(write(dir, o, "box"), "density", "test");
+    const VdbPrecheck pre = precheckVdbFile(write(dir, o, "box"), "density", "test");
     const uint64_t leaves = uint64_t((n + 7) / 8), lower = uint64_t((n + 127) / 128);
     EXPECT_EQ(pre.leaves, leaves * leaves * leaves) << n;
     EXPECT_EQ(pre.lowerNodes, lower * lower * lower) << n;
@@ -99,14 +99,14 @@ TEST(VdbPrecheck, AnInstancedSecondGridLoadsAsTheFirst) {
   o.resolution = 24;
   o.instanceName = "copy";
   const std::string path = write(dir, o, "two");
-  const detail::VdbPrecheck first = detail::precheckVdbFile(path, "density", "test");
-  const detail::VdbPrecheck second = detail::precheckVdbFile(path, "copy", "test");
+  const VdbPrecheck first = precheckVdbFile(path, "density", "test");
+  const VdbPrecheck second = precheckVdbFile(path, "copy", "test");
   EXPECT_TRUE(first.found);
   EXPECT_TRUE(second.found);
   EXPECT_FALSE(first.instance);
   EXPECT_TRUE(second.instance);
   EXPECT_EQ(second.leaves, first.leaves);  // the parent's tree is walked for the instance
-  EXPECT_FALSE(detail::precheckVdbFile(path, "smoke", "test").found);
+  EXPECT_FALSE(precheckVdbFile(path, "smoke", "test").found);
   const auto a = VdbGrid::load(path, "density", "test");
   const auto b = VdbGrid::load(path, "copy", "test");
   EXPECT_EQ(a->activeVoxels(), b->activeVoxels());
@@ -121,7 +121,7 @@ TEST(VdbPrecheck, TheEstimateIsHeldToTheBudgetBeforeReading) {
   MakeVdbOptions o;
   o.resolution = 128;
   const std::string path = write(dir, o, "big");
-  const detail::VdbPrecheck pre = detail::precheckVdbFile(path, "density", "test");
+  const VdbPrecheck pre = precheckVdbFile(path, "density", "test");
   EXPECT_EQ(pre.leaves, 4096u);
   EXPECT_GT(pre.memoryBytes, 4096u * 512u * 4u);
   const uint64_t saved = memoryBudget();

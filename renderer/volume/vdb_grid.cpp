@@ -60,7 +60,7 @@ void checkMetadataSize(const openvdb::GridBase& meta, const std::string& what) {
 openvdb::FloatGrid::Ptr readFloatGrid(const std::string& path, const std::string& gridName, const std::string& what) {
   // Every byte OpenVDB is about to read, checked by our own walk first, and
   // what it will allocate held to the budget (vdb_precheck.h).
-  const detail::VdbPrecheck pre = detail::precheckVdbFile(path, gridName, what);
+  const VdbPrecheck pre = precheckVdbFile(path, gridName, what);
   if (pre.found) checkMemoryBudget(what + ": grid " + quotedName(gridName), pre.memoryBytes);
   openvdb::io::File file(path);
   file.open(false);  // no delayed loading: every voxel is read (and checked) now, not while rendering

@@ -20,8 +20,10 @@
 // Compression.h/.cc, math/Maps.h, tree/RootNode.h, InternalNode.h,
 // LeafNode.h, Tree.h), read for what it reads; the walk is written here.
 
-namespace deepref::renderer::volume::detail {
+namespace deepref::renderer::volume {
 namespace {
+
+using detail::initializeOpenVdb;
 
 using FloatTree = openvdb::FloatTree;
 using UpperNode = FloatTree::RootNodeType::ChildNodeType;  // InternalNode<..., 5>
@@ -595,4 +597,4 @@ VdbPrecheck precheckVdbFile(const std::string& path, const std::string& gridName
   return out;
 }
 
-}  // namespace deepref::renderer::volume::detail
+}  // namespace deepref::renderer::volume

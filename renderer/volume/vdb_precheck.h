@@ -1,4 +1,4 @@
-// Internal to renderer/volume: the structural pre-check of a .vdb file, run by
+// The structural pre-check of a .vdb file, run by
 // VdbGrid::load before OpenVDB reads a byte of it (docs/volumes.md, "Damaged
 // files"). OpenVDB 10 trusts the sizes and counts it reads: a compressed
 // chunk's size is allocated before it looks at the data, a string length is
@@ -16,7 +16,7 @@
 #include <cstdint>
 #include <string>
 
-namespace deepref::renderer::volume::detail {
+namespace deepref::renderer::volume {
 
 struct VdbPrecheck {
   bool found = false;     ///< false: no grid of that name (the caller lets OpenVDB list the grids)
@@ -39,4 +39,4 @@ struct VdbPrecheck {
 /// Does not check the memory budget (the caller does, with memoryBytes).
 VdbPrecheck precheckVdbFile(const std::string& path, const std::string& gridName, const std::string& what);
 
-}  // namespace deepref::renderer::volume::detail
+}  // namespace deepref::renderer::volume
