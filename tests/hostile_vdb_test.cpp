@@ -133,8 +133,9 @@ TEST(HostileVdb, FileOutsideTheSettingsFolderNeedsAllowExternalPaths) {
 
 TEST(HostileVdb, FuzzRegressionBloscChunkSizeTooBigIsRefused) {
   // fuzz_vdb's finding (tools/fuzz.sh vdb): a makevdb sphere of 8^3 voxels with two bytes
-  // of a compressed chunk's size changed (offsets 8982 and 8985) makes OpenVDB allocate
-  // 0x300120200060200 bytes; std::bad_alloc is caught at the module boundary.
+  // of its lower node's child mask changed (offsets 8982 and 8985: more leaves than the file
+  // holds) made OpenVDB read a chunk size from the wrong place and allocate 0x300120200060200
+  // bytes; the pre-check now finds the leaves' two masks disagree before OpenVDB reads it.
   const std::string dir = setUp("vdb_fuzz_blosc");
   const SplitResult r = runDeeprefSplit("makevdb sphere --resolution 8 -o " + q(dir + "/seed.vdb"));
   ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -144,7 +145,9 @@ TEST(HostileVdb, FuzzRegressionBloscChunkSizeTooBigIsRefused) {
   bytes[8985] = 7;
   writeText(dir + "/chunk.vdb", bytes);
   fs::remove(dir + "/seed.vdb");
-  expectRefused(dir, R"({"name": "fog", "vdb": "chunk.vdb"})", {"volumes[0]", "chunk.vdb", "grid 'density'"});
+  expectRefused(dir, R"({"name": "fog", "vdb": "chunk.vdb"})",
+                {"volumes[0]", "chunk.vdb", "grid 'density'", "a leaf's buffer mask at byte 10262",
+                 "it differs from the leaf's topology (159 vs 280 active voxels)"});
 }
 
 // ---------------------------------------------------------------------------
