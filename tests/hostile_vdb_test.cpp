@@ -377,6 +377,9 @@ TEST_F(DamagedVdb, CountsAndOffsetsBeyondTheFile) {
   put<int64_t>(bytes, l.gridPos, -5);
   expectRefused(bytes, {"a grid's position", "outside the"});
   bytes = seedBytes;
+  put<int32_t>(bytes, l.tree, 2);  // the tree's buffer count (OpenVDB would warn on stderr)
+  expectRefused(bytes, {"the tree's buffer count", "2, not 1"});
+  bytes = seedBytes;
   put<uint32_t>(bytes, l.tree + 12, 0x40000000u);  // root children
   expectRefused(bytes, {"the root", "1073741824 children cannot fit"});
   bytes = seedBytes;

@@ -395,7 +395,10 @@ void Walk::transform() {
 /// Tree::readTopology and RootNode::readTopology: a buffer count, the
 /// background, the tile and child counts, the tiles, then each child's topology.
 void Walk::tree() {
-  (void)in_.get<int32_t>("the tree's buffer count");
+  // OpenVDB reads any count but logs a warning on stderr for one other than 1 (a second line).
+  const int32_t bufferCount = in_.get<int32_t>("the tree's buffer count");
+  if (bufferCount != 1)
+    in_.fail("the tree's buffer count", std::to_string(bufferCount) + ", not 1 (multi-buffer trees are not read)");
   (void)in_.get<float>("the background");
   const uint32_t tiles = in_.get<uint32_t>("the root tile count");
   const uint32_t children = in_.get<uint32_t>("the root child count");
