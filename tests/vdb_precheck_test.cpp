@@ -7,6 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -133,4 +136,34 @@ TEST(VdbPrecheck, TheEstimateIsHeldToTheBudgetBeforeReading) {
     EXPECT_NE(std::string(e.what()).find("needs " + formatBytes(pre.memoryBytes)), std::string::npos) << e.what();
   }
   setMemoryBudget(saved, false);
+}
+
+TEST(VdbPrecheck, DelayedLoadSizesMarkedAbsentAreReadAsOpenVdbReadsThem) {
+  // DelayedLoadMetadata writes 0xffffffff as its compressed-sizes array's size when it
+  // has none; OpenVDB 10 then reads no array and skips the rest of the item's bytes
+  // (checked with the ASan fuzz_vdb of main, which has no pre-check: no allocation of
+  // 4 GiB). A makevdb box of 8^3 voxels: count 1, a raw one-byte mask, then that size.
+  const std::string dir = deepref::testing::scratchDir("vdb_precheck_sentinel");
+  MakeVdbOptions o;
+  o.resolution = 8;
+  const std::string path = write(dir, o, "box");
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const size_t item = bytes.find("__delayedload");
+  ASSERT_NE(item, std::string::npos);
+  const size_t sizes = item + 13 + 4 + 4 + 4 + 1;  // after the item's size, the count, the mask's size, the mask
+  uint32_t value = 0;
+  std::memcpy(&value, &bytes[sizes], 4);
+  ASSERT_EQ(value, 0u) << "the layout changed";
+  value = 0xffffffffu;
+  std::memcpy(&bytes[sizes], &value, 4);
+  {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out << bytes;
+  }
+  EXPECT_TRUE(precheckVdbFile(path, "density", "test").found);
+  EXPECT_EQ(VdbGrid::load(path, "density", "test")->activeVoxels(), 512u);
 }
