@@ -36,8 +36,9 @@ Runner declareMakeVdb(CLI::App& app) {
   describe(app,
            "box|sphere|cloud|sheet -o OUT.vdb [--resolution N] [--voxel-size V] [--density D] [--seed S]\n"
            "  [--grid NAME] [--type float|vec3|int] [--half] [--compression C] [--instance NAME]",
-           "Writes a .vdb file of one grid made with the OpenVDB API (docs/volumes.md), centred on the\n"
-           "origin: box, a constant density in N^3 voxels filling exactly [-N V/2, N V/2] on each axis;\n"
+           "Writes a .vdb file of one grid (two with --instance) made with the OpenVDB API\n"
+           "(docs/volumes.md), centred on the origin: box, a constant density in N^3 voxels filling\n"
+           "exactly [-N V/2, N V/2] on each axis;\n"
            "sphere, density * (1 - r/R) inside the sphere of radius R = N V/2; cloud, value noise\n"
            "(--seed) fading out towards that sphere; sheet, the one voxel thick layer of voxels of\n"
            "y index N/2. --type vec3 or int writes a grid of another value type (for broken-input\n"
