@@ -198,7 +198,6 @@ class Walk {
   VdbPrecheck candidate(const Descriptor& c, const std::vector<Descriptor>& all);
   Cursor& in() { return in_; }
   uint64_t memory() const { return heap_ + transient_; }
-  VdbPrecheck& counts() { return counts_; }
 
  private:
   void metaItem(uint64_t copies);
@@ -592,11 +591,13 @@ VdbPrecheck precheckVdbFile(const std::string& path, const std::string& gridName
   if (d.type != openvdb::FloatGrid::gridType())
     throw Error(gridWhat + " is a " + quotedName(d.type) + " grid, not a float grid (" +
                 openvdb::FloatGrid::gridType() + ")");
+  uint64_t most = 0;
   for (const Descriptor* c : found) {  // every grid OpenVDB could pick under that name
     const VdbPrecheck one = walk.candidate(*c, all);
     if (c == &d) out = one;
-    out.memoryBytes = std::max(out.memoryBytes, one.memoryBytes);
+    most = std::max(most, one.memoryBytes);
   }
+  out.memoryBytes = most;
   return out;
 }
 
