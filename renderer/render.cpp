@@ -2,6 +2,7 @@
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/info.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -10,7 +11,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <future>
 #include <memory>
 #include <optional>
 
@@ -228,10 +228,9 @@ class PixelTracer {
   const int raysPerCell_;
 };
 
-/// Band slots: band b is traced into slot b % kBandSlots while up to kBandSlots - 1
-/// earlier bands are still being finished (written) from the others, so a slow
-/// write (a band of many samples) does not hold up the tracer.
-constexpr int kBandSlots = 3;
+/// Band slots: band b is traced into slot b % kBandSlots while band b - 1 is
+/// finished (written) from the other, by one of the render's own threads.
+constexpr int kBandSlots = 2;
 struct BandBuffers {
   explicit BandBuffers(size_t pixels) {
     for (int slot = 0; slot < kBandSlots; ++slot) {
@@ -318,27 +317,32 @@ class BandFinisher {
 
 using ThreadStates = tbb::enumerable_thread_specific<ThreadState>;
 
-/// One band's tiles traced in parallel into `slot`'s buffers; pixel (x0 + i, y0 + y) at y * width + i.
-void traceBand(tbb::task_arena& arena, const PixelTracer& tracer, ThreadStates& states, BandBuffers& buffers,
-               int slot, int x0Region, int y0, int rows, int width, int tile) {
+/// One band's pixels traced in parallel into `slot`'s buffers; pixel (x0 + i, y0 + y) at y * width + i.
+/// The work items are one row of one tile each (tile pixels), so that the threads run out of
+/// work together at the end of the band even when the tiles cost very different amounts.
+void traceBand(const PixelTracer& tracer, ThreadStates& states, BandBuffers& buffers, int slot, int x0Region,
+               int y0, int rows, int width, int tile) {
   const int tilesX = (width + tile - 1) / tile;
-  arena.execute([&] {
-    tbb::parallel_for(0, tilesX, 1, [&](int tx) {
-      ThreadState& st = states.local();
-      const int x0 = tx * tile, x1 = std::min(width, x0 + tile);
-      for (int y = 0; y < rows; ++y)
-        for (int x = x0; x < x1; ++x) {
-          const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
-          tracer.trace(x0Region + x, y0 + y, st, buffers.pixels_[slot][i], buffers.flat_[slot][i]);
-        }
-    });
+  tbb::parallel_for(0, tilesX * rows, 1, [&](int item) {
+    ThreadState& st = states.local();
+    const int y = item / tilesX, x0 = (item % tilesX) * tile, x1 = std::min(width, x0 + tile);
+    for (int x = x0; x < x1; ++x) {
+      const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
+      tracer.trace(x0Region + x, y0 + y, st, buffers.pixels_[slot][i], buffers.flat_[slot][i]);
+    }
   });
 }
 
-/// Stage 5: band b is traced (in the arena) while earlier bands are finished on
-/// extra threads, one band at a time in band order (each band's task waits for the
-/// previous band's). The tracer waits only for the band that last used its slot.
-/// Returns the seconds spent tracing.
+/// A band waiting to be finished: its slot and rows.
+struct PendingBand {
+  int slot = -1, y0 = 0, rows = 0;
+};
+
+/// Stage 5: every band traced in the arena while the band before it is finished
+/// (the beauty, the statistics, the deep rows written) as one more task of the same
+/// arena, so the bands are finished one at a time in band order and `--threads N`
+/// is N threads in all (the finishing task is work for whichever of them is free).
+/// Returns the seconds spent tracing, the last band's finishing included.
 double traceBands(tbb::task_arena& arena, const PixelTracer& tracer, ThreadStates& states, BandFinisher& finisher,
                   const RenderOptions& options, const ProgressCallback& progress) {
   const deep::Box2i region = renderRegion(options);
@@ -349,28 +353,24 @@ double traceBands(tbb::task_arena& arena, const PixelTracer& tracer, ThreadState
   BandBuffers buffers(static_cast<size_t>(width) * static_cast<size_t>(tile));
   const Clock::time_point traceStart = Clock::now();
   Clock::time_point lastReport = traceStart;
-  double traceSeconds = 0.0;
-  std::shared_future<void> finishing[kBandSlots];  // destroyed (joined) before the buffers they read
-  std::shared_future<void> previous;
+  PendingBand pending;
+  const auto finishPending = [&] {
+    if (pending.slot >= 0) finisher.finish(buffers.pixels_[pending.slot], buffers.flat_[pending.slot], pending.y0, pending.rows);
+  };
   for (int b = 0; b < bands; ++b) {
     const int y0 = region.minY + b * tile, rows = std::min(tile, region.maxY + 1 - y0), slot = b % kBandSlots;
-    if (finishing[slot].valid()) finishing[slot].get();  // the slot's last band is written (rethrows its error)
-    const Clock::time_point bandStart = Clock::now();
-    traceBand(arena, tracer, states, buffers, slot, region.minX, y0, rows, width, tile);
-    traceSeconds += secondsSince(bandStart);
-    finishing[slot] = std::async(std::launch::async, [&finisher, &buffers, slot, y0, rows, previous] {
-                        if (previous.valid()) previous.get();  // in band order; an earlier error passes on
-                        finisher.finish(buffers.pixels_[slot], buffers.flat_[slot], y0, rows);
-                      }).share();
-    previous = finishing[slot];
+    arena.execute([&] {
+      tbb::parallel_invoke(finishPending, [&] { traceBand(tracer, states, buffers, slot, region.minX, y0, rows, width, tile); });
+    });
+    pending = PendingBand{slot, y0, rows};
     const size_t done = static_cast<size_t>(b + 1) * static_cast<size_t>(tilesX);
     if (progress && (b + 1 == bands || std::chrono::duration<double>(Clock::now() - lastReport).count() >= 0.3)) {
       lastReport = Clock::now();
       progress(formatProgress(done, totalTiles, secondsSince(traceStart)));
     }
   }
-  if (previous.valid()) previous.get();  // every band is written (each waited for the one before)
-  return traceSeconds;
+  arena.execute(finishPending);
+  return secondsSince(traceStart);
 }
 
 void sumCounters(const ThreadStates& states, RenderStats& stats) {
