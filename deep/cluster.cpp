@@ -72,50 +72,86 @@ ClusterScratch& threadScratch() {
 
 double positive(double tolerance) { return tolerance > 1e-12 ? tolerance : 1e-12; }
 
-/// Angle in degrees between two vectors, 0 when either is (nearly) zero.
-double angleDegrees(const double* a, const double* b) {
+/// Cosine of the angle between two vectors, clamped to [-1, 1]; 1 (angle 0) when
+/// either is (nearly) zero. NaN passes through.
+double cosineOf(const double* a, const double* b) {
   const double la = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
   const double lb = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
-  if (la < 1e-12 || lb < 1e-12) return 0.0;
-  const double c = std::clamp((a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (la * lb), -1.0, 1.0);
-  return std::acos(c) * (180.0 / M_PI);
+  if (la < 1e-12 || lb < 1e-12) return 1.0;
+  return std::clamp((a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (la * lb), -1.0, 1.0);
 }
 
-/// Combined normalised distance of fragment f to cluster c, or +infinity when
-/// any tolerance, the object, the kind or the one-ray rule forbids the join.
-double fitDistance(const Fragment& f, const Cluster& c, const ClusterSettings& s) {
-  if (f.objectId != c.objectId || (f.flags.bits() & kKindBits) != c.kind) return kInfinity;
-  if ((c.usedCells[f.ray] >> f.cell) & 1u) return kInfinity;
+/// The angle in degrees of a cosine from cosineOf (acos(1) is exactly 0).
+double degreesOf(double cosine) { return std::acos(cosine) * (180.0 / M_PI); }
+
+/// Angle in degrees between two vectors, 0 when either is (nearly) zero.
+double angleDegrees(const double* a, const double* b) { return degreesOf(cosineOf(a, b)); }
+
+/// The normal test `angle > limit` without acos where the cosine decides it: away from
+/// the limit's cosine by more than kCosineMargin (whose angle is thousands of times the
+/// round-off of acos and of cos(limit)) the answer is the same as the angle's; near it
+/// (and for NaN) the angle itself is compared, so every decision is the acos one.
+struct AngleLimit {
+  explicit AngleLimit(float degrees) : degrees(degrees), cosine(std::cos(static_cast<double>(degrees) * (M_PI / 180.0))) {}
+  bool exceeded(double c) const {
+    if (c < cosine - kCosineMargin) return true;
+    if (c > cosine + kCosineMargin) return false;
+    return degreesOf(c) > degrees;
+  }
+  static constexpr double kCosineMargin = 1e-9;
+  float degrees;
+  double cosine;
+};
+
+/// The terms of the combined normalised distance of fragment f to cluster c.
+struct FitTerms {
+  double depth = 0.0, cosine = 1.0, color = 0.0;
+  /// depth + angle / tolerance + colour / tolerance, in this order (as it always was summed).
+  double distance(const ClusterSettings& s) const {
+    return depth + degreesOf(cosine) / positive(s.normalAngleDegrees) + color / positive(s.colorTolerance);
+  }
+};
+
+/// The depth term of fragment f against cluster c, or false when depth forbids the join.
+bool depthTerm(const Fragment& f, const Cluster& c, const ClusterSettings& s, double& term) {
   const double lo = std::min<double>(c.zMin, f.z), hi = std::max<double>(c.zMax, f.zBack);
-  double depthTerm;
   if (c.isSurface()) {
     const double tol = positive(s.depthTolerance * std::max(std::fabs(lo), 1e-6));
-    if (hi - lo > tol) return kInfinity;
-    depthTerm = std::max({0.0, c.zMin - f.zBack, f.z - c.zMax}) / tol;
-  } else {
-    // Volume pieces join by depth overlap: at least half of the shorter range.
-    const double overlap = std::min<double>(c.zMax, f.zBack) - std::max<double>(c.zMin, f.z);
-    const double shorter = std::min<double>(c.zMax - c.zMin, f.zBack - f.z);
-    if (shorter <= 0.0) {
-      if (overlap < 0.0) return kInfinity;
-      depthTerm = 0.0;
-    } else {
-      if (overlap < 0.5 * shorter) return kInfinity;
-      depthTerm = 1.0 - std::min(1.0, overlap / shorter);
-    }
-    if (s.volumeEndTolerance > 0.0f && c.zMin <= c.zMax) {
-      const double tol = s.volumeEndTolerance * std::max(std::fabs(lo), 1e-6);
-      if (std::fabs(f.z - c.zMin) > tol || std::fabs(f.zBack - c.zMax) > tol) return kInfinity;
-    }
+    if (hi - lo > tol) return false;
+    term = std::max({0.0, c.zMin - f.zBack, f.z - c.zMax}) / tol;
+    return true;
   }
-  const double fn[3] = {f.nx, f.ny, f.nz};
-  const double angle = angleDegrees(fn, c.normal);
-  if (angle > s.normalAngleDegrees) return kInfinity;
+  // Volume pieces join by depth overlap: at least half of the shorter range.
+  const double overlap = std::min<double>(c.zMax, f.zBack) - std::max<double>(c.zMin, f.z);
+  const double shorter = std::min<double>(c.zMax - c.zMin, f.zBack - f.z);
+  if (shorter <= 0.0) {
+    if (overlap < 0.0) return false;
+    term = 0.0;
+  } else {
+    if (overlap < 0.5 * shorter) return false;
+    term = 1.0 - std::min(1.0, overlap / shorter);
+  }
+  if (s.volumeEndTolerance > 0.0f && c.zMin <= c.zMax) {
+    const double tol = s.volumeEndTolerance * std::max(std::fabs(lo), 1e-6);
+    if (std::fabs(f.z - c.zMin) > tol || std::fabs(f.zBack - c.zMax) > tol) return false;
+  }
+  return true;
+}
+
+/// Whether fragment f may join cluster c (no tolerance, the object, the kind or the
+/// one-ray rule forbids it), with the terms of its distance. Each test only rejects,
+/// so their order does not change the answer; the angle comes last, its acos only
+/// near the limit.
+bool fits(const Fragment& f, const Cluster& c, const ClusterSettings& s, const AngleLimit& limit, FitTerms& t) {
+  if (f.objectId != c.objectId || (f.flags.bits() & kKindBits) != c.kind) return false;
+  if ((c.usedCells[f.ray] >> f.cell) & 1u) return false;
+  if (!depthTerm(f, c, s, t.depth)) return false;
   const double fc[4] = {f.r, f.g, f.b, f.a};
-  double colorDiff = 0.0;
-  for (int k = 0; k < 4; ++k) colorDiff = std::max(colorDiff, std::fabs(fc[k] - c.meanColor(k)));
-  if (colorDiff > s.colorTolerance) return kInfinity;
-  return depthTerm + angle / positive(s.normalAngleDegrees) + colorDiff / positive(s.colorTolerance);
+  for (int k = 0; k < 4; ++k) t.color = std::max(t.color, std::fabs(fc[k] - c.meanColor(k)));
+  if (t.color > s.colorTolerance) return false;
+  const double fn[3] = {f.nx, f.ny, f.nz};
+  t.cosine = cosineOf(fn, c.normal);
+  return !limit.exceeded(t.cosine);
 }
 
 /// Cost of merging two clusters under the sample cap: the same normalised
@@ -251,15 +287,29 @@ void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
             [&](size_t x, size_t y) { return detail::fragmentLess(fragments[x], fragments[y]); });
 }
 
-/// Best fit: each fragment joins the cluster it fits best, or starts a new one.
+/// Best fit: each fragment joins the cluster it fits best (the least distance; the
+/// first of equals), or starts a new one. A fragment that fits one cluster only joins
+/// it without its distance (acos) being computed: that is the only case where the
+/// distance cannot change the choice, as long as it is a finite number (it is whenever
+/// its terms are; a fragment with a non-finite term is compared by distance at once).
 void buildClusters(const Fragment* fragments, const ClusterSettings& settings, ClusterScratch& s) {
   s.count = 0;
+  const AngleLimit limit(settings.normalAngleDegrees);
   for (size_t i : s.order) {
     const Fragment& f = fragments[i];
     size_t best = s.count;
     double bestDistance = kInfinity;
+    FitTerms bestTerms;
+    bool deferred = false;  // best fits, its distance not computed yet
     for (size_t k = 0; k < s.count; ++k) {
-      const double d = fitDistance(f, s.clusters[k], settings);
+      FitTerms t;
+      if (!fits(f, s.clusters[k], settings, limit, t)) continue;
+      if (best == s.count && std::isfinite(t.depth) && std::isfinite(t.cosine) && std::isfinite(t.color)) {
+        best = k, bestTerms = t, deferred = true;
+        continue;
+      }
+      if (deferred) bestDistance = bestTerms.distance(settings), deferred = false;
+      const double d = t.distance(settings);
       if (d < bestDistance) bestDistance = d, best = k;
     }
     if (best == s.count) {

@@ -146,6 +146,41 @@ TEST(ClusterPixel, ChoosesTheBestFitNotTheFirstFit) {
   EXPECT_EQ(out.samples[out.fragmentSample[1]].mask.bits(), 0b110u);
 }
 
+TEST(ClusterPixel, DecidesTheNormalLimitByTheAngleRightAtTheLimit) {
+  // Two fragments of one surface (cells 0 and 1, same depth and colour), normals
+  // (0, 0, 1) and (x, 0, z) as floats, the limit the float nearest their angle: the
+  // angle (acos of the cosine in double, in degrees; numpy) is above the limit by
+  // 3.5e-10 and 2.3e-9 degrees in the first two cases (two samples) and below it by
+  // 2.6e-9 and 1.0e-9 in the last two (one sample). The cosines are 3e-12 to 2.4e-11
+  // from cos(limit), inside the clustering's cosine margin (1e-9), so these decisions
+  // are the ones made by the angle itself, not by the cosine shortcut.
+  struct Case {
+    float x, z, limit;
+    size_t samples;
+  };
+  const Case cases[] = {{0.49522907f, 0.86876243f, 29.684856414794922f, 2},
+                        {0.48983926f, 0.87181276f, 29.33001708984375f, 2},
+                        {0.5177134f, 0.8555541f, 31.178997039794922f, 1},
+                        {0.64218795f, 0.76654726f, 39.955162048339844f, 1}};
+  for (const Case& c : cases) {
+    Fragment in[2];
+    for (int k = 0; k < 2; ++k) {
+      in[k].cell = static_cast<uint8_t>(k);
+      in[k].z = in[k].zBack = 5.0f;
+      in[k].r = in[k].g = in[k].b = 0.5f, in[k].a = 1.0f;
+      in[k].objectId = 1;
+      in[k].flags = SampleFlags(SampleFlags::kHardSurface);
+    }
+    in[0].nz = 1.0f;
+    in[1].nx = c.x, in[1].nz = c.z;
+    ClusterSettings s = clustered(1);
+    s.normalAngleDegrees = c.limit;
+    ClusteredPixel out;
+    clusterPixel(in, 2, s, out);
+    EXPECT_EQ(out.samples.size(), c.samples) << "limit " << c.limit;
+  }
+}
+
 TEST(ClusterPixel, GivesIdenticalOutputForShuffledInput) {
   for (const SyntheticOptions& o : variedOptions()) {
     std::vector<Fragment> fragments = syntheticFragments(42, o);
