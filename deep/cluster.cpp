@@ -51,11 +51,21 @@ struct Cluster {
   bool isSurface() const { return kind & SampleFlags::kHardSurface; }
 };
 
+/// The leading fields of detail::fragmentLess (z, zBack, then cell, ray and hit packed
+/// into one word in that order) beside the fragment's index, so that the sort reads
+/// contiguous keys and reaches the fragments only for ties of all three.
+struct SortKey {
+  float z, zBack;
+  uint32_t cellRayHit;
+  size_t index;
+};
+
 /// Everything clusterPixel() needs besides its output, per thread and reused:
 /// no allocation once the buffers have grown to the largest pixel seen.
 struct ClusterScratch {
   detail::CellRays rays;
   std::vector<size_t> order;      ///< visible fragments in canonical order
+  std::vector<SortKey> keys;      ///< visibleOrder's sort keys
   std::vector<Cluster> clusters;  ///< a pool: the first `count` are this pixel's
   size_t count = 0;
   std::vector<uint8_t> alive;     ///< per cluster: not absorbed by the sample cap
@@ -277,14 +287,26 @@ void emitGroup(const Cluster& c, const CellGroup& g, int count, bool severalRays
   shares.push_back(g.cells > 0 ? g.weight / g.cells : 0.0);
 }
 
-/// The fragments not hidden behind opaque hits of their own ray, in canonical order.
+/// The fragments not hidden behind opaque hits of their own ray, in canonical order
+/// (detail::fragmentLess; fragments equal in every field in index order).
 void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
-  s.order.clear();
+  s.keys.clear();
   for (size_t i = 0; i < count; ++i) {
-    if (s.rays.ownHoldout(i) > 0.0) s.order.push_back(i);
+    if (!(s.rays.ownHoldout(i) > 0.0)) continue;
+    const Fragment& f = fragments[i];
+    const uint32_t packed = (uint32_t{f.cell} << 24) | (uint32_t{f.ray} << 16) | uint32_t{f.hit};
+    s.keys.push_back(SortKey{f.z, f.zBack, packed, i});
   }
-  std::sort(s.order.begin(), s.order.end(),
-            [&](size_t x, size_t y) { return detail::fragmentLess(fragments[x], fragments[y]); });
+  std::sort(s.keys.begin(), s.keys.end(), [&](const SortKey& x, const SortKey& y) {
+    if (x.z != y.z) return x.z < y.z;
+    if (x.zBack != y.zBack) return x.zBack < y.zBack;
+    if (x.cellRayHit != y.cellRayHit) return x.cellRayHit < y.cellRayHit;
+    if (detail::fragmentLess(fragments[x.index], fragments[y.index])) return true;
+    if (detail::fragmentLess(fragments[y.index], fragments[x.index])) return false;
+    return x.index < y.index;
+  });
+  s.order.clear();
+  for (const SortKey& k : s.keys) s.order.push_back(k.index);
 }
 
 /// Best fit: each fragment joins the cluster it fits best (the least distance; the
