@@ -6,7 +6,9 @@
 // every file is written atomically, so a failure leaves no output behind.
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <iostream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -193,6 +195,30 @@ RenderJob prepare(const RenderCommandArgs& args, std::optional<int> frame) {
   }
 }
 
+/// The beauty (flat EXR) and its PNG preview, at the same time on two threads unless
+/// the render was given one thread (--threads 1 is one thread throughout).
+void writeBeautyAndPreview(const RenderJob& job, const deep::FlatImage& beauty,
+                           const std::map<std::string, std::string>& attributes) {
+  const auto preview = [&] {
+    PngOptions png;
+    png.alpha = PngAlpha::kOverBackground;
+    png.background = job.background;
+    writePngSrgb(job.previewPath, beauty, png);
+  };
+  std::future<void> previewDone;
+  if (job.options.threads != 1) previewDone = std::async(std::launch::async, preview);
+  try {
+    deep::exr::writeFlat(job.beautyPath, beauty, deep::exr::Compression::kZips, attributes);
+  } catch (...) {
+    if (previewDone.valid()) previewDone.wait();
+    throw;
+  }
+  if (previewDone.valid())
+    previewDone.get();  // rethrows the preview's error
+  else
+    preview();
+}
+
 /// One frame (or the one image without --frames): every output of the job.
 void renderOne(const RenderCommandArgs& args, std::optional<int> frame) {
   const Clock::time_point start = Clock::now();
@@ -213,11 +239,7 @@ void renderOne(const RenderCommandArgs& args, std::optional<int> frame) {
 
   const renderer::RenderResult result = renderer::render(job.scene, job.camera, job.options, outputs);
   for (const std::string& w : result.stats.warnings) std::cerr << "deepref: warning: " << w << "\n";
-  deep::exr::writeFlat(job.beautyPath, result.beauty, deep::exr::Compression::kZips, beautyAttributes);
-  PngOptions png;
-  png.alpha = PngAlpha::kOverBackground;
-  png.background = job.background;
-  writePngSrgb(job.previewPath, result.beauty, png);
+  writeBeautyAndPreview(job, result.beauty, beautyAttributes);
   if (!job.legacyPath.empty()) {
     const deep::LegacyStats legacy = writeLegacyForm(outputSet.readablePath(job.deepPath), job.legacyPath);
     if (!args.quiet)
