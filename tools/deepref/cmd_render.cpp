@@ -121,7 +121,8 @@ void declareSampling(CLI::App& app, renderer::RenderOverrides& o) {
                  "camera by name, by the name of its node, or by index; 'auto' frames the scene's bounds from a\n"
                  "three-quarter view above the front (default: the file's first camera, else 'auto')")
       ->type_name("NAME");
-  app.add_option("--threads", o.threads, "worker threads (0 = all cores)")
+  app.add_option("--threads", o.threads,
+                 "threads of the whole render: tracing, clustering and writing the bands (0 = all cores)")
       ->type_name("N")
       ->default_str(std::to_string(limits::kThreads.def))
       ->check(wholeNumber(limits::kThreads.min, limits::kThreads.max));
