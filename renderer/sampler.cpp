@@ -56,14 +56,26 @@ float rayFloat(uint32_t rayHash, uint32_t dimension) {
 
 }  // namespace
 
-uint32_t sampleHash(uint32_t a, uint32_t b, uint32_t c, uint32_t d, uint32_t e, uint32_t seed) {
+namespace {
+
+// sampleHash in two parts: its state after (seed, a, b), the same for all of a pixel's
+// samples, and the rest of it from that state.
+uint32_t hashPrefix(uint32_t a, uint32_t b, uint32_t seed) {
   uint32_t h = mix32(seed ^ 0x9e3779b9U);
   h = mix32(h ^ a);
-  h = mix32(h ^ (b * 0x85ebca6bU));
-  h = mix32(h ^ (c * 0xc2b2ae35U));
+  return mix32(h ^ (b * 0x85ebca6bU));
+}
+
+uint32_t hashRest(uint32_t prefix, uint32_t c, uint32_t d, uint32_t e) {
+  uint32_t h = mix32(prefix ^ (c * 0xc2b2ae35U));
   h = mix32(h ^ (d * 0x27d4eb2fU));
-  h = mix32(h ^ (e * 0x165667b1U));
-  return h;
+  return mix32(h ^ (e * 0x165667b1U));
+}
+
+}  // namespace
+
+uint32_t sampleHash(uint32_t a, uint32_t b, uint32_t c, uint32_t d, uint32_t e, uint32_t seed) {
+  return hashRest(hashPrefix(a, b, seed), c, d, e);
 }
 
 float sampleHashFloat(uint32_t a, uint32_t b, uint32_t c, uint32_t d, uint32_t e, uint32_t seed) {
@@ -80,6 +92,7 @@ PixelSampler::PixelSampler(int pixelX, int pixelY, int raysPerCell, uint32_t see
 void PixelSampler::moveTo(int pixelX, int pixelY) {
   x_ = pixelX;
   y_ = pixelY;
+  pixelHash_ = hashPrefix(static_cast<uint32_t>(x_), static_cast<uint32_t>(y_), seed_);
   permutation(rayCount(), x_, y_, kTimePermutation, seed_, timeStrata_);
   permutation(rayCount(), x_, y_, kLensPermutation, seed_, lensStrata_);
 }
@@ -88,8 +101,7 @@ SubpixelSample PixelSampler::sample(int cell, int ray) const {
   SubpixelSample s;
   s.cell = cell;
   s.ray = ray;
-  const uint32_t rayHash = sampleHash(static_cast<uint32_t>(x_), static_cast<uint32_t>(y_), static_cast<uint32_t>(cell),
-                                      static_cast<uint32_t>(ray), 0, seed_);
+  const uint32_t rayHash = hashRest(pixelHash_, static_cast<uint32_t>(cell), static_cast<uint32_t>(ray), 0);
   const int sx = cell % 8, sy = cell / 8;
   // Raster y points down while sy counts from the bottom: row 7 - sy of the pixel.
   s.fx = (static_cast<float>(sx) + rayFloat(rayHash, kJitterX)) * 0.125f;

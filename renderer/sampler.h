@@ -47,6 +47,7 @@ class PixelSampler {
  private:
   int x_, y_, raysPerCell_;
   uint32_t seed_;
+  uint32_t pixelHash_ = 0;  ///< sampleHash's state after (seed, x, y), set by moveTo
   std::vector<uint16_t> timeStrata_;  ///< stratum of sample index cell*raysPerCell+ray
   std::vector<uint16_t> lensStrata_;
 };
