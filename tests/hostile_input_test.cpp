@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "deep/exr/deep_exr.h"
+#include "tests/child_process.h"
 #include "tests/cli_test_support.h"
 
 namespace fs = std::filesystem;
@@ -36,59 +37,20 @@ using namespace deepref::testing;
 
 namespace {
 
-constexpr long kMaxRssKb = 256 * 1024;
-
-struct Outcome {
-  int status = -1;  ///< exit status, or minus the signal
-  std::string err;
-  long maxRssKb = 0;
-};
+using deepref::testing::ChildOutcome;
+using Outcome = ChildOutcome;
+using deepref::testing::expectOneCleanErrorLine;
+using deepref::testing::kMaxRefusalRssKb;
 
 /// Runs deepref with `args` (stdout and stderr to files beside, not inside, `dir`).
 Outcome run(const std::string& dir, const std::vector<std::string>& args) {
-  const std::string errPath = dir + ".stderr", outPath = dir + ".stdout";
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const int out = open(outPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int err = open(errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(out, 1);
-    dup2(err, 2);
-    std::vector<char*> argv = {const_cast<char*>(DEEPREF_CLI)};
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(DEEPREF_CLI, argv.data());
-    _exit(127);
-  }
-  int status = 0;
-  struct rusage usage {};
-  wait4(pid, &status, 0, &usage);
-  Outcome o;
-  o.status = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-  o.err = readText(errPath);
-  o.maxRssKb = usage.ru_maxrss;
-  return o;
+  return deepref::testing::runDeeprefChild(args, dir + ".stdout", dir + ".stderr");
 }
 
 std::set<std::string> listing(const std::string& dir) {
   std::set<std::string> names;
   for (const auto& e : fs::recursive_directory_iterator(dir)) names.insert(e.path().string());
   return names;
-}
-
-/// Exit 1, one line "deepref: error: ..." without a raw control character,
-/// containing every one of `expected`, under 256 MB.
-void expectOneCleanErrorLine(const Outcome& o, const std::vector<std::string>& expected) {
-  EXPECT_EQ(o.status, 1) << o.err;
-  ASSERT_FALSE(o.err.empty());
-  EXPECT_EQ(o.err.back(), '\n');
-  EXPECT_EQ(o.err.find('\n'), o.err.size() - 1) << "more than one line: " << o.err;
-  EXPECT_EQ(o.err.rfind("deepref: error: ", 0), 0u) << o.err;
-  for (size_t i = 0; i + 1 < o.err.size(); ++i) {
-    const auto c = static_cast<unsigned char>(o.err[i]);
-    EXPECT_TRUE(c >= 0x20 && c != 0x7f) << "raw control character " << int(c) << " at " << i << ": " << o.err;
-  }
-  for (const std::string& e : expected) EXPECT_NE(o.err.find(e), std::string::npos) << "no '" << e << "' in: " << o.err;
-  EXPECT_LT(o.maxRssKb, kMaxRssKb) << o.err;
 }
 
 /// Runs `args` and expects one clean error line and no new file in `dir`.
@@ -194,7 +156,7 @@ TEST(HostileScene, ExternalPathsAreRefusedWithoutRevealingTheFile) {
   writeTriangle(dir, 0.0, 0);
   fs::rename(dir + "/tri.bin", base + "/outside.bin");  // 37 bytes, outside the glTF's folder
   const std::string secret = readAll(base + "/outside.bin");
-  for (const std::string uri : {std::string("../outside.bin"), base + "/outside.bin", std::string("link.bin")}) {
+  for (const std::string& uri : {std::string("../outside.bin"), base + "/outside.bin", std::string("link.bin")}) {
     SCOPED_TRACE(uri);
     fs::remove(dir + "/link.bin");
     fs::create_symlink(base + "/outside.bin", dir + "/link.bin");
@@ -259,7 +221,7 @@ TEST(HostileScene, FourThousandStackedTransparentQuadsAtMaxLayers4096UnderA256MB
   const std::set<std::string> before = listing(dir);
   const Outcome o = run(dir, args);
   if (o.status == 0) {
-    EXPECT_LT(o.maxRssKb, kMaxRssKb);
+    EXPECT_LT(o.maxRssKb, kMaxRefusalRssKb);
   } else {
     // Refused before any work, naming what it needs (more than the budget).
     expectOneCleanErrorLine(o, {"render of 4x4 at maxLayers 4096", "needs ", "more than the memory budget of 256 MiB"});
@@ -429,7 +391,7 @@ TEST(HostileDeepFile, EmptySixteenThousandSquaredDeepFileUnderA256MBudget) {
     const std::set<std::string> before = listing(dir);
     const Outcome o = run(dir, args);
     if (o.status == 0) {
-      EXPECT_LT(o.maxRssKb, kMaxRssKb) << command;
+      EXPECT_LT(o.maxRssKb, kMaxRefusalRssKb) << command;
       fs::remove(dir + "/flat.exr");
     } else {
       expectOneCleanErrorLine(o, {dir + "/empty.exr", "16384x16384", "needs 4.0 GiB",

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/child_process.h"
 #include "tests/cli_test_support.h"
 
 namespace fs = std::filesystem;
@@ -160,39 +161,6 @@ TEST(HostileVdb, FuzzRegressionBloscChunkSizeTooBigIsRefused) {
 
 namespace {
 
-constexpr long kMaxRssKb = 256 * 1024;
-
-struct Measured {
-  int status = -1;  ///< exit status, or minus the signal
-  std::string err;
-  long maxRssKb = 0;
-};
-
-/// Runs deepref with `args` as a child, measuring its peak memory (wait4).
-Measured runMeasured(const std::string& dir, const std::vector<std::string>& args) {
-  const std::string errPath = dir + ".stderr";
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const int null = open("/dev/null", O_WRONLY);
-    const int err = open(errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(null, 1);
-    dup2(err, 2);
-    std::vector<char*> argv = {const_cast<char*>(DEEPREF_CLI)};
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(DEEPREF_CLI, argv.data());
-    _exit(127);
-  }
-  int status = 0;
-  struct rusage usage {};
-  wait4(pid, &status, 0, &usage);
-  Measured m;
-  m.status = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-  m.err = readText(errPath);
-  m.maxRssKb = usage.ru_maxrss;
-  return m;
-}
-
 template <typename T>
 void put(std::string& bytes, size_t at, T value) {
   ASSERT_LE(at + sizeof(T), bytes.size());
@@ -257,17 +225,10 @@ class DamagedVdb : public ::testing::Test {
     const std::set<std::string> before = listing(dir_);
     std::vector<std::string> args = {"render", dir_ + "/s.json", "-o", dir_ + "/out.deep.exr"};
     args.insert(args.end(), flags.begin(), flags.end());
-    const Measured m = runMeasured(dir_, args);
-    EXPECT_EQ(m.status, 1) << m.err;
-    ASSERT_FALSE(m.err.empty());
-    EXPECT_EQ(m.err.find('\n'), m.err.size() - 1) << "not one line: " << m.err;
-    EXPECT_EQ(m.err.rfind("deepref: error: ", 0), 0u) << m.err;
-    for (size_t i = 0; i + 1 < m.err.size(); ++i)
-      EXPECT_TRUE(static_cast<unsigned char>(m.err[i]) >= 0x20) << "raw control character in: " << m.err;
-    for (const std::string& e : expected) EXPECT_NE(m.err.find(e), std::string::npos) << "no '" << e << "' in " << m.err;
+    const deepref::testing::ChildOutcome m = deepref::testing::runDeeprefChild(args, "/dev/null", dir_ + ".stderr");
+    deepref::testing::expectOneCleanErrorLine(m, expected);
     for (const std::string& e : {std::string("volumes[0]"), std::string("damaged.vdb")})
       EXPECT_NE(m.err.find(e), std::string::npos) << m.err;
-    EXPECT_LT(m.maxRssKb, kMaxRssKb) << m.err;
     EXPECT_EQ(listing(dir_), before) << "a file was left, removed or changed";
     EXPECT_EQ(readText(dir_ + "/damaged.vdb"), bytes) << "the input was changed";
   }
