@@ -208,6 +208,8 @@ class Walk {
   Key origin(const char* item, int32_t dim);
   void upper();
   void lower();
+  template <typename NodeT>
+  std::vector<uint64_t> internalNode(const std::string& node, uint64_t& count);
   std::vector<uint64_t> mask(uint64_t bytes, const char* item);
   void values(uint64_t destCount, uint64_t activeCount, uint64_t maskBytes, uint64_t destHeap);
   uint64_t chunk(uint64_t numBytes);
@@ -443,31 +445,34 @@ std::vector<uint64_t> Walk::mask(uint64_t bytes, const char* item) {
   return words;
 }
 
-/// InternalNode::readTopology, upper level: child and value masks, the values, the children.
-void Walk::upper() {
-  const uint64_t kMaskBytes = UpperNode::NodeMaskType::memUsage();
-  const std::vector<uint64_t> children = mask(kMaskBytes, "an upper node's child mask");
-  const std::vector<uint64_t> active = mask(kMaskBytes, "an upper node's value mask");
+/// InternalNode::readTopology at either level: the child and value masks (no slot may be
+/// both), the node's own heap, its tile values; returns the child mask. `node` names the
+/// level in messages ("an upper node").
+template <typename NodeT>
+std::vector<uint64_t> Walk::internalNode(const std::string& node, uint64_t& count) {
+  const uint64_t kMaskBytes = NodeT::NodeMaskType::memUsage();
+  const std::string valueMask = node + "'s value mask";
+  const std::vector<uint64_t> children = mask(kMaskBytes, (node + "'s child mask").c_str());
+  const std::vector<uint64_t> active = mask(kMaskBytes, valueMask.c_str());
   for (size_t w = 0; w < children.size(); ++w)
-    if (children[w] & active[w]) in_.fail("an upper node's value mask", "a child slot marked as an active tile");
-  heap_ += sizeof(UpperNode) + kHeapOverhead;
-  ++counts_.upperNodes;
-  values(UpperNode::NUM_VALUES, popcount(active), kMaskBytes, UpperNode::NUM_VALUES * sizeof(float) + kHeapOverhead);
+    if (children[w] & active[w]) in_.fail(valueMask, "a child slot marked as an active tile");
+  heap_ += sizeof(NodeT) + kHeapOverhead;
+  ++count;
+  values(NodeT::NUM_VALUES, popcount(active), kMaskBytes, NodeT::NUM_VALUES * sizeof(float) + kHeapOverhead);
+  return children;
+}
+
+/// The upper level, then each child.
+void Walk::upper() {
+  const std::vector<uint64_t> children = internalNode<UpperNode>("an upper node", counts_.upperNodes);
   for (size_t w = 0; w < children.size(); ++w)
     for (int b = 0; b < 64; ++b)
       if (children[w] >> b & 1u) lower();
 }
 
-/// InternalNode::readTopology, lower level; a leaf's topology is its value mask.
+/// The lower level; a leaf's topology is its value mask.
 void Walk::lower() {
-  const uint64_t kMaskBytes = LowerNode::NodeMaskType::memUsage();
-  const std::vector<uint64_t> children = mask(kMaskBytes, "a lower node's child mask");
-  const std::vector<uint64_t> active = mask(kMaskBytes, "a lower node's value mask");
-  for (size_t w = 0; w < children.size(); ++w)
-    if (children[w] & active[w]) in_.fail("a lower node's value mask", "a child slot marked as an active tile");
-  heap_ += sizeof(LowerNode) + kHeapOverhead;
-  ++counts_.lowerNodes;
-  values(LowerNode::NUM_VALUES, popcount(active), kMaskBytes, LowerNode::NUM_VALUES * sizeof(float) + kHeapOverhead);
+  const std::vector<uint64_t> children = internalNode<LowerNode>("a lower node", counts_.lowerNodes);
   const uint32_t leaves = popcount(children);
   const uint64_t kLeafMaskBytes = LeafNode::NodeMaskType::memUsage();
   in_.need(uint64_t(leaves) * kLeafMaskBytes, "the leaves' value masks");
