@@ -20,8 +20,7 @@ set(DEEPREF_INTERNAL_HEADERS
   "/exr_support\\.h$"                  # OpenEXR types of the reader and writer (deep/exr)
   "/tessellate/dicers\\.h$"            # the dicers behind scene_dicing.h
   "/tessellate/screen_measure\\.h$"
-  "/tessellate/subdivision_topology\\.h$"
-  "/volume/vdb_support\\.h$")                # OpenVDB types shared by the VDB loader and writer (renderer/volume)
+  "/tessellate/subdivision_topology\\.h$")
 set(DEEPREF_INSTALL_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/deepref)
 set(DEEPREF_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/deepref)
 

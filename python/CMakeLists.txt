@@ -49,4 +49,8 @@ foreach(f ${deepref_python_files})
 endforeach()
 
 install(TARGETS deepref_python LIBRARY DESTINATION ${DEEPREF_PYTHON_INSTALL_DIR}/deepref)
+# The installed module finds the OpenVDB plugin (renderer/volume/vdb_plugin.h) from its own folder.
+file(RELATIVE_PATH vdb_from_python ${CMAKE_INSTALL_PREFIX}/${DEEPREF_PYTHON_INSTALL_DIR}/deepref
+     ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR}/deepref)
+set_property(TARGET deepref_volume APPEND PROPERTY DEEPREF_VDB_PLUGIN_RELATIVE ${vdb_from_python})
 install(FILES ${deepref_python_files} DESTINATION ${DEEPREF_PYTHON_INSTALL_DIR}/deepref)

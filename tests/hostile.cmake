@@ -12,6 +12,6 @@ deepref_test(hostile_input_test SOURCES hostile_input_test.cpp LIBS deepref_exr 
 deepref_test(hostile_ray_test SOURCES hostile_ray_test.cpp LIBS deepref_renderer deepref_accel LABEL unit)
 # Broken VDB volumes (docs/volumes.md): missing file, grid, wrong type, bad step, corrupt or huge grids.
 deepref_test(hostile_vdb_test SOURCES hostile_vdb_test.cpp LIBS deepref_common LABEL tool NEEDS_CLI)
-# The VDB pre-check on valid files (renderer/volume/vdb_precheck.h): every makevdb kind,
+# The VDB pre-check on valid files (renderer/volume/openvdb/vdb_precheck.h): every makevdb kind,
 # compression, half floats and an instanced grid load, node counts and the memory estimate.
-deepref_test(vdb_precheck_test SOURCES vdb_precheck_test.cpp LIBS deepref_volume deepref_common LABEL unit)
+deepref_test(vdb_precheck_test SOURCES vdb_precheck_test.cpp LIBS deepref_volume deepref_volume_openvdb deepref_common LABEL unit)

@@ -431,3 +431,42 @@ TEST_F(DamagedVdb, AnEmptyNodeBombIsRefusedBeforeAllocatingWithTheSizeItNeeds) {
   EXPECT_GE(mib, 528.0) << err;
   EXPECT_LE(mib, 1056.0) << err;
 }
+
+/// Sets DEEPREF_OPENVDB_PLUGIN (renderer/volume/vdb_plugin.h) for the children run in its scope.
+class PluginOverride {
+ public:
+  explicit PluginOverride(const std::string& path) { setenv("DEEPREF_OPENVDB_PLUGIN", path.c_str(), 1); }
+  ~PluginOverride() { unsetenv("DEEPREF_OPENVDB_PLUGIN"); }
+};
+
+TEST(HostileVdb, AMissingOrForeignOpenVdbPluginIsOneLineNamingIt) {
+  const std::string dir = setUp("hostile_vdb_plugin");
+  const std::string volume = R"({"name": "box", "vdb": "box.vdb", "grid": "density"})";
+  writeText(dir + "/text.so", "not a shared object\n");
+  {
+    PluginOverride missing(dir + "/none\x1b.so");  // a control character in the path: escaped in the message
+    expectRefused(dir, volume, {"volumes[0]", "box.vdb", "OpenVDB support is not available", "none\\x1b.so"});
+  }
+  {
+    PluginOverride text(dir + "/text.so");
+    expectRefused(dir, volume, {"OpenVDB support is not available", "cannot load", "text.so"});
+  }
+  {
+    PluginOverride foreign("/lib/x86_64-linux-gnu/libz.so.1");  // loads, but has no plugin entry
+    expectRefused(dir, volume, {"OpenVDB support is not available", "libz.so.1", "is not the plugin of this build"});
+  }
+  {
+    PluginOverride missing(dir + "/none.so");  // makevdb too: one line, no file written
+    const std::set<std::string> before = listing(dir);
+    const SplitResult r = runDeeprefSplit("makevdb box --resolution 4 -o " + q(dir + "/new.vdb"));
+    EXPECT_EQ(r.exitCode, 1) << r.err;
+    ASSERT_EQ(lines(r.err).size(), 1u) << r.err;
+    EXPECT_NE(r.err.find("makevdb: OpenVDB support is not available"), std::string::npos) << r.err;
+    EXPECT_EQ(listing(dir), before) << "a file was left";
+  }
+  // Without the override the build's plugin loads and the same scene renders.
+  writeText(dir + "/s.json", R"({"scene": "empty.gltf", "resolution": [8, 8],
+    "camera": {"position": [0, 0, 3], "target": [0, 0, 0]}, "volumes": [)" + volume + "]}");
+  const SplitResult ok = runDeeprefSplit("render " + q(dir + "/s.json") + " -o " + q(dir + "/out.deep.exr"));
+  EXPECT_EQ(ok.exitCode, 0) << ok.err;
+}

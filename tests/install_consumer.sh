@@ -30,7 +30,8 @@ while IFS= read -r h; do
   done < <(sed -n 's/^#include "\([^"]*\)".*/\1/p' "$h")
 done < <(find "$inc" -name '*.h')
 [ $missing -eq 0 ] || fail "installed headers include uninstalled ones"
-for f in "$prefix"/lib*/cmake/deepref/deeprefConfig.cmake "$prefix"/lib*/pkgconfig/deepref.pc; do
+for f in "$prefix"/lib*/cmake/deepref/deeprefConfig.cmake "$prefix"/lib*/pkgconfig/deepref.pc \
+         "$prefix"/lib*/deepref/libdeepref_openvdb.so; do
   [ -f "$f" ] || fail "missing $f"
 done
 
@@ -52,6 +53,17 @@ out=$("$scratch/example/scene_summary" "$src/scenes/overlap_b.gltf")
 echo "$out"
 grep -q "meshes" <<<"$out" || fail "scene_summary printed nothing"
 
+# The OpenVDB plugin (renderer/volume/vdb_plugin.h): not loaded by a command that reads no
+# grid; the installed one (beside the installed executable) loaded by one that does.
+plugin=$(ls "$prefix"/lib*/deepref/libdeepref_openvdb.so)
+LD_DEBUG=files "$prefix/bin/deepref" --version 2>"$scratch/ld-version.log" >/dev/null
+! grep -q "libopenvdb" "$scratch/ld-version.log" || fail "deepref --version loads libopenvdb"
+LD_DEBUG=files "$prefix/bin/deepref" makevdb box --resolution 4 -o "$scratch/box.vdb" 2>"$scratch/ld-makevdb.log" >/dev/null \
+  || fail "the installed deepref makevdb fails"
+grep -q "file=$plugin .*dynamically loaded" "$scratch/ld-makevdb.log" \
+  || fail "the installed deepref did not load the installed plugin $plugin"
+echo "installed deepref makevdb loaded $plugin"
+
 # pkg-config: the compositing libraries.
 export PKG_CONFIG_PATH="$(dirname "$(ls "$prefix"/lib*/pkgconfig/deepref.pc)")"
 flags=$(pkg-config --cflags --libs deepref) || fail "pkg-config deepref"
@@ -67,5 +79,15 @@ if [ -n "$python" ]; then
   echo "$out"
   grep -q "^$site/deepref/__init__.py$" <<<"$out" || fail "imported deepref from elsewhere than $site"
   grep -q "^\[0.5 0.  0.5 1. \]$" <<<"$out" || fail "installed deepref flattens overlapB wrongly"
+  # A render with a VDB volume from the installed package loads the installed plugin.
+  cp "$src/scenes/overlap_b.gltf" "$scratch/overlap_b.gltf"
+  printf '%s\n' '{"scene": "overlap_b.gltf", "resolution": [8, 8],' \
+    '"volumes": [{"name": "box", "vdb": "box.vdb", "grid": "density"}]}' >"$scratch/vdb_scene.json"
+  (cd "$scratch" && LD_DEBUG=files PYTHONPATH="$site" "$python" -c \
+    "import deepref; deepref.render('vdb_scene.json', output='vdb.exr', beauty='vdb_beauty.exr', report='vdb.json')" \
+    2>"$scratch/ld-python.log") || { tail -3 "$scratch/ld-python.log"; fail "the installed module's VDB render fails"; }
+  grep -q "file=$plugin .*dynamically loaded" "$scratch/ld-python.log" \
+    || fail "the installed Python module did not load the installed plugin $plugin"
+  echo "installed Python module's VDB render loaded $plugin"
 fi
 echo "install_consumer: ok"

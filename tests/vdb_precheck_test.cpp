@@ -1,4 +1,4 @@
-// The VDB pre-check (renderer/volume/vdb_precheck.h) on valid files: every
+// The VDB pre-check (renderer/volume/openvdb/vdb_precheck.h) on valid files: every
 // kind `deepref makevdb` writes, with every compression OpenVDB offers, full
 // and half floats, and a file of two grids where the second is an instance of
 // the first. Each passes the walk, loads, and loads the same grid as its
@@ -17,7 +17,7 @@
 #include "common/memory_budget.h"
 #include "renderer/volume/vdb_grid.h"
 #include "renderer/volume/vdb_make.h"
-#include "renderer/volume/vdb_precheck.h"
+#include "renderer/volume/openvdb/vdb_precheck.h"
 #include "tests/test_support.h"
 
 using namespace deepref;

@@ -63,7 +63,7 @@ case "$target" in
       for n in 8 16; do "$deepref" makevdb "$kind" --resolution "$n" -o "$work/grids/$kind$n.vdb" >/dev/null; done
     done
     "$deepref" makevdb box --resolution 8 --type vec3 -o "$work/grids/vec3.vdb" >/dev/null
-    # The other encodings the loader's pre-check walks (renderer/volume/vdb_precheck.h): half
+    # The other encodings the loader's pre-check walks (renderer/volume/openvdb/vdb_precheck.h): half
     # floats, zip, mask-only and no compression, and an instanced second grid.
     "$deepref" makevdb sphere --resolution 8 --half -o "$work/grids/half.vdb" >/dev/null
     for c in zip mask none; do

@@ -1,4 +1,4 @@
-#include "renderer/volume/vdb_precheck.h"
+#include "renderer/volume/openvdb/vdb_precheck.h"
 
 #include <algorithm>
 #include <array>
@@ -13,7 +13,7 @@
 #include <openvdb/openvdb.h>
 
 #include "common/error.h"
-#include "renderer/volume/vdb_support.h"
+#include "renderer/volume/openvdb/openvdb_support.h"
 
 // The facts below are OpenVDB 10's reader (io/Archive.cc, File.cc,
 // GridDescriptor.cc, MetaMap.cc, Metadata.h, DelayedLoadMetadata.cc,
