@@ -15,6 +15,12 @@
 #error "DEEPREF_VDB_PLUGIN_FILE must be defined by the build (renderer/CMakeLists.txt)"
 #endif
 
+// A program that links the plugin's code itself defines the entry point, and
+// then nothing is loaded: the fuzz target fuzz_vdb does, so that libFuzzer
+// instruments that code from the start (and LeakSanitizer's mid-run checks do
+// not meet a dlopen'ed library's thread-local storage, which crashes them).
+extern "C" const deepref::renderer::volume::detail::VdbPlugin* deepref_vdb_plugin() __attribute__((weak));
+
 namespace deepref::renderer::volume::detail {
 
 namespace {
@@ -68,6 +74,7 @@ const VdbPlugin* tryLoad(const fs::path& path, std::string& why) {
 
 Loaded loadPlugin() {
   Loaded out;
+  if (deepref_vdb_plugin && (out.plugin = deepref_vdb_plugin())) return out;  // linked in (see above)
   std::string why, looked;
   for (const fs::path& path : candidates()) {
     looked += (looked.empty() ? "" : ", ") + quotedName(path.string());
