@@ -17,8 +17,9 @@
 
 // A program that links the plugin's code itself defines the entry point, and
 // then nothing is loaded: the fuzz target fuzz_vdb does, so that libFuzzer
-// instruments that code from the start (and LeakSanitizer's mid-run checks do
-// not meet a dlopen'ed library's thread-local storage, which crashes them).
+// instruments that code from the start; and with the module dlopen'ed,
+// LeakSanitizer's mid-run leak checks during fuzzing crashed in its tracer
+// thread (signal 11, clang 14), which they do not with the code linked in.
 extern "C" const deepref::renderer::volume::detail::VdbPlugin* deepref_vdb_plugin() __attribute__((weak));
 
 namespace deepref::renderer::volume::detail {
