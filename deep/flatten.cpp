@@ -28,7 +28,7 @@ int compareTotal(double a, double b) {
 /// The canonical order: depth range first, then every other field, so that the
 /// result cannot depend on the order samples were stored in, and coincident
 /// additive samples of one kind are adjacent.
-bool canonicalLess(const PreparedSample& x, const PreparedSample& y) {
+inline bool canonicalLess(const PreparedSample& x, const PreparedSample& y) {
   if (int c = compareTotal(x.z, y.z)) return c < 0;
   if (int c = compareTotal(x.zBack, y.zBack)) return c < 0;
   if (x.kind != y.kind) return x.kind < y.kind;
@@ -55,7 +55,7 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
   for (size_t i = 0; i < count; ++i) {
     const DeepSample& s = samples[i];
     if (std::isnan(s.z)) continue;
-    PreparedSample p;
+    PreparedSample& p = out.emplace_back();  // built in place
     p.z = s.z;
     p.alpha = s.a > 0.0f ? std::min(1.0, static_cast<double>(s.a)) : 0.0;  // NaN -> 0
     p.matte = s.flags.matte();
@@ -76,9 +76,9 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
       p.emit[3] = p.alpha;
       if (p.alpha > 0.0) depth = std::min(depth, s.z);
     }
-    out.push_back(p);
   }
-  std::sort(out.begin(), out.end(), canonicalLess);
+  // A lambda, not the function's address, so that the comparison is inlined into the sort.
+  std::sort(out.begin(), out.end(), [](const PreparedSample& x, const PreparedSample& y) { return canonicalLess(x, y); });
   return depth;
 }
 

@@ -45,8 +45,10 @@ struct FlattenScratch {
   std::vector<PreparedSample> subset;    ///< the samples covering one subpixel group
   std::vector<double> bounds;            ///< sorted unique depth boundaries
   bool subsetAdditive = false;           ///< some sample of `subset` is additive
-  std::vector<size_t> active;            ///< indices into `subset` of open volumes / hards
-  std::vector<double> x, dx;             ///< per open sample: its fraction at the sweep's depth, its step
+  std::vector<uint32_t> hard;            ///< indices into `subset` of the open hard samples
+  std::vector<double> hardX, hardDx;     ///< their fractions at the sweep's depth, their steps over an interval
+  std::vector<double> volBack, volDensity;  ///< open volumes: zBack, optical depth per unit depth u/(zBack - z)
+  std::vector<double> volRate;           ///< open volumes, 4 each: emission per unit depth and unit integral, emit v/(zBack - z)
   std::vector<double> hardF0, hardF1;    ///< open hard samples' factors (1 - a) at an interval's ends
   std::vector<double> hardIntegrals;     ///< per open hard sample: the integral without its own factor
   std::vector<double> suffix;            ///< suffix products at one quadrature node

@@ -20,8 +20,8 @@ double sweepFraction(const PreparedSample& p, double d) {
 
 /// Taylor coefficients, lambda^n for n = 0 .. kMomentTerms - 1, of m0 = sum lambda^n / (n + 1)! and
 /// m1 = sum lambda^n / (n! (n + 2)), as pairs (lane 0: m0, lane 1: m1).
-constexpr int kMomentTerms = 12;  // |lambda| < 1/8: the first term left out is below 3e-21 of the sum
-constexpr double kSeriesBelow = 0.125;
+constexpr int kMomentTerms = 20;  // |lambda| < 1: the first term left out is below 1e-19 of the sum
+constexpr double kSeriesBelow = 1.0;
 using Pair = double __attribute__((vector_size(16)));
 struct MomentCoefficients {
   Pair c[kMomentTerms];
@@ -45,43 +45,33 @@ inline IntervalMoments intervalMoments(double lambda) {
   IntervalMoments m;
   if (std::fabs(lambda) < kSeriesBelow) {
     // Both series at once, by Estrin's scheme (short dependency chains): no cancellation.
-    const Pair l = {lambda, lambda}, l2 = l * l, l4 = l2 * l2, l8 = l4 * l4;
+    const Pair l = {lambda, lambda}, l2 = l * l, l4 = l2 * l2, l8 = l4 * l4, l16 = l8 * l8;
     const Pair* c = kMoments.c;
-    const Pair p01 = c[0] + c[1] * l, p23 = c[2] + c[3] * l, p45 = c[4] + c[5] * l, p67 = c[6] + c[7] * l;
-    const Pair p89 = c[8] + c[9] * l, p1011 = c[10] + c[11] * l;
-    const Pair sum = (p01 + p23 * l2) + (p45 + p67 * l2) * l4 + (p89 + p1011 * l2) * l8;
+    Pair p[kMomentTerms / 2];
+    for (int k = 0; k < kMomentTerms / 2; ++k) p[k] = c[2 * k] + c[2 * k + 1] * l;
+    const Pair q0 = p[0] + p[1] * l2, q1 = p[2] + p[3] * l2, q2 = p[4] + p[5] * l2, q3 = p[6] + p[7] * l2;
+    const Pair q4 = p[8] + p[9] * l2;
+    const Pair sum = ((q0 + q1 * l4) + (q2 + q3 * l4) * l8) + q4 * l16;
     m.m0 = sum[0];
     m.m1 = sum[1];
     m.exp = 1.0 + lambda * m.m0;  // e^lambda = 1 + lambda m0: no exp() call
     return m;
   }
   m.exp = std::exp(lambda);
-  // |lambda| >= 1/8: e^lambda - 1 and e^lambda (lambda - 1) + 1 lose at most 9 bits to cancellation.
+  // |lambda| >= 1: e^lambda - 1 and e^lambda (lambda - 1) + 1 lose at most 3 bits to cancellation.
   const double inverse = 1.0 / lambda;
   m.m0 = (m.exp - 1.0) * inverse;
   m.m1 = (m.exp * (lambda - 1.0) + 1.0) * inverse * inverse;
   return m;
 }
 
-/// For t in [0,1] over one depth interval: `all` = integral of
-/// e^(lambda t) prod_k g_k(t), and without[j] = the same without g_j, where
-/// g_k(t) = f0[k] + (f1[k] - f0[k]) t are the open hard samples' factors.
-/// Closed form with none or one hard factor; otherwise 8-node Gauss-Legendre on
-/// pieces short enough for about 1e-13 (exact when lambda == 0 and degree <= 15).
-/// `expLambda` = e^lambda, computed once here for the caller's T.
-void integrateInterval(double lambda, size_t hardCount, const double* f0, const double* f1, double& all,
-                       double* without, std::vector<double>& suffix, double& expLambda) {
-  const IntervalMoments moments = intervalMoments(lambda);
-  expLambda = moments.exp;
-  if (hardCount == 0) {
-    all = moments.m0;
-    return;
-  }
-  if (hardCount == 1) {  // one linear factor: f0 m0 + (f1 - f0) m1, m1 = integral of t e^(lambda t)
-    all = f0[0] * moments.m0 + (f1[0] - f0[0]) * moments.m1;
-    without[0] = moments.m0;
-    return;
-  }
+/// For t in [0,1] over one depth interval with two or more open hard samples: `all` = integral
+/// of e^(lambda t) prod_k g_k(t), and without[j] = the same without g_j, where
+/// g_k(t) = f0[k] + (f1[k] - f0[k]) t are the open hard samples' factors: 8-node Gauss-Legendre
+/// on pieces short enough for about 1e-13 (exact when lambda == 0 and degree <= 15). With none
+/// or one hard factor the sweep uses the closed forms of intervalMoments() instead.
+void integrateHardFactors(double lambda, size_t hardCount, const double* f0, const double* f1, double& all,
+                          double* without, std::vector<double>& suffix) {
   const GaussLegendreRule& rule = gaussLegendreRule();
   // Pieces: the integrand is a polynomial (the hard factors) times e^(lambda t). What
   // limits 8-node accuracy is how far its logarithm varies over a piece: |lambda| plus
@@ -120,27 +110,27 @@ void integrateInterval(double lambda, size_t hardCount, const double* f0, const 
   }
 }
 
-/// The sorted unique depth boundaries of the samples: every z, and every zBack of a range.
-void collectBounds(const std::vector<PreparedSample>& v, std::vector<double>& bounds) {
+/// The sorted unique depth boundaries of the samples: every z, and every zBack of a range, in
+/// bounds[0 .. returned count) (the vector only grows, so that no call zero-fills it again).
+size_t collectBounds(const std::vector<PreparedSample>& v, std::vector<double>& bounds) {
   // v is in canonical order, so the fronts come sorted; the (few) backs of ranges are sorted
   // by insertion on the side, then both lists are merged, each value once.
   constexpr size_t kSmall = 64;
   double backs[kSmall];
   size_t backCount = 0;
-  bounds.clear();
   for (const PreparedSample& p : v) {
     if (p.kind == SampleKind::kPoint) continue;
     if (backCount == kSmall) {  // many ranges: sort them all
+      bounds.clear();
       for (const PreparedSample& q : v) bounds.push_back(q.z), bounds.push_back(q.zBack);
       std::sort(bounds.begin(), bounds.end());
-      bounds.erase(std::unique(bounds.begin(), bounds.end()), bounds.end());
-      return;
+      return static_cast<size_t>(std::unique(bounds.begin(), bounds.end()) - bounds.begin());
     }
     size_t k = backCount++;
     for (; k > 0 && backs[k - 1] > p.zBack; --k) backs[k] = backs[k - 1];
     backs[k] = p.zBack;
   }
-  bounds.resize(v.size() + backCount);
+  if (bounds.size() < v.size() + backCount) bounds.resize(v.size() + backCount);
   double* out = bounds.data();
   size_t n = 0, i = 0, j = 0;
   while (i < v.size() || j < backCount) {
@@ -148,39 +138,73 @@ void collectBounds(const std::vector<PreparedSample>& v, std::vector<double>& bo
     const double d = front ? v[i++].z : backs[j++];
     if (n == 0 || out[n - 1] != d) out[n++] = d;
   }
-  bounds.resize(n);
+  return n;
 }
 
 /// The state of the sweep between boundaries. T: product of the final factors
 /// (1 - alpha) of points passed and hard samples closed, and of every volume's
-/// factor up to the current depth. Open hard samples' factors are linear in
-/// depth and kept apart (FlattenScratch::active).
+/// factor up to the current depth. The open samples, volumes and hard samples apart (each
+/// list in subset order): their index in the subset and their depth fraction at the sweep's
+/// depth, in FlattenScratch's arrays (sized once per subset). Open hard samples' factors are
+/// linear in depth and kept apart from T.
 struct Sweep {
   double T = 1.0;
   size_t next = 0;  ///< first sample of the subset not yet started
+  size_t volumes = 0, hards = 0;
+  double *volBack = nullptr, *volDensity = nullptr, *volRate = nullptr;
+  uint32_t* hard = nullptr;
+  double* hardX = nullptr;
   double acc[4] = {0.0, 0.0, 0.0, 0.0};  ///< the result so far
 };
 
+/// Sizes the scratch arrays for a subset of n samples and points the sweep at them.
+void openSweep(FlattenScratch& s, size_t n, Sweep& sweep) {
+  if (s.hard.size() < n) {
+    s.hard.resize(n);
+    s.volRate.resize(4 * n);
+    for (std::vector<double>* a : {&s.hardX, &s.hardDx, &s.volBack, &s.volDensity, &s.hardF0, &s.hardF1, &s.hardIntegrals})
+      a->resize(n);
+  }
+  sweep.volBack = s.volBack.data();
+  sweep.volDensity = s.volDensity.data();
+  sweep.volRate = s.volRate.data();
+  sweep.hard = s.hard.data();
+  sweep.hardX = s.hardX.data();
+}
+
+/// Position x in [0,1] of depth d > z inside an open hard sample p: exactly 1 at and behind
+/// zBack (sweepFraction without the test for d <= z).
+inline double openFraction(const PreparedSample& p, double d) {
+  return d >= p.zBack ? 1.0 : std::min(1.0, (d - p.z) * p.invLength);
+}
+
 /// Drops the open samples that end at or before d (a hard one's whole factor moves into T) and
-/// returns the product of the remaining open hard samples' factors at d (their fractions `x`).
-/// `x` (each open sample's fraction at the current depth) is compacted alike.
-double closeEnded(const std::vector<PreparedSample>& v, double d, FlattenScratch& s, Sweep& sweep) {
+/// returns the product of the remaining open hard samples' factors at d (their fractions).
+double closeEnded(const PreparedSample* v, double d, Sweep& sweep) {
   size_t keep = 0;
+  for (size_t i = 0; i < sweep.volumes; ++i) {
+    if (sweep.volBack[i] <= d) continue;
+    if (keep != i) {
+      sweep.volBack[keep] = sweep.volBack[i];
+      sweep.volDensity[keep] = sweep.volDensity[i];
+      std::copy(sweep.volRate + 4 * i, sweep.volRate + 4 * i + 4, sweep.volRate + 4 * keep);
+    }
+    ++keep;
+  }
+  sweep.volumes = keep;
+  keep = 0;
   double hardAtD = 1.0;
-  for (size_t i = 0; i < s.active.size(); ++i) {
-    const size_t idx = s.active[i];
-    const PreparedSample& p = v[idx];
-    const bool hard = p.kind == SampleKind::kHard;
+  for (size_t i = 0; i < sweep.hards; ++i) {
+    const PreparedSample& p = v[sweep.hard[i]];
     if (p.zBack <= d) {
-      if (hard) sweep.T *= 1.0 - p.alpha;
+      sweep.T *= 1.0 - p.alpha;
       continue;
     }
-    if (hard) hardAtD *= hardTransmissionAt(p.alpha, s.x[i]);
-    s.x[keep] = s.x[i];
-    s.active[keep++] = idx;
+    hardAtD *= hardTransmissionAt(p.alpha, sweep.hardX[i]);
+    sweep.hard[keep] = sweep.hard[i];
+    sweep.hardX[keep++] = sweep.hardX[i];
   }
-  s.active.resize(keep);
-  s.x.resize(keep);
+  sweep.hards = keep;
   return hardAtD;
 }
 
@@ -194,10 +218,20 @@ struct Steps {
   double pointEmit[4], opaqueEmit[4];
 };
 
+/// Opens a volume: between two boundaries its depth fraction grows linearly, by (d1 - d0) / (zBack - z),
+/// so its optical depth and emission per unit depth are constants of the sweep (section 3).
+void openVolume(const PreparedSample& p, Sweep& sweep) {
+  const size_t i = sweep.volumes++;
+  sweep.volBack[i] = p.zBack;
+  sweep.volDensity[i] = p.u * p.invLength;
+  const double rate = p.v * p.invLength;
+  for (int c = 0; c < 4; ++c) sweep.volRate[4 * i + c] = rate * p.emit[c];
+}
+
 /// Starts every sample with z <= d: points and opaque volumes into the steps, others into
-/// `active` with their fraction at d.
-void startSamples(const std::vector<PreparedSample>& v, double d, FlattenScratch& s, Sweep& sweep, Steps& st) {
-  for (; sweep.next < v.size() && v[sweep.next].z <= d; ++sweep.next) {
+/// the open lists (a hard sample with its fraction at d).
+void startSamples(const PreparedSample* v, size_t n, double d, Sweep& sweep, Steps& st) {
+  for (; sweep.next < n && v[sweep.next].z <= d; ++sweep.next) {
     const PreparedSample& p = v[sweep.next];
     if (p.kind == SampleKind::kPoint) {
       if (!st.havePoint) {
@@ -212,9 +246,11 @@ void startSamples(const std::vector<PreparedSample>& v, double d, FlattenScratch
       const double density = 1.0 / (p.zBack - p.z);
       st.opaqueWeight += density;
       for (int c = 0; c < 4; ++c) st.opaqueEmit[c] += density * p.emit[c];
+    } else if (p.kind == SampleKind::kVolume) {
+      openVolume(p, sweep);
     } else {
-      s.active.push_back(sweep.next);
-      s.x.push_back(sweepFraction(p, d));
+      sweep.hard[sweep.hards] = static_cast<uint32_t>(sweep.next);
+      sweep.hardX[sweep.hards++] = sweepFraction(p, d);
     }
   }
 }
@@ -233,38 +269,48 @@ void applySteps(const Steps& st, double hardAtD, Sweep& sweep) {
   }
 }
 
-/// Integrates the open samples over [d, d1] and moves T to d1; each open sample's
-/// fraction `x` moves from d to d1 (computed once per boundary).
-void integrateOpen(const std::vector<PreparedSample>& v, double d1, FlattenScratch& s, Sweep& sweep) {
-  double lambda = 0.0;
-  const size_t open = s.active.size();
-  if (s.dx.size() < open) s.dx.resize(open), s.hardF0.resize(open), s.hardF1.resize(open), s.hardIntegrals.resize(open);
-  size_t hardCount = 0;
-  for (size_t i = 0; i < open; ++i) {
-    const PreparedSample& p = v[s.active[i]];
-    const double x0 = s.x[i], x1 = sweepFraction(p, d1);
-    s.x[i] = x1;
-    s.dx[i] = x1 - x0;
-    if (p.kind == SampleKind::kVolume) {
-      lambda -= p.u * s.dx[i];
-    } else {
-      s.hardF0[hardCount] = hardTransmissionAt(p.alpha, x0);
-      s.hardF1[hardCount++] = hardTransmissionAt(p.alpha, x1);
-    }
+/// Integrates the open samples over [d0, d1] and moves T to d1. The open volumes' depth
+/// fractions all grow by (d1 - d0) times their 1/(zBack - z): lambda = -(d1 - d0) times the sum of
+/// their densities; an open hard sample's fraction moves from d0 to d1 (computed once per
+/// boundary). With no open hard sample the integral is m0, with one f0 m0 + (f1 - f0) m1
+/// (section 3), else Gauss-Legendre.
+void integrateOpen(const PreparedSample* v, double d0, double d1, FlattenScratch& s, Sweep& sweep) {
+  const double h = d1 - d0;
+  double density = 0.0;
+  double rate[4] = {0.0, 0.0, 0.0, 0.0};
+  for (size_t i = 0; i < sweep.volumes; ++i) {
+    density += sweep.volDensity[i];
+    for (int c = 0; c < 4; ++c) rate[c] += sweep.volRate[4 * i + c];
   }
-  double all = 0.0, expLambda = 0.0;
-  integrateInterval(lambda, hardCount, s.hardF0.data(), s.hardF1.data(), all, s.hardIntegrals.data(), s.suffix,
-                    expLambda);
-  size_t h = 0;
-  double add[4] = {0.0, 0.0, 0.0, 0.0};  // in registers: nothing below writes memory
-  for (size_t i = 0; i < open; ++i) {
-    const PreparedSample& p = v[s.active[i]];
-    // dc = colour/alpha * da and da = u * dx * (own factor): weight u/alpha for a volume.
-    const double weight = p.kind == SampleKind::kVolume ? p.v * s.dx[i] * all : s.dx[i] * s.hardIntegrals[h++];
-    for (int c = 0; c < 4; ++c) add[c] += weight * p.emit[c];
+  const double lambda = -h * density;
+  double *hardDx = s.hardDx.data(), *f0 = s.hardF0.data(), *f1 = s.hardF1.data(), *without = s.hardIntegrals.data();
+  for (size_t i = 0; i < sweep.hards; ++i) {
+    const PreparedSample& p = v[sweep.hard[i]];
+    const double x0 = sweep.hardX[i], x1 = openFraction(p, d1);
+    hardDx[i] = x1 - x0;
+    sweep.hardX[i] = x1;
+    f0[i] = hardTransmissionAt(p.alpha, x0);
+    f1[i] = hardTransmissionAt(p.alpha, x1);
+  }
+  const IntervalMoments m = intervalMoments(lambda);
+  double all = m.m0;
+  if (sweep.hards == 1) {  // one linear factor: m1 = integral of t e^(lambda t)
+    all = f0[0] * m.m0 + (f1[0] - f0[0]) * m.m1;
+    without[0] = m.m0;
+  } else if (sweep.hards > 1) {
+    integrateHardFactors(lambda, sweep.hards, f0, f1, all, without, s.suffix);
+  }
+  // dc = colour/alpha * da and da = u * dx * (own factor): a volume emits colour u/alpha per unit of
+  // its fraction, times the integral of every factor (its own included).
+  const double volumeWeight = h * all;
+  double add[4];
+  for (int c = 0; c < 4; ++c) add[c] = volumeWeight * rate[c];
+  for (size_t i = 0; i < sweep.hards; ++i) {
+    const double weight = hardDx[i] * without[i];
+    for (int c = 0; c < 4; ++c) add[c] += weight * v[sweep.hard[i]].emit[c];
   }
   for (int c = 0; c < 4; ++c) sweep.acc[c] += sweep.T * add[c];
-  sweep.T *= expLambda;
+  sweep.T *= m.exp;
 }
 
 /// The sweep of a subset of points only (no additive sample), in canonical (z) order: at each
@@ -288,25 +334,25 @@ SubpixelResult flattenPoints(const std::vector<PreparedSample>& v) {
 }  // namespace
 
 SubpixelResult flattenSubset(FlattenScratch& s) {
-  std::vector<PreparedSample>& v = s.subset;
-  if (s.subsetAdditive && formAdditiveGroups(v)) return flattenGrouped(v);
-  if (std::all_of(v.begin(), v.end(), [](const PreparedSample& p) { return p.kind == SampleKind::kPoint; }))
-    return flattenPoints(v);
+  std::vector<PreparedSample>& subset = s.subset;
+  if (s.subsetAdditive && formAdditiveGroups(subset)) return flattenGrouped(subset);
+  if (std::all_of(subset.begin(), subset.end(), [](const PreparedSample& p) { return p.kind == SampleKind::kPoint; }))
+    return flattenPoints(subset);
   SubpixelResult result;
-  collectBounds(v, s.bounds);
+  const size_t boundCount = collectBounds(subset, s.bounds);
+  const PreparedSample* v = subset.data();
+  const size_t n = subset.size();
   Sweep sweep;
-
-  s.active.clear();
-  s.x.clear();
-  for (size_t b = 0; b < s.bounds.size(); ++b) {
+  openSweep(s, n, sweep);
+  for (size_t b = 0; b < boundCount; ++b) {
     const double d = s.bounds[b];
-    const double hardAtD = closeEnded(v, d, s, sweep);
+    const double hardAtD = closeEnded(v, d, sweep);
     Steps st;
-    startSamples(v, d, s, sweep, st);
+    startSamples(v, n, d, sweep, st);
     applySteps(st, hardAtD, sweep);
     if (sweep.T == 0.0) break;  // nothing behind can show
-    if (b + 1 == s.bounds.size() || s.active.empty()) continue;
-    integrateOpen(v, s.bounds[b + 1], s, sweep);
+    if (b + 1 == boundCount || sweep.volumes + sweep.hards == 0) continue;
+    integrateOpen(v, d, s.bounds[b + 1], s, sweep);
   }
   std::copy(sweep.acc, sweep.acc + 4, result.rgba);
   return result;

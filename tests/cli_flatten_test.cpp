@@ -50,6 +50,8 @@ TEST(CliTestcase, EveryCaseFlattensToTheContractValue) {
     // The JSON must carry the same typed-in values as the library's cases.
     EXPECT_EQ(rows, deep::makeTestCase(name).expected) << name;
     expectFlat(flatPath, rows, true, name);
+    // docs/toolset.md: flat EXR output is ZIP (blocks of 16 scanlines), as oiiotool writes.
+    EXPECT_EQ(deep::exr::FlatRowReader(flatPath).compression(), "zip") << name;
   }
 }
 

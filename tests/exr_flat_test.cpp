@@ -16,6 +16,7 @@
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/error.h"
@@ -126,36 +127,42 @@ std::string fileBytes(const std::string& path) {
 
 TEST(WriteFlat, BytesDoNotDependOnOpenExrThreads) {
   // writeFlat encodes on OpenEXR's thread pool; the same header written by OpenEXR with no
-  // worker threads and with four must give the same bytes (zips chunks, written in order).
+  // worker threads and with four must give the same bytes (zips and zip chunks, written in order).
   const std::string dir = scratchDir("exr_flat_threads");
   FlatImage image(Box2i{-3, 2, 97, 70}, Box2i::fromSize(100, 80), {"R", "G", "B", "A", "Z"});
   for (size_t i = 0; i < image.data.size(); ++i)
     image.data[i] = i % 5 == 4 && i % 3 == 0 ? INFINITY : std::sin(0.001f * static_cast<float>(i)) * 0.5f;
-  exr::writeFlat(dir + "/pool.exr", image);
-  for (int threads : {0, 4}) {
-    if (threads > Imf::globalThreadCount()) Imf::setGlobalThreadCount(threads);
-    const std::string path = dir + "/threads" + std::to_string(threads) + ".exr";
-    Imf::Header header(Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(99, 79)), Imath::Box2i(Imath::V2i(-3, 2), Imath::V2i(97, 70)));
-    header.compression() = Imf::ZIPS_COMPRESSION;
-    for (const std::string& name : image.channels) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
-    {
-      Imf::OutputFile file(path.c_str(), header, threads);
-      Imf::FrameBuffer fb;
-      const size_t xs = 5 * sizeof(float), ys = xs * 101;
-      for (size_t c = 0; c < 5; ++c) {
-        char* base = reinterpret_cast<char*>(image.data.data() + c) - 2 * static_cast<ptrdiff_t>(ys) + 3 * static_cast<ptrdiff_t>(xs);
-        fb.insert(image.channels[c], Imf::Slice(Imf::FLOAT, base, xs, ys));
+  const std::pair<exr::Compression, Imf::Compression> kinds[] = {{exr::Compression::kZips, Imf::ZIPS_COMPRESSION},
+                                                                 {exr::Compression::kZip, Imf::ZIP_COMPRESSION}};
+  for (const auto& [ours, imf] : kinds) {
+    const std::string pool = dir + "/pool" + std::to_string(static_cast<int>(imf)) + ".exr";
+    exr::writeFlat(pool, image, ours);
+    for (int threads : {0, 4}) {
+      if (threads > Imf::globalThreadCount()) Imf::setGlobalThreadCount(threads);
+      const std::string path = dir + "/threads" + std::to_string(threads) + ".exr";
+      Imf::Header header(Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(99, 79)), Imath::Box2i(Imath::V2i(-3, 2), Imath::V2i(97, 70)));
+      header.compression() = imf;
+      if (imf == Imf::ZIP_COMPRESSION) header.zipCompressionLevel() = 1;  // kZip: zlib level 1 (docs/flattening.md)
+      for (const std::string& name : image.channels) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+      {
+        Imf::OutputFile file(path.c_str(), header, threads);
+        Imf::FrameBuffer fb;
+        const size_t xs = 5 * sizeof(float), ys = xs * 101;
+        for (size_t c = 0; c < 5; ++c) {
+          char* base = reinterpret_cast<char*>(image.data.data() + c) - 2 * static_cast<ptrdiff_t>(ys) + 3 * static_cast<ptrdiff_t>(xs);
+          fb.insert(image.channels[c], Imf::Slice(Imf::FLOAT, base, xs, ys));
+        }
+        file.setFrameBuffer(fb);
+        file.writePixels(69);
       }
-      file.setFrameBuffer(fb);
-      file.writePixels(69);
+      EXPECT_EQ(fileBytes(path), fileBytes(pool)) << threads << " threads, compression " << imf;
     }
-    EXPECT_EQ(fileBytes(path), fileBytes(dir + "/pool.exr")) << threads << " threads";
+    const FlatImage back = exr::readFlat(pool);  // channels come back in name order
+    for (size_t c = 0; c < 5; ++c)
+      for (int y = 2; y <= 70; ++y)
+        for (int x = -3; x <= 97; ++x)
+          ASSERT_EQ(back.at(x, y, back.channelIndex(image.channels[c])), image.at(x, y, c)) << x << "," << y;
   }
-  const FlatImage back = exr::readFlat(dir + "/pool.exr");  // channels come back in name order
-  for (size_t c = 0; c < 5; ++c)
-    for (int y = 2; y <= 70; ++y)
-      for (int x = -3; x <= 97; ++x)
-        ASSERT_EQ(back.at(x, y, back.channelIndex(image.channels[c])), image.at(x, y, c)) << x << "," << y;
 }
 
 }  // namespace

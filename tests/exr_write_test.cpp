@@ -125,6 +125,22 @@ TEST(WriteDeep, RoundTripIsBitForBit) {
   EXPECT_EQ(listDir(dir), std::vector<std::string>{"awkward.deep.exr"});
 }
 
+TEST(WriteDeep, RefusesZipCompressionAndLeavesNothing) {
+  // ZIP (16-scanline blocks) is for flat files; OpenEXR's deep files allow none, rle and zips.
+  const std::string dir = scratchDir("exr_write_zip");
+  exr::WriteOptions options;
+  options.compression = exr::Compression::kZip;
+  try {
+    exr::writeDeep(dir + "/zip.deep.exr", awkwardImage(), options);
+    FAIL() << "no error for a deep file with zip compression";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("zip.deep.exr"), std::string::npos) << what;
+    EXPECT_NE(what.find("zip compression"), std::string::npos) << what;
+  }
+  EXPECT_TRUE(listDir(dir).empty());
+}
+
 TEST(WriteDeep, RealFileWithIdsAndManifestRoundTrips) {
   DEEPREF_REQUIRE_TESTDATA("openexr/src/test/bin/test_images/11.deep.exr");
   // HALF colour and Z widen exactly to FLOAT, so a re-write must read back identical.

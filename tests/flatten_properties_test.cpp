@@ -121,11 +121,11 @@ TEST(FlattenPixel, VolumeAndHardSurfaceOnOneRangeMatchTheirClosedFormInLongDoubl
   //   C = cv (u/a) integral e^(-u t) (1 - b t) dt + ch integral e^(-u t) dt
   //     = cv (u/a) (m0 - b m1) + ch m0,  m0 = (1 - e^-u)/u,  m1 = (1 - e^-u (1 + u))/u^2,
   // evaluated here in long double (for u < 1e-3 by their series), for optical depths from 1e-6
-  // to 16, on both sides of the flattener's switch from series to exp() at |lambda| = 0.5.
+  // to 16, on both sides of the flattener's switch from series to exp() at |lambda| = 1.
   std::mt19937 rng(1215);
   std::uniform_real_distribution<double> logU(std::log(1e-6), std::log(16.0));
   std::uniform_real_distribution<float> unit(0.0f, 1.0f);
-  int small = 0;
+  int small = 0, large = 0;
   for (int trial = 0; trial < 2000; ++trial) {
     DeepSample volume, hard;
     volume.z = hard.z = 1.0f + unit(rng);
@@ -138,7 +138,8 @@ TEST(FlattenPixel, VolumeAndHardSurfaceOnOneRangeMatchTheirClosedFormInLongDoubl
     hard.r = hard.a * unit(rng);
     const long double a = volume.a, b = hard.a;
     const long double u = -log1pl(-a);
-    small += u < 0.5L;
+    small += u < 1.0L;
+    large += u >= 1.0L;
     long double m0 = 0, m1 = 0;
     if (u < 1e-3L) {
       long double term = 1;  // (-u)^n / n!
@@ -158,6 +159,7 @@ TEST(FlattenPixel, VolumeAndHardSurfaceOnOneRangeMatchTheirClosedFormInLongDoubl
     EXPECT_NEAR(p.a, static_cast<double>(alpha), 1.2e-7 * static_cast<double>(alpha)) << "trial " << trial;
   }
   EXPECT_GT(small, 500);  // the series side was exercised
+  EXPECT_GT(large, 200);  // and the exp() side
 }
 
 TEST(FlattenPixel, IsInvariantToSampleOrder) {

@@ -20,7 +20,9 @@
 namespace deepref::deep::exr {
 
 enum class PixelType { kUint, kHalf, kFloat };
-enum class Compression { kNone, kRle, kZips };
+/// kZip (deflate in blocks of 16 scanlines) is for flat files only: OpenEXR's deep files allow
+/// none, rle and zips (one scanline per block), and the deep writers refuse kZip.
+enum class Compression { kNone, kRle, kZips, kZip };
 
 struct ChannelInfo {
   std::string name;
@@ -180,7 +182,7 @@ class FlatRowWriter {
   Impl* impl_;
 };
 
-/// Our compression for its name ("none", "rle", "zips"); false for any other.
+/// Our compression for its name ("none", "rle", "zips", "zip"); false for any other.
 bool compressionFromName(const std::string& name, Compression& out);
 
 /// Reads a flat (non-deep) scanline or tiled EXR: every channel as FLOAT.

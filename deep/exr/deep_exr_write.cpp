@@ -57,6 +57,8 @@ Imf::Header makeHeader(const std::string& path, const Box2i& dataWindow, const B
                        const ChannelLayout& layout, const WriteOptions& options, bool tidy,
                        const DeepImage::IdManifest& manifest) {
   if (dataWindow.isEmpty()) throw Error(path + ": cannot write a deep image with an empty data window");
+  if (options.compression == Compression::kZip)
+    throw Error(path + ": deep files cannot use zip compression (OpenEXR allows none, rle and zips for deep data)");
   detail::checkedPixelCount(path, detail::toImath(dataWindow));
   checkLayout(path, layout);
   Imf::Header header(detail::toImath(displayWindow.isEmpty() ? dataWindow : displayWindow),

@@ -60,6 +60,7 @@ Imf::Compression toImfCompression(Compression c) {
   switch (c) {
     case Compression::kNone: return Imf::NO_COMPRESSION;
     case Compression::kRle: return Imf::RLE_COMPRESSION;
+    case Compression::kZip: return Imf::ZIP_COMPRESSION;
     default: return Imf::ZIPS_COMPRESSION;
   }
 }

@@ -29,6 +29,16 @@ void insertInterleaved(Imf::FrameBuffer& fb, FlatImage& image) {
   }
 }
 
+/// The zlib level of Compression::kZip in flat files: the fastest deflate, for a file a few percent
+/// larger than at OpenEXR's default level 4 (measured in docs/flattening.md section 10).
+constexpr int kFlatZipLevel = 1;
+
+/// The header's compression; kZip deflates at zlib level kFlatZipLevel.
+void setFlatCompression(Imf::Header& header, Compression compression) {
+  header.compression() = detail::toImfCompression(compression);
+  if (compression == Compression::kZip) header.zipCompressionLevel() = kFlatZipLevel;
+}
+
 }  // namespace
 
 FlatImage readFlat(const std::string& path) {
@@ -83,7 +93,7 @@ void writeFlat(const std::string& path, const FlatImage& image, Compression comp
   detail::guarded(path, [&] {
     Imf::Header header(detail::toImath(image.displayWindow.isEmpty() ? image.dataWindow : image.displayWindow),
                        detail::toImath(image.dataWindow));
-    header.compression() = detail::toImfCompression(compression);
+    setFlatCompression(header, compression);
     for (const std::string& name : image.channels) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
     detail::insertStringAttributes(path, header, attributes);
     FlatImage& source = const_cast<FlatImage&>(image);  // OpenEXR slices take char*; writing only reads
@@ -102,6 +112,7 @@ bool compressionFromName(const std::string& name, Compression& out) {
   if (name == "none") out = Compression::kNone;
   else if (name == "rle") out = Compression::kRle;
   else if (name == "zips") out = Compression::kZips;
+  else if (name == "zip") out = Compression::kZip;
   else return false;
   return true;
 }
@@ -181,7 +192,7 @@ FlatRowWriter::FlatRowWriter(const std::string& path, const Box2i& dataWindow, c
   detail::guarded(path, [&] {
     Imf::Header header(detail::toImath(displayWindow.isEmpty() ? dataWindow : displayWindow),
                        detail::toImath(dataWindow));
-    header.compression() = detail::toImfCompression(compression);
+    setFlatCompression(header, compression);
     for (const std::string& name : channels) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
     detail::insertStringAttributes(path, header, attributes);
     impl->file = std::make_unique<Imf::OutputFile>(impl->out.tempPath().c_str(), header, detail::kExrThreads);

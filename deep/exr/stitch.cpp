@@ -225,7 +225,7 @@ StitchSummary stitchFlat(const std::vector<std::string>& parts, const std::strin
   FlatRowReader first(parts[0]);
   Compression compression = Compression::kZips;
   if (!compressionFromName(first.compression(), compression))
-    refuse(parts[0], "compression " + first.compression() + " is not one deepref writes (none, rle, zips)");
+    refuse(parts[0], "compression " + first.compression() + " is not one deepref writes (none, rle, zips, zip)");
   for (size_t i = 0; i < parts.size(); ++i) {
     if (isDeepFile(parts[i])) refuse(parts[i], "is a deep image, " + parts[0] + " is flat");
     FlatRowReader r(parts[i]);

@@ -79,7 +79,9 @@ int run(const FlattenArgs& args) {
   { AtomicOutputFile probe(out); }  // a missing or read-only folder fails before the work
   const deep::DeepImage image = deep::exr::readDeep(in, read);
   const deep::FlatImage flat = subpixels ? deep::flattenSubpixels(image) : deep::flattenImage(image, mode);
-  if (kind == FlatOutput::kExr) deep::exr::writeFlat(out, flat);
+  // ZIP (deflate in blocks of 16 scanlines, zlib level 1): less encoding time than ZIPS and a
+  // smaller file (docs/flattening.md section 10).
+  if (kind == FlatOutput::kExr) deep::exr::writeFlat(out, flat, deep::exr::Compression::kZip);
   else writePngSrgb(out, flat, png);
   std::cout << "wrote " << out << ": " << flat.width() << "x" << flat.height() << " from " << image.totalSamples()
             << " samples, " << (mode == deep::FlattenMode::kLegacy ? "legacy" : mode == deep::FlattenMode::kOpenDcx ? "OpenDCX 2.2.2" : "exact")
@@ -95,7 +97,8 @@ Runner declareFlatten(CLI::App& app) {
            "Flattens every pixel of a deep file (the exact masked flattener of docs/deep-format.md\n"
            "section 5, or with --legacy the plain in-order \"over\" that ignores masks and flags, or with\n"
            "--opendcx what OpenDCX 2.2.2 shows: docs/flattening.md section 9).\n"
-           "OUT.exr: flat FLOAT R, G, B, A, Z (and ZBack with --opendcx) with the deep file's windows. OUT.png: 8-bit sRGB of the\n"
+           "OUT.exr: flat FLOAT R, G, B, A, Z (and ZBack with --opendcx) with the deep file's windows, ZIP compression\n"
+           "(blocks of 16 scanlines, zlib level 1). OUT.png: 8-bit sRGB of the\n"
            "display window, RGBA with straight alpha, or RGB over --background.");
   app.add_option("IN.exr", args->input, "deep OpenEXR file (scanline or tiled)")->required();
   addOutput(app, args->output, "OUT", "output file: .exr or .png");
