@@ -49,7 +49,7 @@ FlattenScratch& threadScratch() {
 }  // namespace
 
 float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scratch) {
-  std::vector<PreparedSample>& out = scratch.prepared;
+  std::vector<PreparedSample>& out = scratch.unsorted;
   out.clear();
   float depth = std::numeric_limits<float>::infinity();
   for (size_t i = 0; i < count; ++i) {
@@ -77,8 +77,14 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
       if (p.alpha > 0.0) depth = std::min(depth, s.z);
     }
   }
-  // A lambda, not the function's address, so that the comparison is inlined into the sort.
-  std::sort(out.begin(), out.end(), [](const PreparedSample& x, const PreparedSample& y) { return canonicalLess(x, y); });
+  // The canonical order: indices sorted (a lambda, so that the comparison is inlined), then the
+  // samples copied once in that order, rather than moving whole samples in the sort.
+  std::vector<uint32_t>& order = scratch.order;
+  order.resize(out.size());
+  for (size_t i = 0; i < out.size(); ++i) order[i] = static_cast<uint32_t>(i);
+  std::sort(order.begin(), order.end(), [&out](uint32_t x, uint32_t y) { return canonicalLess(out[x], out[y]); });
+  scratch.prepared.clear();
+  for (uint32_t i : order) scratch.prepared.push_back(out[i]);
   return depth;
 }
 

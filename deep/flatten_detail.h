@@ -42,8 +42,9 @@ struct PreparedSample {
 /// allocation per pixel or subpixel once they have grown.
 struct FlattenScratch {
   std::vector<PreparedSample> prepared;  ///< the pixel's samples, canonical order
+  std::vector<PreparedSample> unsorted;  ///< the same in stored order (NaN depths dropped)
+  std::vector<uint32_t> order;           ///< the canonical order, as indices into `unsorted`
   std::vector<PreparedSample> subset;    ///< the samples covering one subpixel group
-  std::vector<double> bounds;            ///< sorted unique depth boundaries
   bool subsetAdditive = false;           ///< some sample of `subset` is additive
   std::vector<uint32_t> hard;            ///< indices into `subset` of the open hard samples
   std::vector<double> hardX, hardDx;     ///< their fractions at the sweep's depth, their steps over an interval
@@ -59,7 +60,8 @@ struct SubpixelResult {
   double rgba[4] = {0.0, 0.0, 0.0, 0.0};
 };
 
-/// Copies, sanitises and canonically sorts one pixel's samples into scratch.prepared:
+/// Copies, sanitises and canonically sorts one pixel's samples into scratch.prepared (through
+/// scratch.unsorted and scratch.order):
 /// NaN depths dropped, alpha clamped to [0,1], alpha-1 volumes kept as volumes,
 /// an infinite end turns the sample into a point at z. Returns the pixel depth
 /// (nearest z of a non-matte sample with alpha > 0, +inf when none).

@@ -4,6 +4,7 @@
 // docs/flattening.md for the derivation of every formula used here.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "deep/flatten_detail.h"
 
@@ -110,37 +111,6 @@ void integrateHardFactors(double lambda, size_t hardCount, const double* f0, con
   }
 }
 
-/// The sorted unique depth boundaries of the samples: every z, and every zBack of a range, in
-/// bounds[0 .. returned count) (the vector only grows, so that no call zero-fills it again).
-size_t collectBounds(const std::vector<PreparedSample>& v, std::vector<double>& bounds) {
-  // v is in canonical order, so the fronts come sorted; the (few) backs of ranges are sorted
-  // by insertion on the side, then both lists are merged, each value once.
-  constexpr size_t kSmall = 64;
-  double backs[kSmall];
-  size_t backCount = 0;
-  for (const PreparedSample& p : v) {
-    if (p.kind == SampleKind::kPoint) continue;
-    if (backCount == kSmall) {  // many ranges: sort them all
-      bounds.clear();
-      for (const PreparedSample& q : v) bounds.push_back(q.z), bounds.push_back(q.zBack);
-      std::sort(bounds.begin(), bounds.end());
-      return static_cast<size_t>(std::unique(bounds.begin(), bounds.end()) - bounds.begin());
-    }
-    size_t k = backCount++;
-    for (; k > 0 && backs[k - 1] > p.zBack; --k) backs[k] = backs[k - 1];
-    backs[k] = p.zBack;
-  }
-  if (bounds.size() < v.size() + backCount) bounds.resize(v.size() + backCount);
-  double* out = bounds.data();
-  size_t n = 0, i = 0, j = 0;
-  while (i < v.size() || j < backCount) {
-    const bool front = j == backCount || (i < v.size() && v[i].z <= backs[j]);
-    const double d = front ? v[i++].z : backs[j++];
-    if (n == 0 || out[n - 1] != d) out[n++] = d;
-  }
-  return n;
-}
-
 /// The state of the sweep between boundaries. T: product of the final factors
 /// (1 - alpha) of points passed and hard samples closed, and of every volume's
 /// factor up to the current depth. The open samples, volumes and hard samples apart (each
@@ -151,6 +121,7 @@ struct Sweep {
   double T = 1.0;
   size_t next = 0;  ///< first sample of the subset not yet started
   size_t volumes = 0, hards = 0;
+  double nextBack = 0.0;  ///< the nearest zBack of the open samples (+inf when none is open)
   double *volBack = nullptr, *volDensity = nullptr, *volRate = nullptr;
   uint32_t* hard = nullptr;
   double* hardX = nullptr;
@@ -179,11 +150,14 @@ inline double openFraction(const PreparedSample& p, double d) {
 }
 
 /// Drops the open samples that end at or before d (a hard one's whole factor moves into T) and
-/// returns the product of the remaining open hard samples' factors at d (their fractions).
+/// returns the product of the remaining open hard samples' factors at d (their fractions);
+/// sets nextBack to the nearest zBack of those remaining.
 double closeEnded(const PreparedSample* v, double d, Sweep& sweep) {
   size_t keep = 0;
+  double nextBack = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < sweep.volumes; ++i) {
     if (sweep.volBack[i] <= d) continue;
+    nextBack = std::min(nextBack, sweep.volBack[i]);
     if (keep != i) {
       sweep.volBack[keep] = sweep.volBack[i];
       sweep.volDensity[keep] = sweep.volDensity[i];
@@ -200,11 +174,13 @@ double closeEnded(const PreparedSample* v, double d, Sweep& sweep) {
       sweep.T *= 1.0 - p.alpha;
       continue;
     }
+    nextBack = std::min(nextBack, p.zBack);
     hardAtD *= hardTransmissionAt(p.alpha, sweep.hardX[i]);
     sweep.hard[keep] = sweep.hard[i];
     sweep.hardX[keep++] = sweep.hardX[i];
   }
   sweep.hards = keep;
+  sweep.nextBack = nextBack;
   return hardAtD;
 }
 
@@ -229,7 +205,7 @@ void openVolume(const PreparedSample& p, Sweep& sweep) {
 }
 
 /// Starts every sample with z <= d: points and opaque volumes into the steps, others into
-/// the open lists (a hard sample with its fraction at d).
+/// the open lists (a hard sample with its fraction at d), nextBack updated.
 void startSamples(const PreparedSample* v, size_t n, double d, Sweep& sweep, Steps& st) {
   for (; sweep.next < n && v[sweep.next].z <= d; ++sweep.next) {
     const PreparedSample& p = v[sweep.next];
@@ -248,9 +224,11 @@ void startSamples(const PreparedSample* v, size_t n, double d, Sweep& sweep, Ste
       for (int c = 0; c < 4; ++c) st.opaqueEmit[c] += density * p.emit[c];
     } else if (p.kind == SampleKind::kVolume) {
       openVolume(p, sweep);
+      sweep.nextBack = std::min(sweep.nextBack, p.zBack);
     } else {
       sweep.hard[sweep.hards] = static_cast<uint32_t>(sweep.next);
       sweep.hardX[sweep.hards++] = sweepFraction(p, d);
+      sweep.nextBack = std::min(sweep.nextBack, p.zBack);
     }
   }
 }
@@ -339,20 +317,24 @@ SubpixelResult flattenSubset(FlattenScratch& s) {
   if (std::all_of(subset.begin(), subset.end(), [](const PreparedSample& p) { return p.kind == SampleKind::kPoint; }))
     return flattenPoints(subset);
   SubpixelResult result;
-  const size_t boundCount = collectBounds(subset, s.bounds);
   const PreparedSample* v = subset.data();
   const size_t n = subset.size();
   Sweep sweep;
   openSweep(s, n, sweep);
-  for (size_t b = 0; b < boundCount; ++b) {
-    const double d = s.bounds[b];
+  // The boundaries in depth order, each once: the next is the nearer of the next sample's z
+  // (the subset is in canonical, z-first order) and the nearest zBack of the open samples.
+  double d = v[0].z;
+  for (;;) {
     const double hardAtD = closeEnded(v, d, sweep);
     Steps st;
     startSamples(v, n, d, sweep, st);
     applySteps(st, hardAtD, sweep);
     if (sweep.T == 0.0) break;  // nothing behind can show
-    if (b + 1 == boundCount || sweep.volumes + sweep.hards == 0) continue;
-    integrateOpen(v, d, s.bounds[b + 1], s, sweep);
+    const bool open = sweep.volumes + sweep.hards > 0;
+    if (sweep.next == n && !open) break;
+    const double d1 = sweep.next < n ? std::min(v[sweep.next].z, sweep.nextBack) : sweep.nextBack;
+    if (open) integrateOpen(v, d, d1, s, sweep);
+    d = d1;
   }
   std::copy(sweep.acc, sweep.acc + 4, result.rgba);
   return result;
