@@ -119,19 +119,14 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
   double sum[4] = {0.0, 0.0, 0.0, 0.0};
   for (size_t g = 0; g < groupCount; ++g) {
     const int bit = __builtin_ctzll(groups[g]);
-    scratch.subset.clear();
+    scratch.refs.clear();
     scratch.subsetAdditive = false;
-    if (groupCount == 1) {  // every sample covers every subpixel: the pixel's samples are the subset
-      scratch.subset.swap(scratch.prepared);
-      for (const detail::PreparedSample& p : scratch.subset) scratch.subsetAdditive |= p.additive;
-    } else {
-      for (const detail::PreparedSample& p : prepared) {
-        if (p.mask != 0 && !((p.mask >> bit) & 1u)) continue;
-        scratch.subset.push_back(p);
-        scratch.subsetAdditive |= p.additive;
-      }
+    for (const detail::PreparedSample& p : prepared) {
+      if (groupCount > 1 && p.mask != 0 && !((p.mask >> bit) & 1u)) continue;
+      scratch.refs.push_back(&p);
+      scratch.subsetAdditive |= p.additive;
     }
-    if (scratch.subset.empty()) continue;
+    if (scratch.refs.empty()) continue;
     const detail::SubpixelResult r = detail::flattenSubset(scratch);
     const double weight = static_cast<double>(__builtin_popcountll(groups[g])) / SubpixelMask::kBits;
     for (int c = 0; c < 4; ++c) sum[c] += weight * r.rgba[c];

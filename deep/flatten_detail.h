@@ -44,9 +44,10 @@ struct FlattenScratch {
   std::vector<PreparedSample> prepared;  ///< the pixel's samples, canonical order
   std::vector<PreparedSample> unsorted;  ///< the same in stored order (NaN depths dropped)
   std::vector<uint32_t> order;           ///< the canonical order, as indices into `unsorted`
-  std::vector<PreparedSample> subset;    ///< the samples covering one subpixel group
-  bool subsetAdditive = false;           ///< some sample of `subset` is additive
-  std::vector<uint32_t> hard;            ///< indices into `subset` of the open hard samples
+  std::vector<const PreparedSample*> refs;  ///< the samples covering one subpixel group (in `prepared`)
+  std::vector<PreparedSample> subset;    ///< a copy of them when some is additive (the grouping edits them)
+  bool subsetAdditive = false;           ///< some sample of `refs` is additive
+  std::vector<const PreparedSample*> hard;  ///< the open hard samples
   std::vector<double> hardX, hardDx;     ///< their fractions at the sweep's depth, their steps over an interval
   std::vector<double> volBack, volDensity;  ///< open volumes: zBack, optical depth per unit depth u/(zBack - z)
   std::vector<double> volRate;           ///< open volumes, 4 each: emission per unit depth and unit integral, emit v/(zBack - z)
@@ -80,7 +81,7 @@ bool formAdditiveGroups(std::vector<PreparedSample>& subset);
 /// whose members stand side by side in fractions of the subpixel.
 SubpixelResult flattenGrouped(const std::vector<PreparedSample>& subset);
 
-/// Exact flattening of the samples in scratch.subset (all covering the same
+/// Exact flattening of the samples scratch.refs points to (all covering the same
 /// subpixel, in canonical order); uses the other scratch buffers.
 SubpixelResult flattenSubset(FlattenScratch& scratch);
 

@@ -114,7 +114,7 @@ void integrateHardFactors(double lambda, size_t hardCount, const double* f0, con
 /// The state of the sweep between boundaries. T: product of the final factors
 /// (1 - alpha) of points passed and hard samples closed, and of every volume's
 /// factor up to the current depth. The open samples, volumes and hard samples apart (each
-/// list in subset order): their index in the subset and their depth fraction at the sweep's
+/// list in subset order): the sample and its depth fraction at the sweep's
 /// depth, in FlattenScratch's arrays (sized once per subset). Open hard samples' factors are
 /// linear in depth and kept apart from T.
 struct Sweep {
@@ -123,7 +123,7 @@ struct Sweep {
   size_t volumes = 0, hards = 0;
   double nextBack = 0.0;  ///< the nearest zBack of the open samples (+inf when none is open)
   double *volBack = nullptr, *volDensity = nullptr, *volRate = nullptr;
-  uint32_t* hard = nullptr;
+  const PreparedSample** hard = nullptr;
   double* hardX = nullptr;
   double acc[4] = {0.0, 0.0, 0.0, 0.0};  ///< the result so far
 };
@@ -152,7 +152,7 @@ inline double openFraction(const PreparedSample& p, double d) {
 /// Drops the open samples that end at or before d (a hard one's whole factor moves into T) and
 /// returns the product of the remaining open hard samples' factors at d (their fractions);
 /// sets nextBack to the nearest zBack of those remaining.
-double closeEnded(const PreparedSample* v, double d, Sweep& sweep) {
+double closeEnded(double d, Sweep& sweep) {
   size_t keep = 0;
   double nextBack = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < sweep.volumes; ++i) {
@@ -169,7 +169,7 @@ double closeEnded(const PreparedSample* v, double d, Sweep& sweep) {
   keep = 0;
   double hardAtD = 1.0;
   for (size_t i = 0; i < sweep.hards; ++i) {
-    const PreparedSample& p = v[sweep.hard[i]];
+    const PreparedSample& p = *sweep.hard[i];
     if (p.zBack <= d) {
       sweep.T *= 1.0 - p.alpha;
       continue;
@@ -206,9 +206,9 @@ void openVolume(const PreparedSample& p, Sweep& sweep) {
 
 /// Starts every sample with z <= d: points and opaque volumes into the steps, others into
 /// the open lists (a hard sample with its fraction at d), nextBack updated.
-void startSamples(const PreparedSample* v, size_t n, double d, Sweep& sweep, Steps& st) {
-  for (; sweep.next < n && v[sweep.next].z <= d; ++sweep.next) {
-    const PreparedSample& p = v[sweep.next];
+void startSamples(const PreparedSample* const* v, size_t n, double d, Sweep& sweep, Steps& st) {
+  for (; sweep.next < n && v[sweep.next]->z <= d; ++sweep.next) {
+    const PreparedSample& p = *v[sweep.next];
     if (p.kind == SampleKind::kPoint) {
       if (!st.havePoint) {
         st.pointAlpha = p.alpha;
@@ -226,7 +226,7 @@ void startSamples(const PreparedSample* v, size_t n, double d, Sweep& sweep, Ste
       openVolume(p, sweep);
       sweep.nextBack = std::min(sweep.nextBack, p.zBack);
     } else {
-      sweep.hard[sweep.hards] = static_cast<uint32_t>(sweep.next);
+      sweep.hard[sweep.hards] = &p;
       sweep.hardX[sweep.hards++] = sweepFraction(p, d);
       sweep.nextBack = std::min(sweep.nextBack, p.zBack);
     }
@@ -252,7 +252,7 @@ void applySteps(const Steps& st, double hardAtD, Sweep& sweep) {
 /// their densities; an open hard sample's fraction moves from d0 to d1 (computed once per
 /// boundary). With no open hard sample the integral is m0, with one f0 m0 + (f1 - f0) m1
 /// (section 3), else Gauss-Legendre.
-void integrateOpen(const PreparedSample* v, double d0, double d1, FlattenScratch& s, Sweep& sweep) {
+void integrateOpen(double d0, double d1, FlattenScratch& s, Sweep& sweep) {
   const double h = d1 - d0;
   double density = 0.0;
   double rate[4] = {0.0, 0.0, 0.0, 0.0};
@@ -263,7 +263,7 @@ void integrateOpen(const PreparedSample* v, double d0, double d1, FlattenScratch
   const double lambda = -h * density;
   double *hardDx = s.hardDx.data(), *f0 = s.hardF0.data(), *f1 = s.hardF1.data(), *without = s.hardIntegrals.data();
   for (size_t i = 0; i < sweep.hards; ++i) {
-    const PreparedSample& p = v[sweep.hard[i]];
+    const PreparedSample& p = *sweep.hard[i];
     const double x0 = sweep.hardX[i], x1 = openFraction(p, d1);
     hardDx[i] = x1 - x0;
     sweep.hardX[i] = x1;
@@ -285,7 +285,7 @@ void integrateOpen(const PreparedSample* v, double d0, double d1, FlattenScratch
   for (int c = 0; c < 4; ++c) add[c] = volumeWeight * rate[c];
   for (size_t i = 0; i < sweep.hards; ++i) {
     const double weight = hardDx[i] * without[i];
-    for (int c = 0; c < 4; ++c) add[c] += weight * v[sweep.hard[i]].emit[c];
+    for (int c = 0; c < 4; ++c) add[c] += weight * sweep.hard[i]->emit[c];
   }
   for (int c = 0; c < 4; ++c) sweep.acc[c] += sweep.T * add[c];
   sweep.T *= m.exp;
@@ -294,14 +294,14 @@ void integrateOpen(const PreparedSample* v, double d0, double d1, FlattenScratch
 /// The sweep of a subset of points only (no additive sample), in canonical (z) order: at each
 /// depth the points there merged, seen through T, then T times their 1 - alpha. The same
 /// arithmetic as the general sweep (where every open-hard factor is 1), without its bookkeeping.
-SubpixelResult flattenPoints(const std::vector<PreparedSample>& v) {
+SubpixelResult flattenPoints(const PreparedSample* const* v, size_t n) {
   SubpixelResult result;
   double T = 1.0;
-  for (size_t i = 0; i < v.size();) {
-    const double d = v[i].z;
-    double alpha = v[i].alpha, emit[4];
-    std::copy(v[i].emit, v[i].emit + 4, emit);
-    for (++i; i < v.size() && v[i].z <= d; ++i) mergeCoincident(alpha, emit, v[i].alpha, v[i].emit);
+  for (size_t i = 0; i < n;) {
+    const double d = v[i]->z;
+    double alpha = v[i]->alpha, emit[4];
+    std::copy(v[i]->emit, v[i]->emit + 4, emit);
+    for (++i; i < n && v[i]->z <= d; ++i) mergeCoincident(alpha, emit, v[i]->alpha, v[i]->emit);
     for (int c = 0; c < 4; ++c) result.rgba[c] += T * emit[c];
     T *= 1.0 - alpha;
     if (T == 0.0) break;  // nothing behind can show
@@ -312,28 +312,35 @@ SubpixelResult flattenPoints(const std::vector<PreparedSample>& v) {
 }  // namespace
 
 SubpixelResult flattenSubset(FlattenScratch& s) {
-  std::vector<PreparedSample>& subset = s.subset;
-  if (s.subsetAdditive && formAdditiveGroups(subset)) return flattenGrouped(subset);
-  if (std::all_of(subset.begin(), subset.end(), [](const PreparedSample& p) { return p.kind == SampleKind::kPoint; }))
-    return flattenPoints(subset);
+  std::vector<const PreparedSample*>& refs = s.refs;
+  if (s.subsetAdditive) {  // the additive grouping edits its samples: a copy of the subset's
+    std::vector<PreparedSample>& subset = s.subset;
+    subset.clear();
+    for (const PreparedSample* p : refs) subset.push_back(*p);
+    if (formAdditiveGroups(subset)) return flattenGrouped(subset);
+    refs.clear();
+    for (const PreparedSample& p : subset) refs.push_back(&p);
+  }
+  const PreparedSample* const* v = refs.data();
+  const size_t n = refs.size();
+  if (std::all_of(refs.begin(), refs.end(), [](const PreparedSample* p) { return p->kind == SampleKind::kPoint; }))
+    return flattenPoints(v, n);
   SubpixelResult result;
-  const PreparedSample* v = subset.data();
-  const size_t n = subset.size();
   Sweep sweep;
   openSweep(s, n, sweep);
   // The boundaries in depth order, each once: the next is the nearer of the next sample's z
   // (the subset is in canonical, z-first order) and the nearest zBack of the open samples.
-  double d = v[0].z;
+  double d = v[0]->z;
   for (;;) {
-    const double hardAtD = closeEnded(v, d, sweep);
+    const double hardAtD = closeEnded(d, sweep);
     Steps st;
     startSamples(v, n, d, sweep, st);
     applySteps(st, hardAtD, sweep);
     if (sweep.T == 0.0) break;  // nothing behind can show
     const bool open = sweep.volumes + sweep.hards > 0;
     if (sweep.next == n && !open) break;
-    const double d1 = sweep.next < n ? std::min(v[sweep.next].z, sweep.nextBack) : sweep.nextBack;
-    if (open) integrateOpen(v, d, d1, s, sweep);
+    const double d1 = sweep.next < n ? std::min(v[sweep.next]->z, sweep.nextBack) : sweep.nextBack;
+    if (open) integrateOpen(d, d1, s, sweep);
     d = d1;
   }
   std::copy(sweep.acc, sweep.acc + 4, result.rgba);
