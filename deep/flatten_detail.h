@@ -15,6 +15,9 @@ namespace deepref::deep::detail {
 
 /// A sanitised double-precision copy of one sample, ready for the sweep.
 struct PreparedSample {
+  /// User-provided, so that emplace_back() runs the member initialisers below without first
+  /// zero-filling the whole object (value-initialisation of an implicit constructor does).
+  PreparedSample() {}
   double z = 0.0, zBack = 0.0;  ///< zBack == z for points
   double alpha = 0.0;           ///< clamped to [0,1]
   /// What the sample emits: premultiplied r, g, b and the alpha it adds to the
