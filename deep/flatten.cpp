@@ -29,8 +29,9 @@ int compareTotal(double a, double b) {
 /// result cannot depend on the order samples were stored in, and coincident
 /// additive samples of one kind are adjacent.
 inline bool canonicalLess(const PreparedSample& x, const PreparedSample& y) {
-  if (int c = compareTotal(x.z, y.z)) return c < 0;
-  if (int c = compareTotal(x.zBack, y.zBack)) return c < 0;
+  // Prepared depths are never NaN (a NaN z drops the sample, a NaN zBack makes it a point at z).
+  if (x.z != y.z) return x.z < y.z;
+  if (x.zBack != y.zBack) return x.zBack < y.zBack;
   if (x.kind != y.kind) return x.kind < y.kind;
   if (x.matte != y.matte) return x.matte < y.matte;
   if (x.additive != y.additive) return x.additive < y.additive;
