@@ -78,8 +78,14 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
       if (p.alpha > 0.0) depth = std::min(depth, s.z);
     }
   }
-  // The canonical order: indices sorted (a lambda, so that the comparison is inlined), then the
-  // samples copied once in that order, rather than moving whole samples in the sort.
+  // Already in canonical order (stored files usually are sorted by depth): taken as they are.
+  auto less = [](const PreparedSample& x, const PreparedSample& y) { return canonicalLess(x, y); };
+  if (std::is_sorted(out.begin(), out.end(), less)) {
+    scratch.prepared.swap(out);
+    return depth;
+  }
+  // Otherwise indices sorted (a lambda, so that the comparison is inlined), then the samples
+  // copied once in that order, rather than moving whole samples in the sort.
   std::vector<uint32_t>& order = scratch.order;
   order.resize(out.size());
   for (size_t i = 0; i < out.size(); ++i) order[i] = static_cast<uint32_t>(i);

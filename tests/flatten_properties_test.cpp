@@ -178,6 +178,33 @@ TEST(FlattenPixel, IsInvariantToSampleOrder) {
   }
 }
 
+TEST(FlattenPixel, SortedPixelsTakeTheUnsortedPathsAnswerBitForBit) {
+  // A pixel already in the flattener's canonical order is used as stored (no sort, no copy);
+  // the same samples in reverse order go through the sort. Depths distinct, so that sorting by
+  // (z, zBack) alone is the canonical order, and every pixel takes the fast path once.
+  std::mt19937 rng(1812);
+  int sortedPixels = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::vector<DeepSample> v = randomPixel(rng, true, true);
+    for (size_t i = 0; i < v.size(); ++i) {
+      const float thickness = v[i].zBack - v[i].z;
+      v[i].z = 1.0f + 0.25f * static_cast<float>(i) + 0.01f * static_cast<float>(trial % 7);
+      v[i].zBack = v[i].z + thickness;
+    }
+    std::sort(v.begin(), v.end(), [](const DeepSample& x, const DeepSample& y) { return x.z < y.z; });
+    const FlatPixel sorted = flatten(v);
+    std::reverse(v.begin(), v.end());
+    const FlatPixel reversed = flatten(v);
+    sortedPixels += v.size() > 1;
+    EXPECT_EQ(sorted.r, reversed.r) << "trial " << trial;
+    EXPECT_EQ(sorted.g, reversed.g) << "trial " << trial;
+    EXPECT_EQ(sorted.b, reversed.b) << "trial " << trial;
+    EXPECT_EQ(sorted.a, reversed.a) << "trial " << trial;
+    EXPECT_EQ(sorted.z, reversed.z) << "trial " << trial;
+  }
+  EXPECT_GT(sortedPixels, 1000);
+}
+
 /// Splits volume or hard sample s at depth zMid into two adjacent samples that
 /// together have the same a(z) and c(z) (derivation in the test below).
 std::pair<DeepSample, DeepSample> split(const DeepSample& s, float zMid) {
