@@ -121,7 +121,7 @@ struct Sweep {
   double T = 1.0;
   size_t next = 0;  ///< first sample of the subset not yet started
   size_t volumes = 0, hards = 0;
-  double nextBack = 0.0;  ///< the nearest zBack of the open samples (+inf when none is open)
+  double nextBack = std::numeric_limits<double>::infinity();  ///< the nearest zBack of the open samples (+inf when none is open)
   double *volBack = nullptr, *volDensity = nullptr, *volRate = nullptr;
   const PreparedSample** hard = nullptr;
   double* hardX = nullptr;
@@ -153,6 +153,11 @@ inline double openFraction(const PreparedSample& p, double d) {
 /// returns the product of the remaining open hard samples' factors at d (their fractions);
 /// sets nextBack to the nearest zBack of those remaining.
 double closeEnded(double d, Sweep& sweep) {
+  if (d < sweep.nextBack) {  // nothing ends here (a front only): the open hard factors at d
+    double hardAtD = 1.0;
+    for (size_t i = 0; i < sweep.hards; ++i) hardAtD *= hardTransmissionAt(sweep.hard[i]->alpha, sweep.hardX[i]);
+    return hardAtD;
+  }
   size_t keep = 0;
   double nextBack = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < sweep.volumes; ++i) {
