@@ -113,10 +113,10 @@ void integrateHardFactors(double lambda, size_t hardCount, const double* f0, con
 
 /// The state of the sweep between boundaries. T: product of the final factors
 /// (1 - alpha) of points passed and hard samples closed, and of every volume's
-/// factor up to the current depth. The open samples, volumes and hard samples apart (each
-/// list in subset order): the sample and its depth fraction at the sweep's
-/// depth, in FlattenScratch's arrays (sized once per subset). Open hard samples' factors are
-/// linear in depth and kept apart from T.
+/// factor up to the current depth. The open samples, in two lists in subset order, in
+/// FlattenScratch's arrays (sized once per subset): each open volume's zBack, optical depth and
+/// emission per unit depth (openVolume), each open hard sample and its depth fraction at the
+/// sweep's depth. Open hard samples' factors are linear in depth and kept apart from T.
 struct Sweep {
   double T = 1.0;
   size_t next = 0;  ///< first sample of the subset not yet started
