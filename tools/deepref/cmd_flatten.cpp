@@ -97,9 +97,9 @@ Runner declareFlatten(CLI::App& app) {
            "Flattens every pixel of a deep file (the exact masked flattener of docs/deep-format.md\n"
            "section 5, or with --legacy the plain in-order \"over\" that ignores masks and flags, or with\n"
            "--opendcx what OpenDCX 2.2.2 shows: docs/flattening.md section 9).\n"
-           "OUT.exr: flat FLOAT R, G, B, A, Z (and ZBack with --opendcx) with the deep file's windows, ZIP compression\n"
-           "(blocks of 16 scanlines, zlib level 1). OUT.png: 8-bit sRGB of the\n"
-           "display window, RGBA with straight alpha, or RGB over --background.");
+           "OUT.exr: flat FLOAT R, G, B, A, Z (and ZBack with --opendcx) with the deep file's windows,\n"
+           "ZIP compression (blocks of 16 scanlines, zlib level 1). OUT.png: 8-bit sRGB of the display\n"
+           "window, RGBA with straight alpha, or RGB over --background.");
   app.add_option("IN.exr", args->input, "deep OpenEXR file (scanline or tiled)")->required();
   addOutput(app, args->output, "OUT", "output file: .exr or .png");
   CLI::Option* legacy =
