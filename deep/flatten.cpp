@@ -28,9 +28,10 @@ int compareTotal(double a, double b) {
 /// The canonical order: depth range first, then every other field, so that the
 /// result cannot depend on the order samples were stored in, and coincident
 /// additive samples of one kind are adjacent.
-bool canonicalLess(const PreparedSample& x, const PreparedSample& y) {
-  if (int c = compareTotal(x.z, y.z)) return c < 0;
-  if (int c = compareTotal(x.zBack, y.zBack)) return c < 0;
+inline bool canonicalLess(const PreparedSample& x, const PreparedSample& y) {
+  // Prepared depths are never NaN (a NaN z drops the sample, a NaN zBack makes it a point at z).
+  if (x.z != y.z) return x.z < y.z;
+  if (x.zBack != y.zBack) return x.zBack < y.zBack;
   if (x.kind != y.kind) return x.kind < y.kind;
   if (x.matte != y.matte) return x.matte < y.matte;
   if (x.additive != y.additive) return x.additive < y.additive;
@@ -49,13 +50,13 @@ FlattenScratch& threadScratch() {
 }  // namespace
 
 float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scratch) {
-  std::vector<PreparedSample>& out = scratch.prepared;
+  std::vector<PreparedSample>& out = scratch.unsorted;
   out.clear();
   float depth = std::numeric_limits<float>::infinity();
   for (size_t i = 0; i < count; ++i) {
     const DeepSample& s = samples[i];
     if (std::isnan(s.z)) continue;
-    PreparedSample p;
+    PreparedSample& p = out.emplace_back();  // built in place
     p.z = s.z;
     p.alpha = s.a > 0.0f ? std::min(1.0, static_cast<double>(s.a)) : 0.0;  // NaN -> 0
     p.matte = s.flags.matte();
@@ -76,9 +77,21 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
       p.emit[3] = p.alpha;
       if (p.alpha > 0.0) depth = std::min(depth, s.z);
     }
-    out.push_back(p);
   }
-  std::sort(out.begin(), out.end(), canonicalLess);
+  // Already in canonical order (stored files usually are sorted by depth): taken as they are.
+  auto less = [](const PreparedSample& x, const PreparedSample& y) { return canonicalLess(x, y); };
+  if (std::is_sorted(out.begin(), out.end(), less)) {
+    scratch.prepared.swap(out);
+    return depth;
+  }
+  // Otherwise indices sorted (a lambda, so that the comparison is inlined), then the samples
+  // copied once in that order, rather than moving whole samples in the sort.
+  std::vector<uint32_t>& order = scratch.order;
+  order.resize(out.size());
+  for (size_t i = 0; i < out.size(); ++i) order[i] = static_cast<uint32_t>(i);
+  std::sort(order.begin(), order.end(), [&out](uint32_t x, uint32_t y) { return canonicalLess(out[x], out[y]); });
+  scratch.prepared.clear();
+  for (uint32_t i : order) scratch.prepared.push_back(out[i]);
   return depth;
 }
 
@@ -113,19 +126,14 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
   double sum[4] = {0.0, 0.0, 0.0, 0.0};
   for (size_t g = 0; g < groupCount; ++g) {
     const int bit = __builtin_ctzll(groups[g]);
-    scratch.subset.clear();
+    scratch.refs.clear();
     scratch.subsetAdditive = false;
-    if (groupCount == 1) {  // every sample covers every subpixel: the pixel's samples are the subset
-      scratch.subset.swap(scratch.prepared);
-      for (const detail::PreparedSample& p : scratch.subset) scratch.subsetAdditive |= p.additive;
-    } else {
-      for (const detail::PreparedSample& p : prepared) {
-        if (p.mask != 0 && !((p.mask >> bit) & 1u)) continue;
-        scratch.subset.push_back(p);
-        scratch.subsetAdditive |= p.additive;
-      }
+    for (const detail::PreparedSample& p : prepared) {
+      if (groupCount > 1 && p.mask != 0 && !((p.mask >> bit) & 1u)) continue;
+      scratch.refs.push_back(&p);
+      scratch.subsetAdditive |= p.additive;
     }
-    if (scratch.subset.empty()) continue;
+    if (scratch.refs.empty()) continue;
     const detail::SubpixelResult r = detail::flattenSubset(scratch);
     const double weight = static_cast<double>(__builtin_popcountll(groups[g])) / SubpixelMask::kBits;
     for (int c = 0; c < 4; ++c) sum[c] += weight * r.rgba[c];

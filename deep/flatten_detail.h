@@ -15,6 +15,9 @@ namespace deepref::deep::detail {
 
 /// A sanitised double-precision copy of one sample, ready for the sweep.
 struct PreparedSample {
+  /// User-provided, so that emplace_back() runs the member initialisers below without first
+  /// zero-filling the whole object (value-initialisation of an implicit constructor does).
+  PreparedSample() {}
   double z = 0.0, zBack = 0.0;  ///< zBack == z for points
   double alpha = 0.0;           ///< clamped to [0,1]
   /// What the sample emits: premultiplied r, g, b and the alpha it adds to the
@@ -42,11 +45,15 @@ struct PreparedSample {
 /// allocation per pixel or subpixel once they have grown.
 struct FlattenScratch {
   std::vector<PreparedSample> prepared;  ///< the pixel's samples, canonical order
-  std::vector<PreparedSample> subset;    ///< the samples covering one subpixel group
-  std::vector<double> bounds;            ///< sorted unique depth boundaries
-  bool subsetAdditive = false;           ///< some sample of `subset` is additive
-  std::vector<size_t> active;            ///< indices into `subset` of open volumes / hards
-  std::vector<double> x, dx;             ///< per open sample: its fraction at the sweep's depth, its step
+  std::vector<PreparedSample> unsorted;  ///< the same in stored order (NaN depths dropped)
+  std::vector<uint32_t> order;           ///< the canonical order, as indices into `unsorted`
+  std::vector<const PreparedSample*> refs;  ///< the samples covering one subpixel group (in `prepared`)
+  std::vector<PreparedSample> subset;    ///< a copy of them when some is additive (the grouping edits them)
+  bool subsetAdditive = false;           ///< some sample of `refs` is additive
+  std::vector<const PreparedSample*> hard;  ///< the open hard samples
+  std::vector<double> hardX, hardDx;     ///< their fractions at the sweep's depth, their steps over an interval
+  std::vector<double> volBack, volDensity;  ///< open volumes: zBack, optical depth per unit depth u/(zBack - z)
+  std::vector<double> volRate;           ///< open volumes, 4 each: emission per unit depth and unit integral, emit v/(zBack - z)
   std::vector<double> hardF0, hardF1;    ///< open hard samples' factors (1 - a) at an interval's ends
   std::vector<double> hardIntegrals;     ///< per open hard sample: the integral without its own factor
   std::vector<double> suffix;            ///< suffix products at one quadrature node
@@ -57,7 +64,8 @@ struct SubpixelResult {
   double rgba[4] = {0.0, 0.0, 0.0, 0.0};
 };
 
-/// Copies, sanitises and canonically sorts one pixel's samples into scratch.prepared:
+/// Copies, sanitises and canonically sorts one pixel's samples into scratch.prepared (through
+/// scratch.unsorted and scratch.order):
 /// NaN depths dropped, alpha clamped to [0,1], alpha-1 volumes kept as volumes,
 /// an infinite end turns the sample into a point at z. Returns the pixel depth
 /// (nearest z of a non-matte sample with alpha > 0, +inf when none).
@@ -76,7 +84,7 @@ bool formAdditiveGroups(std::vector<PreparedSample>& subset);
 /// whose members stand side by side in fractions of the subpixel.
 SubpixelResult flattenGrouped(const std::vector<PreparedSample>& subset);
 
-/// Exact flattening of the samples in scratch.subset (all covering the same
+/// Exact flattening of the samples scratch.refs points to (all covering the same
 /// subpixel, in canonical order); uses the other scratch buffers.
 SubpixelResult flattenSubset(FlattenScratch& scratch);
 

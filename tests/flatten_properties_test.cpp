@@ -121,11 +121,11 @@ TEST(FlattenPixel, VolumeAndHardSurfaceOnOneRangeMatchTheirClosedFormInLongDoubl
   //   C = cv (u/a) integral e^(-u t) (1 - b t) dt + ch integral e^(-u t) dt
   //     = cv (u/a) (m0 - b m1) + ch m0,  m0 = (1 - e^-u)/u,  m1 = (1 - e^-u (1 + u))/u^2,
   // evaluated here in long double (for u < 1e-3 by their series), for optical depths from 1e-6
-  // to 16, on both sides of the flattener's switch from series to exp() at |lambda| = 0.5.
+  // to 16, on both sides of the flattener's switch from series to exp() at |lambda| = 1.
   std::mt19937 rng(1215);
   std::uniform_real_distribution<double> logU(std::log(1e-6), std::log(16.0));
   std::uniform_real_distribution<float> unit(0.0f, 1.0f);
-  int small = 0;
+  int small = 0, large = 0;
   for (int trial = 0; trial < 2000; ++trial) {
     DeepSample volume, hard;
     volume.z = hard.z = 1.0f + unit(rng);
@@ -138,7 +138,8 @@ TEST(FlattenPixel, VolumeAndHardSurfaceOnOneRangeMatchTheirClosedFormInLongDoubl
     hard.r = hard.a * unit(rng);
     const long double a = volume.a, b = hard.a;
     const long double u = -log1pl(-a);
-    small += u < 0.5L;
+    small += u < 1.0L;
+    large += u >= 1.0L;
     long double m0 = 0, m1 = 0;
     if (u < 1e-3L) {
       long double term = 1;  // (-u)^n / n!
@@ -158,6 +159,7 @@ TEST(FlattenPixel, VolumeAndHardSurfaceOnOneRangeMatchTheirClosedFormInLongDoubl
     EXPECT_NEAR(p.a, static_cast<double>(alpha), 1.2e-7 * static_cast<double>(alpha)) << "trial " << trial;
   }
   EXPECT_GT(small, 500);  // the series side was exercised
+  EXPECT_GT(large, 200);  // and the exp() side
 }
 
 TEST(FlattenPixel, IsInvariantToSampleOrder) {
@@ -174,6 +176,33 @@ TEST(FlattenPixel, IsInvariantToSampleOrder) {
     EXPECT_EQ(before.a, after.a) << "trial " << trial;
     EXPECT_EQ(before.z, after.z) << "trial " << trial;
   }
+}
+
+TEST(FlattenPixel, SortedPixelsTakeTheUnsortedPathsAnswerBitForBit) {
+  // A pixel already in the flattener's canonical order is used as stored (no sort, no copy);
+  // the same samples in reverse order go through the sort. Depths distinct, so that sorting by
+  // (z, zBack) alone is the canonical order, and every pixel takes the fast path once.
+  std::mt19937 rng(1812);
+  int sortedPixels = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::vector<DeepSample> v = randomPixel(rng, true, true);
+    for (size_t i = 0; i < v.size(); ++i) {
+      const float thickness = v[i].zBack - v[i].z;
+      v[i].z = 1.0f + 0.25f * static_cast<float>(i) + 0.01f * static_cast<float>(trial % 7);
+      v[i].zBack = v[i].z + thickness;
+    }
+    std::sort(v.begin(), v.end(), [](const DeepSample& x, const DeepSample& y) { return x.z < y.z; });
+    const FlatPixel sorted = flatten(v);
+    std::reverse(v.begin(), v.end());
+    const FlatPixel reversed = flatten(v);
+    sortedPixels += v.size() > 1;
+    EXPECT_EQ(sorted.r, reversed.r) << "trial " << trial;
+    EXPECT_EQ(sorted.g, reversed.g) << "trial " << trial;
+    EXPECT_EQ(sorted.b, reversed.b) << "trial " << trial;
+    EXPECT_EQ(sorted.a, reversed.a) << "trial " << trial;
+    EXPECT_EQ(sorted.z, reversed.z) << "trial " << trial;
+  }
+  EXPECT_GT(sortedPixels, 1000);
 }
 
 /// Splits volume or hard sample s at depth zMid into two adjacent samples that
