@@ -88,7 +88,8 @@ void CellRays::reset(const Fragment* fragments, size_t count, int raysPerCell) {
   for (size_t k = 0; k < lists; ++k) {
     size_t* first = items_.data() + start_[k];
     size_t* last = items_.data() + start_[k + 1];
-    std::sort(first, last, [&](size_t x, size_t y) { return rayOrderLess(fragments[x], fragments[y]); });
+    if (last - first > 1)  // a ray with one fragment (the common case) has nothing to sort
+      std::sort(first, last, [&](size_t x, size_t y) { return rayOrderLess(fragments[x], fragments[y]); });
     double h = 1.0;
     for (const size_t* i = first; i != last; ++i) {
       own_[*i] = h;

@@ -109,4 +109,13 @@ CameraRay CameraModel::generate(float rasterX, float rasterY, float lensU, float
   return ray;
 }
 
+void CameraModel::generatePixel(int pixelX, int pixelY, const SubpixelSample* samples, size_t count,
+                                CameraRay* out) const {
+  const float x = static_cast<float>(pixelX), y = static_cast<float>(pixelY);
+  for (size_t i = 0; i < count; ++i) {
+    const SubpixelSample& s = samples[i];
+    out[i] = generate(x + s.fx, y + s.fy, s.lensU, s.lensV, s.time);
+  }
+}
+
 }  // namespace deepref::renderer

@@ -12,6 +12,8 @@
 
 namespace deepref::renderer {
 
+struct SubpixelSample;  // renderer/sampler.h
+
 /// A primary ray in world space.
 struct CameraRay {
   glm::vec3 origin{0.0f};
@@ -32,6 +34,9 @@ class CameraModel {
   /// corner of the image), lens sample (u, v) in [0,1)^2 and shutter time in [0,1].
   /// Thread safe.
   CameraRay generate(float rasterX, float rasterY, float lensU, float lensV, float time) const;
+  /// generate() for `count` rays of pixel (pixelX, pixelY): out[i] is the ray of raster
+  /// position (pixelX + fx[i], pixelY + fy[i]) with samples[i]'s lens position and time.
+  void generatePixel(int pixelX, int pixelY, const SubpixelSample* samples, size_t count, CameraRay* out) const;
 
   /// Camera-to-world transform at shutter time `time` in [0,1].
   glm::mat4 cameraToWorld(float time) const;

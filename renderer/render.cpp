@@ -174,58 +174,80 @@ void shadeDicedVertices(tbb::task_arena& arena, TraceScene& traceScene, const Sh
   stats.vertexShadeSeconds = secondsSince(shadeStart);
 }
 
-/// One pixel: its 64 x raysPerCell rays to Embree as one coherent stream, their
+/// One row of one tile: every pixel's 64 x raysPerCell rays to Embree as one coherent
+/// stream (Embree traces it 64 rays at a time from its start, so each pixel's rays are
+/// traced together as when each pixel was a stream of its own), then pixel by pixel their
 /// hits into fragments ray by ray, clustered into deep samples and the beauty.
 class PixelTracer {
  public:
   PixelTracer(const TraceScene& traceScene, const RayFragmentTracer& tracer, const CameraModel& camera,
               const RenderOptions& options)
-      : traceScene_(traceScene), tracer_(tracer), camera_(camera), raysPerCell_(options.raysPerCell) {}
+      : traceScene_(traceScene), tracer_(tracer), camera_(camera), raysPerCell_(options.raysPerCell),
+        streamPixels_(std::clamp(kStreamRays / (64 * options.raysPerCell), 1, 16)) {}
 
-  /// `out` gets the pixel, `flatOut` its deep samples flattened (R G B A). Thread safe per ThreadState.
-  void trace(int x, int y, ThreadState& st, FilmPixel& out, std::array<float, 4>& flatOut) const {
-    st.film.begin();
-    const size_t k = generateRays(x, y, st);
+  /// Pixels traced as one stream: up to 16, and up to kStreamRays rays unless one pixel has more.
+  int streamPixels() const { return streamPixels_; }
+
+  /// Pixels (x0 .. x1 - 1, y): out[i] gets pixel x0 + i, flatOut[i] its deep samples
+  /// flattened (R G B A). Thread safe per ThreadState.
+  void traceRow(int x0, int x1, int y, ThreadState& st, FilmPixel* out, std::array<float, 4>* flatOut) const {
+    const size_t perPixel = static_cast<size_t>(64 * raysPerCell_);
+    const size_t k = generateRays(x0, x1, y, st);
     AccelCounters ac;
     traceScene_.accel().allHitsBatch(st.scratch.batchRays.data(), k, traceScene_.classifier(), st.scratch.batchHits,
                                      st.scratch.batchOpaque, &ac);
     st.counters.candidates += ac.candidates;
-    for (size_t i = 0; i < k; ++i) {
-      const SubpixelSample& s = st.samples[i];
-      const size_t first = st.film.fragments().size();
-      tracer_.fragmentsFromHits(st.cameraRays[i], s.time, s.cell, s.ray, st.scratch.batchHits[i],
-                                st.scratch.batchOpaque[i] != 0, st.scratch, st.film.fragments(), st.counters);
-      st.film.endRay(first);
+    for (int x = x0; x < x1; ++x) {
+      const size_t p = static_cast<size_t>(x - x0), r0 = p * perPixel;
+      st.film.begin();
+      for (size_t i = r0; i < r0 + perPixel; ++i) {
+        const SubpixelSample& s = st.samples[i];
+        const size_t first = st.film.fragments().size();
+        tracer_.fragmentsFromHits(st.cameraRays[i], s.time, s.cell, s.ray, st.scratch.batchHits[i],
+                                  st.scratch.batchOpaque[i] != 0, st.scratch, st.film.fragments(), st.counters);
+        st.film.endRay(first);
+      }
+      FilmPixel& px = out[p];
+      st.film.finish(64 * raysPerCell_, px);
+      flatOut[p] = {px.bound.flat[0], px.bound.flat[1], px.bound.flat[2], px.bound.flat[3]};
     }
-    st.film.finish(64 * raysPerCell_, out);
-    flatOut = {out.bound.flat[0], out.bound.flat[1], out.bound.flat[2], out.bound.flat[3]};
   }
 
  private:
-  /// The pixel's subpixel samples, camera rays and Embree rays into `st`; returns their count.
-  size_t generateRays(int x, int y, ThreadState& st) const {
+  /// The row's subpixel samples, camera rays and Embree rays into `st`, pixel after
+  /// pixel; returns their count.
+  size_t generateRays(int x0, int x1, int y, ThreadState& st) const {
     PixelSampler& sampler = st.sampler;
-    sampler.moveTo(x, y);
-    const size_t count = static_cast<size_t>(64 * raysPerCell_);
+    const size_t perPixel = static_cast<size_t>(64 * raysPerCell_);
+    const size_t count = perPixel * static_cast<size_t>(x1 - x0);
     st.samples.resize(count);
     st.cameraRays.resize(count);
     st.scratch.batchRays.resize(count);
-    size_t k = 0;
-    for (int cell = 0; cell < 64; ++cell)
-      for (int r = 0; r < raysPerCell_; ++r, ++k) {
-        st.samples[k] = sampler.sample(cell, r);
-        const SubpixelSample& s = st.samples[k];
-        st.cameraRays[k] = camera_.generate(static_cast<float>(x) + s.fx, static_cast<float>(y) + s.fy, s.lensU,
-                                            s.lensV, s.time);
-        st.scratch.batchRays[k] = toAccelRay(st.cameraRays[k], s.time);
-      }
-    return k;
+    for (int x = x0; x < x1; ++x) {
+      const size_t r0 = static_cast<size_t>(x - x0) * perPixel;
+      sampler.moveTo(x, y);
+      sampler.samplePixel(&st.samples[r0]);
+      camera_.generatePixel(x, y, &st.samples[r0], perPixel, &st.cameraRays[r0]);
+    }
+    for (size_t i = 0; i < count; ++i) {
+      const CameraRay& c = st.cameraRays[i];
+      AccelRay& a = st.scratch.batchRays[i];
+      a.origin = c.origin;
+      a.direction = c.direction;
+      a.tnear = c.tnear;
+      a.tfar = c.tfar;
+      a.time = st.samples[i].time;
+      a.cullBackFaces = true;
+    }
+    return count;
   }
 
   const TraceScene& traceScene_;
   const RayFragmentTracer& tracer_;
+  static constexpr int kStreamRays = 1024;
   const CameraModel& camera_;
   const int raysPerCell_;
+  const int streamPixels_;
 };
 
 /// Band slots: band b is traced into slot b % kBandSlots while band b - 1 is
@@ -326,9 +348,10 @@ void traceBand(const PixelTracer& tracer, ThreadStates& states, BandBuffers& buf
   tbb::parallel_for(0, tilesX * rows, 1, [&](int item) {
     ThreadState& st = states.local();
     const int y = item / tilesX, x0 = (item % tilesX) * tile, x1 = std::min(width, x0 + tile);
-    for (int x = x0; x < x1; ++x) {
-      const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
-      tracer.trace(x0Region + x, y0 + y, st, buffers.pixels_[slot][i], buffers.flat_[slot][i]);
+    for (int xs = x0; xs < x1; xs += tracer.streamPixels()) {
+      const int xe = std::min(x1, xs + tracer.streamPixels());
+      const size_t i = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(xs);
+      tracer.traceRow(x0Region + xs, x0Region + xe, y0 + y, st, &buffers.pixels_[slot][i], &buffers.flat_[slot][i]);
     }
   });
 }

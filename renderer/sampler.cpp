@@ -124,6 +124,12 @@ SubpixelSample PixelSampler::sample(int cell, int ray) const {
   return s;
 }
 
+void PixelSampler::samplePixel(SubpixelSample* out) const {
+  size_t k = 0;
+  for (int cell = 0; cell < 64; ++cell)
+    for (int r = 0; r < raysPerCell_; ++r) out[k++] = sample(cell, r);
+}
+
 void squareToDisk(float u, float v, float& x, float& y) {
   const float a = 2.0f * u - 1.0f, b = 2.0f * v - 1.0f;
   if (a == 0.0f && b == 0.0f) {

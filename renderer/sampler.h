@@ -43,6 +43,8 @@ class PixelSampler {
   int rayCount() const { return 64 * raysPerCell_; }
   /// Ray `ray` of cell `cell`: jittered uniformly inside the cell; time and lens stratified.
   SubpixelSample sample(int cell, int ray) const;
+  /// Every ray of the pixel, out[cell * raysPerCell + ray] = sample(cell, ray) (rayCount() of them).
+  void samplePixel(SubpixelSample* out) const;
 
  private:
   int x_, y_, raysPerCell_;

@@ -226,3 +226,60 @@ TEST(Accel, RejectsOutOfRangeIndices) {
 }
 
 }  // namespace
+
+// Always-opaque single-sided meshes run no filter: a culling query traces them unculled
+// and traces a chunk again, culled, where a closest hit may be a back face. Squares on
+// the rays' path (down -z through x in [-0.9, 0.9], y = 0.1): instance 0 faces away
+// (winding flipped: normal -z) at z = -2 over x in [-2.5, -0.5]; instance 1 is the +z
+// square turned half a turn about y (normal -z), at z = -3, with two transforms over
+// the shutter (a moving instance, still in place); instance 2 faces the rays at z = -5.
+// Culling rays see only instance 2 (t = 5); the others see the first square on the way.
+TEST(Accel, AlwaysOpaqueSingleSidedMeshesCullBackFacesInEveryQuery) {
+  Accel accel(1);
+  AccelMesh front = squareMesh(false);
+  front.alwaysOpaque = true;
+  front.cullBackFaces = true;
+  const std::vector<uint32_t> flipped = {0, 2, 1, 0, 3, 2};
+  AccelMesh back = front;
+  back.indices = flipped.data();
+  const int f = accel.addMesh(front), b = accel.addMesh(back);
+  accel.addInstance(b, {translate(-1.5f, 0, -2)});
+  glm::mat4 turned = translate(0, 0, -3);
+  turned[0] = glm::vec4(-1, 0, 0, 0);  // half a turn about y: x -> -x, z -> -z
+  turned[2] = glm::vec4(0, 0, -1, 0);
+  accel.addInstance(f, {turned, turned});
+  accel.addInstance(f, {translate(0, 0, -5)});
+  accel.commit();
+  ByInstance c;
+  c.kinds = {HitKind::kOpaque, HitKind::kOpaque, HitKind::kOpaque};
+  std::vector<AccelRay> rays;
+  for (int i = 0; i < 150; ++i) {  // three Embree chunks of 64 rays, the last one short
+    AccelRay r = downZ(-0.9f + 1.8f * static_cast<float>(i) / 149.0f, 0.1f, static_cast<float>(i % 7) / 7.0f);
+    r.origin.z = 1.0f;
+    r.tnear = 0.0f;
+    rays.push_back(r);
+  }
+  std::vector<std::vector<AccelHit>> batch;
+  std::vector<uint8_t> opaque;
+  accel.allHitsBatch(rays.data(), rays.size(), c, batch, opaque);
+  for (size_t i = 0; i < rays.size(); ++i) {
+    ASSERT_EQ(batch[i].size(), 1u) << i;
+    EXPECT_EQ(batch[i][0].instance, 2u) << i;
+    EXPECT_FLOAT_EQ(batch[i][0].t, 6.0f) << i;
+    EXPECT_TRUE(opaque[i]) << i;
+    std::vector<AccelHit> single;
+    EXPECT_TRUE(accel.allHits(rays[i], c, single));
+    ASSERT_EQ(single.size(), 1u) << i;
+    EXPECT_EQ(single[0].instance, 2u) << i;
+    AccelHit h;
+    ASSERT_TRUE(accel.closestHit(rays[i], h));
+    EXPECT_EQ(h.instance, 2u) << i;
+    EXPECT_FLOAT_EQ(h.t, 6.0f) << i;
+    AccelRay seesAll = rays[i];  // as shadow rays: both sides
+    seesAll.cullBackFaces = false;
+    ASSERT_TRUE(accel.closestHit(seesAll, h));
+    const bool overFirst = rays[i].origin.x < -0.5f;
+    EXPECT_EQ(h.instance, overFirst ? 0u : 1u) << i;
+    EXPECT_FLOAT_EQ(h.t, overFirst ? 3.0f : 4.0f) << i;
+  }
+}

@@ -40,6 +40,11 @@ struct GeometryInfo {
   bool opaque = false;     // hits are accepted as they are (only culling runs)
   bool cull = false;       // single-sided
   bool frontOnly = false;  // spheres and curves: exit hits are never hits, whatever the ray
+  /// Always-opaque single-sided faces: no geometry filter. A culling query traces them
+  /// unculled and checks the closest hit's side afterwards; a chunk of rays whose hit may
+  /// be a back face is traced again with cullFilter as the context filter, so the result
+  /// is the culled traversal's (see Accel::Impl::cullChunks).
+  bool lazyCull = false;
 };
 
 // A back face: the ray runs along the face's counter-clockwise normal. Embree's Ng is
@@ -84,6 +89,16 @@ void intersectFilter(const RTCFilterFunctionNArguments* args) {
   }
 }
 
+/// The context filter of a culling retrace: the back faces of lazy-cull meshes are
+/// not there (what intersectFilter does for the other single-sided meshes).
+void cullFilter(const RTCFilterFunctionNArguments* args) {
+  const auto* info = static_cast<const GeometryInfo*>(args->geometryUserPtr);
+  if (info == nullptr || !info->lazyCull) return;
+  const unsigned n = args->N;
+  for (unsigned i = 0; i < n; ++i)
+    if (args->valid[i] == -1 && backFacing(args, n, i)) args->valid[i] = 0;
+}
+
 bool hitLess(const AccelHit& a, const AccelHit& b) {
   if (a.t != b.t) return a.t < b.t;
   if (a.instance != b.instance) return a.instance < b.instance;
@@ -98,9 +113,13 @@ struct Accel::Impl {
   std::vector<RTCScene> prototypes;
   std::vector<size_t> prototypeFaces;
   std::vector<bool> prototypeOpaque;
+  std::vector<bool> prototypeLazyCull;
   std::vector<std::unique_ptr<GeometryInfo>> geometryInfo;  // user data of the filter, stable addresses
   std::vector<RTCGeometry> instances;
   std::vector<int> instanceMesh;
+  std::vector<uint8_t> instanceLazyCull;     // its mesh is lazy-cull (GeometryInfo::lazyCull)
+  std::vector<uint8_t> instanceMoves;        // more than one transform over the shutter
+  std::vector<glm::mat3> instanceWorldToLocal;  // still instances: the inverse of the linear part
   bool committed = false;
   std::mutex errorMutex;
   std::string firstError;
@@ -122,6 +141,8 @@ struct Accel::Impl {
     if (!message.empty()) throw Error("embree: " + what + ": " + message);
   }
   void initContext(QueryContext& ctx) const { rtcInitIntersectContext(&ctx.base); }
+  bool mayBeBackFace(const RTCRayHit& rh) const;
+  void cullChunks(RTCRayHit* stream, const AccelRay* rays, size_t count, QueryContext& ctx) const;
   RTCGeometry newMeshGeometry(const AccelMesh& mesh, const std::string& where);
   RTCGeometry newPointGeometry(const AccelMesh& mesh, const std::string& where);
 
@@ -266,18 +287,24 @@ int Accel::addMesh(const AccelMesh& mesh) {
   info->opaque = mesh.alwaysOpaque;
   info->cull = mesh.cullBackFaces;
   info->frontOnly = !faces;
+  info->lazyCull = faces && mesh.alwaysOpaque && mesh.cullBackFaces;
+  const bool lazyCull = info->lazyCull;
   rtcSetGeometryUserData(geom, info.get());
   impl_->geometryInfo.push_back(std::move(info));
-  if (!mesh.alwaysOpaque || mesh.cullBackFaces || !faces) rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
+  if (!mesh.alwaysOpaque || !faces) rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
   rtcCommitGeometry(geom);
   RTCScene scene = rtcNewScene(impl_->device);
-  rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
+  // A lazy-cull mesh has no geometry filter; the flag lets a culling retrace run cullFilter
+  // as the context filter (and keeps Embree's filter-capable kernels, as with a geometry filter).
+  rtcSetSceneFlags(scene, lazyCull ? RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION
+                                   : RTC_SCENE_FLAG_ROBUST);
   rtcAttachGeometryByID(scene, geom, 0);
   rtcReleaseGeometry(geom);  // the scene holds it now
   rtcCommitScene(scene);
   impl_->prototypes.push_back(scene);
   impl_->prototypeFaces.push_back(mesh.faceCount);
   impl_->prototypeOpaque.push_back(mesh.alwaysOpaque);
+  impl_->prototypeLazyCull.push_back(lazyCull);
   impl_->check("building the BVH of " + where);
   return static_cast<int>(impl_->prototypes.size() - 1);
 }
@@ -303,6 +330,9 @@ uint32_t Accel::addInstance(int mesh, const std::vector<glm::mat4>& transforms) 
   rtcAttachGeometryByID(impl_->top, inst, id);
   impl_->instances.push_back(inst);  // keeps our reference for instanceTransform()
   impl_->instanceMesh.push_back(mesh);
+  impl_->instanceLazyCull.push_back(impl_->prototypeLazyCull[static_cast<size_t>(mesh)] ? 1 : 0);
+  impl_->instanceMoves.push_back(transforms.size() > 1 ? 1 : 0);
+  impl_->instanceWorldToLocal.push_back(glm::inverse(glm::mat3(transforms.front())));
   impl_->check("adding instance " + std::to_string(id));
   return id;
 }
@@ -369,7 +399,59 @@ void fillRay(const AccelRay& in, RTCRayHit& rh) {
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
 }
 
+/// Rays Embree traces together in a coherent stream (its MAX_INTERNAL_STREAM_SIZE): a
+/// stream is traced chunk by chunk from its start, each chunk on its own.
+constexpr size_t kEmbreeChunk = 64;
+
 }  // namespace
+
+// Whether the closest hit of a culling query may be a back face of a lazy-cull mesh: the
+// side test of backFacing() on the ray in the instance's space, with a margin (1e-4 of
+// |d| |Ng|) far wider than the round-off between this transform and Embree's, so that
+// every hit the filter would have culled is caught (and some grazing front faces).
+bool Accel::Impl::mayBeBackFace(const RTCRayHit& rh) const {
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+  const size_t inst = rh.hit.instID[0];
+  if (!instanceLazyCull[inst]) return false;
+  const glm::vec3 world(rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z);
+  glm::vec3 local;
+  if (instanceMoves[inst]) {
+    glm::mat4 m(1.0f);
+    rtcGetGeometryTransform(instances[inst], rh.ray.time, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR, &m[0][0]);
+    local = glm::inverse(glm::mat3(m)) * world;
+  } else {
+    local = instanceWorldToLocal[inst] * world;
+  }
+  const glm::vec3 ng(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+  const float d = glm::dot(local, ng);
+  return !(d < -1e-4f * glm::length(local) * glm::length(ng));
+}
+
+// The culled result for every chunk of the stream (kEmbreeChunk rays from its start, as
+// Embree traces them) holding a ray whose unculled closest hit may be a back face: the
+// chunk again, exactly as it was traced with culling by a geometry filter (same rays, same
+// chunk, the same filter-capable kernels), cullFilter as the context filter. Elsewhere
+// the unculled closest hit is a front face, and then it is the culled traversal's hit.
+void Accel::Impl::cullChunks(RTCRayHit* stream, const AccelRay* rays, size_t count, QueryContext& ctx) const {
+  for (size_t c = 0; c < count; c += kEmbreeChunk) {
+    const size_t n = std::min(kEmbreeChunk, count - c);
+    bool again = false;
+    for (size_t i = c; i < c + n && !again; ++i) again = mayBeBackFace(stream[i]);
+    if (!again) continue;
+    for (size_t i = c; i < c + n; ++i) {
+      const unsigned id = stream[i].ray.id;
+      fillRay(rays[i], stream[i]);
+      stream[i].ray.id = id;
+      if (ctx.hits != nullptr) ctx.hits[id].clear();
+    }
+    ctx.base.filter = &cullFilter;
+    if (n == 1 && count == 1)
+      rtcIntersect1(top, &ctx.base, stream + c);
+    else
+      rtcIntersect1M(top, &ctx.base, stream + c, static_cast<unsigned>(n), sizeof(RTCRayHit));
+    ctx.base.filter = nullptr;
+  }
+}
 
 bool Accel::closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counters) const {
   QueryContext ctx;
@@ -378,6 +460,7 @@ bool Accel::closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counte
   RTCRayHit rh;
   fillRay(ray, rh);
   rtcIntersect1(impl_->top, &ctx.base, &rh);
+  if (ctx.cull) impl_->cullChunks(&rh, &ray, 1, ctx);
   if (counters) ++counters->queries;
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
   hit = rayHit(rh);
@@ -395,6 +478,7 @@ bool Accel::allHits(const AccelRay& ray, const HitClassifier& classifier, std::v
   RTCRayHit rh;
   fillRay(ray, rh);
   rtcIntersect1(impl_->top, &ctx.base, &rh);
+  if (ctx.cull) impl_->cullChunks(&rh, &ray, 1, ctx);
   if (counters) {
     ++counters->queries;
     counters->candidates += ctx.candidates;
@@ -422,6 +506,7 @@ void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier
   ctx.hits = hits.data();
   if (count > 0)
     rtcIntersect1M(impl_->top, &ctx.base, stream.data(), static_cast<unsigned>(count), sizeof(RTCRayHit));
+  if (ctx.cull) impl_->cullChunks(stream.data(), rays, count, ctx);
   if (counters) {
     counters->queries += count;
     counters->candidates += ctx.candidates;
