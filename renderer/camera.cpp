@@ -109,7 +109,8 @@ CameraRay CameraModel::generate(float rasterX, float rasterY, float lensU, float
   return ray;
 }
 
-void CameraModel::generatePixel(int pixelX, int pixelY, const SubpixelSample* samples, size_t count,
+// flatten: generate() inlined into the loop (the same arithmetic, the transform loaded once).
+__attribute__((flatten)) void CameraModel::generatePixel(int pixelX, int pixelY, const SubpixelSample* samples, size_t count,
                                 CameraRay* out) const {
   const float x = static_cast<float>(pixelX), y = static_cast<float>(pixelY);
   for (size_t i = 0; i < count; ++i) {

@@ -124,7 +124,8 @@ SubpixelSample PixelSampler::sample(int cell, int ray) const {
   return s;
 }
 
-void PixelSampler::samplePixel(SubpixelSample* out) const {
+// flatten: sample() inlined into the loop (the same arithmetic; nothing per ray is a call).
+__attribute__((flatten)) void PixelSampler::samplePixel(SubpixelSample* out) const {
   size_t k = 0;
   for (int cell = 0; cell < 64; ++cell)
     for (int r = 0; r < raysPerCell_; ++r) out[k++] = sample(cell, r);

@@ -423,8 +423,8 @@ bool Accel::Impl::mayBeBackFace(const RTCRayHit& rh) const {
     local = instanceWorldToLocal[inst] * world;
   }
   const glm::vec3 ng(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
-  const float d = glm::dot(local, ng);
-  return !(d < -1e-4f * glm::length(local) * glm::length(ng));
+  const float d = glm::dot(local, ng);  // d < -1e-4 |local| |ng|, without the square roots:
+  return !(d < 0.0f && d * d > 1e-8f * glm::dot(local, local) * glm::dot(ng, ng));
 }
 
 // The culled result for every chunk of the stream (kEmbreeChunk rays from its start, as
