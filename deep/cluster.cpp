@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -55,10 +56,19 @@ struct Cluster {
 /// into one word in that order) beside the fragment's index, so that the sort reads
 /// contiguous keys and reaches the fragments only for ties of all three.
 struct SortKey {
-  float z, zBack;
+  uint64_t depths;      ///< z then zBack, each as orderedBits(): integer order = float order
   uint32_t cellRayHit;
-  size_t index;
+  uint32_t index;
 };
+
+/// The bits of a depth (never NaN: detail::checkFragments) as an unsigned integer whose
+/// order is the float order, -0 and +0 alike (-0 + 0 is +0).
+uint32_t orderedBits(float v) {
+  const float w = v + 0.0f;
+  uint32_t u;
+  std::memcpy(&u, &w, sizeof u);
+  return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
+}
 
 /// Everything clusterPixel() needs besides its output, per thread and reused:
 /// no allocation once the buffers have grown to the largest pixel seen.
@@ -295,11 +305,11 @@ void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
     if (!(s.rays.ownHoldout(i) > 0.0)) continue;
     const Fragment& f = fragments[i];
     const uint32_t packed = (uint32_t{f.cell} << 24) | (uint32_t{f.ray} << 16) | uint32_t{f.hit};
-    s.keys.push_back(SortKey{f.z, f.zBack, packed, i});
+    const uint64_t depths = (uint64_t{orderedBits(f.z)} << 32) | orderedBits(f.zBack);
+    s.keys.push_back(SortKey{depths, packed, static_cast<uint32_t>(i)});
   }
   std::sort(s.keys.begin(), s.keys.end(), [&](const SortKey& x, const SortKey& y) {
-    if (x.z != y.z) return x.z < y.z;
-    if (x.zBack != y.zBack) return x.zBack < y.zBack;
+    if (x.depths != y.depths) return x.depths < y.depths;
     if (x.cellRayHit != y.cellRayHit) return x.cellRayHit < y.cellRayHit;
     if (detail::fragmentLess(fragments[x.index], fragments[y.index])) return true;
     if (detail::fragmentLess(fragments[y.index], fragments[x.index])) return false;

@@ -238,7 +238,7 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
   const float tEnd = stopped && !hits.empty() ? hits.back().t : ray.tfar;
   collectVolumes(volumes_, ray, tEnd, scratch);
 
-  const float dirLength = glm::length(ray.direction);
+  const float dirLength = volumes_.empty() ? 0.0f : glm::length(ray.direction);  // only volumes use it
   const float maxOpticalDepth = maxOpticalDepth_;
   RayState st{out, out.size(), cell, rayIndex, cray.depthPerT};
   float position = ray.tnear;

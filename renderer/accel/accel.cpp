@@ -117,6 +117,8 @@ struct Accel::Impl {
   std::vector<std::unique_ptr<GeometryInfo>> geometryInfo;  // user data of the filter, stable addresses
   std::vector<RTCGeometry> instances;
   std::vector<int> instanceMesh;
+  std::vector<uint8_t> instanceOpaque;       // its mesh is always opaque
+  bool anyLazyCull = false;                  // some instance's mesh is lazy-cull
   std::vector<uint8_t> instanceLazyCull;     // its mesh is lazy-cull (GeometryInfo::lazyCull)
   std::vector<uint8_t> instanceMoves;        // more than one transform over the shutter
   std::vector<glm::mat3> instanceWorldToLocal;  // still instances: the inverse of the linear part
@@ -330,7 +332,9 @@ uint32_t Accel::addInstance(int mesh, const std::vector<glm::mat4>& transforms) 
   rtcAttachGeometryByID(impl_->top, inst, id);
   impl_->instances.push_back(inst);  // keeps our reference for instanceTransform()
   impl_->instanceMesh.push_back(mesh);
+  impl_->instanceOpaque.push_back(impl_->prototypeOpaque[static_cast<size_t>(mesh)] ? 1 : 0);
   impl_->instanceLazyCull.push_back(impl_->prototypeLazyCull[static_cast<size_t>(mesh)] ? 1 : 0);
+  impl_->anyLazyCull = impl_->anyLazyCull || impl_->instanceLazyCull.back() != 0;
   impl_->instanceMoves.push_back(transforms.size() > 1 ? 1 : 0);
   impl_->instanceWorldToLocal.push_back(glm::inverse(glm::mat3(transforms.front())));
   impl_->check("adding instance " + std::to_string(id));
@@ -433,6 +437,7 @@ bool Accel::Impl::mayBeBackFace(const RTCRayHit& rh) const {
 // chunk, the same filter-capable kernels), cullFilter as the context filter. Elsewhere
 // the unculled closest hit is a front face, and then it is the culled traversal's hit.
 void Accel::Impl::cullChunks(RTCRayHit* stream, const AccelRay* rays, size_t count, QueryContext& ctx) const {
+  if (!anyLazyCull) return;
   for (size_t c = 0; c < count; c += kEmbreeChunk) {
     const size_t n = std::min(kEmbreeChunk, count - c);
     bool again = false;
@@ -520,7 +525,7 @@ bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, std
   // at most one recorded hit keeps it; a lone hit on an always-opaque mesh is the result.
   if (!opaque && hits.size() <= 1) return false;
   const bool alwaysOpaqueHit =
-      opaque && impl_->prototypeOpaque[static_cast<size_t>(impl_->instanceMesh[rh.hit.instID[0]])];
+      opaque && impl_->instanceOpaque[rh.hit.instID[0]] != 0;
   if (alwaysOpaqueHit) {
     // An always-opaque mesh ran no filter, so its hit is only in the ray.
     const bool alone = hits.empty();
@@ -537,7 +542,7 @@ bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, std
     AccelHit h = hits[i];
     if (opaque && h.t >= rh.ray.tfar) {
       if (h.t > rh.ray.tfar) break;
-      const bool alwaysOpaque = impl_->prototypeOpaque[static_cast<size_t>(impl_->instanceMesh[h.instance])];
+      const bool alwaysOpaque = impl_->instanceOpaque[h.instance] != 0;
       if (!alwaysOpaque && classifier.classify(h) != HitKind::kOpaque) continue;
       placedOpaque = true;
     }
