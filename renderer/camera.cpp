@@ -75,6 +75,10 @@ glm::mat4 CameraModel::cameraToWorld(float time) const {
 }
 
 CameraRay CameraModel::generate(float rasterX, float rasterY, float lensU, float lensV, float time) const {
+  return generateAt(rasterX, rasterY, lensU, lensV, time);
+}
+
+__attribute__((always_inline)) inline CameraRay CameraModel::generateAt(float rasterX, float rasterY, float lensU, float lensV, float time) const {
   const float ndcX = 2.0f * rasterX / static_cast<float>(width_) - 1.0f;
   const float ndcY = 1.0f - 2.0f * rasterY / static_cast<float>(height_);
   glm::vec3 origin(0.0f), direction(0.0f, 0.0f, -1.0f);
@@ -109,13 +113,12 @@ CameraRay CameraModel::generate(float rasterX, float rasterY, float lensU, float
   return ray;
 }
 
-// flatten: generate() inlined into the loop (the same arithmetic, the transform loaded once).
-__attribute__((flatten)) void CameraModel::generatePixel(int pixelX, int pixelY, const SubpixelSample* samples, size_t count,
+void CameraModel::generatePixel(int pixelX, int pixelY, const SubpixelSample* samples, size_t count,
                                 CameraRay* out) const {
   const float x = static_cast<float>(pixelX), y = static_cast<float>(pixelY);
   for (size_t i = 0; i < count; ++i) {
     const SubpixelSample& s = samples[i];
-    out[i] = generate(x + s.fx, y + s.fy, s.lensU, s.lensV, s.time);
+    out[i] = generateAt(x + s.fx, y + s.fy, s.lensU, s.lensV, s.time);  // inlined: no call per ray
   }
 }
 

@@ -45,6 +45,8 @@ class CameraModel {
   const Camera& camera() const { return camera_; }
 
  private:
+  /// generate()'s body, inline for generatePixel() (defined and used in camera.cpp only).
+  inline CameraRay generateAt(float rasterX, float rasterY, float lensU, float lensV, float time) const;
   const Scene& scene_;
   Camera camera_;
   int width_, height_;

@@ -14,9 +14,9 @@ namespace {
 
 bool isVolumePiece(const deep::Fragment& f) { return !f.flags.hardSurface() && f.z < f.zBack; }
 
-}  // namespace
-
-RayComposite compositeRay(const deep::Fragment* fragments, size_t count) {
+/// compositeRay()'s body, internal so that endRay() inlines it (-fPIC keeps GCC from
+/// inlining an exported function, which could be interposed).
+RayComposite composite(const deep::Fragment* fragments, size_t count) {
   RayComposite out;
   double transmittance = 1.0;
   size_t i = 0;
@@ -67,6 +67,10 @@ RayComposite compositeRay(const deep::Fragment* fragments, size_t count) {
   return out;
 }
 
+}  // namespace
+
+RayComposite compositeRay(const deep::Fragment* fragments, size_t count) { return composite(fragments, count); }
+
 void PixelFilm::begin() {
   fragments_.clear();
   sum_[0] = sum_[1] = sum_[2] = sum_[3] = 0.0;
@@ -76,7 +80,7 @@ void PixelFilm::begin() {
 
 void PixelFilm::endRay(size_t firstOfRay) {
   if (firstOfRay > fragments_.size()) throw Error("film: ray starts after the end of the fragment list");
-  const RayComposite c = compositeRay(fragments_.data() + firstOfRay, fragments_.size() - firstOfRay);
+  const RayComposite c = composite(fragments_.data() + firstOfRay, fragments_.size() - firstOfRay);
   sum_[0] += c.r;
   sum_[1] += c.g;
   sum_[2] += c.b;

@@ -228,7 +228,12 @@ void emitVolumes(float a, float b, double dirLength, float maxOpticalDepth, cons
 size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, int cell, int rayIndex,
                                             std::vector<AccelHit>& hits, bool opaque, RayScratch& scratch,
                                             std::vector<deep::Fragment>& out, RayCounters& counters) const {
-  const AccelRay ray = toAccelRay(cray, time);
+  AccelRay ray;  // toAccelRay(cray, time), written out: an exported function is not inlined (-fPIC)
+  ray.origin = cray.origin;
+  ray.direction = cray.direction;
+  ray.tnear = cray.tnear;
+  ray.tfar = cray.tfar;
+  ray.time = time;
   bool stopped = opaque;
   ++counters.primaryRays;
   if (hits.size() > static_cast<size_t>(settings_.maxLayers)) {

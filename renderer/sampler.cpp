@@ -97,7 +97,9 @@ void PixelSampler::moveTo(int pixelX, int pixelY) {
   permutation(rayCount(), x_, y_, kLensPermutation, seed_, lensStrata_);
 }
 
-SubpixelSample PixelSampler::sample(int cell, int ray) const {
+SubpixelSample PixelSampler::sample(int cell, int ray) const { return sampleAt(cell, ray); }
+
+inline SubpixelSample PixelSampler::sampleAt(int cell, int ray) const {
   SubpixelSample s;
   s.cell = cell;
   s.ray = ray;
@@ -124,11 +126,10 @@ SubpixelSample PixelSampler::sample(int cell, int ray) const {
   return s;
 }
 
-// flatten: sample() inlined into the loop (the same arithmetic; nothing per ray is a call).
-__attribute__((flatten)) void PixelSampler::samplePixel(SubpixelSample* out) const {
+void PixelSampler::samplePixel(SubpixelSample* out) const {
   size_t k = 0;
   for (int cell = 0; cell < 64; ++cell)
-    for (int r = 0; r < raysPerCell_; ++r) out[k++] = sample(cell, r);
+    for (int r = 0; r < raysPerCell_; ++r) out[k++] = sampleAt(cell, r);  // inlined: no call per ray
 }
 
 void squareToDisk(float u, float v, float& x, float& y) {

@@ -47,6 +47,8 @@ class PixelSampler {
   void samplePixel(SubpixelSample* out) const;
 
  private:
+  /// sample()'s body, inline for samplePixel() (defined and used in sampler.cpp only).
+  inline SubpixelSample sampleAt(int cell, int ray) const;
   int x_, y_, raysPerCell_;
   uint32_t seed_;
   uint32_t pixelHash_ = 0;  ///< sampleHash's state after (seed, x, y), set by moveTo

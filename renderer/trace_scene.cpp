@@ -222,11 +222,11 @@ size_t TraceScene::faceCount() const {
   return n;
 }
 
-const Material& TraceScene::materialOf(const MeshRecord& mesh) const {
+inline const Material& TraceScene::materialOf(const MeshRecord& mesh) const {
   return mesh.mesh.material >= 0 ? scene_.materials[static_cast<size_t>(mesh.mesh.material)] : defaultMaterial_;
 }
 
-void TraceScene::interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const {
+inline void TraceScene::interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const {
   const uint32_t* face = &mesh.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(mesh.verticesPerFace)];
   const float u = hit.u, v = hit.v;
   if (mesh.verticesPerFace == 1) {  // a sphere: its vertex
@@ -259,7 +259,7 @@ void TraceScene::interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32
   }
 }
 
-glm::vec4 TraceScene::baseColor(const MeshRecord& rec, const uint32_t idx[4], const float w[4], int n) const {
+inline glm::vec4 TraceScene::baseColor(const MeshRecord& rec, const uint32_t idx[4], const float w[4], int n) const {
   const Material& mat = materialOf(rec);
   glm::vec4 c = mat.baseColorFactor;
   const Mesh& m = rec.mesh;
@@ -351,7 +351,7 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const
 
 // Spheres and curves: the hit point along the ray, the surface normal Embree gives (object
 // space, so through the normal matrix), both normals alike; there are no back faces.
-SurfacePoint TraceScene::pointSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
+inline SurfacePoint TraceScene::pointSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
                                       const MeshRecord& rec, const glm::mat3& normalMatrix) const {
   uint32_t idx[4];
   float w[4];
@@ -371,7 +371,7 @@ SurfacePoint TraceScene::pointSurface(const AccelRay& ray, const AccelHit& hit, 
   return sp;
 }
 
-void TraceScene::fillMaterial(const MeshRecord& rec, const uint32_t idx[4], const float w[4], int n,
+inline void TraceScene::fillMaterial(const MeshRecord& rec, const uint32_t idx[4], const float w[4], int n,
                               SurfacePoint& sp) const {
   const Mesh& m = rec.mesh;
   const Material& mat = materialOf(rec);

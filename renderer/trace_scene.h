@@ -99,16 +99,18 @@ class TraceScene {
   struct MeshRecord;
   struct InstanceRecord;
   struct Classifier;
-  const Material& materialOf(const MeshRecord& mesh) const;
-  void interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const;
+  // Inline, defined and used in trace_scene.cpp only: -fPIC keeps GCC from inlining
+  // functions that could be interposed, which the inline ones cannot.
+  inline const Material& materialOf(const MeshRecord& mesh) const;
+  inline void interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const;
   void addAccelMesh(MeshRecord& record);
   void addPointsOrCurves(MeshRecord& record);
   void buildStrands(MeshRecord& record, std::vector<uint32_t>& layout, std::vector<float>& scale) const;
   void addAccelPoints(MeshRecord& record, const std::vector<uint32_t>& layout, const std::vector<float>& scale);
-  SurfacePoint pointSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
+  inline SurfacePoint pointSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
                             const MeshRecord& rec, const glm::mat3& normalMatrix) const;
-  glm::vec4 baseColor(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n) const;
-  void fillMaterial(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n, SurfacePoint& sp) const;
+  inline glm::vec4 baseColor(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n) const;
+  inline void fillMaterial(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n, SurfacePoint& sp) const;
 
   const Scene& scene_;
   glm::vec2 shutter_;

@@ -143,7 +143,7 @@ struct Accel::Impl {
     if (!message.empty()) throw Error("embree: " + what + ": " + message);
   }
   void initContext(QueryContext& ctx) const { rtcInitIntersectContext(&ctx.base); }
-  bool mayBeBackFace(const RTCRayHit& rh) const;
+  inline bool mayBeBackFace(const RTCRayHit& rh) const;
   void cullChunks(RTCRayHit* stream, const AccelRay* rays, size_t count, QueryContext& ctx) const;
   RTCGeometry newMeshGeometry(const AccelMesh& mesh, const std::string& where);
   RTCGeometry newPointGeometry(const AccelMesh& mesh, const std::string& where);
@@ -413,7 +413,7 @@ constexpr size_t kEmbreeChunk = 64;
 // side test of backFacing() on the ray in the instance's space, with a margin (1e-4 of
 // |d| |Ng|) far wider than the round-off between this transform and Embree's, so that
 // every hit the filter would have culled is caught (and some grazing front faces).
-bool Accel::Impl::mayBeBackFace(const RTCRayHit& rh) const {
+inline bool Accel::Impl::mayBeBackFace(const RTCRayHit& rh) const {
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
   const size_t inst = rh.hit.instID[0];
   if (!instanceLazyCull[inst]) return false;
@@ -519,7 +519,7 @@ void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier
   for (size_t i = 0; i < count; ++i) opaque[i] = finishHits(stream[i], classifier, hits[i]) ? 1 : 0;
 }
 
-bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const {
+inline bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const {
   const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
   // The common cases in short (the general path below gives the same): a miss with
   // at most one recorded hit keeps it; a lone hit on an always-opaque mesh is the result.

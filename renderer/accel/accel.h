@@ -147,7 +147,7 @@ class Accel {
 
  private:
   struct Impl;
-  bool finishHits(const ::RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const;
+  inline bool finishHits(const ::RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const;
   std::unique_ptr<Impl> impl_;
 };
 
