@@ -54,12 +54,15 @@ struct TraceScene::InstanceRecord {
 
 struct TraceScene::Classifier : HitClassifier {
   const TraceScene* owner = nullptr;
+  // alphaMode() and hitAlpha() written out with the inline helpers (no call per candidate).
   HitKind classify(const AccelHit& hit) const override {
-    switch (owner->alphaMode(hit)) {
+    const MeshRecord& rec = *owner->meshes_[static_cast<size_t>(owner->instances_[hit.instance].mesh)];
+    const Material& mat = owner->materialOf(rec);
+    switch (mat.alphaMode) {
       case Material::AlphaMode::kOpaque: return HitKind::kOpaque;
-      case Material::AlphaMode::kMask: return owner->hitAlpha(hit) > 0.5f ? HitKind::kOpaque : HitKind::kIgnore;
+      case Material::AlphaMode::kMask: return owner->alphaOf(rec, mat, hit) > 0.5f ? HitKind::kOpaque : HitKind::kIgnore;
       case Material::AlphaMode::kBlend: {
-        const float a = owner->hitAlpha(hit);
+        const float a = owner->alphaOf(rec, mat, hit);
         if (!(a > 0.0f)) return HitKind::kIgnore;
         return a >= 1.0f ? HitKind::kOpaque : HitKind::kTransparent;
       }
@@ -285,7 +288,10 @@ Material::AlphaMode TraceScene::alphaMode(const AccelHit& hit) const {
 
 float TraceScene::hitAlpha(const AccelHit& hit) const {
   const MeshRecord& rec = *meshes_[static_cast<size_t>(instances_[hit.instance].mesh)];
-  const Material& mat = materialOf(rec);
+  return alphaOf(rec, materialOf(rec), hit);
+}
+
+inline float TraceScene::alphaOf(const MeshRecord& rec, const Material& mat, const AccelHit& hit) const {
   if (mat.alphaMode == Material::AlphaMode::kOpaque) return 1.0f;
   uint32_t idx[4];
   float w[4];

@@ -9,7 +9,7 @@ Each sampled (dso, symbol) is assigned to a stage by the first pattern below tha
 it matches (Embree's own code is stripped, so its library counts as a whole);
 prints one line per stage with its share of all samples, largest first, and the
 symbols left unassigned under "other". The shares are of self time: inlined code
-counts where the compiler put it (PixelTracer::trace and generateRays are inlined
+counts where the compiler put it (PixelTracer::traceRow and generateRays are inlined
 into the traceBand lambda, which is therefore listed as its own stage)."""
 import re
 import sys
@@ -20,17 +20,18 @@ STAGES = [
                                                 r"alphaMode", r"recordEveryHit"]),
     ("query set-up and hit lists (fillRay, checkRay, finishHits, sort)", [r"allHitsBatch", r"finishHits", r"checkRay",
                                                                           r"fillRay", r"Accel::allHits", r"hitLess",
-                                                                          r"AccelHit"]),
+                                                                          r"AccelHit", r"mayBeBackFace",
+                                                                          r"cullChunks", r"cullFilter"]),
     ("ray generation (sampler, camera)", [r"CameraModel::generate", r"PixelSampler", r"sampleHash", r"permutation",
                                           r"squareToDisk", r"__nextafterf", r"__fminf", r"toAccelRay", r"rayFloat"]),
-    ("render loop glue (traceBand: PixelTracer::trace, generateRays inlined)", [r"traceBand", r"PixelTracer"]),
+    ("render loop glue (traceBand: PixelTracer::traceRow, generateRays inlined)", [r"traceBand", r"PixelTracer"]),
     ("shading (surface, material, lights, shadow set-up)", [r"TraceScene::surface", r"fillMaterial", r"interpolate",
                                                             r"baseColor", r"Shader::", r"shadeFromVertices",
                                                             r"sampleTexture", r"idColor"]),
     ("fragments (per-ray fragment lists, volumes)", [r"fragmentsFromHits", r"intersectVolume", r"emitVolume",
                                                       r"collectVolumes", r"RayFragmentTracer"]),
     ("film (per-ray composite, beauty)", [r"PixelFilm::endRay", r"compositeRay", r"CoincidentVolumes",
-                                          r"PixelFilm::begin"]),
+                                          r"PixelFilm::begin", r"renderer::.*composite"]),
     ("error-bound verification (flattening the clustered pixel)", [r"flattenPixel", r"flattenSubpixel",
                                                                     r"flattenSubset", r"formAdditiveGroups",
                                                                     r"preparePixel", r"flatten", r"measure",
@@ -42,11 +43,12 @@ STAGES = [
                                                r"emitSamples", r"buildClusters", r"visibleOrder", r"fitDistance",
                                                r"sortByDepth", r"unclusteredPixel", r"__introsort_loop",
                                                r"__insertion_sort", r"__llround", r"coverageCount", r"capSamples",
-                                               r"PixelFilm::finish", r"mergeCost"]),
+                                               r"PixelFilm::finish", r"mergeCost", r"cosineOf"]),
     ("deep file writing (zlib, OpenEXR, deep band)", [r"^libz", r"^libOpenEXR", r"^libIex", r"^libImath",
                                                       r"makeDeepBand", r"writeChunk", r"BandFinisher", r"DeepImage"]),
     ("memory (malloc, free, memcpy, memmove)", [r"malloc", r"free", r"memmove", r"memcpy", r"memset", r"_int_",
                                                 r"operator new", r"operator delete", r"cfree"]),
+    ("process start (dynamic loader: relocations)", [r"^ld-linux"]),
     ("threads and kernel (TBB, scheduler, page faults)", [r"^libtbb", r"^\[kernel", r"tbb::"]),
 ]
 
