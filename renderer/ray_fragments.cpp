@@ -84,9 +84,11 @@ struct RayState {
   bool full() const {
     return transmittance < kMinTransmittance || out.size() - first >= static_cast<size_t>(kMaxFragmentsPerRay);
   }
-  /// A fragment of this ray over [z, zBack], the next hit index.
-  deep::Fragment base(float z, float zBack) {
-    deep::Fragment f;
+  /// Appends a fragment of this ray over [z, zBack] with the next hit index and returns
+  /// it to be filled in place (a fragment built aside and then copied in is stored field by
+  /// field and read back whole, a store-forwarding stall per fragment).
+  deep::Fragment& append(float z, float zBack) {
+    deep::Fragment& f = out.emplace_back();
     f.cell = static_cast<uint8_t>(cell);
     f.ray = static_cast<uint8_t>(rayIndex);
     f.hit = hitIndex++;
@@ -144,7 +146,7 @@ void emitVolumeSpan(float s0, float s1, double sigma, double dirLength, float ma
       const Volume& v = volumes[seg.volume];
       const float alpha = static_cast<float>(deep::alphaOfOpticalDepth(seg.sigma * pieceLength));
       if (!(alpha > 0.0f)) continue;
-      deep::Fragment f = st.base(z0, z1);
+      deep::Fragment& f = st.append(z0, z1);
       f.a = alpha;
       if (!v.matte) {
         f.r = seg.color.r * alpha;
@@ -153,7 +155,6 @@ void emitVolumeSpan(float s0, float s1, double sigma, double dirLength, float ma
       }
       f.objectId = v.objectId;
       f.flags = deep::SampleFlags(v.matte ? deep::SampleFlags::kMatte : 0u);
-      st.out.push_back(f);
     }
     st.transmittance *= static_cast<float>(deep::transmissionOfOpticalDepth(sigma * pieceLength));
   }
@@ -256,7 +257,7 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
     const float alpha = sp.baseColor.a;
     if (!(alpha > 0.0f)) continue;
     const float z = hit.t * cray.depthPerT;
-    deep::Fragment f = st.base(z, z);
+    deep::Fragment& f = st.append(z, z);
     f.a = alpha;
     if (!sp.matte) {
       glm::vec3 c;
@@ -277,7 +278,6 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
     f.objectId = sp.objectId;
     f.primId = sp.primId;
     f.flags = deep::SampleFlags(deep::SampleFlags::kHardSurface | (sp.matte ? deep::SampleFlags::kMatte : 0u));
-    out.push_back(f);
     st.transmittance *= 1.0f - alpha;
   }
   if (!stopped && !st.full()) emitVolumes(position, tEnd, dirLength, maxOpticalDepth, volumes_, lighting_, scratch, st);

@@ -305,14 +305,21 @@ inline float TraceScene::alphaOf(const MeshRecord& rec, const Material& mat, con
 SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const {
   const InstanceRecord& inst = instances_[hit.instance];
   const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
-  const Mesh& m = rec.mesh;
-  glm::mat4 xf = inst.transform;
-  glm::mat3 nm = inst.normalMatrix;
   if (inst.animated) {
-    xf = accel_->instanceTransform(hit.instance, ray.time);
-    nm = glm::transpose(glm::inverse(glm::mat3(xf)));
+    const glm::mat4 xf = accel_->instanceTransform(hit.instance, ray.time);
+    const glm::mat3 nm = glm::transpose(glm::inverse(glm::mat3(xf)));
+    if (rec.mesh.kind != PrimitiveKind::kTriangles) return pointSurface(ray, hit, inst, rec, nm);
+    return faceSurface(ray, hit, inst, rec, xf, nm);
   }
-  if (m.kind != PrimitiveKind::kTriangles) return pointSurface(ray, hit, inst, rec, nm);
+  if (rec.mesh.kind != PrimitiveKind::kTriangles) return pointSurface(ray, hit, inst, rec, inst.normalMatrix);
+  return faceSurface(ray, hit, inst, rec, inst.transform, inst.normalMatrix);
+}
+
+// Triangles and quads: one `return sp`, so that sp is built in the caller's return slot
+// (returned by copy, its bytes stored piecewise and read back whole: a store-forwarding stall).
+inline SurfacePoint TraceScene::faceSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
+                                            const MeshRecord& rec, const glm::mat4& xf, const glm::mat3& nm) const {
+  const Mesh& m = rec.mesh;
   uint32_t idx[4];
   float w[4];
   int n = 0;

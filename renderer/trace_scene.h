@@ -108,6 +108,8 @@ class TraceScene {
   void buildStrands(MeshRecord& record, std::vector<uint32_t>& layout, std::vector<float>& scale) const;
   void addAccelPoints(MeshRecord& record, const std::vector<uint32_t>& layout, const std::vector<float>& scale);
   inline float alphaOf(const MeshRecord& mesh, const Material& material, const AccelHit& hit) const;
+  inline SurfacePoint faceSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
+                                  const MeshRecord& rec, const glm::mat4& xf, const glm::mat3& nm) const;
   inline SurfacePoint pointSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
                             const MeshRecord& rec, const glm::mat3& normalMatrix) const;
   inline glm::vec4 baseColor(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n) const;

@@ -372,16 +372,15 @@ void checkRay(const AccelRay& in) {
                 "): the scene's transforms or vertices are beyond the world-size limit");
 }
 
-/// The hit Embree left in the ray itself (the closest accepted one).
-AccelHit rayHit(const RTCRayHit& rh) {
-  AccelHit h;
+/// The hit Embree left in the ray itself (the closest accepted one), written into `h`
+/// (in place in a hit list: no copy of a hit built aside).
+void rayHit(const RTCRayHit& rh, AccelHit& h) {
   h.t = rh.ray.tfar;
   h.instance = rh.hit.instID[0];
   h.prim = rh.hit.primID;
   h.u = rh.hit.u;
   h.v = rh.hit.v;
   h.ng = glm::vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
-  return h;
 }
 
 void fillRay(const AccelRay& in, RTCRayHit& rh) {
@@ -468,7 +467,7 @@ bool Accel::closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counte
   if (ctx.cull) impl_->cullChunks(&rh, &ray, 1, ctx);
   if (counters) ++counters->queries;
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-  hit = rayHit(rh);
+  rayHit(rh, hit);
   return true;
 }
 
@@ -529,7 +528,7 @@ inline bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifi
   if (alwaysOpaqueHit) {
     // An always-opaque mesh ran no filter, so its hit is only in the ray.
     const bool alone = hits.empty();
-    hits.push_back(rayHit(rh));
+    rayHit(rh, hits.emplace_back());
     if (alone) return true;
   }
   std::sort(hits.begin(), hits.end(), hitLess);
