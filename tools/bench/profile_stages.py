@@ -25,7 +25,7 @@ STAGES = [
     ("ray generation (sampler, camera)", [r"CameraModel::generate", r"PixelSampler", r"sampleHash", r"permutation",
                                           r"squareToDisk", r"__nextafterf", r"__fminf", r"toAccelRay", r"rayFloat"]),
     ("render loop glue (traceBand: PixelTracer::traceRow, generateRays inlined)", [r"traceBand", r"PixelTracer"]),
-    ("shading (surface, material, lights, shadow set-up)", [r"TraceScene::surface", r"fillMaterial", r"interpolate",
+    ("shading (surface, material, lights, shadow set-up)", [r"TraceScene::surface", r"TraceScene::faceSurface", r"fillMaterial", r"interpolate",
                                                             r"baseColor", r"Shader::", r"shadeFromVertices",
                                                             r"sampleTexture", r"idColor"]),
     ("fragments (per-ray fragment lists, volumes)", [r"fragmentsFromHits", r"intersectVolume", r"emitVolume",
