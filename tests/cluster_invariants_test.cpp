@@ -181,6 +181,25 @@ TEST(ClusterPixel, DecidesTheNormalLimitByTheAngleRightAtTheLimit) {
   }
 }
 
+TEST(ClusterPixel, CanonicalOrderTakesMinusZeroDepthAsZero) {
+  // Two hard fragments of different objects at depth -0 (cell 5, object 1) and +0 (cell 3,
+  // object 2): equal depths, so the canonical order is by cell, and the samples (equal
+  // depths too, kept in the clusters' order) come out object 2 first. An order that put
+  // -0 before +0 would give object 1 first.
+  Fragment in[2];
+  in[0].cell = 5, in[0].z = in[0].zBack = -0.0f, in[0].objectId = 1;
+  in[1].cell = 3, in[1].z = in[1].zBack = 0.0f, in[1].objectId = 2;
+  for (Fragment& f : in) {
+    f.r = f.g = f.b = 0.5f, f.a = 1.0f, f.nz = 1.0f;
+    f.flags = SampleFlags(SampleFlags::kHardSurface);
+  }
+  ClusteredPixel out;
+  clusterPixel(in, 2, clustered(1), out);
+  ASSERT_EQ(out.objectIds.size(), 2u);
+  EXPECT_EQ(out.objectIds[0], 2u);
+  EXPECT_EQ(out.objectIds[1], 1u);
+}
+
 TEST(ClusterPixel, GivesIdenticalOutputForShuffledInput) {
   for (const SyntheticOptions& o : variedOptions()) {
     std::vector<Fragment> fragments = syntheticFragments(42, o);
