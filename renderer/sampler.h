@@ -43,8 +43,12 @@ class PixelSampler {
   int rayCount() const { return 64 * raysPerCell_; }
   /// Ray `ray` of cell `cell`: jittered uniformly inside the cell; time and lens stratified.
   SubpixelSample sample(int cell, int ray) const;
+  /// Every ray of the pixel, out[cell * raysPerCell + ray] = sample(cell, ray) (rayCount() of them).
+  void samplePixel(SubpixelSample* out) const;
 
  private:
+  /// sample()'s body, inline for samplePixel() (defined and used in sampler.cpp only).
+  inline SubpixelSample sampleAt(int cell, int ray) const;
   int x_, y_, raysPerCell_;
   uint32_t seed_;
   uint32_t pixelHash_ = 0;  ///< sampleHash's state after (seed, x, y), set by moveTo

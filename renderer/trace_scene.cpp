@@ -54,12 +54,15 @@ struct TraceScene::InstanceRecord {
 
 struct TraceScene::Classifier : HitClassifier {
   const TraceScene* owner = nullptr;
+  // alphaMode() and hitAlpha() written out with the inline helpers (no call per candidate).
   HitKind classify(const AccelHit& hit) const override {
-    switch (owner->alphaMode(hit)) {
+    const MeshRecord& rec = *owner->meshes_[static_cast<size_t>(owner->instances_[hit.instance].mesh)];
+    const Material& mat = owner->materialOf(rec);
+    switch (mat.alphaMode) {
       case Material::AlphaMode::kOpaque: return HitKind::kOpaque;
-      case Material::AlphaMode::kMask: return owner->hitAlpha(hit) > 0.5f ? HitKind::kOpaque : HitKind::kIgnore;
+      case Material::AlphaMode::kMask: return owner->alphaOf(rec, mat, hit) > 0.5f ? HitKind::kOpaque : HitKind::kIgnore;
       case Material::AlphaMode::kBlend: {
-        const float a = owner->hitAlpha(hit);
+        const float a = owner->alphaOf(rec, mat, hit);
         if (!(a > 0.0f)) return HitKind::kIgnore;
         return a >= 1.0f ? HitKind::kOpaque : HitKind::kTransparent;
       }
@@ -222,11 +225,11 @@ size_t TraceScene::faceCount() const {
   return n;
 }
 
-const Material& TraceScene::materialOf(const MeshRecord& mesh) const {
+inline const Material& TraceScene::materialOf(const MeshRecord& mesh) const {
   return mesh.mesh.material >= 0 ? scene_.materials[static_cast<size_t>(mesh.mesh.material)] : defaultMaterial_;
 }
 
-void TraceScene::interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const {
+inline void TraceScene::interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32_t idx[4], float w[4], int& n) const {
   const uint32_t* face = &mesh.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(mesh.verticesPerFace)];
   const float u = hit.u, v = hit.v;
   if (mesh.verticesPerFace == 1) {  // a sphere: its vertex
@@ -259,7 +262,7 @@ void TraceScene::interpolate(const MeshRecord& mesh, const AccelHit& hit, uint32
   }
 }
 
-glm::vec4 TraceScene::baseColor(const MeshRecord& rec, const uint32_t idx[4], const float w[4], int n) const {
+inline glm::vec4 TraceScene::baseColor(const MeshRecord& rec, const uint32_t idx[4], const float w[4], int n) const {
   const Material& mat = materialOf(rec);
   glm::vec4 c = mat.baseColorFactor;
   const Mesh& m = rec.mesh;
@@ -285,7 +288,10 @@ Material::AlphaMode TraceScene::alphaMode(const AccelHit& hit) const {
 
 float TraceScene::hitAlpha(const AccelHit& hit) const {
   const MeshRecord& rec = *meshes_[static_cast<size_t>(instances_[hit.instance].mesh)];
-  const Material& mat = materialOf(rec);
+  return alphaOf(rec, materialOf(rec), hit);
+}
+
+inline float TraceScene::alphaOf(const MeshRecord& rec, const Material& mat, const AccelHit& hit) const {
   if (mat.alphaMode == Material::AlphaMode::kOpaque) return 1.0f;
   uint32_t idx[4];
   float w[4];
@@ -299,14 +305,21 @@ float TraceScene::hitAlpha(const AccelHit& hit) const {
 SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const {
   const InstanceRecord& inst = instances_[hit.instance];
   const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
-  const Mesh& m = rec.mesh;
-  glm::mat4 xf = inst.transform;
-  glm::mat3 nm = inst.normalMatrix;
   if (inst.animated) {
-    xf = accel_->instanceTransform(hit.instance, ray.time);
-    nm = glm::transpose(glm::inverse(glm::mat3(xf)));
+    const glm::mat4 xf = accel_->instanceTransform(hit.instance, ray.time);
+    const glm::mat3 nm = glm::transpose(glm::inverse(glm::mat3(xf)));
+    if (rec.mesh.kind != PrimitiveKind::kTriangles) return pointSurface(ray, hit, inst, rec, nm);
+    return faceSurface(ray, hit, inst, rec, xf, nm);
   }
-  if (m.kind != PrimitiveKind::kTriangles) return pointSurface(ray, hit, inst, rec, nm);
+  if (rec.mesh.kind != PrimitiveKind::kTriangles) return pointSurface(ray, hit, inst, rec, inst.normalMatrix);
+  return faceSurface(ray, hit, inst, rec, inst.transform, inst.normalMatrix);
+}
+
+// Triangles and quads: one `return sp`, so that sp is built in the caller's return slot
+// (returned by copy, its bytes stored piecewise and read back whole: a store-forwarding stall).
+inline SurfacePoint TraceScene::faceSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
+                                            const MeshRecord& rec, const glm::mat4& xf, const glm::mat3& nm) const {
+  const Mesh& m = rec.mesh;
   uint32_t idx[4];
   float w[4];
   int n = 0;
@@ -351,7 +364,7 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const
 
 // Spheres and curves: the hit point along the ray, the surface normal Embree gives (object
 // space, so through the normal matrix), both normals alike; there are no back faces.
-SurfacePoint TraceScene::pointSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
+inline SurfacePoint TraceScene::pointSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
                                       const MeshRecord& rec, const glm::mat3& normalMatrix) const {
   uint32_t idx[4];
   float w[4];
@@ -371,7 +384,7 @@ SurfacePoint TraceScene::pointSurface(const AccelRay& ray, const AccelHit& hit, 
   return sp;
 }
 
-void TraceScene::fillMaterial(const MeshRecord& rec, const uint32_t idx[4], const float w[4], int n,
+inline void TraceScene::fillMaterial(const MeshRecord& rec, const uint32_t idx[4], const float w[4], int n,
                               SurfacePoint& sp) const {
   const Mesh& m = rec.mesh;
   const Material& mat = materialOf(rec);
