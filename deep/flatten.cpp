@@ -78,20 +78,15 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
       if (p.alpha > 0.0) depth = std::min(depth, s.z);
     }
   }
-  // Already in canonical order (stored files usually are sorted by depth): taken as they are.
+  // The canonical order as pointers into `unsorted` (the samples are not copied again): as
+  // stored when already in that order (stored files usually are sorted by depth), else sorted
+  // (a lambda, so that the comparison is inlined).
+  std::vector<const PreparedSample*>& sorted = scratch.prepared;
+  sorted.resize(out.size());
+  for (size_t i = 0; i < out.size(); ++i) sorted[i] = &out[i];
   auto less = [](const PreparedSample& x, const PreparedSample& y) { return canonicalLess(x, y); };
-  if (std::is_sorted(out.begin(), out.end(), less)) {
-    scratch.prepared.swap(out);
-    return depth;
-  }
-  // Otherwise indices sorted (a lambda, so that the comparison is inlined), then the samples
-  // copied once in that order, rather than moving whole samples in the sort.
-  std::vector<uint32_t>& order = scratch.order;
-  order.resize(out.size());
-  for (size_t i = 0; i < out.size(); ++i) order[i] = static_cast<uint32_t>(i);
-  std::sort(order.begin(), order.end(), [&out](uint32_t x, uint32_t y) { return canonicalLess(out[x], out[y]); });
-  scratch.prepared.clear();
-  for (uint32_t i : order) scratch.prepared.push_back(out[i]);
+  if (!std::is_sorted(out.begin(), out.end(), less))
+    std::sort(sorted.begin(), sorted.end(), [](const PreparedSample* x, const PreparedSample* y) { return canonicalLess(*x, *y); });
   return depth;
 }
 
@@ -101,7 +96,7 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
   detail::FlattenScratch& scratch = detail::threadScratch();
   FlatPixel result;
   result.z = detail::preparePixel(samples, count, scratch);
-  const std::vector<detail::PreparedSample>& prepared = scratch.prepared;
+  const std::vector<const detail::PreparedSample*>& prepared = scratch.prepared;
   if (prepared.empty()) return result;
 
   // Partition the 64 subpixels into groups covered by the same samples: each
@@ -110,7 +105,8 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
   size_t groupCount = 1;
   groups[0] = ~uint64_t{0};
   uint64_t lastMask = 0;
-  for (const detail::PreparedSample& p : prepared) {
+  for (const detail::PreparedSample* sample : prepared) {
+    const detail::PreparedSample& p = *sample;
     if (p.mask == 0 || p.mask == ~uint64_t{0} || p.mask == lastMask) continue;
     lastMask = p.mask;
     const size_t before = groupCount;
@@ -123,17 +119,29 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
     }
   }
 
+  // Each group's samples written without a branch per sample (whether a sample covers the group
+  // is the pixel's data, not predictable): every pointer stored, the count advanced by 0 or 1.
   double sum[4] = {0.0, 0.0, 0.0, 0.0};
+  const size_t n = prepared.size();
+  std::vector<const detail::PreparedSample*>& refs = scratch.refs;
   for (size_t g = 0; g < groupCount; ++g) {
-    const int bit = __builtin_ctzll(groups[g]);
-    scratch.refs.clear();
-    scratch.subsetAdditive = false;
-    for (const detail::PreparedSample& p : prepared) {
-      if (groupCount > 1 && p.mask != 0 && !((p.mask >> bit) & 1u)) continue;
-      scratch.refs.push_back(&p);
-      scratch.subsetAdditive |= p.additive;
+    const uint64_t bit = groupCount > 1 ? uint64_t{1} << __builtin_ctzll(groups[g]) : ~uint64_t{0};
+    refs.resize(n);
+    const detail::PreparedSample** out = refs.data();
+    size_t count = 0;
+    bool additive = false, extent = false;
+    for (size_t i = 0; i < n; ++i) {
+      const detail::PreparedSample& p = *prepared[i];
+      const bool covers = p.mask == 0 || (p.mask & bit) != 0;
+      out[count] = &p;
+      count += covers;
+      additive |= covers & p.additive;
+      extent |= covers & (p.kind != SampleKind::kPoint);
     }
-    if (scratch.refs.empty()) continue;
+    if (count == 0) continue;
+    refs.resize(count);
+    scratch.subsetAdditive = additive;
+    scratch.subsetPointsOnly = !extent;
     const detail::SubpixelResult r = detail::flattenSubset(scratch);
     const double weight = static_cast<double>(__builtin_popcountll(groups[g])) / SubpixelMask::kBits;
     for (int c = 0; c < 4; ++c) sum[c] += weight * r.rgba[c];

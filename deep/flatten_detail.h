@@ -44,12 +44,12 @@ struct PreparedSample {
 /// Scratch buffers reused across pixels (one set per thread): no heap
 /// allocation per pixel or subpixel once they have grown.
 struct FlattenScratch {
-  std::vector<PreparedSample> prepared;  ///< the pixel's samples, canonical order
-  std::vector<PreparedSample> unsorted;  ///< the same in stored order (NaN depths dropped)
-  std::vector<uint32_t> order;           ///< the canonical order, as indices into `unsorted`
-  std::vector<const PreparedSample*> refs;  ///< the samples covering one subpixel group (in `prepared`)
+  std::vector<PreparedSample> unsorted;  ///< the pixel's samples in stored order (NaN depths dropped)
+  std::vector<const PreparedSample*> prepared;  ///< the same in canonical order (pointers into `unsorted`)
+  std::vector<const PreparedSample*> refs;  ///< the samples covering one subpixel group (in `unsorted`)
   std::vector<PreparedSample> subset;    ///< a copy of them when some is additive (the grouping edits them)
   bool subsetAdditive = false;           ///< some sample of `refs` is additive
+  bool subsetPointsOnly = false;         ///< every sample of `refs` is a point
   std::vector<const PreparedSample*> hard;  ///< the open hard samples
   std::vector<double> hardX, hardDx;     ///< their fractions at the sweep's depth, their steps over an interval
   std::vector<double> volBack, volDensity;  ///< open volumes: zBack, optical depth per unit depth u/(zBack - z)
@@ -64,8 +64,8 @@ struct SubpixelResult {
   double rgba[4] = {0.0, 0.0, 0.0, 0.0};
 };
 
-/// Copies, sanitises and canonically sorts one pixel's samples into scratch.prepared (through
-/// scratch.unsorted and scratch.order):
+/// Copies and sanitises one pixel's samples into scratch.unsorted and puts pointers to them in
+/// canonical order into scratch.prepared:
 /// NaN depths dropped, alpha clamped to [0,1], alpha-1 volumes kept as volumes,
 /// an infinite end turns the sample into a point at z. Returns the pixel depth
 /// (nearest z of a non-matte sample with alpha > 0, +inf when none).

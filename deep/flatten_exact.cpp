@@ -150,14 +150,8 @@ inline double openFraction(const PreparedSample& p, double d) {
 }
 
 /// Drops the open samples that end at or before d (a hard one's whole factor moves into T) and
-/// returns the product of the remaining open hard samples' factors at d (their fractions);
-/// sets nextBack to the nearest zBack of those remaining.
-double closeEnded(double d, Sweep& sweep) {
-  if (d < sweep.nextBack) {  // nothing ends here (a front only): the open hard factors at d
-    double hardAtD = 1.0;
-    for (size_t i = 0; i < sweep.hards; ++i) hardAtD *= hardTransmissionAt(sweep.hard[i]->alpha, sweep.hardX[i]);
-    return hardAtD;
-  }
+/// sets nextBack to the nearest zBack of those remaining. Called only when d >= nextBack.
+void closeEnded(double d, Sweep& sweep) {
   size_t keep = 0;
   double nextBack = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < sweep.volumes; ++i) {
@@ -172,7 +166,6 @@ double closeEnded(double d, Sweep& sweep) {
   }
   sweep.volumes = keep;
   keep = 0;
-  double hardAtD = 1.0;
   for (size_t i = 0; i < sweep.hards; ++i) {
     const PreparedSample& p = *sweep.hard[i];
     if (p.zBack <= d) {
@@ -180,12 +173,17 @@ double closeEnded(double d, Sweep& sweep) {
       continue;
     }
     nextBack = std::min(nextBack, p.zBack);
-    hardAtD *= hardTransmissionAt(p.alpha, sweep.hardX[i]);
     sweep.hard[keep] = sweep.hard[i];
     sweep.hardX[keep++] = sweep.hardX[i];
   }
   sweep.hards = keep;
   sweep.nextBack = nextBack;
+}
+
+/// The product of the first `count` open hard samples' factors at the sweep's depth (their fractions).
+double openHardFactors(const Sweep& sweep, size_t count) {
+  double hardAtD = 1.0;
+  for (size_t i = 0; i < count; ++i) hardAtD *= hardTransmissionAt(sweep.hard[i]->alpha, sweep.hardX[i]);
   return hardAtD;
 }
 
@@ -328,19 +326,23 @@ SubpixelResult flattenSubset(FlattenScratch& s) {
   }
   const PreparedSample* const* v = refs.data();
   const size_t n = refs.size();
-  if (std::all_of(refs.begin(), refs.end(), [](const PreparedSample* p) { return p->kind == SampleKind::kPoint; }))
-    return flattenPoints(v, n);
+  if (s.subsetPointsOnly) return flattenPoints(v, n);  // the additive grouping keeps every kind
   SubpixelResult result;
   Sweep sweep;
   openSweep(s, n, sweep);
   // The boundaries in depth order, each once: the next is the nearer of the next sample's z
   // (the subset is in canonical, z-first order) and the nearest zBack of the open samples.
+  // At each boundary only the work it needs: closing when some open sample ends there, starting
+  // when some sample starts there, the steps when a point or opaque volume is among those.
   double d = v[0]->z;
   for (;;) {
-    const double hardAtD = closeEnded(d, sweep);
-    Steps st;
-    startSamples(v, n, d, sweep, st);
-    applySteps(st, hardAtD, sweep);
+    if (d >= sweep.nextBack) closeEnded(d, sweep);
+    if (sweep.next < n && v[sweep.next]->z <= d) {
+      const size_t hardsAtD = sweep.hards;  // the steps are seen through those open before d only
+      Steps st;
+      startSamples(v, n, d, sweep, st);
+      if (st.havePoint || st.haveOpaque) applySteps(st, openHardFactors(sweep, hardsAtD), sweep);
+    }
     if (sweep.T == 0.0) break;  // nothing behind can show
     const bool open = sweep.volumes + sweep.hards > 0;
     if (sweep.next == n && !open) break;
