@@ -44,6 +44,8 @@ struct IntervalMoments {
 
 inline IntervalMoments intervalMoments(double lambda) {
   IntervalMoments m;
+  // No volume open (hard samples only): the series' value at 0 exactly (1, 1/2, 1), without it.
+  if (lambda == 0.0) return m;
   if (std::fabs(lambda) < kSeriesBelow) {
     // Both series at once, by Estrin's scheme (short dependency chains): no cancellation.
     const Pair l = {lambda, lambda}, l2 = l * l, l4 = l2 * l2, l8 = l4 * l4, l16 = l8 * l8;
@@ -160,7 +162,7 @@ void closeEnded(double d, Sweep& sweep) {
     if (keep != i) {
       sweep.volBack[keep] = sweep.volBack[i];
       sweep.volDensity[keep] = sweep.volDensity[i];
-      std::copy(sweep.volRate + 4 * i, sweep.volRate + 4 * i + 4, sweep.volRate + 4 * keep);
+      for (int c = 0; c < 4; ++c) sweep.volRate[4 * keep + c] = sweep.volRate[4 * i + c];  // inline, no memmove call
     }
     ++keep;
   }
