@@ -33,8 +33,14 @@ seed_kb="${DEEPREF_FUZZ_SEED_KB:-512}"
 seeds="$work/seeds"
 rm -rf "$seeds"
 mkdir -p "$seeds" "$work/corpus" "$work/artifacts"
-add_seeds() { # find arguments...
-  find "$@" -type f -size -"${seed_kb}k" 2>/dev/null | while read -r f; do
+add_seeds() { # DIR [find tests...]: DIR's small files that pass the tests (none, said, when DIR is absent)
+  local dir="$1"
+  shift
+  if [ ! -d "$dir" ]; then
+    echo "fuzz: no $dir: the seeds from it are left out" >&2
+    return 0
+  fi
+  find "$dir" "$@" -type f -size -"${seed_kb}k" 2>/dev/null | while read -r f; do
     cp "$f" "$seeds/$(sha1sum <"$f" | cut -c1-16)"
   done
 }
