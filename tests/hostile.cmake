@@ -1,6 +1,8 @@
 # Hostile input and faults (issue 18): atomic outputs under signals and
 # SIGKILL, outputs that are not regular files, stale temporaries.
 deepref_test(hostile_atomic_test SOURCES hostile_atomic_test.cpp LIBS deepref_common LABEL unit)
+# FileSnapshot: the sealed private copy a pre-check and a library both read.
+deepref_test(hostile_snapshot_test SOURCES hostile_snapshot_test.cpp LIBS deepref_common LABEL unit)
 deepref_test(hostile_cli_test SOURCES hostile_cli_test.cpp
   LIBS deepref_exr PNG::PNG nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)
 # The fuzz targets' findings (fuzz/, tools/fuzz.sh), each as a test that makes its reproducer.

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -133,7 +134,10 @@ TEST(VdbPrecheck, TheEstimateIsHeldToTheBudgetBeforeReading) {
     VdbGrid::load(path, "density", "test");
     ADD_FAILURE() << "loaded over the budget";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("needs " + formatBytes(pre.memoryBytes)), std::string::npos) << e.what();
+    // The estimate plus the file's private copy, which the pre-check and OpenVDB both read
+    // (common/file_snapshot.h).
+    const uint64_t needs = pre.memoryBytes + uint64_t(std::filesystem::file_size(path));
+    EXPECT_NE(std::string(e.what()).find("needs " + formatBytes(needs)), std::string::npos) << e.what();
   }
   setMemoryBudget(saved, false);
 }

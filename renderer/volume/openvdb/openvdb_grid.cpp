@@ -13,6 +13,7 @@
 #include <openvdb/openvdb.h>
 
 #include "common/error.h"
+#include "common/file_snapshot.h"
 #include "common/memory_budget.h"
 #include "renderer/volume/openvdb/vdb_precheck.h"
 
@@ -53,12 +54,14 @@ void checkMetadataSize(const openvdb::GridBase& meta, const std::string& what) {
   if (bytes && bytes->value() > 0) checkMemoryBudget(what, uint64_t(bytes->value()));
 }
 
-openvdb::FloatGrid::Ptr readFloatGrid(const std::string& path, const std::string& gridName, const std::string& what) {
+openvdb::FloatGrid::Ptr readFloatGrid(const FileSnapshot& snapshot, const std::string& gridName,
+                                      const std::string& what) {
   // Every byte OpenVDB is about to read, checked by our own walk first, and
-  // what it will allocate held to the budget (vdb_precheck.h).
-  const VdbPrecheck pre = precheckVdbFile(path, gridName, what);
-  if (pre.found) checkMemoryBudget(what + ": grid " + quotedName(gridName), pre.memoryBytes);
-  openvdb::io::File file(path);
+  // what it will allocate held to the budget (vdb_precheck.h). Both read the
+  // same private copy of the file, so what was checked is what is read.
+  const VdbPrecheck pre = precheckVdbFile(snapshot.path(), gridName, what);
+  if (pre.found) checkMemoryBudget(what + ": grid " + quotedName(gridName), pre.memoryBytes + snapshot.size());
+  openvdb::io::File file(snapshot.path());
   file.open(false);  // no delayed loading: every voxel is read (and checked) now, not while rendering
   if (!file.hasGrid(gridName))
     throw Error(what + ": no grid " + quotedName(gridName) + " (the file has " + detail::gridList(file) + ")");
@@ -217,15 +220,16 @@ namespace detail {
 
 std::unique_ptr<GridData> readGrid(const std::string& path, const std::string& gridName, const std::string& what,
                                    GridSummary& out) {
+  const FileSnapshot snapshot(path, what);
   openvdb::FloatGrid::Ptr grid;
   try {
-    grid = readFloatGrid(path, gridName, what);
+    grid = readFloatGrid(snapshot, gridName, what);
   } catch (const Error&) {
     throw;
   } catch (const std::bad_alloc&) {
     throw Error(what + ": grid " + quotedName(gridName) + ": out of memory while reading it");
   } catch (const std::exception& e) {
-    throw Error(what + ": cannot read the VDB file (" + escapeText(e.what()) + ")");
+    throw Error(what + ": cannot read the VDB file (" + escapeText(snapshot.withOriginalPath(e.what())) + ")");
   }
   const std::string gridWhat = what + ": grid " + quotedName(gridName);
   out.memoryBytes = grid->memUsage();
