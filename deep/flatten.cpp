@@ -42,6 +42,14 @@ inline bool canonicalLess(const PreparedSample& x, const PreparedSample& y) {
   return x.mask < y.mask;
 }
 
+/// The number of set bits, inline (without -mpopcnt, __builtin_popcountll is a library call).
+inline int bitCount(uint64_t x) {
+  x = x - ((x >> 1) & 0x5555555555555555ull);
+  x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+  x = (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0Full;
+  return static_cast<int>((x * 0x0101010101010101ull) >> 56);
+}
+
 FlattenScratch& threadScratch() {
   thread_local FlattenScratch scratch;
   return scratch;
@@ -126,7 +134,7 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
   std::vector<const detail::PreparedSample*>& refs = scratch.refs;
   for (size_t g = 0; g < groupCount; ++g) {
     const uint64_t bit = groupCount > 1 ? uint64_t{1} << __builtin_ctzll(groups[g]) : ~uint64_t{0};
-    refs.resize(n);
+    if (refs.size() < n) refs.resize(n);  // grown only (each subset's length is passed on)
     const detail::PreparedSample** out = refs.data();
     size_t count = 0;
     bool additive = false, extent = false;
@@ -139,11 +147,10 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
       extent |= covers & (p.kind != SampleKind::kPoint);
     }
     if (count == 0) continue;
-    refs.resize(count);
     scratch.subsetAdditive = additive;
     scratch.subsetPointsOnly = !extent;
-    const detail::SubpixelResult r = detail::flattenSubset(scratch);
-    const double weight = static_cast<double>(__builtin_popcountll(groups[g])) / SubpixelMask::kBits;
+    const detail::SubpixelResult r = detail::flattenSubset(scratch, count);
+    const double weight = static_cast<double>(detail::bitCount(groups[g])) / SubpixelMask::kBits;
     for (int c = 0; c < 4; ++c) sum[c] += weight * r.rgba[c];
   }
   result.r = static_cast<float>(sum[0]);

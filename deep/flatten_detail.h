@@ -41,6 +41,24 @@ struct PreparedSample {
   }
 };
 
+/// Two doubles on one SSE2 lane pair (GCC's vector extension): the sweep keeps r, g, b and the
+/// alpha added as two of them; lane-wise + and * are the scalar IEEE operations.
+using Pair = double __attribute__((vector_size(16)));
+
+/// An open volume in the sweep: between two boundaries its depth fraction grows linearly, by
+/// (d1 - d0) / (zBack - z), so its optical depth and emission per unit depth are constants.
+struct OpenVolume {
+  Pair rateRg = {0.0, 0.0}, rateBa = {0.0, 0.0};  ///< emission per unit depth and unit integral: emit v / (zBack - z)
+  double back = 0.0;     ///< zBack
+  double density = 0.0;  ///< optical depth per unit depth u / (zBack - z)
+};
+
+/// An open hard sample in the sweep, its depth fraction at the sweep's depth and its factor 1 - alpha x there.
+struct OpenHard {
+  const PreparedSample* p = nullptr;
+  double x = 0.0, f = 1.0;
+};
+
 /// Scratch buffers reused across pixels (one set per thread): no heap
 /// allocation per pixel or subpixel once they have grown.
 struct FlattenScratch {
@@ -50,10 +68,9 @@ struct FlattenScratch {
   std::vector<PreparedSample> subset;    ///< a copy of them when some is additive (the grouping edits them)
   bool subsetAdditive = false;           ///< some sample of `refs` is additive
   bool subsetPointsOnly = false;         ///< every sample of `refs` is a point
-  std::vector<const PreparedSample*> hard;  ///< the open hard samples
-  std::vector<double> hardX, hardDx;     ///< their fractions at the sweep's depth, their steps over an interval
-  std::vector<double> volBack, volDensity;  ///< open volumes: zBack, optical depth per unit depth u/(zBack - z)
-  std::vector<double> volRate;           ///< open volumes, 4 each: emission per unit depth and unit integral, emit v/(zBack - z)
+  std::vector<OpenVolume> openVolumes;   ///< the sweep's open volumes
+  std::vector<OpenHard> openHards;       ///< the sweep's open hard samples
+  std::vector<double> hardDx;            ///< open hard samples' steps in fraction over an interval
   std::vector<double> hardF0, hardF1;    ///< open hard samples' factors (1 - a) at an interval's ends
   std::vector<double> hardIntegrals;     ///< per open hard sample: the integral without its own factor
   std::vector<double> suffix;            ///< suffix products at one quadrature node
@@ -84,8 +101,8 @@ bool formAdditiveGroups(std::vector<PreparedSample>& subset);
 /// whose members stand side by side in fractions of the subpixel.
 SubpixelResult flattenGrouped(const std::vector<PreparedSample>& subset);
 
-/// Exact flattening of the samples scratch.refs points to (all covering the same
+/// Exact flattening of the first `count` samples scratch.refs points to (all covering the same
 /// subpixel, in canonical order); uses the other scratch buffers.
-SubpixelResult flattenSubset(FlattenScratch& scratch);
+SubpixelResult flattenSubset(FlattenScratch& scratch, size_t count);
 
 }  // namespace deepref::deep::detail

@@ -4,6 +4,7 @@
 // docs/flattening.md for the derivation of every formula used here.
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "deep/flatten_detail.h"
@@ -23,7 +24,6 @@ double sweepFraction(const PreparedSample& p, double d) {
 /// m1 = sum lambda^n / (n! (n + 2)), as pairs (lane 0: m0, lane 1: m1).
 constexpr int kMomentTerms = 20;  // |lambda| < 1: the first term left out is below 1e-19 of the sum
 constexpr double kSeriesBelow = 1.0;
-using Pair = double __attribute__((vector_size(16)));
 struct MomentCoefficients {
   Pair c[kMomentTerms];
   constexpr MomentCoefficients() : c() {
@@ -113,36 +113,45 @@ void integrateHardFactors(double lambda, size_t hardCount, const double* f0, con
   }
 }
 
+/// Two lanes of four (r, g, b and the alpha added): loads and stores of 16 bytes only, so that
+/// a value written as a pair is read back as one (no store-forwarding stall), and the lane-wise
+/// products and sums are the very scalar operations, in the same order, bit for bit.
+inline Pair loadPair(const double* p) {
+  Pair v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline Pair splat(double x) { return Pair{x, x}; }
+
 /// The state of the sweep between boundaries. T: product of the final factors
 /// (1 - alpha) of points passed and hard samples closed, and of every volume's
 /// factor up to the current depth. The open samples, in two lists in subset order, in
-/// FlattenScratch's arrays (sized once per subset): each open volume's zBack, optical depth and
-/// emission per unit depth (openVolume), each open hard sample and its depth fraction at the
-/// sweep's depth. Open hard samples' factors are linear in depth and kept apart from T.
+/// FlattenScratch's arrays (sized once per subset). Open hard samples' factors are linear in
+/// depth and kept apart from T. The sums of the open volumes' densities and rates are formed
+/// again (from 0, in list order: the same bits) only after the open volumes changed.
 struct Sweep {
   double T = 1.0;
+  Pair accRg = {0.0, 0.0}, accBa = {0.0, 0.0};  ///< the result so far
   size_t next = 0;  ///< first sample of the subset not yet started
+  double nextZ = 0.0;  ///< its z (while next < n)
   size_t volumes = 0, hards = 0;
   double nextBack = std::numeric_limits<double>::infinity();  ///< the nearest zBack of the open samples (+inf when none is open)
-  double *volBack = nullptr, *volDensity = nullptr, *volRate = nullptr;
-  const PreparedSample** hard = nullptr;
-  double* hardX = nullptr;
-  double acc[4] = {0.0, 0.0, 0.0, 0.0};  ///< the result so far
+  bool volumesChanged = false;
+  double density = 0.0;                          ///< sum of the open volumes' densities
+  Pair rateRg = {0.0, 0.0}, rateBa = {0.0, 0.0};  ///< sum of their rates
+  OpenVolume* vol = nullptr;
+  OpenHard* hard = nullptr;
 };
 
 /// Sizes the scratch arrays for a subset of n samples and points the sweep at them.
 void openSweep(FlattenScratch& s, size_t n, Sweep& sweep) {
-  if (s.hard.size() < n) {
-    s.hard.resize(n);
-    s.volRate.resize(4 * n);
-    for (std::vector<double>* a : {&s.hardX, &s.hardDx, &s.volBack, &s.volDensity, &s.hardF0, &s.hardF1, &s.hardIntegrals})
-      a->resize(n);
+  if (s.openVolumes.size() < n) {
+    s.openVolumes.resize(n);
+    s.openHards.resize(n);
+    for (std::vector<double>* a : {&s.hardDx, &s.hardF0, &s.hardF1, &s.hardIntegrals}) a->resize(n);
   }
-  sweep.volBack = s.volBack.data();
-  sweep.volDensity = s.volDensity.data();
-  sweep.volRate = s.volRate.data();
-  sweep.hard = s.hard.data();
-  sweep.hardX = s.hardX.data();
+  sweep.vol = s.openVolumes.data();
+  sweep.hard = s.openHards.data();
 }
 
 /// Position x in [0,1] of depth d > z inside an open hard sample p: exactly 1 at and behind
@@ -157,142 +166,191 @@ void closeEnded(double d, Sweep& sweep) {
   size_t keep = 0;
   double nextBack = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < sweep.volumes; ++i) {
-    if (sweep.volBack[i] <= d) continue;
-    nextBack = std::min(nextBack, sweep.volBack[i]);
-    if (keep != i) {
-      sweep.volBack[keep] = sweep.volBack[i];
-      sweep.volDensity[keep] = sweep.volDensity[i];
-      for (int c = 0; c < 4; ++c) sweep.volRate[4 * keep + c] = sweep.volRate[4 * i + c];  // inline, no memmove call
-    }
+    if (sweep.vol[i].back <= d) continue;
+    nextBack = std::min(nextBack, sweep.vol[i].back);
+    if (keep != i) sweep.vol[keep] = sweep.vol[i];
     ++keep;
   }
+  sweep.volumesChanged |= keep != sweep.volumes;
   sweep.volumes = keep;
   keep = 0;
   for (size_t i = 0; i < sweep.hards; ++i) {
-    const PreparedSample& p = *sweep.hard[i];
+    const PreparedSample& p = *sweep.hard[i].p;
     if (p.zBack <= d) {
       sweep.T *= 1.0 - p.alpha;
       continue;
     }
     nextBack = std::min(nextBack, p.zBack);
-    sweep.hard[keep] = sweep.hard[i];
-    sweep.hardX[keep++] = sweep.hardX[i];
+    sweep.hard[keep++] = sweep.hard[i];
   }
   sweep.hards = keep;
   sweep.nextBack = nextBack;
 }
 
-/// The product of the first `count` open hard samples' factors at the sweep's depth (their fractions).
+/// The product of the first `count` open hard samples' factors at the sweep's depth.
 double openHardFactors(const Sweep& sweep, size_t count) {
   double hardAtD = 1.0;
-  for (size_t i = 0; i < count; ++i) hardAtD *= hardTransmissionAt(sweep.hard[i]->alpha, sweep.hardX[i]);
+  for (size_t i = 0; i < count; ++i) hardAtD *= sweep.hard[i].f;
   return hardAtD;
 }
 
 /// The steps at one boundary: the points there merged into one, and the opaque
 /// volumes starting there (a step just behind the points, the limit alpha -> 1,
-/// shared by density 1/(zBack - z)). The emission arrays are set when their flag is.
+/// shared by density 1/(zBack - z)). A single point is used as it is; pointAlpha and
+/// pointEmit hold the merge once a second one comes. opaqueEmit is set when haveOpaque is.
 struct Steps {
-  bool havePoint = false;
+  const PreparedSample* point = nullptr;
+  bool merged = false;
   bool haveOpaque = false;
   double pointAlpha = 0.0, opaqueWeight = 0.0;
   double pointEmit[4], opaqueEmit[4];
 };
 
-/// Opens a volume: between two boundaries its depth fraction grows linearly, by (d1 - d0) / (zBack - z),
-/// so its optical depth and emission per unit depth are constants of the sweep (section 3).
+/// Adds a point to the steps (merged with those already there by OpenEXR's rule).
+void addPoint(const PreparedSample& p, Steps& st) {
+  if (st.point == nullptr) {
+    st.point = &p;
+    return;
+  }
+  if (!st.merged) {
+    st.pointAlpha = st.point->alpha;
+    std::copy(st.point->emit, st.point->emit + 4, st.pointEmit);
+    st.merged = true;
+  }
+  mergeCoincident(st.pointAlpha, st.pointEmit, p.alpha, p.emit);
+}
+
+/// Adds an opaque volume starting at the boundary to the steps.
+void addOpaque(const PreparedSample& p, Steps& st) {
+  if (!st.haveOpaque) std::fill(st.opaqueEmit, st.opaqueEmit + 4, 0.0), st.haveOpaque = true;
+  const double density = 1.0 / (p.zBack - p.z);
+  st.opaqueWeight += density;
+  for (int c = 0; c < 4; ++c) st.opaqueEmit[c] += density * p.emit[c];
+}
+
+/// Opens a volume (section 3): its density and rates per unit depth.
 void openVolume(const PreparedSample& p, Sweep& sweep) {
-  const size_t i = sweep.volumes++;
-  sweep.volBack[i] = p.zBack;
-  sweep.volDensity[i] = p.u * p.invLength;
-  const double rate = p.v * p.invLength;
-  for (int c = 0; c < 4; ++c) sweep.volRate[4 * i + c] = rate * p.emit[c];
+  OpenVolume& o = sweep.vol[sweep.volumes++];
+  o.back = p.zBack;
+  o.density = p.u * p.invLength;
+  const Pair rate = splat(p.v * p.invLength);
+  o.rateRg = rate * loadPair(p.emit);
+  o.rateBa = rate * loadPair(p.emit + 2);
+  sweep.volumesChanged = true;
+  sweep.nextBack = std::min(sweep.nextBack, p.zBack);
 }
 
 /// Starts every sample with z <= d: points and opaque volumes into the steps, others into
-/// the open lists (a hard sample with its fraction at d), nextBack updated.
+/// the open lists (a hard sample with its fraction and factor at d), nextBack updated.
 void startSamples(const PreparedSample* const* v, size_t n, double d, Sweep& sweep, Steps& st) {
   for (; sweep.next < n && v[sweep.next]->z <= d; ++sweep.next) {
     const PreparedSample& p = *v[sweep.next];
     if (p.kind == SampleKind::kPoint) {
-      if (!st.havePoint) {
-        st.pointAlpha = p.alpha;
-        std::copy(p.emit, p.emit + 4, st.pointEmit);
-        st.havePoint = true;
-      } else {
-        mergeCoincident(st.pointAlpha, st.pointEmit, p.alpha, p.emit);
-      }
+      addPoint(p, st);
     } else if (p.kind == SampleKind::kVolume && p.alpha >= 1.0) {
-      if (!st.haveOpaque) std::fill(st.opaqueEmit, st.opaqueEmit + 4, 0.0), st.haveOpaque = true;
-      const double density = 1.0 / (p.zBack - p.z);
-      st.opaqueWeight += density;
-      for (int c = 0; c < 4; ++c) st.opaqueEmit[c] += density * p.emit[c];
+      addOpaque(p, st);
     } else if (p.kind == SampleKind::kVolume) {
       openVolume(p, sweep);
-      sweep.nextBack = std::min(sweep.nextBack, p.zBack);
     } else {
-      sweep.hard[sweep.hards] = &p;
-      sweep.hardX[sweep.hards++] = sweepFraction(p, d);
+      OpenHard& o = sweep.hard[sweep.hards++];
+      o.p = &p;
+      o.x = sweepFraction(p, d);
+      o.f = hardTransmissionAt(p.alpha, o.x);
       sweep.nextBack = std::min(sweep.nextBack, p.zBack);
     }
   }
+  if (sweep.next < n) sweep.nextZ = v[sweep.next]->z;
 }
 
 /// Adds the steps' emission seen through T and the open hard factors, and applies their absorption.
 void applySteps(const Steps& st, double hardAtD, Sweep& sweep) {
-  if (st.havePoint) {
-    const double t = sweep.T * hardAtD;
-    for (int c = 0; c < 4; ++c) sweep.acc[c] += t * st.pointEmit[c];
-    sweep.T *= 1.0 - st.pointAlpha;
+  if (st.point != nullptr) {
+    const Pair t = splat(sweep.T * hardAtD);
+    const double* emit = st.merged ? st.pointEmit : st.point->emit;
+    sweep.accRg += t * loadPair(emit);
+    sweep.accBa += t * loadPair(emit + 2);
+    sweep.T *= 1.0 - (st.merged ? st.pointAlpha : st.point->alpha);
   }
   if (st.haveOpaque && st.opaqueWeight > 0.0) {
-    const double t = sweep.T * hardAtD / st.opaqueWeight;
-    for (int c = 0; c < 4; ++c) sweep.acc[c] += t * st.opaqueEmit[c];
+    const Pair t = splat(sweep.T * hardAtD / st.opaqueWeight);
+    sweep.accRg += t * loadPair(st.opaqueEmit);
+    sweep.accBa += t * loadPair(st.opaqueEmit + 2);
     sweep.T = 0.0;
   }
 }
 
-/// Integrates the open samples over [d0, d1] and moves T to d1. The open volumes' depth
-/// fractions all grow by (d1 - d0) times their 1/(zBack - z): lambda = -(d1 - d0) times the sum of
-/// their densities; an open hard sample's fraction moves from d0 to d1 (computed once per
-/// boundary). With no open hard sample the integral is m0, with one f0 m0 + (f1 - f0) m1
-/// (section 3), else Gauss-Legendre.
-void integrateOpen(double d0, double d1, FlattenScratch& s, Sweep& sweep) {
-  const double h = d1 - d0;
+/// The sums of the open volumes' densities and rates, from 0 in list order.
+void sumVolumes(Sweep& sweep) {
   double density = 0.0;
-  double rate[4] = {0.0, 0.0, 0.0, 0.0};
+  Pair rg = {0.0, 0.0}, ba = {0.0, 0.0};
   for (size_t i = 0; i < sweep.volumes; ++i) {
-    density += sweep.volDensity[i];
-    for (int c = 0; c < 4; ++c) rate[c] += sweep.volRate[4 * i + c];
+    density += sweep.vol[i].density;
+    rg += sweep.vol[i].rateRg;
+    ba += sweep.vol[i].rateBa;
   }
-  const double lambda = -h * density;
+  sweep.density = density;
+  sweep.rateRg = rg;
+  sweep.rateBa = ba;
+  sweep.volumesChanged = false;
+}
+
+/// Two or more open hard samples over [d0, d1] (Gauss-Legendre): their emission weights added
+/// to (addRg, addBa), which hold the volumes' already; returns the integral of every factor.
+double integrateHards(double d1, double lambda, double h, FlattenScratch& s, Sweep& sweep, Pair& addRg, Pair& addBa) {
   double *hardDx = s.hardDx.data(), *f0 = s.hardF0.data(), *f1 = s.hardF1.data(), *without = s.hardIntegrals.data();
   for (size_t i = 0; i < sweep.hards; ++i) {
-    const PreparedSample& p = *sweep.hard[i];
-    const double x0 = sweep.hardX[i], x1 = openFraction(p, d1);
-    hardDx[i] = x1 - x0;
-    sweep.hardX[i] = x1;
-    f0[i] = hardTransmissionAt(p.alpha, x0);
-    f1[i] = hardTransmissionAt(p.alpha, x1);
+    OpenHard& o = sweep.hard[i];
+    const double x1 = openFraction(*o.p, d1);
+    hardDx[i] = x1 - o.x;
+    f0[i] = o.f;
+    f1[i] = hardTransmissionAt(o.p->alpha, x1);
+    o.x = x1;
+    o.f = f1[i];
   }
-  const IntervalMoments m = intervalMoments(lambda);
-  double all = m.m0;
-  if (sweep.hards == 1) {  // one linear factor: m1 = integral of t e^(lambda t)
-    all = f0[0] * m.m0 + (f1[0] - f0[0]) * m.m1;
-    without[0] = m.m0;
-  } else if (sweep.hards > 1) {
-    integrateHardFactors(lambda, sweep.hards, f0, f1, all, without, s.suffix);
-  }
-  // dc = colour/alpha * da and da = u * dx * (own factor): a volume emits colour u/alpha per unit of
-  // its fraction, times the integral of every factor (its own included).
-  const double volumeWeight = h * all;
-  double add[4];
-  for (int c = 0; c < 4; ++c) add[c] = volumeWeight * rate[c];
+  double all = 0.0;
+  integrateHardFactors(lambda, sweep.hards, f0, f1, all, without, s.suffix);
+  const Pair volumeWeight = splat(h * all);
+  addRg = volumeWeight * sweep.rateRg;
+  addBa = volumeWeight * sweep.rateBa;
   for (size_t i = 0; i < sweep.hards; ++i) {
-    const double weight = hardDx[i] * without[i];
-    for (int c = 0; c < 4; ++c) add[c] += weight * sweep.hard[i]->emit[c];
+    const Pair weight = splat(hardDx[i] * without[i]);
+    addRg += weight * loadPair(sweep.hard[i].p->emit);
+    addBa += weight * loadPair(sweep.hard[i].p->emit + 2);
   }
-  for (int c = 0; c < 4; ++c) sweep.acc[c] += sweep.T * add[c];
+  return all;
+}
+
+/// Integrates the open samples over [d0, d1] and moves T to d1. The open volumes' depth
+/// fractions all grow by (d1 - d0) times their 1/(zBack - z): lambda = -(d1 - d0) times the sum of
+/// their densities; an open hard sample's fraction moves from d0 to d1. With no open hard
+/// sample the integral is m0, with one f0 m0 + (f1 - f0) m1 (section 3), else Gauss-Legendre.
+/// dc = colour/alpha * da and da = u * dx * (own factor): a volume emits colour u/alpha per unit
+/// of its fraction, times the integral of every factor (its own included).
+void integrateOpen(double d0, double d1, FlattenScratch& s, Sweep& sweep) {
+  const double h = d1 - d0;
+  if (sweep.volumesChanged) sumVolumes(sweep);
+  const double lambda = -h * sweep.density;
+  const IntervalMoments m = intervalMoments(lambda);
+  Pair addRg, addBa;
+  if (sweep.hards == 0) {
+    const Pair volumeWeight = splat(h * m.m0);
+    addRg = volumeWeight * sweep.rateRg;
+    addBa = volumeWeight * sweep.rateBa;
+  } else if (sweep.hards == 1) {  // one linear factor: m1 = integral of t e^(lambda t)
+    OpenHard& o = sweep.hard[0];
+    const double x1 = openFraction(*o.p, d1), dx = x1 - o.x;
+    const double f0 = o.f, f1 = hardTransmissionAt(o.p->alpha, x1);
+    o.x = x1;
+    o.f = f1;
+    const Pair volumeWeight = splat(h * (f0 * m.m0 + (f1 - f0) * m.m1)), weight = splat(dx * m.m0);
+    addRg = volumeWeight * sweep.rateRg + weight * loadPair(o.p->emit);
+    addBa = volumeWeight * sweep.rateBa + weight * loadPair(o.p->emit + 2);
+  } else {
+    integrateHards(d1, lambda, h, s, sweep, addRg, addBa);
+  }
+  const Pair t = splat(sweep.T);
+  sweep.accRg += t * addRg;
+  sweep.accBa += t * addBa;
   sweep.T *= m.exp;
 }
 
@@ -316,20 +374,20 @@ SubpixelResult flattenPoints(const PreparedSample* const* v, size_t n) {
 
 }  // namespace
 
-SubpixelResult flattenSubset(FlattenScratch& s) {
+SubpixelResult flattenSubset(FlattenScratch& s, size_t count) {
   std::vector<const PreparedSample*>& refs = s.refs;
   if (s.subsetAdditive) {  // the additive grouping edits its samples: a copy of the subset's
     std::vector<PreparedSample>& subset = s.subset;
     subset.clear();
-    for (const PreparedSample* p : refs) subset.push_back(*p);
+    for (size_t i = 0; i < count; ++i) subset.push_back(*refs[i]);
     if (formAdditiveGroups(subset)) return flattenGrouped(subset);
     refs.clear();
     for (const PreparedSample& p : subset) refs.push_back(&p);
+    count = refs.size();
   }
   const PreparedSample* const* v = refs.data();
-  const size_t n = refs.size();
+  const size_t n = count;
   if (s.subsetPointsOnly) return flattenPoints(v, n);  // the additive grouping keeps every kind
-  SubpixelResult result;
   Sweep sweep;
   openSweep(s, n, sweep);
   // The boundaries in depth order, each once: the next is the nearer of the next sample's z
@@ -337,22 +395,25 @@ SubpixelResult flattenSubset(FlattenScratch& s) {
   // At each boundary only the work it needs: closing when some open sample ends there, starting
   // when some sample starts there, the steps when a point or opaque volume is among those.
   double d = v[0]->z;
+  sweep.nextZ = d;
   for (;;) {
     if (d >= sweep.nextBack) closeEnded(d, sweep);
-    if (sweep.next < n && v[sweep.next]->z <= d) {
+    if (sweep.next < n && sweep.nextZ <= d) {
       const size_t hardsAtD = sweep.hards;  // the steps are seen through those open before d only
       Steps st;
       startSamples(v, n, d, sweep, st);
-      if (st.havePoint || st.haveOpaque) applySteps(st, openHardFactors(sweep, hardsAtD), sweep);
+      if (st.point != nullptr || st.haveOpaque) applySteps(st, openHardFactors(sweep, hardsAtD), sweep);
     }
     if (sweep.T == 0.0) break;  // nothing behind can show
     const bool open = sweep.volumes + sweep.hards > 0;
     if (sweep.next == n && !open) break;
-    const double d1 = sweep.next < n ? std::min(v[sweep.next]->z, sweep.nextBack) : sweep.nextBack;
+    const double d1 = sweep.next < n ? std::min(sweep.nextZ, sweep.nextBack) : sweep.nextBack;
     if (open) integrateOpen(d, d1, s, sweep);
     d = d1;
   }
-  std::copy(sweep.acc, sweep.acc + 4, result.rgba);
+  SubpixelResult result;
+  std::memcpy(result.rgba, &sweep.accRg, sizeof sweep.accRg);
+  std::memcpy(result.rgba + 2, &sweep.accBa, sizeof sweep.accBa);
   return result;
 }
 
