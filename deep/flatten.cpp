@@ -42,6 +42,24 @@ inline bool canonicalLess(const PreparedSample& x, const PreparedSample& y) {
   return x.mask < y.mask;
 }
 
+/// Up to 16 elements, libstdc++'s std::sort is this insertion sort and nothing else (its
+/// introsort loop only runs above 16): the same order, equal elements included, inlined. On a
+/// sorted pixel it makes n - 1 comparisons and moves nothing, as is_sorted would.
+constexpr size_t kInsertionSortMax = 16;
+void insertionSort(const PreparedSample** v, size_t n) {
+  for (size_t i = 1; i < n; ++i) {
+    const PreparedSample* value = v[i];
+    if (canonicalLess(*value, *v[0])) {
+      std::copy_backward(v, v + i, v + i + 1);
+      v[0] = value;
+      continue;
+    }
+    size_t j = i;
+    for (; canonicalLess(*value, *v[j - 1]); --j) v[j] = v[j - 1];
+    v[j] = value;
+  }
+}
+
 /// The number of set bits, inline (without -mpopcnt, __builtin_popcountll is a library call).
 inline int bitCount(uint64_t x) {
   x = x - ((x >> 1) & 0x5555555555555555ull);
@@ -93,8 +111,11 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
   sorted.resize(out.size());
   for (size_t i = 0; i < out.size(); ++i) sorted[i] = &out[i];
   auto less = [](const PreparedSample& x, const PreparedSample& y) { return canonicalLess(x, y); };
-  if (!std::is_sorted(out.begin(), out.end(), less))
+  if (sorted.size() <= kInsertionSortMax) {
+    insertionSort(sorted.data(), sorted.size());  // std::sort's order, and a sorted pixel left as it is
+  } else if (!std::is_sorted(out.begin(), out.end(), less)) {
     std::sort(sorted.begin(), sorted.end(), [](const PreparedSample* x, const PreparedSample* y) { return canonicalLess(*x, *y); });
+  }
   return depth;
 }
 
