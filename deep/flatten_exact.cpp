@@ -206,8 +206,9 @@ struct Steps {
   double pointEmit[4], opaqueEmit[4];
 };
 
-/// Adds a point to the steps (merged with those already there by OpenEXR's rule).
-void addPoint(const PreparedSample& p, Steps& st) {
+/// Adds a point to the steps, merged with those already there by OpenEXR's rule. Out of line:
+/// the sweep's registers are not given up for a call on its common paths.
+__attribute__((noinline)) void addPoint(const PreparedSample& p, Steps& st) {
   if (st.point == nullptr) {
     st.point = &p;
     return;
@@ -218,6 +219,14 @@ void addPoint(const PreparedSample& p, Steps& st) {
     st.merged = true;
   }
   mergeCoincident(st.pointAlpha, st.pointEmit, p.alpha, p.emit);
+}
+
+/// Merges the points at d from v[next] on into the steps' first, in canonical order; returns the
+/// index of the first sample after them. (Takes no Sweep: its address must not escape.)
+__attribute__((noinline)) size_t mergePoints(const PreparedSample* const* v, size_t n, double d, size_t next,
+                                             Steps& st) {
+  for (; next < n && v[next]->z <= d && v[next]->kind == SampleKind::kPoint; ++next) addPoint(*v[next], st);
+  return next;
 }
 
 /// Adds an opaque volume starting at the boundary to the steps.
@@ -243,20 +252,26 @@ void openVolume(const PreparedSample& p, Sweep& sweep) {
 /// Starts every sample with z <= d: points and opaque volumes into the steps, others into
 /// the open lists (a hard sample with its fraction and factor at d), nextBack updated.
 void startSamples(const PreparedSample* const* v, size_t n, double d, Sweep& sweep, Steps& st) {
+  // The points at d come first (canonical order: z, then zBack, and a point's zBack is its z).
+  if (v[sweep.next]->kind == SampleKind::kPoint) {
+    st.point = v[sweep.next++];
+    if (sweep.next < n && v[sweep.next]->z <= d && v[sweep.next]->kind == SampleKind::kPoint)
+      sweep.next = mergePoints(v, n, d, sweep.next, st);
+  }
   for (; sweep.next < n && v[sweep.next]->z <= d; ++sweep.next) {
     const PreparedSample& p = *v[sweep.next];
-    if (p.kind == SampleKind::kPoint) {
-      addPoint(p, st);
-    } else if (p.kind == SampleKind::kVolume && p.alpha >= 1.0) {
+    if (p.kind == SampleKind::kVolume && p.alpha >= 1.0) {
       addOpaque(p, st);
     } else if (p.kind == SampleKind::kVolume) {
       openVolume(p, sweep);
-    } else {
+    } else if (p.kind == SampleKind::kHard) {
       OpenHard& o = sweep.hard[sweep.hards++];
       o.p = &p;
       o.x = sweepFraction(p, d);
       o.f = hardTransmissionAt(p.alpha, o.x);
       sweep.nextBack = std::min(sweep.nextBack, p.zBack);
+    } else {
+      addPoint(p, st);  // not reached in canonical order, where the points at d come first
     }
   }
   if (sweep.next < n) sweep.nextZ = v[sweep.next]->z;
