@@ -200,33 +200,23 @@ double openHardFactors(const Sweep& sweep, size_t count) {
 /// pointEmit hold the merge once a second one comes. opaqueEmit is set when haveOpaque is.
 struct Steps {
   const PreparedSample* point = nullptr;
+  bool morePoints = false;  ///< other points at the boundary, to merge into `point`
   bool merged = false;
   bool haveOpaque = false;
   double pointAlpha = 0.0, opaqueWeight = 0.0;
   double pointEmit[4], opaqueEmit[4];
 };
 
-/// Adds a point to the steps, merged with those already there by OpenEXR's rule. Out of line:
-/// the sweep's registers are not given up for a call on its common paths.
-__attribute__((noinline)) void addPoint(const PreparedSample& p, Steps& st) {
-  if (st.point == nullptr) {
-    st.point = &p;
-    return;
+/// Merges every point of v[begin, end) but the steps' first into it (OpenEXR's rule, in canonical
+/// order). Out of line and rare (coincident points): the sweep keeps its registers.
+__attribute__((noinline)) void mergeMorePoints(const PreparedSample* const* v, size_t begin, size_t end, Steps& st) {
+  st.pointAlpha = st.point->alpha;
+  std::copy(st.point->emit, st.point->emit + 4, st.pointEmit);
+  st.merged = true;
+  for (size_t i = begin; i < end; ++i) {
+    const PreparedSample& p = *v[i];
+    if (p.kind == SampleKind::kPoint && &p != st.point) mergeCoincident(st.pointAlpha, st.pointEmit, p.alpha, p.emit);
   }
-  if (!st.merged) {
-    st.pointAlpha = st.point->alpha;
-    std::copy(st.point->emit, st.point->emit + 4, st.pointEmit);
-    st.merged = true;
-  }
-  mergeCoincident(st.pointAlpha, st.pointEmit, p.alpha, p.emit);
-}
-
-/// Merges the points at d from v[next] on into the steps' first, in canonical order; returns the
-/// index of the first sample after them. (Takes no Sweep: its address must not escape.)
-__attribute__((noinline)) size_t mergePoints(const PreparedSample* const* v, size_t n, double d, size_t next,
-                                             Steps& st) {
-  for (; next < n && v[next]->z <= d && v[next]->kind == SampleKind::kPoint; ++next) addPoint(*v[next], st);
-  return next;
 }
 
 /// Adds an opaque volume starting at the boundary to the steps.
@@ -252,29 +242,26 @@ void openVolume(const PreparedSample& p, Sweep& sweep) {
 /// Starts every sample with z <= d: points and opaque volumes into the steps, others into
 /// the open lists (a hard sample with its fraction and factor at d), nextBack updated.
 void startSamples(const PreparedSample* const* v, size_t n, double d, Sweep& sweep, Steps& st) {
-  // The points at d come first (canonical order: z, then zBack, and a point's zBack is its z).
-  if (v[sweep.next]->kind == SampleKind::kPoint) {
-    st.point = v[sweep.next++];
-    if (sweep.next < n && v[sweep.next]->z <= d && v[sweep.next]->kind == SampleKind::kPoint)
-      sweep.next = mergePoints(v, n, d, sweep.next, st);
-  }
+  const size_t begin = sweep.next;
   for (; sweep.next < n && v[sweep.next]->z <= d; ++sweep.next) {
     const PreparedSample& p = *v[sweep.next];
-    if (p.kind == SampleKind::kVolume && p.alpha >= 1.0) {
+    if (p.kind == SampleKind::kPoint) {
+      st.morePoints |= st.point != nullptr;  // merged below, out of line: no call in this loop
+      if (st.point == nullptr) st.point = &p;
+    } else if (p.kind == SampleKind::kVolume && p.alpha >= 1.0) {
       addOpaque(p, st);
     } else if (p.kind == SampleKind::kVolume) {
       openVolume(p, sweep);
-    } else if (p.kind == SampleKind::kHard) {
+    } else {
       OpenHard& o = sweep.hard[sweep.hards++];
       o.p = &p;
       o.x = sweepFraction(p, d);
       o.f = hardTransmissionAt(p.alpha, o.x);
       sweep.nextBack = std::min(sweep.nextBack, p.zBack);
-    } else {
-      addPoint(p, st);  // not reached in canonical order, where the points at d come first
     }
   }
   if (sweep.next < n) sweep.nextZ = v[sweep.next]->z;
+  if (st.morePoints) mergeMorePoints(v, begin, sweep.next, st);
 }
 
 /// Adds the steps' emission seen through T and the open hard factors, and applies their absorption.
