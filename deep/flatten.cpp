@@ -108,11 +108,14 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
   // stored when already in that order (stored files usually are sorted by depth), else sorted
   // (a lambda, so that the comparison is inlined).
   std::vector<const PreparedSample*>& sorted = scratch.prepared;
-  sorted.resize(out.size());
-  for (size_t i = 0; i < out.size(); ++i) sorted[i] = &out[i];
+  const size_t n = out.size();
+  sorted.resize(n);
+  const PreparedSample* first = out.data();
+  const PreparedSample** to = sorted.data();
+  for (size_t i = 0; i < n; ++i) to[i] = first + i;  // locals: the stores cannot move out's bounds
   auto less = [](const PreparedSample& x, const PreparedSample& y) { return canonicalLess(x, y); };
-  if (sorted.size() <= kInsertionSortMax) {
-    insertionSort(sorted.data(), sorted.size());  // std::sort's order, and a sorted pixel left as it is
+  if (n <= kInsertionSortMax) {
+    insertionSort(to, n);  // std::sort's order, and a sorted pixel left as it is
   } else if (!std::is_sorted(out.begin(), out.end(), less)) {
     std::sort(sorted.begin(), sorted.end(), [](const PreparedSample* x, const PreparedSample* y) { return canonicalLess(*x, *y); });
   }
@@ -153,6 +156,7 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
   double sum[4] = {0.0, 0.0, 0.0, 0.0};
   const size_t n = prepared.size();
   std::vector<const detail::PreparedSample*>& refs = scratch.refs;
+  const detail::PreparedSample* const* in = prepared.data();  // a local: the stores below cannot move it
   for (size_t g = 0; g < groupCount; ++g) {
     const uint64_t bit = groupCount > 1 ? uint64_t{1} << __builtin_ctzll(groups[g]) : ~uint64_t{0};
     if (refs.size() < n) refs.resize(n);  // grown only (each subset's length is passed on)
@@ -160,7 +164,7 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
     size_t count = 0;
     bool additive = false, extent = false;
     for (size_t i = 0; i < n; ++i) {
-      const detail::PreparedSample& p = *prepared[i];
+      const detail::PreparedSample& p = *in[i];
       const bool covers = p.mask == 0 || (p.mask & bit) != 0;
       out[count] = &p;
       count += covers;
