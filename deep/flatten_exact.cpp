@@ -45,8 +45,8 @@ struct IntervalMoments {
 inline IntervalMoments intervalMoments(double lambda) {
   IntervalMoments m;
   // No volume open (hard samples only): the series' value at 0 exactly (1, 1/2, 1), without it.
-  if (lambda == 0.0) return m;
-  if (std::fabs(lambda) < kSeriesBelow) {
+  if (__builtin_expect(lambda == 0.0, 0)) return m;
+  if (__builtin_expect(std::fabs(lambda) < kSeriesBelow, 1)) {
     // Both series at once, by Estrin's scheme (short dependency chains): no cancellation.
     const Pair l = {lambda, lambda}, l2 = l * l, l4 = l2 * l2, l8 = l4 * l4, l16 = l8 * l8;
     const Pair* c = kMoments.c;
@@ -248,7 +248,7 @@ void startSamples(const PreparedSample* const* v, size_t n, double d, Sweep& swe
     if (p.kind == SampleKind::kPoint) {
       st.morePoints |= st.point != nullptr;  // merged below, out of line: no call in this loop
       if (st.point == nullptr) st.point = &p;
-    } else if (p.kind == SampleKind::kVolume && p.alpha >= 1.0) {
+    } else if (__builtin_expect(p.kind == SampleKind::kVolume && p.alpha >= 1.0, 0)) {
       addOpaque(p, st);
     } else if (p.kind == SampleKind::kVolume) {
       openVolume(p, sweep);
@@ -261,7 +261,7 @@ void startSamples(const PreparedSample* const* v, size_t n, double d, Sweep& swe
     }
   }
   if (sweep.next < n) sweep.nextZ = v[sweep.next]->z;
-  if (st.morePoints) mergeMorePoints(v, begin, sweep.next, st);
+  if (__builtin_expect(st.morePoints, 0)) mergeMorePoints(v, begin, sweep.next, st);
 }
 
 /// Adds the steps' emission seen through T and the open hard factors, and applies their absorption.
@@ -273,7 +273,7 @@ void applySteps(const Steps& st, double hardAtD, Sweep& sweep) {
     sweep.accBa += t * loadPair(emit + 2);
     sweep.T *= 1.0 - (st.merged ? st.pointAlpha : st.point->alpha);
   }
-  if (st.haveOpaque && st.opaqueWeight > 0.0) {
+  if (__builtin_expect(st.haveOpaque, 0) && st.opaqueWeight > 0.0) {
     const Pair t = splat(sweep.T * hardAtD / st.opaqueWeight);
     sweep.accRg += t * loadPair(st.opaqueEmit);
     sweep.accBa += t * loadPair(st.opaqueEmit + 2);
@@ -338,7 +338,7 @@ void integrateOpen(double d0, double d1, FlattenScratch& s, Sweep& sweep) {
     const Pair volumeWeight = splat(h * m.m0);
     addRg = volumeWeight * sweep.rateRg;
     addBa = volumeWeight * sweep.rateBa;
-  } else if (sweep.hards == 1) {  // one linear factor: m1 = integral of t e^(lambda t)
+  } else if (__builtin_expect(sweep.hards == 1, 1)) {  // one linear factor: m1 = integral of t e^(lambda t)
     OpenHard& o = sweep.hard[0];
     const double x1 = openFraction(*o.p, d1), dx = x1 - o.x;
     const double f0 = o.f, f1 = hardTransmissionAt(o.p->alpha, x1);
@@ -406,7 +406,7 @@ SubpixelResult flattenSubset(FlattenScratch& s, size_t count) {
       startSamples(v, n, d, sweep, st);
       if (st.point != nullptr || st.haveOpaque) applySteps(st, openHardFactors(sweep, hardsAtD), sweep);
     }
-    if (sweep.T == 0.0) break;  // nothing behind can show
+    if (__builtin_expect(sweep.T == 0.0, 0)) break;  // nothing behind can show
     const bool open = sweep.volumes + sweep.hards > 0;
     if (sweep.next == n && !open) break;
     const double d1 = sweep.next < n ? std::min(sweep.nextZ, sweep.nextBack) : sweep.nextBack;
