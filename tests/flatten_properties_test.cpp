@@ -205,6 +205,34 @@ TEST(FlattenPixel, SortedPixelsTakeTheUnsortedPathsAnswerBitForBit) {
   EXPECT_GT(sortedPixels, 1000);
 }
 
+TEST(FlattenPixel, SmallPixelsSortedInlineGiveTheStdSortPathsAnswerBitForBit) {
+  // Pixels of up to 16 samples are put in canonical order by an inlined insertion sort, larger
+  // ones by std::sort (after is_sorted). Points of alpha 0 and colour 0 behind every sample
+  // change nothing (each adds T * 0 and multiplies T by 1, after every range has closed) but
+  // push a pixel past 16 samples: stored first, out of order, they send it through std::sort.
+  // No additive samples: their grouped sweep integrates over every range between boundaries.
+  std::mt19937 rng(1616);
+  int coincident = 0;
+  for (int trial = 0; trial < 1000; ++trial) {
+    std::vector<DeepSample> v = randomPixel(rng, false, true);
+    std::shuffle(v.begin(), v.end(), rng);
+    for (size_t i = 1; i < v.size(); ++i) coincident += v[i].z == v[0].z;
+    std::vector<DeepSample> padded;
+    for (int k = 0; k < 17; ++k) {
+      DeepSample nothing;
+      nothing.z = nothing.zBack = 1e30f * static_cast<float>(17 - k);  // descending: unsorted
+      padded.push_back(nothing);
+    }
+    padded.insert(padded.end(), v.begin(), v.end());
+    ASSERT_LE(v.size(), 16u);
+    ASSERT_GT(padded.size(), 16u);
+    const FlatPixel a = flatten(v), b = flatten(padded);
+    const float av[5] = {a.r, a.g, a.b, a.a, a.z}, bv[5] = {b.r, b.g, b.b, b.a, b.z};
+    EXPECT_EQ(0, std::memcmp(av, bv, sizeof av)) << "trial " << trial << ": " << a.r << " " << a.a << " vs " << b.r << " " << b.a;
+  }
+  EXPECT_GT(coincident, 100);  // equal depths, where the two sorts' tie-breaking matters, happened
+}
+
 /// Splits volume or hard sample s at depth zMid into two adjacent samples that
 /// together have the same a(z) and c(z) (derivation in the test below).
 std::pair<DeepSample, DeepSample> split(const DeepSample& s, float zMid) {
