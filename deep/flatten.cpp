@@ -42,6 +42,32 @@ inline bool canonicalLess(const PreparedSample& x, const PreparedSample& y) {
   return x.mask < y.mask;
 }
 
+/// Up to 16 elements, libstdc++'s std::sort is this insertion sort and nothing else (its
+/// introsort loop only runs above 16): the same order, equal elements included, inlined. On a
+/// sorted pixel it makes n - 1 comparisons and moves nothing, as is_sorted would.
+constexpr size_t kInsertionSortMax = 16;
+void insertionSort(const PreparedSample** v, size_t n) {
+  for (size_t i = 1; i < n; ++i) {
+    const PreparedSample* value = v[i];
+    if (canonicalLess(*value, *v[0])) {
+      std::copy_backward(v, v + i, v + i + 1);
+      v[0] = value;
+      continue;
+    }
+    size_t j = i;
+    for (; canonicalLess(*value, *v[j - 1]); --j) v[j] = v[j - 1];
+    v[j] = value;
+  }
+}
+
+/// The number of set bits, inline (without -mpopcnt, __builtin_popcountll is a library call).
+inline int bitCount(uint64_t x) {
+  x = x - ((x >> 1) & 0x5555555555555555ull);
+  x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+  x = (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0Full;
+  return static_cast<int>((x * 0x0101010101010101ull) >> 56);
+}
+
 FlattenScratch& threadScratch() {
   thread_local FlattenScratch scratch;
   return scratch;
@@ -82,11 +108,17 @@ float preparePixel(const DeepSample* samples, size_t count, FlattenScratch& scra
   // stored when already in that order (stored files usually are sorted by depth), else sorted
   // (a lambda, so that the comparison is inlined).
   std::vector<const PreparedSample*>& sorted = scratch.prepared;
-  sorted.resize(out.size());
-  for (size_t i = 0; i < out.size(); ++i) sorted[i] = &out[i];
+  const size_t n = out.size();
+  sorted.resize(n);
+  const PreparedSample* first = out.data();
+  const PreparedSample** to = sorted.data();
+  for (size_t i = 0; i < n; ++i) to[i] = first + i;  // locals: the stores cannot move out's bounds
   auto less = [](const PreparedSample& x, const PreparedSample& y) { return canonicalLess(x, y); };
-  if (!std::is_sorted(out.begin(), out.end(), less))
+  if (n <= kInsertionSortMax) {
+    insertionSort(to, n);  // std::sort's order, and a sorted pixel left as it is
+  } else if (!std::is_sorted(out.begin(), out.end(), less)) {
     std::sort(sorted.begin(), sorted.end(), [](const PreparedSample* x, const PreparedSample* y) { return canonicalLess(*x, *y); });
+  }
   return depth;
 }
 
@@ -124,14 +156,15 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
   double sum[4] = {0.0, 0.0, 0.0, 0.0};
   const size_t n = prepared.size();
   std::vector<const detail::PreparedSample*>& refs = scratch.refs;
+  const detail::PreparedSample* const* in = prepared.data();  // a local: the stores below cannot move it
   for (size_t g = 0; g < groupCount; ++g) {
     const uint64_t bit = groupCount > 1 ? uint64_t{1} << __builtin_ctzll(groups[g]) : ~uint64_t{0};
-    refs.resize(n);
+    if (refs.size() < n) refs.resize(n);  // grown only (each subset's length is passed on)
     const detail::PreparedSample** out = refs.data();
     size_t count = 0;
     bool additive = false, extent = false;
     for (size_t i = 0; i < n; ++i) {
-      const detail::PreparedSample& p = *prepared[i];
+      const detail::PreparedSample& p = *in[i];
       const bool covers = p.mask == 0 || (p.mask & bit) != 0;
       out[count] = &p;
       count += covers;
@@ -139,11 +172,10 @@ FlatPixel flattenPixel(const DeepSample* samples, size_t count) {
       extent |= covers & (p.kind != SampleKind::kPoint);
     }
     if (count == 0) continue;
-    refs.resize(count);
     scratch.subsetAdditive = additive;
     scratch.subsetPointsOnly = !extent;
-    const detail::SubpixelResult r = detail::flattenSubset(scratch);
-    const double weight = static_cast<double>(__builtin_popcountll(groups[g])) / SubpixelMask::kBits;
+    const detail::SubpixelResult r = detail::flattenSubset(scratch, count);
+    const double weight = static_cast<double>(detail::bitCount(groups[g])) / SubpixelMask::kBits;
     for (int c = 0; c < 4; ++c) sum[c] += weight * r.rgba[c];
   }
   result.r = static_cast<float>(sum[0]);
