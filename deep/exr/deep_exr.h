@@ -6,8 +6,11 @@
 // FLOAT colour and depth, UINT ID channels, and plain OpenEXR 2.0 files without
 // masks. Every write goes through AtomicOutputFile.
 //
-// OpenEXR decodes and encodes on the calling thread (no global pool), so results
-// never depend on a thread count; read or write several files in parallel instead.
+// Results never depend on a thread count: readDeep decodes a scanline file's chunks
+// on TBB tasks (OpenEXR's raw-chunk calls, each chunk into its own rows) or on
+// OpenEXR's pool, writeFlat and FlatRowWriter encode on OpenEXR's pool (a scanline
+// file's chunks are written in row order); the row readers and the deep writers
+// work on the calling thread.
 #pragma once
 
 #include <map>

@@ -195,7 +195,9 @@ FlatRowWriter::FlatRowWriter(const std::string& path, const Box2i& dataWindow, c
     setFlatCompression(header, compression);
     for (const std::string& name : channels) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
     detail::insertStringAttributes(path, header, attributes);
-    impl->file = std::make_unique<Imf::OutputFile>(impl->out.tempPath().c_str(), header, detail::kExrThreads);
+    // OpenEXR's pool encodes the chunks (a scanline file's chunks are written in row order,
+    // so the bytes do not depend on it), as writeFlat's does.
+    impl->file = std::make_unique<Imf::OutputFile>(impl->out.tempPath().c_str(), header, detail::codecThreads());
   });
   impl_ = impl.release();
 }
