@@ -581,7 +581,7 @@ uint64_t checkChunkCounts(const std::string& path, const ReadOptions& options, c
 /// through a frame buffer of the chunk's rows alone.
 void decodeChunkInto(const StoredChunks& chunks, size_t i, const Imf::DeepScanLineInputPart& part,
                      const ChannelMap& map, const std::vector<DirectSlice>& direct, DeepImage& image) {
-  const auto [y0, y1] = chunks.rows[i];
+  const int y0 = chunks.rows[i].first, y1 = chunks.rows[i].second;  // (named: lambdas capture them)
   const Box2i& window = image.dataWindow();
   const int width = window.width();
   const size_t p0 = image.pixelIndex(window.minX, y0);
