@@ -315,41 +315,6 @@ void checkReadBudget(const std::string& path, const Box2i& window, uint64_t samp
                     pixels * kBytesPerPixel + samples * memoryPerSample(map) + extraBytes);
 }
 
-/// Phase one: every band's counts, summed in 64 bits against the limits.
-std::vector<uint32_t> readAllCounts(const std::string& path, const ReadOptions& options, const Imf::Header& h,
-                                    const ChannelMap& map, BandReader& reader) {
-  const Imath::Box2i dw = h.dataWindow();
-  const int width = dw.max.x - dw.min.x + 1;
-  std::vector<uint32_t> counts;
-  uint64_t total = 0;
-  for (size_t band = 0; band < reader.bands().size(); ++band) {
-    const auto [y0, y1] = reader.bands()[band];
-    std::vector<uint32_t> bandCounts(static_cast<size_t>(y1 - y0 + 1) * width, 0);
-    Imf::DeepFrameBuffer fb;
-    insertCounts(fb, bandCounts.data(), dw.min.x, y0, width);
-    reader.setFrameBuffer(fb);
-    reader.readCounts(band);
-    uint64_t bandTotal = 0;
-    for (uint32_t c : bandCounts) {
-      if (c > (1u << 30)) {
-        throw Error(path + ": absurd sample count " + std::to_string(c) + " in rows " + std::to_string(y0) + ".." +
-                    std::to_string(y1));
-      }
-      bandTotal += c;
-    }
-    checkChunkBytes(path, h, reader, y0, y1, bandTotal);
-    total += bandTotal;
-    if (total > options.maxTotalSamples) {
-      throw Error(path + ": more than " + std::to_string(options.maxTotalSamples) + " samples (limit reached by row " +
-                  std::to_string(y1) + ")");
-    }
-    checkReadBudget(path, detail::fromImath(dw), total, map);  // the rows so far already need this much
-    counts.insert(counts.end(), bandCounts.begin(), bandCounts.end());
-  }
-  checkPlausibleBytes(path, h, total * bytesPerSample(h), "sample counts claim " + std::to_string(total) + " samples");
-  return counts;
-}
-
 /// A fixed channel read straight into a DeepSample field.
 struct DirectSlice {
   std::string name;
@@ -442,184 +407,107 @@ void readBand(const std::string& path, const ChannelMap& map, const std::vector<
   }
 }
 
-/// readDeep's path for deep scanline parts stored uncompressed or deflated (ZIPS, ZIP):
-/// every chunk read as stored in one pass (rawPixelData), then OpenEXR decodes each
-/// chunk's counts and samples from those bytes (its raw-chunk readPixelSampleCounts and
-/// readPixels) on our TBB tasks: each chunk inflated once (through frame buffers, OpenEXR
-/// 3.1 inflates a chunk's counts again after setFrameBuffer), chunks in parallel, each into
-/// its own rows. Other parts (tiled, RLE) go band by band through OpenEXR's frame buffers.
-bool chunkPathApplies(const Imf::Header& h) {
-  const Imf::Compression c = h.compression();
-  return partTypeOf(h) == Imf::DEEPSCANLINE &&
-         (c == Imf::NO_COMPRESSION || c == Imf::ZIPS_COMPRESSION || c == Imf::ZIP_COMPRESSION);
-}
-
-/// The sizes rawPixelData puts in front of a chunk's bytes (native order): int32 first
-/// row, uint64 packed count table, packed sample data and unpacked sample data sizes.
-struct StoredChunkSizes {
-  uint64_t packedCounts = 0, packedData = 0, unpackedData = 0;
-};
-constexpr size_t kStoredChunkHeader = 28;
-
-/// A part's chunks as stored (rawPixelData's bytes), in row order.
-struct StoredChunks {
-  std::vector<char> bytes;
-  std::vector<size_t> offsets;            ///< chunk i is bytes[offsets[i] .. offsets[i + 1])
-  std::vector<std::pair<int, int>> rows;  ///< first and last row of chunk i
-  std::vector<StoredChunkSizes> sizes;
-  const char* chunk(size_t i) const { return bytes.data() + offsets[i]; }
-  std::string where(size_t i) const {
-    return "the chunk of rows " + std::to_string(rows[i].first) + ".." + std::to_string(rows[i].second);
-  }
+/// One band of readDeep's single pass, decoded by OpenEXR into arrays of the band's own
+/// (left uninitialised until OpenEXR writes them): every channel's values of rows y0..y1,
+/// channel by channel, FLOAT (fixed channels, mask and flag words, extras), then the ids.
+struct BandData {
+  size_t firstPixel = 0, pixels = 0, samples = 0;
+  std::unique_ptr<float[]> values;
+  std::unique_ptr<uint32_t[]> ids;
 };
 
-/// Reads every chunk's stored bytes. Each chunk's declared size, and their sum, are held to the
-/// file's size before anything is allocated (OpenEXR would allocate a declared size).
-StoredChunks readStoredChunks(const std::string& path, Imf::DeepScanLineInputPart& part, const Imath::Box2i& dw) {
-  std::error_code ec;
-  uint64_t fileSize = std::filesystem::file_size(path, ec);
-  if (ec) fileSize = UINT64_MAX;  // not a file we can measure: the other limits alone apply
-  StoredChunks chunks;
-  chunks.offsets.push_back(0);
-  for (int y = dw.min.y; y <= dw.max.y; y = part.lastScanLineInChunk(y) + 1) {
-    uint64_t size = 0;
-    part.rawPixelData(y, nullptr, size);  // too small a size: only the chunk's header is read
-    if (size > fileSize)
-      throw Error(path + ": the chunk of row " + std::to_string(y) + " declares " + std::to_string(size) +
-                  " bytes, more than the " + std::to_string(fileSize) + "-byte file holds");
-    const uint64_t total = chunks.offsets.back() + size;
-    if (total > fileSize)
-      throw Error(path + ": the chunks up to row " + std::to_string(y) + " declare " + std::to_string(total) +
-                  " bytes, more than the " + std::to_string(fileSize) + "-byte file holds");
-    chunks.offsets.push_back(static_cast<size_t>(total));
-    chunks.rows.push_back({y, part.lastScanLineInChunk(y)});
-  }
-  chunks.bytes.resize(chunks.offsets.back());
-  for (size_t i = 0; i < chunks.rows.size(); ++i) {
-    const uint64_t declared = chunks.offsets[i + 1] - chunks.offsets[i];
-    uint64_t size = declared;
-    if (declared < kStoredChunkHeader) throw Error(path + ": " + chunks.where(i) + " has no header");
-    part.rawPixelData(chunks.rows[i].first, chunks.bytes.data() + chunks.offsets[i], size);
-    if (size != declared) throw Error(path + ": " + chunks.where(i) + " changed its size between two reads");
-    StoredChunkSizes s;
-    std::memcpy(&s.packedCounts, chunks.chunk(i) + 4, 8);
-    std::memcpy(&s.packedData, chunks.chunk(i) + 12, 8);
-    std::memcpy(&s.unpackedData, chunks.chunk(i) + 20, 8);
-    chunks.sizes.push_back(s);
-  }
-  return chunks;
+/// The FLOAT slices of a band in the order of BandData::values: the fixed channels, the words, the extras.
+size_t floatSlices(const ChannelMap& map, const std::vector<DirectSlice>& direct) {
+  return direct.size() + (map.sp1.empty() ? 0 : 2) + (map.flags.empty() ? 0 : 1) + map.layout.extraChannels.size();
 }
 
-/// Runs body(i) for every chunk on TBB's threads; the error of the first chunk (in row order)
-/// that failed is thrown, so the message never depends on the thread count.
-template <class Body>
-void forEachChunk(const std::string& path, size_t chunks, const Body& body) {
-  std::vector<std::string> errors(chunks);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t i = r.begin(); i != r.end(); ++i) {
-      try {
-        body(i);
-      } catch (const std::bad_alloc&) {
-        errors[i] = path + ": out of memory while reading the file";
-      } catch (const Error& e) {
-        errors[i] = e.what();
-      } catch (const std::exception& e) {
-        errors[i] = path + ": " + e.what();
+/// The slices of every channel into a band's arrays, through pointer tables set now and
+/// filled by fillPointers once the band's counts are known (OpenEXR reads a table when it
+/// decodes the samples). Setting this frame buffer before the counts are read lets
+/// readPixels use the counts readPixelSampleCounts just read: each chunk inflates once.
+class BandFrameBuffer {
+ public:
+  BandFrameBuffer(const ChannelMap& map, const std::vector<DirectSlice>& direct, const Box2i& window, int y0, int y1,
+                  uint32_t* counts)
+      : floats_(floatSlices(map, direct)), idSlices_(map.layout.idChannels.size()),
+        pixels_(static_cast<size_t>(y1 - y0 + 1) * window.width()), counts_(counts) {
+    pointers_.assign((floats_ + idSlices_) * pixels_, nullptr);
+    insertCounts(fb_, counts, window.minX, y0, window.width());
+    const size_t xs = sizeof(char*), ys = xs * static_cast<size_t>(window.width());
+    size_t slot = 0;
+    auto add = [&](const std::string& name, Imf::PixelType type) {
+      char** table = pointers_.data() + slot++ * pixels_;
+      fb_.insert(name, Imf::DeepSlice(type, sliceBase(table, window.minX, y0, xs, ys), xs, ys, 4));
+    };
+    for (const DirectSlice& d : direct) add(d.name, Imf::FLOAT);
+    if (!map.sp1.empty()) add(map.sp1, Imf::FLOAT), add(map.sp2, Imf::FLOAT);
+    if (!map.flags.empty()) add(map.flags, Imf::FLOAT);
+    for (const std::string& e : map.layout.extraChannels) add(e, Imf::FLOAT);
+    for (const std::string& k : map.layout.idChannels) add(k, Imf::UINT);
+  }
+  const Imf::DeepFrameBuffer& frameBuffer() const { return fb_; }
+
+  /// Allocates `band`'s arrays for its counts and points every table at them.
+  void fillPointers(BandData& band) {
+    const size_t n = band.samples;
+    band.values.reset(new float[floats_ * n]);
+    band.ids.reset(new uint32_t[idSlices_ * n]);
+    for (size_t slot = 0; slot < floats_ + idSlices_; ++slot) {
+      char* base = slot < floats_ ? reinterpret_cast<char*>(band.values.get() + slot * n)
+                                  : reinterpret_cast<char*>(band.ids.get() + (slot - floats_) * n);
+      char** table = pointers_.data() + slot * pixels_;
+      size_t first = 0;
+      for (size_t k = 0; k < pixels_; ++k) {
+        table[k] = base + first * 4;
+        first += counts_[k];
       }
     }
-  });
-  for (const std::string& e : errors)
-    if (!e.empty()) throw Error(e);
-}
-
-/// Before OpenEXR reads a part of a chunk of an uncompressed file: it must be stored as it is
-/// (OpenEXR would look for a decompressor it does not have).
-void checkStoredAsIs(const std::string& path, const Imf::Header& h, const StoredChunks& chunks, size_t i,
-                     const char* what, uint64_t stored, uint64_t unpacked) {
-  if (h.compression() == Imf::NO_COMPRESSION && stored < unpacked)
-    throw Error(path + ": " + chunks.where(i) + " of an uncompressed file stores " + std::to_string(stored) +
-                " bytes of " + what + " for " + std::to_string(unpacked));
-}
-
-/// Per chunk: counts it cannot hold are refused (the message of checkChunkBytes), as are absurd
-/// counts, more than options.maxTotalSamples in all, and an unpacked size the counts do not
-/// give exactly (OpenEXR would read the samples past it). Returns the total.
-uint64_t checkChunkCounts(const std::string& path, const ReadOptions& options, const Imf::Header& h,
-                          const StoredChunks& chunks, const std::vector<uint32_t>& counts, int width) {
-  uint64_t total = 0;
-  for (size_t i = 0; i < chunks.rows.size(); ++i) {
-    const auto [y0, y1] = chunks.rows[i];
-    const size_t p0 = static_cast<size_t>(y0 - h.dataWindow().min.y) * width;
-    const size_t p1 = p0 + static_cast<size_t>(y1 - y0 + 1) * width;
-    uint64_t samples = 0;
-    for (size_t p = p0; p < p1; ++p) {
-      if (counts[p] > (1u << 30))
-        throw Error(path + ": absurd sample count " + std::to_string(counts[p]) + " in rows " + std::to_string(y0) +
-                    ".." + std::to_string(y1));
-      samples += counts[p];
-    }
-    const uint64_t stored = chunks.offsets[i + 1] - chunks.offsets[i];
-    const uint64_t claimed = samples * bytesPerSample(h);
-    if (claimed / expansionRatio(h.compression()) > stored + 64)
-      throw Error(path + ": sample counts of rows " + std::to_string(y0) + ".." + std::to_string(y1) + " claim " +
-                  std::to_string(samples) + " samples (" + std::to_string(claimed) +
-                  " bytes), more than a stored size of " + std::to_string(stored) + " bytes can hold as " +
-                  detail::compressionName(h.compression()));
-    if (claimed != chunks.sizes[i].unpackedData)
-      throw Error(path + ": " + chunks.where(i) + ": its counts make " + std::to_string(claimed) +
-                  " bytes of samples, but it declares " + std::to_string(chunks.sizes[i].unpackedData));
-    checkStoredAsIs(path, h, chunks, i, "samples", chunks.sizes[i].packedData, claimed);
-    total += samples;
-    if (total > options.maxTotalSamples)
-      throw Error(path + ": more than " + std::to_string(options.maxTotalSamples) + " samples (limit reached by row " +
-                  std::to_string(y1) + ")");
   }
+
+ private:
+  size_t floats_, idSlices_, pixels_;
+  const uint32_t* counts_;
+  std::vector<char*> pointers_;
+  Imf::DeepFrameBuffer fb_;
+};
+
+/// Checks one band's counts (just read) against the limits; returns their sum.
+uint64_t checkBandCounts(const std::string& path, const Imf::Header& h, const BandReader& reader, int y0, int y1,
+                         const uint32_t* counts, size_t pixels) {
+  uint64_t total = 0;
+  for (size_t k = 0; k < pixels; ++k) {
+    if (counts[k] > (1u << 30))
+      throw Error(path + ": absurd sample count " + std::to_string(counts[k]) + " in rows " + std::to_string(y0) +
+                  ".." + std::to_string(y1));
+    total += counts[k];
+  }
+  checkChunkBytes(path, h, reader, y0, y1, total);
   return total;
 }
 
-/// One chunk's samples decoded by OpenEXR from its stored bytes into `image` (counts set),
-/// through a frame buffer of the chunk's rows alone.
-void decodeChunkInto(const StoredChunks& chunks, size_t i, const Imf::DeepScanLineInputPart& part,
-                     const ChannelMap& map, const std::vector<DirectSlice>& direct, DeepImage& image) {
-  const int y0 = chunks.rows[i].first, y1 = chunks.rows[i].second;  // (named: lambdas capture them)
-  const Box2i& window = image.dataWindow();
-  const int width = window.width();
-  const size_t p0 = image.pixelIndex(window.minX, y0);
-  const size_t pixels = static_cast<size_t>(y1 - y0 + 1) * width;
-  const size_t s0 = image.firstSample(p0);
-  const size_t s1 = p0 + pixels < image.pixelCount() ? image.firstSample(p0 + pixels) : image.totalSamples();
-  const size_t n = s1 - s0;
-  if (n == 0) return;  // nothing to read (and an empty image's arrays are null)
+/// Copies a band's values into the image (its counts set) and fills in what the
+/// file leaves out: ZBack as Z, masks and flags from their float words.
+void placeBand(const ChannelMap& map, const std::vector<DirectSlice>& direct, const BandData& band, DeepImage& image) {
+  const size_t n = band.samples;
+  if (n == 0) return;
+  const size_t s0 = image.firstSample(band.firstPixel);
   const size_t ne = image.layout().extraChannels.size(), ni = image.layout().idChannels.size();
-  const size_t wordCount = (map.sp1.empty() ? 0 : 2) + (map.flags.empty() ? 0 : 1);
-  std::vector<float> words(n * wordCount);
-  std::vector<char*> pointers((direct.size() + wordCount + ne + ni) * pixels);
-  Imf::DeepFrameBuffer fb;
-  insertCounts(fb, image.sampleCounts().data() + p0, window.minX, y0, width);
-  const size_t xs = sizeof(char*), ys = xs * static_cast<size_t>(width);
-  size_t slot = 0;
-  auto addSlice = [&](const std::string& name, Imf::PixelType type, size_t sampleStride, char* first) {
-    char** ptrs = pointers.data() + slot++ * pixels;
-    for (size_t k = 0; k < pixels; ++k) ptrs[k] = first + (image.firstSample(p0 + k) - s0) * sampleStride;
-    fb.insert(name, Imf::DeepSlice(type, sliceBase(ptrs, window.minX, y0, xs, ys), xs, ys, sampleStride));
-  };
   DeepSample* samples = image.allSamples().data() + s0;
-  for (const DirectSlice& d : direct)
-    addSlice(d.name, Imf::FLOAT, sizeof(DeepSample), reinterpret_cast<char*>(samples) + d.offset);
-  std::vector<std::string> wordNames;
-  if (!map.sp1.empty()) wordNames = {map.sp1, map.sp2};
-  if (!map.flags.empty()) wordNames.push_back(map.flags);
-  for (size_t w = 0; w < wordNames.size(); ++w)
-    addSlice(wordNames[w], Imf::FLOAT, sizeof(float), reinterpret_cast<char*>(words.data() + w * n));
-  for (size_t e = 0; e < ne; ++e)
-    addSlice(map.layout.extraChannels[e], Imf::FLOAT, ne * sizeof(float),
-             reinterpret_cast<char*>(image.allExtras().data() + s0 * ne + e));
-  for (size_t k = 0; k < ni; ++k)
-    addSlice(map.layout.idChannels[k], Imf::UINT, ni * sizeof(uint32_t),
-             reinterpret_cast<char*>(image.allIds().data() + s0 * ni + k));
-  part.readPixels(chunks.chunk(i), fb, y0, y1);
-  const float* sp1 = map.sp1.empty() ? nullptr : words.data();
-  const float* flags = map.flags.empty() ? nullptr : words.data() + (sp1 ? 2 : 0) * n;
+  const float* v = band.values.get();
+  for (const DirectSlice& d : direct) {
+    for (size_t k = 0; k < n; ++k) std::memcpy(reinterpret_cast<char*>(samples + k) + d.offset, v + k, sizeof(float));
+    v += n;
+  }
+  const float* sp1 = map.sp1.empty() ? nullptr : v;
+  if (sp1) v += 2 * n;
+  const float* flags = map.flags.empty() ? nullptr : v;
+  if (flags) v += n;
+  float* extras = image.allExtras().data() + s0 * ne;
+  for (size_t e = 0; e < ne; ++e, v += n)
+    for (size_t k = 0; k < n; ++k) extras[k * ne + e] = v[k];
+  uint32_t* ids = image.allIds().data() + s0 * ni;
+  for (size_t i = 0; i < ni; ++i)
+    for (size_t k = 0; k < n; ++k) ids[k * ni + i] = band.ids[i * n + k];
   for (size_t k = 0; k < n; ++k) {
     DeepSample& s = samples[k];
     if (map.zBack.empty()) s.zBack = s.z;
@@ -628,44 +516,48 @@ void decodeChunkInto(const StoredChunks& chunks, size_t i, const Imf::DeepScanLi
   }
 }
 
-/// The whole part through the chunk path (chunkPathApplies).
-DeepImage readChunks(const std::string& path, const ReadOptions& options, OpenPart& p) {
+/// readDeep's single pass: per band, one frame buffer set before the counts are read, the
+/// counts checked, the band's arrays sized and its samples decoded (OpenEXR's pool decodes the
+/// band's chunks in parallel, each inflated once); then the image is allocated for the counts
+/// and the bands are copied in on TBB tasks.
+DeepImage readBands(const std::string& path, const ReadOptions& options, OpenPart& p) {
   const Imf::Header& h = p.file->header(p.index);
-  const Imath::Box2i dw = h.dataWindow();
-  const Box2i window = detail::fromImath(dw);
+  const Box2i window = detail::fromImath(h.dataWindow());
   const int width = window.width();
-  Imf::DeepScanLineInputPart part(*p.file, p.index);
-  const StoredChunks chunks = readStoredChunks(path, part, dw);
+  BandReader reader(*p.file, p.index, partTypeOf(h), h.dataWindow());
+  const std::vector<DirectSlice> direct = directSlices(p.map);
   std::vector<uint32_t> counts(static_cast<size_t>(width) * window.height(), 0);
-  forEachChunk(path, chunks.rows.size(), [&](size_t i) {
-    const auto [y0, y1] = chunks.rows[i];
-    checkStoredAsIs(path, h, chunks, i, "counts", chunks.sizes[i].packedCounts,
-                    uint64_t{4} * width * static_cast<uint64_t>(y1 - y0 + 1));
-    Imf::DeepFrameBuffer fb;
-    insertCounts(fb, counts.data() + static_cast<size_t>(y0 - dw.min.y) * width, dw.min.x, y0, width);
-    part.readPixelSampleCounts(chunks.chunk(i), fb, y0, y1);
-  });
-  const uint64_t total = checkChunkCounts(path, options, h, chunks, counts, width);
-  checkReadBudget(path, window, total, p.map, chunks.bytes.size());
+  std::vector<BandData> bands(reader.bands().size());
+  uint64_t total = 0;
+  for (size_t b = 0; b < bands.size(); ++b) {
+    const auto [y0, y1] = reader.bands()[b];
+    BandData& band = bands[b];
+    band.firstPixel = static_cast<size_t>(y0 - window.minY) * width;
+    band.pixels = static_cast<size_t>(y1 - y0 + 1) * width;
+    BandFrameBuffer fb(p.map, direct, window, y0, y1, counts.data() + band.firstPixel);
+    reader.setFrameBuffer(fb.frameBuffer());
+    reader.readCounts(b);
+    band.samples = checkBandCounts(path, h, reader, y0, y1, counts.data() + band.firstPixel, band.pixels);
+    total += band.samples;
+    if (total > options.maxTotalSamples)
+      throw Error(path + ": more than " + std::to_string(options.maxTotalSamples) + " samples (limit reached by row " +
+                  std::to_string(y1) + ")");
+    // The rows so far, held twice for a moment (the bands, then the image), already need this much.
+    checkReadBudget(path, window, total, p.map, total * 4 * (floatSlices(p.map, direct) + p.map.layout.idChannels.size()));
+    if (band.samples == 0) continue;
+    fb.fillPointers(band);
+    reader.readSamples(b);
+  }
   checkPlausibleBytes(path, h, total * bytesPerSample(h), "sample counts claim " + std::to_string(total) + " samples");
   DeepImage image(window, detail::fromImath(h.displayWindow()), p.map.layout);
   image.setSampleCounts(counts);
-  const std::vector<DirectSlice> direct = directSlices(p.map);
-  forEachChunk(path, chunks.rows.size(), [&](size_t i) { decodeChunkInto(chunks, i, part, p.map, direct, image); });
-  return image;
-}
-
-/// The part band by band through OpenEXR's frame buffers (tiled parts, RLE).
-DeepImage readBands(const std::string& path, const ReadOptions& options, OpenPart& p) {
-  const Imf::Header& h = p.file->header(p.index);
-  const Imath::Box2i dw = h.dataWindow();
-  const Box2i window = detail::fromImath(dw);
-  BandReader reader(*p.file, p.index, partTypeOf(h), dw);
-  const std::vector<uint32_t> counts = readAllCounts(path, options, h, p.map, reader);
-  DeepImage image(window, detail::fromImath(h.displayWindow()), p.map.layout);
-  image.setSampleCounts(counts);
-  const std::vector<DirectSlice> direct = directSlices(p.map);
-  for (size_t band = 0; band < reader.bands().size(); ++band) readBand(path, p.map, direct, reader, band, image);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, bands.size()), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t b = r.begin(); b != r.end(); ++b) {
+      placeBand(p.map, direct, bands[b], image);
+      bands[b].values.reset();  // freed as soon as placed
+      bands[b].ids.reset();
+    }
+  });
   return image;
 }
 
@@ -676,7 +568,7 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
   checkPlausibleBytes(path, h, uint64_t{4} * window.width() * window.height(),
                      "a " + std::to_string(window.width()) + "x" + std::to_string(window.height()) + " data window");
   checkReadBudget(path, window, 0, p.map);
-  DeepImage image = chunkPathApplies(h) ? readChunks(path, options, p) : readBands(path, options, p);
+  DeepImage image = readBands(path, options, p);
 
   if (Imf::hasDeepImageState(h)) image.setTidy(Imf::deepImageState(h) == Imf::DIS_TIDY);
   for (auto it = h.begin(); it != h.end(); ++it) {
