@@ -1,8 +1,10 @@
-// readDeep reads uncompressed and deflated deep scanline files chunk by chunk:
-// each chunk's stored bytes decoded by OpenEXR's raw-chunk calls on TBB tasks.
-// The reference is OpenEXR's frame-buffer path (DeepRowReader). FlatRowWriter
-// encodes on OpenEXR's thread pool; the reference is OpenEXR's own writer on
-// one thread (Imf::OutputFile, no workers) with the same header and pixels.
+// readDeep reads each band in one pass (one frame buffer set before the counts
+// are read, so every chunk is inflated once) into arrays of the band's own, then
+// places the bands on TBB tasks. The reference is DeepRowReader, which reads
+// through OpenEXR's frame buffers the older way (counts, then a new frame buffer,
+// counts again, samples). FlatRowWriter encodes on OpenEXR's thread pool; the
+// reference is OpenEXR's own writer on one thread (Imf::OutputFile, no workers)
+// with the same header and pixels.
 #include <gtest/gtest.h>
 
 #include <OpenEXR/ImfChannelList.h>
@@ -81,8 +83,8 @@ void expectSameImage(const DeepImage& a, const DeepImage& b) {
   ASSERT_EQ(a.allIds(), b.allIds());
 }
 
-TEST(ReadDeepChunks, EveryChannelKindMatchesOpenExrsDecoderForAnyThreadCount) {
-  const std::string dir = scratchDir("chunks_channels");
+TEST(ReadDeepOnePass, EveryChannelKindMatchesTheRowReaderForAnyThreadCount) {
+  const std::string dir = scratchDir("onepass_channels");
   const DeepImage image = variedImage();
   for (exr::Compression c : {exr::Compression::kNone, exr::Compression::kZips}) {
     for (bool half : {false, true}) {
@@ -103,8 +105,8 @@ TEST(ReadDeepChunks, EveryChannelKindMatchesOpenExrsDecoderForAnyThreadCount) {
   }
 }
 
-TEST(ReadDeepChunks, DamagedDeflateStreamIsOneErrorNamingTheFileAndRows) {
-  const std::string dir = scratchDir("chunks_damaged");
+TEST(ReadDeepOnePass, DamagedDeflateStreamIsOneErrorNamingTheFile) {
+  const std::string dir = scratchDir("onepass_damaged");
   const DeepImage image = variedImage();
   const std::string path = dir + "/good.exr";
   exr::writeDeep(path, image);  // ZIPS
