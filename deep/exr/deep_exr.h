@@ -6,11 +6,11 @@
 // FLOAT colour and depth, UINT ID channels, and plain OpenEXR 2.0 files without
 // masks. Every write goes through AtomicOutputFile.
 //
-// Results never depend on a thread count: readDeep decodes a scanline file's chunks
-// on TBB tasks (OpenEXR's raw-chunk calls, each chunk into its own rows) or on
-// OpenEXR's pool, writeFlat and FlatRowWriter encode on OpenEXR's pool (a scanline
-// file's chunks are written in row order); the row readers and the deep writers
-// work on the calling thread.
+// Results never depend on a thread count: readDeep decodes a band's chunks on
+// OpenEXR's pool (each chunk alone, into its own rows) and places the bands on TBB
+// tasks; writeFlat and FlatRowWriter encode on OpenEXR's pool (a scanline file's
+// chunks are written in row order); the row readers and the deep writers work on
+// the calling thread.
 #pragma once
 
 #include <map>

@@ -306,7 +306,7 @@ uint64_t memoryPerSample(const ChannelMap& map) {
 }
 
 /// Refuses, before allocating, a read needing more than the memory budget.
-/// `extraBytes`: what the read holds besides the image (the chunks as stored, for readChunks).
+/// `extraBytes`: what the read holds besides the image (readBands: the bands' own arrays).
 void checkReadBudget(const std::string& path, const Box2i& window, uint64_t samples, const ChannelMap& map,
                      uint64_t extraBytes = 0) {
   const uint64_t pixels = uint64_t(window.width()) * uint64_t(window.height());
