@@ -12,6 +12,8 @@
 #include <OpenEXR/ImfPartType.h>
 #include <OpenEXR/ImfStandardAttributes.h>
 #include <OpenEXR/ImfStringAttribute.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cstddef>
@@ -304,46 +306,13 @@ uint64_t memoryPerSample(const ChannelMap& map) {
 }
 
 /// Refuses, before allocating, a read needing more than the memory budget.
-void checkReadBudget(const std::string& path, const Box2i& window, uint64_t samples, const ChannelMap& map) {
+/// `extraBytes`: what the read holds besides the image (readBands: the bands' own arrays).
+void checkReadBudget(const std::string& path, const Box2i& window, uint64_t samples, const ChannelMap& map,
+                     uint64_t extraBytes = 0) {
   const uint64_t pixels = uint64_t(window.width()) * uint64_t(window.height());
   checkMemoryBudget(path + ": reading its " + std::to_string(window.width()) + "x" + std::to_string(window.height()) +
                         " deep image" + (samples ? " of " + std::to_string(samples) + " samples" : std::string()),
-                    pixels * kBytesPerPixel + samples * memoryPerSample(map));
-}
-
-/// Phase one: every band's counts, summed in 64 bits against the limits.
-std::vector<uint32_t> readAllCounts(const std::string& path, const ReadOptions& options, const Imf::Header& h,
-                                    const ChannelMap& map, BandReader& reader) {
-  const Imath::Box2i dw = h.dataWindow();
-  const int width = dw.max.x - dw.min.x + 1;
-  std::vector<uint32_t> counts;
-  uint64_t total = 0;
-  for (size_t band = 0; band < reader.bands().size(); ++band) {
-    const auto [y0, y1] = reader.bands()[band];
-    std::vector<uint32_t> bandCounts(static_cast<size_t>(y1 - y0 + 1) * width, 0);
-    Imf::DeepFrameBuffer fb;
-    insertCounts(fb, bandCounts.data(), dw.min.x, y0, width);
-    reader.setFrameBuffer(fb);
-    reader.readCounts(band);
-    uint64_t bandTotal = 0;
-    for (uint32_t c : bandCounts) {
-      if (c > (1u << 30)) {
-        throw Error(path + ": absurd sample count " + std::to_string(c) + " in rows " + std::to_string(y0) + ".." +
-                    std::to_string(y1));
-      }
-      bandTotal += c;
-    }
-    checkChunkBytes(path, h, reader, y0, y1, bandTotal);
-    total += bandTotal;
-    if (total > options.maxTotalSamples) {
-      throw Error(path + ": more than " + std::to_string(options.maxTotalSamples) + " samples (limit reached by row " +
-                  std::to_string(y1) + ")");
-    }
-    checkReadBudget(path, detail::fromImath(dw), total, map);  // the rows so far already need this much
-    counts.insert(counts.end(), bandCounts.begin(), bandCounts.end());
-  }
-  checkPlausibleBytes(path, h, total * bytesPerSample(h), "sample counts claim " + std::to_string(total) + " samples");
-  return counts;
+                    pixels * kBytesPerPixel + samples * memoryPerSample(map) + extraBytes);
 }
 
 /// A fixed channel read straight into a DeepSample field.
@@ -438,6 +407,160 @@ void readBand(const std::string& path, const ChannelMap& map, const std::vector<
   }
 }
 
+/// One band of readDeep's single pass, decoded by OpenEXR into arrays of the band's own
+/// (left uninitialised until OpenEXR writes them): every channel's values of rows y0..y1,
+/// channel by channel, FLOAT (fixed channels, mask and flag words, extras), then the ids.
+struct BandData {
+  size_t firstPixel = 0, pixels = 0, samples = 0;
+  std::unique_ptr<float[]> values;
+  std::unique_ptr<uint32_t[]> ids;
+};
+
+/// The FLOAT slices of a band in the order of BandData::values: the fixed channels, the words, the extras.
+size_t floatSlices(const ChannelMap& map, const std::vector<DirectSlice>& direct) {
+  return direct.size() + (map.sp1.empty() ? 0 : 2) + (map.flags.empty() ? 0 : 1) + map.layout.extraChannels.size();
+}
+
+/// The slices of every channel into a band's arrays, through pointer tables set now and
+/// filled by fillPointers once the band's counts are known (OpenEXR reads a table when it
+/// decodes the samples). Setting this frame buffer before the counts are read lets
+/// readPixels use the counts readPixelSampleCounts just read: each chunk inflates once.
+class BandFrameBuffer {
+ public:
+  BandFrameBuffer(const ChannelMap& map, const std::vector<DirectSlice>& direct, const Box2i& window, int y0, int y1,
+                  uint32_t* counts)
+      : floats_(floatSlices(map, direct)), idSlices_(map.layout.idChannels.size()),
+        pixels_(static_cast<size_t>(y1 - y0 + 1) * window.width()), counts_(counts) {
+    pointers_.assign((floats_ + idSlices_) * pixels_, nullptr);
+    insertCounts(fb_, counts, window.minX, y0, window.width());
+    const size_t xs = sizeof(char*), ys = xs * static_cast<size_t>(window.width());
+    size_t slot = 0;
+    auto add = [&](const std::string& name, Imf::PixelType type) {
+      char** table = pointers_.data() + slot++ * pixels_;
+      fb_.insert(name, Imf::DeepSlice(type, sliceBase(table, window.minX, y0, xs, ys), xs, ys, 4));
+    };
+    for (const DirectSlice& d : direct) add(d.name, Imf::FLOAT);
+    if (!map.sp1.empty()) add(map.sp1, Imf::FLOAT), add(map.sp2, Imf::FLOAT);
+    if (!map.flags.empty()) add(map.flags, Imf::FLOAT);
+    for (const std::string& e : map.layout.extraChannels) add(e, Imf::FLOAT);
+    for (const std::string& k : map.layout.idChannels) add(k, Imf::UINT);
+  }
+  const Imf::DeepFrameBuffer& frameBuffer() const { return fb_; }
+
+  /// Allocates `band`'s arrays for its counts and points every table at them.
+  void fillPointers(BandData& band) {
+    const size_t n = band.samples;
+    band.values.reset(new float[floats_ * n]);
+    band.ids.reset(new uint32_t[idSlices_ * n]);
+    for (size_t slot = 0; slot < floats_ + idSlices_; ++slot) {
+      char* base = slot < floats_ ? reinterpret_cast<char*>(band.values.get() + slot * n)
+                                  : reinterpret_cast<char*>(band.ids.get() + (slot - floats_) * n);
+      char** table = pointers_.data() + slot * pixels_;
+      size_t first = 0;
+      for (size_t k = 0; k < pixels_; ++k) {
+        table[k] = base + first * 4;
+        first += counts_[k];
+      }
+    }
+  }
+
+ private:
+  size_t floats_, idSlices_, pixels_;
+  const uint32_t* counts_;
+  std::vector<char*> pointers_;
+  Imf::DeepFrameBuffer fb_;
+};
+
+/// Checks one band's counts (just read) against the limits; returns their sum.
+uint64_t checkBandCounts(const std::string& path, const Imf::Header& h, const BandReader& reader, int y0, int y1,
+                         const uint32_t* counts, size_t pixels) {
+  uint64_t total = 0;
+  for (size_t k = 0; k < pixels; ++k) {
+    if (counts[k] > (1u << 30))
+      throw Error(path + ": absurd sample count " + std::to_string(counts[k]) + " in rows " + std::to_string(y0) +
+                  ".." + std::to_string(y1));
+    total += counts[k];
+  }
+  checkChunkBytes(path, h, reader, y0, y1, total);
+  return total;
+}
+
+/// Copies a band's values into the image (its counts set) and fills in what the
+/// file leaves out: ZBack as Z, masks and flags from their float words.
+void placeBand(const ChannelMap& map, const std::vector<DirectSlice>& direct, const BandData& band, DeepImage& image) {
+  const size_t n = band.samples;
+  if (n == 0) return;
+  const size_t s0 = image.firstSample(band.firstPixel);
+  const size_t ne = image.layout().extraChannels.size(), ni = image.layout().idChannels.size();
+  DeepSample* samples = image.allSamples().data() + s0;
+  const float* v = band.values.get();
+  for (const DirectSlice& d : direct) {
+    for (size_t k = 0; k < n; ++k) std::memcpy(reinterpret_cast<char*>(samples + k) + d.offset, v + k, sizeof(float));
+    v += n;
+  }
+  const float* sp1 = map.sp1.empty() ? nullptr : v;
+  if (sp1) v += 2 * n;
+  const float* flags = map.flags.empty() ? nullptr : v;
+  if (flags) v += n;
+  float* extras = image.allExtras().data() + s0 * ne;
+  for (size_t e = 0; e < ne; ++e, v += n)
+    for (size_t k = 0; k < n; ++k) extras[k * ne + e] = v[k];
+  uint32_t* ids = image.allIds().data() + s0 * ni;
+  for (size_t i = 0; i < ni; ++i)
+    for (size_t k = 0; k < n; ++k) ids[k * ni + i] = band.ids[i * n + k];
+  for (size_t k = 0; k < n; ++k) {
+    DeepSample& s = samples[k];
+    if (map.zBack.empty()) s.zBack = s.z;
+    if (sp1) s.mask = SubpixelMask::fromFloats(sp1[k], sp1[n + k]);
+    if (flags) s.flags = SampleFlags::fromFloat(flags[k]);
+  }
+}
+
+/// readDeep's single pass: per band, one frame buffer set before the counts are read, the
+/// counts checked, the band's arrays sized and its samples decoded (OpenEXR's pool decodes the
+/// band's chunks in parallel, each inflated once); then the image is allocated for the counts
+/// and the bands are copied in on TBB tasks.
+DeepImage readBands(const std::string& path, const ReadOptions& options, OpenPart& p) {
+  const Imf::Header& h = p.file->header(p.index);
+  const Box2i window = detail::fromImath(h.dataWindow());
+  const int width = window.width();
+  BandReader reader(*p.file, p.index, partTypeOf(h), h.dataWindow());
+  const std::vector<DirectSlice> direct = directSlices(p.map);
+  std::vector<uint32_t> counts(static_cast<size_t>(width) * window.height(), 0);
+  std::vector<BandData> bands(reader.bands().size());
+  uint64_t total = 0;
+  for (size_t b = 0; b < bands.size(); ++b) {
+    const auto [y0, y1] = reader.bands()[b];
+    BandData& band = bands[b];
+    band.firstPixel = static_cast<size_t>(y0 - window.minY) * width;
+    band.pixels = static_cast<size_t>(y1 - y0 + 1) * width;
+    BandFrameBuffer fb(p.map, direct, window, y0, y1, counts.data() + band.firstPixel);
+    reader.setFrameBuffer(fb.frameBuffer());
+    reader.readCounts(b);
+    band.samples = checkBandCounts(path, h, reader, y0, y1, counts.data() + band.firstPixel, band.pixels);
+    total += band.samples;
+    if (total > options.maxTotalSamples)
+      throw Error(path + ": more than " + std::to_string(options.maxTotalSamples) + " samples (limit reached by row " +
+                  std::to_string(y1) + ")");
+    // The rows so far, held twice for a moment (the bands, then the image), already need this much.
+    checkReadBudget(path, window, total, p.map, total * 4 * (floatSlices(p.map, direct) + p.map.layout.idChannels.size()));
+    if (band.samples == 0) continue;
+    fb.fillPointers(band);
+    reader.readSamples(b);
+  }
+  checkPlausibleBytes(path, h, total * bytesPerSample(h), "sample counts claim " + std::to_string(total) + " samples");
+  DeepImage image(window, detail::fromImath(h.displayWindow()), p.map.layout);
+  image.setSampleCounts(counts);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, bands.size()), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t b = r.begin(); b != r.end(); ++b) {
+      placeBand(p.map, direct, bands[b], image);
+      bands[b].values.reset();  // freed as soon as placed
+      bands[b].ids.reset();
+    }
+  });
+  return image;
+}
+
 DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart& p) {
   const Imf::Header& h = p.file->header(p.index);
   const Imath::Box2i dw = h.dataWindow();
@@ -445,13 +568,7 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
   checkPlausibleBytes(path, h, uint64_t{4} * window.width() * window.height(),
                      "a " + std::to_string(window.width()) + "x" + std::to_string(window.height()) + " data window");
   checkReadBudget(path, window, 0, p.map);
-  BandReader reader(*p.file, p.index, partTypeOf(h), dw);
-  const std::vector<uint32_t> counts = readAllCounts(path, options, h, p.map, reader);
-
-  DeepImage image(window, detail::fromImath(h.displayWindow()), p.map.layout);
-  image.setSampleCounts(counts);
-  const std::vector<DirectSlice> direct = directSlices(p.map);
-  for (size_t band = 0; band < reader.bands().size(); ++band) readBand(path, p.map, direct, reader, band, image);
+  DeepImage image = readBands(path, options, p);
 
   if (Imf::hasDeepImageState(h)) image.setTidy(Imf::deepImageState(h) == Imf::DIS_TIDY);
   for (auto it = h.begin(); it != h.end(); ++it) {
