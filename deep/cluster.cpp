@@ -431,12 +431,119 @@ void emitSamples(const Fragment* fragments, size_t count, const ClusterSettings&
   }
 }
 
+/// What singleSurfacePixel() needs of a pixel's fragments, gathered in one pass; false when
+/// the pixel is not one hard surface of one object with one fragment per cell.
+struct SurfaceExtent {
+  uint64_t cells = 0;
+  double zMin = kInfinity, zMax = -kInfinity;
+  double lo[4] = {kInfinity, kInfinity, kInfinity, kInfinity}, hi[4] = {-kInfinity, -kInfinity, -kInfinity, -kInfinity};
+
+  bool gather(const Fragment* fragments, size_t count) {
+    const Fragment& first = fragments[0];
+    const uint32_t kind = first.flags.bits() & kKindBits;
+    if (!(kind & SampleFlags::kHardSurface)) return false;
+    for (size_t i = 0; i < count; ++i) {
+      const Fragment& f = fragments[i];
+      const uint64_t bit = uint64_t{1} << f.cell;
+      if ((cells & bit) || f.objectId != first.objectId || (f.flags.bits() & kKindBits) != kind) return false;
+      if (!std::isfinite(f.z) || !std::isfinite(f.zBack)) return false;
+      cells |= bit;
+      zMin = std::min<double>(zMin, f.z), zMax = std::max<double>(zMax, f.zBack);
+      const double c[4] = {f.r, f.g, f.b, f.a};
+      for (int k = 0; k < 4; ++k) lo[k] = std::min(lo[k], c[k]), hi[k] = std::max(hi[k], c[k]);
+    }
+    return true;
+  }
+};
+
+/// Whether every normal is within half the angle limit of the first one, with room to
+/// spare: then the sum of any of them lies in that cone (a convex cone: the half angle
+/// is below 90 degrees), so the angle between any fragment and any cluster's normal sum
+/// is below the limit by far more than cosineOf's round-off and AngleLimit's margin.
+bool normalsWithinHalfLimit(const Fragment* fragments, size_t count, const AngleLimit& limit) {
+  const auto unit = [](const Fragment& f, double u[3]) {
+    const double l = std::sqrt(double(f.nx) * f.nx + double(f.ny) * f.ny + double(f.nz) * f.nz);
+    if (!(l > 0.5 && l < 2.0)) return false;  // also NaN
+    u[0] = f.nx / l, u[1] = f.ny / l, u[2] = f.nz / l;
+    return true;
+  };
+  double axis[3], u[3];
+  if (!unit(fragments[0], axis)) return false;
+  double dMin = 1.0;
+  for (size_t i = 1; i < count; ++i) {
+    if (!unit(fragments[i], u)) return false;
+    dMin = std::min(dMin, u[0] * axis[0] + u[1] * axis[1] + u[2] * axis[2]);
+  }
+  // angle <= 2 acos(dMin): cos of it is 2 dMin^2 - 1 (dMin > 0: half angle below 90 degrees).
+  return dMin > 0.0 && 2.0 * dMin * dMin - 1.0 > limit.cosine + 1e-6;
+}
+
+/// The common pixel, one ray per cell: every fragment one hard surface of one object,
+/// one fragment per cell, the depths, colours and normals close enough that best fit
+/// puts every fragment into the first cluster whatever their order (depth range within
+/// the tolerance of the nearest depth; per channel, max - min within the colour
+/// tolerance, which bounds every |colour - cluster mean|; the normals by
+/// normalsWithinHalfLimit). Then the output is that cluster's one coverage group (every
+/// cell's share is 1: count 0), computed here exactly as cellGroups() and emitGroup()
+/// compute it, in cell order, and the general path's sort is not needed. Returns false
+/// (out untouched) for any other pixel. The proof is ClusterFastPath in the tests.
+bool singleSurfacePixel(const Fragment* fragments, size_t count, const ClusterSettings& settings, ClusteredPixel& out) {
+  if (!settings.enabled || settings.raysPerCell != 1 || count > 64) return false;
+  if (count == 0) return true;  // no clusters, no samples
+  SurfaceExtent e;
+  if (!e.gather(fragments, count)) return false;
+  const double tol = positive(settings.depthTolerance * std::max(std::fabs(e.zMin), 1e-6));
+  if (e.zMax - e.zMin > tol) return false;
+  for (int k = 0; k < 4; ++k)
+    if (e.hi[k] - e.lo[k] > settings.colorTolerance) return false;
+  if (!normalsWithinHalfLimit(fragments, count, AngleLimit(settings.normalAngleDegrees))) return false;
+  const Fragment* byCell[SubpixelMask::kBits];
+  for (size_t i = 0; i < count; ++i) byCell[fragments[i].cell] = &fragments[i];
+  CellGroup g;
+  const double bandWidth = settings.depthBand > 0.0f ? settings.depthBand * std::max(std::fabs(e.zMin), 1e-6) : 0.0;
+  for (uint64_t bits = e.cells; bits != 0; bits &= bits - 1) {
+    const Fragment& f = *byCell[__builtin_ctzll(bits)];
+    if (bandWidth > 0.0 && static_cast<long>(std::floor((f.z - e.zMin) / bandWidth)) != 0) return false;
+    const double cell[4] = {0.0 + f.r * 1.0, 0.0 + f.g * 1.0, 0.0 + f.b * 1.0,
+                            0.0 + std::clamp(f.a, 0.0f, 1.0f) * 1.0};
+    for (int k = 0; k < 4; ++k) g.value[k] += cell[k];
+    g.cells += 1;
+    g.zMin = std::min(g.zMin, f.z), g.zMax = std::max(g.zMax, f.zBack);
+  }
+  DeepSample s;
+  s.z = g.zMin;
+  s.zBack = g.zMax;
+  s.mask = SubpixelMask(e.cells);
+  s.r = static_cast<float>(g.value[0] / g.cells);
+  s.g = static_cast<float>(g.value[1] / g.cells);
+  s.b = static_cast<float>(g.value[2] / g.cells);
+  s.a = std::min(1.0f, static_cast<float>(g.value[3] / g.cells));
+  s.flags = SampleFlags(fragments[0].flags.bits() & kKindBits).withCoverageCount(0);
+  out.samples.push_back(s);
+  out.objectIds.push_back(fragments[0].objectId);
+  out.fragmentSample.assign(count, 0);
+  return true;
+}
+
 }  // namespace
 
 void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings,
                   ClusteredPixel& out) {
   out.clear();
   detail::checkFragments(fragments, count, settings.raysPerCell);
+  if (singleSurfacePixel(fragments, count, settings, out)) return;
+  cluster_paths::general(fragments, count, settings, out);
+}
+
+bool cluster_paths::singleSurface(const Fragment* fragments, size_t count, const ClusterSettings& settings,
+                                  ClusteredPixel& out) {
+  out.clear();
+  return singleSurfacePixel(fragments, count, settings, out);
+}
+
+void cluster_paths::general(const Fragment* fragments, size_t count, const ClusterSettings& settings,
+                            ClusteredPixel& out) {
+  out.clear();
   ClusterScratch& s = threadScratch();
   if (!settings.enabled) {
     detail::unclusteredPixel(fragments, count, settings, s.rays, s.unclustered, s.sort, out);

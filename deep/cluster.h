@@ -52,6 +52,20 @@ struct ClusteredPixel {
 void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings,
                   ClusteredPixel& out);
 
+/// The two paths of clusterPixel(), apart, so that tests can hold them against each
+/// other (the fragments must have passed clusterPixel()'s checks). clusterPixel() takes
+/// the fast path for the common pixel and the general best-fit clustering otherwise;
+/// the fast path's output is the general path's bit for bit.
+namespace cluster_paths {
+/// The general best-fit clustering (without the fast path).
+void general(const Fragment* fragments, size_t count, const ClusterSettings& settings, ClusteredPixel& out);
+/// The fast path: true, with `out` what general() gives, when raysPerCell is 1 and the
+/// pixel is one hard surface of one object with one fragment per cell whose depths,
+/// colours and normals let best fit put every fragment into one cluster in any order
+/// (docs/clustering.md "The fast path"); false (out cleared) otherwise.
+bool singleSurface(const Fragment* fragments, size_t count, const ClusterSettings& settings, ClusteredPixel& out);
+}  // namespace cluster_paths
+
 /// What clusterPixelBounded() did to one pixel.
 struct BoundOutcome {
   float flat[4] = {0, 0, 0, 0};  ///< flattenPixel(out) R G B A

@@ -1,0 +1,186 @@
+// clusterPixel()'s fast path for the common pixel (one hard surface of one object,
+// one fragment per cell, everything joining one cluster) against the general best-fit
+// clustering it short-cuts: on many random and adversarial pixels (edges of the depth,
+// colour and normal tolerances, two objects, two hits on one ray, mattes, volumes,
+// -0 depths, alpha below and above 1, depth bands, the sample cap, the error bound's
+// tightened tolerances, several rays per cell) the two outputs must be the same bit
+// for bit whenever the fast path takes the pixel, and clusterPixel() must equal the
+// general path on every pixel.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <random>
+#include <vector>
+
+#include "deep/cluster.h"
+
+namespace deepref::deep {
+namespace {
+
+uint32_t bitsOf(float v) {
+  uint32_t u;
+  std::memcpy(&u, &v, sizeof u);
+  return u;
+}
+
+/// Empty when a and b are the same bit for bit, else what differs first.
+std::string difference(const ClusteredPixel& a, const ClusteredPixel& b) {
+  if (a.samples.size() != b.samples.size())
+    return "sample count " + std::to_string(a.samples.size()) + " vs " + std::to_string(b.samples.size());
+  for (size_t k = 0; k < a.samples.size(); ++k) {
+    const DeepSample& x = a.samples[k];
+    const DeepSample& y = b.samples[k];
+    const float fx[6] = {x.z, x.zBack, x.r, x.g, x.b, x.a}, fy[6] = {y.z, y.zBack, y.r, y.g, y.b, y.a};
+    for (int c = 0; c < 6; ++c)
+      if (bitsOf(fx[c]) != bitsOf(fy[c])) return "sample " + std::to_string(k) + " field " + std::to_string(c);
+    if (x.mask.bits() != y.mask.bits()) return "sample " + std::to_string(k) + " mask";
+    if (x.flags.bits() != y.flags.bits()) return "sample " + std::to_string(k) + " flags";
+  }
+  if (a.objectIds != b.objectIds) return "object ids";
+  if (a.fragmentSample != b.fragmentSample) return "fragmentSample";
+  return "";
+}
+
+struct Case {
+  std::vector<Fragment> fragments;
+  ClusterSettings settings;
+};
+
+/// A pixel near the fast path's edges, from `seed`.
+Case randomCase(uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  auto pick = [&](std::initializer_list<float> v) { return *(v.begin() + rng() % v.size()); };
+  auto chance = [&](float p) { return u(rng) < p; };
+  Case c;
+  ClusterSettings& s = c.settings;
+  const float tighten = pick({1.0f, 4.0f, 32.0f});  // clusterPixelBounded's refinement levels
+  s.depthTolerance = pick({0.05f, 0.01f, 0.0f}) / tighten;
+  s.colorTolerance = pick({0.05f, 0.2f, 0.0f}) / tighten;
+  s.volumeEndTolerance = tighten > 1.0f ? s.depthTolerance : 0.0f;
+  s.normalAngleDegrees = pick({30.0f, 30.0f, 10.0f, 0.0f, 90.0f, 179.0f});
+  s.depthBand = pick({0.0f, 0.0f, 0.002f, 0.02f});
+  s.maxSamples = static_cast<int>(pick({0.0f, 0.0f, 1.0f, 2.0f}));
+  s.raysPerCell = chance(0.1f) ? 2 : 1;
+
+  std::vector<int> cells(64);
+  std::iota(cells.begin(), cells.end(), 0);
+  std::shuffle(cells.begin(), cells.end(), rng);
+  const int count = chance(0.05f) ? 0 : 1 + static_cast<int>(rng() % 64);
+  const float base = pick({1.0f, 3.5f, 0.0f, 1e-7f, 250.0f});
+  const float depthSpread = base * s.depthTolerance * pick({0.0f, 0.5f, 0.99f, 1.0f, 1.01f, 2.0f}) +
+                            (chance(0.1f) ? 1e-6f : 0.0f);
+  const float colorSpread = s.colorTolerance * pick({0.0f, 0.3f, 0.999f, 1.0f, 1.001f, 3.0f});
+  const float halfLimit = 0.5f * s.normalAngleDegrees * 3.14159265f / 180.0f;
+  const float spreadAngle = halfLimit * pick({0.0f, 0.3f, 0.9f, 0.999f, 1.0f, 1.01f, 2.0f});
+  const float alpha = pick({1.0f, 1.0f, 0.5f, 1.25f, 0.0f});
+  const float rgb[3] = {u(rng), u(rng), u(rng)};
+  const float theta = 3.14159265f * u(rng), phi = 6.2831853f * u(rng);
+  const float axis[3] = {std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta)};
+  const uint32_t hard = SampleFlags::kHardSurface;
+  const uint32_t kind = chance(0.05f) ? 0u : (chance(0.05f) ? hard | SampleFlags::kMatte : hard);
+  for (int i = 0; i < count; ++i) {
+    Fragment f;
+    f.cell = static_cast<uint8_t>(cells[static_cast<size_t>(i)]);
+    f.ray = s.raysPerCell > 1 && chance(0.5f) ? 1 : 0;
+    f.z = base + depthSpread * (chance(0.2f) ? pick({0.0f, 1.0f}) : u(rng));
+    if (base == 0.0f && chance(0.5f)) f.z = -f.z;  // -0 among +0
+    f.zBack = kind == 0 || chance(0.1f) ? f.z + depthSpread * u(rng) : f.z;
+    if (kind == 0) f.zBack = f.z + 0.5f;
+    const float a = alpha == 0.5f ? 0.2f + 0.8f * u(rng) : alpha;
+    const float dc = colorSpread * (chance(0.2f) ? pick({0.0f, 1.0f}) : u(rng));
+    f.r = rgb[0] * a + dc, f.g = rgb[1] * a, f.b = rgb[2] * a - dc, f.a = a;
+    // A normal spreadAngle (at most) away from the axis, of about unit length.
+    const float t = spreadAngle * (chance(0.2f) ? 1.0f : u(rng)), p = 6.2831853f * u(rng);
+    float side[3] = {axis[1], -axis[0], 0.0f};
+    if (std::fabs(axis[2]) > 0.9f) side[0] = 0.0f, side[1] = axis[2], side[2] = -axis[1];
+    const float sl = std::sqrt(side[0] * side[0] + side[1] * side[1] + side[2] * side[2]);
+    const float up[3] = {axis[1] * side[2] - axis[2] * side[1], axis[2] * side[0] - axis[0] * side[2],
+                         axis[0] * side[1] - axis[1] * side[0]};
+    const float length = chance(0.02f) ? pick({0.0f, 3.0f, 0.3f}) : 1.0f + 1e-4f * (u(rng) - 0.5f);
+    float n[3];
+    for (int k = 0; k < 3; ++k)
+      n[k] = length * (std::cos(t) * axis[k] + std::sin(t) * (std::cos(p) * side[k] / sl + std::sin(p) * up[k] / sl));
+    f.nx = n[0], f.ny = n[1], f.nz = n[2];
+    f.objectId = 7;
+    f.primId = rng() % 4;
+    f.flags = SampleFlags(kind);
+    c.fragments.push_back(f);
+  }
+  if (count > 0 && chance(0.08f)) c.fragments[rng() % c.fragments.size()].objectId = 8;
+  if (count > 0 && chance(0.05f)) c.fragments[rng() % c.fragments.size()].flags = SampleFlags(hard | SampleFlags::kMatte);
+  if (count > 0 && chance(0.08f)) {  // a second hit on one ray, behind
+    Fragment f = c.fragments[rng() % c.fragments.size()];
+    f.hit = 1;
+    f.z = f.zBack = f.z + depthSpread * 0.5f;
+    c.fragments.push_back(f);
+  }
+  std::shuffle(c.fragments.begin(), c.fragments.end(), rng);
+  return c;
+}
+
+TEST(ClusterFastPath, GivesTheGeneralPathsBytesOnRandomAndAdversarialPixels) {
+  int taken = 0, declined = 0;
+  ClusteredPixel fast, general, full;
+  for (uint32_t seed = 1; seed <= 40000; ++seed) {
+    const Case c = randomCase(seed);
+    const Fragment* f = c.fragments.data();
+    const size_t n = c.fragments.size();
+    cluster_paths::general(f, n, c.settings, general);
+    clusterPixel(f, n, c.settings, full);
+    ASSERT_EQ(difference(full, general), "") << "clusterPixel, seed " << seed;
+    if (cluster_paths::singleSurface(f, n, c.settings, fast)) {
+      ++taken;
+      ASSERT_EQ(difference(fast, general), "") << "fast path, seed " << seed;
+      ASSERT_LE(general.samples.size(), 1u) << "seed " << seed;
+    } else {
+      ++declined;
+      EXPECT_TRUE(fast.samples.empty());
+    }
+  }
+  // Both sides of the fast path's conditions are exercised many times.
+  EXPECT_GT(taken, 3000);
+  EXPECT_GT(declined, 8000);
+}
+
+/// 64 cells of one flat opaque surface, as a person writes the sample down.
+TEST(ClusterFastPath, OneOpaqueSurfaceIsOneFullSample) {
+  std::vector<Fragment> fragments;
+  for (int cell = 63; cell >= 0; --cell) {
+    Fragment f;
+    f.cell = static_cast<uint8_t>(cell);
+    f.z = f.zBack = 2.0f + 0.0001f * static_cast<float>(cell % 8);  // 2 .. 2.0007
+    f.r = 0.25f, f.g = 0.5f, f.b = 0.75f, f.a = 1.0f;
+    f.nz = 1.0f;
+    f.objectId = 3;
+    f.flags = SampleFlags(SampleFlags::kHardSurface);
+    fragments.push_back(f);
+  }
+  ClusteredPixel out;
+  ASSERT_TRUE(cluster_paths::singleSurface(fragments.data(), fragments.size(), ClusterSettings{}, out));
+  ASSERT_EQ(out.samples.size(), 1u);
+  const DeepSample& s = out.samples[0];
+  EXPECT_EQ(s.z, 2.0f);
+  EXPECT_EQ(s.zBack, 2.0f + 0.0001f * 7.0f);
+  EXPECT_EQ(s.mask.bits(), ~uint64_t{0});
+  EXPECT_EQ(s.r, 0.25f);
+  EXPECT_EQ(s.g, 0.5f);
+  EXPECT_EQ(s.b, 0.75f);
+  EXPECT_EQ(s.a, 1.0f);
+  EXPECT_EQ(s.flags.bits(), SampleFlags::kHardSurface);  // coverage count 0: full cells
+  EXPECT_EQ(out.objectIds, std::vector<uint32_t>{3});
+  EXPECT_EQ(out.fragmentSample, std::vector<int32_t>(64, 0));
+  // Two objects, or two hits on one ray, are the general path's.
+  fragments[5].objectId = 4;
+  EXPECT_FALSE(cluster_paths::singleSurface(fragments.data(), fragments.size(), ClusterSettings{}, out));
+  fragments[5].objectId = 3;
+  fragments.push_back(fragments[0]);
+  fragments.back().hit = 1;
+  EXPECT_FALSE(cluster_paths::singleSurface(fragments.data(), fragments.size(), ClusterSettings{}, out));
+}
+
+}  // namespace
+}  // namespace deepref::deep
