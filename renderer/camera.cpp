@@ -113,12 +113,65 @@ __attribute__((always_inline)) inline CameraRay CameraModel::generateAt(float ra
   return ray;
 }
 
+namespace {
+
+/// x / d as a product when d is a power of two (then x * (1 / d) rounds the same exact
+/// value x / d does, for every x), else the division itself.
+struct ExactDivisor {
+  explicit ExactDivisor(float d) : d(d) {
+    int e = 0;
+    power = std::isfinite(d) && d > 0.0f && std::frexp(d, &e) == 0.5f && e > -120 && e < 120;
+    inverse = power ? 1.0f / d : 0.0f;
+  }
+  float divide(float x) const { return power ? x * inverse : x / d; }
+  float d, inverse;
+  bool power;
+};
+
+}  // namespace
+
+bool CameraModel::usesLens() const {
+  return camera_.type == Camera::Type::kPerspective && camera_.apertureRadius > 0.0f;
+}
+
 void CameraModel::generatePixel(int pixelX, int pixelY, const SubpixelSample* samples, size_t count,
                                 CameraRay* out) const {
   const float x = static_cast<float>(pixelX), y = static_cast<float>(pixelY);
+  if (animated_ || camera_.type != Camera::Type::kPerspective || camera_.apertureRadius > 0.0f) {
+    for (size_t i = 0; i < count; ++i) {
+      const SubpixelSample& s = samples[i];
+      out[i] = generateAt(x + s.fx, y + s.fy, s.lensU, s.lensV, s.time);  // inlined: no call per ray
+    }
+    return;
+  }
+  pinholePixel(x, y, samples, count, out);
+}
+
+// generateAt() for a static pinhole camera, its per-camera terms out of the loop: the same
+// operations on the same values, so the same bits (a division by a power of two is the
+// product with its exact inverse; znear 0 gives tnear +0 without dividing).
+void CameraModel::pinholePixel(float x, float y, const SubpixelSample* samples, size_t count, CameraRay* out) const {
+  const ExactDivisor w(static_cast<float>(width_)), h(static_cast<float>(height_));
+  const glm::mat3 linear(staticTransform_);
+  const glm::vec3 origin = glm::vec3(staticTransform_ * glm::vec4(glm::vec3(0.0f), 1.0f));
+  const float znear = std::fmax(camera_.znear, 0.0f);
+  const bool zfar = camera_.zfar > 0.0f && std::isfinite(camera_.zfar);
   for (size_t i = 0; i < count; ++i) {
     const SubpixelSample& s = samples[i];
-    out[i] = generateAt(x + s.fx, y + s.fy, s.lensU, s.lensV, s.time);  // inlined: no call per ray
+    const float rasterX = x + s.fx, rasterY = y + s.fy;
+    const float ndcX = w.divide(2.0f * rasterX) - 1.0f;
+    const float ndcY = 1.0f - h.divide(2.0f * rasterY);
+    CameraRay& ray = out[i];
+    ray.origin = origin;
+    ray.direction = linear * glm::vec3(ndcX * tanX_, ndcY * tanY_, -1.0f);
+    ray.depthPerT = glm::dot(ray.direction, staticForward_);
+    if (!(ray.depthPerT > 0.0f)) ray.depthPerT = 1e-30f;
+    ray.tnear = znear > 0.0f ? znear / ray.depthPerT : 0.0f;
+    ray.tfar = zfar ? camera_.zfar / ray.depthPerT : 1e30f;
+    if (!traceable(ray))
+      throw Error("camera " + quotedName(camera_.name) + ": a ray at raster (" + std::to_string(rasterX) + ", " +
+                  std::to_string(rasterY) + ") and time " + std::to_string(s.time) +
+                  " is not finite or beyond what the tracer accepts (transform, lens or animation values too large)");
   }
 }
 

@@ -37,6 +37,8 @@ class CameraModel {
   /// generate() for `count` rays of pixel (pixelX, pixelY): out[i] is the ray of raster
   /// position (pixelX + fx[i], pixelY + fy[i]) with samples[i]'s lens position and time.
   void generatePixel(int pixelX, int pixelY, const SubpixelSample* samples, size_t count, CameraRay* out) const;
+  /// Whether rays depend on the samples' lens position (a perspective camera with an aperture).
+  bool usesLens() const;
 
   /// Camera-to-world transform at shutter time `time` in [0,1].
   glm::mat4 cameraToWorld(float time) const;
@@ -47,6 +49,8 @@ class CameraModel {
  private:
   /// generate()'s body, inline for generatePixel() (defined and used in camera.cpp only).
   inline CameraRay generateAt(float rasterX, float rasterY, float lensU, float lensV, float time) const;
+  /// generatePixel() for a static pinhole camera (no aperture), bit for bit generateAt()'s rays.
+  void pinholePixel(float x, float y, const SubpixelSample* samples, size_t count, CameraRay* out) const;
   const Scene& scene_;
   Camera camera_;
   int width_, height_;

@@ -97,7 +97,9 @@ deep::DeepImage::IdManifest objectManifest(const Scene& scene) {
 }
 
 struct ThreadState {
-  ThreadState(const deep::ClusterSettings& cs, uint32_t seed) : film(cs), sampler(0, 0, cs.raysPerCell, seed) {}
+  ThreadState(const deep::ClusterSettings& cs, uint32_t seed, bool lens) : film(cs), sampler(0, 0, cs.raysPerCell, seed) {
+    sampler.setLensSamples(lens);  // a pinhole camera reads no lens positions: they are not drawn
+  }
   PixelFilm film;
   PixelSampler sampler;  ///< moved from pixel to pixel (no allocation per pixel)
   RayScratch scratch;
@@ -447,7 +449,8 @@ RenderResult render(const Scene& input, const Camera& camera, const RenderOption
   const RayFragmentTracer tracer(traceScene, shader, scene.volumes, traceSettings, &*volumeLighting);
   if (options.shadeAt == ShadeAt::kVertices)
     shadeDicedVertices(arena, traceScene, shader, cameraModel, outputs.progress, stats);
-  ThreadStates states{ThreadState(clusterSettings(options.cluster, options.raysPerCell), options.seed)};
+  ThreadStates states{
+      ThreadState(clusterSettings(options.cluster, options.raysPerCell), options.seed, cameraModel.usesLens())};
   BandFinisher finisher(result, writer.get(), region, display);
   stats.traceSeconds = traceBands(arena, PixelTracer(traceScene, tracer, cameraModel, options), states, finisher,
                                   options, outputs.progress);

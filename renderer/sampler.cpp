@@ -86,6 +86,9 @@ PixelSampler::PixelSampler(int pixelX, int pixelY, int raysPerCell, uint32_t see
     : x_(pixelX), y_(pixelY), raysPerCell_(raysPerCell), seed_(seed) {
   if (raysPerCell < 1 || raysPerCell > 255)
     throw Error("sampler: rays per cell must be in [1, 255], got " + std::to_string(raysPerCell));
+  powerOfTwo_ = (raysPerCell & (raysPerCell - 1)) == 0;
+  inverseRays_ = 1.0f / static_cast<float>(rayCount());
+  inverseRows_ = 1.0f / static_cast<float>(8 * raysPerCell);
   moveTo(pixelX, pixelY);
 }
 
@@ -94,7 +97,7 @@ void PixelSampler::moveTo(int pixelX, int pixelY) {
   y_ = pixelY;
   pixelHash_ = hashPrefix(static_cast<uint32_t>(x_), static_cast<uint32_t>(y_), seed_);
   permutation(rayCount(), x_, y_, kTimePermutation, seed_, timeStrata_);
-  permutation(rayCount(), x_, y_, kLensPermutation, seed_, lensStrata_);
+  if (lens_) permutation(rayCount(), x_, y_, kLensPermutation, seed_, lensStrata_);
 }
 
 SubpixelSample PixelSampler::sample(int cell, int ray) const { return sampleAt(cell, ray); }
@@ -113,14 +116,17 @@ inline SubpixelSample PixelSampler::sampleAt(int cell, int ray) const {
   s.fy = atMost(s.fy, kCellLimits.upper[7 - sy]);
 
   const size_t index = static_cast<size_t>(cell) * static_cast<size_t>(raysPerCell_) + static_cast<size_t>(ray);
-  const float n = static_cast<float>(rayCount());
-  s.time = (static_cast<float>(timeStrata_[index]) + rayFloat(rayHash, kTimeJitter)) / n;
+  // / n and / rows, as products when they are powers of two (the same rounding, exactly).
+  const float time = static_cast<float>(timeStrata_[index]) + rayFloat(rayHash, kTimeJitter);
+  s.time = powerOfTwo_ ? time * inverseRays_ : time / static_cast<float>(rayCount());
   s.time = atMost(s.time, kCellLimits.belowOne);
+  if (!lens_) return s;  // lensU, lensV stay 0.5: the camera does not read them
   // Lens strata: an 8 x (8*raysPerCell) grid over the unit square.
   const int stratum = lensStrata_[index];
   const float rows = static_cast<float>(8 * raysPerCell_);
   s.lensU = (static_cast<float>(stratum % 8) + rayFloat(rayHash, kLensJitterU)) * 0.125f;
-  s.lensV = (static_cast<float>(stratum / 8) + rayFloat(rayHash, kLensJitterV)) / rows;
+  const float v = static_cast<float>(stratum / 8) + rayFloat(rayHash, kLensJitterV);
+  s.lensV = powerOfTwo_ ? v * inverseRows_ : v / rows;
   s.lensU = atMost(s.lensU, kCellLimits.belowOne);
   s.lensV = atMost(s.lensV, kCellLimits.belowOne);
   return s;
@@ -130,6 +136,12 @@ void PixelSampler::samplePixel(SubpixelSample* out) const {
   size_t k = 0;
   for (int cell = 0; cell < 64; ++cell)
     for (int r = 0; r < raysPerCell_; ++r) out[k++] = sampleAt(cell, r);  // inlined: no call per ray
+}
+
+void PixelSampler::setLensSamples(bool lens) {
+  if (lens == lens_) return;
+  lens_ = lens;
+  moveTo(x_, y_);
 }
 
 void squareToDisk(float u, float v, float& x, float& y) {

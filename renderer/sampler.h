@@ -45,6 +45,10 @@ class PixelSampler {
   SubpixelSample sample(int cell, int ray) const;
   /// Every ray of the pixel, out[cell * raysPerCell + ray] = sample(cell, ray) (rayCount() of them).
   void samplePixel(SubpixelSample* out) const;
+  /// false: the lens positions are not drawn (lensU = lensV = 0.5 in every sample), for a
+  /// camera that does not read them (CameraModel::usesLens); every other number is the
+  /// same. Default true.
+  void setLensSamples(bool lens);
 
  private:
   /// sample()'s body, inline for samplePixel() (defined and used in sampler.cpp only).
@@ -52,6 +56,9 @@ class PixelSampler {
   int x_, y_, raysPerCell_;
   uint32_t seed_;
   uint32_t pixelHash_ = 0;  ///< sampleHash's state after (seed, x, y), set by moveTo
+  bool lens_ = true;        ///< draw lens positions (setLensSamples)
+  bool powerOfTwo_ = true;  ///< raysPerCell is a power of two: / rayCount() and / (8 raysPerCell) as products
+  float inverseRays_ = 1.0f, inverseRows_ = 1.0f;
   std::vector<uint16_t> timeStrata_;  ///< stratum of sample index cell*raysPerCell+ray
   std::vector<uint16_t> lensStrata_;
 };
