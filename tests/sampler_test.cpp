@@ -5,9 +5,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <utility>
 #include <vector>
 
 #include "deep/mask.h"
+#include "renderer/camera.h"
 #include "renderer/sampler.h"
 
 namespace {
@@ -89,6 +92,82 @@ TEST(PixelSampler, IsAPureFunctionOfPixelIndexAndSeed) {
       differ += x.fx != z.fx;
     }
   EXPECT_GT(differ, 100);  // another seed moves (almost) every ray
+}
+
+uint32_t bitsOf(float v) {
+  uint32_t u;
+  std::memcpy(&u, &v, sizeof u);
+  return u;
+}
+
+// The render loop's batch paths (samplePixel without lens samples, generatePixel's static
+// pinhole loop with its terms hoisted and power-of-two divisions as products) give the bits
+// of the one-at-a-time sample() and generate().
+TEST(PixelSampler, WithoutLensSamplesEveryOtherNumberIsTheSame) {
+  for (int n : {1, 2, 3, 4, 5}) {
+    PixelSampler full(0, 0, n, 9), pinhole(0, 0, n, 9);
+    pinhole.setLensSamples(false);
+    std::vector<SubpixelSample> a(static_cast<size_t>(64 * n)), b(a.size());
+    for (int pixel = 0; pixel < 6; ++pixel) {
+      full.moveTo(pixel * 37, 5 - pixel);
+      pinhole.moveTo(pixel * 37, 5 - pixel);
+      full.samplePixel(a.data());
+      pinhole.samplePixel(b.data());
+      for (size_t i = 0; i < a.size(); ++i) {
+        const SubpixelSample one = full.sample(a[i].cell, a[i].ray);
+        ASSERT_EQ(bitsOf(a[i].time), bitsOf(one.time)) << "n " << n << " ray " << i;
+        ASSERT_EQ(bitsOf(a[i].lensV), bitsOf(one.lensV)) << "n " << n << " ray " << i;
+        ASSERT_EQ(bitsOf(b[i].fx), bitsOf(a[i].fx));
+        ASSERT_EQ(bitsOf(b[i].fy), bitsOf(a[i].fy));
+        ASSERT_EQ(bitsOf(b[i].time), bitsOf(a[i].time)) << "n " << n << " ray " << i;
+        ASSERT_EQ(b[i].lensU, 0.5f);
+      }
+    }
+  }
+}
+
+TEST(CameraModel, GeneratePixelGivesTheRaysOfGenerate) {
+  using deepref::renderer::Camera;
+  using deepref::renderer::CameraModel;
+  using deepref::renderer::CameraRay;
+  struct Case {
+    int width, height;
+    float znear, zfar, aperture;
+  };
+  const Case cases[] = {{256, 256, 0.0f, 0.0f, 0.0f}, {320, 180, 0.01f, 100.0f, 0.0f}, {64, 48, 0.5f, 0.0f, 0.0f},
+                        {1024, 7, 0.0f, 3.0f, 0.0f},  {33, 64, 0.1f, 0.0f, 0.05f}};
+  for (const Case& c : cases) {
+    deepref::renderer::Scene scene;
+    Camera camera;
+    camera.yfov = 0.6f;
+    camera.znear = c.znear;
+    camera.zfar = c.zfar;
+    camera.apertureRadius = c.aperture;
+    camera.focusDistance = 3.0f;
+    camera.transform = glm::mat4(glm::vec4(0.8f, 0.0f, -0.6f, 0.0f), glm::vec4(0.0f, 1.0f, 0.0f, 0.0f),
+                                 glm::vec4(0.6f, 0.0f, 0.8f, 0.0f), glm::vec4(1.5f, -0.25f, 3.0f, 1.0f));
+    const CameraModel model(scene, camera, c.width, c.height, {0.0f, 0.0f});
+    EXPECT_EQ(model.usesLens(), c.aperture > 0.0f);
+    PixelSampler sampler(0, 0, 1, 3);
+    std::vector<SubpixelSample> samples(64);
+    std::vector<CameraRay> rays(64);
+    for (const auto& [px, py] : {std::pair{0, 0}, {c.width - 1, c.height - 1}, {c.width / 2, c.height / 3}}) {
+      sampler.moveTo(px, py);
+      sampler.samplePixel(samples.data());
+      model.generatePixel(px, py, samples.data(), samples.size(), rays.data());
+      for (size_t i = 0; i < 64; ++i) {
+        const SubpixelSample& s = samples[i];
+        const CameraRay one = model.generate(float(px) + s.fx, float(py) + s.fy, s.lensU, s.lensV, s.time);
+        const float got[9] = {rays[i].origin.x, rays[i].origin.y, rays[i].origin.z, rays[i].direction.x,
+                              rays[i].direction.y, rays[i].direction.z, rays[i].depthPerT, rays[i].tnear,
+                              rays[i].tfar};
+        const float want[9] = {one.origin.x, one.origin.y, one.origin.z, one.direction.x, one.direction.y,
+                               one.direction.z, one.depthPerT, one.tnear, one.tfar};
+        for (int k = 0; k < 9; ++k)
+          ASSERT_EQ(bitsOf(got[k]), bitsOf(want[k])) << c.width << "x" << c.height << " ray " << i << " field " << k;
+      }
+    }
+  }
 }
 
 TEST(SquareToDisk, MapsTheSquareOntoTheUnitDisk) {
