@@ -247,13 +247,14 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
   const float dirLength = volumes_.empty() ? 0.0f : glm::length(ray.direction);  // only volumes use it
   const float maxOpticalDepth = maxOpticalDepth_;
   RayState st{out, out.size(), cell, rayIndex, cray.depthPerT};
+  scratch.surface.position = shader_.readsPosition();
   float position = ray.tnear;
   for (const AccelHit& hit : hits) {
     if (st.full()) break;
     emitVolumes(position, hit.t, dirLength, maxOpticalDepth, volumes_, lighting_, scratch, st);
     position = hit.t;
     if (st.full()) break;
-    const SurfacePoint sp = scene_.surface(ray, hit);
+    const SurfacePoint sp = scene_.surface(ray, hit, scratch.surface);
     const float alpha = sp.baseColor.a;
     if (!(alpha > 0.0f)) continue;
     const float z = hit.t * cray.depthPerT;

@@ -53,6 +53,7 @@ struct RayScratch {
   std::vector<VolumeSegment> segments;       ///< of the span being cut
   std::vector<volume::DensityStep> steps;    ///< of one VDB march
   std::vector<uint32_t> spanStart, spanSegments, spanFill;  ///< segments covering each cut span (CSR)
+  SurfaceQuery surface;                      ///< the last face's normal, for TraceScene::surface
 };
 
 class RayFragmentTracer {

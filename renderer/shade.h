@@ -39,6 +39,8 @@ class Shader {
   Shader(const TraceScene& scene, ShadingMode mode, glm::vec2 shutter);
 
   ShadingMode mode() const { return mode_; }
+  /// Whether shade() reads SurfacePoint::position (Lambert with lights: the shadow rays).
+  bool readsPosition() const { return mode_ == ShadingMode::kLambert && !lights_.empty(); }
   /// The outgoing colour of `point`, seen along `ray` (time in [0,1] over the
   /// shutter). `scratch` is per-thread storage for shadow queries. Thread safe.
   glm::vec3 shade(const SurfacePoint& point, const AccelRay& ray, std::vector<AccelHit>& scratch,

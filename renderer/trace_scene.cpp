@@ -309,35 +309,57 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const
     const glm::mat4 xf = accel_->instanceTransform(hit.instance, ray.time);
     const glm::mat3 nm = glm::transpose(glm::inverse(glm::mat3(xf)));
     if (rec.mesh.kind != PrimitiveKind::kTriangles) return pointSurface(ray, hit, inst, rec, nm);
-    return faceSurface(ray, hit, inst, rec, xf, nm);
+    return faceSurface(ray, hit, inst, rec, xf, nm, nullptr);
   }
   if (rec.mesh.kind != PrimitiveKind::kTriangles) return pointSurface(ray, hit, inst, rec, inst.normalMatrix);
-  return faceSurface(ray, hit, inst, rec, inst.transform, inst.normalMatrix);
+  return faceSurface(ray, hit, inst, rec, inst.transform, inst.normalMatrix, nullptr);
+}
+
+SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit, SurfaceQuery& query) const {
+  const InstanceRecord& inst = instances_[hit.instance];
+  const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
+  if (inst.animated || rec.mesh.kind != PrimitiveKind::kTriangles) return surface(ray, hit);
+  return faceSurface(ray, hit, inst, rec, inst.transform, inst.normalMatrix, &query);
 }
 
 // Triangles and quads: one `return sp`, so that sp is built in the caller's return slot
 // (returned by copy, its bytes stored piecewise and read back whole: a store-forwarding stall).
+// `query` (static instances only): the position skipped when not wanted, the unit face
+// normal of a still mesh reused from the query's last face (the same computation on the
+// same numbers: the same bits).
 inline SurfacePoint TraceScene::faceSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
-                                            const MeshRecord& rec, const glm::mat4& xf, const glm::mat3& nm) const {
+                                            const MeshRecord& rec, const glm::mat4& xf, const glm::mat3& nm,
+                                            SurfaceQuery* query) const {
   const Mesh& m = rec.mesh;
   uint32_t idx[4];
   float w[4];
   int n = 0;
   interpolate(rec, hit, idx, w, n);
   const float time = ray.time;
-  glm::vec3 p(0.0f);
-  for (int i = 0; i < n; ++i) p += w[i] * rec.position(idx[i], time);
-
-  const uint32_t* face = &rec.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(rec.verticesPerFace)];
-  auto at = [&](int k) { return rec.position(face[k], time); };
-  const glm::vec3 ng = rec.verticesPerFace == 3 ? glm::cross(at(1) - at(0), at(2) - at(0))
-                                                : glm::cross(at(2) - at(0), at(3) - at(1));
-
   SurfacePoint sp;
-  sp.position = glm::vec3(xf * glm::vec4(p, 1.0f));
-  sp.geometricNormal = nm * ng;
-  const float len = glm::length(sp.geometricNormal);
-  sp.geometricNormal = len > 0.0f && std::isfinite(len) ? sp.geometricNormal / len : -glm::normalize(ray.direction);
+  if (!query || query->position) {
+    glm::vec3 p(0.0f);
+    for (int i = 0; i < n; ++i) p += w[i] * rec.position(idx[i], time);
+    sp.position = glm::vec3(xf * glm::vec4(p, 1.0f));
+  }
+  const bool cached = query && query->instance == hit.instance && query->prim == hit.prim;
+  if (cached) {
+    sp.geometricNormal = query->faceNormal;
+  } else {
+    const uint32_t* face = &rec.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(rec.verticesPerFace)];
+    auto at = [&](int k) { return rec.position(face[k], time); };
+    const glm::vec3 ng = rec.verticesPerFace == 3 ? glm::cross(at(1) - at(0), at(2) - at(0))
+                                                  : glm::cross(at(2) - at(0), at(3) - at(1));
+    sp.geometricNormal = nm * ng;
+    const float len = glm::length(sp.geometricNormal);
+    const bool unit = len > 0.0f && std::isfinite(len);
+    sp.geometricNormal = unit ? sp.geometricNormal / len : -glm::normalize(ray.direction);
+    if (query && unit && rec.timeSteps < 2) {
+      query->instance = hit.instance;
+      query->prim = hit.prim;
+      query->faceNormal = sp.geometricNormal;
+    }
+  }
   sp.shadingNormal = sp.geometricNormal;
   if (!m.normals.empty()) {
     glm::vec3 ns(0.0f);

@@ -34,6 +34,16 @@ struct SurfacePoint {
   bool backFace = false;       ///< the ray hit the face's back (before flipping the normals)
 };
 
+/// What TraceScene::surface() may reuse and skip for a run of hits of one thread:
+/// the unit world-space face normal of the last still face (a still mesh in a still
+/// instance) it met, which is the same for every hit on that face, and whether the
+/// caller reads SurfacePoint::position (the shader with lights does; left 0 when not).
+struct SurfaceQuery {
+  bool position = true;
+  uint32_t instance = ~0u, prim = ~0u;  ///< the cached face
+  glm::vec3 faceNormal{0.0f};          ///< its unit world-space normal before any flip
+};
+
 class TraceScene {
  public:
   /// Prepares (not yet builds) the tracer's view of `scene`, which must outlive
@@ -69,6 +79,9 @@ class TraceScene {
   Material::AlphaMode alphaMode(const AccelHit& hit) const;
   /// The full surface description of `hit` on `ray`. Thread safe.
   SurfacePoint surface(const AccelRay& ray, const AccelHit& hit) const;
+  /// surface() reusing and skipping what `query` allows; the same bits in every field the
+  /// query keeps. Thread safe with one query per thread.
+  SurfacePoint surface(const AccelRay& ray, const AccelHit& hit, SurfaceQuery& query) const;
   /// Total primitives given to Embree: faces, spheres and curve segments.
   size_t faceCount() const;
 
@@ -109,7 +122,7 @@ class TraceScene {
   void addAccelPoints(MeshRecord& record, const std::vector<uint32_t>& layout, const std::vector<float>& scale);
   inline float alphaOf(const MeshRecord& mesh, const Material& material, const AccelHit& hit) const;
   inline SurfacePoint faceSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
-                                  const MeshRecord& rec, const glm::mat4& xf, const glm::mat3& nm) const;
+                                  const MeshRecord& rec, const glm::mat4& xf, const glm::mat3& nm, SurfaceQuery* query) const;
   inline SurfacePoint pointSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
                             const MeshRecord& rec, const glm::mat3& normalMatrix) const;
   inline glm::vec4 baseColor(const MeshRecord& mesh, const uint32_t idx[4], const float w[4], int n) const;
