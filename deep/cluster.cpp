@@ -32,6 +32,7 @@ struct Cluster {
   uint32_t kind = 0;  ///< flag bits hard | matte of every member
   double zMin = kInfinity, zMax = -kInfinity;
   double normal[3] = {0, 0, 0};  ///< sum of member normals
+  double normalLength = 0.0;     ///< its length, as cosineOf() computes it (kept by addMember)
   double rgba[4] = {0, 0, 0, 0};  ///< sum of member colours
   std::vector<uint64_t> usedCells;  ///< per ray index: the cells whose ray this cluster holds
   std::vector<size_t> members;
@@ -43,6 +44,7 @@ struct Cluster {
     kind = f.flags.bits() & kKindBits;
     zMin = kInfinity, zMax = -kInfinity;
     std::fill(normal, normal + 3, 0.0);
+    normalLength = 0.0;
     std::fill(rgba, rgba + 4, 0.0);
     usedCells.assign(static_cast<size_t>(raysPerCell), 0);
     members.clear();
@@ -92,14 +94,18 @@ ClusterScratch& threadScratch() {
 
 double positive(double tolerance) { return tolerance > 1e-12 ? tolerance : 1e-12; }
 
-/// Cosine of the angle between two vectors, clamped to [-1, 1]; 1 (angle 0) when
-/// either is (nearly) zero. NaN passes through.
-double cosineOf(const double* a, const double* b) {
-  const double la = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-  const double lb = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+/// The length of a vector as cosineOf() computes it.
+double lengthOf(const double* a) { return std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]); }
+
+/// cosineOf() of two vectors whose lengths (lengthOf) are given.
+double cosineOfLengths(const double* a, double la, const double* b, double lb) {
   if (la < 1e-12 || lb < 1e-12) return 1.0;
   return std::clamp((a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (la * lb), -1.0, 1.0);
 }
+
+/// Cosine of the angle between two vectors, clamped to [-1, 1]; 1 (angle 0) when
+/// either is (nearly) zero. NaN passes through.
+double cosineOf(const double* a, const double* b) { return cosineOfLengths(a, lengthOf(a), b, lengthOf(b)); }
 
 /// The angle in degrees of a cosine from cosineOf (acos(1) is exactly 0).
 double degreesOf(double cosine) { return std::acos(cosine) * (180.0 / M_PI); }
@@ -162,15 +168,16 @@ bool depthTerm(const Fragment& f, const Cluster& c, const ClusterSettings& s, do
 /// one-ray rule forbids it), with the terms of its distance. Each test only rejects,
 /// so their order does not change the answer; the angle comes last, its acos only
 /// near the limit.
-bool fits(const Fragment& f, const Cluster& c, const ClusterSettings& s, const AngleLimit& limit, FitTerms& t) {
+/// `fn`, `fnLength`: f's normal in double and its lengthOf().
+bool fits(const Fragment& f, const double* fn, double fnLength, const Cluster& c, const ClusterSettings& s,
+          const AngleLimit& limit, FitTerms& t) {
   if (f.objectId != c.objectId || (f.flags.bits() & kKindBits) != c.kind) return false;
   if ((c.usedCells[f.ray] >> f.cell) & 1u) return false;
   if (!depthTerm(f, c, s, t.depth)) return false;
   const double fc[4] = {f.r, f.g, f.b, f.a};
   for (int k = 0; k < 4; ++k) t.color = std::max(t.color, std::fabs(fc[k] - c.meanColor(k)));
   if (t.color > s.colorTolerance) return false;
-  const double fn[3] = {f.nx, f.ny, f.nz};
-  t.cosine = cosineOf(fn, c.normal);
+  t.cosine = cosineOfLengths(fn, fnLength, c.normal, c.normalLength);
   return !limit.exceeded(t.cosine);
 }
 
@@ -200,6 +207,7 @@ void addMember(Cluster& c, const Fragment& f, size_t index) {
   c.zMin = std::min<double>(c.zMin, f.z);
   c.zMax = std::max<double>(c.zMax, f.zBack);
   c.normal[0] += f.nx, c.normal[1] += f.ny, c.normal[2] += f.nz;
+  c.normalLength = lengthOf(c.normal);
   c.rgba[0] += f.r, c.rgba[1] += f.g, c.rgba[2] += f.b, c.rgba[3] += f.a;
   c.usedCells[f.ray] |= uint64_t{1} << f.cell;
   c.members.push_back(index);
@@ -213,6 +221,7 @@ void absorb(Cluster& into, Cluster& from) {
   into.zMin = std::min(into.zMin, from.zMin);
   into.zMax = std::max(into.zMax, from.zMax);
   for (int k = 0; k < 3; ++k) into.normal[k] += from.normal[k];
+  into.normalLength = lengthOf(into.normal);
   for (int k = 0; k < 4; ++k) into.rgba[k] += from.rgba[k];
   for (size_t r = 0; r < into.usedCells.size(); ++r) into.usedCells[r] |= from.usedCells[r];
   into.members.insert(into.members.end(), from.members.begin(), from.members.end());
@@ -253,7 +262,8 @@ void cellGroups(Cluster& c, const Fragment* fragments, const detail::CellRays& r
       for (double& v : cell.value) v *= scale;
       cell.weight = std::min(1.0, cell.weight * scale);
     }
-    const int count = detail::coverageCountForShare(cell.weight);
+    // One ray per cell: the weight is the cell's member count, >= 1, whose count is 0.
+    const int count = oneRay ? 0 : detail::coverageCountForShare(cell.weight);
     const long band = bandWidth > 0.0 ? static_cast<long>(std::floor((cell.zMin - c.zMin) / bandWidth)) : 0;
     auto it = std::find_if(c.groups.begin(), c.groups.end(),
                            [&](const CellGroup& g) { return g.count == count && g.band == band; });
@@ -329,13 +339,15 @@ void buildClusters(const Fragment* fragments, const ClusterSettings& settings, C
   const AngleLimit limit(settings.normalAngleDegrees);
   for (size_t i : s.order) {
     const Fragment& f = fragments[i];
+    const double fn[3] = {f.nx, f.ny, f.nz};
+    const double fnLength = lengthOf(fn);
     size_t best = s.count;
     double bestDistance = kInfinity;
     FitTerms bestTerms;
     bool deferred = false;  // best fits, its distance not computed yet
     for (size_t k = 0; k < s.count; ++k) {
       FitTerms t;
-      if (!fits(f, s.clusters[k], settings, limit, t)) continue;
+      if (!fits(f, fn, fnLength, s.clusters[k], settings, limit, t)) continue;
       if (best == s.count && std::isfinite(t.depth) && std::isfinite(t.cosine) && std::isfinite(t.color)) {
         best = k, bestTerms = t, deferred = true;
         continue;

@@ -22,6 +22,10 @@ struct TraceScene::MeshRecord {
   size_t faceCount = 0;
   bool vertexShaded = false;      // diced: shaded at vertices (markVertexShaded)
   size_t timeSteps = 1;           // > 1: mesh.motionPositions (and motionNormals) over the shutter
+  /// No vertex colours and no base colour texture: every hit's alpha is the material's
+  /// clamped factor, `alpha` (what alphaOf() computes, without interpolating).
+  bool constantAlpha = false;
+  float alpha = 1.0f;
   /// Position of vertex i at shutter fraction `time`, as Embree interpolates the steps.
   glm::vec3 position(uint32_t i, float time) const {
     if (timeSteps < 2) return mesh.positions[i];
@@ -100,6 +104,12 @@ int TraceScene::addMesh(const Mesh& mesh) {
                 std::to_string(scene_.materials.size()) + " materials)");
   auto record = std::make_unique<MeshRecord>();
   record->mesh = mesh;
+  {
+    const Material& mat = materialOf(*record);
+    const bool texture = mat.baseColorTexture >= 0 && static_cast<size_t>(mat.baseColorTexture) < scene_.textures.size();
+    record->constantAlpha = mesh.colors.empty() && !texture;
+    record->alpha = std::clamp(mat.baseColorFactor.a, 0.0f, 1.0f);
+  }
   if (mesh.kind != PrimitiveKind::kTriangles) {
     addPointsOrCurves(*record);
     meshes_.push_back(std::move(record));
@@ -293,11 +303,14 @@ float TraceScene::hitAlpha(const AccelHit& hit) const {
 
 inline float TraceScene::alphaOf(const MeshRecord& rec, const Material& mat, const AccelHit& hit) const {
   if (mat.alphaMode == Material::AlphaMode::kOpaque) return 1.0f;
-  uint32_t idx[4];
-  float w[4];
-  int n = 0;
-  interpolate(rec, hit, idx, w, n);
-  const float a = std::clamp(baseColor(rec, idx, w, n).a, 0.0f, 1.0f);
+  float a = rec.alpha;
+  if (!rec.constantAlpha) {
+    uint32_t idx[4];
+    float w[4];
+    int n = 0;
+    interpolate(rec, hit, idx, w, n);
+    a = std::clamp(baseColor(rec, idx, w, n).a, 0.0f, 1.0f);
+  }
   if (mat.alphaMode == Material::AlphaMode::kMask) return a >= mat.alphaCutoff ? 1.0f : 0.0f;
   return a;
 }
@@ -342,9 +355,9 @@ inline SurfacePoint TraceScene::faceSurface(const AccelRay& ray, const AccelHit&
     for (int i = 0; i < n; ++i) p += w[i] * rec.position(idx[i], time);
     sp.position = glm::vec3(xf * glm::vec4(p, 1.0f));
   }
-  const bool cached = query && query->instance == hit.instance && query->prim == hit.prim;
-  if (cached) {
-    sp.geometricNormal = query->faceNormal;
+  const size_t slot = SurfaceQuery::slot(hit.instance, hit.prim);
+  if (query && query->instance[slot] == hit.instance && query->prim[slot] == hit.prim) {
+    sp.geometricNormal = query->faceNormal[slot];
   } else {
     const uint32_t* face = &rec.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(rec.verticesPerFace)];
     auto at = [&](int k) { return rec.position(face[k], time); };
@@ -355,9 +368,9 @@ inline SurfacePoint TraceScene::faceSurface(const AccelRay& ray, const AccelHit&
     const bool unit = len > 0.0f && std::isfinite(len);
     sp.geometricNormal = unit ? sp.geometricNormal / len : -glm::normalize(ray.direction);
     if (query && unit && rec.timeSteps < 2) {
-      query->instance = hit.instance;
-      query->prim = hit.prim;
-      query->faceNormal = sp.geometricNormal;
+      query->instance[slot] = hit.instance;
+      query->prim[slot] = hit.prim;
+      query->faceNormal[slot] = sp.geometricNormal;
     }
   }
   sp.shadingNormal = sp.geometricNormal;

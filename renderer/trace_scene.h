@@ -35,13 +35,20 @@ struct SurfacePoint {
 };
 
 /// What TraceScene::surface() may reuse and skip for a run of hits of one thread:
-/// the unit world-space face normal of the last still face (a still mesh in a still
-/// instance) it met, which is the same for every hit on that face, and whether the
+/// the unit world-space face normals of the last still faces (a still mesh in a still
+/// instance) it met, each the same for every hit on its face, and whether the
 /// caller reads SurfacePoint::position (the shader with lights does; left 0 when not).
 struct SurfaceQuery {
   bool position = true;
-  uint32_t instance = ~0u, prim = ~0u;  ///< the cached face
-  glm::vec3 faceNormal{0.0f};          ///< its unit world-space normal before any flip
+  /// The unit world-space normals (before any flip) of the last still faces met, by
+  /// slot(instance, prim): a ray's layers are on different faces, each its own slot.
+  static constexpr size_t kSlots = 16;
+  static size_t slot(uint32_t instance, uint32_t prim) { return (prim + 5u * instance) & (kSlots - 1); }
+  uint32_t instance[kSlots], prim[kSlots];
+  glm::vec3 faceNormal[kSlots];
+  SurfaceQuery() {
+    for (size_t k = 0; k < kSlots; ++k) instance[k] = prim[k] = ~0u;
+  }
 };
 
 class TraceScene {
