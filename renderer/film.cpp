@@ -67,6 +67,23 @@ RayComposite composite(const deep::Fragment* fragments, size_t count) {
   return out;
 }
 
+/// composite() of a ray with one fragment, written out (the same operations on the same
+/// values: transmittance 1 in front of it).
+RayComposite compositeOne(const deep::Fragment& f) {
+  RayComposite out;
+  if (!f.flags.matte() && f.a > 0.0f) {
+    out.z = f.z;
+    out.hasZ = true;
+  }
+  if (!f.flags.matte()) {
+    out.r += 1.0 * f.r;
+    out.g += 1.0 * f.g;
+    out.b += 1.0 * f.b;
+    out.a += 1.0 * std::clamp(static_cast<double>(f.a), 0.0, 1.0);
+  }
+  return out;
+}
+
 }  // namespace
 
 RayComposite compositeRay(const deep::Fragment* fragments, size_t count) { return composite(fragments, count); }
@@ -80,7 +97,8 @@ void PixelFilm::begin() {
 
 void PixelFilm::endRay(size_t firstOfRay) {
   if (firstOfRay > fragments_.size()) throw Error("film: ray starts after the end of the fragment list");
-  const RayComposite c = composite(fragments_.data() + firstOfRay, fragments_.size() - firstOfRay);
+  const size_t count = fragments_.size() - firstOfRay;
+  const RayComposite c = count == 1 ? compositeOne(fragments_[firstOfRay]) : composite(fragments_.data() + firstOfRay, count);
   sum_[0] += c.r;
   sum_[1] += c.g;
   sum_[2] += c.b;

@@ -133,9 +133,38 @@ inline SubpixelSample PixelSampler::sampleAt(int cell, int ray) const {
 }
 
 void PixelSampler::samplePixel(SubpixelSample* out) const {
+  if (raysPerCell_ == 1 && !lens_) {
+    samplePinholeCells(out);
+    return;
+  }
   size_t k = 0;
   for (int cell = 0; cell < 64; ++cell)
     for (int r = 0; r < raysPerCell_; ++r) out[k++] = sampleAt(cell, r);  // inlined: no call per ray
+}
+
+// sampleAt(cell, 0) for the 64 cells of a one-ray-per-cell pixel without lens samples,
+// as loops over arrays the compiler vectorises: the same integer hashes and the same
+// float operations in the same order, so the same bits.
+void PixelSampler::samplePinholeCells(SubpixelSample* out) const {
+  uint32_t hash[64];
+  float jitterX[64], jitterY[64], jitterT[64];
+  for (uint32_t k = 0; k < 64; ++k) hash[k] = hashRest(pixelHash_, k, 0, 0);
+  for (int k = 0; k < 64; ++k) {
+    jitterX[k] = rayFloat(hash[k], kJitterX);
+    jitterY[k] = rayFloat(hash[k], kJitterY);
+    jitterT[k] = rayFloat(hash[k], kTimeJitter);
+  }
+  for (int cell = 0; cell < 64; ++cell) {
+    SubpixelSample& s = out[cell];
+    s = SubpixelSample{};
+    s.cell = cell;
+    s.ray = 0;
+    const int sx = cell % 8, sy = cell / 8;
+    s.fx = atMost((static_cast<float>(sx) + jitterX[cell]) * 0.125f, kCellLimits.upper[sx]);
+    s.fy = atMost((static_cast<float>(7 - sy) + jitterY[cell]) * 0.125f, kCellLimits.upper[7 - sy]);
+    s.time = atMost((static_cast<float>(timeStrata_[static_cast<size_t>(cell)]) + jitterT[cell]) * inverseRays_,
+                    kCellLimits.belowOne);
+  }
 }
 
 void PixelSampler::setLensSamples(bool lens) {

@@ -53,6 +53,8 @@ class PixelSampler {
  private:
   /// sample()'s body, inline for samplePixel() (defined and used in sampler.cpp only).
   inline SubpixelSample sampleAt(int cell, int ray) const;
+  /// samplePixel() with one ray per cell and no lens samples, in vectorisable loops.
+  void samplePinholeCells(SubpixelSample* out) const;
   int x_, y_, raysPerCell_;
   uint32_t seed_;
   uint32_t pixelHash_ = 0;  ///< sampleHash's state after (seed, x, y), set by moveTo
