@@ -53,10 +53,16 @@ struct AccelMesh {
   size_t faceCount = 0;             ///< faces, spheres (= vertexCount) or curve segments
   int verticesPerFace = 3;          ///< 3 (triangles) or 4 (quads)
   /// Every hit on this mesh is opaque: its candidates skip the classifier (no
-  /// filter callback, Embree's fastest path) and all-hits queries end on it.
+  /// filter callback, Embree's fastest path) and all-hits queries end on it. With
+  /// cullBackFaces as well, culling is lazy (docs/renderer.md "Back faces"): the mesh has
+  /// no intersection filter at all; a culling query traces it unculled, tests the side of
+  /// each closest hit afterwards, and traces again, with the culling test as Embree's
+  /// context filter, only the 64-ray chunks that hold a hit that may be a back face.
   bool alwaysOpaque = false;
   /// Single-sided: a face seen from behind (the ray along its counter-clockwise normal)
-  /// is no hit for rays that cull (AccelRay::cullBackFaces), as if it were not there.
+  /// is no hit for rays that cull (AccelRay::cullBackFaces), as if it were not there:
+  /// rejected in the intersection filter, or, for an alwaysOpaque mesh, by lazy culling
+  /// (above), with the same result.
   bool cullBackFaces = false;
 };
 
