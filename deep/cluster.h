@@ -64,6 +64,10 @@ void general(const Fragment* fragments, size_t count, const ClusterSettings& set
 /// colours and normals let best fit put every fragment into one cluster in any order
 /// (docs/clustering.md "The fast path"); false (out cleared) otherwise.
 bool singleSurface(const Fragment* fragments, size_t count, const ClusterSettings& settings, ClusteredPixel& out);
+/// The general path's canonical order: the indices of the fragments not hidden behind
+/// opaque hits of their own ray, sorted by (z, zBack, cell, ray, hit, then every other
+/// field, then index), -0 as +0.
+void canonicalOrder(const Fragment* fragments, size_t count, int raysPerCell, std::vector<size_t>& order);
 }  // namespace cluster_paths
 
 /// What clusterPixelBounded() did to one pixel.

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <numeric>
 #include <random>
+#include <tuple>
 #include <vector>
 
 #include "deep/cluster.h"
@@ -144,6 +145,98 @@ TEST(ClusterFastPath, GivesTheGeneralPathsBytesOnRandomAndAdversarialPixels) {
   // Both sides of the fast path's conditions are exercised many times.
   EXPECT_GT(taken, 3000);
   EXPECT_GT(declined, 8000);
+}
+
+// The canonical order (a radix sort on depth and cell/ray/hit above 48 visible fragments,
+// std::sort below, the full fragment order for ties): the general path's output must not
+// depend on the order fragments come in, also with many fragments equal in depth and
+// cell (another hit of the same ray) that differ in colour, object or normal.
+TEST(ClusterCanonicalOrder, GeneralPathIsTheSameForEveryInputOrder) {
+  std::mt19937 rng(77);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  ClusteredPixel first, other;
+  for (int pixel = 0; pixel < 300; ++pixel) {
+    std::vector<Fragment> fragments;
+    const int count = 20 + static_cast<int>(rng() % 200);
+    for (int i = 0; i < count; ++i) {
+      Fragment f;
+      if (!fragments.empty() && u(rng) < 0.3f) {
+        f = fragments[rng() % fragments.size()];  // the same depth and cell, another hit
+        f.hit = static_cast<uint16_t>(i);
+        f.r = u(rng) * 0.5f, f.objectId = 1 + rng() % 3, f.nx = u(rng);
+      } else {
+        f.cell = static_cast<uint8_t>(rng() % 64);
+        f.hit = static_cast<uint16_t>(i);  // each fragment its own hit of its cell's ray, as traced
+        const float coarse = 1.0f + static_cast<float>(rng() % 8) * 0.25f;  // ties in depth
+        f.z = u(rng) < 0.2f ? (u(rng) < 0.5f ? 0.0f : -0.0f) : (u(rng) < 0.5f ? coarse : 1.0f + 2.0f * u(rng));
+        f.zBack = u(rng) < 0.3f ? f.z + (u(rng) < 0.5f ? 0.5f : u(rng)) : f.z;
+        f.a = u(rng) < 0.5f ? 1.0f : 0.5f;
+        f.r = f.a * u(rng), f.g = f.a * 0.5f, f.b = 0.25f * f.a;
+        f.nz = 1.0f, f.nx = 0.1f * u(rng);
+        f.objectId = 1 + rng() % 3;
+        f.flags = SampleFlags(f.zBack > f.z && u(rng) < 0.5f ? 0u : SampleFlags::kHardSurface);
+      }
+      fragments.push_back(f);
+    }
+    ClusterSettings settings;
+    settings.maxSamples = static_cast<int>(rng() % 3) * 4;
+    cluster_paths::general(fragments.data(), fragments.size(), settings, first);
+    for (int order = 0; order < 4; ++order) {
+      std::vector<size_t> perm(fragments.size());
+      std::iota(perm.begin(), perm.end(), size_t{0});
+      std::shuffle(perm.begin(), perm.end(), rng);
+      std::vector<Fragment> shuffled;
+      for (size_t i : perm) shuffled.push_back(fragments[i]);
+      cluster_paths::general(shuffled.data(), shuffled.size(), settings, other);
+      other.fragmentSample.clear(), first.fragmentSample.clear();  // indexed by input position
+      ASSERT_EQ(difference(other, first), "") << "pixel " << pixel << " order " << order;
+    }
+  }
+}
+
+/// The canonical order written out independently: std::sort with the full comparison.
+std::vector<size_t> referenceOrder(const std::vector<Fragment>& f) {
+  std::vector<size_t> order(f.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  const auto key = [&](size_t i) {
+    const Fragment& x = f[i];
+    return std::make_tuple(x.z + 0.0f, x.zBack + 0.0f, x.cell, x.ray, x.hit, x.objectId, x.primId, x.flags.bits(), x.r,
+                           x.g, x.b, x.a, x.nx, x.ny, x.nz, i);
+  };
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return key(a) < key(b); });
+  return order;
+}
+
+// Pixels of 10 to 400 fragments, none hidden (alpha below 1), so that the order holds them
+// all: the radix sort (above 48) and std::sort (below) against the reference, with ties in
+// depth, -0 and +0, and fragments equal in depth, cell, ray and hit (ties of everything the
+// radix sort looks at) that differ elsewhere.
+TEST(ClusterCanonicalOrder, IsTheFullComparisonsOrder) {
+  std::mt19937 rng(78);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<size_t> order;
+  for (int pixel = 0; pixel < 400; ++pixel) {
+    std::vector<Fragment> fragments;
+    const int count = 10 + static_cast<int>(rng() % 390);
+    for (int i = 0; i < count; ++i) {
+      Fragment f;
+      if (!fragments.empty() && u(rng) < 0.2f) {
+        f = fragments[rng() % fragments.size()];
+        f.r = 0.5f * u(rng), f.objectId = rng() % 3;
+      } else {
+        f.cell = static_cast<uint8_t>(rng() % 64);
+        f.hit = static_cast<uint16_t>(rng() % 3);
+        const float coarse = 1.0f + static_cast<float>(rng() % 4) * 0.5f;
+        f.z = u(rng) < 0.1f ? (u(rng) < 0.5f ? 0.0f : -0.0f) : (u(rng) < 0.5f ? coarse : 100.0f * u(rng));
+        f.zBack = u(rng) < 0.5f ? f.z : f.z + (u(rng) < 0.5f ? 0.5f : u(rng));
+        f.a = 0.5f * u(rng), f.r = f.a;
+        f.flags = SampleFlags(SampleFlags::kHardSurface);
+      }
+      fragments.push_back(f);
+    }
+    cluster_paths::canonicalOrder(fragments.data(), fragments.size(), 1, order);
+    ASSERT_EQ(order, referenceOrder(fragments)) << "pixel " << pixel << " of " << count << " fragments";
+  }
 }
 
 /// 64 cells of one flat opaque surface, as a person writes the sample down.
