@@ -78,7 +78,6 @@ struct ClusterScratch {
   detail::CellRays rays;
   std::vector<size_t> order;      ///< visible fragments in canonical order
   std::vector<SortKey> keys;      ///< visibleOrder's sort keys
-  std::vector<SortKey> radixBuffer;  ///< radixSort's second buffer
   std::vector<Cluster> clusters;  ///< a pool: the first `count` are this pixel's
   size_t count = 0;
   std::vector<uint8_t> alive;     ///< per cluster: not absorbed by the sample cap
@@ -308,48 +307,6 @@ void emitGroup(const Cluster& c, const CellGroup& g, int count, bool severalRays
   shares.push_back(g.cells > 0 ? g.weight / g.cells : 0.0);
 }
 
-/// Below this many keys visibleOrder() uses std::sort, above it radixSort().
-constexpr size_t kRadixMinimum = 48;
-
-/// Sorts keys by (depths, cellRayHit), stably (an LSD radix sort, one byte a pass, the
-/// passes whose byte all keys share left out). Allocates nothing once `buffer` has grown.
-void radixSort(std::vector<SortKey>& keys, std::vector<SortKey>& buffer) {
-  constexpr int kPasses = 12;  // cellRayHit's 4 bytes, then depths' 8, least significant first
-  const size_t n = keys.size();
-  const auto digit = [](const SortKey& k, int pass) {
-    return pass < 4 ? (k.cellRayHit >> (8 * pass)) & 255u : static_cast<uint32_t>(k.depths >> (8 * (pass - 4))) & 255u;
-  };
-  // The bytes in which some key differs from the first: only their passes are needed.
-  uint64_t depthsDiff = 0;
-  uint32_t cellRayHitDiff = 0;
-  for (const SortKey& k : keys) {
-    depthsDiff |= k.depths ^ keys[0].depths;
-    cellRayHitDiff |= k.cellRayHit ^ keys[0].cellRayHit;
-  }
-  int passes[kPasses], used = 0;
-  for (int pass = 0; pass < kPasses; ++pass) {
-    const uint64_t diff = pass < 4 ? (cellRayHitDiff >> (8 * pass)) : (depthsDiff >> (8 * (pass - 4)));
-    if (diff & 255u) passes[used++] = pass;
-  }
-  uint32_t counts[kPasses][256];
-  for (int p = 0; p < used; ++p) std::fill(counts[p], counts[p] + 256, 0u);
-  for (const SortKey& k : keys)
-    for (int p = 0; p < used; ++p) ++counts[p][digit(k, passes[p])];
-  buffer.resize(n);
-  for (int p = 0; p < used; ++p) {
-    const int pass = passes[p];
-    uint32_t* c = counts[p];
-    uint32_t sum = 0;
-    for (int d = 0; d < 256; ++d) {
-      const uint32_t here = c[d];
-      c[d] = sum;
-      sum += here;
-    }
-    for (const SortKey& k : keys) buffer[c[digit(k, pass)]++] = k;
-    keys.swap(buffer);
-  }
-}
-
 /// The fragments not hidden behind opaque hits of their own ray, in canonical order
 /// (detail::fragmentLess; fragments equal in every field in index order).
 void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
@@ -368,20 +325,7 @@ void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
     if (detail::fragmentLess(fragments[y.index], fragments[x.index])) return false;
     return x.index < y.index;
   };
-  if (s.keys.size() < kRadixMinimum) {
-    std::sort(s.keys.begin(), s.keys.end(), less);
-  } else {
-    // (depths, cellRayHit, index) by a stable radix sort of keys made in index order, then
-    // each run of equal (depths, cellRayHit) by `less`: the order std::sort gives with it.
-    radixSort(s.keys, s.radixBuffer);
-    for (size_t a = 0; a < s.keys.size();) {
-      size_t b = a + 1;
-      while (b < s.keys.size() && s.keys[b].depths == s.keys[a].depths && s.keys[b].cellRayHit == s.keys[a].cellRayHit)
-        ++b;
-      if (b - a > 1) std::sort(s.keys.begin() + std::ptrdiff_t(a), s.keys.begin() + std::ptrdiff_t(b), less);
-      a = b;
-    }
-  }
+  std::sort(s.keys.begin(), s.keys.end(), less);
   s.order.clear();
   for (const SortKey& k : s.keys) s.order.push_back(k.index);
 }

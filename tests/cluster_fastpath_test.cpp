@@ -147,8 +147,8 @@ TEST(ClusterFastPath, GivesTheGeneralPathsBytesOnRandomAndAdversarialPixels) {
   EXPECT_GT(declined, 8000);
 }
 
-// The canonical order (a radix sort on depth and cell/ray/hit above 48 visible fragments,
-// std::sort below, the full fragment order for ties): the general path's output must not
+// The canonical order (keys of depth and cell/ray/hit, the full fragment order for ties):
+// the general path's output must not
 // depend on the order fragments come in, also with many fragments equal in depth and
 // cell (another hit of the same ray) that differ in colour, object or normal.
 TEST(ClusterCanonicalOrder, GeneralPathIsTheSameForEveryInputOrder) {
@@ -208,9 +208,9 @@ std::vector<size_t> referenceOrder(const std::vector<Fragment>& f) {
 }
 
 // Pixels of 10 to 400 fragments, none hidden (alpha below 1), so that the order holds them
-// all: the radix sort (above 48) and std::sort (below) against the reference, with ties in
-// depth, -0 and +0, and fragments equal in depth, cell, ray and hit (ties of everything the
-// radix sort looks at) that differ elsewhere.
+// all: visibleOrder's keyed sort against the reference, with ties in depth, -0 and +0, and
+// fragments equal in depth, cell, ray and hit (ties of everything the keys hold) that differ
+// elsewhere.
 TEST(ClusterCanonicalOrder, IsTheFullComparisonsOrder) {
   std::mt19937 rng(78);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);

@@ -39,7 +39,7 @@ STAGES = [
                                                                     r"__expm1", r"__log1p", r"__ieee754_log",
                                                                     r"__ieee754_exp", r"rankCells", r"splitPixel",
                                                                     r"clusterPixelBounded"]),
-    ("clustering (clusterPixel and helpers)", [r"clusterPixel", r"singleSurfacePixel", r"cluster_paths::",
+    ("clustering (clusterPixel and helpers)", [r"clusterPixel", r"singleSurfacePixel", r"cluster_paths::", r"radixSort",
                                                r"fragmentLess", r"angleDegrees", r"acos",
                                                r"cellGroups", r"CellRays", r"checkFragments", r"emitGroup",
                                                r"emitSamples", r"buildClusters", r"visibleOrder", r"fitDistance",
