@@ -32,6 +32,7 @@ struct Cluster {
   uint32_t kind = 0;  ///< flag bits hard | matte of every member
   double zMin = kInfinity, zMax = -kInfinity;
   double normal[3] = {0, 0, 0};  ///< sum of member normals
+  double normalLength = 0.0;     ///< its length, as cosineOf() computes it (kept by addMember)
   double rgba[4] = {0, 0, 0, 0};  ///< sum of member colours
   std::vector<uint64_t> usedCells;  ///< per ray index: the cells whose ray this cluster holds
   std::vector<size_t> members;
@@ -43,6 +44,7 @@ struct Cluster {
     kind = f.flags.bits() & kKindBits;
     zMin = kInfinity, zMax = -kInfinity;
     std::fill(normal, normal + 3, 0.0);
+    normalLength = 0.0;
     std::fill(rgba, rgba + 4, 0.0);
     usedCells.assign(static_cast<size_t>(raysPerCell), 0);
     members.clear();
@@ -92,14 +94,18 @@ ClusterScratch& threadScratch() {
 
 double positive(double tolerance) { return tolerance > 1e-12 ? tolerance : 1e-12; }
 
-/// Cosine of the angle between two vectors, clamped to [-1, 1]; 1 (angle 0) when
-/// either is (nearly) zero. NaN passes through.
-double cosineOf(const double* a, const double* b) {
-  const double la = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-  const double lb = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+/// The length of a vector as cosineOf() computes it.
+double lengthOf(const double* a) { return std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]); }
+
+/// cosineOf() of two vectors whose lengths (lengthOf) are given.
+double cosineOfLengths(const double* a, double la, const double* b, double lb) {
   if (la < 1e-12 || lb < 1e-12) return 1.0;
   return std::clamp((a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (la * lb), -1.0, 1.0);
 }
+
+/// Cosine of the angle between two vectors, clamped to [-1, 1]; 1 (angle 0) when
+/// either is (nearly) zero. NaN passes through.
+double cosineOf(const double* a, const double* b) { return cosineOfLengths(a, lengthOf(a), b, lengthOf(b)); }
 
 /// The angle in degrees of a cosine from cosineOf (acos(1) is exactly 0).
 double degreesOf(double cosine) { return std::acos(cosine) * (180.0 / M_PI); }
@@ -162,15 +168,16 @@ bool depthTerm(const Fragment& f, const Cluster& c, const ClusterSettings& s, do
 /// one-ray rule forbids it), with the terms of its distance. Each test only rejects,
 /// so their order does not change the answer; the angle comes last, its acos only
 /// near the limit.
-bool fits(const Fragment& f, const Cluster& c, const ClusterSettings& s, const AngleLimit& limit, FitTerms& t) {
+/// `fn`, `fnLength`: f's normal in double and its lengthOf().
+bool fits(const Fragment& f, const double* fn, double fnLength, const Cluster& c, const ClusterSettings& s,
+          const AngleLimit& limit, FitTerms& t) {
   if (f.objectId != c.objectId || (f.flags.bits() & kKindBits) != c.kind) return false;
   if ((c.usedCells[f.ray] >> f.cell) & 1u) return false;
   if (!depthTerm(f, c, s, t.depth)) return false;
   const double fc[4] = {f.r, f.g, f.b, f.a};
   for (int k = 0; k < 4; ++k) t.color = std::max(t.color, std::fabs(fc[k] - c.meanColor(k)));
   if (t.color > s.colorTolerance) return false;
-  const double fn[3] = {f.nx, f.ny, f.nz};
-  t.cosine = cosineOf(fn, c.normal);
+  t.cosine = cosineOfLengths(fn, fnLength, c.normal, c.normalLength);
   return !limit.exceeded(t.cosine);
 }
 
@@ -200,6 +207,7 @@ void addMember(Cluster& c, const Fragment& f, size_t index) {
   c.zMin = std::min<double>(c.zMin, f.z);
   c.zMax = std::max<double>(c.zMax, f.zBack);
   c.normal[0] += f.nx, c.normal[1] += f.ny, c.normal[2] += f.nz;
+  c.normalLength = lengthOf(c.normal);
   c.rgba[0] += f.r, c.rgba[1] += f.g, c.rgba[2] += f.b, c.rgba[3] += f.a;
   c.usedCells[f.ray] |= uint64_t{1} << f.cell;
   c.members.push_back(index);
@@ -213,6 +221,7 @@ void absorb(Cluster& into, Cluster& from) {
   into.zMin = std::min(into.zMin, from.zMin);
   into.zMax = std::max(into.zMax, from.zMax);
   for (int k = 0; k < 3; ++k) into.normal[k] += from.normal[k];
+  into.normalLength = lengthOf(into.normal);
   for (int k = 0; k < 4; ++k) into.rgba[k] += from.rgba[k];
   for (size_t r = 0; r < into.usedCells.size(); ++r) into.usedCells[r] |= from.usedCells[r];
   into.members.insert(into.members.end(), from.members.begin(), from.members.end());
@@ -253,7 +262,8 @@ void cellGroups(Cluster& c, const Fragment* fragments, const detail::CellRays& r
       for (double& v : cell.value) v *= scale;
       cell.weight = std::min(1.0, cell.weight * scale);
     }
-    const int count = detail::coverageCountForShare(cell.weight);
+    // One ray per cell: the weight is the cell's member count, >= 1, whose count is 0.
+    const int count = oneRay ? 0 : detail::coverageCountForShare(cell.weight);
     const long band = bandWidth > 0.0 ? static_cast<long>(std::floor((cell.zMin - c.zMin) / bandWidth)) : 0;
     auto it = std::find_if(c.groups.begin(), c.groups.end(),
                            [&](const CellGroup& g) { return g.count == count && g.band == band; });
@@ -308,13 +318,14 @@ void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
     const uint64_t depths = (uint64_t{orderedBits(f.z)} << 32) | orderedBits(f.zBack);
     s.keys.push_back(SortKey{depths, packed, static_cast<uint32_t>(i)});
   }
-  std::sort(s.keys.begin(), s.keys.end(), [&](const SortKey& x, const SortKey& y) {
+  const auto less = [&](const SortKey& x, const SortKey& y) {
     if (x.depths != y.depths) return x.depths < y.depths;
     if (x.cellRayHit != y.cellRayHit) return x.cellRayHit < y.cellRayHit;
     if (detail::fragmentLess(fragments[x.index], fragments[y.index])) return true;
     if (detail::fragmentLess(fragments[y.index], fragments[x.index])) return false;
     return x.index < y.index;
-  });
+  };
+  std::sort(s.keys.begin(), s.keys.end(), less);
   s.order.clear();
   for (const SortKey& k : s.keys) s.order.push_back(k.index);
 }
@@ -329,13 +340,15 @@ void buildClusters(const Fragment* fragments, const ClusterSettings& settings, C
   const AngleLimit limit(settings.normalAngleDegrees);
   for (size_t i : s.order) {
     const Fragment& f = fragments[i];
+    const double fn[3] = {f.nx, f.ny, f.nz};
+    const double fnLength = lengthOf(fn);
     size_t best = s.count;
     double bestDistance = kInfinity;
     FitTerms bestTerms;
     bool deferred = false;  // best fits, its distance not computed yet
     for (size_t k = 0; k < s.count; ++k) {
       FitTerms t;
-      if (!fits(f, s.clusters[k], settings, limit, t)) continue;
+      if (!fits(f, fn, fnLength, s.clusters[k], settings, limit, t)) continue;
       if (best == s.count && std::isfinite(t.depth) && std::isfinite(t.cosine) && std::isfinite(t.color)) {
         best = k, bestTerms = t, deferred = true;
         continue;
@@ -431,12 +444,127 @@ void emitSamples(const Fragment* fragments, size_t count, const ClusterSettings&
   }
 }
 
+/// What singleSurfacePixel() needs of a pixel's fragments, gathered in one pass; false when
+/// the pixel is not one hard surface of one object with one fragment per cell.
+struct SurfaceExtent {
+  uint64_t cells = 0;
+  double zMin = kInfinity, zMax = -kInfinity;
+  double lo[4] = {kInfinity, kInfinity, kInfinity, kInfinity}, hi[4] = {-kInfinity, -kInfinity, -kInfinity, -kInfinity};
+
+  bool gather(const Fragment* fragments, size_t count) {
+    const Fragment& first = fragments[0];
+    const uint32_t kind = first.flags.bits() & kKindBits;
+    if (!(kind & SampleFlags::kHardSurface)) return false;
+    for (size_t i = 0; i < count; ++i) {
+      const Fragment& f = fragments[i];
+      const uint64_t bit = uint64_t{1} << f.cell;
+      if ((cells & bit) || f.objectId != first.objectId || (f.flags.bits() & kKindBits) != kind) return false;
+      if (!std::isfinite(f.z) || !std::isfinite(f.zBack)) return false;
+      cells |= bit;
+      zMin = std::min<double>(zMin, f.z), zMax = std::max<double>(zMax, f.zBack);
+      const double c[4] = {f.r, f.g, f.b, f.a};
+      for (int k = 0; k < 4; ++k) lo[k] = std::min(lo[k], c[k]), hi[k] = std::max(hi[k], c[k]);
+    }
+    return true;
+  }
+};
+
+/// Whether every normal is within half the angle limit of the first one, with room to
+/// spare: then the sum of any of them lies in that cone (a convex cone: the half angle
+/// is below 90 degrees), so the angle between any fragment and any cluster's normal sum
+/// is below the limit by far more than cosineOf's round-off and AngleLimit's margin.
+bool normalsWithinHalfLimit(const Fragment* fragments, size_t count, const AngleLimit& limit) {
+  const auto unit = [](const Fragment& f, double u[3]) {
+    const double l = std::sqrt(double(f.nx) * f.nx + double(f.ny) * f.ny + double(f.nz) * f.nz);
+    if (!(l > 0.5 && l < 2.0)) return false;  // also NaN
+    u[0] = f.nx / l, u[1] = f.ny / l, u[2] = f.nz / l;
+    return true;
+  };
+  double axis[3], u[3];
+  if (!unit(fragments[0], axis)) return false;
+  double dMin = 1.0;
+  for (size_t i = 1; i < count; ++i) {
+    if (!unit(fragments[i], u)) return false;
+    dMin = std::min(dMin, u[0] * axis[0] + u[1] * axis[1] + u[2] * axis[2]);
+  }
+  // angle <= 2 acos(dMin): cos of it is 2 dMin^2 - 1 (dMin > 0: half angle below 90 degrees).
+  return dMin > 0.0 && 2.0 * dMin * dMin - 1.0 > limit.cosine + 1e-6;
+}
+
+/// The common pixel, one ray per cell: every fragment one hard surface of one object,
+/// one fragment per cell, the depths, colours and normals close enough that best fit
+/// puts every fragment into the first cluster whatever their order (depth range within
+/// the tolerance of the nearest depth; per channel, max - min within the colour
+/// tolerance, which bounds every |colour - cluster mean|; the normals by
+/// normalsWithinHalfLimit). Then the output is that cluster's one coverage group (every
+/// cell's share is 1: count 0), computed here exactly as cellGroups() and emitGroup()
+/// compute it, in cell order, and the general path's sort is not needed. Returns false
+/// (out untouched) for any other pixel. The proof is ClusterFastPath in the tests.
+bool singleSurfacePixel(const Fragment* fragments, size_t count, const ClusterSettings& settings, ClusteredPixel& out) {
+  if (!settings.enabled || settings.raysPerCell != 1 || count > 64) return false;
+  if (count == 0) return true;  // no clusters, no samples
+  SurfaceExtent e;
+  if (!e.gather(fragments, count)) return false;
+  const double tol = positive(settings.depthTolerance * std::max(std::fabs(e.zMin), 1e-6));
+  if (e.zMax - e.zMin > tol) return false;
+  for (int k = 0; k < 4; ++k)
+    if (e.hi[k] - e.lo[k] > settings.colorTolerance) return false;
+  if (!normalsWithinHalfLimit(fragments, count, AngleLimit(settings.normalAngleDegrees))) return false;
+  const Fragment* byCell[SubpixelMask::kBits];
+  for (size_t i = 0; i < count; ++i) byCell[fragments[i].cell] = &fragments[i];
+  CellGroup g;
+  const double bandWidth = settings.depthBand > 0.0f ? settings.depthBand * std::max(std::fabs(e.zMin), 1e-6) : 0.0;
+  for (uint64_t bits = e.cells; bits != 0; bits &= bits - 1) {
+    const Fragment& f = *byCell[__builtin_ctzll(bits)];
+    if (bandWidth > 0.0 && static_cast<long>(std::floor((f.z - e.zMin) / bandWidth)) != 0) return false;
+    const double cell[4] = {0.0 + f.r * 1.0, 0.0 + f.g * 1.0, 0.0 + f.b * 1.0,
+                            0.0 + std::clamp(f.a, 0.0f, 1.0f) * 1.0};
+    for (int k = 0; k < 4; ++k) g.value[k] += cell[k];
+    g.cells += 1;
+    g.zMin = std::min(g.zMin, f.z), g.zMax = std::max(g.zMax, f.zBack);
+  }
+  DeepSample s;
+  s.z = g.zMin;
+  s.zBack = g.zMax;
+  s.mask = SubpixelMask(e.cells);
+  s.r = static_cast<float>(g.value[0] / g.cells);
+  s.g = static_cast<float>(g.value[1] / g.cells);
+  s.b = static_cast<float>(g.value[2] / g.cells);
+  s.a = std::min(1.0f, static_cast<float>(g.value[3] / g.cells));
+  s.flags = SampleFlags(fragments[0].flags.bits() & kKindBits).withCoverageCount(0);
+  out.samples.push_back(s);
+  out.objectIds.push_back(fragments[0].objectId);
+  out.fragmentSample.assign(count, 0);
+  return true;
+}
+
 }  // namespace
 
 void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings,
                   ClusteredPixel& out) {
   out.clear();
   detail::checkFragments(fragments, count, settings.raysPerCell);
+  if (singleSurfacePixel(fragments, count, settings, out)) return;
+  cluster_paths::general(fragments, count, settings, out);
+}
+
+bool cluster_paths::singleSurface(const Fragment* fragments, size_t count, const ClusterSettings& settings,
+                                  ClusteredPixel& out) {
+  out.clear();
+  return singleSurfacePixel(fragments, count, settings, out);
+}
+
+void cluster_paths::canonicalOrder(const Fragment* fragments, size_t count, int raysPerCell,
+                                   std::vector<size_t>& order) {
+  ClusterScratch& s = threadScratch();
+  s.rays.reset(fragments, count, raysPerCell);
+  visibleOrder(fragments, count, s);
+  order = s.order;
+}
+
+void cluster_paths::general(const Fragment* fragments, size_t count, const ClusterSettings& settings,
+                            ClusteredPixel& out) {
+  out.clear();
   ClusterScratch& s = threadScratch();
   if (!settings.enabled) {
     detail::unclusteredPixel(fragments, count, settings, s.rays, s.unclustered, s.sort, out);

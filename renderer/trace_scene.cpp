@@ -22,6 +22,10 @@ struct TraceScene::MeshRecord {
   size_t faceCount = 0;
   bool vertexShaded = false;      // diced: shaded at vertices (markVertexShaded)
   size_t timeSteps = 1;           // > 1: mesh.motionPositions (and motionNormals) over the shutter
+  /// No vertex colours and no base colour texture: every hit's alpha is the material's
+  /// clamped factor, `alpha` (what alphaOf() computes, without interpolating).
+  bool constantAlpha = false;
+  float alpha = 1.0f;
   /// Position of vertex i at shutter fraction `time`, as Embree interpolates the steps.
   glm::vec3 position(uint32_t i, float time) const {
     if (timeSteps < 2) return mesh.positions[i];
@@ -100,6 +104,12 @@ int TraceScene::addMesh(const Mesh& mesh) {
                 std::to_string(scene_.materials.size()) + " materials)");
   auto record = std::make_unique<MeshRecord>();
   record->mesh = mesh;
+  {
+    const Material& mat = materialOf(*record);
+    const bool texture = mat.baseColorTexture >= 0 && static_cast<size_t>(mat.baseColorTexture) < scene_.textures.size();
+    record->constantAlpha = mesh.colors.empty() && !texture;
+    record->alpha = std::clamp(mat.baseColorFactor.a, 0.0f, 1.0f);
+  }
   if (mesh.kind != PrimitiveKind::kTriangles) {
     addPointsOrCurves(*record);
     meshes_.push_back(std::move(record));
@@ -293,11 +303,14 @@ float TraceScene::hitAlpha(const AccelHit& hit) const {
 
 inline float TraceScene::alphaOf(const MeshRecord& rec, const Material& mat, const AccelHit& hit) const {
   if (mat.alphaMode == Material::AlphaMode::kOpaque) return 1.0f;
-  uint32_t idx[4];
-  float w[4];
-  int n = 0;
-  interpolate(rec, hit, idx, w, n);
-  const float a = std::clamp(baseColor(rec, idx, w, n).a, 0.0f, 1.0f);
+  float a = rec.alpha;
+  if (!rec.constantAlpha) {
+    uint32_t idx[4];
+    float w[4];
+    int n = 0;
+    interpolate(rec, hit, idx, w, n);
+    a = std::clamp(baseColor(rec, idx, w, n).a, 0.0f, 1.0f);
+  }
   if (mat.alphaMode == Material::AlphaMode::kMask) return a >= mat.alphaCutoff ? 1.0f : 0.0f;
   return a;
 }
@@ -309,35 +322,57 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit) const
     const glm::mat4 xf = accel_->instanceTransform(hit.instance, ray.time);
     const glm::mat3 nm = glm::transpose(glm::inverse(glm::mat3(xf)));
     if (rec.mesh.kind != PrimitiveKind::kTriangles) return pointSurface(ray, hit, inst, rec, nm);
-    return faceSurface(ray, hit, inst, rec, xf, nm);
+    return faceSurface(ray, hit, inst, rec, xf, nm, nullptr);
   }
   if (rec.mesh.kind != PrimitiveKind::kTriangles) return pointSurface(ray, hit, inst, rec, inst.normalMatrix);
-  return faceSurface(ray, hit, inst, rec, inst.transform, inst.normalMatrix);
+  return faceSurface(ray, hit, inst, rec, inst.transform, inst.normalMatrix, nullptr);
+}
+
+SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit, SurfaceQuery& query) const {
+  const InstanceRecord& inst = instances_[hit.instance];
+  const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
+  if (inst.animated || rec.mesh.kind != PrimitiveKind::kTriangles) return surface(ray, hit);
+  return faceSurface(ray, hit, inst, rec, inst.transform, inst.normalMatrix, &query);
 }
 
 // Triangles and quads: one `return sp`, so that sp is built in the caller's return slot
 // (returned by copy, its bytes stored piecewise and read back whole: a store-forwarding stall).
+// `query` (static instances only): the position skipped when not wanted, the unit face
+// normal of a still mesh reused from the query's last face (the same computation on the
+// same numbers: the same bits).
 inline SurfacePoint TraceScene::faceSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
-                                            const MeshRecord& rec, const glm::mat4& xf, const glm::mat3& nm) const {
+                                            const MeshRecord& rec, const glm::mat4& xf, const glm::mat3& nm,
+                                            SurfaceQuery* query) const {
   const Mesh& m = rec.mesh;
   uint32_t idx[4];
   float w[4];
   int n = 0;
   interpolate(rec, hit, idx, w, n);
   const float time = ray.time;
-  glm::vec3 p(0.0f);
-  for (int i = 0; i < n; ++i) p += w[i] * rec.position(idx[i], time);
-
-  const uint32_t* face = &rec.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(rec.verticesPerFace)];
-  auto at = [&](int k) { return rec.position(face[k], time); };
-  const glm::vec3 ng = rec.verticesPerFace == 3 ? glm::cross(at(1) - at(0), at(2) - at(0))
-                                                : glm::cross(at(2) - at(0), at(3) - at(1));
-
   SurfacePoint sp;
-  sp.position = glm::vec3(xf * glm::vec4(p, 1.0f));
-  sp.geometricNormal = nm * ng;
-  const float len = glm::length(sp.geometricNormal);
-  sp.geometricNormal = len > 0.0f && std::isfinite(len) ? sp.geometricNormal / len : -glm::normalize(ray.direction);
+  if (!query || query->position) {
+    glm::vec3 p(0.0f);
+    for (int i = 0; i < n; ++i) p += w[i] * rec.position(idx[i], time);
+    sp.position = glm::vec3(xf * glm::vec4(p, 1.0f));
+  }
+  const size_t slot = SurfaceQuery::slot(hit.instance, hit.prim);
+  if (query && query->instance[slot] == hit.instance && query->prim[slot] == hit.prim) {
+    sp.geometricNormal = query->faceNormal[slot];
+  } else {
+    const uint32_t* face = &rec.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(rec.verticesPerFace)];
+    auto at = [&](int k) { return rec.position(face[k], time); };
+    const glm::vec3 ng = rec.verticesPerFace == 3 ? glm::cross(at(1) - at(0), at(2) - at(0))
+                                                  : glm::cross(at(2) - at(0), at(3) - at(1));
+    sp.geometricNormal = nm * ng;
+    const float len = glm::length(sp.geometricNormal);
+    const bool unit = len > 0.0f && std::isfinite(len);
+    sp.geometricNormal = unit ? sp.geometricNormal / len : -glm::normalize(ray.direction);
+    if (query && unit && rec.timeSteps < 2) {
+      query->instance[slot] = hit.instance;
+      query->prim[slot] = hit.prim;
+      query->faceNormal[slot] = sp.geometricNormal;
+    }
+  }
   sp.shadingNormal = sp.geometricNormal;
   if (!m.normals.empty()) {
     glm::vec3 ns(0.0f);

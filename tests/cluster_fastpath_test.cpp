@@ -1,0 +1,279 @@
+// clusterPixel()'s fast path for the common pixel (one hard surface of one object,
+// one fragment per cell, everything joining one cluster) against the general best-fit
+// clustering it short-cuts: on many random and adversarial pixels (edges of the depth,
+// colour and normal tolerances, two objects, two hits on one ray, mattes, volumes,
+// -0 depths, alpha below and above 1, depth bands, the sample cap, the error bound's
+// tightened tolerances, several rays per cell) the two outputs must be the same bit
+// for bit whenever the fast path takes the pixel, and clusterPixel() must equal the
+// general path on every pixel.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <random>
+#include <tuple>
+#include <vector>
+
+#include "deep/cluster.h"
+
+namespace deepref::deep {
+namespace {
+
+uint32_t bitsOf(float v) {
+  uint32_t u;
+  std::memcpy(&u, &v, sizeof u);
+  return u;
+}
+
+/// Empty when a and b are the same bit for bit, else what differs first.
+std::string difference(const ClusteredPixel& a, const ClusteredPixel& b) {
+  if (a.samples.size() != b.samples.size())
+    return "sample count " + std::to_string(a.samples.size()) + " vs " + std::to_string(b.samples.size());
+  for (size_t k = 0; k < a.samples.size(); ++k) {
+    const DeepSample& x = a.samples[k];
+    const DeepSample& y = b.samples[k];
+    const float fx[6] = {x.z, x.zBack, x.r, x.g, x.b, x.a}, fy[6] = {y.z, y.zBack, y.r, y.g, y.b, y.a};
+    for (int c = 0; c < 6; ++c)
+      if (bitsOf(fx[c]) != bitsOf(fy[c])) return "sample " + std::to_string(k) + " field " + std::to_string(c);
+    if (x.mask.bits() != y.mask.bits()) return "sample " + std::to_string(k) + " mask";
+    if (x.flags.bits() != y.flags.bits()) return "sample " + std::to_string(k) + " flags";
+  }
+  if (a.objectIds != b.objectIds) return "object ids";
+  if (a.fragmentSample != b.fragmentSample) return "fragmentSample";
+  return "";
+}
+
+struct Case {
+  std::vector<Fragment> fragments;
+  ClusterSettings settings;
+};
+
+/// A pixel near the fast path's edges, from `seed`.
+Case randomCase(uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  auto pick = [&](std::initializer_list<float> v) { return *(v.begin() + rng() % v.size()); };
+  auto chance = [&](float p) { return u(rng) < p; };
+  Case c;
+  ClusterSettings& s = c.settings;
+  const float tighten = pick({1.0f, 4.0f, 32.0f});  // clusterPixelBounded's refinement levels
+  s.depthTolerance = pick({0.05f, 0.01f, 0.0f}) / tighten;
+  s.colorTolerance = pick({0.05f, 0.2f, 0.0f}) / tighten;
+  s.volumeEndTolerance = tighten > 1.0f ? s.depthTolerance : 0.0f;
+  s.normalAngleDegrees = pick({30.0f, 30.0f, 10.0f, 0.0f, 90.0f, 179.0f});
+  s.depthBand = pick({0.0f, 0.0f, 0.002f, 0.02f});
+  s.maxSamples = static_cast<int>(pick({0.0f, 0.0f, 1.0f, 2.0f}));
+  s.raysPerCell = chance(0.1f) ? 2 : 1;
+
+  std::vector<int> cells(64);
+  std::iota(cells.begin(), cells.end(), 0);
+  std::shuffle(cells.begin(), cells.end(), rng);
+  const int count = chance(0.05f) ? 0 : 1 + static_cast<int>(rng() % 64);
+  const float base = pick({1.0f, 3.5f, 0.0f, 1e-7f, 250.0f});
+  const float depthSpread = base * s.depthTolerance * pick({0.0f, 0.5f, 0.99f, 1.0f, 1.01f, 2.0f}) +
+                            (chance(0.1f) ? 1e-6f : 0.0f);
+  const float colorSpread = s.colorTolerance * pick({0.0f, 0.3f, 0.999f, 1.0f, 1.001f, 3.0f});
+  const float halfLimit = 0.5f * s.normalAngleDegrees * 3.14159265f / 180.0f;
+  const float spreadAngle = halfLimit * pick({0.0f, 0.3f, 0.9f, 0.999f, 1.0f, 1.01f, 2.0f});
+  const float alpha = pick({1.0f, 1.0f, 0.5f, 1.25f, 0.0f});
+  const float rgb[3] = {u(rng), u(rng), u(rng)};
+  const float theta = 3.14159265f * u(rng), phi = 6.2831853f * u(rng);
+  const float axis[3] = {std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta)};
+  const uint32_t hard = SampleFlags::kHardSurface;
+  const uint32_t kind = chance(0.05f) ? 0u : (chance(0.05f) ? hard | SampleFlags::kMatte : hard);
+  for (int i = 0; i < count; ++i) {
+    Fragment f;
+    f.cell = static_cast<uint8_t>(cells[static_cast<size_t>(i)]);
+    f.ray = s.raysPerCell > 1 && chance(0.5f) ? 1 : 0;
+    f.z = base + depthSpread * (chance(0.2f) ? pick({0.0f, 1.0f}) : u(rng));
+    if (base == 0.0f && chance(0.5f)) f.z = -f.z;  // -0 among +0
+    f.zBack = kind == 0 || chance(0.1f) ? f.z + depthSpread * u(rng) : f.z;
+    if (kind == 0) f.zBack = f.z + 0.5f;
+    const float a = alpha == 0.5f ? 0.2f + 0.8f * u(rng) : alpha;
+    const float dc = colorSpread * (chance(0.2f) ? pick({0.0f, 1.0f}) : u(rng));
+    f.r = rgb[0] * a + dc, f.g = rgb[1] * a, f.b = rgb[2] * a - dc, f.a = a;
+    // A normal spreadAngle (at most) away from the axis, of about unit length.
+    const float t = spreadAngle * (chance(0.2f) ? 1.0f : u(rng)), p = 6.2831853f * u(rng);
+    float side[3] = {axis[1], -axis[0], 0.0f};
+    if (std::fabs(axis[2]) > 0.9f) side[0] = 0.0f, side[1] = axis[2], side[2] = -axis[1];
+    const float sl = std::sqrt(side[0] * side[0] + side[1] * side[1] + side[2] * side[2]);
+    const float up[3] = {axis[1] * side[2] - axis[2] * side[1], axis[2] * side[0] - axis[0] * side[2],
+                         axis[0] * side[1] - axis[1] * side[0]};
+    const float length = chance(0.02f) ? pick({0.0f, 3.0f, 0.3f}) : 1.0f + 1e-4f * (u(rng) - 0.5f);
+    float n[3];
+    for (int k = 0; k < 3; ++k)
+      n[k] = length * (std::cos(t) * axis[k] + std::sin(t) * (std::cos(p) * side[k] / sl + std::sin(p) * up[k] / sl));
+    f.nx = n[0], f.ny = n[1], f.nz = n[2];
+    f.objectId = 7;
+    f.primId = rng() % 4;
+    f.flags = SampleFlags(kind);
+    c.fragments.push_back(f);
+  }
+  if (count > 0 && chance(0.08f)) c.fragments[rng() % c.fragments.size()].objectId = 8;
+  if (count > 0 && chance(0.05f)) c.fragments[rng() % c.fragments.size()].flags = SampleFlags(hard | SampleFlags::kMatte);
+  if (count > 0 && chance(0.08f)) {  // a second hit on one ray, behind
+    Fragment f = c.fragments[rng() % c.fragments.size()];
+    f.hit = 1;
+    f.z = f.zBack = f.z + depthSpread * 0.5f;
+    c.fragments.push_back(f);
+  }
+  std::shuffle(c.fragments.begin(), c.fragments.end(), rng);
+  return c;
+}
+
+TEST(ClusterFastPath, GivesTheGeneralPathsBytesOnRandomAndAdversarialPixels) {
+  int taken = 0, declined = 0;
+  ClusteredPixel fast, general, full;
+  for (uint32_t seed = 1; seed <= 40000; ++seed) {
+    const Case c = randomCase(seed);
+    const Fragment* f = c.fragments.data();
+    const size_t n = c.fragments.size();
+    cluster_paths::general(f, n, c.settings, general);
+    clusterPixel(f, n, c.settings, full);
+    ASSERT_EQ(difference(full, general), "") << "clusterPixel, seed " << seed;
+    if (cluster_paths::singleSurface(f, n, c.settings, fast)) {
+      ++taken;
+      ASSERT_EQ(difference(fast, general), "") << "fast path, seed " << seed;
+      ASSERT_LE(general.samples.size(), 1u) << "seed " << seed;
+    } else {
+      ++declined;
+      EXPECT_TRUE(fast.samples.empty());
+    }
+  }
+  // Both sides of the fast path's conditions are exercised many times.
+  EXPECT_GT(taken, 3000);
+  EXPECT_GT(declined, 8000);
+}
+
+// The canonical order (keys of depth and cell/ray/hit, the full fragment order for ties):
+// the general path's output must not
+// depend on the order fragments come in, also with many fragments equal in depth and
+// cell (another hit of the same ray) that differ in colour, object or normal.
+TEST(ClusterCanonicalOrder, GeneralPathIsTheSameForEveryInputOrder) {
+  std::mt19937 rng(77);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  ClusteredPixel first, other;
+  for (int pixel = 0; pixel < 300; ++pixel) {
+    std::vector<Fragment> fragments;
+    const int count = 20 + static_cast<int>(rng() % 200);
+    for (int i = 0; i < count; ++i) {
+      Fragment f;
+      if (!fragments.empty() && u(rng) < 0.3f) {
+        f = fragments[rng() % fragments.size()];  // the same depth and cell, another hit
+        f.hit = static_cast<uint16_t>(i);
+        f.r = u(rng) * 0.5f, f.objectId = 1 + rng() % 3, f.nx = u(rng);
+      } else {
+        f.cell = static_cast<uint8_t>(rng() % 64);
+        f.hit = static_cast<uint16_t>(i);  // each fragment its own hit of its cell's ray, as traced
+        const float coarse = 1.0f + static_cast<float>(rng() % 8) * 0.25f;  // ties in depth
+        f.z = u(rng) < 0.2f ? (u(rng) < 0.5f ? 0.0f : -0.0f) : (u(rng) < 0.5f ? coarse : 1.0f + 2.0f * u(rng));
+        f.zBack = u(rng) < 0.3f ? f.z + (u(rng) < 0.5f ? 0.5f : u(rng)) : f.z;
+        f.a = u(rng) < 0.5f ? 1.0f : 0.5f;
+        f.r = f.a * u(rng), f.g = f.a * 0.5f, f.b = 0.25f * f.a;
+        f.nz = 1.0f, f.nx = 0.1f * u(rng);
+        f.objectId = 1 + rng() % 3;
+        f.flags = SampleFlags(f.zBack > f.z && u(rng) < 0.5f ? 0u : SampleFlags::kHardSurface);
+      }
+      fragments.push_back(f);
+    }
+    ClusterSettings settings;
+    settings.maxSamples = static_cast<int>(rng() % 3) * 4;
+    cluster_paths::general(fragments.data(), fragments.size(), settings, first);
+    for (int order = 0; order < 4; ++order) {
+      std::vector<size_t> perm(fragments.size());
+      std::iota(perm.begin(), perm.end(), size_t{0});
+      std::shuffle(perm.begin(), perm.end(), rng);
+      std::vector<Fragment> shuffled;
+      for (size_t i : perm) shuffled.push_back(fragments[i]);
+      cluster_paths::general(shuffled.data(), shuffled.size(), settings, other);
+      other.fragmentSample.clear(), first.fragmentSample.clear();  // indexed by input position
+      ASSERT_EQ(difference(other, first), "") << "pixel " << pixel << " order " << order;
+    }
+  }
+}
+
+/// The canonical order written out independently: std::sort with the full comparison.
+std::vector<size_t> referenceOrder(const std::vector<Fragment>& f) {
+  std::vector<size_t> order(f.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  const auto key = [&](size_t i) {
+    const Fragment& x = f[i];
+    return std::make_tuple(x.z + 0.0f, x.zBack + 0.0f, x.cell, x.ray, x.hit, x.objectId, x.primId, x.flags.bits(), x.r,
+                           x.g, x.b, x.a, x.nx, x.ny, x.nz, i);
+  };
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return key(a) < key(b); });
+  return order;
+}
+
+// Pixels of 10 to 400 fragments, none hidden (alpha below 1), so that the order holds them
+// all: visibleOrder's keyed sort against the reference, with ties in depth, -0 and +0, and
+// fragments equal in depth, cell, ray and hit (ties of everything the keys hold) that differ
+// elsewhere.
+TEST(ClusterCanonicalOrder, IsTheFullComparisonsOrder) {
+  std::mt19937 rng(78);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<size_t> order;
+  for (int pixel = 0; pixel < 400; ++pixel) {
+    std::vector<Fragment> fragments;
+    const int count = 10 + static_cast<int>(rng() % 390);
+    for (int i = 0; i < count; ++i) {
+      Fragment f;
+      if (!fragments.empty() && u(rng) < 0.2f) {
+        f = fragments[rng() % fragments.size()];
+        f.r = 0.5f * u(rng), f.objectId = rng() % 3;
+      } else {
+        f.cell = static_cast<uint8_t>(rng() % 64);
+        f.hit = static_cast<uint16_t>(rng() % 3);
+        const float coarse = 1.0f + static_cast<float>(rng() % 4) * 0.5f;
+        f.z = u(rng) < 0.1f ? (u(rng) < 0.5f ? 0.0f : -0.0f) : (u(rng) < 0.5f ? coarse : 100.0f * u(rng));
+        f.zBack = u(rng) < 0.5f ? f.z : f.z + (u(rng) < 0.5f ? 0.5f : u(rng));
+        f.a = 0.5f * u(rng), f.r = f.a;
+        f.flags = SampleFlags(SampleFlags::kHardSurface);
+      }
+      fragments.push_back(f);
+    }
+    cluster_paths::canonicalOrder(fragments.data(), fragments.size(), 1, order);
+    ASSERT_EQ(order, referenceOrder(fragments)) << "pixel " << pixel << " of " << count << " fragments";
+  }
+}
+
+/// 64 cells of one flat opaque surface, as a person writes the sample down.
+TEST(ClusterFastPath, OneOpaqueSurfaceIsOneFullSample) {
+  std::vector<Fragment> fragments;
+  for (int cell = 63; cell >= 0; --cell) {
+    Fragment f;
+    f.cell = static_cast<uint8_t>(cell);
+    f.z = f.zBack = 2.0f + 0.0001f * static_cast<float>(cell % 8);  // 2 .. 2.0007
+    f.r = 0.25f, f.g = 0.5f, f.b = 0.75f, f.a = 1.0f;
+    f.nz = 1.0f;
+    f.objectId = 3;
+    f.flags = SampleFlags(SampleFlags::kHardSurface);
+    fragments.push_back(f);
+  }
+  ClusteredPixel out;
+  ASSERT_TRUE(cluster_paths::singleSurface(fragments.data(), fragments.size(), ClusterSettings{}, out));
+  ASSERT_EQ(out.samples.size(), 1u);
+  const DeepSample& s = out.samples[0];
+  EXPECT_EQ(s.z, 2.0f);
+  EXPECT_EQ(s.zBack, 2.0f + 0.0001f * 7.0f);
+  EXPECT_EQ(s.mask.bits(), ~uint64_t{0});
+  EXPECT_EQ(s.r, 0.25f);
+  EXPECT_EQ(s.g, 0.5f);
+  EXPECT_EQ(s.b, 0.75f);
+  EXPECT_EQ(s.a, 1.0f);
+  EXPECT_EQ(s.flags.bits(), SampleFlags::kHardSurface);  // coverage count 0: full cells
+  EXPECT_EQ(out.objectIds, std::vector<uint32_t>{3});
+  EXPECT_EQ(out.fragmentSample, std::vector<int32_t>(64, 0));
+  // Two objects, or two hits on one ray, are the general path's.
+  fragments[5].objectId = 4;
+  EXPECT_FALSE(cluster_paths::singleSurface(fragments.data(), fragments.size(), ClusterSettings{}, out));
+  fragments[5].objectId = 3;
+  fragments.push_back(fragments[0]);
+  fragments.back().hit = 1;
+  EXPECT_FALSE(cluster_paths::singleSurface(fragments.data(), fragments.size(), ClusterSettings{}, out));
+}
+
+}  // namespace
+}  // namespace deepref::deep
