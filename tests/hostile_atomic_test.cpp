@@ -26,20 +26,11 @@ namespace fs = std::filesystem;
 using deepref::AtomicOutputFile;
 using deepref::Error;
 using deepref::OutputSet;
+using deepref::testing::readFileText;
 using deepref::testing::scratchDir;
+using deepref::testing::writeFileText;
 
 namespace {
-
-void writeText(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << text;
-  ASSERT_TRUE(out.good()) << path;
-}
-
-std::string readText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 std::vector<std::string> entries(const std::string& dir) {
   std::vector<std::string> names;
@@ -80,7 +71,7 @@ TEST(AtomicOutputFile, UnnamedTemporaryLeavesNoNameWhileWritingAndAfterAbandon) 
   {
     AtomicOutputFile out(path);
     EXPECT_EQ(out.tempPath().rfind("/proc/self/fd/", 0), 0u) << out.tempPath();
-    writeText(out.tempPath(), "partial");
+    writeFileText(out.tempPath(), "partial");
     EXPECT_TRUE(entries(dir).empty());
   }
   EXPECT_TRUE(entries(dir).empty());
@@ -91,10 +82,10 @@ TEST(AtomicOutputFile, CommitCreatesThenReplacesARegularFileAtomically) {
   const std::string path = dir + "/out.txt";
   for (const std::string text : {"first", "second, longer"}) {
     AtomicOutputFile out(path);
-    writeText(out.tempPath(), text);
-    EXPECT_EQ(readText(path), text == "first" ? "" : "first");  // the old content until commit
+    writeFileText(out.tempPath(), text);
+    EXPECT_EQ(readFileText(path), text == "first" ? "" : "first");  // the old content until commit
     out.commit();
-    EXPECT_EQ(readText(path), text);
+    EXPECT_EQ(readFileText(path), text);
     EXPECT_EQ(entries(dir), std::vector<std::string>{"out.txt"});
   }
 }
@@ -111,13 +102,13 @@ TEST(AtomicOutputFile, NamedFallbackIsHiddenRegisteredAndRemoved) {
   }
   EXPECT_TRUE(entries(dir).empty());
   AtomicOutputFile out(path);
-  writeText(out.tempPath(), "done");
+  writeFileText(out.tempPath(), "done");
   out.commit();
   EXPECT_EQ(entries(dir), std::vector<std::string>{"out.txt"});
   AtomicOutputFile pending(path);
   deepref::removeTemporariesOnSignal();  // what the executable's handler does
   EXPECT_FALSE(fs::exists(pending.tempPath()));
-  EXPECT_EQ(readText(path), "done");
+  EXPECT_EQ(readFileText(path), "done");
 }
 
 TEST(AtomicOutputFile, RefusesFifoSocketDirectoryAndDevice) {
@@ -148,7 +139,7 @@ TEST(AtomicOutputFile, RefusesAFileThatBecameAFifoBeforeCommit) {
   const std::string dir = scratchDir("late");
   const std::string path = dir + "/out.txt";
   AtomicOutputFile out(path);
-  writeText(out.tempPath(), "x");
+  writeFileText(out.tempPath(), "x");
   ASSERT_EQ(mkfifo(path.c_str(), 0644), 0);
   EXPECT_NE(errorOf([&] { out.commit(); }).find("is a FIFO"), std::string::npos);
   EXPECT_TRUE(fs::is_fifo(path));
@@ -157,13 +148,13 @@ TEST(AtomicOutputFile, RefusesAFileThatBecameAFifoBeforeCommit) {
 TEST(AtomicOutputFile, WritesThroughASymlinkAndKeepsIt) {
   const std::string dir = scratchDir("symlink");
   fs::create_directories(dir + "/real");
-  writeText(dir + "/real/target.txt", "old");
+  writeFileText(dir + "/real/target.txt", "old");
   fs::create_symlink("real/target.txt", dir + "/link.txt");
   AtomicOutputFile out(dir + "/link.txt");
-  writeText(out.tempPath(), "new");
+  writeFileText(out.tempPath(), "new");
   out.commit();
   EXPECT_TRUE(fs::is_symlink(dir + "/link.txt"));
-  EXPECT_EQ(readText(dir + "/real/target.txt"), "new");
+  EXPECT_EQ(readFileText(dir + "/real/target.txt"), "new");
   EXPECT_EQ(entries(dir + "/real"), std::vector<std::string>{"target.txt"});
 
   fs::create_symlink("nowhere.txt", dir + "/dangling.txt");
@@ -187,8 +178,8 @@ TEST(AtomicOutputFile, SweepsOnlyExactStaleTemporariesOfDeadProcesses) {
       "..tmp-" + dead + "-0",                          // no NAME
       ".out.exr.tmp" + dead + "-0",                    // no dash
   };
-  for (const auto& n : stale) writeText(dir + "/" + n, "stale");
-  for (const auto& n : kept) writeText(dir + "/" + n, "keep");
+  for (const auto& n : stale) writeFileText(dir + "/" + n, "stale");
+  for (const auto& n : kept) writeFileText(dir + "/" + n, "keep");
   fs::create_directory(dir + "/.d.tmp-" + dead + "-1");  // not a regular file
   {
     AtomicOutputFile out(dir + "/new.exr");  // opening an output sweeps its folder
@@ -207,11 +198,11 @@ TEST(OutputSet, CommitsNothingUntilAllAreFinishedThenAllInOrder) {
     OutputSet set({a, "", b, c});
     for (const std::string& p : {c, a}) {
       AtomicOutputFile out(p);
-      writeText(out.tempPath(), p);
+      writeFileText(out.tempPath(), p);
       out.commit();
     }
     EXPECT_TRUE(entries(dir).empty());
-    EXPECT_EQ(readText(set.readablePath(a)), a);  // readable before commit
+    EXPECT_EQ(readFileText(set.readablePath(a)), a);  // readable before commit
     EXPECT_NE(errorOf([&] { set.readablePath(b); }).find("not finished"), std::string::npos);
     EXPECT_NE(errorOf([&] { set.commit(); }).find("nothing written: " + b), std::string::npos);
     EXPECT_TRUE(entries(dir).empty());
@@ -221,14 +212,14 @@ TEST(OutputSet, CommitsNothingUntilAllAreFinishedThenAllInOrder) {
   OutputSet set({a, b, c});
   for (const std::string& p : {c, b, a}) {
     AtomicOutputFile out(p);
-    writeText(out.tempPath(), p);
+    writeFileText(out.tempPath(), p);
     out.commit();
   }
   ASSERT_EQ(mkfifo(b.c_str(), 0644), 0);  // b cannot go in place: a is committed before it, c not
   const std::string message = errorOf([&] { set.commit(); });
   EXPECT_NE(message.find("b.png: is a FIFO"), std::string::npos) << message;
   EXPECT_NE(message.find("already written: " + a), std::string::npos) << message;
-  EXPECT_EQ(readText(a), a);
+  EXPECT_EQ(readFileText(a), a);
   EXPECT_FALSE(fs::exists(c));
 }
 
@@ -239,11 +230,11 @@ TEST(OutputSet, NamedFallbackTemporariesGoInPlaceOnCommit) {
   OutputSet set({b, a});
   for (const std::string& p : {a, b}) {
     AtomicOutputFile out(p);
-    writeText(out.tempPath(), p);
+    writeFileText(out.tempPath(), p);
     out.commit();
   }
   EXPECT_EQ(entries(dir).size(), 2u);  // two hidden temporaries
   set.commit();
   EXPECT_EQ(entries(dir), (std::vector<std::string>{"a.txt", "b.txt"}));
-  EXPECT_EQ(readText(b), b);
+  EXPECT_EQ(readFileText(b), b);
 }

@@ -19,20 +19,11 @@
 namespace fs = std::filesystem;
 using deepref::Error;
 using deepref::FileSnapshot;
+using deepref::testing::readFileText;
 using deepref::testing::scratchDir;
+using deepref::testing::writeFileText;
 
 namespace {
-
-void writeText(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << text;
-  ASSERT_TRUE(out.good()) << path;
-}
-
-std::string readText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
 
 int openDescriptors() {
   int n = 0;
@@ -55,23 +46,23 @@ TEST(FileSnapshot, ReadsTheFileAsItWasWhateverHappensToItLater) {
   if (!fs::exists("/proc/self/fd")) GTEST_SKIP() << "no /proc here: FileSnapshot reads the file itself";
   const std::string dir = scratchDir("snapshot_later");
   const std::string path = dir + "/grid.vdb";
-  writeText(path, "checked content");
+  writeFileText(path, "checked content");
   const FileSnapshot snapshot(path, "s.json: volumes[0]");
   ASSERT_TRUE(snapshot.isPrivate());
   EXPECT_NE(snapshot.path(), path);
   EXPECT_EQ(snapshot.size(), 15u);
-  writeText(path, "rewritten in place, longer");  // same inode, truncated and written
-  EXPECT_EQ(readText(snapshot.path()), "checked content");
-  writeText(dir + "/other.vdb", "swapped");
+  writeFileText(path, "rewritten in place, longer");  // same inode, truncated and written
+  EXPECT_EQ(readFileText(snapshot.path()), "checked content");
+  writeFileText(dir + "/other.vdb", "swapped");
   fs::rename(dir + "/other.vdb", path);  // another file put in its place
-  EXPECT_EQ(readText(snapshot.path()), "checked content");
-  EXPECT_EQ(readText(snapshot.path()), "checked content") << "a second reader sees the same bytes";
+  EXPECT_EQ(readFileText(snapshot.path()), "checked content");
+  EXPECT_EQ(readFileText(snapshot.path()), "checked content") << "a second reader sees the same bytes";
 }
 
 TEST(FileSnapshot, TheCopyIsSealedAgainstWritesAndSizeChanges) {
   if (!fs::exists("/proc/self/fd")) GTEST_SKIP() << "no /proc here: FileSnapshot reads the file itself";
   const std::string dir = scratchDir("snapshot_sealed");
-  writeText(dir + "/a.vdb", "sealed bytes");
+  writeFileText(dir + "/a.vdb", "sealed bytes");
   const FileSnapshot snapshot(dir + "/a.vdb", "a");
   ASSERT_TRUE(snapshot.isPrivate());
   const int fd = ::open(snapshot.path().c_str(), O_RDWR);
@@ -83,13 +74,13 @@ TEST(FileSnapshot, TheCopyIsSealedAgainstWritesAndSizeChanges) {
     EXPECT_EQ(::ftruncate(fd, 100), -1);
     ::close(fd);
   }
-  EXPECT_EQ(readText(snapshot.path()), "sealed bytes");
+  EXPECT_EQ(readFileText(snapshot.path()), "sealed bytes");
 }
 
 TEST(FileSnapshot, ClosesItsCopyWhenDestroyed) {
   if (!fs::exists("/proc/self/fd")) GTEST_SKIP() << "no /proc here";
   const std::string dir = scratchDir("snapshot_close");
-  writeText(dir + "/a.vdb", "x");
+  writeFileText(dir + "/a.vdb", "x");
   const int before = openDescriptors();
   std::string copyPath;
   {
@@ -98,7 +89,7 @@ TEST(FileSnapshot, ClosesItsCopyWhenDestroyed) {
     EXPECT_EQ(openDescriptors(), before + 1);
   }
   EXPECT_EQ(openDescriptors(), before);
-  EXPECT_FALSE(fs::exists(copyPath) && readText(copyPath) == "x");
+  EXPECT_FALSE(fs::exists(copyPath) && readFileText(copyPath) == "x");
 }
 
 TEST(FileSnapshot, RefusesWithOneLineWhatCannotBeCopied) {
@@ -109,7 +100,7 @@ TEST(FileSnapshot, RefusesWithOneLineWhatCannotBeCopied) {
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   EXPECT_EQ(errorOf(fifo), "s.json: volumes[0]: not a regular file") << "a FIFO is refused without blocking";
   const std::string big = dir + "/big.vdb";
-  writeText(big, std::string(size_t{3} << 20, 'v'));
+  writeFileText(big, std::string(size_t{3} << 20, 'v'));
   const uint64_t budget = deepref::memoryBudget();
   deepref::setMemoryBudget(uint64_t{2} << 20, false);
   const std::string overBudget = errorOf(big);
@@ -121,7 +112,7 @@ TEST(FileSnapshot, RefusesWithOneLineWhatCannotBeCopied) {
 TEST(FileSnapshot, MessagesNameTheFileNotItsCopy) {
   const std::string dir = scratchDir("snapshot_message");
   const std::string path = dir + "/cloud.vdb";
-  writeText(path, "x");
+  writeFileText(path, "x");
   const FileSnapshot snapshot(path, "a");
   const std::string p = snapshot.path();
   EXPECT_EQ(snapshot.withOriginalPath("IoError: could not read " + p + " (truncated)"),

@@ -8,6 +8,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include "deep/sample.h"
@@ -17,6 +19,19 @@ namespace deepref::testing {
 /// Absolute path of a file under ../shared/testdata.
 inline std::string testdata(const std::string& relative) {
   return std::string(DEEPREF_TESTDATA_DIR) + "/" + relative;
+}
+
+/// The whole content of a file ("" when it cannot be read).
+inline std::string readFileText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+/// Writes `text` as the whole content of `path`, failing the test if it cannot.
+inline void writeFileText(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << text;
+  ASSERT_TRUE(out.good()) << path;
 }
 
 /// A fresh, empty scratch folder for one test (under the build tree). The
