@@ -65,15 +65,14 @@ TEST(FileSnapshot, TheCopyIsSealedAgainstWritesAndSizeChanges) {
   writeFileText(dir + "/a.vdb", "sealed bytes");
   const FileSnapshot snapshot(dir + "/a.vdb", "a");
   ASSERT_TRUE(snapshot.isPrivate());
-  const int fd = ::open(snapshot.path().c_str(), O_RDWR);
-  if (fd >= 0) {  // reopening is allowed; changing is not
-    errno = 0;
-    EXPECT_EQ(::write(fd, "x", 1), -1);
-    EXPECT_EQ(errno, EPERM);
-    EXPECT_EQ(::ftruncate(fd, 0), -1);
-    EXPECT_EQ(::ftruncate(fd, 100), -1);
-    ::close(fd);
-  }
+  const int fd = ::open(snapshot.path().c_str(), O_RDWR);  // reopening is allowed; changing is not
+  ASSERT_GE(fd, 0) << snapshot.path();
+  errno = 0;
+  EXPECT_EQ(::write(fd, "x", 1), -1);
+  EXPECT_EQ(errno, EPERM);
+  EXPECT_EQ(::ftruncate(fd, 0), -1);
+  EXPECT_EQ(::ftruncate(fd, 100), -1);
+  ::close(fd);
   EXPECT_EQ(readFileText(snapshot.path()), "sealed bytes");
 }
 
