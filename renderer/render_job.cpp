@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <thread>
+#include <vector>
 
 #include "common/memory_budget.h"
 #include "deep/fragment.h"
@@ -200,12 +201,25 @@ deep::Box2i chooseRegion(const RenderOverrides& o, int width, int height) {
   return deep::Box2i{};
 }
 
-std::string fileBytes(const std::string& path) {
+/// The fnv1a64 hash and size of a file's bytes, read in 1 MB pieces (a large mesh's
+/// buffer is hashed without a second whole copy of it in memory).
+struct FileDigest {
+  uint64_t hash = 0xcbf29ce484222325ull;
+  size_t size = 0;
+};
+FileDigest fileDigest(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": cannot read (for the render fingerprint)");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
+  FileDigest d;
+  std::vector<char> piece(size_t{1} << 20);
+  while (in) {
+    in.read(piece.data(), static_cast<std::streamsize>(piece.size()));
+    const size_t got = static_cast<size_t>(in.gcount());
+    d.hash = fnv1a64(piece.data(), got, d.hash);
+    d.size += got;
+  }
+  if (in.bad()) throw Error(path + ": cannot read (for the render fingerprint)");
+  return d;
 }
 
 std::string exact(double v) {
@@ -216,21 +230,23 @@ std::string exact(double v) {
 
 }  // namespace
 
-uint64_t fnv1a64(const std::string& bytes, uint64_t hash) {
-  for (unsigned char c : bytes) {
-    hash ^= c;
+uint64_t fnv1a64(const char* bytes, size_t size, uint64_t hash) {
+  for (size_t i = 0; i < size; ++i) {
+    hash ^= static_cast<unsigned char>(bytes[i]);
     hash *= 0x100000001b3ull;
   }
   return hash;
 }
 
+uint64_t fnv1a64(const std::string& bytes, uint64_t hash) { return fnv1a64(bytes.data(), bytes.size(), hash); }
+
 std::string renderFingerprintText(const RenderJob& job, const std::vector<std::string>& inputFiles) {
   std::ostringstream t;
   t << "deepref fingerprint 1\n";
   for (const std::string& f : inputFiles) {
-    const std::string bytes = fileBytes(f);
+    const FileDigest d = fileDigest(f);
     char line[64];
-    std::snprintf(line, sizeof line, "file %zu %016" PRIx64 "\n", bytes.size(), fnv1a64(bytes));
+    std::snprintf(line, sizeof line, "file %zu %016" PRIx64 "\n", d.size, d.hash);
     t << line;
   }
   const RenderOptions& o = job.options;

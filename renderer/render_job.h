@@ -117,6 +117,8 @@ uint64_t layersBound(const Scene& scene, int maxLayers);
 
 /// FNV-1a 64-bit of `bytes` (offset basis 0xcbf29ce484222325, prime 0x100000001b3).
 uint64_t fnv1a64(const std::string& bytes, uint64_t hash = 0xcbf29ce484222325ull);
+/// The same over `size` bytes at `bytes`, continuing from `hash` (so a file can be hashed in pieces).
+uint64_t fnv1a64(const char* bytes, size_t size, uint64_t hash);
 
 /// Loads `sceneOrSettingsPath` (a .json settings file, else a .gltf/.glb) and
 /// resolves every setting. Outputs: an override, then the settings file's

@@ -6,6 +6,7 @@
 // different for another seed, another frame or another scene byte.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <fstream>
 #include <string>
 
@@ -97,6 +98,22 @@ TEST(RenderParts, Fnv1a64MatchesPublishedVectors) {
   EXPECT_EQ(fnv1a64(""), 0xcbf29ce484222325ull);
   EXPECT_EQ(fnv1a64("a"), 0xaf63dc4c8601ec8cull);
   EXPECT_EQ(fnv1a64("foobar"), 0x85944171f73967e8ull);
+  // In pieces, continuing from the hash so far: "foo" then "bar" is "foobar".
+  EXPECT_EQ(fnv1a64("bar", 3, fnv1a64("foo")), 0x85944171f73967e8ull);
+}
+
+// The fingerprint reads an input file in 1 MB pieces: a file of 2.5 MB (two piece
+// boundaries and a partial last piece) gets the line of its bytes hashed whole.
+TEST(RenderParts, FingerprintFileLineHashesAFileLargerThanOnePiece) {
+  const std::string dir = deepref::testing::scratchDir("RenderParts.FingerprintLarge");
+  std::string bytes(2621440 + 7, '\0');
+  for (size_t i = 0; i < bytes.size(); ++i) bytes[i] = static_cast<char>((i * 2654435761u) >> 13);
+  deepref::testing::writeFileText(dir + "/big.bin", bytes);
+  char expected[64];
+  std::snprintf(expected, sizeof expected, "file %zu %016llx\n", bytes.size(),
+                static_cast<unsigned long long>(fnv1a64(bytes)));
+  const std::string text = renderFingerprintText(job(RenderOverrides{}), {dir + "/big.bin"});
+  EXPECT_NE(text.find(expected), std::string::npos) << text;
 }
 
 TEST(RenderParts, FingerprintIsOneImagesAndChangesWithWhatShapesPixels) {

@@ -97,8 +97,18 @@ class ExternalFiles {
       if (err) *err = "refused (not a regular file inside the glTF file's folder)";
       return false;
     }
-    std::ifstream in(p, std::ios::binary);
-    out->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    // One sized read (a mesh's buffer can be hundreds of MB): the size from the open
+    // stream, then whatever the file still holds after it, should it have grown.
+    std::ifstream in(p, std::ios::binary | std::ios::ate);
+    const std::streamoff size = in ? static_cast<std::streamoff>(in.tellg()) : std::streamoff(-1);
+    if (size < 0 || !in.seekg(0)) {
+      if (err) *err = "cannot read it";
+      return false;
+    }
+    out->resize(static_cast<size_t>(size));
+    in.read(reinterpret_cast<char*>(out->data()), size);
+    out->resize(static_cast<size_t>(in.gcount()));
+    if (in.gcount() == size) out->insert(out->end(), std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
     if (in.bad() && err) *err = "cannot read it";
     return !in.bad();
   }
