@@ -3,6 +3,8 @@
 deepref_test(hostile_atomic_test SOURCES hostile_atomic_test.cpp LIBS deepref_common LABEL unit)
 # FileSnapshot: the sealed private copy a pre-check and a library both read.
 deepref_test(hostile_snapshot_test SOURCES hostile_snapshot_test.cpp LIBS deepref_common LABEL unit)
+# ExrInput: the EXR readers' header read once, checked and pinned; files swapped or rewritten after the check.
+deepref_test(hostile_exr_input_test SOURCES hostile_exr_input_test.cpp LIBS deepref_exr LABEL unit)
 deepref_test(hostile_cli_test SOURCES hostile_cli_test.cpp
   LIBS deepref_exr PNG::PNG nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)
 # The fuzz targets' findings (fuzz/, tools/fuzz.sh), each as a test that makes its reproducer.

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "deep/exr/exr_input.h"
 #include "deep/flat_image.h"
 #include "deep/image.h"
 
@@ -75,6 +76,9 @@ uint32_t objectIdHash(const std::string& name);
 
 /// Reads the header of the chosen deep part. Throws deepref::Error naming the file.
 DeepFileInfo readDeepInfo(const std::string& path, const ReadOptions& options = {});
+/// The same on a file opened and checked already (ExrInput): the header read is
+/// the one checked when `input` was made, whatever became of the file since.
+DeepFileInfo readDeepInfo(const ExrInput& input, const ReadOptions& options = {});
 
 /// Reads the whole chosen deep part. Missing channels read as 0 (mask, flags,
 /// colour) or as Z (ZBack). Throws deepref::Error naming the file and problem
@@ -87,6 +91,8 @@ DeepFileInfo readDeepInfo(const std::string& path, const ReadOptions& options = 
 /// "id2" group the first channel maps the low 32-bit words, the second the high).
 /// deepImageState TIDY sets image.tidy().
 DeepImage readDeep(const std::string& path, const ReadOptions& options = {}, DeepFileInfo* info = nullptr);
+/// The same on a file opened and checked already (ExrInput); the path version is readDeep(ExrInput(path), ...).
+DeepImage readDeep(const ExrInput& input, const ReadOptions& options = {}, DeepFileInfo* info = nullptr);
 
 /// Writes a deep scanline file atomically. Header gets deepImageState TIDY when
 /// image.tidy(), image.attributes() and options.attributes (options win on a
@@ -190,6 +196,8 @@ bool compressionFromName(const std::string& name, Compression& out);
 
 /// Reads a flat (non-deep) scanline or tiled EXR: every channel as FLOAT.
 FlatImage readFlat(const std::string& path);
+/// The same on a file opened and checked already (ExrInput).
+FlatImage readFlat(const ExrInput& input);
 /// Writes a flat scanline EXR atomically, every channel FLOAT, with `attributes` as string attributes.
 void writeFlat(const std::string& path, const FlatImage& image, Compression compression = Compression::kZips,
                const std::map<std::string, std::string>& attributes = {});

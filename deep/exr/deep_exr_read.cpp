@@ -18,7 +18,6 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstring>
-#include <filesystem>
 #include <memory>
 
 #include "deep/exr/deep_exr.h"
@@ -134,6 +133,8 @@ ChannelMap mapChannels(const std::string& path, const Imf::ChannelList& channels
 
 /// An open file with its chosen part, its header and the resolved channels.
 struct OpenPart {
+  std::shared_ptr<const ExrInput> input;  ///< the file, opened once, its header checked and pinned
+  std::unique_ptr<detail::InputStream> stream;  ///< file's stream (destroyed after file)
   std::unique_ptr<Imf::MultiPartInputFile> file;
   int index = 0;
   std::vector<std::string> names;
@@ -141,10 +142,12 @@ struct OpenPart {
 };
 
 /// `threads`: OpenEXR worker threads decoding the part's chunks (detail::codecThreads() for a whole-file read).
-OpenPart openPart(const std::string& path, const ReadOptions& options, int threads = detail::kExrThreads) {
+OpenPart openPart(const ExrInput& input, const ReadOptions& options, int threads = detail::kExrThreads) {
+  const std::string& path = input.path();
   OpenPart p;
-  detail::checkHeaderSizes(path);
-  p.file = std::make_unique<Imf::MultiPartInputFile>(path.c_str(), threads, true);
+  p.input = std::make_shared<const ExrInput>(input);
+  p.stream = std::make_unique<detail::InputStream>(*p.input);
+  p.file = std::make_unique<Imf::MultiPartInputFile>(*p.stream, threads, true);
   p.index = choosePart(path, *p.file, options.part, p.names);
   const Imf::Header& h = p.file->header(p.index);
   detail::checkedPixelCount(path, h.dataWindow());
@@ -180,7 +183,8 @@ DeepFileInfo describe(const std::string& path, const OpenPart& p) {
 /// Reads counts and samples of one deep part, band by band, hiding scanline vs tiled.
 class BandReader {
  public:
-  BandReader(Imf::MultiPartInputFile& file, int index, const std::string& type, const Imath::Box2i& dw) {
+  BandReader(const ExrInput& input, Imf::MultiPartInputFile& file, int index, const std::string& type,
+             const Imath::Box2i& dw) {
     if (type == Imf::DEEPTILE) {
       tiled_ = std::make_unique<Imf::DeepTiledInputPart>(file, index);
       for (int ty = 0; ty < tiled_->numYTiles(0); ++ty) {
@@ -191,11 +195,11 @@ class BandReader {
       scan_ = std::make_unique<Imf::DeepScanLineInputPart>(file, index);
       // A second reader of the same part for the chunks' stored sizes: rawPixelData
       // moves the file position under OpenEXR's cached one, so not on the reader used.
-      sizeFile_ = std::make_unique<Imf::MultiPartInputFile>(scan_->fileName(), detail::kExrThreads, true);
+      // Its own stream on the same descriptor and pinned header: no second open by name.
+      sizeStream_ = std::make_unique<detail::InputStream>(input);
+      sizeFile_ = std::make_unique<Imf::MultiPartInputFile>(*sizeStream_, detail::kExrThreads, true);
       sizes_ = std::make_unique<Imf::DeepScanLineInputPart>(*sizeFile_, index);
-      std::error_code ec;
-      fileSize_ = std::filesystem::file_size(scan_->fileName(), ec);
-      if (ec) fileSize_ = UINT64_MAX;  // not a file we can measure: the other limits alone apply
+      fileSize_ = input.size();
       for (int y = dw.min.y; y <= dw.max.y; y += kBandRows)
         bands_.push_back({y, std::min(dw.max.y, y + kBandRows - 1)});
     }
@@ -239,6 +243,7 @@ class BandReader {
 
  private:
   std::unique_ptr<Imf::DeepScanLineInputPart> scan_;
+  std::unique_ptr<detail::InputStream> sizeStream_;  ///< sizeFile_'s stream (destroyed after it)
   std::unique_ptr<Imf::MultiPartInputFile> sizeFile_;
   std::unique_ptr<Imf::DeepScanLineInputPart> sizes_;
   std::unique_ptr<Imf::DeepTiledInputPart> tiled_;
@@ -256,10 +261,9 @@ void insertCounts(Imf::DeepFrameBuffer& fb, const uint32_t* rowStart, int minX, 
 /// N bytes cannot hold more than about 1100*N bytes of counts and samples (N
 /// bytes uncompressed). A header or count table claiming more is hostile:
 /// `what` (4-byte counts, or sample bytes) is refused before it is allocated.
-void checkPlausibleBytes(const std::string& path, const Imf::Header& h, uint64_t claimed, const std::string& what) {
-  std::error_code ec;
-  const uint64_t fileSize = std::filesystem::file_size(path, ec);
-  if (ec) return;  // not a regular file we can measure: the other limits alone apply
+/// `fileSize`: the file's size when it was opened (ExrInput::size()).
+void checkPlausibleBytes(const std::string& path, uint64_t fileSize, const Imf::Header& h, uint64_t claimed,
+                         const std::string& what) {
   const uint64_t ratio = h.compression() == Imf::NO_COMPRESSION ? 1 : 1100;
   if (claimed / ratio > fileSize + 4096) {
     throw Error(path + ": " + what + " (" + std::to_string(claimed) + " bytes), more than a " +
@@ -524,7 +528,7 @@ DeepImage readBands(const std::string& path, const ReadOptions& options, OpenPar
   const Imf::Header& h = p.file->header(p.index);
   const Box2i window = detail::fromImath(h.dataWindow());
   const int width = window.width();
-  BandReader reader(*p.file, p.index, partTypeOf(h), h.dataWindow());
+  BandReader reader(*p.input, *p.file, p.index, partTypeOf(h), h.dataWindow());
   const std::vector<DirectSlice> direct = directSlices(p.map);
   std::vector<uint32_t> counts(static_cast<size_t>(width) * window.height(), 0);
   std::vector<BandData> bands(reader.bands().size());
@@ -548,7 +552,7 @@ DeepImage readBands(const std::string& path, const ReadOptions& options, OpenPar
     fb.fillPointers(band);
     reader.readSamples(b);
   }
-  checkPlausibleBytes(path, h, total * bytesPerSample(h), "sample counts claim " + std::to_string(total) + " samples");
+  checkPlausibleBytes(path, p.input->size(), h, total * bytesPerSample(h), "sample counts claim " + std::to_string(total) + " samples");
   DeepImage image(window, detail::fromImath(h.displayWindow()), p.map.layout);
   image.setSampleCounts(counts);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, bands.size()), [&](const tbb::blocked_range<size_t>& r) {
@@ -565,7 +569,7 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
   const Imf::Header& h = p.file->header(p.index);
   const Imath::Box2i dw = h.dataWindow();
   const Box2i window = detail::fromImath(dw);
-  checkPlausibleBytes(path, h, uint64_t{4} * window.width() * window.height(),
+  checkPlausibleBytes(path, p.input->size(), h, uint64_t{4} * window.width() * window.height(),
                      "a " + std::to_string(window.width()) + "x" + std::to_string(window.height()) + " data window");
   checkReadBudget(path, window, 0, p.map);
   DeepImage image = readBands(path, options, p);
@@ -596,7 +600,7 @@ DeepRowReader::DeepRowReader(const std::string& path) : impl_(nullptr) {
   auto impl = std::make_unique<Impl>();
   impl->path = path;
   detail::guarded(path, [&] {
-    impl->part = openPart(path, ReadOptions{});
+    impl->part = openPart(ExrInput(path), ReadOptions{});
     impl->info = describe(path, impl->part);
     if (impl->info.partCount != 1 || impl->info.partType != Imf::DEEPSCANLINE)
       throw Error(path + ": not a single-part deep scanline file (" + impl->info.partType + ", " +
@@ -610,7 +614,7 @@ DeepRowReader::DeepRowReader(const std::string& path) : impl_(nullptr) {
       if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute())) impl->attributes[name] = s->value();
     }
     impl->manifest = detail::readIdManifest(h);
-    impl->reader = std::make_unique<BandReader>(*impl->part.file, impl->part.index, Imf::DEEPSCANLINE, h.dataWindow());
+    impl->reader = std::make_unique<BandReader>(*impl->part.input, *impl->part.file, impl->part.index, Imf::DEEPSCANLINE, h.dataWindow());
     impl->direct = directSlices(impl->part.map);
   });
   impl_ = impl.release();
@@ -640,7 +644,7 @@ DeepImage DeepRowReader::readRows(int y0, int y1) {
     for (uint32_t c : counts) total += c;
     if (total > ReadOptions{}.maxTotalSamples || std::any_of(counts.begin(), counts.end(), [](uint32_t c) { return c > (1u << 30); }))
       throw Error(m.path + ": absurd sample counts in rows " + std::to_string(y0) + ".." + std::to_string(y1));
-    checkPlausibleBytes(m.path, m.part.file->header(m.part.index), total * bytesPerSample(m.part.file->header(m.part.index)),
+    checkPlausibleBytes(m.path, m.part.input->size(), m.part.file->header(m.part.index), total * bytesPerSample(m.part.file->header(m.part.index)),
                         "sample counts claim " + std::to_string(total) + " samples");
     checkChunkBytes(m.path, m.part.file->header(m.part.index), *m.reader, y0, y1, total);
     checkReadBudget(m.path, Box2i{dw.minX, y0, dw.maxX, y1}, total, m.part.map);
@@ -652,17 +656,25 @@ DeepImage DeepRowReader::readRows(int y0, int y1) {
 }
 
 DeepFileInfo readDeepInfo(const std::string& path, const ReadOptions& options) {
-  return detail::guarded(path, [&] {
-    OpenPart p = openPart(path, options);
-    return describe(path, p);
+  return detail::guarded(path, [&] { return readDeepInfo(ExrInput(path), options); });
+}
+
+DeepFileInfo readDeepInfo(const ExrInput& input, const ReadOptions& options) {
+  return detail::guarded(input.path(), [&] {
+    OpenPart p = openPart(input, options);
+    return describe(input.path(), p);
   });
 }
 
 DeepImage readDeep(const std::string& path, const ReadOptions& options, DeepFileInfo* info) {
-  return detail::guarded(path, [&] {
-    OpenPart p = openPart(path, options, detail::codecThreads());
-    if (info) *info = describe(path, p);
-    return readPart(path, options, p);
+  return detail::guarded(path, [&] { return readDeep(ExrInput(path), options, info); });
+}
+
+DeepImage readDeep(const ExrInput& input, const ReadOptions& options, DeepFileInfo* info) {
+  return detail::guarded(input.path(), [&] {
+    OpenPart p = openPart(input, options, detail::codecThreads());
+    if (info) *info = describe(input.path(), p);
+    return readPart(input.path(), options, p);
   });
 }
 

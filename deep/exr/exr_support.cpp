@@ -1,7 +1,9 @@
 #include "deep/exr/exr_support.h"
 
-#include <fstream>
-#include <istream>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 
 #include <OpenEXR/ImfBoxAttribute.h>
 #include <OpenEXR/ImfChannelListAttribute.h>
@@ -256,10 +258,10 @@ void insertStringAttributes(const std::string& path, Imf::Header& header,
 
 namespace {
 
-/// The header bytes of a file, read in order, never past `size`.
+/// The header bytes of a file, read in order from a HeaderBytes, never past its file size.
 class HeaderScanner {
  public:
-  explicit HeaderScanner(std::istream& in, uint64_t size) : in_(in), size_(size) {}
+  explicit HeaderScanner(HeaderBytes& in) : in_(in), size_(in.fileSize()) {}
   uint64_t position() const { return pos_; }
   uint64_t size() const { return size_; }
   /// A NUL-terminated string; false at the end of the file. Throws when it is
@@ -267,8 +269,7 @@ class HeaderScanner {
   /// read such a file's header differently from the format (and from here).
   bool text(const std::string& path, std::string& out, size_t maxLength, const char* what) {
     out.clear();
-    for (char c; in_.get(c);) {
-      ++pos_;
+    for (char c; get(c);) {
       if (c == '\0') return true;
       if (out.size() == maxLength)
         throw Error(path + ": header " + what + " " + quotedName(out.substr(0, 16)) + "... is longer than " +
@@ -279,33 +280,44 @@ class HeaderScanner {
     return false;
   }
   bool int32(int32_t& v) {
-    unsigned char b[4];
-    if (!in_.read(reinterpret_cast<char*>(b), 4)) return false;
+    if (!available(4)) return false;
+    const unsigned char* b = reinterpret_cast<const unsigned char*>(in_.bytes().data() + pos_);
     pos_ += 4;
     v = int32_t(uint32_t(b[0]) | uint32_t(b[1]) << 8 | uint32_t(b[2]) << 16 | uint32_t(b[3]) << 24);
     return true;
   }
   bool byte(unsigned char& v) {
     char c = 0;
-    if (!in_.get(c)) return false;
-    ++pos_;
+    if (!get(c)) return false;
     v = static_cast<unsigned char>(c);
     return true;
   }
+  /// Skips n bytes, loading them (a skipped value is part of the header OpenEXR
+  /// will parse). Past the end of the file the next read fails instead.
   bool skip(uint64_t n) {
-    pos_ += n;
-    return bool(in_.seekg(static_cast<std::streamoff>(pos_)));
+    pos_ = n > size_ - std::min(pos_, size_) ? size_ + 1 : pos_ + n;
+    if (pos_ <= size_) in_.reach(pos_);
+    return true;
   }
   bool peekEnd() {  // a NUL where the next header would start: the end of a multi-part header list
-    const int c = in_.peek();
-    if (c != 0) return false;
-    in_.get();
+    if (!available(1) || in_.bytes()[pos_] != '\0') return false;
     ++pos_;
     return true;
   }
 
  private:
-  std::istream& in_;
+  /// True when bytes [pos_, pos_ + n) are in the file and loaded.
+  bool available(uint64_t n) {
+    if (pos_ > size_ || size_ - pos_ < n) return false;
+    return pos_ + n <= in_.bytes().size() || in_.reach(pos_ + n);
+  }
+  bool get(char& c) {
+    if (!available(1)) return false;
+    c = in_.bytes()[pos_++];
+    return true;
+  }
+
+  HeaderBytes& in_;
   uint64_t size_;
   uint64_t pos_ = 0;
 };
@@ -409,14 +421,30 @@ bool scanHeader(const std::string& path, HeaderScanner& s, size_t maxName) {
 
 }  // namespace
 
-void checkHeaderSizes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return;  // OpenEXR says why it cannot open it
-  in.seekg(0, std::ios::end);
-  const std::streamoff end = in.tellg();
-  in.seekg(0);
-  if (end < 8) return;
-  HeaderScanner s(in, uint64_t(end));
+bool HeaderBytes::reach(uint64_t end) {
+  if (end > size_) return false;
+  if (end <= bytes_.size()) return true;
+  if (failed_) return false;
+  // Whole blocks (up to the file's size): the header and the start of the offset tables, usually one block.
+  const uint64_t want = std::min(size_, (end + kHeaderBlock - 1) / kHeaderBlock * kHeaderBlock);
+  if (want > kHeaderBlock) checkMemoryBudget(path_ + ": its header of " + std::to_string(end) + " bytes", want);
+  const size_t have = bytes_.size();
+  bytes_.resize(static_cast<size_t>(want));
+  size_t got = have;
+  while (got < bytes_.size()) {
+    const ssize_t n = ::pread(fd_, bytes_.data() + got, bytes_.size() - got, static_cast<off_t>(got));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    got += static_cast<size_t>(n);
+  }
+  if (got < bytes_.size()) failed_ = true;  // shrunk or unreadable: OpenEXR meets it and says so
+  bytes_.resize(got);
+  return end <= got;
+}
+
+void checkHeaderSizes(const std::string& path, HeaderBytes& header) {
+  if (header.fileSize() < 8) return;
+  HeaderScanner s(header);
   int32_t magic = 0, version = 0;
   if (!s.int32(magic) || !s.int32(version) || magic != 20000630) return;
   const bool longNames = (version & 0x400) != 0, multiPart = (version & 0x1000) != 0;

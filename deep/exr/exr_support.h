@@ -7,6 +7,7 @@
 
 #include <OpenEXR/ImfCompression.h>
 #include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIO.h>
 #include <OpenEXR/ImfPixelType.h>
 
 #include <cstdint>
@@ -14,9 +15,11 @@
 #include <new>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "common/error.h"
 #include "deep/exr/deep_exr.h"
+#include "deep/exr/exr_input.h"
 
 namespace deepref::deep::exr::detail {
 
@@ -64,15 +67,62 @@ std::string lineOrderName(int lineOrder);
 /// Text of one header attribute, e.g. "(0 0) - (3 3)" for a box2i; unknown
 /// types print as "<typeName>".
 std::string attributeText(const Imf::Attribute& attribute);
-/// Reads the header attribute list of the file at `path` itself (magic,
-/// version, then per part: name\0 type\0 int32 size, value...) and throws
-/// Error naming the file, the attribute and the sizes when an attribute
-/// declares a negative size or more bytes than the file has after it, or
-/// whose name or type name is longer than the file's names may be. Run
-/// before OpenEXR opens a file: OpenEXR 3.1 allocates a declared size before
-/// reading it (a 1 KB file declaring 2 GB). A file that is not OpenEXR, or
-/// ends inside its header, is left to OpenEXR's own message.
-void checkHeaderSizes(const std::string& path);
+/// A file's first bytes as the header pre-check reads them: loaded from the
+/// descriptor `fd` (pread) in blocks of kHeaderBlock when first needed and kept,
+/// never past `fileSize` (the size when the file was opened). What
+/// checkHeaderSizes examined is in bytes(), and ExrInput serves exactly those
+/// bytes to OpenEXR (docs/robustness.md, "Inputs checked, then read").
+class HeaderBytes {
+ public:
+  static constexpr size_t kHeaderBlock = size_t{1} << 16;
+  /// `path` names the file in the memory-budget refusal of a huge header.
+  HeaderBytes(int fd, uint64_t fileSize, std::string path)
+      : fd_(fd), size_(fileSize), path_(std::move(path)) {}
+  uint64_t fileSize() const { return size_; }
+  /// Loads bytes [0, end) (end at most fileSize()); false when they cannot be
+  /// read (the file shrank since it was opened, or a read error, which the
+  /// reader then meets and reports as OpenEXR does). A header over the memory
+  /// budget is refused (deepref::Error) before it is loaded.
+  bool reach(uint64_t end);
+  /// The bytes loaded so far.
+  const std::vector<char>& bytes() const { return bytes_; }
+  std::vector<char> release() { return std::move(bytes_); }
+
+ private:
+  int fd_;
+  uint64_t size_;
+  std::string path_;
+  std::vector<char> bytes_;
+  bool failed_ = false;
+};
+
+/// Reads the header attribute list from `header` (magic, version, then per
+/// part: name\0 type\0 int32 size, value...) and throws Error naming `path`,
+/// the attribute and the sizes when an attribute declares a negative size or
+/// more bytes than the file has after it, or whose name or type name is longer
+/// than the file's names may be. Run before OpenEXR opens a file: OpenEXR 3.1
+/// allocates a declared size before reading it (a 1 KB file declaring 2 GB). A
+/// file that is not OpenEXR, or ends inside its header, is left to OpenEXR's own
+/// message. Every byte it examines (skipped attribute values included) is loaded
+/// into `header` and stays there.
+void checkHeaderSizes(const std::string& path, HeaderBytes& header);
+/// The Imf::IStream every reader hands OpenEXR: an ExrInput::Cursor (the
+/// file's checked header from memory, the rest by pread from its one
+/// descriptor) under the file's own name, so OpenEXR's messages name the file
+/// as they did when it opened the file itself. Not memory-mapped.
+class InputStream final : public Imf::IStream {
+ public:
+  explicit InputStream(const ExrInput& input) : Imf::IStream(input.path().c_str()), cursor_(input) {}
+  bool isMemoryMapped() const override { return false; }
+  bool read(char c[], int n) override { return cursor_.read(c, n); }
+  uint64_t tellg() override { return cursor_.tellg(); }
+  void seekg(uint64_t pos) override { cursor_.seekg(pos); }
+  void clear() override { cursor_.clear(); }
+
+ private:
+  ExrInput::Cursor cursor_;
+};
+
 /// Pixel count of a box, 64-bit; throws Error naming `path` when it exceeds kMaxPixels.
 size_t checkedPixelCount(const std::string& path, const Imath::Box2i& box);
 /// The slice base pointer OpenEXR wants: base + y*yStride + x*xStride equals

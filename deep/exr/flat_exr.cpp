@@ -42,9 +42,14 @@ void setFlatCompression(Imf::Header& header, Compression compression) {
 }  // namespace
 
 FlatImage readFlat(const std::string& path) {
+  return detail::guarded(path, [&] { return readFlat(ExrInput(path)); });
+}
+
+FlatImage readFlat(const ExrInput& input) {
+  const std::string& path = input.path();
   return detail::guarded(path, [&] {
-    detail::checkHeaderSizes(path);
-    Imf::InputFile file(path.c_str(), detail::kExrThreads);
+    detail::InputStream stream(input);
+    Imf::InputFile file(stream, detail::kExrThreads);
     const Imf::Header& h = file.header();
     if (h.hasType() && Imf::isDeepData(h.type())) {
       throw Error(path + ": is a deep image (" + escapeText(h.type()) + "), not a flat one");
@@ -119,6 +124,7 @@ bool compressionFromName(const std::string& name, Compression& out) {
 
 struct FlatRowReader::Impl {
   std::string path;
+  std::unique_ptr<detail::InputStream> stream;  ///< file's stream: the file opened once, its header pinned
   std::unique_ptr<Imf::InputFile> file;
   std::vector<std::string> channels;
   std::vector<PixelType> types;
@@ -129,8 +135,8 @@ FlatRowReader::FlatRowReader(const std::string& path) : impl_(nullptr) {
   auto impl = std::make_unique<Impl>();
   impl->path = path;
   detail::guarded(path, [&] {
-    detail::checkHeaderSizes(path);
-    impl->file = std::make_unique<Imf::InputFile>(path.c_str(), detail::kExrThreads);
+    impl->stream = std::make_unique<detail::InputStream>(ExrInput(path));
+    impl->file = std::make_unique<Imf::InputFile>(*impl->stream, detail::kExrThreads);
     const Imf::Header& h = impl->file->header();
     if ((h.hasType() && h.type() != Imf::SCANLINEIMAGE) || h.hasTileDescription())
       throw Error(path + ": not a flat scanline file");

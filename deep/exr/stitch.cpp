@@ -32,8 +32,8 @@ std::string boxText(const Box2i& b) {
 bool isDeepFile(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) refuse(path, "no such file");
   return detail::guarded(path, [&] {
-    detail::checkHeaderSizes(path);
-    Imf::MultiPartInputFile file(path.c_str(), detail::kExrThreads, true);
+    detail::InputStream stream{ExrInput(path)};
+    Imf::MultiPartInputFile file(stream, detail::kExrThreads, true);
     const Imf::Header& h = file.header(0);
     return h.hasType() && Imf::isDeepData(h.type());
   });
