@@ -552,7 +552,8 @@ DeepImage readBands(const std::string& path, const ReadOptions& options, OpenPar
     fb.fillPointers(band);
     reader.readSamples(b);
   }
-  checkPlausibleBytes(path, p.input->size(), h, total * bytesPerSample(h), "sample counts claim " + std::to_string(total) + " samples");
+  checkPlausibleBytes(path, p.input->size(), h, total * bytesPerSample(h),
+                      "sample counts claim " + std::to_string(total) + " samples");
   DeepImage image(window, detail::fromImath(h.displayWindow()), p.map.layout);
   image.setSampleCounts(counts);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, bands.size()), [&](const tbb::blocked_range<size_t>& r) {
@@ -614,7 +615,8 @@ DeepRowReader::DeepRowReader(const std::string& path) : impl_(nullptr) {
       if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute())) impl->attributes[name] = s->value();
     }
     impl->manifest = detail::readIdManifest(h);
-    impl->reader = std::make_unique<BandReader>(*impl->part.input, *impl->part.file, impl->part.index, Imf::DEEPSCANLINE, h.dataWindow());
+    impl->reader = std::make_unique<BandReader>(*impl->part.input, *impl->part.file, impl->part.index,
+                                                Imf::DEEPSCANLINE, h.dataWindow());
     impl->direct = directSlices(impl->part.map);
   });
   impl_ = impl.release();
@@ -644,7 +646,8 @@ DeepImage DeepRowReader::readRows(int y0, int y1) {
     for (uint32_t c : counts) total += c;
     if (total > ReadOptions{}.maxTotalSamples || std::any_of(counts.begin(), counts.end(), [](uint32_t c) { return c > (1u << 30); }))
       throw Error(m.path + ": absurd sample counts in rows " + std::to_string(y0) + ".." + std::to_string(y1));
-    checkPlausibleBytes(m.path, m.part.input->size(), m.part.file->header(m.part.index), total * bytesPerSample(m.part.file->header(m.part.index)),
+    const Imf::Header& header = m.part.file->header(m.part.index);
+    checkPlausibleBytes(m.path, m.part.input->size(), header, total * bytesPerSample(header),
                         "sample counts claim " + std::to_string(total) + " samples");
     checkChunkBytes(m.path, m.part.file->header(m.part.index), *m.reader, y0, y1, total);
     checkReadBudget(m.path, Box2i{dw.minX, y0, dw.maxX, y1}, total, m.part.map);
