@@ -184,6 +184,29 @@ TEST(ExrInput, AHeaderRewrittenInPlaceAfterTheCheckIsNotWhatOpenExrParses) {
   expectSameImage(image, read);
 }
 
+// Past the pinned bytes nothing is frozen: chunks rewritten in place after the check reach
+// OpenEXR as they are on disk, as a damaged file's would. Here the first chunk past the
+// pinned block is overwritten with 0xFF (its row number and declared sizes included); the
+// read must end in one line naming the file, the chunk-size check's or OpenEXR's.
+TEST(ExrInput, ChunksRewrittenInPlaceAfterTheCheckFailWithOneLine) {
+  const std::string dir = scratchDir("rewrite_chunk");
+  const std::string path = dir + "/a.exr";
+  exr::writeDeep(path, bigImage(), uncompressed());
+  const exr::ExrInput input(path);
+  {
+    const int fd = ::open(path.c_str(), O_WRONLY);
+    ASSERT_GE(fd, 0);
+    const std::string junk(200000, '\xff');
+    ASSERT_EQ(::pwrite(fd, junk.data(), junk.size(), off_t(input.pinnedBytes())), ssize_t(junk.size()));
+    ::close(fd);
+  }
+  const std::string message = errorOf([&] { exr::readDeep(input); });
+  EXPECT_EQ(message.rfind(path + ": ", 0), 0u) << message;
+  EXPECT_EQ(message.find('\n'), std::string::npos) << message;
+  EXPECT_NE(message, "(no error)");
+  std::printf("the read's line: %s\n", message.c_str());
+}
+
 /// One step of a transcript: what a stream returned or threw, and the bytes it copied.
 template <class Stream>
 std::vector<std::string> transcript(Stream& s, uint64_t pinned, uint64_t size) {
