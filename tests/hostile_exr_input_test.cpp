@@ -13,6 +13,7 @@
 #include <OpenEXR/ImfMultiPartInputFile.h>
 #include <OpenEXR/ImfStdIO.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -23,6 +24,7 @@
 #include <vector>
 
 #include "common/error.h"
+#include "common/memory_budget.h"
 #include "deep/exr/deep_exr.h"
 #include "tests/test_support.h"
 
@@ -182,6 +184,55 @@ TEST(ExrInput, AHeaderRewrittenInPlaceAfterTheCheckIsNotWhatOpenExrParses) {
   DeepImage read;
   ASSERT_NO_THROW(read = exr::readDeep(input));
   expectSameImage(image, read);
+}
+
+// A header longer than one 64 KB block (a 300,000-byte string attribute, whose value the
+// pre-check skips) is kept whole: its value rewritten in place after the check is still read
+// as checked. The header ends near byte 300,600, inside the fifth 65,536-byte block
+// (327,680 bytes), which the file (one pixel after the header) ends in too: all of it is kept.
+TEST(ExrInput, AHeaderLongerThanOneBlockIsKeptWhole) {
+  const std::string dir = scratchDir("long_header");
+  const std::string path = dir + "/a.exr";
+  DeepSample s;
+  s.z = s.zBack = 1.0f;
+  DeepImage image = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{s}});
+  image.attributes()["big"] = std::string(300000, 'x');
+  exr::writeDeep(path, image);
+  const std::string bytes = readFileText(path);
+  const size_t value = bytes.find(std::string(300000, 'x'));
+  ASSERT_NE(value, std::string::npos);
+  const exr::ExrInput input(path);
+  ASSERT_LT(bytes.size(), 327680u);
+  ASSERT_GT(value + 300000, 4 * 65536u) << "the value ends past the fourth block";
+  EXPECT_EQ(input.pinnedBytes(), bytes.size());
+  {
+    const int fd = ::open(path.c_str(), O_WRONLY);
+    ASSERT_GE(fd, 0);
+    const std::string other(1000, 'y');
+    ASSERT_EQ(::pwrite(fd, other.data(), other.size(), off_t(value + 200000)), ssize_t(other.size()));
+    ::close(fd);
+  }
+  EXPECT_EQ(exr::readDeepInfo(path).attributes.at("big").substr(200000, 3), "yyy") << "rewritten on disk";
+  EXPECT_EQ(exr::readDeep(input).attributes().at("big"), std::string(300000, 'x'));
+}
+
+// Keeping a header costs memory: one over the memory budget is refused before it is read.
+TEST(ExrInput, AHeaderOverTheMemoryBudgetIsRefused) {
+  const std::string dir = scratchDir("budget");
+  const std::string path = dir + "/a.exr";
+  DeepSample s;
+  s.z = s.zBack = 1.0f;
+  DeepImage image = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{s}});
+  image.attributes()["big"] = std::string(1500000, 'x');
+  exr::writeDeep(path, image);
+  const uint64_t saved = deepref::memoryBudget();
+  deepref::setMemoryBudget(uint64_t{1} << 20, false);
+  const std::string message = errorOf([&] { exr::ExrInput input(path); });
+  deepref::setMemoryBudget(saved, false);
+  EXPECT_EQ(message.rfind(path + ": its header of ", 0), 0u) << message;
+  EXPECT_NE(message.find("more than the memory budget of 1.0 MiB (--max-memory)"), std::string::npos) << message;
+  std::printf("the refusal: %s\n", message.c_str());
+  EXPECT_NO_THROW(exr::ExrInput input(path)) << "under the default budget";
 }
 
 // Past the pinned bytes nothing is frozen: chunks rewritten in place after the check reach
