@@ -297,6 +297,8 @@ std::vector<std::string> transcript(Stream& s, uint64_t pinned, uint64_t size) {
   s.clear(), seek(size + 100), tell(), read(1);     // past the end
   s.clear(), seek(16), read(-1), tell(), read(1);   // a negative count
   s.clear(), seek(16), read(16), tell();
+  s.clear(), seek(uint64_t{1} << 63), tell();       // no such offset
+  s.clear(), seek(32), read(4), tell();
   return lines;
 }
 
