@@ -18,6 +18,7 @@
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfPartType.h>
 
+#include <chrono>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -25,6 +26,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "deep/exr/deep_exr.h"
@@ -298,6 +300,27 @@ TEST(HostileDeepFile, HeaderAttributeDeclaringTwoGigabytesIsRefusedBeforeOpenExr
     SCOPED_TRACE(command);
     expectRefused(dir, {command, dir + "/a.exr"},
                   {dir + "/a.exr", "header attribute 'note' (string) declares 2147483647 bytes"});
+  }
+}
+
+// An input that is a FIFO is refused when it is opened (deep/exr/exr_input.h), without
+// waiting for a writer: before, OpenEXR's open of it blocked. A watchdog opens the FIFO for
+// writing after 20 s, so a reader that blocks makes the test fail instead of hang.
+TEST(HostileDeepFile, AFifoAsInputIsOneLineWithoutBlocking) {
+  const std::string dir = scratchDir("fifo_input");
+  const std::string out = scratchDir("fifo_input_out");
+  const std::string fifo = dir + "/in.exr";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  std::thread([fifo] {
+    std::this_thread::sleep_for(std::chrono::seconds(20));
+    const int fd = ::open(fifo.c_str(), O_WRONLY | O_NONBLOCK);
+    if (fd >= 0) ::close(fd);
+  }).detach();
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"info", fifo}, {"stats", fifo}, {"flatten", fifo, "-o", out + "/f.exr"}}) {
+    SCOPED_TRACE(args[0]);
+    expectRefused(dir, args, {fifo + ": is a FIFO, not a regular file"});
+    EXPECT_TRUE(fs::is_empty(out));
   }
 }
 
