@@ -1,5 +1,6 @@
 #include "renderer/camera.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -128,6 +129,15 @@ struct ExactDivisor {
   bool power;
 };
 
+/// v[i] = d.divide(v[i]) for i < n, as one loop of products or of divisions.
+void divideAll(const ExactDivisor& d, float* v, size_t n) {
+  if (d.power) {
+    for (size_t i = 0; i < n; ++i) v[i] = v[i] * d.inverse;
+  } else {
+    for (size_t i = 0; i < n; ++i) v[i] = v[i] / d.d;
+  }
+}
+
 }  // namespace
 
 bool CameraModel::usesLens() const {
@@ -149,30 +159,92 @@ void CameraModel::generatePixel(int pixelX, int pixelY, const SubpixelSample* sa
 
 // generateAt() for a static pinhole camera, its per-camera terms out of the loop: the same
 // operations on the same values, so the same bits (a division by a power of two is the
-// product with its exact inverse; znear 0 gives tnear +0 without dividing).
+// product with its exact inverse; znear 0 gives tnear +0). The rays go block by block
+// through arrays, one quantity per loop, which the compiler vectorises (SSE2, four rays per
+// division: the same correctly rounded quotients as one by one); the tracer's check of
+// every ray (traceable()) is one combined flag per block, and only a block that fails
+// it is searched for the ray to name.
 void CameraModel::pinholePixel(float x, float y, const SubpixelSample* samples, size_t count, CameraRay* out) const {
   const ExactDivisor w(static_cast<float>(width_)), h(static_cast<float>(height_));
-  const glm::mat3 linear(staticTransform_);
-  const glm::vec3 origin = glm::vec3(staticTransform_ * glm::vec4(glm::vec3(0.0f), 1.0f));
-  const float znear = std::fmax(camera_.znear, 0.0f);
-  const bool zfar = camera_.zfar > 0.0f && std::isfinite(camera_.zfar);
-  for (size_t i = 0; i < count; ++i) {
-    const SubpixelSample& s = samples[i];
-    const float rasterX = x + s.fx, rasterY = y + s.fy;
-    const float ndcX = w.divide(2.0f * rasterX) - 1.0f;
-    const float ndcY = 1.0f - h.divide(2.0f * rasterY);
-    CameraRay& ray = out[i];
-    ray.origin = origin;
-    ray.direction = linear * glm::vec3(ndcX * tanX_, ndcY * tanY_, -1.0f);
-    ray.depthPerT = glm::dot(ray.direction, staticForward_);
-    if (!(ray.depthPerT > 0.0f)) ray.depthPerT = 1e-30f;
-    ray.tnear = znear > 0.0f ? znear / ray.depthPerT : 0.0f;
-    ray.tfar = zfar ? camera_.zfar / ray.depthPerT : 1e30f;
-    if (!traceable(ray))
-      throw Error("camera " + quotedName(camera_.name) + ": a ray at raster (" + std::to_string(rasterX) + ", " +
-                  std::to_string(rasterY) + ") and time " + std::to_string(s.time) +
-                  " is not finite or beyond what the tracer accepts (transform, lens or animation values too large)");
+  const PinholeTerms terms = pinholeTerms();
+  for (size_t b = 0; b < count; b += kPinholeBlock) {
+    const size_t n = std::min(kPinholeBlock, count - b);
+    PinholeBlock block;
+    for (size_t i = 0; i < n; ++i) {
+      block.ndcX[i] = 2.0f * (x + samples[b + i].fx);
+      block.ndcY[i] = 2.0f * (y + samples[b + i].fy);
+    }
+    divideAll(w, block.ndcX, n);
+    divideAll(h, block.ndcY, n);
+    for (size_t i = 0; i < n; ++i) {
+      block.ndcX[i] = block.ndcX[i] - 1.0f;
+      block.ndcY[i] = 1.0f - block.ndcY[i];
+    }
+    if (pinholeDirections(terms, block, n)) {
+      for (size_t i = 0; i < n; ++i)
+        if (!traceable(blockRay(terms, block, i)))
+          throw Error("camera " + quotedName(camera_.name) + ": a ray at raster (" +
+                      std::to_string(x + samples[b + i].fx) + ", " + std::to_string(y + samples[b + i].fy) +
+                      ") and time " + std::to_string(samples[b + i].time) +
+                      " is not finite or beyond what the tracer accepts (transform, lens or animation values too "
+                      "large)");
+    }
+    // Field by field into the caller's rays (a ray built aside and copied as whole 16-byte
+    // words would stall on its own partial stores).
+    for (size_t i = 0; i < n; ++i) {
+      CameraRay& r = out[b + i];
+      r.origin = terms.origin;
+      r.direction.x = block.dx[i];
+      r.direction.y = block.dy[i];
+      r.direction.z = block.dz[i];
+      r.depthPerT = block.depthPerT[i];
+      r.tnear = block.tnear[i];
+      r.tfar = block.tfar[i];
+    }
   }
+}
+
+CameraModel::PinholeTerms CameraModel::pinholeTerms() const {
+  PinholeTerms t;
+  t.linear = glm::mat3(staticTransform_);
+  t.origin = glm::vec3(staticTransform_ * glm::vec4(glm::vec3(0.0f), 1.0f));
+  const float znear = std::fmax(camera_.znear, 0.0f);
+  t.nearNumerator = znear > 0.0f ? znear : 0.0f;  // +0 / depthPerT (> 0) is the +0 generateAt() writes
+  t.hasFar = camera_.zfar > 0.0f && std::isfinite(camera_.zfar);
+  t.farNumerator = t.hasFar ? camera_.zfar : 1.0f;
+  t.originOk = std::fabs(t.origin.x) <= 1.8e18f && std::fabs(t.origin.y) <= 1.8e18f && std::fabs(t.origin.z) <= 1.8e18f;
+  return t;
+}
+
+// Directions, depthPerT, tnear and tfar of block.ndc*[0, n); true when a ray fails traceable().
+bool CameraModel::pinholeDirections(const PinholeTerms& t, PinholeBlock& block, size_t n) const {
+  const glm::mat3& m = t.linear;
+  for (size_t i = 0; i < n; ++i) {
+    // glm's mat3 * vec3 and dot, written out in their order of operations.
+    const float vx = block.ndcX[i] * tanX_, vy = block.ndcY[i] * tanY_, vz = -1.0f;
+    const float dx = m[0][0] * vx + m[1][0] * vy + m[2][0] * vz;
+    const float dy = m[0][1] * vx + m[1][1] * vy + m[2][1] * vz;
+    const float dz = m[0][2] * vx + m[1][2] * vy + m[2][2] * vz;
+    block.dx[i] = dx;
+    block.dy[i] = dy;
+    block.dz[i] = dz;
+    const float along = dx * staticForward_.x + dy * staticForward_.y + dz * staticForward_.z;
+    block.depthPerT[i] = along > 0.0f ? along : 1e-30f;  // as !(along > 0) -> 1e-30, NaN included
+  }
+  for (size_t i = 0; i < n; ++i) block.tnear[i] = t.nearNumerator / block.depthPerT[i];
+  if (t.hasFar) {
+    for (size_t i = 0; i < n; ++i) block.tfar[i] = t.farNumerator / block.depthPerT[i];
+  } else {
+    for (size_t i = 0; i < n; ++i) block.tfar[i] = 1e30f;
+  }
+  const float big = 1.8e18f;
+  int bad = t.originOk ? 0 : 1;
+  for (size_t i = 0; i < n; ++i) {
+    const int ok = (std::fabs(block.dx[i]) <= big) & (std::fabs(block.dy[i]) <= big) &
+                   (std::fabs(block.dz[i]) <= big) & (block.tnear[i] >= 0.0f) & (block.tfar[i] == block.tfar[i]);
+    bad |= ok ^ 1;
+  }
+  return bad != 0;
 }
 
 }  // namespace deepref::renderer

@@ -51,6 +51,30 @@ class CameraModel {
   inline CameraRay generateAt(float rasterX, float rasterY, float lensU, float lensV, float time) const;
   /// generatePixel() for a static pinhole camera (no aperture), bit for bit generateAt()'s rays.
   void pinholePixel(float x, float y, const SubpixelSample* samples, size_t count, CameraRay* out) const;
+  /// pinholePixel()'s per-camera terms and its arrays of one block of rays.
+  static constexpr size_t kPinholeBlock = 64;
+  struct PinholeTerms {
+    glm::mat3 linear{1.0f};
+    glm::vec3 origin{0.0f};
+    float nearNumerator = 0.0f, farNumerator = 1.0f;
+    bool hasFar = false, originOk = true;
+  };
+  struct PinholeBlock {
+    float ndcX[kPinholeBlock], ndcY[kPinholeBlock];
+    float dx[kPinholeBlock], dy[kPinholeBlock], dz[kPinholeBlock];
+    float depthPerT[kPinholeBlock], tnear[kPinholeBlock], tfar[kPinholeBlock];
+  };
+  PinholeTerms pinholeTerms() const;
+  bool pinholeDirections(const PinholeTerms& terms, PinholeBlock& block, size_t n) const;
+  static CameraRay blockRay(const PinholeTerms& terms, const PinholeBlock& block, size_t i) {
+    CameraRay r;
+    r.origin = terms.origin;
+    r.direction = glm::vec3(block.dx[i], block.dy[i], block.dz[i]);
+    r.depthPerT = block.depthPerT[i];
+    r.tnear = block.tnear[i];
+    r.tfar = block.tfar[i];
+    return r;
+  }
   const Scene& scene_;
   Camera camera_;
   int width_, height_;

@@ -156,9 +156,10 @@ void PixelSampler::samplePinholeCells(SubpixelSample* out) const {
   }
   for (int cell = 0; cell < 64; ++cell) {
     SubpixelSample& s = out[cell];
-    s = SubpixelSample{};
     s.cell = cell;
     s.ray = 0;
+    s.lensU = 0.5f;  // SubpixelSample's defaults: the camera reads no lens position
+    s.lensV = 0.5f;
     const int sx = cell % 8, sy = cell / 8;
     s.fx = atMost((static_cast<float>(sx) + jitterX[cell]) * 0.125f, kCellLimits.upper[sx]);
     s.fy = atMost((static_cast<float>(7 - sy) + jitterY[cell]) * 0.125f, kCellLimits.upper[7 - sy]);

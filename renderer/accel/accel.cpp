@@ -122,6 +122,7 @@ struct Accel::Impl {
   std::vector<uint8_t> instanceLazyCull;     // its mesh is lazy-cull (GeometryInfo::lazyCull)
   std::vector<uint8_t> instanceMoves;        // more than one transform over the shutter
   std::vector<glm::mat3> instanceWorldToLocal;  // still instances: the inverse of the linear part
+  std::vector<uint8_t> instanceIdentity;     // still, and its linear part is the identity
   bool committed = false;
   std::mutex errorMutex;
   std::string firstError;
@@ -337,6 +338,7 @@ uint32_t Accel::addInstance(int mesh, const std::vector<glm::mat4>& transforms) 
   impl_->anyLazyCull = impl_->anyLazyCull || impl_->instanceLazyCull.back() != 0;
   impl_->instanceMoves.push_back(transforms.size() > 1 ? 1 : 0);
   impl_->instanceWorldToLocal.push_back(glm::inverse(glm::mat3(transforms.front())));
+  impl_->instanceIdentity.push_back(transforms.size() == 1 && glm::mat3(transforms.front()) == glm::mat3(1.0f) ? 1 : 0);
   impl_->check("adding instance " + std::to_string(id));
   return id;
 }
@@ -361,15 +363,24 @@ namespace {
 
 /// Embree's own ray check (all(valid, ray.valid()) in its intersectors, an
 /// assertion): every origin and direction component within FLT_LARGE (1.844e18),
-/// tnear and tfar not NaN. A ray failing it is refused here, before Embree sees it.
-void checkRay(const AccelRay& in) {
+/// tnear and tfar not NaN. Branch-free, for a stream's combined flag.
+inline bool rayAccepted(const AccelRay& in) {
   const float large = 1.844e18f;
-  bool ok = in.tnear >= 0.0f && !std::isnan(in.tfar);  // tnear: not NaN either
-  for (int k = 0; k < 3; ++k) ok = ok && std::fabs(in.origin[k]) <= large && std::fabs(in.direction[k]) <= large;
-  if (!ok)
-    throw Error("render: a ray is not finite or lies beyond 1.8e18 (origin " + std::to_string(in.origin.x) + ", " +
-                std::to_string(in.origin.y) + ", " + std::to_string(in.origin.z) +
-                "): the scene's transforms or vertices are beyond the world-size limit");
+  return (in.tnear >= 0.0f) & !std::isnan(in.tfar) &  // tnear: not NaN either
+         (std::fabs(in.origin.x) <= large) & (std::fabs(in.origin.y) <= large) & (std::fabs(in.origin.z) <= large) &
+         (std::fabs(in.direction.x) <= large) & (std::fabs(in.direction.y) <= large) &
+         (std::fabs(in.direction.z) <= large);
+}
+
+/// A ray failing rayAccepted() is refused here, before Embree sees it.
+[[noreturn]] __attribute__((noinline, cold)) void refuseRay(const AccelRay& in) {
+  throw Error("render: a ray is not finite or lies beyond 1.8e18 (origin " + std::to_string(in.origin.x) + ", " +
+              std::to_string(in.origin.y) + ", " + std::to_string(in.origin.z) +
+              "): the scene's transforms or vertices are beyond the world-size limit");
+}
+
+inline void checkRay(const AccelRay& in) {
+  if (!rayAccepted(in)) refuseRay(in);
 }
 
 /// The hit Embree left in the ray itself (the closest accepted one), written into `h`
@@ -383,8 +394,8 @@ void rayHit(const RTCRayHit& rh, AccelHit& h) {
   h.ng = glm::vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
 }
 
-void fillRay(const AccelRay& in, RTCRayHit& rh) {
-  checkRay(in);
+/// `in` as Embree's ray record, no hit yet (ray id 0); `in` already checked.
+inline void fillCheckedRay(const AccelRay& in, RTCRayHit& rh) {
   rh.ray.org_x = in.origin.x;
   rh.ray.org_y = in.origin.y;
   rh.ray.org_z = in.origin.z;
@@ -400,6 +411,11 @@ void fillRay(const AccelRay& in, RTCRayHit& rh) {
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+}
+
+void fillRay(const AccelRay& in, RTCRayHit& rh) {
+  checkRay(in);
+  fillCheckedRay(in, rh);
 }
 
 /// Rays Embree traces together in a coherent stream (its MAX_INTERNAL_STREAM_SIZE): a
@@ -422,6 +438,8 @@ inline bool Accel::Impl::mayBeBackFace(const RTCRayHit& rh) const {
     glm::mat4 m(1.0f);
     rtcGetGeometryTransform(instances[inst], rh.ray.time, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR, &m[0][0]);
     local = glm::inverse(glm::mat3(m)) * world;
+  } else if (instanceIdentity[inst]) {
+    local = world;  // what the identity matrix gives, up to the sign of a zero
   } else {
     local = instanceWorldToLocal[inst] * world;
   }
@@ -444,7 +462,7 @@ void Accel::Impl::cullChunks(RTCRayHit* stream, const AccelRay* rays, size_t cou
     if (!again) continue;
     for (size_t i = c; i < c + n; ++i) {
       const unsigned id = stream[i].ray.id;
-      fillRay(rays[i], stream[i]);
+      fillCheckedRay(rays[i], stream[i]);  // checked when the stream was set up
       stream[i].ray.id = id;
       if (ctx.hits != nullptr) ctx.hits[id].clear();
     }
@@ -497,11 +515,15 @@ void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier
   stream.resize(count);
   if (hits.size() < count) hits.resize(count);
   opaque.assign(count, 0);
+  bool accepted = true;  // every ray checked, one combined flag; the first bad one named
   for (size_t i = 0; i < count; ++i) {
     hits[i].clear();
-    fillRay(rays[i], stream[i]);
+    accepted &= rayAccepted(rays[i]);
+    fillCheckedRay(rays[i], stream[i]);
     stream[i].ray.id = static_cast<unsigned>(i);
   }
+  if (!accepted)
+    for (size_t i = 0; i < count; ++i) checkRay(rays[i]);
   QueryContext ctx;
   impl_->initContext(ctx);
   ctx.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -520,17 +542,23 @@ void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier
 
 inline bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const {
   const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
-  // The common cases in short (the general path below gives the same): a miss with
-  // at most one recorded hit keeps it; a lone hit on an always-opaque mesh is the result.
-  if (!opaque && hits.size() <= 1) return false;
-  const bool alwaysOpaqueHit =
-      opaque && impl_->instanceOpaque[rh.hit.instID[0]] != 0;
-  if (alwaysOpaqueHit) {
-    // An always-opaque mesh ran no filter, so its hit is only in the ray.
-    const bool alone = hits.empty();
+  // The common cases in short (the general path gives the same): a miss with at most
+  // one recorded hit keeps it; a lone hit on an always-opaque mesh (which ran no filter,
+  // so its hit is only in the ray) is the result.
+  if (!opaque) {
+    if (hits.size() <= 1) return false;
+  } else if (hits.empty() && impl_->instanceOpaque[rh.hit.instID[0]] != 0) {
     rayHit(rh, hits.emplace_back());
-    if (alone) return true;
+    return true;
   }
+  return finishHitsInGeneral(rh, classifier, hits);
+}
+
+bool Accel::finishHitsInGeneral(const RTCRayHit& rh, const HitClassifier& classifier,
+                                std::vector<AccelHit>& hits) const {
+  const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+  // An always-opaque mesh ran no filter, so its hit is only in the ray.
+  if (opaque && impl_->instanceOpaque[rh.hit.instID[0]] != 0) rayHit(rh, hits.emplace_back());
   std::sort(hits.begin(), hits.end(), hitLess);
   // Keep what lies strictly in front of the accepted opaque hit, then that hit
   // (the first of equal ones in (t, instance, prim) order), so the result does

@@ -154,6 +154,8 @@ class Accel {
  private:
   struct Impl;
   inline bool finishHits(const ::RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const;
+  /// finishHits() beyond its common cases (sort, duplicates, the accepted opaque hit).
+  bool finishHitsInGeneral(const ::RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const;
   std::unique_ptr<Impl> impl_;
 };
 
