@@ -6,9 +6,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <string>
 #include <utility>
 #include <vector>
 
+#include "common/error.h"
 #include "deep/mask.h"
 #include "renderer/camera.h"
 #include "renderer/sampler.h"
@@ -148,14 +150,16 @@ TEST(CameraModel, GeneratePixelGivesTheRaysOfGenerate) {
                                  glm::vec4(0.6f, 0.0f, 0.8f, 0.0f), glm::vec4(1.5f, -0.25f, 3.0f, 1.0f));
     const CameraModel model(scene, camera, c.width, c.height, {0.0f, 0.0f});
     EXPECT_EQ(model.usesLens(), c.aperture > 0.0f);
-    PixelSampler sampler(0, 0, 1, 3);
-    std::vector<SubpixelSample> samples(64);
-    std::vector<CameraRay> rays(64);
+    // One ray per cell (one block of the pinhole loop), three (three blocks), and a count
+    // that ends inside a block.
+    for (const auto& [raysPerCell, count] : {std::pair{1, size_t(64)}, {3, size_t(192)}, {3, size_t(100)}})
     for (const auto& [px, py] : {std::pair{0, 0}, {c.width - 1, c.height - 1}, {c.width / 2, c.height / 3}}) {
-      sampler.moveTo(px, py);
+      PixelSampler sampler(px, py, raysPerCell, 3);
+      std::vector<SubpixelSample> samples(sampler.rayCount());
+      std::vector<CameraRay> rays(count);
       sampler.samplePixel(samples.data());
-      model.generatePixel(px, py, samples.data(), samples.size(), rays.data());
-      for (size_t i = 0; i < 64; ++i) {
+      model.generatePixel(px, py, samples.data(), count, rays.data());
+      for (size_t i = 0; i < count; ++i) {
         const SubpixelSample& s = samples[i];
         const CameraRay one = model.generate(float(px) + s.fx, float(py) + s.fy, s.lensU, s.lensV, s.time);
         const float got[9] = {rays[i].origin.x, rays[i].origin.y, rays[i].origin.z, rays[i].direction.x,
@@ -164,10 +168,39 @@ TEST(CameraModel, GeneratePixelGivesTheRaysOfGenerate) {
         const float want[9] = {one.origin.x, one.origin.y, one.origin.z, one.direction.x, one.direction.y,
                                one.direction.z, one.depthPerT, one.tnear, one.tfar};
         for (int k = 0; k < 9; ++k)
-          ASSERT_EQ(bitsOf(got[k]), bitsOf(want[k])) << c.width << "x" << c.height << " ray " << i << " field " << k;
+          ASSERT_EQ(bitsOf(got[k]), bitsOf(want[k]))
+              << c.width << "x" << c.height << " ray " << i << " of " << count << " field " << k;
       }
     }
   }
+}
+
+// A ray the tracer would refuse, in the second block of a pixel's rays: generatePixel()
+// throws as generate() does for it, naming its raster position.
+TEST(CameraModel, GeneratePixelRefusesTheRayGenerateRefuses) {
+  using deepref::renderer::Camera;
+  using deepref::renderer::CameraModel;
+  using deepref::renderer::CameraRay;
+  deepref::renderer::Scene scene;
+  Camera camera;
+  camera.name = "wide";
+  camera.yfov = 0.6f;
+  const CameraModel model(scene, camera, 64, 64, {0.0f, 0.0f});
+  PixelSampler sampler(5, 7, 2, 0);
+  std::vector<SubpixelSample> samples(sampler.rayCount());
+  sampler.samplePixel(samples.data());
+  samples[70].fx = 1e30f;  // direction x about 1e30 * tan: beyond 1.8e18
+  std::vector<CameraRay> rays(samples.size());
+  EXPECT_THROW(model.generate(5.0f + samples[70].fx, 7.0f + samples[70].fy, 0.5f, 0.5f, samples[70].time),
+               deepref::Error);
+  try {
+    model.generatePixel(5, 7, samples.data(), samples.size(), rays.data());
+    FAIL() << "no error";
+  } catch (const deepref::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("camera 'wide': a ray at raster (1000000"), std::string::npos) << e.what();
+  }
+  samples[70].fx = 0.25f;  // every ray traceable again: no error
+  EXPECT_NO_THROW(model.generatePixel(5, 7, samples.data(), samples.size(), rays.data()));
 }
 
 TEST(SquareToDisk, MapsTheSquareOntoTheUnitDisk) {
