@@ -3,6 +3,9 @@
 // hand-derived from the geometry stated in each test.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstring>
+#include <string>
 #include <vector>
 
 #include "common/error.h"
@@ -281,5 +284,128 @@ TEST(Accel, AlwaysOpaqueSingleSidedMeshesCullBackFacesInEveryQuery) {
     const bool overFirst = rays[i].origin.x < -0.5f;
     EXPECT_EQ(h.instance, overFirst ? 0u : 1u) << i;
     EXPECT_FLOAT_EQ(h.t, overFirst ? 3.0f : 4.0f) << i;
+  }
+}
+
+namespace {
+
+// A closed UV sphere of radius 1 about the origin, counter-clockwise seen from outside.
+struct SphereMesh {
+  std::vector<glm::vec3> positions;
+  std::vector<uint32_t> indices;
+  explicit SphereMesh(int segments) {
+    for (int i = 0; i <= segments; ++i)
+      for (int j = 0; j <= segments; ++j) {
+        const float theta = 3.14159265f * float(i) / float(segments), phi = 6.2831853f * float(j) / float(segments);
+        positions.emplace_back(std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi));
+      }
+    for (int i = 0; i < segments; ++i)
+      for (int j = 0; j < segments; ++j) {
+        const uint32_t a = uint32_t(i * (segments + 1) + j), b = a + uint32_t(segments + 1);
+        indices.insert(indices.end(), {a, a + 1, b, a + 1, b + 1, b});
+      }
+  }
+  AccelMesh mesh() const {
+    AccelMesh m;
+    m.name = "sphere";
+    m.positions = positions.data();
+    m.vertexCount = positions.size();
+    m.indices = indices.data();
+    m.faceCount = indices.size() / 3;
+    return m;
+  }
+};
+
+struct AllTransparent : HitClassifier {
+  HitKind classify(const AccelHit&) const override { return HitKind::kTransparent; }
+};
+
+uint32_t bitsOf(float f) {
+  uint32_t u;
+  std::memcpy(&u, &f, sizeof u);
+  return u;
+}
+
+void expectSameHit(const AccelHit& a, const AccelHit& b, const std::string& where) {
+  EXPECT_EQ(bitsOf(a.t), bitsOf(b.t)) << where;
+  EXPECT_EQ(a.instance, b.instance) << where;
+  EXPECT_EQ(a.prim, b.prim) << where;
+  EXPECT_EQ(bitsOf(a.u), bitsOf(b.u)) << where;
+  EXPECT_EQ(bitsOf(a.v), bitsOf(b.v)) << where;
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(bitsOf(a.ng[k]), bitsOf(b.ng[k])) << where;
+}
+
+}  // namespace
+
+// A scene of one still instance at the identity is traced without Embree's instance level
+// (Accel::commit): every query gives bit for bit the hits of the same mesh traced through
+// an instance, here the same mesh placed at the identity beside a second instance far
+// away (so that the instance level stays). Random rays from inside and outside the sphere,
+// culling and not, for a lazy-cull mesh, an always-opaque double-sided one and a
+// transparent one.
+TEST(Accel, OneIdentityInstanceGivesTheHitsOfTheInstancedMesh) {
+  const SphereMesh sphere(20);
+  const std::vector<glm::vec3> far = {{0, 0, 0}, {0.1f, 0, 0}, {0, 0.1f, 0}};
+  const std::vector<uint32_t> farIndex = {0, 1, 2};
+  AccelMesh farMesh;
+  farMesh.name = "far";
+  farMesh.positions = far.data();
+  farMesh.vertexCount = 3;
+  farMesh.indices = farIndex.data();
+  farMesh.faceCount = 1;
+  std::vector<AccelRay> rays;
+  uint32_t state = 12345u;
+  auto next = [&state] {
+    state = state * 1664525u + 1013904223u;
+    return float(state >> 8) / 16777216.0f * 2.0f - 1.0f;  // [-1, 1)
+  };
+  for (int i = 0; i < 700; ++i) {
+    AccelRay r;
+    const float reach = i < 350 ? 2.0f : 0.7f;  // the second half starts inside the sphere
+    r.origin = glm::vec3(next(), next(), next()) * reach;
+    r.direction = glm::vec3(next(), next(), next());
+    r.cullBackFaces = i % 3 != 0;
+    rays.push_back(r);
+  }
+  const struct {
+    bool alwaysOpaque, cull;
+  } kinds[] = {{true, true}, {true, false}, {false, false}, {false, true}};
+  const AllTransparent transparent;
+  for (const auto& kind : kinds) {
+    AccelMesh m = sphere.mesh();
+    m.alwaysOpaque = kind.alwaysOpaque;
+    m.cullBackFaces = kind.cull;
+    Accel flat(1), instanced(1);
+    flat.addInstance(flat.addMesh(m), {glm::mat4(1.0f)});
+    flat.commit();
+    instanced.addInstance(instanced.addMesh(m), {glm::mat4(1.0f)});
+    instanced.addInstance(instanced.addMesh(farMesh), {translate(1e4f, 1e4f, 1e4f)});
+    instanced.commit();
+    int hits = 0;
+    for (size_t i = 0; i < rays.size(); ++i) {
+      const std::string where = "ray " + std::to_string(i) + " opaque " + std::to_string(kind.alwaysOpaque) +
+                                " cull " + std::to_string(kind.cull);
+      AccelHit a, b;
+      const bool ha = flat.closestHit(rays[i], a), hb = instanced.closestHit(rays[i], b);
+      ASSERT_EQ(ha, hb) << where;
+      if (ha) expectSameHit(a, b, where);
+      hits += ha;
+    }
+    EXPECT_GT(hits, 100);  // 158 of 700 with culling (inside rays see back faces), 350 or more without
+    // The batch in two streams: one ray per culling choice (a batch shares rays[0]'s).
+    for (const bool cull : {false, true}) {
+      std::vector<AccelRay> same = rays;
+      for (AccelRay& r : same) r.cullBackFaces = cull;
+      std::vector<std::vector<AccelHit>> ha, hb;
+      std::vector<uint8_t> oa, ob;
+      flat.allHitsBatch(same.data(), same.size(), transparent, ha, oa);
+      instanced.allHitsBatch(same.data(), same.size(), transparent, hb, ob);
+      for (size_t i = 0; i < same.size(); ++i) {
+        const std::string where = "batch ray " + std::to_string(i) + " cull " + std::to_string(cull);
+        ASSERT_EQ(oa[i], ob[i]) << where;
+        ASSERT_EQ(ha[i].size(), hb[i].size()) << where;
+        for (size_t k = 0; k < ha[i].size(); ++k) expectSameHit(ha[i][k], hb[i][k], where);
+      }
+    }
   }
 }

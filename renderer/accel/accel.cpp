@@ -33,6 +33,7 @@ struct QueryContext {
   const HitClassifier* classifier = nullptr;  // null: accept every candidate
   std::vector<AccelHit>* hits = nullptr;       // one ray's list, or (batches) one list per ray id
   uint64_t candidates = 0;
+  bool flat = false;  // the query traces the only instance's mesh itself (Accel::Impl::traced): instance 0
 };
 
 // What the filter knows of a mesh (Embree's geometry user data).
@@ -73,7 +74,7 @@ void intersectFilter(const RTCFilterFunctionNArguments* args) {
     std::vector<AccelHit>& list = ctx->hits[RTCRayN_id(args->ray, n, i)];
     AccelHit hit;
     hit.t = RTCRayN_tfar(args->ray, n, i);  // Embree sets tfar to the candidate's distance
-    hit.instance = RTCHitN_instID(args->hit, n, i, 0);
+    hit.instance = ctx->flat ? 0u : RTCHitN_instID(args->hit, n, i, 0);
     hit.prim = RTCHitN_primID(args->hit, n, i);
     hit.u = RTCHitN_u(args->hit, n, i);
     hit.v = RTCHitN_v(args->hit, n, i);
@@ -110,6 +111,10 @@ bool hitLess(const AccelHit& a, const AccelHit& b) {
 struct Accel::Impl {
   RTCDevice device = nullptr;
   RTCScene top = nullptr;
+  /// What queries trace: `top`, or for a scene of one still instance placed by the identity
+  /// the instance's mesh itself (see commit()), its hits then being instance 0's.
+  RTCScene traced = nullptr;
+  bool flat = false;
   std::vector<RTCScene> prototypes;
   std::vector<size_t> prototypeFaces;
   std::vector<bool> prototypeOpaque;
@@ -143,7 +148,12 @@ struct Accel::Impl {
     if (message.empty() && code != RTC_ERROR_NONE) message = errorName(code);
     if (!message.empty()) throw Error("embree: " + what + ": " + message);
   }
-  void initContext(QueryContext& ctx) const { rtcInitIntersectContext(&ctx.base); }
+  void initContext(QueryContext& ctx) const {
+    rtcInitIntersectContext(&ctx.base);
+    ctx.flat = flat;
+  }
+  /// The instance of the hit Embree left in the ray (a hit there is assumed).
+  uint32_t instanceOf(const RTCRayHit& rh) const { return flat ? 0u : rh.hit.instID[0]; }
   inline bool mayBeBackFace(const RTCRayHit& rh) const;
   void cullChunks(RTCRayHit* stream, const AccelRay* rays, size_t count, QueryContext& ctx) const;
   RTCGeometry newMeshGeometry(const AccelMesh& mesh, const std::string& where);
@@ -343,10 +353,25 @@ uint32_t Accel::addInstance(int mesh, const std::vector<glm::mat4>& transforms) 
   return id;
 }
 
+// A scene of one still instance whose transform is the identity is traced without the
+// instance level: Embree's transform of a ray into the instance's space by the identity
+// gives the same ray (up to the sign of a zero component), the mesh's BVH is the same one
+// the instance holds, so every hit is the same, at about 70% of the time (docs/renderer.md
+// "Branch speed6a"). The top-level BVH is built all the same (instanceTransform() reads it).
 void Accel::commit() {
   rtcCommitScene(impl_->top);
   impl_->committed = true;
   impl_->check("building the top-level BVH");
+  impl_->traced = impl_->top;
+  impl_->flat = false;
+  if (impl_->instances.size() == 1 && !impl_->instanceMoves[0]) {
+    glm::mat4 m(0.0f);
+    rtcGetGeometryTransform(impl_->instances[0], 0.0f, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR, &m[0][0]);
+    if (m == glm::mat4(1.0f)) {
+      impl_->traced = impl_->prototypes[static_cast<size_t>(impl_->instanceMesh[0])];
+      impl_->flat = true;
+    }
+  }
 }
 
 size_t Accel::instanceCount() const { return impl_->instances.size(); }
@@ -385,9 +410,9 @@ inline void checkRay(const AccelRay& in) {
 
 /// The hit Embree left in the ray itself (the closest accepted one), written into `h`
 /// (in place in a hit list: no copy of a hit built aside).
-void rayHit(const RTCRayHit& rh, AccelHit& h) {
+void rayHit(const RTCRayHit& rh, uint32_t instance, AccelHit& h) {
   h.t = rh.ray.tfar;
-  h.instance = rh.hit.instID[0];
+  h.instance = instance;
   h.prim = rh.hit.primID;
   h.u = rh.hit.u;
   h.v = rh.hit.v;
@@ -430,7 +455,7 @@ constexpr size_t kEmbreeChunk = 64;
 // every hit the filter would have culled is caught (and some grazing front faces).
 inline bool Accel::Impl::mayBeBackFace(const RTCRayHit& rh) const {
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-  const size_t inst = rh.hit.instID[0];
+  const size_t inst = instanceOf(rh);
   if (!instanceLazyCull[inst]) return false;
   const glm::vec3 world(rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z);
   glm::vec3 local;
@@ -468,9 +493,9 @@ void Accel::Impl::cullChunks(RTCRayHit* stream, const AccelRay* rays, size_t cou
     }
     ctx.base.filter = &cullFilter;
     if (n == 1 && count == 1)
-      rtcIntersect1(top, &ctx.base, stream + c);
+      rtcIntersect1(traced, &ctx.base, stream + c);
     else
-      rtcIntersect1M(top, &ctx.base, stream + c, static_cast<unsigned>(n), sizeof(RTCRayHit));
+      rtcIntersect1M(traced, &ctx.base, stream + c, static_cast<unsigned>(n), sizeof(RTCRayHit));
     ctx.base.filter = nullptr;
   }
 }
@@ -481,11 +506,11 @@ bool Accel::closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counte
   ctx.cull = ray.cullBackFaces;
   RTCRayHit rh;
   fillRay(ray, rh);
-  rtcIntersect1(impl_->top, &ctx.base, &rh);
+  rtcIntersect1(impl_->traced, &ctx.base, &rh);
   if (ctx.cull) impl_->cullChunks(&rh, &ray, 1, ctx);
   if (counters) ++counters->queries;
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-  rayHit(rh, hit);
+  rayHit(rh, impl_->instanceOf(rh), hit);
   return true;
 }
 
@@ -499,7 +524,7 @@ bool Accel::allHits(const AccelRay& ray, const HitClassifier& classifier, std::v
   ctx.hits = &hits;
   RTCRayHit rh;
   fillRay(ray, rh);
-  rtcIntersect1(impl_->top, &ctx.base, &rh);
+  rtcIntersect1(impl_->traced, &ctx.base, &rh);
   if (ctx.cull) impl_->cullChunks(&rh, &ray, 1, ctx);
   if (counters) {
     ++counters->queries;
@@ -531,7 +556,7 @@ void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier
   ctx.cull = count == 0 || rays[0].cullBackFaces;
   ctx.hits = hits.data();
   if (count > 0)
-    rtcIntersect1M(impl_->top, &ctx.base, stream.data(), static_cast<unsigned>(count), sizeof(RTCRayHit));
+    rtcIntersect1M(impl_->traced, &ctx.base, stream.data(), static_cast<unsigned>(count), sizeof(RTCRayHit));
   if (ctx.cull) impl_->cullChunks(stream.data(), rays, count, ctx);
   if (counters) {
     counters->queries += count;
@@ -547,8 +572,8 @@ inline bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifi
   // so its hit is only in the ray) is the result.
   if (!opaque) {
     if (hits.size() <= 1) return false;
-  } else if (hits.empty() && impl_->instanceOpaque[rh.hit.instID[0]] != 0) {
-    rayHit(rh, hits.emplace_back());
+  } else if (hits.empty() && impl_->instanceOpaque[impl_->instanceOf(rh)] != 0) {
+    rayHit(rh, impl_->instanceOf(rh), hits.emplace_back());
     return true;
   }
   return finishHitsInGeneral(rh, classifier, hits);
@@ -558,7 +583,7 @@ bool Accel::finishHitsInGeneral(const RTCRayHit& rh, const HitClassifier& classi
                                 std::vector<AccelHit>& hits) const {
   const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
   // An always-opaque mesh ran no filter, so its hit is only in the ray.
-  if (opaque && impl_->instanceOpaque[rh.hit.instID[0]] != 0) rayHit(rh, hits.emplace_back());
+  if (opaque && impl_->instanceOpaque[impl_->instanceOf(rh)] != 0) rayHit(rh, impl_->instanceOf(rh), hits.emplace_back());
   std::sort(hits.begin(), hits.end(), hitLess);
   // Keep what lies strictly in front of the accepted opaque hit, then that hit
   // (the first of equal ones in (t, instance, prim) order), so the result does
