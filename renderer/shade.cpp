@@ -81,7 +81,7 @@ float Shader::transmittance(const glm::vec3& origin, const glm::vec3& direction,
   ray.tfar = tfar;
   ray.time = time;
   ray.cullBackFaces = false;  // a single-sided surface blocks light from both sides (docs/renderer.md)
-  if (scene_.accel().allHits(ray, scene_.classifier(), scratch, counters)) return 0.0f;
+  if (scene_.accel().blocked(ray, scene_.classifier(), scratch, counters)) return 0.0f;
   float t = 1.0f;
   for (const AccelHit& h : scratch) t *= 1.0f - scene_.hitAlpha(h);
   return t;

@@ -3,6 +3,7 @@
 // hand-derived from the geometry stated in each test.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -408,4 +409,80 @@ TEST(Accel, OneIdentityInstanceGivesTheHitsOfTheInstancedMesh) {
       }
     }
   }
+}
+
+// blocked() (an occlusion query) against allHits() on the same rays: the same answer, and
+// for a ray that is not blocked the same hits in the same order, bit for bit. Three
+// spheres: transparent double-sided (instance 0), ignored where the classifier says so
+// (instance 1, a cut-out), always opaque (instance 2), and spheres of points (instance 3,
+// whose exit hits are never hits), each placed twice as many times over (two placements
+// of each), rays from everywhere including inside them; and a culling ray, which takes
+// allHits() itself.
+TEST(Accel, BlockedGivesTheAnswerAndTheHitsOfAllHits) {
+  const SphereMesh sphere(16);
+  Accel accel(1);
+  AccelMesh glass = sphere.mesh();
+  const int g = accel.addMesh(glass);
+  AccelMesh cut = sphere.mesh();
+  cut.name = "cut";
+  const int c = accel.addMesh(cut);
+  AccelMesh solid = sphere.mesh();
+  solid.name = "solid";
+  solid.alwaysOpaque = true;
+  solid.cullBackFaces = true;
+  const int s = accel.addMesh(solid);
+  const std::vector<glm::vec4> points = {{0, 0, 0, 0.3f}, {0.5f, 0.5f, 0, 0.2f}};
+  AccelMesh balls;
+  balls.name = "balls";
+  balls.shape = deepref::renderer::AccelShape::kSpheres;
+  balls.points = points.data();
+  balls.vertexCount = balls.faceCount = points.size();
+  const int b = accel.addMesh(balls);
+  for (int k = 0; k < 2; ++k) {
+    const float dx = k == 0 ? 0.0f : 0.4f;
+    accel.addInstance(g, {translate(-1.2f + dx, 0, 0)});
+    accel.addInstance(c, {translate(1.2f + dx, 0, 0)});
+    accel.addInstance(s, {translate(0, 1.5f + dx, -0.5f)});
+    accel.addInstance(b, {translate(0, -1.4f + dx, 0.3f)});
+  }
+  accel.commit();
+  struct Kinds : HitClassifier {
+    HitKind classify(const AccelHit& h) const override {
+      switch (h.instance % 4) {
+        case 0: return HitKind::kTransparent;
+        case 1: return h.prim % 3 == 0 ? HitKind::kIgnore : HitKind::kTransparent;
+        case 2: return HitKind::kOpaque;
+        default: return h.prim == 0 ? HitKind::kTransparent : HitKind::kOpaque;
+      }
+    }
+  } kinds;
+  uint32_t state = 777u;
+  auto next = [&state] {
+    state = state * 1664525u + 1013904223u;
+    return float(state >> 8) / 16777216.0f * 2.0f - 1.0f;
+  };
+  int blockedRays = 0, seeThrough = 0, longest = 0;
+  for (int i = 0; i < 3000; ++i) {
+    AccelRay r;
+    r.origin = glm::vec3(next() * 3.0f, next() * 3.0f, next() * 2.0f);
+    r.direction = glm::vec3(next(), next(), next());
+    r.tfar = i % 2 == 0 ? 1e30f : 0.5f + 4.0f * (next() + 1.0f);
+    r.cullBackFaces = i % 50 == 0;
+    std::vector<AccelHit> all, shadow;
+    const bool a = accel.allHits(r, kinds, all);
+    const bool o = accel.blocked(r, kinds, shadow);
+    const std::string where = "ray " + std::to_string(i);
+    ASSERT_EQ(a, o) << where;
+    if (a) {
+      ++blockedRays;
+      continue;
+    }
+    ASSERT_EQ(all.size(), shadow.size()) << where;
+    for (size_t k = 0; k < all.size(); ++k) expectSameHit(all[k], shadow[k], where + " hit " + std::to_string(k));
+    seeThrough += !all.empty();
+    longest = std::max(longest, int(all.size()));
+  }
+  EXPECT_GT(blockedRays, 200);
+  EXPECT_GT(seeThrough, 200);
+  EXPECT_GE(longest, 4);
 }

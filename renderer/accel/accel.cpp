@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <mutex>
 
 #include "common/error.h"
@@ -304,7 +305,10 @@ int Accel::addMesh(const AccelMesh& mesh) {
   const bool lazyCull = info->lazyCull;
   rtcSetGeometryUserData(geom, info.get());
   impl_->geometryInfo.push_back(std::move(info));
-  if (!mesh.alwaysOpaque || !faces) rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
+  if (!mesh.alwaysOpaque || !faces) {
+    rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
+    rtcSetGeometryOccludedFilterFunction(geom, &intersectFilter);  // the same decisions for blocked()
+  }
   rtcCommitGeometry(geom);
   RTCScene scene = rtcNewScene(impl_->device);
   // A lazy-cull mesh has no geometry filter; the flag lets a culling retrace run cullFilter
@@ -530,6 +534,33 @@ bool Accel::allHits(const AccelRay& ray, const HitClassifier& classifier, std::v
     ++counters->queries;
     counters->candidates += ctx.candidates;
   }
+  return finishHits(rh, classifier, hits);
+}
+
+// One occlusion query (rtcOccluded1, which ends at the first hit it keeps). The filter
+// keeps exactly the hits allHits()'s keeps (opaque ones) and records and rejects the same
+// transparent ones; with none kept, traversal went everywhere allHits()'s did (its tfar
+// never shrank either), so the recorded hits are allHits()'s, and finishHits() gives them
+// in allHits()'s order. A culling ray takes allHits() itself: lazy-cull meshes run no
+// filter, so only a closest-hit query can test their sides afterwards.
+bool Accel::blocked(const AccelRay& ray, const HitClassifier& classifier, std::vector<AccelHit>& hits,
+                    AccelCounters* counters) const {
+  if (ray.cullBackFaces) return allHits(ray, classifier, hits, counters);
+  hits.clear();
+  QueryContext ctx;
+  impl_->initContext(ctx);
+  ctx.classifier = &classifier;
+  ctx.cull = false;
+  ctx.hits = &hits;
+  RTCRayHit rh;
+  fillRay(ray, rh);
+  rtcOccluded1(impl_->traced, &ctx.base, &rh.ray);
+  if (counters) {
+    ++counters->queries;
+    counters->candidates += ctx.candidates;
+  }
+  if (rh.ray.tfar == -std::numeric_limits<float>::infinity()) return true;  // Embree's mark of an occluded ray
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;  // no opaque hit: finishHits() sorts and de-duplicates
   return finishHits(rh, classifier, hits);
 }
 

@@ -143,6 +143,12 @@ class Accel {
   /// Returns true if the ray ended on an opaque hit. Thread safe after commit().
   bool allHits(const AccelRay& ray, const HitClassifier& classifier, std::vector<AccelHit>& hits,
                AccelCounters* counters = nullptr) const;
+  /// Whether the ray is stopped by an opaque hit in [tnear, tfar) (as `classifier` decides),
+  /// as allHits() returns it, by an occlusion query that ends at the first opaque hit
+  /// found (a shadow ray); when it is not, `hits` gets allHits()'s hits (the transparent
+  /// ones, front to back). Otherwise `hits` is unspecified. Thread safe after commit().
+  bool blocked(const AccelRay& ray, const HitClassifier& classifier, std::vector<AccelHit>& hits,
+               AccelCounters* counters = nullptr) const;
   /// allHits() for `count` rays at once, as one Embree ray stream (coherent rays,
   /// e.g. one pixel's, trace much faster together). hits[i] and opaque[i] (1 when
   /// ray i ended on an opaque hit) get ray i's result; the vectors grow as needed.
