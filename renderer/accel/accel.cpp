@@ -101,11 +101,15 @@ void cullFilter(const RTCFilterFunctionNArguments* args) {
     if (args->valid[i] == -1 && backFacing(args, n, i)) args->valid[i] = 0;
 }
 
-bool hitLess(const AccelHit& a, const AccelHit& b) {
-  if (a.t != b.t) return a.t < b.t;
-  if (a.instance != b.instance) return a.instance < b.instance;
-  return a.prim < b.prim;
-}
+/// The order of a hit list, as a type (std::sort inlines its comparisons; through a
+/// function pointer it calls one per comparison).
+struct HitLess {
+  bool operator()(const AccelHit& a, const AccelHit& b) const {
+    if (a.t != b.t) return a.t < b.t;
+    if (a.instance != b.instance) return a.instance < b.instance;
+    return a.prim < b.prim;
+  }
+};
 
 }  // namespace
 
@@ -157,6 +161,7 @@ struct Accel::Impl {
   uint32_t instanceOf(const RTCRayHit& rh) const { return flat ? 0u : rh.hit.instID[0]; }
   inline bool mayBeBackFace(const RTCRayHit& rh) const;
   void cullChunks(RTCRayHit* stream, const AccelRay* rays, size_t count, QueryContext& ctx) const;
+  void cullChunk(RTCRayHit* stream, const AccelRay* rays, size_t c, size_t count, QueryContext& ctx) const;
   RTCGeometry newMeshGeometry(const AccelMesh& mesh, const std::string& where);
   RTCGeometry newPointGeometry(const AccelMesh& mesh, const std::string& where);
 
@@ -484,24 +489,27 @@ inline bool Accel::Impl::mayBeBackFace(const RTCRayHit& rh) const {
 // the unculled closest hit is a front face, and then it is the culled traversal's hit.
 void Accel::Impl::cullChunks(RTCRayHit* stream, const AccelRay* rays, size_t count, QueryContext& ctx) const {
   if (!anyLazyCull) return;
-  for (size_t c = 0; c < count; c += kEmbreeChunk) {
-    const size_t n = std::min(kEmbreeChunk, count - c);
-    bool again = false;
-    for (size_t i = c; i < c + n && !again; ++i) again = mayBeBackFace(stream[i]);
-    if (!again) continue;
-    for (size_t i = c; i < c + n; ++i) {
-      const unsigned id = stream[i].ray.id;
-      fillCheckedRay(rays[i], stream[i]);  // checked when the stream was set up
-      stream[i].ray.id = id;
-      if (ctx.hits != nullptr) ctx.hits[id].clear();
-    }
-    ctx.base.filter = &cullFilter;
-    if (n == 1 && count == 1)
-      rtcIntersect1(traced, &ctx.base, stream + c);
-    else
-      rtcIntersect1M(traced, &ctx.base, stream + c, static_cast<unsigned>(n), sizeof(RTCRayHit));
-    ctx.base.filter = nullptr;
+  for (size_t c = 0; c < count; c += kEmbreeChunk) cullChunk(stream, rays, c, count, ctx);
+}
+
+// cullChunks() for the chunk starting at ray c of the stream of `count` rays.
+void Accel::Impl::cullChunk(RTCRayHit* stream, const AccelRay* rays, size_t c, size_t count, QueryContext& ctx) const {
+  const size_t n = std::min(kEmbreeChunk, count - c);
+  bool again = false;
+  for (size_t i = c; i < c + n && !again; ++i) again = mayBeBackFace(stream[i]);
+  if (!again) return;
+  for (size_t i = c; i < c + n; ++i) {
+    const unsigned id = stream[i].ray.id;
+    fillCheckedRay(rays[i], stream[i]);  // checked when the stream was set up
+    stream[i].ray.id = id;
+    if (ctx.hits != nullptr) ctx.hits[id].clear();
   }
+  ctx.base.filter = &cullFilter;
+  if (n == 1 && count == 1)
+    rtcIntersect1(traced, &ctx.base, stream + c);
+  else
+    rtcIntersect1M(traced, &ctx.base, stream + c, static_cast<unsigned>(n), sizeof(RTCRayHit));
+  ctx.base.filter = nullptr;
 }
 
 bool Accel::closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counters) const {
@@ -588,12 +596,19 @@ void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier
   ctx.hits = hits.data();
   if (count > 0)
     rtcIntersect1M(impl_->traced, &ctx.base, stream.data(), static_cast<unsigned>(count), sizeof(RTCRayHit));
-  if (ctx.cull) impl_->cullChunks(stream.data(), rays, count, ctx);
+  // Chunk by chunk (as Embree traced them): the culled result where a hit may be a back
+  // face, then the chunk's hit lists while its rays are still in the cache. A chunk's
+  // retrace touches only its own rays and lists, so the order changes nothing.
+  const bool cull = ctx.cull && impl_->anyLazyCull;
+  for (size_t c = 0; c < count; c += kEmbreeChunk) {
+    if (cull) impl_->cullChunk(stream.data(), rays, c, count, ctx);
+    const size_t end = std::min(count, c + kEmbreeChunk);
+    for (size_t i = c; i < end; ++i) opaque[i] = finishHits(stream[i], classifier, hits[i]) ? 1 : 0;
+  }
   if (counters) {
     counters->queries += count;
     counters->candidates += ctx.candidates;
   }
-  for (size_t i = 0; i < count; ++i) opaque[i] = finishHits(stream[i], classifier, hits[i]) ? 1 : 0;
 }
 
 inline bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const {
@@ -615,7 +630,7 @@ bool Accel::finishHitsInGeneral(const RTCRayHit& rh, const HitClassifier& classi
   const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
   // An always-opaque mesh ran no filter, so its hit is only in the ray.
   if (opaque && impl_->instanceOpaque[impl_->instanceOf(rh)] != 0) rayHit(rh, impl_->instanceOf(rh), hits.emplace_back());
-  std::sort(hits.begin(), hits.end(), hitLess);
+  std::sort(hits.begin(), hits.end(), HitLess{});
   // Keep what lies strictly in front of the accepted opaque hit, then that hit
   // (the first of equal ones in (t, instance, prim) order), so the result does
   // not depend on the order in which Embree visited the candidates.
