@@ -21,10 +21,12 @@
 // geometry, primitive, u, v into a per-ray list indexed by ray id) and rejects
 // it so traversal continues: the least work that gathers all hits. Usage:
 //   bench_trace [--threads N] [--size PIXELS] [--segments N] [--scene opaque|transparent|both]
-//               [--only render|embree|all] [--repeat R]
+//               [--only render|embree|all] [--repeat R] [--embree-as robust,context,instance]
 // (--only render: just the render loop, for profiling it with perf. --repeat R: every
 // measurement R times, interleaved, and the ratio of the best rates, which a busy
-// machine disturbs least.)
+// machine disturbs least. --embree-as: the Embree baseline built as deepref's accel builds
+// its scenes, any of: the ROBUST scene flag, the CONTEXT_FILTER_FUNCTION flag, the mesh in an
+// instance at the identity; for measuring what each costs Embree.)
 #include <embree3/rtcore.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -231,9 +233,17 @@ double accelRate(const BenchScene& b, const renderer::CameraModel& cam, int size
   return rate;
 }
 
+/// How the Embree baseline's scene is built (--embree-as).
+struct EmbreeAs {
+  bool robust = false, contextFilter = false, instance = false;
+};
+
 /// The scene's meshes in one Embree BVH; the transparent scene's with the recording filter.
-RTCScene embreeScene(RTCDevice device, const BenchScene& b) {
+/// With `as.instance` that scene is placed by an instance at the identity in a top-level scene.
+RTCScene embreeScene(RTCDevice device, const BenchScene& b, const EmbreeAs& as) {
   RTCScene rscene = rtcNewScene(device);
+  rtcSetSceneFlags(rscene, RTCSceneFlags((as.robust ? RTC_SCENE_FLAG_ROBUST : 0) |
+                                         (as.contextFilter ? RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION : 0)));
   for (const renderer::Mesh& mesh : b.scene.meshes) {
     const size_t triangles = mesh.indices.size() / 3;
     RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -249,16 +259,28 @@ RTCScene embreeScene(RTCDevice device, const BenchScene& b) {
     rtcReleaseGeometry(geom);
   }
   rtcCommitScene(rscene);
-  return rscene;
+  if (!as.instance) return rscene;
+  RTCScene top = rtcNewScene(device);
+  rtcSetSceneFlags(top, as.robust ? RTC_SCENE_FLAG_ROBUST : RTC_SCENE_FLAG_NONE);
+  RTCGeometry inst = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
+  rtcSetGeometryInstancedScene(inst, rscene);
+  const glm::mat4 identity(1.0f);
+  rtcSetGeometryTransform(inst, 0, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR, &identity[0][0]);
+  rtcCommitGeometry(inst);
+  rtcAttachGeometry(top, inst);
+  rtcReleaseGeometry(inst);
+  rtcReleaseScene(rscene);  // the instance holds it
+  rtcCommitScene(top);
+  return top;
 }
 
 /// 3. Embree on its own: rtcIntersect1M over each row's 64*size rays (closest hit, or
 /// every hit recorded by the filter), and (opaque) the same rays by rtcIntersect1.
 double embreeRate(const BenchScene& b, const renderer::CameraModel& cam, int size, int threads,
-                  tbb::task_arena& arena) {
+                  tbb::task_arena& arena, const EmbreeAs& as) {
   const std::string config = "threads=" + std::to_string(threads);
   RTCDevice device = rtcNewDevice(config.c_str());
-  RTCScene rscene = embreeScene(device, b);
+  RTCScene rscene = embreeScene(device, b, as);
   if (rtcGetDeviceError(device) != RTC_ERROR_NONE) {
     std::fprintf(stderr, "bench_trace: embree error\n");
     std::exit(1);
@@ -321,6 +343,7 @@ int main(int argc, char** argv) {
   int threads = 0, size = 256, segments = 224;
   int repeat = 1;
   std::string sceneChoice = "both", only = "all";
+  EmbreeAs as;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     const int v = std::atoi(argv[i + 1]);
@@ -330,9 +353,24 @@ int main(int argc, char** argv) {
     else if (a == "--scene") sceneChoice = argv[i + 1];
     else if (a == "--only") only = argv[i + 1];
     else if (a == "--repeat") repeat = v;
-    else {
+    else if (a == "--embree-as") {
+      std::string list = argv[i + 1];
+      for (size_t start = 0; start <= list.size();) {
+        const size_t end = std::min(list.find(',', start), list.size());
+        const std::string item = list.substr(start, end - start);
+        if (item == "robust") as.robust = true;
+        else if (item == "context") as.contextFilter = true;
+        else if (item == "instance") as.instance = true;
+        else {
+          std::fprintf(stderr, "bench_trace: --embree-as item '%s' is not robust, context or instance\n", item.c_str());
+          return 2;
+        }
+        start = end + 1;
+      }
+    } else {
       std::fprintf(stderr, "usage: bench_trace [--threads N] [--size PIXELS] [--segments N] "
-                           "[--scene opaque|transparent|both] [--only render|embree|all] [--repeat R]\n");
+                           "[--scene opaque|transparent|both] [--only render|embree|all] [--repeat R] "
+                           "[--embree-as robust,context,instance]\n");
       return 2;
     }
   }
@@ -359,7 +397,7 @@ int main(int argc, char** argv) {
       if (only != "embree") ours = std::max(ours, renderLoopRate(b, camera, size, threads));
       if (only == "render") continue;
       if (!transparent && only == "all") accel = std::max(accel, accelRate(b, cam, size, threads, arena));
-      embree = std::max(embree, embreeRate(b, cam, size, threads, arena));
+      embree = std::max(embree, embreeRate(b, cam, size, threads, arena, as));
     }
     if (only != "all") continue;
     if (repeat > 1)
