@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <mutex>
 
 #include "common/error.h"
@@ -33,6 +34,7 @@ struct QueryContext {
   const HitClassifier* classifier = nullptr;  // null: accept every candidate
   std::vector<AccelHit>* hits = nullptr;       // one ray's list, or (batches) one list per ray id
   uint64_t candidates = 0;
+  bool flat = false;  // the query traces the only instance's mesh itself (Accel::Impl::traced): instance 0
 };
 
 // What the filter knows of a mesh (Embree's geometry user data).
@@ -73,7 +75,7 @@ void intersectFilter(const RTCFilterFunctionNArguments* args) {
     std::vector<AccelHit>& list = ctx->hits[RTCRayN_id(args->ray, n, i)];
     AccelHit hit;
     hit.t = RTCRayN_tfar(args->ray, n, i);  // Embree sets tfar to the candidate's distance
-    hit.instance = RTCHitN_instID(args->hit, n, i, 0);
+    hit.instance = ctx->flat ? 0u : RTCHitN_instID(args->hit, n, i, 0);
     hit.prim = RTCHitN_primID(args->hit, n, i);
     hit.u = RTCHitN_u(args->hit, n, i);
     hit.v = RTCHitN_v(args->hit, n, i);
@@ -99,17 +101,25 @@ void cullFilter(const RTCFilterFunctionNArguments* args) {
     if (args->valid[i] == -1 && backFacing(args, n, i)) args->valid[i] = 0;
 }
 
-bool hitLess(const AccelHit& a, const AccelHit& b) {
-  if (a.t != b.t) return a.t < b.t;
-  if (a.instance != b.instance) return a.instance < b.instance;
-  return a.prim < b.prim;
-}
+/// The order of a hit list, as a type (std::sort inlines its comparisons; through a
+/// function pointer it calls one per comparison).
+struct HitLess {
+  bool operator()(const AccelHit& a, const AccelHit& b) const {
+    if (a.t != b.t) return a.t < b.t;
+    if (a.instance != b.instance) return a.instance < b.instance;
+    return a.prim < b.prim;
+  }
+};
 
 }  // namespace
 
 struct Accel::Impl {
   RTCDevice device = nullptr;
   RTCScene top = nullptr;
+  /// What queries trace: `top`, or for a scene of one still instance placed by the identity
+  /// the instance's mesh itself (see commit()), its hits then being instance 0's.
+  RTCScene traced = nullptr;
+  bool flat = false;
   std::vector<RTCScene> prototypes;
   std::vector<size_t> prototypeFaces;
   std::vector<bool> prototypeOpaque;
@@ -122,6 +132,7 @@ struct Accel::Impl {
   std::vector<uint8_t> instanceLazyCull;     // its mesh is lazy-cull (GeometryInfo::lazyCull)
   std::vector<uint8_t> instanceMoves;        // more than one transform over the shutter
   std::vector<glm::mat3> instanceWorldToLocal;  // still instances: the inverse of the linear part
+  std::vector<uint8_t> instanceIdentity;     // still, and its linear part is the identity
   bool committed = false;
   std::mutex errorMutex;
   std::string firstError;
@@ -142,9 +153,15 @@ struct Accel::Impl {
     if (message.empty() && code != RTC_ERROR_NONE) message = errorName(code);
     if (!message.empty()) throw Error("embree: " + what + ": " + message);
   }
-  void initContext(QueryContext& ctx) const { rtcInitIntersectContext(&ctx.base); }
+  void initContext(QueryContext& ctx) const {
+    rtcInitIntersectContext(&ctx.base);
+    ctx.flat = flat;
+  }
+  /// The instance of the hit Embree left in the ray (a hit there is assumed).
+  uint32_t instanceOf(const RTCRayHit& rh) const { return flat ? 0u : rh.hit.instID[0]; }
   inline bool mayBeBackFace(const RTCRayHit& rh) const;
   void cullChunks(RTCRayHit* stream, const AccelRay* rays, size_t count, QueryContext& ctx) const;
+  void cullChunk(RTCRayHit* stream, const AccelRay* rays, size_t c, size_t count, QueryContext& ctx) const;
   RTCGeometry newMeshGeometry(const AccelMesh& mesh, const std::string& where);
   RTCGeometry newPointGeometry(const AccelMesh& mesh, const std::string& where);
 
@@ -293,7 +310,10 @@ int Accel::addMesh(const AccelMesh& mesh) {
   const bool lazyCull = info->lazyCull;
   rtcSetGeometryUserData(geom, info.get());
   impl_->geometryInfo.push_back(std::move(info));
-  if (!mesh.alwaysOpaque || !faces) rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
+  if (!mesh.alwaysOpaque || !faces) {
+    rtcSetGeometryIntersectFilterFunction(geom, &intersectFilter);
+    rtcSetGeometryOccludedFilterFunction(geom, &intersectFilter);  // the same decisions for blocked()
+  }
   rtcCommitGeometry(geom);
   RTCScene scene = rtcNewScene(impl_->device);
   // A lazy-cull mesh has no geometry filter; the flag lets a culling retrace run cullFilter
@@ -337,14 +357,30 @@ uint32_t Accel::addInstance(int mesh, const std::vector<glm::mat4>& transforms) 
   impl_->anyLazyCull = impl_->anyLazyCull || impl_->instanceLazyCull.back() != 0;
   impl_->instanceMoves.push_back(transforms.size() > 1 ? 1 : 0);
   impl_->instanceWorldToLocal.push_back(glm::inverse(glm::mat3(transforms.front())));
+  impl_->instanceIdentity.push_back(transforms.size() == 1 && glm::mat3(transforms.front()) == glm::mat3(1.0f) ? 1 : 0);
   impl_->check("adding instance " + std::to_string(id));
   return id;
 }
 
+// A scene of one still instance whose transform is the identity is traced without the
+// instance level: Embree's transform of a ray into the instance's space by the identity
+// gives the same ray (up to the sign of a zero component), the mesh's BVH is the same one
+// the instance holds, so every hit is the same, at about 70% of the time (docs/renderer.md
+// "Branch speed6a"). The top-level BVH is built all the same (instanceTransform() reads it).
 void Accel::commit() {
   rtcCommitScene(impl_->top);
   impl_->committed = true;
   impl_->check("building the top-level BVH");
+  impl_->traced = impl_->top;
+  impl_->flat = false;
+  if (impl_->instances.size() == 1 && !impl_->instanceMoves[0]) {
+    glm::mat4 m(0.0f);
+    rtcGetGeometryTransform(impl_->instances[0], 0.0f, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR, &m[0][0]);
+    if (m == glm::mat4(1.0f)) {
+      impl_->traced = impl_->prototypes[static_cast<size_t>(impl_->instanceMesh[0])];
+      impl_->flat = true;
+    }
+  }
 }
 
 size_t Accel::instanceCount() const { return impl_->instances.size(); }
@@ -361,30 +397,39 @@ namespace {
 
 /// Embree's own ray check (all(valid, ray.valid()) in its intersectors, an
 /// assertion): every origin and direction component within FLT_LARGE (1.844e18),
-/// tnear and tfar not NaN. A ray failing it is refused here, before Embree sees it.
-void checkRay(const AccelRay& in) {
+/// tnear and tfar not NaN. Branch-free, for a stream's combined flag.
+inline bool rayAccepted(const AccelRay& in) {
   const float large = 1.844e18f;
-  bool ok = in.tnear >= 0.0f && !std::isnan(in.tfar);  // tnear: not NaN either
-  for (int k = 0; k < 3; ++k) ok = ok && std::fabs(in.origin[k]) <= large && std::fabs(in.direction[k]) <= large;
-  if (!ok)
-    throw Error("render: a ray is not finite or lies beyond 1.8e18 (origin " + std::to_string(in.origin.x) + ", " +
-                std::to_string(in.origin.y) + ", " + std::to_string(in.origin.z) +
-                "): the scene's transforms or vertices are beyond the world-size limit");
+  return (in.tnear >= 0.0f) & !std::isnan(in.tfar) &  // tnear: not NaN either
+         (std::fabs(in.origin.x) <= large) & (std::fabs(in.origin.y) <= large) & (std::fabs(in.origin.z) <= large) &
+         (std::fabs(in.direction.x) <= large) & (std::fabs(in.direction.y) <= large) &
+         (std::fabs(in.direction.z) <= large);
+}
+
+/// A ray failing rayAccepted() is refused here, before Embree sees it.
+[[noreturn]] __attribute__((noinline, cold)) void refuseRay(const AccelRay& in) {
+  throw Error("render: a ray is not finite or lies beyond 1.8e18 (origin " + std::to_string(in.origin.x) + ", " +
+              std::to_string(in.origin.y) + ", " + std::to_string(in.origin.z) +
+              "): the scene's transforms or vertices are beyond the world-size limit");
+}
+
+inline void checkRay(const AccelRay& in) {
+  if (!rayAccepted(in)) refuseRay(in);
 }
 
 /// The hit Embree left in the ray itself (the closest accepted one), written into `h`
 /// (in place in a hit list: no copy of a hit built aside).
-void rayHit(const RTCRayHit& rh, AccelHit& h) {
+void rayHit(const RTCRayHit& rh, uint32_t instance, AccelHit& h) {
   h.t = rh.ray.tfar;
-  h.instance = rh.hit.instID[0];
+  h.instance = instance;
   h.prim = rh.hit.primID;
   h.u = rh.hit.u;
   h.v = rh.hit.v;
   h.ng = glm::vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
 }
 
-void fillRay(const AccelRay& in, RTCRayHit& rh) {
-  checkRay(in);
+/// `in` as Embree's ray record, no hit yet (ray id 0); `in` already checked.
+inline void fillCheckedRay(const AccelRay& in, RTCRayHit& rh) {
   rh.ray.org_x = in.origin.x;
   rh.ray.org_y = in.origin.y;
   rh.ray.org_z = in.origin.z;
@@ -402,6 +447,11 @@ void fillRay(const AccelRay& in, RTCRayHit& rh) {
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
 }
 
+void fillRay(const AccelRay& in, RTCRayHit& rh) {
+  checkRay(in);
+  fillCheckedRay(in, rh);
+}
+
 /// Rays Embree traces together in a coherent stream (its MAX_INTERNAL_STREAM_SIZE): a
 /// stream is traced chunk by chunk from its start, each chunk on its own.
 constexpr size_t kEmbreeChunk = 64;
@@ -414,7 +464,7 @@ constexpr size_t kEmbreeChunk = 64;
 // every hit the filter would have culled is caught (and some grazing front faces).
 inline bool Accel::Impl::mayBeBackFace(const RTCRayHit& rh) const {
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-  const size_t inst = rh.hit.instID[0];
+  const size_t inst = instanceOf(rh);
   if (!instanceLazyCull[inst]) return false;
   const glm::vec3 world(rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z);
   glm::vec3 local;
@@ -422,6 +472,8 @@ inline bool Accel::Impl::mayBeBackFace(const RTCRayHit& rh) const {
     glm::mat4 m(1.0f);
     rtcGetGeometryTransform(instances[inst], rh.ray.time, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR, &m[0][0]);
     local = glm::inverse(glm::mat3(m)) * world;
+  } else if (instanceIdentity[inst]) {
+    local = world;  // what the identity matrix gives, up to the sign of a zero
   } else {
     local = instanceWorldToLocal[inst] * world;
   }
@@ -437,24 +489,27 @@ inline bool Accel::Impl::mayBeBackFace(const RTCRayHit& rh) const {
 // the unculled closest hit is a front face, and then it is the culled traversal's hit.
 void Accel::Impl::cullChunks(RTCRayHit* stream, const AccelRay* rays, size_t count, QueryContext& ctx) const {
   if (!anyLazyCull) return;
-  for (size_t c = 0; c < count; c += kEmbreeChunk) {
-    const size_t n = std::min(kEmbreeChunk, count - c);
-    bool again = false;
-    for (size_t i = c; i < c + n && !again; ++i) again = mayBeBackFace(stream[i]);
-    if (!again) continue;
-    for (size_t i = c; i < c + n; ++i) {
-      const unsigned id = stream[i].ray.id;
-      fillRay(rays[i], stream[i]);
-      stream[i].ray.id = id;
-      if (ctx.hits != nullptr) ctx.hits[id].clear();
-    }
-    ctx.base.filter = &cullFilter;
-    if (n == 1 && count == 1)
-      rtcIntersect1(top, &ctx.base, stream + c);
-    else
-      rtcIntersect1M(top, &ctx.base, stream + c, static_cast<unsigned>(n), sizeof(RTCRayHit));
-    ctx.base.filter = nullptr;
+  for (size_t c = 0; c < count; c += kEmbreeChunk) cullChunk(stream, rays, c, count, ctx);
+}
+
+// cullChunks() for the chunk starting at ray c of the stream of `count` rays.
+void Accel::Impl::cullChunk(RTCRayHit* stream, const AccelRay* rays, size_t c, size_t count, QueryContext& ctx) const {
+  const size_t n = std::min(kEmbreeChunk, count - c);
+  bool again = false;
+  for (size_t i = c; i < c + n && !again; ++i) again = mayBeBackFace(stream[i]);
+  if (!again) return;
+  for (size_t i = c; i < c + n; ++i) {
+    const unsigned id = stream[i].ray.id;
+    fillCheckedRay(rays[i], stream[i]);  // checked when the stream was set up
+    stream[i].ray.id = id;
+    if (ctx.hits != nullptr) ctx.hits[id].clear();
   }
+  ctx.base.filter = &cullFilter;
+  if (n == 1 && count == 1)
+    rtcIntersect1(traced, &ctx.base, stream + c);
+  else
+    rtcIntersect1M(traced, &ctx.base, stream + c, static_cast<unsigned>(n), sizeof(RTCRayHit));
+  ctx.base.filter = nullptr;
 }
 
 bool Accel::closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counters) const {
@@ -463,11 +518,11 @@ bool Accel::closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counte
   ctx.cull = ray.cullBackFaces;
   RTCRayHit rh;
   fillRay(ray, rh);
-  rtcIntersect1(impl_->top, &ctx.base, &rh);
+  rtcIntersect1(impl_->traced, &ctx.base, &rh);
   if (ctx.cull) impl_->cullChunks(&rh, &ray, 1, ctx);
   if (counters) ++counters->queries;
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-  rayHit(rh, hit);
+  rayHit(rh, impl_->instanceOf(rh), hit);
   return true;
 }
 
@@ -481,12 +536,39 @@ bool Accel::allHits(const AccelRay& ray, const HitClassifier& classifier, std::v
   ctx.hits = &hits;
   RTCRayHit rh;
   fillRay(ray, rh);
-  rtcIntersect1(impl_->top, &ctx.base, &rh);
+  rtcIntersect1(impl_->traced, &ctx.base, &rh);
   if (ctx.cull) impl_->cullChunks(&rh, &ray, 1, ctx);
   if (counters) {
     ++counters->queries;
     counters->candidates += ctx.candidates;
   }
+  return finishHits(rh, classifier, hits);
+}
+
+// One occlusion query (rtcOccluded1, which ends at the first hit it keeps). The filter
+// keeps exactly the hits allHits()'s keeps (opaque ones) and records and rejects the same
+// transparent ones; with none kept, traversal went everywhere allHits()'s did (its tfar
+// never shrank either), so the recorded hits are allHits()'s, and finishHits() gives them
+// in allHits()'s order. A culling ray takes allHits() itself: lazy-cull meshes run no
+// filter, so only a closest-hit query can test their sides afterwards.
+bool Accel::blocked(const AccelRay& ray, const HitClassifier& classifier, std::vector<AccelHit>& hits,
+                    AccelCounters* counters) const {
+  if (ray.cullBackFaces) return allHits(ray, classifier, hits, counters);
+  hits.clear();
+  QueryContext ctx;
+  impl_->initContext(ctx);
+  ctx.classifier = &classifier;
+  ctx.cull = false;
+  ctx.hits = &hits;
+  RTCRayHit rh;
+  fillRay(ray, rh);
+  rtcOccluded1(impl_->traced, &ctx.base, &rh.ray);
+  if (counters) {
+    ++counters->queries;
+    counters->candidates += ctx.candidates;
+  }
+  if (rh.ray.tfar == -std::numeric_limits<float>::infinity()) return true;  // Embree's mark of an occluded ray
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;  // no opaque hit: finishHits() sorts and de-duplicates
   return finishHits(rh, classifier, hits);
 }
 
@@ -497,11 +579,15 @@ void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier
   stream.resize(count);
   if (hits.size() < count) hits.resize(count);
   opaque.assign(count, 0);
+  bool accepted = true;  // every ray checked, one combined flag; the first bad one named
   for (size_t i = 0; i < count; ++i) {
     hits[i].clear();
-    fillRay(rays[i], stream[i]);
+    accepted &= rayAccepted(rays[i]);
+    fillCheckedRay(rays[i], stream[i]);
     stream[i].ray.id = static_cast<unsigned>(i);
   }
+  if (!accepted)
+    for (size_t i = 0; i < count; ++i) checkRay(rays[i]);
   QueryContext ctx;
   impl_->initContext(ctx);
   ctx.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -509,29 +595,42 @@ void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier
   ctx.cull = count == 0 || rays[0].cullBackFaces;
   ctx.hits = hits.data();
   if (count > 0)
-    rtcIntersect1M(impl_->top, &ctx.base, stream.data(), static_cast<unsigned>(count), sizeof(RTCRayHit));
-  if (ctx.cull) impl_->cullChunks(stream.data(), rays, count, ctx);
+    rtcIntersect1M(impl_->traced, &ctx.base, stream.data(), static_cast<unsigned>(count), sizeof(RTCRayHit));
+  // Chunk by chunk (as Embree traced them): the culled result where a hit may be a back
+  // face, then the chunk's hit lists while its rays are still in the cache. A chunk's
+  // retrace touches only its own rays and lists, so the order changes nothing.
+  const bool cull = ctx.cull && impl_->anyLazyCull;
+  for (size_t c = 0; c < count; c += kEmbreeChunk) {
+    if (cull) impl_->cullChunk(stream.data(), rays, c, count, ctx);
+    const size_t end = std::min(count, c + kEmbreeChunk);
+    for (size_t i = c; i < end; ++i) opaque[i] = finishHits(stream[i], classifier, hits[i]) ? 1 : 0;
+  }
   if (counters) {
     counters->queries += count;
     counters->candidates += ctx.candidates;
   }
-  for (size_t i = 0; i < count; ++i) opaque[i] = finishHits(stream[i], classifier, hits[i]) ? 1 : 0;
 }
 
 inline bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const {
   const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
-  // The common cases in short (the general path below gives the same): a miss with
-  // at most one recorded hit keeps it; a lone hit on an always-opaque mesh is the result.
-  if (!opaque && hits.size() <= 1) return false;
-  const bool alwaysOpaqueHit =
-      opaque && impl_->instanceOpaque[rh.hit.instID[0]] != 0;
-  if (alwaysOpaqueHit) {
-    // An always-opaque mesh ran no filter, so its hit is only in the ray.
-    const bool alone = hits.empty();
-    rayHit(rh, hits.emplace_back());
-    if (alone) return true;
+  // The common cases in short (the general path gives the same): a miss with at most
+  // one recorded hit keeps it; a lone hit on an always-opaque mesh (which ran no filter,
+  // so its hit is only in the ray) is the result.
+  if (!opaque) {
+    if (hits.size() <= 1) return false;
+  } else if (hits.empty() && impl_->instanceOpaque[impl_->instanceOf(rh)] != 0) {
+    rayHit(rh, impl_->instanceOf(rh), hits.emplace_back());
+    return true;
   }
-  std::sort(hits.begin(), hits.end(), hitLess);
+  return finishHitsInGeneral(rh, classifier, hits);
+}
+
+bool Accel::finishHitsInGeneral(const RTCRayHit& rh, const HitClassifier& classifier,
+                                std::vector<AccelHit>& hits) const {
+  const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+  // An always-opaque mesh ran no filter, so its hit is only in the ray.
+  if (opaque && impl_->instanceOpaque[impl_->instanceOf(rh)] != 0) rayHit(rh, impl_->instanceOf(rh), hits.emplace_back());
+  std::sort(hits.begin(), hits.end(), HitLess{});
   // Keep what lies strictly in front of the accepted opaque hit, then that hit
   // (the first of equal ones in (t, instance, prim) order), so the result does
   // not depend on the order in which Embree visited the candidates.
