@@ -97,8 +97,21 @@ void PixelFilm::begin() {
 
 void PixelFilm::endRay(size_t firstOfRay) {
   if (firstOfRay > fragments_.size()) throw Error("film: ray starts after the end of the fragment list");
-  const size_t count = fragments_.size() - firstOfRay;
-  const RayComposite c = count == 1 ? compositeOne(fragments_[firstOfRay]) : composite(fragments_.data() + firstOfRay, count);
+  addRay(firstOfRay, fragments_.size());
+}
+
+void PixelFilm::endRays(size_t first, const size_t* ends, size_t count) {
+  for (size_t i = 0; i < count; ++i) {
+    if (ends[i] < first || ends[i] > fragments_.size()) throw Error("film: a ray ends outside the fragment list");
+    addRay(first, ends[i]);
+    first = ends[i];
+  }
+}
+
+// The ray of fragments [first, end) into the pixel's sums.
+inline void PixelFilm::addRay(size_t first, size_t end) {
+  const size_t count = end - first;
+  const RayComposite c = count == 1 ? compositeOne(fragments_[first]) : composite(fragments_.data() + first, count);
   sum_[0] += c.r;
   sum_[1] += c.g;
   sum_[2] += c.b;

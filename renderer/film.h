@@ -51,6 +51,9 @@ class PixelFilm {
   std::vector<deep::Fragment>& fragments() { return fragments_; }
   /// Composites the fragments appended since index `firstOfRay` as one ray.
   void endRay(size_t firstOfRay);
+  /// endRay() of `count` rays appended one after another from index `first`: ray i's
+  /// fragments end at ends[i] (non-decreasing, the last at most fragments().size()).
+  void endRays(size_t first, const size_t* ends, size_t count);
   /// Averages the beauty over `rayCount` rays and clusters the fragments into `out`,
   /// within the settings' maxError of the beauty (deep::clusterPixelBounded).
   void finish(int rayCount, FilmPixel& out);
@@ -58,6 +61,7 @@ class PixelFilm {
  private:
   deep::ClusterSettings settings_;
   std::vector<deep::Fragment> fragments_;
+  inline void addRay(size_t first, size_t end);
   deep::ClusteredPixel clustered_;  ///< the pixel as clustered (with fragmentSample), reused
   double sum_[4] = {0, 0, 0, 0};
   float nearest_ = 0.0f;

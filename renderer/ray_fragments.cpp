@@ -224,37 +224,91 @@ void emitVolumes(float a, float b, double dirLength, float maxOpticalDepth, cons
   }
 }
 
-}  // namespace
-
-size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, int cell, int rayIndex,
-                                            std::vector<AccelHit>& hits, bool opaque, RayScratch& scratch,
-                                            std::vector<deep::Fragment>& out, RayCounters& counters) const {
-  AccelRay ray;  // toAccelRay(cray, time), written out: an exported function is not inlined (-fPIC)
+/// The accel's view of camera ray `cray` (toAccelRay(), written out: an exported function
+/// is not inlined under -fPIC).
+AccelRay accelRayOf(const CameraRay& cray, float time) {
+  AccelRay ray;
   ray.origin = cray.origin;
   ray.direction = cray.direction;
   ray.tnear = cray.tnear;
   ray.tfar = cray.tfar;
   ray.time = time;
+  return ray;
+}
+
+}  // namespace
+
+size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, int cell, int rayIndex,
+                                            std::vector<AccelHit>& hits, bool opaque, RayScratch& scratch,
+                                            std::vector<deep::Fragment>& out, RayCounters& counters) const {
+  const AccelRay ray = accelRayOf(cray, time);
   bool stopped = opaque;
-  ++counters.primaryRays;
   if (hits.size() > static_cast<size_t>(settings_.maxLayers)) {
     hits.resize(static_cast<size_t>(settings_.maxLayers));
     stopped = true;
   }
-  const float tEnd = stopped && !hits.empty() ? hits.back().t : ray.tfar;
-  collectVolumes(volumes_, ray, tEnd, scratch);
+  scratch.surfaceRefs.resize(hits.size());
+  for (size_t h = 0; h < hits.size(); ++h) scratch.surfaceRefs[h] = SurfaceRef{&hits[h], 0};
+  scratch.surfacePoints.resize(hits.size());
+  scratch.surface.position = shader_.readsPosition();
+  scene_.surfaces(&ray, scratch.surfaceRefs.data(), hits.size(), scratch.surface, scratch.surfacePoints.data());
+  return emitRay(cray, ray, cell, rayIndex, hits, stopped, scratch.surfacePoints.data(), scratch, out, counters);
+}
 
-  const float dirLength = volumes_.empty() ? 0.0f : glm::length(ray.direction);  // only volumes use it
+void RayFragmentTracer::fragmentsFromHitsBatch(const CameraRay* rays, const AccelRay* accelRays,
+                                               const SubpixelSample* samples, std::vector<AccelHit>* hits,
+                                               const uint8_t* opaque, size_t count, RayScratch& scratch,
+                                               std::vector<deep::Fragment>& out, size_t* ends,
+                                               RayCounters& counters) const {
+  scratch.stopped.resize(count);
+  const size_t maxLayers = static_cast<size_t>(settings_.maxLayers);
+  size_t n = 0;
+  for (size_t i = 0; i < count; ++i) {
+    scratch.stopped[i] = opaque[i];
+    if (hits[i].size() > maxLayers) {
+      hits[i].resize(maxLayers);
+      scratch.stopped[i] = 1;
+    }
+    n += hits[i].size();
+  }
+  scratch.surfaceRefs.resize(n);
+  for (size_t i = 0, k = 0; i < count; ++i)
+    for (const AccelHit& hit : hits[i]) {
+      SurfaceRef& ref = scratch.surfaceRefs[k++];  // written in place (no copy of a stack temporary)
+      ref.hit = &hit;
+      ref.ray = static_cast<uint32_t>(i);
+    }
+  scratch.surfacePoints.resize(n);
+  scratch.surface.position = shader_.readsPosition();
+  scene_.surfaces(accelRays, scratch.surfaceRefs.data(), n, scratch.surface, scratch.surfacePoints.data());
+  size_t first = 0;
+  for (size_t i = 0; i < count; ++i) {
+    emitRay(rays[i], accelRays[i], samples[i].cell, samples[i].ray, hits[i], scratch.stopped[i] != 0,
+            scratch.surfacePoints.data() + first, scratch, out, counters);
+    first += hits[i].size();
+    ends[i] = out.size();
+  }
+}
+
+size_t RayFragmentTracer::emitRay(const CameraRay& cray, const AccelRay& ray, int cell, int rayIndex,
+                                  const std::vector<AccelHit>& hits, bool stopped, const SurfacePoint* points,
+                                  RayScratch& scratch, std::vector<deep::Fragment>& out, RayCounters& counters) const {
+  ++counters.primaryRays;
+  const float tEnd = stopped && !hits.empty() ? hits.back().t : ray.tfar;
+  const bool volumes = !volumes_.empty();
+  if (volumes) collectVolumes(volumes_, ray, tEnd, scratch);
+
+  const float dirLength = volumes ? glm::length(ray.direction) : 0.0f;  // only volumes use it
   const float maxOpticalDepth = maxOpticalDepth_;
   RayState st{out, out.size(), cell, rayIndex, cray.depthPerT};
-  scratch.surface.position = shader_.readsPosition();
   float position = ray.tnear;
-  for (const AccelHit& hit : hits) {
+  for (size_t h = 0; h < hits.size(); ++h) {
+    const AccelHit& hit = hits[h];
     if (st.full()) break;
-    emitVolumes(position, hit.t, dirLength, maxOpticalDepth, volumes_, lighting_, scratch, st);
+    if (volumes) emitVolumes(position, hit.t, dirLength, maxOpticalDepth, volumes_, lighting_, scratch, st);
     position = hit.t;
     if (st.full()) break;
-    const SurfacePoint sp = scene_.surface(ray, hit, scratch.surface);
+    const SurfacePoint& sp = points[h];
     const float alpha = sp.baseColor.a;
     if (!(alpha > 0.0f)) continue;
     const float z = hit.t * cray.depthPerT;
@@ -262,7 +316,7 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
     f.a = alpha;
     if (!sp.matte) {
       glm::vec3 c;
-      if (!scene_.shadeFromVertices(hit, ray.time, c)) {  // diced meshes under --shade-at vertices
+      if (!scene_.hasVertexShades() || !scene_.shadeFromVertices(hit, ray.time, c)) {  // diced meshes under --shade-at vertices
         AccelCounters shadow;
         c = shader_.shade(sp, ray, scratch.shadowHits, &shadow);
         counters.shadowRays += shadow.queries;
@@ -281,7 +335,8 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
     f.flags = deep::SampleFlags(deep::SampleFlags::kHardSurface | (sp.matte ? deep::SampleFlags::kMatte : 0u));
     st.transmittance *= 1.0f - alpha;
   }
-  if (!stopped && !st.full()) emitVolumes(position, tEnd, dirLength, maxOpticalDepth, volumes_, lighting_, scratch, st);
+  if (!stopped && !st.full() && volumes)
+    emitVolumes(position, tEnd, dirLength, maxOpticalDepth, volumes_, lighting_, scratch, st);
   counters.fragments += out.size() - st.first;
   return out.size() - st.first;
 }

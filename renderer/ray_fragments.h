@@ -17,6 +17,7 @@
 
 #include "deep/fragment.h"
 #include "renderer/camera.h"
+#include "renderer/sampler.h"
 #include "renderer/shade.h"
 #include "renderer/trace_scene.h"
 #include "renderer/volume_march.h"
@@ -54,6 +55,9 @@ struct RayScratch {
   std::vector<volume::DensityStep> steps;    ///< of one VDB march
   std::vector<uint32_t> spanStart, spanSegments, spanFill;  ///< segments covering each cut span (CSR)
   SurfaceQuery surface;                      ///< the last face's normal, for TraceScene::surface
+  std::vector<SurfaceRef> surfaceRefs;       ///< the run's hits
+  std::vector<SurfacePoint> surfacePoints;   ///< their surfaces (TraceScene::surfaces)
+  std::vector<uint8_t> stopped;              ///< per ray of the run: its last hit ends it
 };
 
 class RayFragmentTracer {
@@ -77,7 +81,23 @@ class RayFragmentTracer {
                            bool opaque, RayScratch& scratch, std::vector<deep::Fragment>& out,
                            RayCounters& counters) const;
 
+  /// fragmentsFromHits() of `count` rays at once (camera ray i at samples[i]'s time, cell
+  /// and ray index; accelRays[i] = toAccelRay(rays[i], samples[i].time), hits[i] and opaque[i]
+  /// what the accel returned for it), their surfaces computed together (TraceScene::surfaces):
+  /// the same fragments in the same order. ends[i] = out.size() after ray i's fragments.
+  /// Thread safe (scratch per thread).
+  void fragmentsFromHitsBatch(const CameraRay* rays, const AccelRay* accelRays, const SubpixelSample* samples,
+                              std::vector<AccelHit>* hits,
+                              const uint8_t* opaque, size_t count, RayScratch& scratch,
+                              std::vector<deep::Fragment>& out, size_t* ends, RayCounters& counters) const;
+
  private:
+  /// One ray's fragments from its hits (cut to maxLayers; `stopped`: the last one ends the
+  /// ray) and their surfaces, volumes between them.
+  size_t emitRay(const CameraRay& cray, const AccelRay& ray, int cell, int rayIndex, const std::vector<AccelHit>& hits,
+                 bool stopped, const SurfacePoint* points, RayScratch& scratch, std::vector<deep::Fragment>& out,
+                 RayCounters& counters) const;
+
   const TraceScene& scene_;
   const Shader& shader_;
   const std::vector<Volume>& volumes_;

@@ -106,6 +106,7 @@ struct ThreadState {
   RayCounters counters;
   std::vector<SubpixelSample> samples;
   std::vector<CameraRay> cameraRays;
+  std::vector<size_t> rayEnds;  ///< per ray of a pixel: the end of its fragments in the film's list
 };
 
 std::string formatProgress(size_t done, size_t total, double elapsed) {
@@ -202,13 +203,11 @@ class PixelTracer {
     for (int x = x0; x < x1; ++x) {
       const size_t p = static_cast<size_t>(x - x0), r0 = p * perPixel;
       st.film.begin();
-      for (size_t i = r0; i < r0 + perPixel; ++i) {
-        const SubpixelSample& s = st.samples[i];
-        const size_t first = st.film.fragments().size();
-        tracer_.fragmentsFromHits(st.cameraRays[i], s.time, s.cell, s.ray, st.scratch.batchHits[i],
-                                  st.scratch.batchOpaque[i] != 0, st.scratch, st.film.fragments(), st.counters);
-        st.film.endRay(first);
-      }
+      st.rayEnds.resize(perPixel);
+      tracer_.fragmentsFromHitsBatch(&st.cameraRays[r0], &st.scratch.batchRays[r0], &st.samples[r0], &st.scratch.batchHits[r0],
+                                     &st.scratch.batchOpaque[r0], perPixel, st.scratch, st.film.fragments(),
+                                     st.rayEnds.data(), st.counters);
+      st.film.endRays(0, st.rayEnds.data(), perPixel);
       FilmPixel& px = out[p];
       st.film.finish(64 * raysPerCell_, px);
       flatOut[p] = {px.bound.flat[0], px.bound.flat[1], px.bound.flat[2], px.bound.flat[3]};

@@ -6,6 +6,8 @@
 #include <string>
 #include <utility>
 
+#include <xmmintrin.h>
+
 #include "common/error.h"
 
 namespace deepref::renderer {
@@ -26,6 +28,11 @@ struct TraceScene::MeshRecord {
   /// clamped factor, `alpha` (what alphaOf() computes, without interpolating).
   bool constantAlpha = false;
   float alpha = 1.0f;
+  /// No vertex colours, no base colour or emissive texture: fillMaterial() gives every hit
+  /// the same base colour and emission, computed once by fillMaterial() itself.
+  bool constantMaterial = false;
+  glm::vec4 baseColor{1.0f};
+  glm::vec3 emission{0.0f};
   /// Position of vertex i at shutter fraction `time`, as Embree interpolates the steps.
   glm::vec3 position(uint32_t i, float time) const {
     if (timeSteps < 2) return mesh.positions[i];
@@ -109,6 +116,16 @@ int TraceScene::addMesh(const Mesh& mesh) {
     const bool texture = mat.baseColorTexture >= 0 && static_cast<size_t>(mat.baseColorTexture) < scene_.textures.size();
     record->constantAlpha = mesh.colors.empty() && !texture;
     record->alpha = std::clamp(mat.baseColorFactor.a, 0.0f, 1.0f);
+    const bool emissive = mat.emissiveTexture >= 0 && static_cast<size_t>(mat.emissiveTexture) < scene_.textures.size();
+    if (record->constantAlpha && !emissive) {
+      const uint32_t idx[4] = {0, 0, 0, 0};
+      const float w[4] = {1.0f, 0.0f, 0.0f, 0.0f};
+      SurfacePoint sp;
+      fillMaterial(*record, idx, w, 0, sp);  // reads no vertex: n = 0
+      record->baseColor = sp.baseColor;
+      record->emission = sp.emission;
+      record->constantMaterial = true;
+    }
   }
   if (mesh.kind != PrimitiveKind::kTriangles) {
     addPointsOrCurves(*record);
@@ -335,6 +352,29 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit, Surfa
   return faceSurface(ray, hit, inst, rec, inst.transform, inst.normalMatrix, &query);
 }
 
+// The unit world-space normal of the hit's face (before any flip), or -direction when it
+// has none; a still face's reused from the query's slot and kept there.
+inline glm::vec3 TraceScene::faceNormal(const AccelRay& ray, const AccelHit& hit, const MeshRecord& rec,
+                                        const glm::mat3& nm, SurfaceQuery* query) const {
+  const size_t slot = SurfaceQuery::slot(hit.instance, hit.prim);
+  if (query && query->instance[slot] == hit.instance && query->prim[slot] == hit.prim) return query->faceNormal[slot];
+  const float time = ray.time;
+  const uint32_t* face = &rec.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(rec.verticesPerFace)];
+  auto at = [&](int k) { return rec.position(face[k], time); };
+  const glm::vec3 ng = rec.verticesPerFace == 3 ? glm::cross(at(1) - at(0), at(2) - at(0))
+                                                : glm::cross(at(2) - at(0), at(3) - at(1));
+  glm::vec3 normal = nm * ng;
+  const float len = glm::length(normal);
+  const bool unit = len > 0.0f && std::isfinite(len);
+  normal = unit ? normal / len : -glm::normalize(ray.direction);
+  if (query && unit && rec.timeSteps < 2) {
+    query->instance[slot] = hit.instance;
+    query->prim[slot] = hit.prim;
+    query->faceNormal[slot] = normal;
+  }
+  return normal;
+}
+
 // Triangles and quads: one `return sp`, so that sp is built in the caller's return slot
 // (returned by copy, its bytes stored piecewise and read back whole: a store-forwarding stall).
 // `query` (static instances only): the position skipped when not wanted, the unit face
@@ -355,24 +395,7 @@ inline SurfacePoint TraceScene::faceSurface(const AccelRay& ray, const AccelHit&
     for (int i = 0; i < n; ++i) p += w[i] * rec.position(idx[i], time);
     sp.position = glm::vec3(xf * glm::vec4(p, 1.0f));
   }
-  const size_t slot = SurfaceQuery::slot(hit.instance, hit.prim);
-  if (query && query->instance[slot] == hit.instance && query->prim[slot] == hit.prim) {
-    sp.geometricNormal = query->faceNormal[slot];
-  } else {
-    const uint32_t* face = &rec.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(rec.verticesPerFace)];
-    auto at = [&](int k) { return rec.position(face[k], time); };
-    const glm::vec3 ng = rec.verticesPerFace == 3 ? glm::cross(at(1) - at(0), at(2) - at(0))
-                                                  : glm::cross(at(2) - at(0), at(3) - at(1));
-    sp.geometricNormal = nm * ng;
-    const float len = glm::length(sp.geometricNormal);
-    const bool unit = len > 0.0f && std::isfinite(len);
-    sp.geometricNormal = unit ? sp.geometricNormal / len : -glm::normalize(ray.direction);
-    if (query && unit && rec.timeSteps < 2) {
-      query->instance[slot] = hit.instance;
-      query->prim[slot] = hit.prim;
-      query->faceNormal[slot] = sp.geometricNormal;
-    }
-  }
+  sp.geometricNormal = faceNormal(ray, hit, rec, nm, query);
   sp.shadingNormal = sp.geometricNormal;
   if (!m.normals.empty()) {
     glm::vec3 ns(0.0f);
@@ -395,6 +418,105 @@ inline SurfacePoint TraceScene::faceSurface(const AccelRay& ray, const AccelHit&
   sp.primId = hit.prim;
   sp.matte = inst.matte;
   return sp;
+}
+
+// surfaces()' first pass over a face of a still instance: `sp` as faceSurface() makes it but
+// for the shading normal, whose inputs go to lane `lane` of `lanes` (weights and normals 0
+// without vertex normals: then no unit normal comes out and the face's stays, as in faceSurface()).
+inline void TraceScene::faceLane(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
+                                 const MeshRecord& rec, SurfaceQuery& query, SurfaceQuery::Lanes& lanes, int lane,
+                                 SurfacePoint& sp) const {
+  uint32_t idx[4];
+  float w[4];
+  int n = 0;
+  interpolate(rec, hit, idx, w, n);  // n = 3 for faces
+  const float time = ray.time;
+  sp = SurfacePoint{};
+  if (query.position) {
+    glm::vec3 p(0.0f);
+    for (int i = 0; i < n; ++i) p += w[i] * rec.position(idx[i], time);
+    sp.position = glm::vec3(inst.transform * glm::vec4(p, 1.0f));
+  }
+  sp.geometricNormal = faceNormal(ray, hit, rec, inst.normalMatrix, &query);
+  const bool normals = !rec.mesh.normals.empty();
+  for (int i = 0; i < 3; ++i) {
+    const glm::vec3 v = normals ? rec.normal(idx[i], time) : glm::vec3(0.0f);
+    lanes.w[i][lane] = normals ? w[i] : 0.0f;
+    lanes.n[3 * i][lane] = v.x, lanes.n[3 * i + 1][lane] = v.y, lanes.n[3 * i + 2][lane] = v.z;
+  }
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r) lanes.m[3 * c + r][lane] = inst.normalMatrix[c][r];
+  fillMaterial(rec, idx, w, n, sp);
+  sp.objectId = inst.objectId;
+  sp.primId = hit.prim;
+  sp.matte = inst.matte;
+}
+
+namespace {
+
+/// Four hits' shading normals as faceSurface() computes each: ns = 0 + w0 n0 + w1 n1 + w2 n2,
+/// ns = nm * ns (glm: row r = m[0][r] x + m[1][r] y + m[2][r] z), l = sqrt((x x + y y) + z z),
+/// ns / l where l > 0 and finite. SSE's mul, add, sqrt and div round as the scalar ones do.
+void shadingNormals(SurfaceQuery::Lanes& b) {
+  const __m128 zero = _mm_setzero_ps();
+  __m128 ns[3];
+  for (int c = 0; c < 3; ++c) {
+    __m128 acc = zero;
+    for (int i = 0; i < 3; ++i) acc = _mm_add_ps(acc, _mm_mul_ps(_mm_loadu_ps(b.w[i]), _mm_loadu_ps(b.n[3 * i + c])));
+    ns[c] = acc;
+  }
+  __m128 t[3];
+  for (int r = 0; r < 3; ++r)
+    t[r] = _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_loadu_ps(b.m[r]), ns[0]), _mm_mul_ps(_mm_loadu_ps(b.m[3 + r]), ns[1])),
+                      _mm_mul_ps(_mm_loadu_ps(b.m[6 + r]), ns[2]));
+  const __m128 dot = _mm_add_ps(_mm_add_ps(_mm_mul_ps(t[0], t[0]), _mm_mul_ps(t[1], t[1])), _mm_mul_ps(t[2], t[2]));
+  const __m128 l = _mm_sqrt_ps(dot);
+  const __m128 ok = _mm_and_ps(_mm_cmpgt_ps(l, zero), _mm_cmple_ps(l, _mm_set1_ps(std::numeric_limits<float>::max())));
+  for (int r = 0; r < 3; ++r) _mm_storeu_ps(b.out[r], _mm_div_ps(t[r], l));
+  _mm_storeu_ps(b.out[3], _mm_and_ps(ok, _mm_set1_ps(1.0f)));
+}
+
+}  // namespace
+
+void TraceScene::surfaces(const AccelRay* rays, const SurfaceRef* refs, size_t n, SurfaceQuery& query,
+                          SurfacePoint* out) const {
+  query.laneOf.resize(n);
+  query.lanes.resize((n + 3) / 4);
+  int32_t lanes = 0;
+  for (size_t k = 0; k < n; ++k) {
+    const AccelRay& ray = rays[refs[k].ray];
+    const AccelHit& hit = *refs[k].hit;
+    const InstanceRecord& inst = instances_[hit.instance];
+    const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
+    if (inst.animated || rec.mesh.kind != PrimitiveKind::kTriangles) {
+      query.laneOf[k] = -1;
+      out[k] = surface(ray, hit);
+      continue;
+    }
+    query.laneOf[k] = lanes;
+    faceLane(ray, hit, inst, rec, query, query.lanes[static_cast<size_t>(lanes / 4)], lanes % 4, out[k]);
+    ++lanes;
+  }
+  for (int32_t j = lanes; j % 4 != 0; ++j) {  // the last block's unused lanes: zeros (no normal)
+    SurfaceQuery::Lanes& b = query.lanes[static_cast<size_t>(j / 4)];
+    for (int r = 0; r < 3; ++r) b.w[r][j % 4] = 0.0f;
+    for (int r = 0; r < 9; ++r) b.n[r][j % 4] = b.m[r][j % 4] = 0.0f;
+  }
+  for (int32_t b = 0; b * 4 < lanes; ++b) shadingNormals(query.lanes[static_cast<size_t>(b)]);
+  for (size_t k = 0; k < n; ++k) {
+    if (query.laneOf[k] < 0) continue;
+    const SurfaceQuery::Lanes& b = query.lanes[static_cast<size_t>(query.laneOf[k] / 4)];
+    const int lane = query.laneOf[k] % 4;
+    SurfacePoint& sp = out[k];
+    const glm::vec3& direction = rays[refs[k].ray].direction;
+    sp.shadingNormal = b.out[3][lane] != 0.0f ? glm::vec3(b.out[0][lane], b.out[1][lane], b.out[2][lane]) : sp.geometricNormal;
+    if (glm::dot(sp.geometricNormal, direction) > 0.0f) {  // as faceSurface() turns back faces
+      sp.backFace = true;
+      sp.geometricNormal = -sp.geometricNormal;
+      sp.shadingNormal = -sp.shadingNormal;
+    }
+    if (glm::dot(sp.shadingNormal, sp.geometricNormal) < 0.0f) sp.shadingNormal = sp.geometricNormal;
+  }
 }
 
 // Spheres and curves: the hit point along the ray, the surface normal Embree gives (object
@@ -421,6 +543,11 @@ inline SurfacePoint TraceScene::pointSurface(const AccelRay& ray, const AccelHit
 
 inline void TraceScene::fillMaterial(const MeshRecord& rec, const uint32_t idx[4], const float w[4], int n,
                               SurfacePoint& sp) const {
+  if (rec.constantMaterial) {
+    sp.baseColor = rec.baseColor;
+    sp.emission = rec.emission;
+    return;
+  }
   const Mesh& m = rec.mesh;
   const Material& mat = materialOf(rec);
   sp.baseColor = baseColor(rec, idx, w, n);
@@ -489,6 +616,7 @@ void TraceScene::setVertexShades(uint32_t instance, std::vector<glm::vec3> shade
     throw Error("setVertexShades: one colour per vertex and time step needed");
   instances_.at(instance).vertexShades = std::move(shades);
   instances_.at(instance).shadeSteps = steps;
+  for (const InstanceRecord& inst : instances_) vertexShades_ = vertexShades_ || !inst.vertexShades.empty();
 }
 
 bool TraceScene::shadeFromVertices(const AccelHit& hit, float time, glm::vec3& colour) const {

@@ -46,9 +46,24 @@ struct SurfaceQuery {
   static size_t slot(uint32_t instance, uint32_t prim) { return (prim + 5u * instance) & (kSlots - 1); }
   uint32_t instance[kSlots], prim[kSlots];
   glm::vec3 faceNormal[kSlots];
+  /// TraceScene::surfaces()' shading normals, four hits to a block, in lanes: the
+  /// interpolation weights, the three vertex normals and the normal matrix of each hit in,
+  /// the unit shading normal and whether it has one (1) out. Reused (no allocation once warm).
+  struct Lanes {
+    float w[3][4], n[9][4], m[9][4];
+    float out[4][4];
+  };
+  std::vector<Lanes> lanes;
+  std::vector<int32_t> laneOf;  ///< per hit of the run: its lane (block * 4 + lane), -1 when computed alone
   SurfaceQuery() {
     for (size_t k = 0; k < kSlots; ++k) instance[k] = prim[k] = ~0u;
   }
+};
+
+/// One hit of a run for TraceScene::surfaces(): the hit and the index of its ray.
+struct SurfaceRef {
+  const AccelHit* hit = nullptr;
+  uint32_t ray = 0;
 };
 
 class TraceScene {
@@ -89,6 +104,10 @@ class TraceScene {
   /// surface() reusing and skipping what `query` allows; the same bits in every field the
   /// query keeps. Thread safe with one query per thread.
   SurfacePoint surface(const AccelRay& ray, const AccelHit& hit, SurfaceQuery& query) const;
+  /// out[k] = surface(rays[refs[k].ray], *refs[k].hit, query) for k < n, bit for bit, the
+  /// faces of still instances together: their shading normals four at a time (SSE lanes,
+  /// the same operations in the same order on the same values). Thread safe with one query per thread.
+  void surfaces(const AccelRay* rays, const SurfaceRef* refs, size_t n, SurfaceQuery& query, SurfacePoint* out) const;
   /// Total primitives given to Embree: faces, spheres and curve segments.
   size_t faceCount() const;
 
@@ -114,6 +133,8 @@ class TraceScene {
   /// micropolygon with Embree's u, v (as surface() interpolates) and between the two shaded
   /// time steps around shutter fraction `time`, and true; else false.
   bool shadeFromVertices(const AccelHit& hit, float time, glm::vec3& colour) const;
+  /// Whether some instance has vertex shades (else shadeFromVertices() is always false).
+  bool hasVertexShades() const { return vertexShades_; }
 
  private:
   struct MeshRecord;
@@ -128,6 +149,10 @@ class TraceScene {
   void buildStrands(MeshRecord& record, std::vector<uint32_t>& layout, std::vector<float>& scale) const;
   void addAccelPoints(MeshRecord& record, const std::vector<uint32_t>& layout, const std::vector<float>& scale);
   inline float alphaOf(const MeshRecord& mesh, const Material& material, const AccelHit& hit) const;
+  inline glm::vec3 faceNormal(const AccelRay& ray, const AccelHit& hit, const MeshRecord& rec, const glm::mat3& nm,
+                              SurfaceQuery* query) const;
+  inline void faceLane(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst, const MeshRecord& rec,
+                       SurfaceQuery& query, SurfaceQuery::Lanes& lanes, int lane, SurfacePoint& sp) const;
   inline SurfacePoint faceSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
                                   const MeshRecord& rec, const glm::mat4& xf, const glm::mat3& nm, SurfaceQuery* query) const;
   inline SurfacePoint pointSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
@@ -144,6 +169,7 @@ class TraceScene {
   std::vector<InstanceRecord> instances_;
   std::unique_ptr<Classifier> classifier_;
   Material defaultMaterial_;
+  bool vertexShades_ = false;
 };
 
 /// Bilinear (or nearest) lookup of `texture` at glTF UV (u, v) ((0,0) = top-left

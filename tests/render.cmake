@@ -1,6 +1,7 @@
 deepref_test(accel_test SOURCES accel_test.cpp LIBS deepref_accel LABEL unit)
 deepref_test(sampler_test SOURCES sampler_test.cpp LIBS deepref_renderer LABEL unit)
 deepref_test(film_test SOURCES film_test.cpp LIBS deepref_renderer LABEL unit)
+deepref_test(surface_batch_test SOURCES surface_batch_test.cpp LIBS deepref_renderer LABEL unit)
 deepref_test(render_trace_test SOURCES render_trace_test.cpp LIBS deepref_renderer deepref_exr LABEL render)
 deepref_test(render_cli_test SOURCES render_cli_test.cpp
   LIBS deepref_exr PNG::PNG nlohmann_json::nlohmann_json LABEL tool NEEDS_CLI)
