@@ -446,10 +446,12 @@ void emitSamples(const Fragment* fragments, size_t count, const ClusterSettings&
 
 /// What singleSurfacePixel() needs of a pixel's fragments, gathered in one pass; false when
 /// the pixel is not one hard surface of one object with one fragment per cell.
+/// (In float: the min and max of floats are the floats the double min and max would give.)
 struct SurfaceExtent {
+  static constexpr float kInf = std::numeric_limits<float>::infinity();
   uint64_t cells = 0;
-  double zMin = kInfinity, zMax = -kInfinity;
-  double lo[4] = {kInfinity, kInfinity, kInfinity, kInfinity}, hi[4] = {-kInfinity, -kInfinity, -kInfinity, -kInfinity};
+  float zMin = kInf, zMax = -kInf;
+  float lo[4] = {kInf, kInf, kInf, kInf}, hi[4] = {-kInf, -kInf, -kInf, -kInf};
 
   bool gather(const Fragment* fragments, size_t count) {
     const Fragment& first = fragments[0];
@@ -461,8 +463,8 @@ struct SurfaceExtent {
       if ((cells & bit) || f.objectId != first.objectId || (f.flags.bits() & kKindBits) != kind) return false;
       if (!std::isfinite(f.z) || !std::isfinite(f.zBack)) return false;
       cells |= bit;
-      zMin = std::min<double>(zMin, f.z), zMax = std::max<double>(zMax, f.zBack);
-      const double c[4] = {f.r, f.g, f.b, f.a};
+      zMin = std::min(zMin, f.z), zMax = std::max(zMax, f.zBack);
+      const float c[4] = {f.r, f.g, f.b, f.a};
       for (int k = 0; k < 4; ++k) lo[k] = std::min(lo[k], c[k]), hi[k] = std::max(hi[k], c[k]);
     }
     return true;
@@ -473,22 +475,25 @@ struct SurfaceExtent {
 /// spare: then the sum of any of them lies in that cone (a convex cone: the half angle
 /// is below 90 degrees), so the angle between any fragment and any cluster's normal sum
 /// is below the limit by far more than cosineOf's round-off and AngleLimit's margin.
+/// The test is d = cos(angle to the first) > t with 2 t^2 - 1 = cosine + 1e-6 (angle <=
+/// 2 acos(d): its cosine 2 d^2 - 1), and lengths in (0.5, 2), without a square root or a
+/// division: with m = n . n0, d = m / (|n| |n0|) > t (t > 0) iff m > 0 and m^2 > t^2 |n|^2 |n0|^2.
+/// Double round-off (1e-16) moves the boundary far less than the 1e-6 to spare.
 bool normalsWithinHalfLimit(const Fragment* fragments, size_t count, const AngleLimit& limit) {
-  const auto unit = [](const Fragment& f, double u[3]) {
-    const double l = std::sqrt(double(f.nx) * f.nx + double(f.ny) * f.ny + double(f.nz) * f.nz);
-    if (!(l > 0.5 && l < 2.0)) return false;  // also NaN
-    u[0] = f.nx / l, u[1] = f.ny / l, u[2] = f.nz / l;
-    return true;
-  };
-  double axis[3], u[3];
-  if (!unit(fragments[0], axis)) return false;
-  double dMin = 1.0;
+  const double t2 = 0.5 * (1.0 + limit.cosine + 1e-6);
+  const double a[3] = {fragments[0].nx, fragments[0].ny, fragments[0].nz};
+  const double a2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
+  if (!(a2 > 0.25 && a2 < 4.0)) return false;  // also NaN
+  const double bound = t2 * a2;
+  bool ok = true;
   for (size_t i = 1; i < count; ++i) {
-    if (!unit(fragments[i], u)) return false;
-    dMin = std::min(dMin, u[0] * axis[0] + u[1] * axis[1] + u[2] * axis[2]);
+    const Fragment& f = fragments[i];
+    const double n[3] = {f.nx, f.ny, f.nz};
+    const double n2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+    const double m = n[0] * a[0] + n[1] * a[1] + n[2] * a[2];
+    ok = ok && n2 > 0.25 && n2 < 4.0 && m > 0.0 && m * m > bound * n2;  // && : NaN fails
   }
-  // angle <= 2 acos(dMin): cos of it is 2 dMin^2 - 1 (dMin > 0: half angle below 90 degrees).
-  return dMin > 0.0 && 2.0 * dMin * dMin - 1.0 > limit.cosine + 1e-6;
+  return ok && t2 < 1.0;
 }
 
 /// The common pixel, one ray per cell: every fragment one hard surface of one object,
@@ -505,18 +510,19 @@ bool singleSurfacePixel(const Fragment* fragments, size_t count, const ClusterSe
   if (count == 0) return true;  // no clusters, no samples
   SurfaceExtent e;
   if (!e.gather(fragments, count)) return false;
-  const double tol = positive(settings.depthTolerance * std::max(std::fabs(e.zMin), 1e-6));
-  if (e.zMax - e.zMin > tol) return false;
+  const double zMin = e.zMin, zMax = e.zMax;
+  const double tol = positive(settings.depthTolerance * std::max(std::fabs(zMin), 1e-6));
+  if (zMax - zMin > tol) return false;
   for (int k = 0; k < 4; ++k)
-    if (e.hi[k] - e.lo[k] > settings.colorTolerance) return false;
+    if (double(e.hi[k]) - double(e.lo[k]) > settings.colorTolerance) return false;
   if (!normalsWithinHalfLimit(fragments, count, AngleLimit(settings.normalAngleDegrees))) return false;
   const Fragment* byCell[SubpixelMask::kBits];
   for (size_t i = 0; i < count; ++i) byCell[fragments[i].cell] = &fragments[i];
   CellGroup g;
-  const double bandWidth = settings.depthBand > 0.0f ? settings.depthBand * std::max(std::fabs(e.zMin), 1e-6) : 0.0;
+  const double bandWidth = settings.depthBand > 0.0f ? settings.depthBand * std::max(std::fabs(zMin), 1e-6) : 0.0;
   for (uint64_t bits = e.cells; bits != 0; bits &= bits - 1) {
     const Fragment& f = *byCell[__builtin_ctzll(bits)];
-    if (bandWidth > 0.0 && static_cast<long>(std::floor((f.z - e.zMin) / bandWidth)) != 0) return false;
+    if (bandWidth > 0.0 && static_cast<long>(std::floor((f.z - zMin) / bandWidth)) != 0) return false;
     const double cell[4] = {0.0 + f.r * 1.0, 0.0 + f.g * 1.0, 0.0 + f.b * 1.0,
                             0.0 + std::clamp(f.a, 0.0f, 1.0f) * 1.0};
     for (int k = 0; k < 4; ++k) g.value[k] += cell[k];

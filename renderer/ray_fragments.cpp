@@ -281,12 +281,65 @@ void RayFragmentTracer::fragmentsFromHitsBatch(const CameraRay* rays, const Acce
   scratch.surfacePoints.resize(n);
   scratch.surface.position = shader_.readsPosition();
   scene_.surfaces(accelRays, scratch.surfaceRefs.data(), n, scratch.surface, scratch.surfacePoints.data());
-  size_t first = 0;
+  const SurfacePoint* points = scratch.surfacePoints.data();
+  if (!volumes_.empty()) {
+    for (size_t i = 0; i < count; ++i) {
+      emitRay(rays[i], accelRays[i], samples[i].cell, samples[i].ray, hits[i], scratch.stopped[i] != 0, points,
+              scratch, out, counters);
+      points += hits[i].size();
+      ends[i] = out.size();
+    }
+    return;
+  }
+  // No volumes: emitRay() without them (nothing between or behind the hits), inline.
+  out.reserve(out.size() + n);
+  const size_t before = out.size();
   for (size_t i = 0; i < count; ++i) {
-    emitRay(rays[i], accelRays[i], samples[i].cell, samples[i].ray, hits[i], scratch.stopped[i] != 0,
-            scratch.surfacePoints.data() + first, scratch, out, counters);
-    first += hits[i].size();
+    const size_t nh = hits[i].size();
+    surfaceFragments(rays[i].depthPerT, accelRays[i], samples[i].cell, samples[i].ray, hits[i].data(), nh, points,
+                     scratch, out, counters);
+    points += nh;
     ends[i] = out.size();
+  }
+  counters.primaryRays += count;
+  counters.fragments += out.size() - before;
+}
+
+// emitRay()'s loop for a ray through no volume: its surfaces' fragments, front to back, until
+// the ray is full. Each fragment's colour is shaded before it is appended, so that the
+// compiler sees every field of the new fragment written right after its zeroing.
+inline void RayFragmentTracer::surfaceFragments(float depthPerT, const AccelRay& ray, int cell, int rayIndex,
+                                                const AccelHit* hits, size_t count, const SurfacePoint* points,
+                                                RayScratch& scratch, std::vector<deep::Fragment>& out,
+                                                RayCounters& counters) const {
+  float transmittance = 1.0f;
+  uint16_t hitIndex = 0;
+  for (size_t h = 0; h < count; ++h) {
+    if (transmittance < kMinTransmittance || hitIndex >= kMaxFragmentsPerRay) break;  // RayState::full()
+    const SurfacePoint& sp = points[h];
+    const float alpha = sp.baseColor.a;
+    if (!(alpha > 0.0f)) continue;
+    glm::vec3 c(0.0f);  // a matte's colour stays 0
+    if (!sp.matte) {
+      if (!scene_.hasVertexShades() || !scene_.shadeFromVertices(hits[h], ray.time, c)) {
+        AccelCounters shadow;
+        c = shader_.shade(sp, ray, scratch.shadowHits, &shadow);
+        counters.shadowRays += shadow.queries;
+        counters.candidates += shadow.candidates;
+      }
+      c *= alpha;
+    }
+    deep::Fragment& f = out.emplace_back();
+    f.cell = static_cast<uint8_t>(cell);
+    f.ray = static_cast<uint8_t>(rayIndex);
+    f.hit = hitIndex++;
+    f.z = f.zBack = hits[h].t * depthPerT;
+    f.r = c.r, f.g = c.g, f.b = c.b, f.a = alpha;
+    f.nx = sp.shadingNormal.x, f.ny = sp.shadingNormal.y, f.nz = sp.shadingNormal.z;
+    f.objectId = sp.objectId;
+    f.primId = sp.primId;
+    f.flags = deep::SampleFlags(deep::SampleFlags::kHardSurface | (sp.matte ? deep::SampleFlags::kMatte : 0u));
+    transmittance *= 1.0f - alpha;
   }
 }
 

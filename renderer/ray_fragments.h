@@ -97,6 +97,9 @@ class RayFragmentTracer {
   size_t emitRay(const CameraRay& cray, const AccelRay& ray, int cell, int rayIndex, const std::vector<AccelHit>& hits,
                  bool stopped, const SurfacePoint* points, RayScratch& scratch, std::vector<deep::Fragment>& out,
                  RayCounters& counters) const;
+  inline void surfaceFragments(float depthPerT, const AccelRay& ray, int cell, int rayIndex, const AccelHit* hits,
+                               size_t count, const SurfacePoint* points, RayScratch& scratch,
+                               std::vector<deep::Fragment>& out, RayCounters& counters) const;
 
   const TraceScene& scene_;
   const Shader& shader_;

@@ -173,7 +173,9 @@ TEST(SurfaceBatch, GivesSurfacesBitsOnRandomAndAdversarialHits) {
       const SurfacePoint one = scene.surface(ray, hits[k], oneQuery);
       ASSERT_TRUE(samePoint(batch[k], one)) << "run " << run << " hit " << k << " instance " << hits[k].instance
                                             << " prim " << hits[k].prim;
-      if (position) ASSERT_TRUE(samePoint(one, scene.surface(ray, hits[k]))) << "run " << run << " hit " << k;
+      if (position) {
+        ASSERT_TRUE(samePoint(one, scene.surface(ray, hits[k]))) << "run " << run << " hit " << k;
+      }
       ++compared;
       unitNormals += one.shadingNormal != one.geometricNormal;
       backFaces += one.backFace;
