@@ -358,6 +358,13 @@ inline glm::vec3 TraceScene::faceNormal(const AccelRay& ray, const AccelHit& hit
                                         const glm::mat3& nm, SurfaceQuery* query) const {
   const size_t slot = SurfaceQuery::slot(hit.instance, hit.prim);
   if (query && query->instance[slot] == hit.instance && query->prim[slot] == hit.prim) return query->faceNormal[slot];
+  return newFaceNormal(ray, hit, rec, nm, query);
+}
+
+// faceNormal() of a face not in the query: computed (and kept there when it can be reused).
+glm::vec3 TraceScene::newFaceNormal(const AccelRay& ray, const AccelHit& hit, const MeshRecord& rec,
+                                    const glm::mat3& nm, SurfaceQuery* query) const {
+  const size_t slot = SurfaceQuery::slot(hit.instance, hit.prim);
   const float time = ray.time;
   const uint32_t* face = &rec.indices[static_cast<size_t>(hit.prim) * static_cast<size_t>(rec.verticesPerFace)];
   auto at = [&](int k) { return rec.position(face[k], time); };
@@ -420,36 +427,64 @@ inline SurfacePoint TraceScene::faceSurface(const AccelRay& ray, const AccelHit&
   return sp;
 }
 
+/// surfaces()' current face: the instance and mesh of a hit on a face of a still instance,
+/// the three vertices interpolate() chose and their normals; `reusable` when every hit on
+/// the same face has the same ones (a triangle of a still mesh), so that the next hits on it
+/// skip the look-ups and loads.
+struct TraceScene::FaceRun {
+  uint32_t instance = ~0u, prim = ~0u;
+  bool reusable = false;
+  const InstanceRecord* inst = nullptr;
+  const MeshRecord* rec = nullptr;
+  uint32_t idx[4];
+  glm::vec3 normal[3];
+};
+
+// The face of `hit` into `run` with interpolate()'s weights `w`; false (run not reusable)
+// when the hit is not on a face of a still instance.
+inline bool TraceScene::startFace(const AccelHit& hit, FaceRun& run, float w[3], float time) const {
+  const InstanceRecord& inst = instances_[hit.instance];
+  const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
+  run.instance = hit.instance, run.prim = hit.prim, run.inst = &inst, run.rec = &rec;
+  run.reusable = false;
+  if (inst.animated || rec.mesh.kind != PrimitiveKind::kTriangles) return false;
+  float w4[4];
+  int n = 0;
+  interpolate(rec, hit, run.idx, w4, n);  // n = 3 for faces
+  w[0] = w4[0], w[1] = w4[1], w[2] = w4[2];
+  const bool normals = !rec.mesh.normals.empty();
+  for (int i = 0; i < 3; ++i) run.normal[i] = normals ? rec.normal(run.idx[i], time) : glm::vec3(0.0f);
+  run.reusable = rec.verticesPerFace == 3 && rec.timeSteps < 2;
+  return true;
+}
+
 // surfaces()' first pass over a face of a still instance: `sp` as faceSurface() makes it but
 // for the shading normal, whose inputs go to lane `lane` of `lanes` (weights and normals 0
 // without vertex normals: then no unit normal comes out and the face's stays, as in faceSurface()).
-inline void TraceScene::faceLane(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
-                                 const MeshRecord& rec, SurfaceQuery& query, SurfaceQuery::Lanes& lanes, int lane,
-                                 SurfacePoint& sp) const {
-  uint32_t idx[4];
-  float w[4];
-  int n = 0;
-  interpolate(rec, hit, idx, w, n);  // n = 3 for faces
-  const float time = ray.time;
-  sp = SurfacePoint{};
+__attribute__((always_inline)) inline void TraceScene::faceLane(const AccelRay& ray, const AccelHit& hit, const FaceRun& run, const float w[3],
+                                 SurfaceQuery& query, SurfaceQuery::Lanes& lanes, int lane, SurfacePoint& sp) const {
+  const InstanceRecord& inst = *run.inst;
+  const MeshRecord& rec = *run.rec;
+  glm::vec3 p(0.0f);
   if (query.position) {
-    glm::vec3 p(0.0f);
-    for (int i = 0; i < n; ++i) p += w[i] * rec.position(idx[i], time);
-    sp.position = glm::vec3(inst.transform * glm::vec4(p, 1.0f));
+    for (int i = 0; i < 3; ++i) p += w[i] * rec.position(run.idx[i], ray.time);
+    p = glm::vec3(inst.transform * glm::vec4(p, 1.0f));
   }
+  sp.position = p;
   sp.geometricNormal = faceNormal(ray, hit, rec, inst.normalMatrix, &query);
   const bool normals = !rec.mesh.normals.empty();
   for (int i = 0; i < 3; ++i) {
-    const glm::vec3 v = normals ? rec.normal(idx[i], time) : glm::vec3(0.0f);
     lanes.w[i][lane] = normals ? w[i] : 0.0f;
+    const glm::vec3& v = run.normal[i];
     lanes.n[3 * i][lane] = v.x, lanes.n[3 * i + 1][lane] = v.y, lanes.n[3 * i + 2][lane] = v.z;
   }
   for (int c = 0; c < 3; ++c)
     for (int r = 0; r < 3; ++r) lanes.m[3 * c + r][lane] = inst.normalMatrix[c][r];
-  fillMaterial(rec, idx, w, n, sp);
+  fillMaterial(rec, run.idx, w, 3, sp);
   sp.objectId = inst.objectId;
   sp.primId = hit.prim;
   sp.matte = inst.matte;
+  sp.backFace = false;
 }
 
 namespace {
@@ -483,18 +518,20 @@ void TraceScene::surfaces(const AccelRay* rays, const SurfaceRef* refs, size_t n
   query.laneOf.resize(n);
   query.lanes.resize((n + 3) / 4);
   int32_t lanes = 0;
+  FaceRun run;
   for (size_t k = 0; k < n; ++k) {
     const AccelRay& ray = rays[refs[k].ray];
     const AccelHit& hit = *refs[k].hit;
-    const InstanceRecord& inst = instances_[hit.instance];
-    const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
-    if (inst.animated || rec.mesh.kind != PrimitiveKind::kTriangles) {
+    float w[3];
+    if (run.reusable && hit.instance == run.instance && hit.prim == run.prim) {
+      w[0] = 1.0f - hit.u - hit.v, w[1] = hit.u, w[2] = hit.v;  // interpolate()'s triangle weights
+    } else if (!startFace(hit, run, w, ray.time)) {
       query.laneOf[k] = -1;
       out[k] = surface(ray, hit);
       continue;
     }
     query.laneOf[k] = lanes;
-    faceLane(ray, hit, inst, rec, query, query.lanes[static_cast<size_t>(lanes / 4)], lanes % 4, out[k]);
+    faceLane(ray, hit, run, w, query, query.lanes[static_cast<size_t>(lanes / 4)], lanes % 4, out[k]);
     ++lanes;
   }
   for (int32_t j = lanes; j % 4 != 0; ++j) {  // the last block's unused lanes: zeros (no normal)

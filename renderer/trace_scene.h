@@ -149,9 +149,13 @@ class TraceScene {
   void buildStrands(MeshRecord& record, std::vector<uint32_t>& layout, std::vector<float>& scale) const;
   void addAccelPoints(MeshRecord& record, const std::vector<uint32_t>& layout, const std::vector<float>& scale);
   inline float alphaOf(const MeshRecord& mesh, const Material& material, const AccelHit& hit) const;
+  glm::vec3 newFaceNormal(const AccelRay& ray, const AccelHit& hit, const MeshRecord& rec, const glm::mat3& nm,
+                          SurfaceQuery* query) const;
   inline glm::vec3 faceNormal(const AccelRay& ray, const AccelHit& hit, const MeshRecord& rec, const glm::mat3& nm,
                               SurfaceQuery* query) const;
-  inline void faceLane(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst, const MeshRecord& rec,
+  struct FaceRun;
+  inline bool startFace(const AccelHit& hit, FaceRun& run, float w[3], float time) const;
+  inline void faceLane(const AccelRay& ray, const AccelHit& hit, const FaceRun& run, const float w[3],
                        SurfaceQuery& query, SurfaceQuery::Lanes& lanes, int lane, SurfacePoint& sp) const;
   inline SurfacePoint faceSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
                                   const MeshRecord& rec, const glm::mat4& xf, const glm::mat3& nm, SurfaceQuery* query) const;
