@@ -42,8 +42,9 @@ struct SurfaceQuery {
   bool position = true;
   /// The unit world-space normals (before any flip) of the last still faces met, by
   /// slot(instance, prim): a ray's layers are on different faces, each its own slot.
-  static constexpr size_t kSlots = 16;
-  static size_t slot(uint32_t instance, uint32_t prim) { return (prim + 5u * instance) & (kSlots - 1); }
+  static constexpr size_t kSlots = 64;
+  /// A multiplicative hash: faces a row of a regular mesh apart (prims a power of two apart) do not share a slot.
+  static size_t slot(uint32_t instance, uint32_t prim) { return (prim * 0x9E3779B1u + instance * 0x85EBCA77u) >> 26; }
   uint32_t instance[kSlots], prim[kSlots];
   glm::vec3 faceNormal[kSlots];
   /// TraceScene::surfaces()' shading normals, four hits to a block, in lanes: the
