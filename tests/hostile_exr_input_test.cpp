@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <functional>
 #include <future>
 #include <string>
@@ -26,6 +27,7 @@
 #include "common/error.h"
 #include "common/memory_budget.h"
 #include "deep/exr/deep_exr.h"
+#include "deep/exr/stitch.h"
 #include "tests/test_support.h"
 
 namespace {
@@ -415,3 +417,133 @@ TEST(ExrInput, ASmallFileIsHeldWholeAndAnEmptyOneIsOpenExrsEarlyEnd) {
 }
 
 }  // namespace
+
+namespace {
+
+/// A deep sample at pixel (x, y) of a 6x4 image; `tag` changes every value, so two
+/// versions of a part differ in every sample.
+DeepSample partSample(int x, int y, float tag) {
+  DeepSample s;
+  s.z = 1.0f + 0.125f * x + 0.0625f * y + tag;
+  s.zBack = s.z + 0.5f;
+  s.r = 0.01f * x + tag, s.g = 0.02f * y, s.b = 0.25f, s.a = 0.5f;
+  return s;
+}
+
+/// Rows y0..y1 of the 6x4 image as a part (display window the whole image) with `tag` in its samples.
+DeepImage stitchPart(int y0, int y1, float tag, const std::string& fingerprint = "scene-a") {
+  std::vector<std::vector<DeepSample>> pixels;
+  for (int y = y0; y <= y1; ++y)
+    for (int x = 0; x < 6; ++x) pixels.push_back({partSample(x, y, tag)});
+  DeepImage image = DeepImage::fromPixels(Box2i{0, y0, 5, y1}, Box2i::fromSize(6, 4), pixels);
+  image.attributes()["deepref/fingerprint"] = fingerprint;
+  return image;
+}
+
+/// The whole 6x4 image the two parts with tag 0 make: what a correct stitch of them reads back as.
+DeepImage wholeOfPartsTaggedZero() {
+  std::vector<std::vector<DeepSample>> pixels;
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 6; ++x) pixels.push_back({partSample(x, y, 0.0f)});
+  return DeepImage::fromPixels(Box2i::fromSize(6, 4), pixels);
+}
+
+}  // namespace
+
+// Stitch opens each part once (ExrInput) and that one input serves the kind check,
+// the header check and the rows: a part renamed over after the parts are checked
+// (by another part's pixels, or by a hostile file) is not what is stitched.
+TEST(ExrInput, AStitchPartSwappedAfterTheCheckIsStitchedFromTheCheckedFile) {
+  const std::string dir = scratchDir("stitch_swap");
+  const std::string top = dir + "/top.exr", bottom = dir + "/bottom.exr", other = dir + "/other.exr",
+                    hostile = dir + "/hostile.exr", out = dir + "/out.exr";
+  exr::writeDeep(top, stitchPart(0, 1, 0.0f));
+  exr::writeDeep(bottom, stitchPart(2, 3, 0.0f));
+  exr::writeDeep(other, stitchPart(2, 3, 7.0f));  // same header, other pixels
+  DeepImage withNote = stitchPart(0, 1, 0.0f);
+  withNote.attributes()["note"] = "hello";
+  exr::writeDeep(hostile, withNote, uncompressed());
+  writeFileText(hostile, withHostileNote(readFileText(hostile)));
+
+  for (const std::string& swapIn : {other, hostile}) {
+    SCOPED_TRACE(swapIn);
+    const std::string bottomCopy = dir + "/bottom.copy.exr", swapCopy = dir + "/swap.copy.exr";
+    std::filesystem::copy_file(bottom, bottomCopy, std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::copy_file(swapIn, swapCopy, std::filesystem::copy_options::overwrite_existing);
+    std::vector<std::string> steps;
+    exr::stitchParts({top, bottomCopy}, out, 16, [&](exr::StitchStep step, size_t index) {
+      steps.push_back((step == exr::StitchStep::kPartOpened ? "opened " : "checked ") + std::to_string(index));
+      if (step == exr::StitchStep::kPartsChecked) {
+        ASSERT_EQ(std::rename(swapCopy.c_str(), bottomCopy.c_str()), 0);
+      }
+    });
+    EXPECT_EQ(steps, (std::vector<std::string>{"opened 0", "opened 1", "checked 2"}));
+    ASSERT_EQ(readFileText(bottomCopy), readFileText(swapIn)) << "the swap happened";
+    expectSameImage(wholeOfPartsTaggedZero(), exr::readDeep(out));
+  }
+}
+
+// The reverse: a part refused (another scene's fingerprint, or a hostile header) and
+// renamed over by a good part right after it is opened, before its check, stays refused
+// with the line the refused file gets, and nothing is written.
+TEST(ExrInput, AStitchPartSwappedBeforeItsCheckIsRefusedAsTheFileOpened) {
+  const std::string dir = scratchDir("stitch_swap_back");
+  const std::string top = dir + "/top.exr", bottom = dir + "/bottom.exr", foreign = dir + "/foreign.exr",
+                    out = dir + "/out.exr";
+  exr::writeDeep(top, stitchPart(0, 1, 0.0f));
+  exr::writeDeep(bottom, stitchPart(2, 3, 0.0f));
+  exr::writeDeep(foreign, stitchPart(2, 3, 0.0f, "scene-b"));
+  const std::string part = dir + "/part.exr";
+  const std::string goodCopy = dir + "/good.copy.exr";
+  const exr::StitchObserver swapAfterOpen = [&](exr::StitchStep step, size_t index) {
+    if (step != exr::StitchStep::kPartOpened || index != 1) return;
+    std::filesystem::copy_file(bottom, goodCopy, std::filesystem::copy_options::overwrite_existing);
+    ASSERT_EQ(std::rename(goodCopy.c_str(), part.c_str()), 0);
+  };
+  std::filesystem::copy_file(foreign, part);
+  EXPECT_EQ(errorOf([&] { exr::stitchParts({top, part}, out, 16, swapAfterOpen); }),
+            "stitch: " + part + ": fingerprint 'scene-b' differs from " + top +
+                "'s 'scene-a' (another scene or other settings)");
+  EXPECT_FALSE(std::filesystem::exists(out));
+  EXPECT_EQ(readFileText(part), readFileText(bottom)) << "the swap happened";
+  ASSERT_NO_THROW(exr::stitchParts({top, part}, out)) << "the file now at the path is a good part";
+
+  // A part whose header the pre-check refuses cannot be swapped in after its open:
+  // the refusal is the open itself, and the observer is never told of it.
+  const std::string hostile = dir + "/hostile.exr";
+  DeepImage withNote = stitchPart(2, 3, 0.0f);
+  withNote.attributes()["note"] = "hello";
+  exr::writeDeep(hostile, withNote, uncompressed());
+  writeFileText(hostile, withHostileNote(readFileText(hostile)));
+  std::vector<size_t> opened;
+  const std::string refusal = errorOf([&] {
+    exr::stitchParts({top, hostile}, dir + "/out2.exr", 16, [&](exr::StitchStep step, size_t index) {
+      if (step == exr::StitchStep::kPartOpened) opened.push_back(index);
+    });
+  });
+  EXPECT_EQ(refusal.rfind(hostile + ": header attribute 'note' (string) declares 2147483647 bytes", 0), 0u) << refusal;
+  EXPECT_EQ(opened, std::vector<size_t>{0});
+  EXPECT_FALSE(std::filesystem::exists(dir + "/out2.exr"));
+}
+
+// Flat parts take the same path: a beauty part swapped after the check is stitched as checked.
+TEST(ExrInput, AFlatStitchPartSwappedAfterTheCheckIsStitchedFromTheCheckedFile) {
+  const std::string dir = scratchDir("stitch_swap_flat");
+  const std::string left = dir + "/left.exr", right = dir + "/right.exr", other = dir + "/other.exr",
+                    out = dir + "/out.exr";
+  FlatImage l(Box2i{0, 0, 0, 0}, Box2i::fromSize(2, 1), {"R"}), r(Box2i{1, 0, 1, 0}, Box2i::fromSize(2, 1), {"R"});
+  l.data = {0.25f};
+  r.data = {0.75f};
+  FlatImage o = r;
+  o.data = {9.0f};
+  exr::writeFlat(left, l);
+  exr::writeFlat(right, r);
+  exr::writeFlat(other, o);
+  exr::stitchParts({left, right}, out, 16, [&](exr::StitchStep step, size_t) {
+    if (step == exr::StitchStep::kPartsChecked) {
+      ASSERT_EQ(std::rename(other.c_str(), right.c_str()), 0);
+    }
+  });
+  EXPECT_EQ(exr::readFlat(right).data, o.data) << "the swap happened";
+  EXPECT_EQ(exr::readFlat(out).data, (std::vector<float>{0.25f, 0.75f}));
+}

@@ -129,6 +129,8 @@ class DeepScanlineWriter {
 class DeepRowReader {
  public:
   explicit DeepRowReader(const std::string& path);
+  /// The same on a file opened and checked already (ExrInput): no second open by name.
+  explicit DeepRowReader(const ExrInput& input);
   ~DeepRowReader();
   DeepRowReader(const DeepRowReader&) = delete;
   DeepRowReader& operator=(const DeepRowReader&) = delete;
@@ -151,6 +153,8 @@ class DeepRowReader {
 class FlatRowReader {
  public:
   explicit FlatRowReader(const std::string& path);
+  /// The same on a file opened and checked already (ExrInput): no second open by name.
+  explicit FlatRowReader(const ExrInput& input);
   ~FlatRowReader();
   FlatRowReader(const FlatRowReader&) = delete;
   FlatRowReader& operator=(const FlatRowReader&) = delete;

@@ -597,11 +597,15 @@ struct DeepRowReader::Impl {
   std::vector<DirectSlice> direct;
 };
 
-DeepRowReader::DeepRowReader(const std::string& path) : impl_(nullptr) {
+DeepRowReader::DeepRowReader(const std::string& path)
+    : DeepRowReader(detail::guarded(path, [&] { return ExrInput(path); })) {}
+
+DeepRowReader::DeepRowReader(const ExrInput& input) : impl_(nullptr) {
+  const std::string& path = input.path();
   auto impl = std::make_unique<Impl>();
   impl->path = path;
   detail::guarded(path, [&] {
-    impl->part = openPart(ExrInput(path), ReadOptions{});
+    impl->part = openPart(input, ReadOptions{});
     impl->info = describe(path, impl->part);
     if (impl->info.partCount != 1 || impl->info.partType != Imf::DEEPSCANLINE)
       throw Error(path + ": not a single-part deep scanline file (" + impl->info.partType + ", " +

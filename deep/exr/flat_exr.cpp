@@ -131,11 +131,15 @@ struct FlatRowReader::Impl {
   std::map<std::string, std::string> attributes;
 };
 
-FlatRowReader::FlatRowReader(const std::string& path) : impl_(nullptr) {
+FlatRowReader::FlatRowReader(const std::string& path)
+    : FlatRowReader(detail::guarded(path, [&] { return ExrInput(path); })) {}
+
+FlatRowReader::FlatRowReader(const ExrInput& input) : impl_(nullptr) {
+  const std::string& path = input.path();
   auto impl = std::make_unique<Impl>();
   impl->path = path;
   detail::guarded(path, [&] {
-    impl->stream = std::make_unique<detail::InputStream>(ExrInput(path));
+    impl->stream = std::make_unique<detail::InputStream>(input);
     impl->file = std::make_unique<Imf::InputFile>(*impl->stream, detail::kExrThreads);
     const Imf::Header& h = impl->file->header();
     if ((h.hasType() && h.type() != Imf::SCANLINEIMAGE) || h.hasTileDescription())

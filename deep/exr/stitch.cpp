@@ -28,11 +28,35 @@ std::string boxText(const Box2i& b) {
 
 [[noreturn]] void refuse(const std::string& part, const std::string& why) { throw Error("stitch: " + part + ": " + why); }
 
+/// The parts, each opened once (ExrInput) when first needed, in order, and the observer told.
+class PartInputs {
+ public:
+  PartInputs(const std::vector<std::string>& paths, const StitchObserver& observer)
+      : paths_(paths), observer_(observer) {}
+  /// Part i's input, opened now if it is the next one; the same input on every later call.
+  const ExrInput& operator[](size_t i) {
+    while (inputs_.size() <= i) {
+      const std::string& path = paths_[inputs_.size()];
+      if (!std::filesystem::is_regular_file(path)) refuse(path, "no such file");
+      inputs_.push_back(detail::guarded(path, [&] { return ExrInput(path); }));
+      notify(StitchStep::kPartOpened, inputs_.size() - 1);
+    }
+    return inputs_[i];
+  }
+  void notify(StitchStep step, size_t index) const {
+    if (observer_) observer_(step, index);
+  }
+
+ private:
+  const std::vector<std::string>& paths_;
+  const StitchObserver& observer_;
+  std::vector<ExrInput> inputs_;
+};
+
 /// True for a deep file, false for a flat one (of the first part of the file).
-bool isDeepFile(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) refuse(path, "no such file");
-  return detail::guarded(path, [&] {
-    detail::InputStream stream{ExrInput(path)};
+bool isDeepFile(const ExrInput& input) {
+  return detail::guarded(input.path(), [&] {
+    detail::InputStream stream{input};
     Imf::MultiPartInputFile file(stream, detail::kExrThreads, true);
     const Imf::Header& h = file.header(0);
     return h.hasType() && Imf::isDeepData(h.type());
@@ -113,23 +137,23 @@ void refuseOutputAmongParts(const std::vector<std::string>& parts, const std::st
 template <class Reader>
 class PartStreams {
  public:
-  PartStreams(const std::vector<std::string>& paths, const std::vector<Box2i>& windows)
-      : paths_(paths), windows_(windows), open_(paths.size()) {}
+  PartStreams(PartInputs& inputs, const std::vector<Box2i>& windows)
+      : inputs_(inputs), windows_(windows), open_(windows.size()) {}
 
   /// Calls visit(reader, window, rowsFrom, rowsTo) for every part crossing rows y0..y1.
   template <class Visit>
   void forBand(int y0, int y1, Visit&& visit) {
-    for (size_t i = 0; i < paths_.size(); ++i) {
+    for (size_t i = 0; i < windows_.size(); ++i) {
       const Box2i& w = windows_[i];
       if (w.maxY < y0 || w.minY > y1) continue;
-      if (!open_[i]) open_[i] = std::make_unique<Reader>(paths_[i]);
+      if (!open_[i]) open_[i] = std::make_unique<Reader>(inputs_[i]);
       visit(*open_[i], w, std::max(y0, w.minY), std::min(y1, w.maxY));
       if (w.maxY <= y1) open_[i].reset();
     }
   }
 
  private:
-  const std::vector<std::string>& paths_;
+  PartInputs& inputs_;  ///< the parts as opened and checked
   const std::vector<Box2i>& windows_;
   std::vector<std::unique_ptr<Reader>> open_;
 };
@@ -165,11 +189,12 @@ void copyDeepPiece(const DeepImage& piece, DeepImage& band) {
     }
 }
 
-void checkDeepParts(const std::vector<std::string>& parts, std::vector<Box2i>& windows, DeepRowReader& first) {
+void checkDeepParts(const std::vector<std::string>& parts, PartInputs& inputs, std::vector<Box2i>& windows,
+                    DeepRowReader& first) {
   const DeepFileInfo& f = first.info();
   for (size_t i = 0; i < parts.size(); ++i) {
-    if (!isDeepFile(parts[i])) refuse(parts[i], "is a flat image, " + parts[0] + " is deep");
-    DeepRowReader r(parts[i]);
+    if (!isDeepFile(inputs[i])) refuse(parts[i], "is a flat image, " + parts[0] + " is deep");
+    DeepRowReader r(inputs[i]);
     const DeepFileInfo& info = r.info();
     if (info.displayWindow != f.displayWindow)
       refuse(parts[i], "display window " + boxText(info.displayWindow) + " differs from " + parts[0] + "'s " +
@@ -186,12 +211,14 @@ void checkDeepParts(const std::vector<std::string>& parts, std::vector<Box2i>& w
   }
 }
 
-StitchSummary stitchDeep(const std::vector<std::string>& parts, const std::string& out, int bandRows) {
+StitchSummary stitchDeep(const std::vector<std::string>& parts, PartInputs& inputs, const std::string& out,
+                         int bandRows) {
   std::vector<Box2i> windows;
-  std::unique_ptr<DeepRowReader> first = std::make_unique<DeepRowReader>(parts[0]);
-  checkDeepParts(parts, windows, *first);
+  std::unique_ptr<DeepRowReader> first = std::make_unique<DeepRowReader>(inputs[0]);
+  checkDeepParts(parts, inputs, windows, *first);
   const Box2i display = first->info().displayWindow;
   checkTiling(parts, windows, display);
+  inputs.notify(StitchStep::kPartsChecked, parts.size());
   const WriteOptions wo = deepWriteOptions(parts[0], first->info(), first->stringAttributes());
   const ChannelLayout layout = first->layout();
   DeepScanlineWriter writer(out, display, display, layout, wo, !first->info().deepImageState.empty(), first->idManifest());
@@ -199,7 +226,7 @@ StitchSummary stitchDeep(const std::vector<std::string>& parts, const std::strin
   StitchSummary summary;
   summary.parts = parts.size();
   summary.displayWindow = display;
-  PartStreams<DeepRowReader> streams(parts, windows);
+  PartStreams<DeepRowReader> streams(inputs, windows);
   for (int y0 = display.minY; y0 <= display.maxY; y0 += bandRows) {
     const int y1 = std::min(display.maxY, y0 + bandRows - 1);
     std::vector<DeepImage> pieces;
@@ -220,15 +247,16 @@ StitchSummary stitchDeep(const std::vector<std::string>& parts, const std::strin
   return summary;
 }
 
-StitchSummary stitchFlat(const std::vector<std::string>& parts, const std::string& out, int bandRows) {
+StitchSummary stitchFlat(const std::vector<std::string>& parts, PartInputs& inputs, const std::string& out,
+                         int bandRows) {
   std::vector<Box2i> windows;
-  FlatRowReader first(parts[0]);
+  FlatRowReader first(inputs[0]);
   Compression compression = Compression::kZips;
   if (!compressionFromName(first.compression(), compression))
     refuse(parts[0], "compression " + first.compression() + " is not one deepref writes (none, rle, zips, zip)");
   for (size_t i = 0; i < parts.size(); ++i) {
-    if (isDeepFile(parts[i])) refuse(parts[i], "is a deep image, " + parts[0] + " is flat");
-    FlatRowReader r(parts[i]);
+    if (isDeepFile(inputs[i])) refuse(parts[i], "is a deep image, " + parts[0] + " is flat");
+    FlatRowReader r(inputs[i]);
     if (r.displayWindow() != first.displayWindow())
       refuse(parts[i], "display window " + boxText(r.displayWindow()) + " differs from " + parts[0] + "'s " +
                            boxText(first.displayWindow()) + " (another image size)");
@@ -241,9 +269,10 @@ StitchSummary stitchFlat(const std::vector<std::string>& parts, const std::strin
   }
   const Box2i display = first.displayWindow();
   checkTiling(parts, windows, display);
+  inputs.notify(StitchStep::kPartsChecked, parts.size());
   FlatRowWriter writer(out, display, display, first.channels(), compression, first.stringAttributes());
   const size_t nc = first.channels().size();
-  PartStreams<FlatRowReader> streams(parts, windows);
+  PartStreams<FlatRowReader> streams(inputs, windows);
   for (int y0 = display.minY; y0 <= display.maxY; y0 += bandRows) {
     const int y1 = std::min(display.maxY, y0 + bandRows - 1);
     FlatImage band(Box2i{display.minX, y0, display.maxX, y1}, display, first.channels());
@@ -265,11 +294,14 @@ StitchSummary stitchFlat(const std::vector<std::string>& parts, const std::strin
 
 }  // namespace
 
-StitchSummary stitchParts(const std::vector<std::string>& parts, const std::string& outPath, int bandRows) {
+StitchSummary stitchParts(const std::vector<std::string>& parts, const std::string& outPath, int bandRows,
+                          const StitchObserver& observer) {
   if (parts.empty()) throw Error("stitch: no parts given");
   if (bandRows < 1) throw Error("stitch: band of " + std::to_string(bandRows) + " rows");
   refuseOutputAmongParts(parts, outPath);
-  return isDeepFile(parts[0]) ? stitchDeep(parts, outPath, bandRows) : stitchFlat(parts, outPath, bandRows);
+  PartInputs inputs(parts, observer);
+  return isDeepFile(inputs[0]) ? stitchDeep(parts, inputs, outPath, bandRows)
+                               : stitchFlat(parts, inputs, outPath, bandRows);
 }
 
 }  // namespace deepref::deep::exr

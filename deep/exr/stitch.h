@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,16 @@ struct StitchSummary {
   uint64_t samples = 0;    ///< deep samples written (deep parts)
 };
 
+/// The steps of stitchParts an observer is told of. Every part is opened once
+/// (an ExrInput: one descriptor, its header checked and pinned) just before it
+/// is checked, and that one input serves every later step (its kind, its
+/// header against the first part's, its rows); the path is never opened again.
+enum class StitchStep {
+  kPartOpened,    ///< part `index` is opened, not yet checked
+  kPartsChecked,  ///< every part is checked (index = parts.size()); the output is not yet begun
+};
+using StitchObserver = std::function<void(StitchStep step, size_t index)>;
+
 /// Stitches `parts` (all deep scanline, or all flat scanline) into `outPath`.
 /// Throws deepref::Error, one line naming the part, for a part that is
 /// unreadable, truncated or damaged, of another kind, size, channel set,
@@ -31,6 +42,9 @@ struct StitchSummary {
 /// settings), outside the display window or overlapping another part, and
 /// for pixels no part covers; nothing is left at `outPath` then.
 /// `bandRows` rows are assembled at a time.
-StitchSummary stitchParts(const std::vector<std::string>& parts, const std::string& outPath, int bandRows = 16);
+/// `observer` (may be empty) is called after each step; whatever happens to the
+/// parts' paths from then on, the files opened are the ones checked and stitched.
+StitchSummary stitchParts(const std::vector<std::string>& parts, const std::string& outPath, int bandRows = 16,
+                          const StitchObserver& observer = {});
 
 }  // namespace deepref::deep::exr
