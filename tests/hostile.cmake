@@ -19,3 +19,5 @@ deepref_test(hostile_vdb_test SOURCES hostile_vdb_test.cpp LIBS deepref_common L
 # The VDB pre-check on valid files (renderer/volume/openvdb/vdb_precheck.h): every makevdb kind,
 # compression, half floats and an instanced grid load, node counts and the memory estimate.
 deepref_test(vdb_precheck_test SOURCES vdb_precheck_test.cpp LIBS deepref_volume deepref_volume_openvdb deepref_common LABEL unit)
+# Attribute values with lengths inside (stringvector, idManifest): hand-built hostile headers, valid ones by OpenEXR's API.
+deepref_test(hostile_exr_attributes_test SOURCES hostile_exr_attributes_test.cpp LIBS deepref_exr LABEL unit)

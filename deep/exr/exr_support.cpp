@@ -286,6 +286,12 @@ class HeaderScanner {
     v = int32_t(uint32_t(b[0]) | uint32_t(b[1]) << 8 | uint32_t(b[2]) << 16 | uint32_t(b[3]) << 24);
     return true;
   }
+  bool uint64(uint64_t& v) {
+    int32_t lo = 0, hi = 0;
+    if (!int32(lo) || !int32(hi)) return false;
+    v = uint64_t(uint32_t(lo)) | uint64_t(uint32_t(hi)) << 32;
+    return true;
+  }
   bool byte(unsigned char& v) {
     char c = 0;
     if (!get(c)) return false;
@@ -378,6 +384,32 @@ void checkPreview(const std::string& path, HeaderScanner& s, const std::string& 
   if (!s.skip(uint64_t(size) - 8)) throw Error(what + " is cut short by the end of the file");
 }
 
+/// Most bytes a zlib stream of n bytes inflates to: deflate codes a 258-byte match in at
+/// least one bit, so about 1032 times its size (plus a little for a tiny stream).
+uint64_t mostInflatedBytes(uint64_t n) { return n * 1032 + 1024; }
+
+/// An "idmanifest" attribute as OpenEXR 3.1 reads it (ImfIDManifestAttribute.cpp, with
+/// CompressedIDManifest::_uncompressedDataSize a size_t): the uncompressed size as 8
+/// bytes, then size - 4 bytes of zlib stream, so it reads 4 bytes past the declared
+/// value, the start of the next attribute's name ("line" of the "lineOrder" that
+/// follows in every file OpenEXR writes, which leaves an attribute "Order"). The scan
+/// follows it there, so it reads the rest of the header where OpenEXR does. The
+/// uncompressed size is allocated when the manifest is read (IDManifest's constructor):
+/// refused beyond what the stored bytes can inflate to, or over the memory budget. A
+/// size under 4 is OpenEXR's own line ("Invalid size field reading idmanifest attribute").
+bool checkIdManifest(const std::string& path, HeaderScanner& s, const std::string& name, int32_t size) {
+  if (size < 4) return s.skip(uint64_t(size));
+  const std::string what = path + ": header attribute " + quotedName(name) + " (idmanifest)";
+  uint64_t declared = 0;
+  if (!s.uint64(declared)) return false;
+  const uint64_t stored = uint64_t(size) - 4;  // what OpenEXR reads as the zlib stream
+  if (declared > mostInflatedBytes(stored))
+    throw Error(what + " declares " + std::to_string(declared) + " bytes uncompressed, more than its " +
+                std::to_string(stored) + " stored bytes can inflate to");
+  checkMemoryBudget(what + ": its uncompressed manifest of " + std::to_string(declared) + " bytes", declared);
+  return s.skip(stored);
+}
+
 /// One header's attributes; false when the scan cannot go on (left to OpenEXR).
 bool scanHeader(const std::string& path, HeaderScanner& s, size_t maxName) {
   std::string name, type;
@@ -411,6 +443,10 @@ bool scanHeader(const std::string& path, HeaderScanner& s, size_t maxName) {
       continue;
     }
     checkFixedSize(path, name, type, size);
+    if (type == "idmanifest") {
+      if (!checkIdManifest(path, s, name, size)) return false;
+      continue;
+    }
     if (type == "preview") {
       checkPreview(path, s, name, size);
       continue;

@@ -1,0 +1,279 @@
+// Header attributes whose values hold lengths of their own (docs/robustness.md,
+// "The header pre-check"): a stringvector (int32 length, then the bytes, per
+// string) and the compressed idManifest (int32 uncompressed size, then a zlib
+// stream of version, string table, mapping and channel groups, lengths as
+// variable-length integers). Each hostile header is assembled here from the
+// OpenEXR file layout; the zlib stream of a crafted manifest comes from
+// Python's zlib (/usr/bin/python3), an encoder independent of the product. Valid
+// attributes are written by OpenEXR's own API and must still read.
+#include <gtest/gtest.h>
+
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfStringVectorAttribute.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "common/error.h"
+#include "common/memory_budget.h"
+#include "deep/exr/deep_exr.h"
+#include "tests/test_support.h"
+
+namespace {
+
+namespace exr = deepref::deep::exr;
+using deepref::Error;
+using deepref::deep::Box2i;
+using deepref::deep::DeepImage;
+using deepref::deep::DeepSample;
+using deepref::testing::readFileText;
+using deepref::testing::scratchDir;
+using deepref::testing::writeFileText;
+
+std::string errorOf(const std::function<void()>& body) {
+  try {
+    body();
+  } catch (const Error& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("not a deepref::Error: ") + e.what();
+  }
+  return "(no error)";
+}
+
+std::string int32Bytes(int32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); }
+
+/// name\0 type\0 int32 size, value: one header attribute as the file stores it.
+std::string attribute(const std::string& name, const std::string& type, const std::string& value) {
+  return name + std::string(1, '\0') + type + std::string(1, '\0') + int32Bytes(int32_t(value.size())) + value;
+}
+
+/// The bytes of a valid 1x1 deep file with one sample, written by deepref (OpenEXR's writer).
+std::string validDeepFileBytes(const std::string& dir) {
+  DeepSample d;
+  d.z = d.zBack = 1.0f;
+  exr::writeDeep(dir + "/ok.exr", DeepImage::fromPixels(Box2i::fromSize(1, 1), {{d}}));
+  return readFileText(dir + "/ok.exr");
+}
+
+/// `extra` inserted into a valid 1x1 deep file's header (single part, one chunk) just
+/// before the attribute named `before` (OpenEXR writes them sorted: an idManifest comes
+/// before lineOrder), its one chunk offset moved by the bytes inserted; written to DIR/NAME.
+std::string withAttribute(const std::string& dir, const std::string& name, const std::string& extra,
+                          const std::string& before = "lineOrder") {
+  std::string bytes = validDeepFileBytes(dir);
+  size_t at = 8, insertAt = 0;  // magic, version; then name\0 type\0 int32 size value ... up to a NUL
+  while (bytes.at(at) != '\0') {
+    const size_t nameEnd = bytes.find('\0', at), typeEnd = bytes.find('\0', nameEnd + 1);
+    if (bytes.compare(at, nameEnd - at, before) == 0) insertAt = at;
+    int32_t size = 0;
+    std::memcpy(&size, bytes.data() + typeEnd + 1, 4);
+    at = typeEnd + 5 + size_t(size);
+  }
+  EXPECT_NE(insertAt, 0u) << before;
+  uint64_t offset = 0;  // the offset table (one entry) right after the header's NUL
+  std::memcpy(&offset, bytes.data() + at + 1, 8);
+  offset += extra.size();
+  bytes.replace(at + 1, 8, reinterpret_cast<const char*>(&offset), 8);
+  const std::string path = dir + "/" + name;
+  writeFileText(path, bytes.substr(0, insertAt) + extra + bytes.substr(insertAt));
+  return path;
+}
+
+/// zlib's compress() of `raw`, as Python's zlib module makes it (an encoder independent of deepref).
+std::string zlibCompress(const std::string& dir, const std::string& raw) {
+  const std::string in = dir + "/raw.bin", out = dir + "/z.bin";
+  writeFileText(in, raw);
+  const std::string cmd = "/usr/bin/python3 -c 'import sys, zlib; open(sys.argv[2], \"wb\").write(zlib.compress("
+                          "open(sys.argv[1], \"rb\").read()))' " + in + " " + out;
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  return readFileText(out);
+}
+
+std::string varint(uint64_t v) {
+  std::string s;
+  do {
+    unsigned char b = v & 127;
+    v >>= 7;
+    if (v) b |= 128;
+    s += char(b);
+  } while (v);
+  return s;
+}
+
+/// A string list of an ID manifest: int32 count, the lengths as variable-length integers, the strings.
+/// `lengths` overrides the stored lengths (a lying one) when not empty.
+std::string stringList(const std::vector<std::string>& strings, const std::vector<uint64_t>& lengths = {}) {
+  std::string s = int32Bytes(int32_t(strings.size()));
+  for (size_t i = 0; i < strings.size(); ++i) s += varint(lengths.empty() ? strings[i].size() : lengths[i]);
+  for (const std::string& t : strings) s += t;
+  return s;
+}
+
+/// An uncompressed ID manifest (OpenEXR's IDManifest::serialize layout, version 0): the string
+/// table `table` (with `tableLengths` as its stored lengths), one mapping run over it, and one
+/// channel group "object" (component "object", lifetime frame, hash "none", encoding "id",
+/// 32-bit ids) mapping id 5 to string 0.
+std::string rawManifest(const std::vector<std::string>& table, const std::vector<uint64_t>& tableLengths = {}) {
+  std::string m = int32Bytes(0) + stringList(table, tableLengths);
+  m += int32Bytes(1) + int32Bytes(0) + int32Bytes(int32_t(table.size()) - 1);  // one run: 0..n-1
+  m += int32Bytes(1);                                                         // one channel group
+  m += stringList({"object"}) + stringList({"object"}) + std::string(1, '\1');
+  m += int32Bytes(4) + "none" + int32Bytes(2) + "id";
+  m += std::string(1, '\1') + int32Bytes(1) + int32Bytes(5) + varint(0);
+  return m;
+}
+
+/// The idManifest attribute of `raw` as OpenEXR 3.1 stores it (CompressedIDManifest: its size_t
+/// uncompressed size as 8 bytes, then the zlib stream); `declared` replaces the real size.
+std::string manifestAttribute(const std::string& dir, const std::string& raw,
+                              std::optional<uint64_t> declared = std::nullopt) {
+  const uint64_t size = declared.value_or(raw.size());
+  return attribute("idManifest", "idmanifest",
+                   std::string(reinterpret_cast<const char*>(&size), 8) + zlibCompress(dir, raw));
+}
+
+}  // namespace
+
+/// OpenEXR's line for a file its header parse refuses, as the readers pass it on.
+std::string openExrRefusal(const std::string& path, const std::string& what) {
+  return path + ": Cannot read image file \"" + path + "\". " + what;
+}
+
+// OpenEXR 3.1 guards a stringvector's lengths itself (StringVectorAttribute::readValueFrom:
+// each length must be 0..what is left of the declared size), so the pre-check adds nothing:
+// a length past the value, a negative one, and a value ending inside a length field are
+// OpenEXR's one line through every reader, before it allocates.
+TEST(ExrAttributes, AStringVectorWithALyingLengthIsOpenExrsOwnOneLine) {
+  const std::string dir = scratchDir("sv_lying");
+  struct Case { std::string name, value; };
+  for (const Case& c : {Case{"past.exr", int32Bytes(3) + "abc" + int32Bytes(1000) + "xyz"},
+                        Case{"negative.exr", int32Bytes(-5) + "abcd"},
+                        Case{"cut.exr", int32Bytes(3) + "abc" + "xy"}}) {
+    SCOPED_TRACE(c.name);
+    const std::string path = withAttribute(dir, c.name, attribute("names", "stringvector", c.value));
+    const std::string line = openExrRefusal(path, "Invalid size field reading stringvector attribute");
+    EXPECT_EQ(errorOf([&] { exr::readDeep(path); }), line);
+    EXPECT_EQ(errorOf([&] { exr::readDeepInfo(path); }), line);
+    EXPECT_EQ(errorOf([&] { exr::DeepRowReader r(path); }), line);
+  }
+}
+
+// Valid stringvectors still read: one in a deep header (lengths as the layout gives them),
+// and one OpenEXR's own writer put in a flat file.
+TEST(ExrAttributes, ValidStringVectorsStillRead) {
+  const std::string dir = scratchDir("sv_valid");
+  const std::string value = int32Bytes(1) + "a" + int32Bytes(2) + "bc" + int32Bytes(0);
+  const std::string deep = withAttribute(dir, "deep.exr", attribute("names", "stringvector", value));
+  EXPECT_EQ(exr::readDeepInfo(deep).attributes.at("names"), "\"a\", \"bc\", \"\"");
+  EXPECT_EQ(exr::readDeep(deep).sampleCounts(), std::vector<uint32_t>{1});
+
+  const std::string flat = dir + "/flat.exr";
+  {
+    Imf::Header header(2, 1);
+    header.channels().insert("R", Imf::Channel(Imf::FLOAT));
+    header.insert("names", Imf::StringVectorAttribute({"first", "", "third one"}));
+    Imf::OutputFile out(flat.c_str(), header);
+    float pixels[2] = {0.5f, 2.0f};
+    Imf::FrameBuffer fb;
+    fb.insert("R", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(pixels), sizeof(float), 2 * sizeof(float)));
+    out.setFrameBuffer(fb);
+    out.writePixels(1);
+  }
+  EXPECT_EQ(exr::readFlat(flat).data, (std::vector<float>{0.5f, 2.0f}));
+  exr::FlatRowReader reader(flat);
+  EXPECT_EQ(reader.readRows(0, 0).data, (std::vector<float>{0.5f, 2.0f}));
+}
+
+// An ID manifest written by OpenEXR's own API (writeDeep: Imf::CompressedIDManifest) reads back.
+// OpenEXR 3.1 reads that attribute 4 bytes past its declared size (an 8-byte uncompressed size,
+// then size - 4 bytes), into the next attribute's name: the "lineOrder" after it reads as an
+// attribute "Order" as well. This pins that behaviour, which the pre-check follows: should an
+// OpenEXR update read the attribute by its size, this fails, and the pre-check must stop following it.
+TEST(ExrAttributes, AnIdManifestWrittenByOpenExrStillReads) {
+  const std::string dir = scratchDir("manifest_valid");
+  DeepSample d;
+  d.z = d.zBack = 1.0f;
+  deepref::deep::ChannelLayout layout;
+  layout.idChannels = {"object"};
+  DeepImage image = DeepImage::fromPixels(Box2i::fromSize(1, 1), {{d}}, layout);
+  image.idManifest()["object"][5] = "alpha";
+  image.idManifest()["object"][9] = "beta";
+  exr::writeDeep(dir + "/api.exr", image);
+  const DeepImage read = exr::readDeep(dir + "/api.exr");
+  EXPECT_EQ(read.idManifest().at("object"), (std::map<uint32_t, std::string>{{5, "alpha"}, {9, "beta"}}));
+  const exr::DeepFileInfo info = exr::readDeepInfo(dir + "/api.exr");
+  EXPECT_EQ(info.attributes.at("Order"), "increasing_y");
+
+  // The same manifest assembled here from the layout and compressed by Python's zlib.
+  const std::string path = withAttribute(dir, "built.exr", manifestAttribute(dir, rawManifest({"alpha"})));
+  EXPECT_EQ(exr::readDeep(path).idManifest().at("object"), (std::map<uint32_t, std::string>{{5, "alpha"}}));
+}
+
+// Inside the manifest, OpenEXR 3.1 holds each string's length to the end of the inflated
+// bytes (readStringList: "IDManifest too small for string") and inflates into exactly the
+// declared size, so a lying string length is its one line, when the manifest is read.
+TEST(ExrAttributes, AnIdManifestWithALyingStringLengthIsOpenExrsOwnOneLine) {
+  const std::string dir = scratchDir("manifest_lying");
+  const std::string path = withAttribute(dir, "lying.exr", manifestAttribute(dir, rawManifest({"alpha"}, {200})));
+  EXPECT_EQ(errorOf([&] { exr::readDeep(path); }), path + ": IDManifest too small for string");
+  EXPECT_EQ(errorOf([&] { exr::DeepRowReader r(path); }), path + ": IDManifest too small for string");
+  const std::string tiny = withAttribute(dir, "tiny.exr", attribute("idManifest", "idmanifest", "ab"));
+  EXPECT_EQ(errorOf([&] { exr::readDeep(tiny); }), openExrRefusal(tiny, "Invalid size field reading idmanifest attribute"));
+}
+
+// The uncompressed size OpenEXR allocates before inflating (8 bytes, a size_t) is held by the
+// pre-check to what the stored zlib bytes can inflate to, and to the memory budget.
+TEST(ExrAttributes, AnIdManifestDeclaringMoreThanItCanHoldIsRefused) {
+  const std::string dir = scratchDir("manifest_huge");
+  const std::string raw = rawManifest({"alpha"});
+  const std::string z = zlibCompress(dir, raw);
+  const uint64_t stored = z.size() + 4;  // OpenEXR reads size - 4 bytes after the 8-byte size
+  for (uint64_t declared : {uint64_t(0x7fffffff), uint64_t(1) << 62, ~uint64_t(0)}) {
+    const std::string path = withAttribute(dir, "huge.exr", manifestAttribute(dir, raw, declared));
+    const std::string line = path + ": header attribute 'idManifest' (idmanifest) declares " + std::to_string(declared) +
+                             " bytes uncompressed, more than its " + std::to_string(stored) +
+                             " stored bytes can inflate to";
+    EXPECT_EQ(errorOf([&] { exr::readDeep(path); }), line);
+    EXPECT_EQ(errorOf([&] { exr::readDeepInfo(path); }), line);
+  }
+  // Within what its stored bytes (1.6 KB of zlib) can hold, but over a 1 MiB budget.
+  std::string filler;
+  for (int i = 0; filler.size() < 3000; ++i) filler += std::to_string(i * 7919u % 100003u);
+  const std::string big = rawManifest({filler});
+  const std::string path = withAttribute(dir, "budget.exr", manifestAttribute(dir, big, 1200000));
+  const uint64_t previous = deepref::memoryBudget();
+  deepref::setMemoryBudget(uint64_t(1) << 20, false);
+  const std::string refusal = errorOf([&] { exr::readDeep(path); });
+  deepref::setMemoryBudget(previous, false);
+  EXPECT_EQ(refusal.rfind(path + ": header attribute 'idManifest' (idmanifest): its uncompressed manifest of 1200000 "
+                                 "bytes needs 1.1 MiB, more than the memory budget of 1.0 MiB", 0),
+            0u)
+      << refusal;
+}
+
+// After an idManifest the pre-check reads the header where OpenEXR 3.1 does (4 bytes on):
+// an attribute "abc" (type "evil") there hides, from a scan by declared sizes, the attribute
+// OpenEXR reads 4 bytes in, "evil" of type "x" declaring 2147418113 bytes (an opaque value
+// OpenEXR would allocate). The pre-check sees what OpenEXR sees and refuses it.
+TEST(ExrAttributes, TheHeaderAfterAnIdManifestIsCheckedWhereOpenExrReadsIt) {
+  const std::string dir = scratchDir("manifest_shift");
+  std::string hidden = std::string("abc\0evil\0", 9) + std::string("\x78\x00\x01\x00", 4);  // size 65656
+  std::string value = std::string("\xff\x7f", 2) + std::string(65656 - 2, 'v');
+  const std::string path = withAttribute(
+      dir, "shift.exr", manifestAttribute(dir, rawManifest({"alpha"})) + hidden + value);
+  const uint64_t fileSize = std::filesystem::file_size(path);
+  const std::string refusal = errorOf([&] { exr::readDeepInfo(path); });
+  EXPECT_EQ(refusal.rfind(path + ": header attribute 'evil' (x) declares 2147418113 bytes, but only ", 0), 0u)
+      << refusal << " (file of " << fileSize << " bytes)";
+}
