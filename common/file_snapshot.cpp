@@ -60,6 +60,21 @@ uint64_t copyAll(int in, int out, const std::string& what) {
 
 }  // namespace
 
+void checkRegularInputFile(const std::string& path, const std::string& what) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    if (errno == ENOENT || errno == ENOTDIR) throw Error(what + ": no such file");
+    throw Error(what + ": cannot open the file (" + reason(errno) + ")");
+  }
+  if (S_ISREG(st.st_mode)) return;
+  if (S_ISDIR(st.st_mode)) throw Error(what + ": is a directory, not a file");
+  const char* kind = S_ISFIFO(st.st_mode)                         ? "a FIFO"
+                     : S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode) ? "a device"
+                     : S_ISSOCK(st.st_mode)                       ? "a socket"
+                                                                  : nullptr;
+  throw Error(what + (kind ? ": is " + std::string(kind) + ", not a regular file" : ": not a regular file"));
+}
+
 FileSnapshot::FileSnapshot(const std::string& path, const std::string& what) : originalPath_(path) {
   FdGuard in{::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOCTTY | O_NONBLOCK)};
   if (in.fd < 0) throw Error(what + ": cannot open the file (" + reason(errno) + ")");

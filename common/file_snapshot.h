@@ -16,6 +16,13 @@
 
 namespace deepref {
 
+/// Refuses, with one line starting with `what`, an input path that is not a regular file,
+/// without opening it (so a FIFO never blocks the reader): "no such file", "is a directory,
+/// not a file", "is a FIFO, not a regular file" (or a device, a socket). For inputs that are
+/// then read by name with streams (the render's glTF and settings files); a path that turns
+/// into a FIFO between this check and the open is a local hostile swap it does not cover.
+void checkRegularInputFile(const std::string& path, const std::string& what);
+
 class FileSnapshot {
  public:
   /// Copies the regular file `path`. Its size is held to the memory budget

@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/file_snapshot.h"
 #include "common/memory_budget.h"
 #include "deep/fragment.h"
 #include "deep/sample.h"
@@ -59,7 +60,7 @@ float real(const std::optional<double>& value, const RealLimit& limit, const cha
 
 /// The settings file, or defaults naming the glTF file.
 RenderSettings readInput(const std::string& input) {
-  if (!std::filesystem::exists(input)) throw Error(input + ": no such file");
+  checkRegularInputFile(input, input);  // missing, a directory or a FIFO: one line, nothing opened
   RenderSettings settings;
   if (endsWith(input, ".json")) {
     settings = loadRenderSettings(input);

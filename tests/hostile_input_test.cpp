@@ -103,6 +103,30 @@ std::vector<std::string> render(const std::string& input, const std::string& dir
 
 }  // namespace
 
+// A scene or settings file that is a FIFO (opening it would block until a writer
+// came), a directory, or a settings file naming a FIFO as its scene: one line, before
+// anything is opened. Should a regression block, a writer opens each FIFO after 20 s
+// so the test fails on its line instead of hanging.
+TEST(HostileScene, AFifoOrADirectoryAsTheSceneIsOneLineWithoutBlocking) {
+  const std::string dir = scratchDir("fifo_scene");
+  const std::string gltf = dir + "/in.gltf", json = dir + "/in.json", folder = dir + "/folder.gltf";
+  ASSERT_EQ(::mkfifo(gltf.c_str(), 0600), 0);
+  ASSERT_EQ(::mkfifo(json.c_str(), 0600), 0);
+  fs::create_directory(folder);
+  writeText(dir + "/names_fifo.json", R"({"scene": "in.gltf"})");
+  for (const std::string& fifo : {gltf, json})
+    std::thread([fifo] {
+      std::this_thread::sleep_for(std::chrono::seconds(20));
+      const int fd = ::open(fifo.c_str(), O_WRONLY | O_NONBLOCK);
+      if (fd >= 0) ::close(fd);
+    }).detach();
+  expectRefused(dir, render(gltf, dir), {gltf + ": is a FIFO, not a regular file"});
+  expectRefused(dir, render(json, dir), {json + ": is a FIFO, not a regular file"});
+  expectRefused(dir, render(folder, dir), {folder + ": is a directory, not a file"});
+  expectRefused(dir, render(dir + "/names_fifo.json", dir), {gltf + ": is a FIFO, not a regular file"});
+  expectRefused(dir, render(dir + "/none.gltf", dir), {dir + "/none.gltf: no such file"});
+}
+
 TEST(HostileScene, ValidTriangleRenders) {  // the base the reproducers below damage
   const std::string dir = scratchDir("triangle");
   const Outcome o = run(dir, render(writeTriangle(dir, 0.0, 0), dir));

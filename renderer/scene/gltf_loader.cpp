@@ -18,6 +18,7 @@
 #include <glm/gtc/type_ptr.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/file_snapshot.h"
 #include "common/memory_budget.h"
 #include "renderer/scene/gltf_context.h"
 #include "renderer/scene/render_limits.h"
@@ -589,6 +590,7 @@ bool isSupportedGltfExtension(const std::string& name) {
 Scene loadGltf(const std::string& path) { return loadGltf(path, GltfLoadOptions{}); }
 
 Scene loadGltf(const std::string& path, const GltfLoadOptions& options) {
+  checkRegularInputFile(path, path);  // a settings file's scene may name a FIFO or a directory
   std::ifstream probe(path, std::ios::binary);
   if (!probe) throw Error(path + ": cannot open file");
   char magic[4] = {0, 0, 0, 0};
