@@ -48,7 +48,7 @@ TEST(GltfLoaderErrors, ValidTriangleLoads) {
 
 TEST(GltfLoaderErrors, RejectsBadJson) { expectError("bad_json.gltf", "bad_json.gltf"); }
 
-TEST(GltfLoaderErrors, RejectsMissingFile) { expectError("no_such_file.gltf", "cannot open"); }
+TEST(GltfLoaderErrors, RejectsMissingFile) { expectError("no_such_file.gltf", "no_such_file.gltf: no such file"); }
 
 TEST(GltfLoaderErrors, RejectsMissingBufferFile) { expectError("missing_buffer.gltf", "missing_triangle.bin"); }
 
