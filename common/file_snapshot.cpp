@@ -60,6 +60,15 @@ uint64_t copyAll(int in, int out, const std::string& what) {
 
 }  // namespace
 
+std::string notRegularFileText(unsigned mode) {
+  const char* kind = S_ISFIFO(mode)   ? "a FIFO"
+                     : S_ISCHR(mode)  ? "a character device"
+                     : S_ISBLK(mode)  ? "a block device"
+                     : S_ISSOCK(mode) ? "a socket"
+                                      : nullptr;
+  return kind ? "is " + std::string(kind) + ", not a regular file" : "not a regular file";
+}
+
 void checkRegularInputFile(const std::string& path, const std::string& what) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) {
@@ -68,11 +77,7 @@ void checkRegularInputFile(const std::string& path, const std::string& what) {
   }
   if (S_ISREG(st.st_mode)) return;
   if (S_ISDIR(st.st_mode)) throw Error(what + ": is a directory, not a file");
-  const char* kind = S_ISFIFO(st.st_mode)                         ? "a FIFO"
-                     : S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode) ? "a device"
-                     : S_ISSOCK(st.st_mode)                       ? "a socket"
-                                                                  : nullptr;
-  throw Error(what + (kind ? ": is " + std::string(kind) + ", not a regular file" : ": not a regular file"));
+  throw Error(what + ": " + notRegularFileText(st.st_mode));
 }
 
 FileSnapshot::FileSnapshot(const std::string& path, const std::string& what) : originalPath_(path) {

@@ -16,9 +16,14 @@
 
 namespace deepref {
 
+/// The words refusing a file of type `mode` (a stat st_mode) that is neither a regular file
+/// nor a directory: "is a FIFO, not a regular file" (a character device, a block device, a
+/// socket), else "not a regular file". Shared by every reader that refuses such inputs.
+std::string notRegularFileText(unsigned mode);
+
 /// Refuses, with one line starting with `what`, an input path that is not a regular file,
 /// without opening it (so a FIFO never blocks the reader): "no such file", "is a directory,
-/// not a file", "is a FIFO, not a regular file" (or a device, a socket). For inputs that are
+/// not a file", "is a FIFO, not a regular file" (or a device, a socket: notRegularFileText). For inputs that are
 /// then read by name with streams (the render's glTF and settings files); a path that turns
 /// into a FIFO between this check and the open is a local hostile swap it does not cover.
 void checkRegularInputFile(const std::string& path, const std::string& what);

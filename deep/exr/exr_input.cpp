@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "common/error.h"
+#include "common/file_snapshot.h"
 #include "deep/exr/exr_support.h"
 
 namespace deepref::deep::exr {
@@ -36,14 +37,6 @@ namespace {
 /// directory."), so the readers' lines are what they were when OpenEXR opened files by name.
 [[noreturn]] void refuseAsOpenExr(const std::string& path, int error) {
   throw Error(path + ": Cannot read image file \"" + path + "\". " + std::strerror(error) + ".");
-}
-
-const char* kindOf(mode_t mode) {
-  if (S_ISFIFO(mode)) return "a FIFO";
-  if (S_ISCHR(mode)) return "a character device";
-  if (S_ISBLK(mode)) return "a block device";
-  if (S_ISSOCK(mode)) return "a socket";
-  return nullptr;
 }
 
 /// Reads up to n bytes at `at`; returns how many (0 at the end of the file), or -1 with errno set.
@@ -73,10 +66,7 @@ ExrInput::ExrInput(const std::string& path) {
   struct stat st {};
   if (::fstat(state->fd, &st) != 0) refuseAsOpenExr(path, errno);
   if (S_ISDIR(st.st_mode)) refuseAsOpenExr(path, EISDIR);
-  if (!S_ISREG(st.st_mode)) {
-    const char* kind = kindOf(st.st_mode);
-    throw Error(path + (kind ? ": is " + std::string(kind) + ", not a regular file" : ": not a regular file"));
-  }
+  if (!S_ISREG(st.st_mode)) throw Error(path + ": " + notRegularFileText(st.st_mode));
   state->size = uint64_t(st.st_size);
   detail::HeaderBytes header(state->fd, state->size, path);
   detail::checkHeaderSizes(path, header);
