@@ -205,7 +205,7 @@ deep::Box2i chooseRegion(const RenderOverrides& o, int width, int height) {
 /// The fnv1a64 hash and size of a file's bytes, read in 1 MB pieces (a large mesh's
 /// buffer is hashed without a second whole copy of it in memory).
 struct FileDigest {
-  uint64_t hash = 0xcbf29ce484222325ull;
+  uint64_t hash = kFnv1a64Basis;
   size_t size = 0;
 };
 FileDigest fileDigest(const std::string& path) {

@@ -116,7 +116,9 @@ uint64_t renderMemoryEstimate(const RenderOptions& options, uint64_t layers);
 uint64_t layersBound(const Scene& scene, int maxLayers);
 
 /// FNV-1a 64-bit of `bytes` (offset basis 0xcbf29ce484222325, prime 0x100000001b3).
-uint64_t fnv1a64(const std::string& bytes, uint64_t hash = 0xcbf29ce484222325ull);
+/// FNV-1a 64's offset basis: the hash of no bytes, where every hash starts.
+constexpr uint64_t kFnv1a64Basis = 0xcbf29ce484222325ull;
+uint64_t fnv1a64(const std::string& bytes, uint64_t hash = kFnv1a64Basis);
 /// The same over `size` bytes at `bytes`, continuing from `hash` (so a file can be hashed in pieces).
 uint64_t fnv1a64(const char* bytes, size_t size, uint64_t hash);
 
