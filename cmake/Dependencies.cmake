@@ -3,6 +3,7 @@
 
 find_package(Threads REQUIRED)
 find_package(OpenEXR 3.1 REQUIRED CONFIG)      # libopenexr-dev
+find_package(ZLIB REQUIRED)                     # zlib1g-dev (deep/exr: the id manifest walked before OpenEXR reads it)
 find_package(embree 3.13 REQUIRED CONFIG)       # libembree-dev
 find_package(TBB REQUIRED CONFIG)               # libtbb-dev
 find_package(TinyGLTF REQUIRED CONFIG)          # libtinygltf-dev (Debian ships it as a shared library)

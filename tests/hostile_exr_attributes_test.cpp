@@ -220,16 +220,84 @@ TEST(ExrAttributes, AnIdManifestWrittenByOpenExrStillReads) {
   EXPECT_EQ(exr::readDeep(path).idManifest().at("object"), (std::map<uint32_t, std::string>{{5, "alpha"}}));
 }
 
-// Inside the manifest, OpenEXR 3.1 holds each string's length to the end of the inflated
-// bytes (readStringList: "IDManifest too small for string") and inflates into exactly the
-// declared size, so a lying string length is its one line, when the manifest is read.
-TEST(ExrAttributes, AnIdManifestWithALyingStringLengthIsOpenExrsOwnOneLine) {
+// The manifest is inflated and walked before OpenEXR builds it (exr_manifest.cpp): a string
+// length past the end of the inflated bytes is one line naming the string. rawManifest({"alpha"},
+// {200}) stores the version (4 bytes), the string count (4) and the length 200 (a 2-byte
+// variable-length integer), so string 0 starts 10 bytes in.
+TEST(ExrAttributes, AnIdManifestWithALyingStringLengthIsOneLine) {
   const std::string dir = scratchDir("manifest_lying");
-  const std::string path = withAttribute(dir, "lying.exr", manifestAttribute(dir, rawManifest({"alpha"}, {200})));
-  EXPECT_EQ(errorOf([&] { exr::readDeep(path); }), path + ": IDManifest too small for string");
-  EXPECT_EQ(errorOf([&] { exr::DeepRowReader r(path); }), path + ": IDManifest too small for string");
+  const std::string raw = rawManifest({"alpha"}, {200});
+  const std::string path = withAttribute(dir, "lying.exr", manifestAttribute(dir, raw));
+  const std::string line = path + ": header attribute 'idManifest' (idmanifest): the table's string 0 needs 200 "
+                           "bytes, but the manifest ends " + std::to_string(raw.size() - 10) + " bytes on (it has " +
+                           std::to_string(raw.size()) + ")";
+  EXPECT_EQ(errorOf([&] { exr::readDeep(path); }), line);
+  EXPECT_EQ(errorOf([&] { exr::DeepRowReader r(path); }), line);
   const std::string tiny = withAttribute(dir, "tiny.exr", attribute("idManifest", "idmanifest", "ab"));
   EXPECT_EQ(errorOf([&] { exr::readDeep(tiny); }), openExrRefusal(tiny, "Invalid size field reading idmanifest attribute"));
+}
+
+namespace {
+/// The table {"alpha"} and one mapping run over it: the start of a manifest up to its group count.
+std::string manifestUpToGroups() { return int32Bytes(0) + stringList({"alpha"}) + int32Bytes(1) + int32Bytes(0) + int32Bytes(0); }
+}  // namespace
+
+// OpenEXR 3.1.5 allocates from a manifest's counts before it meets the end of the data: a
+// string count of 2^31 - 1 in an 8-byte manifest is 16 GiB of zero-filled lengths (about a
+// minute here, measured with a throwaway program). Each count is held to the bytes that follow
+// (a string needs at least its one-byte length, a channel group 22 bytes), and every other
+// field that would send OpenEXR out of step or past the end is one line naming it.
+TEST(ExrAttributes, AnIdManifestsCountsAreHeldToItsBytesBeforeOpenExrAllocates) {
+  const std::string dir = scratchDir("manifest_counts");
+  // A table string after the first begins with the count of characters it shares with the one before.
+  std::string runs = int32Bytes(0) + stringList({"a", std::string("\0b", 2)}) + int32Bytes(2000);
+  for (int k = 0; k < 2000; ++k) runs += int32Bytes(0) + int32Bytes(1);
+  struct Case { std::string raw, line; };
+  const Case cases[] = {
+      {int32Bytes(0) + int32Bytes(0x7fffffff), "its string table declares 2147483647 strings, but only 0 bytes of the manifest follow"},
+      {int32Bytes(0) + int32Bytes(-1), "its string table declares -1 strings"},
+      {int32Bytes(7) + int32Bytes(0), "version 7 (0 expected)"},
+      {manifestUpToGroups() + int32Bytes(0x7fffffff),
+       "it declares 2147483647 channel groups, but only 0 bytes follow (at least 22 a group)"},
+      {manifestUpToGroups() + int32Bytes(1) + int32Bytes(1000000) + std::string(30, '\0'),
+       "channel group 0's channel list declares 1000000 strings, but only 30 bytes of the manifest follow"},
+      {int32Bytes(0) + int32Bytes(1) + std::string(11, '\x80') + "a",
+       "the table's length 0 is a variable-length integer of more than 10 bytes"},
+      {int32Bytes(0) + stringList({"a", std::string("\0b", 2)}) + int32Bytes(1) + int32Bytes(0) + int32Bytes(2),
+       "mapping run 0 (0 to 2) is not a range of the table's 2 strings"},
+      // Runs of 2 entries each: past 16 x 2 + 1024 = 1056 entries at the 529th run.
+      {runs, "its mapping runs name 1058 entries or more, for a table of 2 strings"},
+      {int32Bytes(0) + stringList({"abc", "\x05x"}), "the table's string 1 shares 5 characters with the string before, which has 3"},
+      {int32Bytes(0) + stringList({"abc", ""}), "the table's string 1 has 0 bytes, fewer than its 1-byte common-prefix count"},
+      {manifestUpToGroups(), "its channel group count needs 4 bytes, but the manifest ends 0 bytes on (it has 26)"},
+  };
+  for (size_t i = 0; i < std::size(cases); ++i) {
+    const std::string path = withAttribute(dir, "case" + std::to_string(i) + ".exr", manifestAttribute(dir, cases[i].raw));
+    EXPECT_EQ(errorOf([&] { exr::readDeep(path); }), path + ": header attribute 'idManifest' (idmanifest): " + cases[i].line);
+  }
+}
+
+// A string of the table is stored as the count of characters it shares with the one before
+// (2 bytes after a string of more than 255) and its own: 5000 strings of 3 stored bytes, each one
+// character longer than the last, are 20 KB that OpenEXR expands into 14 MB of strings (300 +
+// ... + 5299 characters). Over a 1 MiB budget that is one line before OpenEXR builds them;
+// within the default budget the same file reads, id 5 naming string 0 (300 'a's).
+TEST(ExrAttributes, AnIdManifestsExpandedStringsAreHeldToTheMemoryBudget) {
+  const std::string dir = scratchDir("manifest_prefix");
+  std::vector<std::string> table = {std::string(300, 'a')};
+  for (int i = 1; i < 5000; ++i) {
+    const int common = 299 + i;  // the whole of the string before
+    table.push_back(std::string(1, char(common >> 8)) + char(common & 255) + "b");
+  }
+  const std::string path = withAttribute(dir, "prefix.exr", manifestAttribute(dir, rawManifest(table)));
+  const uint64_t previous = deepref::memoryBudget();
+  deepref::setMemoryBudget(uint64_t(1) << 20, false);
+  const std::string refusal = errorOf([&] { exr::readDeep(path); });
+  deepref::setMemoryBudget(previous, false);
+  EXPECT_EQ(refusal.rfind(path + ": header attribute 'idManifest' (idmanifest): its tables as OpenEXR builds them needs ", 0), 0u)
+      << refusal;
+  EXPECT_NE(refusal.find("more than the memory budget of 1.0 MiB"), std::string::npos) << refusal;
+  EXPECT_EQ(exr::readDeep(path).idManifest().at("object"), (std::map<uint32_t, std::string>{{5, std::string(300, 'a')}}));
 }
 
 // The uncompressed size OpenEXR allocates before inflating (8 bytes, a size_t) is held by the

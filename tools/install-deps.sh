@@ -6,7 +6,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build pkg-config ccache clang-tidy
-  libembree-dev libopenexr-dev libtinygltf-dev libglm-dev libosd-dev
+  libembree-dev libopenexr-dev zlib1g-dev libtinygltf-dev libglm-dev libosd-dev
   libgtest-dev libtbb-dev nlohmann-json3-dev libpng-dev libcli11-dev libopenvdb-dev
   openexr openimageio-tools embree-tools time
   pybind11-dev python3-dev python3-pybind11 python3-numpy python3-pytest python3-matplotlib

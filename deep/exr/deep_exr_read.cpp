@@ -581,7 +581,7 @@ DeepImage readPart(const std::string& path, const ReadOptions& options, OpenPart
     if (name == "type" || name == "name") continue;
     if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute())) image.attributes()[name] = s->value();
   }
-  image.idManifest() = detail::readIdManifest(h);
+  image.idManifest() = detail::readIdManifest(path, h);
   return image;
 }
 
@@ -618,7 +618,7 @@ DeepRowReader::DeepRowReader(const ExrInput& input) : impl_(nullptr) {
       if (name == "type" || name == "name") continue;
       if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute())) impl->attributes[name] = s->value();
     }
-    impl->manifest = detail::readIdManifest(h);
+    impl->manifest = detail::readIdManifest(path, h);
     impl->reader = std::make_unique<BandReader>(*impl->part.input, *impl->part.file, impl->part.index,
                                                 Imf::DEEPSCANLINE, h.dataWindow());
     impl->direct = directSlices(impl->part.map);

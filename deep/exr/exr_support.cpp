@@ -12,8 +12,6 @@
 #include <OpenEXR/ImfDoubleAttribute.h>
 #include <OpenEXR/ImfFloatAttribute.h>
 #include <OpenEXR/ImfFloatVectorAttribute.h>
-#include <OpenEXR/ImfIDManifest.h>
-#include <OpenEXR/ImfIDManifestAttribute.h>
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfLineOrderAttribute.h>
 #include <OpenEXR/ImfMatrixAttribute.h>
@@ -192,52 +190,6 @@ Box2i fromImath(const Imath::Box2i& b) { return Box2i{b.min.x, b.min.y, b.max.x,
 
 Imath::Box2i toImath(const Box2i& b) {
   return Imath::Box2i(Imath::V2i(b.minX, b.minY), Imath::V2i(b.maxX, b.maxY));
-}
-
-DeepImage::IdManifest readIdManifest(const Imf::Header& header) {
-  DeepImage::IdManifest result;
-  if (!Imf::hasIDManifest(header)) return result;
-  const Imf::IDManifest manifest(Imf::idManifestAttribute(header).value());
-  for (size_t g = 0; g < manifest.size(); ++g) {
-    const Imf::IDManifest::ChannelGroupManifest& group = manifest[g];
-    const std::vector<std::string>& components = group.getComponents();
-    // "id2" groups split 64-bit ids over two channels: the first channel name
-    // (sorted) holds the low word, the second the high word.
-    const bool split = group.getEncodingScheme() == Imf::IDManifest::ID2_SCHEME && group.getChannels().size() == 2;
-    int word = 0;
-    for (const std::string& channel : group.getChannels()) {
-      std::map<uint32_t, std::string>& table = result[channel];
-      result.hashSchemes[channel] = group.getHashScheme();
-      for (auto it = group.begin(); it != group.end(); ++it) {
-        std::string text;
-        const std::vector<std::string>& parts = it.text();
-        for (size_t i = 0; i < parts.size(); ++i) {
-          if (parts.size() > 1 && i < components.size()) text += (i ? ", " : "") + components[i] + "=" + parts[i];
-          else text += (i ? ", " : "") + parts[i];
-        }
-        const uint64_t id = it.id();
-        table.emplace(static_cast<uint32_t>(split && word == 1 ? id >> 32 : id), text);
-      }
-      ++word;
-    }
-  }
-  return result;
-}
-
-void writeIdManifest(Imf::Header& header, const DeepImage::IdManifest& manifest) {
-  if (manifest.empty()) return;
-  Imf::IDManifest out;
-  for (const auto& [channel, table] : manifest) {
-    Imf::IDManifest::ChannelGroupManifest& group = out.add(channel);
-    group.setComponent(channel);
-    group.setEncodingScheme(Imf::IDManifest::ID_SCHEME);
-    // Only the two schemes deepref knows are written; anything else read from a file is not vouched for.
-    const bool hashed = manifest.hashScheme(channel) == Imf::IDManifest::MURMURHASH3_32;
-    group.setHashScheme(hashed ? Imf::IDManifest::MURMURHASH3_32 : Imf::IDManifest::NOTHASHED);
-    group.setLifetime(hashed ? Imf::IDManifest::LIFETIME_STABLE : Imf::IDManifest::LIFETIME_FRAME);
-    for (const auto& [id, text] : table) group.insert(id, text);
-  }
-  Imf::addIDManifest(header, Imf::CompressedIDManifest(out));
 }
 
 namespace {

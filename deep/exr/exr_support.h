@@ -140,14 +140,16 @@ Box2i fromImath(const Imath::Box2i& box);
 /// An Imath box for ours.
 Imath::Box2i toImath(const Box2i& box);
 
-/// Reads the header's idManifest attribute (if any) into our per-channel map.
-/// Entries with several components read as "model=a, material=b". In an "id2"
+/// Reads the header's idManifest attribute (if any) into our per-channel map
+/// (exr_manifest.cpp). Entries with several components read as "model=a, material=b". In an "id2"
 /// group (64-bit ids over two channels) the first channel maps the low words, the second the high.
-DeepImage::IdManifest readIdManifest(const Imf::Header& header);
+/// The manifest is inflated and walked before OpenEXR builds it: one line naming `path` and the
+/// item for a manifest cut short or out of step, or one whose tables would exceed the memory budget.
+DeepImage::IdManifest readIdManifest(const std::string& path, const Imf::Header& header);
 /// Adds an idManifest attribute describing `manifest` (one group per channel,
 /// "id" encoding; hash scheme MurmurHash3_32 with lifetime "stable" where
 /// manifest.hashScheme(channel) says so, else "none" with lifetime "frame").
-/// Does nothing for an empty manifest.
+/// Does nothing for an empty manifest (exr_manifest.cpp).
 void writeIdManifest(Imf::Header& header, const DeepImage::IdManifest& manifest);
 
 }  // namespace deepref::deep::exr::detail
