@@ -55,4 +55,29 @@ refused kind "top.beauty.exr: is a flat image" "$work/top.exr" "$work/top.beauty
 refused beauty_settings "bottom_seed.beauty.exr: fingerprint" "$work/top.beauty.exr" "$work/bottom_seed.beauty.exr"
 refused beauty_overlap "bottom_tall.beauty.exr: overlaps" "$work/top.beauty.exr" "$work/bottom_tall.beauty.exr"
 refused twice "bottom.exr: overlaps" "$work/top.exr" "$work/bottom.exr" "$work/bottom.exr"
+
+# Every part is held open to the end of a stitch. 20 row bands need 20 + 16 open files: under a
+# soft limit of 30 the command raises the soft limit (up to the hard one) and stitches them, the
+# same file as the whole render; under a hard limit of 30 it refuses them in one line, naming the
+# limit, before it reads any.
+"$deepref" render "$scenes/demo.json" "${common[@]}" -o "$work/whole.exr" >/dev/null
+bands=()
+for i in $(seq 0 19); do r "band$i" demo.json --tile "$i/20"; bands+=("$work/band$i.exr"); done
+if (ulimit -Sn 30 && "$deepref" stitch "${bands[@]}" -o "$work/bands.exr" >/dev/null) &&
+   cmp -s "$work/bands.exr" "$work/whole.exr"; then
+  echo "ok: 20 parts under a soft limit of 30 files stitch into the whole render"
+else
+  echo "FAIL: 20 parts under a soft limit of 30 files did not stitch into the whole render"
+  fail=1
+fi
+status=0
+(ulimit -n 30 && exec "$deepref" stitch "${bands[@]}" -o "$work/limit.exr") >/dev/null 2>"$work/limit.stderr" || status=$?
+expect="stitch: 20 parts are held open together, but this process may open only 30 files at once (ulimit -n; 16 kept for the output and the process): at most 14 parts"
+if [ "$status" -eq 1 ] && [ "$(cat "$work/limit.stderr")" = "deepref: error: $expect" ] && [ ! -e "$work/limit.exr" ]; then
+  echo "ok: limit: $(cat "$work/limit.stderr")"
+else
+  echo "FAIL: limit: status $status, output $( [ -e "$work/limit.exr" ] && echo left || echo none ):"
+  cat "$work/limit.stderr"
+  fail=1
+fi
 exit $fail

@@ -4,6 +4,8 @@
 // written band by band through the same writers a render uses.
 #include "deep/exr/stitch.h"
 
+#include <sys/resource.h>
+
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfMultiPartInputFile.h>
 #include <OpenEXR/ImfPartType.h>
@@ -27,6 +29,19 @@ std::string boxText(const Box2i& b) {
 }
 
 [[noreturn]] void refuse(const std::string& part, const std::string& why) { throw Error("stitch: " + part + ": " + why); }
+
+/// Every part is held open from its check to the end: refused before any is opened,
+/// naming the limit, when the process may not open that many files at once.
+void checkOpenFileLimit(size_t parts) {
+  struct rlimit limit {};
+  if (getrlimit(RLIMIT_NOFILE, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) return;
+  const uint64_t cur = limit.rlim_cur;
+  if (uint64_t(parts) + kStitchSpareFiles <= cur) return;
+  throw Error("stitch: " + std::to_string(parts) + " parts are held open together, but this process may open only " +
+              std::to_string(cur) + " files at once (ulimit -n; " + std::to_string(kStitchSpareFiles) +
+              " kept for the output and the process): at most " +
+              std::to_string(cur > kStitchSpareFiles ? cur - kStitchSpareFiles : 0) + " parts");
+}
 
 /// The parts, each opened once (ExrInput) when first needed, in order, and the observer told.
 class PartInputs {
@@ -298,6 +313,7 @@ StitchSummary stitchParts(const std::vector<std::string>& parts, const std::stri
                           const StitchObserver& observer) {
   if (parts.empty()) throw Error("stitch: no parts given");
   if (bandRows < 1) throw Error("stitch: band of " + std::to_string(bandRows) + " rows");
+  checkOpenFileLimit(parts.size());
   refuseOutputAmongParts(parts, outPath);
   PartInputs inputs(parts, observer);
   return isDeepFile(inputs[0]) ? stitchDeep(parts, inputs, outPath, bandRows)

@@ -35,7 +35,14 @@ enum class StitchStep {
 };
 using StitchObserver = std::function<void(StitchStep step, size_t index)>;
 
+/// Files a stitch needs open besides its parts (the output, the standard streams, the
+/// libraries'), the margin stitchParts keeps under the open-file limit.
+inline constexpr uint64_t kStitchSpareFiles = 16;
+
 /// Stitches `parts` (all deep scanline, or all flat scanline) into `outPath`.
+/// Every part is held open from its check to the end, so the process's open-file
+/// limit (RLIMIT_NOFILE, `ulimit -n`) must allow parts.size() + kStitchSpareFiles:
+/// otherwise one line naming the limit, before any part is opened.
 /// Throws deepref::Error, one line naming the part, for a part that is
 /// unreadable, truncated or damaged, of another kind, size, channel set,
 /// compression or header (a different fingerprint: another scene or other
