@@ -69,23 +69,34 @@ std::string notRegularFileText(unsigned mode) {
   return kind ? "is " + std::string(kind) + ", not a regular file" : "not a regular file";
 }
 
+namespace {
+
+/// The refusal of a path that cannot be opened (errno `err`), in the words of every input.
+[[noreturn]] void refuseUnopened(const std::string& what, int err) {
+  if (err == ENOENT || err == ENOTDIR) throw Error(what + ": no such file");
+  throw Error(what + ": cannot open the file (" + reason(err) + ")");
+}
+
+/// The refusal of a file of `mode` that is not a regular file.
+[[noreturn]] void refuseNotRegular(const std::string& what, unsigned mode) {
+  if (S_ISDIR(mode)) throw Error(what + ": is a directory, not a file");
+  throw Error(what + ": " + notRegularFileText(mode));
+}
+
+}  // namespace
+
 void checkRegularInputFile(const std::string& path, const std::string& what) {
   struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) {
-    if (errno == ENOENT || errno == ENOTDIR) throw Error(what + ": no such file");
-    throw Error(what + ": cannot open the file (" + reason(errno) + ")");
-  }
-  if (S_ISREG(st.st_mode)) return;
-  if (S_ISDIR(st.st_mode)) throw Error(what + ": is a directory, not a file");
-  throw Error(what + ": " + notRegularFileText(st.st_mode));
+  if (::stat(path.c_str(), &st) != 0) refuseUnopened(what, errno);
+  if (!S_ISREG(st.st_mode)) refuseNotRegular(what, st.st_mode);
 }
 
 FileSnapshot::FileSnapshot(const std::string& path, const std::string& what) : originalPath_(path) {
   FdGuard in{::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOCTTY | O_NONBLOCK)};
-  if (in.fd < 0) throw Error(what + ": cannot open the file (" + reason(errno) + ")");
+  if (in.fd < 0) refuseUnopened(what, errno);
   struct stat st {};
   if (::fstat(in.fd, &st) != 0) throw Error(what + ": cannot read the file's size (" + reason(errno) + ")");
-  if (!S_ISREG(st.st_mode)) throw Error(what + ": not a regular file");
+  if (!S_ISREG(st.st_mode)) refuseNotRegular(what, st.st_mode);
   size_ = uint64_t(st.st_size);
   checkMemoryBudget(what + ": the file's copy in memory", size_);
   FdGuard copy{::memfd_create("deepref-input", MFD_CLOEXEC | MFD_ALLOW_SEALING)};

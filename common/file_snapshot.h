@@ -33,7 +33,8 @@ class FileSnapshot {
   /// Copies the regular file `path`. Its size is held to the memory budget
   /// first (the copy is in memory). Throws deepref::Error starting with `what`
   /// when the file cannot be opened or read, is not a regular file, or is over
-  /// the budget; nothing is left behind.
+  /// the budget, in checkRegularInputFile's words ("no such file", "is a FIFO, not a
+  /// regular file", ...); nothing is left behind.
   FileSnapshot(const std::string& path, const std::string& what);
   ~FileSnapshot();
   FileSnapshot(const FileSnapshot&) = delete;

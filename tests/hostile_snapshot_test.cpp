@@ -93,11 +93,11 @@ TEST(FileSnapshot, ClosesItsCopyWhenDestroyed) {
 
 TEST(FileSnapshot, RefusesWithOneLineWhatCannotBeCopied) {
   const std::string dir = scratchDir("snapshot_refuse");
-  EXPECT_EQ(errorOf(dir + "/missing.vdb"), "s.json: volumes[0]: cannot open the file (No such file or directory)");
-  EXPECT_EQ(errorOf(dir), "s.json: volumes[0]: not a regular file");
+  EXPECT_EQ(errorOf(dir + "/missing.vdb"), "s.json: volumes[0]: no such file");
+  EXPECT_EQ(errorOf(dir), "s.json: volumes[0]: is a directory, not a file");
   const std::string fifo = dir + "/fifo.vdb";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
-  EXPECT_EQ(errorOf(fifo), "s.json: volumes[0]: not a regular file") << "a FIFO is refused without blocking";
+  EXPECT_EQ(errorOf(fifo), "s.json: volumes[0]: is a FIFO, not a regular file") << "a FIFO is refused without blocking";
   const std::string big = dir + "/big.vdb";
   writeFileText(big, std::string(size_t{3} << 20, 'v'));
   const uint64_t budget = deepref::memoryBudget();
