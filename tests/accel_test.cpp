@@ -405,7 +405,7 @@ TEST(Accel, OneIdentityInstanceGivesTheHitsOfTheInstancedMesh) {
         const std::string where = "batch ray " + std::to_string(i) + " cull " + std::to_string(cull);
         ASSERT_EQ(oa[i], ob[i]) << where;
         ASSERT_EQ(ha[i].size(), hb[i].size()) << where;
-        for (size_t k = 0; k < ha[i].size(); ++k) expectSameHit(ha[i][k], hb[i][k], where);
+        for (size_t k = 0; k < ha[i].size(); ++k) expectSameHit(ha[i][k], hb[i][k], where + " hit " + std::to_string(k));
       }
     }
   }
@@ -485,4 +485,129 @@ TEST(Accel, BlockedGivesTheAnswerAndTheHitsOfAllHits) {
   EXPECT_GT(blockedRays, 200);
   EXPECT_GT(seeThrough, 200);
   EXPECT_GE(longest, 4);
+}
+
+namespace {
+
+/// What the flat-scene test's classifier decides: by instance and face, a mix of every kind
+/// (or, with `seeThrough`, nothing ever opaque: no ray keeps a hit).
+struct MixedKinds : HitClassifier {
+  bool seeThrough = false;
+  HitKind classify(const AccelHit& h) const override {
+    const uint32_t k = (h.prim * 2654435761u) ^ (h.instance * 40503u);
+    if (h.instance == 2 && k % 3 == 0) return HitKind::kIgnore;  // a cut-out
+    if (!seeThrough && k % 5 == 0) return HitKind::kOpaque;
+    return HitKind::kTransparent;
+  }
+};
+
+/// allHits(), blocked(), closestHit() and allHitsBatch() in streams of several lengths
+/// (1, a chunk less and more one ray, many chunks) give the same on `a` and `b`, bit for bit.
+void expectSameQueries(const Accel& a, const Accel& b, const std::vector<AccelRay>& rays, const HitClassifier& kinds,
+                       const std::string& what, int& kept) {
+  for (size_t i = 0; i < rays.size(); ++i) {
+    const std::string where = what + " ray " + std::to_string(i);
+    std::vector<AccelHit> ha, hb;
+    const bool oa = a.allHits(rays[i], kinds, ha), ob = b.allHits(rays[i], kinds, hb);
+    ASSERT_EQ(oa, ob) << where;
+    ASSERT_EQ(ha.size(), hb.size()) << where;
+    for (size_t k = 0; k < ha.size(); ++k) expectSameHit(ha[k], hb[k], where);
+    kept += oa;
+    AccelRay shadow = rays[i];
+    shadow.cullBackFaces = false;
+    const bool sa = a.blocked(shadow, kinds, ha), sb = b.blocked(shadow, kinds, hb);
+    ASSERT_EQ(sa, sb) << where << " blocked";
+    if (!sa) {
+      ASSERT_EQ(ha.size(), hb.size()) << where << " blocked";
+      for (size_t k = 0; k < ha.size(); ++k) expectSameHit(ha[k], hb[k], where + " blocked");
+    }
+    AccelHit ca, cb;
+    const bool fa = a.closestHit(rays[i], ca), fb = b.closestHit(rays[i], cb);
+    ASSERT_EQ(fa, fb) << where << " closest";
+    if (fa) expectSameHit(ca, cb, where + " closest");
+  }
+  for (const size_t length : {size_t(1), size_t(63), size_t(65), size_t(64 * 5 + 17)}) {
+    for (size_t start = 0; start + length <= rays.size(); start += length) {
+      std::vector<std::vector<AccelHit>> ha, hb;
+      std::vector<uint8_t> oa, ob;
+      a.allHitsBatch(rays.data() + start, length, kinds, ha, oa);
+      b.allHitsBatch(rays.data() + start, length, kinds, hb, ob);
+      for (size_t i = 0; i < length; ++i) {
+        const std::string where = what + " stream of " + std::to_string(length) + " ray " + std::to_string(start + i);
+        ASSERT_EQ(oa[i], ob[i]) << where;
+        ASSERT_EQ(ha[i].size(), hb[i].size()) << where;
+        for (size_t k = 0; k < ha[i].size(); ++k) expectSameHit(ha[i][k], hb[i][k], where + " hit " + std::to_string(k) + " instance " + std::to_string(ha[i][k].instance) + " prim " + std::to_string(ha[i][k].prim) + " ng " + std::to_string(ha[i][k].ng.x) + "," + std::to_string(ha[i][k].ng.y) + "," + std::to_string(ha[i][k].ng.z) + " opaque " + std::to_string(oa[i]));
+      }
+    }
+  }
+}
+
+}  // namespace
+
+// Several still instances at the identity, each of its own mesh and none always opaque,
+// are traced in one BVH over their meshes (Accel::commit): every query gives bit for bit
+// what the instanced scene gives (commit(false)). The meshes: a double-sided sphere, an
+// exact copy of it (every hit tied at the same distance with the copy's), a smaller
+// single-sided one (culled by culling rays), a cut-out one, spheres of points and a quad
+// through them all. Rays: random, from inside and outside, through the mesh's vertices
+// (edges and corners of several faces), along the axes (zero direction components), with
+// short tfar; the classifier both with opaque hits (chunks traced again) and without.
+TEST(Accel, SeveralIdentityInstancesGiveTheHitsOfTheInstancedScene) {
+  const SphereMesh sphere(12), small(9);
+  std::vector<glm::vec3> smallPositions = small.positions, cutPositions = sphere.positions;
+  for (glm::vec3& p : smallPositions) p *= 0.6f;
+  for (glm::vec3& p : cutPositions) p *= 0.8f;
+  const std::vector<glm::vec4> points = {{0, 0, 0, 0.3f}, {0.5f, 0.5f, 0, 0.2f}, {-0.4f, 0.1f, 0.2f, 0.25f}};
+  const std::vector<glm::vec3> plane = {{-2, -2, 0.1f}, {2, -2, 0.1f}, {2, 2, 0.1f}, {-2, 2, 0.1f}};
+  const std::vector<uint32_t> planeQuad = {0, 1, 2, 3};
+  std::vector<AccelMesh> meshes(6, sphere.mesh());
+  meshes[1].name = "copy";
+  meshes[2].name = "cut";
+  meshes[2].positions = cutPositions.data();
+  meshes[3] = small.mesh();
+  meshes[3].name = "small";
+  meshes[3].positions = smallPositions.data();
+  meshes[3].cullBackFaces = true;
+  meshes[4] = AccelMesh();
+  meshes[4].name = "balls";
+  meshes[4].shape = deepref::renderer::AccelShape::kSpheres;
+  meshes[4].points = points.data();
+  meshes[4].vertexCount = meshes[4].faceCount = points.size();
+  meshes[5] = squareMesh(true);
+  meshes[5].positions = plane.data();
+  Accel flat(1), instanced(1);
+  for (Accel* accel : {&flat, &instanced})
+    for (const AccelMesh& m : meshes) accel->addInstance(accel->addMesh(m), {glm::mat4(1.0f)});
+  flat.commit();
+  instanced.commit(false);
+  std::vector<AccelRay> rays;
+  uint32_t state = 4242u;
+  auto next = [&state] {
+    state = state * 1664525u + 1013904223u;
+    return float(state >> 8) / 16777216.0f * 2.0f - 1.0f;  // [-1, 1)
+  };
+  for (int i = 0; i < 1200; ++i) {
+    AccelRay r;
+    r.origin = glm::vec3(next(), next(), next()) * (i % 2 == 0 ? 2.5f : 0.5f);
+    if (i % 4 == 1) {
+      r.direction = sphere.positions[size_t(i / 4) % sphere.positions.size()] - r.origin;  // through a vertex
+    } else if (i % 4 == 3) {
+      r.direction = glm::vec3(0.0f);
+      r.direction[i % 3] = (i / 4) % 2 == 0 ? 1.0f : -1.0f;  // along an axis
+      r.origin[(i + 1) % 3] = 0.0f;
+    } else {
+      r.direction = glm::vec3(next(), next(), next());
+    }
+    if (i % 7 == 0) r.tfar = 0.5f + (next() + 1.0f);
+    r.cullBackFaces = i % 5 != 0;
+    rays.push_back(r);
+  }
+  MixedKinds kinds;
+  int kept = 0;
+  expectSameQueries(flat, instanced, rays, kinds, "mixed", kept);
+  EXPECT_GT(kept, 300);
+  kinds.seeThrough = true;
+  int keptSeeThrough = 0;
+  expectSameQueries(flat, instanced, rays, kinds, "see-through", keptSeeThrough);
+  EXPECT_EQ(keptSeeThrough, 0);
 }
