@@ -78,6 +78,7 @@ struct ClusterScratch {
   detail::CellRays rays;
   std::vector<size_t> order;      ///< visible fragments in canonical order
   std::vector<SortKey> keys;      ///< visibleOrder's sort keys
+  std::vector<SortKey> spareKeys; ///< the radix sort's second buffer
   std::vector<Cluster> clusters;  ///< a pool: the first `count` are this pixel's
   size_t count = 0;
   std::vector<uint8_t> alive;     ///< per cluster: not absorbed by the sample cap
@@ -85,6 +86,7 @@ struct ClusterScratch {
   std::vector<size_t> rowBest;    ///< per cluster: its cheapest partner
   detail::SortScratch sort;
   detail::UnclusteredScratch unclustered;
+  bool shortcuts = true;  ///< the radix sort and oneRayGroup() may be taken (off: cluster_paths::generalReference)
 };
 
 ClusterScratch& threadScratch() {
@@ -227,18 +229,50 @@ void absorb(Cluster& into, Cluster& from) {
   into.members.insert(into.members.end(), from.members.begin(), from.members.end());
 }
 
+/// cellGroups() for one ray per cell without depth bands: every cell's share is 1 (count
+/// 0, band 0), so the cluster is one group. When no two members share a cell (always, but
+/// for clusters merged by the sample cap) it is summed here cell by cell in cell order with
+/// the same operations on the same values as the general loop (a cell's value is its one
+/// member's, 0 + v * 1), without the per-cell table; false (c.groups untouched) otherwise.
+bool oneRayGroup(Cluster& c, const Fragment* fragments) {
+  const Fragment* byCell[SubpixelMask::kBits];
+  uint64_t touched = 0;
+  for (size_t m : c.members) {
+    const Fragment& f = fragments[m];
+    const uint64_t bit = uint64_t{1} << f.cell;
+    if (touched & bit) return false;
+    touched |= bit;
+    byCell[f.cell] = &f;
+  }
+  CellGroup g;
+  for (uint64_t bits = touched; bits != 0; bits &= bits - 1) {
+    const Fragment& f = *byCell[__builtin_ctzll(bits)];
+    const double value[4] = {0.0 + f.r * 1.0, 0.0 + f.g * 1.0, 0.0 + f.b * 1.0, 0.0 + std::clamp(f.a, 0.0f, 1.0f) * 1.0};
+    for (int k = 0; k < 4; ++k) g.value[k] += value[k];
+    g.weight += 0.0 + 1.0;
+    g.cells += 1;
+    g.zMin = std::min(g.zMin, std::min(std::numeric_limits<float>::infinity(), f.z));
+    g.zMax = std::max(g.zMax, std::max(-std::numeric_limits<float>::infinity(), f.zBack));
+  }
+  g.mask = SubpixelMask(touched);
+  c.groups.clear();
+  c.groups.push_back(g);
+  return true;
+}
+
 /// The samples of one cluster, keyed by coverage count, into c.groups. Per
 /// cell, each member f of ray r stands for H_r(f-)/n of the cell's rays;
 /// relative to what reaches the cluster's front in that cell (the rays' mean
 /// holdout there), the members sum to the cell's weight s (docs/clustering.md).
 /// With one ray per cell s = 1. Cells of equal count are then summed into one group.
-void cellGroups(Cluster& c, const Fragment* fragments, const detail::CellRays& rays, float depthBand) {
+void cellGroups(Cluster& c, const Fragment* fragments, const detail::CellRays& rays, float depthBand, bool shortcut) {
   struct Cell {
     double value[4] = {0, 0, 0, 0};
     double weight = 0.0;  ///< sum of H_r(f-)/n over the cell's members
     float zMin = std::numeric_limits<float>::infinity(), zMax = -std::numeric_limits<float>::infinity();
   };
   const bool oneRay = rays.raysPerCell() == 1;
+  if (shortcut && oneRay && !(depthBand > 0.0f && c.isSurface()) && oneRayGroup(c, fragments)) return;
   Cell cells[SubpixelMask::kBits];
   uint64_t touched = 0;
   for (size_t m : c.members) {
@@ -307,6 +341,81 @@ void emitGroup(const Cluster& c, const CellGroup& g, int count, bool severalRays
   shares.push_back(g.cells > 0 ? g.weight / g.cells : 0.0);
 }
 
+/// The order of visibleOrder's keys: depths, cell/ray/hit, then the full fragment order
+/// (fragments alike in every field by index).
+struct SortKeyLess {
+  const Fragment* fragments;
+  bool operator()(const SortKey& x, const SortKey& y) const {
+    if (x.depths != y.depths) return x.depths < y.depths;
+    if (x.cellRayHit != y.cellRayHit) return x.cellRayHit < y.cellRayHit;
+    if (detail::fragmentLess(fragments[x.index], fragments[y.index])) return true;
+    if (detail::fragmentLess(fragments[y.index], fragments[x.index])) return false;
+    return x.index < y.index;
+  }
+};
+
+/// Byte d of a key's 96 bits, least significant first: d 0..3 of cellRayHit, 4..11 of depths.
+inline uint32_t keyByte(const SortKey& k, int d) {
+  return d < 4 ? (k.cellRayHit >> (8 * d)) & 0xffu : static_cast<uint32_t>(k.depths >> (8 * (d - 4))) & 0xffu;
+}
+
+/// The key bytes a least-significant-digit radix sort must pass over: those that differ
+/// between keys, least significant first; zBack's (bytes 4..7) left out when every key's
+/// zBack equals its z (then (z, zBack) orders as z alone). Returns their number.
+int radixDigits(const std::vector<SortKey>& keys, int digits[12]) {
+  uint64_t depthsDiff = 0, surfaceDiff = 0;
+  uint32_t crhDiff = 0;
+  const SortKey& first = keys.front();
+  for (const SortKey& k : keys) {
+    depthsDiff |= k.depths ^ first.depths;
+    crhDiff |= k.cellRayHit ^ first.cellRayHit;
+    surfaceDiff |= (k.depths >> 32) ^ (k.depths & 0xffffffffu);
+  }
+  int n = 0;
+  for (int d = 0; d < 12; ++d) {
+    const uint32_t varies = d < 4 ? (crhDiff >> (8 * d)) & 0xffu : static_cast<uint32_t>(depthsDiff >> (8 * (d - 4))) & 0xffu;
+    if (varies && !(d >= 4 && d < 8 && surfaceDiff == 0)) digits[n++] = d;
+  }
+  return n;
+}
+
+/// Sorts keys (built in index order) by SortKeyLess: a stable radix sort on the varying
+/// bytes of (depths, cellRayHit), so keys equal in those stay in index order, and runs of
+/// such equal keys (several fragments of one cell, ray and hit at one depth: never traced)
+/// sorted by the full order. `spare` is the second buffer.
+void radixSortKeys(std::vector<SortKey>& keys, std::vector<SortKey>& spare, const Fragment* fragments) {
+  int digits[12];
+  const int passes = radixDigits(keys, digits);
+  const size_t n = keys.size();
+  spare.resize(n);
+  SortKey* src = keys.data();
+  SortKey* dst = spare.data();
+  for (int p = 0; p < passes; ++p) {
+    const int d = digits[p];
+    uint32_t start[256] = {};
+    for (size_t i = 0; i < n; ++i) ++start[keyByte(src[i], d)];
+    uint32_t sum = 0;
+    for (uint32_t& c : start) {
+      const uint32_t v = c;
+      c = sum;
+      sum += v;
+    }
+    for (size_t i = 0; i < n; ++i) dst[start[keyByte(src[i], d)]++] = src[i];
+    std::swap(src, dst);
+  }
+  if (src != keys.data()) keys.swap(spare);
+  for (size_t a = 0; a < n;) {
+    size_t b = a + 1;
+    while (b < n && keys[b].depths == keys[a].depths && keys[b].cellRayHit == keys[a].cellRayHit) ++b;
+    if (b - a > 1) std::sort(keys.begin() + static_cast<long>(a), keys.begin() + static_cast<long>(b), SortKeyLess{fragments});
+    a = b;
+  }
+}
+
+/// Below this many keys std::sort is cheaper than the radix sort's fixed cost (a 256-entry
+/// histogram per byte).
+constexpr size_t kRadixMinKeys = 48;
+
 /// The fragments not hidden behind opaque hits of their own ray, in canonical order
 /// (detail::fragmentLess; fragments equal in every field in index order).
 void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
@@ -318,14 +427,10 @@ void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
     const uint64_t depths = (uint64_t{orderedBits(f.z)} << 32) | orderedBits(f.zBack);
     s.keys.push_back(SortKey{depths, packed, static_cast<uint32_t>(i)});
   }
-  const auto less = [&](const SortKey& x, const SortKey& y) {
-    if (x.depths != y.depths) return x.depths < y.depths;
-    if (x.cellRayHit != y.cellRayHit) return x.cellRayHit < y.cellRayHit;
-    if (detail::fragmentLess(fragments[x.index], fragments[y.index])) return true;
-    if (detail::fragmentLess(fragments[y.index], fragments[x.index])) return false;
-    return x.index < y.index;
-  };
-  std::sort(s.keys.begin(), s.keys.end(), less);
+  if (s.shortcuts && s.keys.size() >= kRadixMinKeys)
+    radixSortKeys(s.keys, s.spareKeys, fragments);
+  else
+    std::sort(s.keys.begin(), s.keys.end(), SortKeyLess{fragments});
   s.order.clear();
   for (const SortKey& k : s.keys) s.order.push_back(k.index);
 }
@@ -401,7 +506,7 @@ void capSamples(const Fragment* fragments, const ClusterSettings& settings, size
     s.alive[b] = 0;
     --aliveCount;
     total -= s.clusters[a].groups.size() + s.clusters[b].groups.size();
-    cellGroups(s.clusters[a], fragments, s.rays, settings.depthBand);
+    cellGroups(s.clusters[a], fragments, s.rays, settings.depthBand, s.shortcuts);
     s.clusters[b].groups.clear();
     total += s.clusters[a].groups.size();
     for (size_t j = 0; j < k; ++j) {
@@ -554,6 +659,17 @@ void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings
   cluster_paths::general(fragments, count, settings, out);
 }
 
+void cluster_paths::generalReference(const Fragment* fragments, size_t count, const ClusterSettings& settings,
+                                     ClusteredPixel& out) {
+  ClusterScratch& s = threadScratch();
+  struct Restore {
+    ClusterScratch& s;
+    ~Restore() { s.shortcuts = true; }
+  } restore{s};
+  s.shortcuts = false;
+  general(fragments, count, settings, out);
+}
+
 bool cluster_paths::singleSurface(const Fragment* fragments, size_t count, const ClusterSettings& settings,
                                   ClusteredPixel& out) {
   out.clear();
@@ -582,7 +698,7 @@ void cluster_paths::general(const Fragment* fragments, size_t count, const Clust
   // Coverage groups (= output samples) of each cluster; the cap counts those.
   size_t total = 0;
   for (size_t k = 0; k < s.count; ++k) {
-    cellGroups(s.clusters[k], fragments, s.rays, settings.depthBand);
+    cellGroups(s.clusters[k], fragments, s.rays, settings.depthBand, s.shortcuts);
     total += s.clusters[k].groups.size();
   }
   const size_t cap = settings.maxSamples > 0 ? static_cast<size_t>(settings.maxSamples) : 0;

@@ -59,6 +59,10 @@ void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings
 namespace cluster_paths {
 /// The general best-fit clustering (without the fast path).
 void general(const Fragment* fragments, size_t count, const ClusterSettings& settings, ClusteredPixel& out);
+/// general() without its shortcuts (the canonical order by comparison sort alone, the
+/// one-ray coverage group by the general per-cell loop): the reference the tests hold
+/// general() against.
+void generalReference(const Fragment* fragments, size_t count, const ClusterSettings& settings, ClusteredPixel& out);
 /// The fast path: true, with `out` what general() gives, when raysPerCell is 1 and the
 /// pixel is one hard surface of one object with one fragment per cell whose depths,
 /// colours and normals let best fit put every fragment into one cluster in any order

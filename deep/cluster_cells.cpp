@@ -59,6 +59,15 @@ void checkFragments(const Fragment* fragments, size_t count, int raysPerCell) {
     throw Error("clusterPixel: raysPerCell " + std::to_string(raysPerCell) + " outside 1.." +
                 std::to_string(kMaxRaysPerCell));
   }
+  // One branch-free pass for the common case (every fragment valid); the first bad one is
+  // then found and named by the loop below.
+  bool ok = true;
+  for (size_t i = 0; i < count; ++i) {
+    const Fragment& f = fragments[i];
+    ok &= (f.cell < 64) & (f.ray < raysPerCell) & (f.zBack >= f.z) & std::isfinite(f.r) & std::isfinite(f.g) &
+          std::isfinite(f.b) & std::isfinite(f.a);  // zBack >= z is false for a NaN depth too
+  }
+  if (ok) return;
   for (size_t i = 0; i < count; ++i) {
     const Fragment& f = fragments[i];
     if (f.cell >= 64) throw Error(describe(f, i) + ": cell outside 0..63");
@@ -88,8 +97,11 @@ void CellRays::reset(const Fragment* fragments, size_t count, int raysPerCell) {
   for (size_t k = 0; k < lists; ++k) {
     size_t* first = items_.data() + start_[k];
     size_t* last = items_.data() + start_[k + 1];
-    if (last - first > 1)  // a ray with one fragment (the common case) has nothing to sort
-      std::sort(first, last, [&](size_t x, size_t y) { return rayOrderLess(fragments[x], fragments[y]); });
+    // A ray with one fragment (the common case) has nothing to sort, nor has a short list
+    // already in order (as the tracer appends a ray's hits): std::sort of at most 16 is an
+    // insertion sort, stable, so it would leave such a list as it is.
+    const auto less = [&](size_t x, size_t y) { return rayOrderLess(fragments[x], fragments[y]); };
+    if (last - first > 1 && (last - first > 16 || !std::is_sorted(first, last, less))) std::sort(first, last, less);
     double h = 1.0;
     for (const size_t* i = first; i != last; ++i) {
       own_[*i] = h;

@@ -239,6 +239,129 @@ TEST(ClusterCanonicalOrder, IsTheFullComparisonsOrder) {
   }
 }
 
+// The radix sort of the canonical order (taken from 48 visible fragments on) against the
+// reference comparison sort, on pixels built at its edges: every fragment a surface (zBack
+// = z: zBack's bytes are skipped) or all but one, keys equal in every byte it sorts (the
+// same cell, ray, hit and depth), depths that differ only in one byte (low or high, sign
+// and exponent), -0 and +0, infinities and negative depths, hit indices above 255, several
+// rays per cell, and counts on both sides of the threshold.
+TEST(ClusterCanonicalOrder, RadixOrderIsTheComparisonOrderOnAdversarialPixels) {
+  std::mt19937 rng(79);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<size_t> order;
+  int radixPixels = 0;
+  for (int pixel = 0; pixel < 3000; ++pixel) {
+    const int shape = pixel % 6;
+    const int rays = pixel % 7 == 0 ? 3 : 1;
+    const int count = pixel % 5 == 0 ? 46 + static_cast<int>(rng() % 5) : 1 + static_cast<int>(rng() % 300);
+    const float base = std::initializer_list<float>{3.5f, 1.0f, -2.0f, 0.0f, 1e30f}.begin()[rng() % 5];
+    std::vector<Fragment> fragments;
+    for (int i = 0; i < count; ++i) {
+      Fragment f;
+      f.cell = static_cast<uint8_t>(shape == 1 ? rng() % 2 : rng() % 64);
+      f.ray = static_cast<uint8_t>(rng() % static_cast<uint32_t>(rays));
+      f.hit = static_cast<uint16_t>(shape == 2 ? rng() % 600 : rng() % 4);
+      uint32_t bits;
+      std::memcpy(&bits, &base, sizeof bits);
+      if (shape == 3) bits ^= rng() % 4;                   // only the lowest byte differs
+      if (shape == 4) bits ^= (rng() % 3) << 24;           // only the highest byte: sign, exponent
+      if (shape == 0 || shape == 2) bits += rng() % 100000;
+      std::memcpy(&f.z, &bits, sizeof bits);
+      if (shape == 5) f.z = std::initializer_list<float>{0.0f, -0.0f, INFINITY, -INFINITY, 1.0f}.begin()[rng() % 5];
+      if (shape == 1 && u(rng) < 0.5f) f.z = base;  // many keys alike in every sorted byte
+      f.zBack = f.z;
+      f.a = 0.5f * u(rng), f.r = f.a, f.objectId = rng() % 3, f.primId = rng() % 2;
+      f.flags = SampleFlags(SampleFlags::kHardSurface);
+      fragments.push_back(f);
+    }
+    if (pixel % 3 == 0) {  // one range fragment: zBack's bytes count again
+      Fragment& f = fragments[rng() % fragments.size()];
+      if (std::isfinite(f.z)) f.zBack = std::nextafter(f.z, INFINITY);
+    }
+    if (pixel % 11 == 0) fragments.push_back(fragments[rng() % fragments.size()]);  // an exact duplicate
+    radixPixels += fragments.size() >= 48;
+    cluster_paths::canonicalOrder(fragments.data(), fragments.size(), rays, order);
+    ASSERT_EQ(order, referenceOrder(fragments)) << "pixel " << pixel << " of " << fragments.size() << " fragments";
+  }
+  EXPECT_GT(radixPixels, 2000);
+}
+
+/// A pixel of stacked layers as the tracer gives them: each ray of each cell meets up to
+/// seven layers (surfaces, mattes, volume pieces; one to three objects), in depth order ray
+/// by ray or shuffled, with depth, colour and normal spreads around the tolerances.
+Case layeredCase(uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  auto pick = [&](std::initializer_list<float> v) { return *(v.begin() + rng() % v.size()); };
+  Case c;
+  ClusterSettings& s = c.settings;
+  const float tighten = pick({1.0f, 4.0f, 32.0f});
+  s.depthTolerance = 0.05f / tighten, s.colorTolerance = pick({0.05f, 0.2f}) / tighten;
+  s.volumeEndTolerance = tighten > 1.0f ? s.depthTolerance : 0.0f;
+  s.normalAngleDegrees = pick({30.0f, 10.0f});
+  s.depthBand = pick({0.0f, 0.0f, 0.0f, 0.002f});
+  s.maxSamples = static_cast<int>(pick({0.0f, 0.0f, 1.0f, 2.0f, 3.0f}));
+  s.raysPerCell = u(rng) < 0.15f ? 2 : 1;
+  const int layers = 1 + static_cast<int>(rng() % 7);
+  const float spread = pick({0.0f, 0.5f, 1.0f, 3.0f});
+  const float coverage = pick({1.0f, 0.9f, 0.5f});
+  struct Layer { float z, thick, alpha, rgb[3], n[3]; uint32_t object, kind; };
+  std::vector<Layer> stack;
+  float z = 1.0f + 3.0f * u(rng);
+  for (int l = 0; l < layers; ++l) {
+    Layer y;
+    y.z = z, z += pick({0.01f, 0.1f, 0.5f}) * z;
+    y.kind = u(rng) < 0.1f ? 0u : (u(rng) < 0.1f ? SampleFlags::kHardSurface | SampleFlags::kMatte : SampleFlags::kHardSurface);
+    y.thick = y.kind == 0 ? 0.05f * y.z : 0.0f;
+    y.alpha = pick({0.5f, 0.5f, 1.0f, 0.3f});
+    for (float& v : y.rgb) v = u(rng);
+    const float t = u(rng);
+    y.n[0] = std::sin(t), y.n[1] = 0.0f, y.n[2] = std::cos(t);
+    y.object = 1 + rng() % 3;
+    stack.push_back(y);
+  }
+  for (int cell = 0; cell < 64; ++cell) {
+    for (int ray = 0; ray < s.raysPerCell; ++ray) {
+      uint16_t hit = 0;
+      for (const Layer& y : stack) {
+        if (u(rng) >= coverage) continue;
+        Fragment f;
+        f.cell = static_cast<uint8_t>(cell), f.ray = static_cast<uint8_t>(ray), f.hit = hit++;
+        f.z = y.z * (1.0f + s.depthTolerance * spread * (u(rng) - 0.5f));
+        f.zBack = f.z + y.thick;
+        const float a = y.alpha, dc = s.colorTolerance * spread * (u(rng) - 0.5f);
+        f.r = y.rgb[0] * a + dc, f.g = y.rgb[1] * a, f.b = y.rgb[2] * a, f.a = a;
+        if (y.kind != 0) f.nx = y.n[0] + 0.1f * spread * u(rng), f.ny = y.n[1], f.nz = y.n[2];
+        f.objectId = y.object, f.primId = rng() % 8;
+        f.flags = SampleFlags(y.kind);
+        c.fragments.push_back(f);
+      }
+    }
+  }
+  if (u(rng) < 0.2f) {  // channels of far apart exponents within the colour tolerance: sums that round
+    for (Fragment& f : c.fragments) f.r = pick({0.04f, 1e-20f, 3e-12f, 0.01f}) * (1.0f + u(rng)), f.g = 0.0f;
+  }
+  if (u(rng) < 0.3f) std::shuffle(c.fragments.begin(), c.fragments.end(), rng);
+  return c;
+}
+
+// The general path's shortcuts (the radix sort of the canonical order, the one-ray coverage
+// group) against the same path without them, bit for bit: stacked layers as traced (up to
+// 448 fragments, caps that merge clusters sharing cells, depth bands, mattes, volumes, two
+// rays per cell) and the fast path's adversarial pixels.
+TEST(ClusterShortcuts, GiveTheReferencePathsBytesOnRandomAndAdversarialPixels) {
+  ClusteredPixel fast, reference;
+  size_t fragments = 0;
+  for (uint32_t seed = 1; seed <= 6000; ++seed) {
+    const Case c = seed % 2 ? layeredCase(seed) : randomCase(seed);
+    fragments += c.fragments.size();
+    cluster_paths::general(c.fragments.data(), c.fragments.size(), c.settings, fast);
+    cluster_paths::generalReference(c.fragments.data(), c.fragments.size(), c.settings, reference);
+    ASSERT_EQ(difference(fast, reference), "") << "seed " << seed;
+  }
+  EXPECT_GT(fragments, 200000u);
+}
+
 /// 64 cells of one flat opaque surface, as a person writes the sample down.
 TEST(ClusterFastPath, OneOpaqueSurfaceIsOneFullSample) {
   std::vector<Fragment> fragments;
