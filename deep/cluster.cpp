@@ -3,6 +3,7 @@
 #include "deep/cluster.h"
 
 #include <algorithm>
+#include <cstddef>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -354,28 +355,43 @@ struct SortKeyLess {
   }
 };
 
-/// Byte d of a key's 96 bits, least significant first: d 0..3 of cellRayHit, 4..11 of depths.
-inline uint32_t keyByte(const SortKey& k, int d) {
-  return d < 4 ? (k.cellRayHit >> (8 * d)) & 0xffu : static_cast<uint32_t>(k.depths >> (8 * (d - 4))) & 0xffu;
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the radix sort reads SortKey's bytes in memory order");
+static_assert(offsetof(SortKey, depths) == 0 && offsetof(SortKey, cellRayHit) == 8, "SortKey's layout");
+
+/// Byte `offset` of a key in memory (little-endian: depths' bytes 0..7 from the least
+/// significant, then cellRayHit's 8..11).
+inline uint32_t keyByte(const SortKey& k, int offset) {
+  uint8_t b;
+  std::memcpy(&b, reinterpret_cast<const unsigned char*>(&k) + offset, 1);
+  return b;
 }
 
-/// The key bytes a least-significant-digit radix sort must pass over: those that differ
-/// between keys, least significant first; zBack's (bytes 4..7) left out when every key's
-/// zBack equals its z (then (z, zBack) orders as z alone). Returns their number.
-int radixDigits(const std::vector<SortKey>& keys, int digits[12]) {
-  uint64_t depthsDiff = 0, surfaceDiff = 0;
-  uint32_t crhDiff = 0;
-  const SortKey& first = keys.front();
-  for (const SortKey& k : keys) {
-    depthsDiff |= k.depths ^ first.depths;
-    crhDiff |= k.cellRayHit ^ first.cellRayHit;
-    surfaceDiff |= (k.depths >> 32) ^ (k.depths & 0xffffffffu);
+/// Which bits differ between a pixel's keys (each against the first), gathered as they are built.
+/// Also whether the keys come in cellRayHit order (the tracer appends a pixel's rays cell by
+/// cell, each ray's hits in order): then the passes over those bytes would not move a key.
+struct KeySpread {
+  uint64_t depths = 0, surface = 0;  ///< surface: z's bits against zBack's, 0 when every zBack is its z
+  uint32_t cellRayHit = 0;
+  bool cellRayHitOrdered = true;
+  void add(const SortKey& k, const SortKey& first, const SortKey& previous) {
+    depths |= k.depths ^ first.depths;
+    cellRayHit |= k.cellRayHit ^ first.cellRayHit;
+    surface |= (k.depths >> 32) ^ (k.depths & 0xffffffffu);
+    cellRayHitOrdered &= k.cellRayHit >= previous.cellRayHit;
   }
+};
+
+/// The key bytes (memory offsets) a least-significant-digit radix sort must pass over:
+/// those that differ between keys, least significant first (cellRayHit's, then depths');
+/// cellRayHit's left out when the keys already come in its order (a stable pass would keep
+/// them as they are), zBack's (depths' bytes 0..3) when every key's zBack equals its z (then
+/// (z, zBack) orders as z alone). Returns their number.
+int radixDigits(const KeySpread& spread, int digits[12]) {
   int n = 0;
-  for (int d = 0; d < 12; ++d) {
-    const uint32_t varies = d < 4 ? (crhDiff >> (8 * d)) & 0xffu : static_cast<uint32_t>(depthsDiff >> (8 * (d - 4))) & 0xffu;
-    if (varies && !(d >= 4 && d < 8 && surfaceDiff == 0)) digits[n++] = d;
-  }
+  for (int d = 0; d < 4 && !spread.cellRayHitOrdered; ++d)
+    if ((spread.cellRayHit >> (8 * d)) & 0xffu) digits[n++] = 8 + d;
+  for (int d = spread.surface == 0 ? 4 : 0; d < 8; ++d)
+    if ((spread.depths >> (8 * d)) & 0xffu) digits[n++] = d;
   return n;
 }
 
@@ -383,24 +399,28 @@ int radixDigits(const std::vector<SortKey>& keys, int digits[12]) {
 /// bytes of (depths, cellRayHit), so keys equal in those stay in index order, and runs of
 /// such equal keys (several fragments of one cell, ray and hit at one depth: never traced)
 /// sorted by the full order. `spare` is the second buffer.
-void radixSortKeys(std::vector<SortKey>& keys, std::vector<SortKey>& spare, const Fragment* fragments) {
+void radixSortKeys(std::vector<SortKey>& keys, std::vector<SortKey>& spare, const KeySpread& spread,
+                   const Fragment* fragments) {
   int digits[12];
-  const int passes = radixDigits(keys, digits);
+  const int passes = radixDigits(spread, digits);
   const size_t n = keys.size();
   spare.resize(n);
   SortKey* src = keys.data();
   SortKey* dst = spare.data();
+  uint32_t start[12][256];
+  std::memset(start, 0, sizeof(start[0]) * static_cast<size_t>(passes));
+  for (size_t i = 0; i < n; ++i)  // every pass's histogram in one sweep
+    for (int p = 0; p < passes; ++p) ++start[p][keyByte(src[i], digits[p])];
   for (int p = 0; p < passes; ++p) {
-    const int d = digits[p];
-    uint32_t start[256] = {};
-    for (size_t i = 0; i < n; ++i) ++start[keyByte(src[i], d)];
     uint32_t sum = 0;
-    for (uint32_t& c : start) {
+    for (uint32_t& c : start[p]) {
       const uint32_t v = c;
       c = sum;
       sum += v;
     }
-    for (size_t i = 0; i < n; ++i) dst[start[keyByte(src[i], d)]++] = src[i];
+    const int d = digits[p];
+    uint32_t* at = start[p];
+    for (size_t i = 0; i < n; ++i) dst[at[keyByte(src[i], d)]++] = src[i];
     std::swap(src, dst);
   }
   if (src != keys.data()) keys.swap(spare);
@@ -420,15 +440,17 @@ constexpr size_t kRadixMinKeys = 48;
 /// (detail::fragmentLess; fragments equal in every field in index order).
 void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
   s.keys.clear();
+  KeySpread spread;
   for (size_t i = 0; i < count; ++i) {
     if (!(s.rays.ownHoldout(i) > 0.0)) continue;
     const Fragment& f = fragments[i];
     const uint32_t packed = (uint32_t{f.cell} << 24) | (uint32_t{f.ray} << 16) | uint32_t{f.hit};
     const uint64_t depths = (uint64_t{orderedBits(f.z)} << 32) | orderedBits(f.zBack);
     s.keys.push_back(SortKey{depths, packed, static_cast<uint32_t>(i)});
+    spread.add(s.keys.back(), s.keys.front(), s.keys[s.keys.size() > 1 ? s.keys.size() - 2 : 0]);
   }
   if (s.shortcuts && s.keys.size() >= kRadixMinKeys)
-    radixSortKeys(s.keys, s.spareKeys, fragments);
+    radixSortKeys(s.keys, s.spareKeys, spread, fragments);
   else
     std::sort(s.keys.begin(), s.keys.end(), SortKeyLess{fragments});
   s.order.clear();

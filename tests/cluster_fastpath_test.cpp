@@ -244,7 +244,8 @@ TEST(ClusterCanonicalOrder, IsTheFullComparisonsOrder) {
 // = z: zBack's bytes are skipped) or all but one, keys equal in every byte it sorts (the
 // same cell, ray, hit and depth), depths that differ only in one byte (low or high, sign
 // and exponent), -0 and +0, infinities and negative depths, hit indices above 255, several
-// rays per cell, and counts on both sides of the threshold.
+// rays per cell, input in (cell, ray, hit) order or not, and counts on both sides of the
+// threshold.
 TEST(ClusterCanonicalOrder, RadixOrderIsTheComparisonOrderOnAdversarialPixels) {
   std::mt19937 rng(79);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
@@ -279,6 +280,11 @@ TEST(ClusterCanonicalOrder, RadixOrderIsTheComparisonOrderOnAdversarialPixels) {
       if (std::isfinite(f.z)) f.zBack = std::nextafter(f.z, INFINITY);
     }
     if (pixel % 11 == 0) fragments.push_back(fragments[rng() % fragments.size()]);  // an exact duplicate
+    if (pixel % 4 == 1) {  // in (cell, ray, hit) order, as traced: the sort skips those bytes
+      std::stable_sort(fragments.begin(), fragments.end(), [](const Fragment& x, const Fragment& y) {
+        return std::tie(x.cell, x.ray, x.hit) < std::tie(y.cell, y.ray, y.hit);
+      });
+    }
     radixPixels += fragments.size() >= 48;
     cluster_paths::canonicalOrder(fragments.data(), fragments.size(), rays, order);
     ASSERT_EQ(order, referenceOrder(fragments)) << "pixel " << pixel << " of " << fragments.size() << " fragments";
