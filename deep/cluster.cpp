@@ -2,6 +2,8 @@
 // cap, and turning each cluster into masked samples (docs/clustering.md).
 #include "deep/cluster.h"
 
+#include <emmintrin.h>
+
 #include <algorithm>
 #include <cstddef>
 #include <cmath>
@@ -80,6 +82,7 @@ struct ClusterScratch {
   std::vector<size_t> order;      ///< visible fragments in canonical order
   std::vector<SortKey> keys;      ///< visibleOrder's sort keys
   std::vector<SortKey> spareKeys; ///< the radix sort's second buffer
+  std::vector<double> lengths;    ///< per visible fragment in canonical order: lengthOf() of its normal
   std::vector<Cluster> clusters;  ///< a pool: the first `count` are this pixel's
   size_t count = 0;
   std::vector<uint8_t> alive;     ///< per cluster: not absorbed by the sample cap
@@ -87,7 +90,7 @@ struct ClusterScratch {
   std::vector<size_t> rowBest;    ///< per cluster: its cheapest partner
   detail::SortScratch sort;
   detail::UnclusteredScratch unclustered;
-  bool shortcuts = true;  ///< the radix sort and oneRayGroup() may be taken (off: cluster_paths::generalReference)
+  bool shortcuts = true;  ///< the radix sort, oneRayGroup() and normalLengths() (off: cluster_paths::generalReference)
 };
 
 ClusterScratch& threadScratch() {
@@ -457,6 +460,27 @@ void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
   for (const SortKey& k : s.keys) s.order.push_back(k.index);
 }
 
+/// lengthOf() of every visible fragment's normal, in canonical order, into s.lengths: two at
+/// a time in SSE2 lanes (the same products and sums in the same order and the same correctly
+/// rounded square root as lengthOf()), out of best fit's chain of dependent operations.
+void normalLengths(const Fragment* fragments, ClusterScratch& s) {
+  const size_t n = s.order.size();
+  s.lengths.resize(n);
+  size_t j = 0;
+  for (; j + 1 < n; j += 2) {
+    const Fragment& a = fragments[s.order[j]];
+    const Fragment& b = fragments[s.order[j + 1]];
+    const __m128d x = _mm_set_pd(b.nx, a.nx), y = _mm_set_pd(b.ny, a.ny), z = _mm_set_pd(b.nz, a.nz);
+    const __m128d sum = _mm_add_pd(_mm_add_pd(_mm_mul_pd(x, x), _mm_mul_pd(y, y)), _mm_mul_pd(z, z));
+    _mm_storeu_pd(s.lengths.data() + j, _mm_sqrt_pd(sum));
+  }
+  if (j < n) {
+    const Fragment& f = fragments[s.order[j]];
+    const double fn[3] = {f.nx, f.ny, f.nz};
+    s.lengths[j] = lengthOf(fn);
+  }
+}
+
 /// Best fit: each fragment joins the cluster it fits best (the least distance; the
 /// first of equals), or starts a new one. A fragment that fits one cluster only joins
 /// it without its distance (acos) being computed: that is the only case where the
@@ -465,10 +489,12 @@ void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
 void buildClusters(const Fragment* fragments, const ClusterSettings& settings, ClusterScratch& s) {
   s.count = 0;
   const AngleLimit limit(settings.normalAngleDegrees);
-  for (size_t i : s.order) {
+  if (s.shortcuts) normalLengths(fragments, s);
+  for (size_t j = 0; j < s.order.size(); ++j) {
+    const size_t i = s.order[j];
     const Fragment& f = fragments[i];
     const double fn[3] = {f.nx, f.ny, f.nz};
-    const double fnLength = lengthOf(fn);
+    const double fnLength = s.shortcuts ? s.lengths[j] : lengthOf(fn);
     size_t best = s.count;
     double bestDistance = kInfinity;
     FitTerms bestTerms;
