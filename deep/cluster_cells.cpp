@@ -59,15 +59,6 @@ void checkFragments(const Fragment* fragments, size_t count, int raysPerCell) {
     throw Error("clusterPixel: raysPerCell " + std::to_string(raysPerCell) + " outside 1.." +
                 std::to_string(kMaxRaysPerCell));
   }
-  // One branch-free pass for the common case (every fragment valid); the first bad one is
-  // then found and named by the loop below.
-  bool ok = true;
-  for (size_t i = 0; i < count; ++i) {
-    const Fragment& f = fragments[i];
-    ok &= (f.cell < 64) & (f.ray < raysPerCell) & (f.zBack >= f.z) & std::isfinite(f.r) & std::isfinite(f.g) &
-          std::isfinite(f.b) & std::isfinite(f.a);  // zBack >= z is false for a NaN depth too
-  }
-  if (ok) return;
   for (size_t i = 0; i < count; ++i) {
     const Fragment& f = fragments[i];
     if (f.cell >= 64) throw Error(describe(f, i) + ": cell outside 0..63");
