@@ -442,22 +442,26 @@ constexpr size_t kRadixMinKeys = 48;
 /// The fragments not hidden behind opaque hits of their own ray, in canonical order
 /// (detail::fragmentLess; fragments equal in every field in index order).
 void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
-  s.keys.clear();
-  KeySpread spread;
+  s.keys.resize(count);
+  SortKey* keys = s.keys.data();
+  size_t n = 0;
   for (size_t i = 0; i < count; ++i) {
     if (!(s.rays.ownHoldout(i) > 0.0)) continue;
     const Fragment& f = fragments[i];
     const uint32_t packed = (uint32_t{f.cell} << 24) | (uint32_t{f.ray} << 16) | uint32_t{f.hit};
     const uint64_t depths = (uint64_t{orderedBits(f.z)} << 32) | orderedBits(f.zBack);
-    s.keys.push_back(SortKey{depths, packed, static_cast<uint32_t>(i)});
-    spread.add(s.keys.back(), s.keys.front(), s.keys[s.keys.size() > 1 ? s.keys.size() - 2 : 0]);
+    keys[n++] = SortKey{depths, packed, static_cast<uint32_t>(i)};
   }
-  if (s.shortcuts && s.keys.size() >= kRadixMinKeys)
+  s.keys.resize(n);
+  if (s.shortcuts && n >= kRadixMinKeys) {
+    KeySpread spread;
+    for (size_t k = 0; k < n; ++k) spread.add(keys[k], keys[0], keys[k > 0 ? k - 1 : 0]);
     radixSortKeys(s.keys, s.spareKeys, spread, fragments);
-  else
+  } else {
     std::sort(s.keys.begin(), s.keys.end(), SortKeyLess{fragments});
-  s.order.clear();
-  for (const SortKey& k : s.keys) s.order.push_back(k.index);
+  }
+  s.order.resize(n);
+  for (size_t k = 0; k < n; ++k) s.order[k] = s.keys[k].index;
 }
 
 /// lengthOf() of every visible fragment's normal, in canonical order, into s.lengths: two at

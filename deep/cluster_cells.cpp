@@ -76,15 +76,26 @@ void CellRays::reset(const Fragment* fragments, size_t count, int raysPerCell) {
   n_ = static_cast<size_t>(raysPerCell);
   const size_t lists = 64 * n_;
   start_.assign(lists + 1, 0);
-  for (size_t i = 0; i < count; ++i) ++start_[fragments[i].cell * n_ + fragments[i].ray + 1];
+  bool grouped = true;  // the fragments come list by list in list order (as traced)
+  size_t previous = 0;
+  for (size_t i = 0; i < count; ++i) {
+    const size_t list = fragments[i].cell * n_ + fragments[i].ray;
+    ++start_[list + 1];
+    grouped &= list >= previous;
+    previous = list;
+  }
   for (size_t k = 0; k < lists; ++k) start_[k + 1] += start_[k];
   items_.resize(count);
   own_.assign(count, 1.0);
-  // Fill each list in fragment order, start_[k] serving as list k's cursor,
-  // then shift the cursors (now the lists' ends) back into starts.
-  for (size_t i = 0; i < count; ++i) items_[start_[fragments[i].cell * n_ + fragments[i].ray]++] = i;
-  for (size_t k = lists; k > 0; --k) start_[k] = start_[k - 1];
-  start_[0] = 0;
+  if (grouped) {  // each list's fragments are already where the fill below would put them
+    for (size_t i = 0; i < count; ++i) items_[i] = i;
+  } else {
+    // Fill each list in fragment order, start_[k] serving as list k's cursor,
+    // then shift the cursors (now the lists' ends) back into starts.
+    for (size_t i = 0; i < count; ++i) items_[start_[fragments[i].cell * n_ + fragments[i].ray]++] = i;
+    for (size_t k = lists; k > 0; --k) start_[k] = start_[k - 1];
+    start_[0] = 0;
+  }
   for (size_t k = 0; k < lists; ++k) {
     size_t* first = items_.data() + start_[k];
     size_t* last = items_.data() + start_[k + 1];
