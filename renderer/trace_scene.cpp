@@ -61,12 +61,21 @@ struct TraceScene::InstanceRecord {
   glm::mat3 normalMatrix{1.0f};   // static instances: inverse transpose of its linear part
   std::vector<glm::vec3> vertexShades;  // shaded colour per mesh vertex and time step (vertex-shaded meshes)
   int shadeSteps = 1;                   // time steps in vertexShades, evenly over the shutter
+  /// What Classifier::classify() gives every hit on this instance when that does not depend on
+  /// the hit (an OPAQUE material, or a constant alpha), as a HitKind; -1 when it does.
+  int kind = -1;
 };
 
 struct TraceScene::Classifier : HitClassifier {
   const TraceScene* owner = nullptr;
   // alphaMode() and hitAlpha() written out with the inline helpers (no call per candidate).
   HitKind classify(const AccelHit& hit) const override {
+    const int kind = owner->instances_[hit.instance].kind;
+    if (kind >= 0) return static_cast<HitKind>(kind);
+    return classifyHit(hit);
+  }
+  /// classify() of a hit whose kind depends on the hit.
+  HitKind classifyHit(const AccelHit& hit) const {
     const MeshRecord& rec = *owner->meshes_[static_cast<size_t>(owner->instances_[hit.instance].mesh)];
     const Material& mat = owner->materialOf(rec);
     switch (mat.alphaMode) {
@@ -230,6 +239,11 @@ void TraceScene::addInstance(int meshIndex, const Instance& instance) {
   const uint32_t id = accel_->addInstance(mesh.accelMesh, steps);
   if (id != instances_.size()) throw Error("accel: instance numbering out of step");
   instances_.push_back(rec);
+  if (materialOf(mesh).alphaMode == Material::AlphaMode::kOpaque || mesh.constantAlpha) {
+    AccelHit any;  // the kind does not depend on the hit: any hit on the instance gives it
+    any.instance = id;
+    instances_.back().kind = static_cast<int>(classifier_->classifyHit(any));
+  }
 }
 
 void TraceScene::addSceneInstances(const std::vector<bool>& skipMeshes) {
@@ -513,8 +527,26 @@ void shadingNormals(SurfaceQuery::Lanes& b) {
 
 }  // namespace
 
+// The face of `hit` into `run` from the query's face slot, with interpolate()'s weights `w`;
+// false when the slot holds another face (the mesh's arrays are then read by startFace()).
+inline bool TraceScene::knownFace(const AccelHit& hit, const SurfaceQuery& query, FaceRun& run, float w[3]) const {
+  const SurfaceQuery::Face& face = query.faces[SurfaceQuery::slot(hit.instance, hit.prim)];
+  if (face.instance != hit.instance || face.prim != hit.prim) return false;
+  const InstanceRecord& inst = instances_[hit.instance];
+  run.instance = hit.instance, run.prim = hit.prim, run.inst = &inst;
+  run.rec = meshes_[static_cast<size_t>(inst.mesh)].get();
+  run.reusable = true;
+  for (int i = 0; i < 3; ++i) run.idx[i] = face.idx[i], run.normal[i] = face.normal[i];
+  w[0] = 1.0f - hit.u - hit.v, w[1] = hit.u, w[2] = hit.v;  // interpolate()'s triangle weights
+  return true;
+}
+
 void TraceScene::surfaces(const AccelRay* rays, const SurfaceRef* refs, size_t n, SurfaceQuery& query,
                           SurfacePoint* out) const {
+  if (query.owner != this) {  // slots of another scene's faces
+    query.forget();
+    query.owner = this;
+  }
   query.laneOf.resize(n);
   query.lanes.resize((n + 3) / 4);
   int32_t lanes = 0;
@@ -525,10 +557,17 @@ void TraceScene::surfaces(const AccelRay* rays, const SurfaceRef* refs, size_t n
     float w[3];
     if (run.reusable && hit.instance == run.instance && hit.prim == run.prim) {
       w[0] = 1.0f - hit.u - hit.v, w[1] = hit.u, w[2] = hit.v;  // interpolate()'s triangle weights
-    } else if (!startFace(hit, run, w, ray.time)) {
-      query.laneOf[k] = -1;
-      out[k] = surface(ray, hit);
-      continue;
+    } else if (!knownFace(hit, query, run, w)) {
+      if (!startFace(hit, run, w, ray.time)) {
+        query.laneOf[k] = -1;
+        out[k] = surface(ray, hit);
+        continue;
+      }
+      if (run.reusable) {  // kept for the next hits on the face
+        SurfaceQuery::Face& face = query.faces[SurfaceQuery::slot(hit.instance, hit.prim)];
+        face.instance = hit.instance, face.prim = hit.prim;
+        for (int i = 0; i < 3; ++i) face.idx[i] = run.idx[i], face.normal[i] = run.normal[i];
+      }
     }
     query.laneOf[k] = lanes;
     faceLane(ray, hit, run, w, query, query.lanes[static_cast<size_t>(lanes / 4)], lanes % 4, out[k]);

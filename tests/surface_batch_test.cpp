@@ -2,7 +2,8 @@
 // TraceScene::surface() hit by hit, bit for bit, on random and adversarial hits: faces of
 // still, scaled and rotated and animated instances, quads, meshes without normals, zero,
 // tiny and huge normals (whose squares underflow or overflow), degenerate faces, back
-// faces, vertex colours, spheres; runs of every length with repeated faces.
+// faces, vertex colours, spheres; runs of every length with repeated faces, next to each
+// other and apart (the query's face slots), and one query moved between two scenes.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -131,11 +132,17 @@ AccelRay randomRay(std::mt19937& rng) {
   return r;
 }
 
-AccelHit randomHit(std::mt19937& rng, const TestScene& t, const AccelHit* previous) {
+/// A random hit; often on the face of `previous` (the same face again: the run's face and the
+/// query's face normal reused), or on one of `recent` (a face met before, other faces between:
+/// the query's face slot reused, or another face's found in it).
+AccelHit randomHit(std::mt19937& rng, const TestScene& t, const AccelHit* previous,
+                   const std::vector<AccelHit>* recent = nullptr) {
   std::uniform_real_distribution<float> unit(0.0f, 1.0f), u(-1.0f, 1.0f);
   AccelHit h;
   if (previous && rng() % 2 == 0) {
-    h = *previous;  // the same face again: the query's face normal is reused
+    h = *previous;
+  } else if (recent && !recent->empty() && rng() % 2 == 0) {
+    h = (*recent)[rng() % recent->size()];
   } else {
     h.instance = static_cast<uint32_t>(rng() % t.faces.size());
     h.prim = static_cast<uint32_t>(rng() % static_cast<uint32_t>(t.faces[h.instance]));
@@ -156,12 +163,17 @@ TEST(SurfaceBatch, GivesSurfacesBitsOnRandomAndAdversarialHits) {
   scene.commit();
   SurfaceQuery batchQuery, oneQuery;
   size_t compared = 0, unitNormals = 0, backFaces = 0;
+  std::vector<AccelHit> recent;  // the last hits, of this run and the runs before (the query keeps faces between runs)
   for (int run = 0; run < 3000; ++run) {
     const size_t n = rng() % 5 == 0 ? rng() % 4 : 1 + rng() % 70;
     std::vector<AccelRay> rays(1 + rng() % 8);
     for (AccelRay& r : rays) r = randomRay(rng);
     std::vector<AccelHit> hits(n);
-    for (size_t k = 0; k < n; ++k) hits[k] = randomHit(rng, t, k > 0 ? &hits[k - 1] : nullptr);
+    for (size_t k = 0; k < n; ++k) {
+      hits[k] = randomHit(rng, t, k > 0 ? &hits[k - 1] : nullptr, &recent);
+      recent.push_back(hits[k]);
+      if (recent.size() > 24) recent.erase(recent.begin());
+    }
     std::vector<SurfaceRef> refs(n);
     for (size_t k = 0; k < n; ++k) refs[k] = SurfaceRef{&hits[k], static_cast<uint32_t>(rng() % rays.size())};
     const bool position = rng() % 2 == 0;
@@ -184,6 +196,37 @@ TEST(SurfaceBatch, GivesSurfacesBitsOnRandomAndAdversarialHits) {
   EXPECT_GT(compared, 50000u);
   EXPECT_GT(unitNormals, compared / 4);  // most hits had an interpolated shading normal
   EXPECT_GT(backFaces, compared / 8);
+}
+
+/// One query used on two scenes of the same instances and face counts but other vertices,
+/// turn about: each scene's surfaces() gives its own surface() bits (the query's face slots
+/// of the other scene are not used).
+TEST(SurfaceBatch, QueryMovedToAnotherSceneGivesThatScenesSurfaces) {
+  std::mt19937 rng(4242);
+  const TestScene ta = makeScene(rng), tb = makeScene(rng);
+  TraceScene a(ta.scene, glm::vec2(0.0f, 1.0f), 1), b(tb.scene, glm::vec2(0.0f, 1.0f), 1);
+  a.addSceneInstances();
+  a.commit();
+  b.addSceneInstances();
+  b.commit();
+  ASSERT_EQ(ta.faces, tb.faces);
+  SurfaceQuery batchQuery;
+  std::vector<AccelHit> hits;
+  for (int k = 0; k < 200; ++k) hits.push_back(randomHit(rng, ta, hits.empty() ? nullptr : &hits.back(), &hits));
+  std::vector<SurfaceRef> refs(hits.size());
+  const AccelRay ray = randomRay(rng);
+  for (size_t k = 0; k < hits.size(); ++k) refs[k] = SurfaceRef{&hits[k], 0};
+  size_t differing = 0;
+  for (int round = 0; round < 6; ++round) {
+    const TraceScene& scene = round % 2 ? b : a;
+    std::vector<SurfacePoint> batch(hits.size());
+    scene.surfaces(&ray, refs.data(), hits.size(), batchQuery, batch.data());
+    for (size_t k = 0; k < hits.size(); ++k) {
+      ASSERT_TRUE(samePoint(batch[k], scene.surface(ray, hits[k]))) << "round " << round << " hit " << k;
+      differing += !samePoint(a.surface(ray, hits[k]), b.surface(ray, hits[k]));
+    }
+  }
+  EXPECT_GT(differing, 600u);  // the scenes' surfaces differ: a slot of the other scene would show
 }
 
 /// fragmentsFromHitsBatch() against fragmentsFromHits() ray by ray: the same fragments in the
@@ -211,6 +254,7 @@ TEST(SurfaceBatch, PixelBatchGivesTheFragmentsOfEachRay) {
     const RayFragmentTracer tracer(scene, shader, volumes ? t.scene.volumes : none, settings);
     RayScratch batchScratch, oneScratch;
     RayCounters batchCounters, oneCounters;
+    std::vector<AccelHit> recent;  // the last hits: faces met again in later rays and pixels
     for (int pixel = 0; pixel < 300; ++pixel) {
       const size_t count = 1 + rng() % 64;
       std::vector<CameraRay> rays(count);
@@ -226,7 +270,9 @@ TEST(SurfaceBatch, PixelBatchGivesTheFragmentsOfEachRay) {
         accelRays[i] = toAccelRay(rays[i], r.time);
         float depth = 0.1f;
         for (size_t h = rng() % 8; h > 0; --h) {
-          hits[i].push_back(randomHit(rng, t, hits[i].empty() ? nullptr : &hits[i].back()));
+          hits[i].push_back(randomHit(rng, t, hits[i].empty() ? nullptr : &hits[i].back(), &recent));
+          recent.push_back(hits[i].back());
+          if (recent.size() > 24) recent.erase(recent.begin());
           depth += static_cast<float>(rng() % 100) / 40.0f;
           hits[i].back().t = depth;
         }
