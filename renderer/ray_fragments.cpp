@@ -314,7 +314,6 @@ inline void RayFragmentTracer::surfaceFragments(float depthPerT, const AccelRay&
                                                 RayCounters& counters) const {
   float transmittance = 1.0f;
   uint16_t hitIndex = 0;
-  const bool vertexShades = scene_.hasVertexShades();  // read once, not through scene_ per hit
   for (size_t h = 0; h < count; ++h) {
     if (transmittance < kMinTransmittance || hitIndex >= kMaxFragmentsPerRay) break;  // RayState::full()
     const SurfacePoint& sp = points[h];
@@ -322,7 +321,7 @@ inline void RayFragmentTracer::surfaceFragments(float depthPerT, const AccelRay&
     if (!(alpha > 0.0f)) continue;
     glm::vec3 c(0.0f);  // a matte's colour stays 0
     if (!sp.matte) {
-      if (!vertexShades || !scene_.shadeFromVertices(hits[h], ray.time, c)) {
+      if (!scene_.hasVertexShades() || !scene_.shadeFromVertices(hits[h], ray.time, c)) {
         AccelCounters shadow;
         c = shader_.shade(sp, ray, scratch.shadowHits, &shadow);
         counters.shadowRays += shadow.queries;

@@ -473,11 +473,10 @@ inline bool TraceScene::startFace(const AccelHit& hit, FaceRun& run, float w[3],
 }
 
 // surfaces()' first pass over a face of a still instance: `sp` as faceSurface() makes it but
-// for the shading normal, whose inputs go to lane `lane` of `lanes`: the weights (0 without
-// vertex normals: then no unit normal comes out and the face's stays, as in faceSurface()) and
-// `face`, the index of the run's FaceLanes.
+// for the shading normal, whose inputs go to lane `lane` of `lanes` (weights and normals 0
+// without vertex normals: then no unit normal comes out and the face's stays, as in faceSurface()).
 __attribute__((always_inline)) inline void TraceScene::faceLane(const AccelRay& ray, const AccelHit& hit, const FaceRun& run, const float w[3],
-                                 SurfaceQuery& query, SurfaceQuery::Lanes& lanes, int lane, int32_t face, SurfacePoint& sp) const {
+                                 SurfaceQuery& query, SurfaceQuery::Lanes& lanes, int lane, SurfacePoint& sp) const {
   const InstanceRecord& inst = *run.inst;
   const MeshRecord& rec = *run.rec;
   glm::vec3 p(0.0f);
@@ -488,8 +487,13 @@ __attribute__((always_inline)) inline void TraceScene::faceLane(const AccelRay& 
   sp.position = p;
   sp.geometricNormal = faceNormal(ray, hit, rec, inst.normalMatrix, &query);
   const bool normals = !rec.mesh.normals.empty();
-  for (int i = 0; i < 3; ++i) lanes.w[i][lane] = normals ? w[i] : 0.0f;
-  lanes.face[lane] = face;
+  for (int i = 0; i < 3; ++i) {
+    lanes.w[i][lane] = normals ? w[i] : 0.0f;
+    const glm::vec3& v = run.normal[i];
+    lanes.n[3 * i][lane] = v.x, lanes.n[3 * i + 1][lane] = v.y, lanes.n[3 * i + 2][lane] = v.z;
+  }
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r) lanes.m[3 * c + r][lane] = inst.normalMatrix[c][r];
   fillMaterial(rec, run.idx, w, 3, sp);
   sp.objectId = inst.objectId;
   sp.primId = hit.prim;
@@ -502,39 +506,23 @@ namespace {
 /// Four hits' shading normals as faceSurface() computes each: ns = 0 + w0 n0 + w1 n1 + w2 n2,
 /// ns = nm * ns (glm: row r = m[0][r] x + m[1][r] y + m[2][r] z), l = sqrt((x x + y y) + z z),
 /// ns / l where l > 0 and finite. SSE's mul, add, sqrt and div round as the scalar ones do.
-/// The normals and matrices are each lane's face's (`faces`), read once when the four are one face.
-void shadingNormals(SurfaceQuery::Lanes& b, const SurfaceQuery::FaceLanes* faces) {
-  const float* f[4] = {faces[b.face[0]].v, faces[b.face[1]].v, faces[b.face[2]].v, faces[b.face[3]].v};
-  __m128 v[18];  // v[3 i + c]: component c of vertex normal i; v[9 + 3 c + r]: nm[c][r]
-  if (b.face[0] == b.face[1] && b.face[0] == b.face[2] && b.face[0] == b.face[3]) {
-    for (int k = 0; k < 18; ++k) v[k] = _mm_set1_ps(f[0][k]);
-  } else {
-    for (int k = 0; k < 18; ++k) v[k] = _mm_setr_ps(f[0][k], f[1][k], f[2][k], f[3][k]);
-  }
+void shadingNormals(SurfaceQuery::Lanes& b) {
   const __m128 zero = _mm_setzero_ps();
   __m128 ns[3];
   for (int c = 0; c < 3; ++c) {
     __m128 acc = zero;
-    for (int i = 0; i < 3; ++i) acc = _mm_add_ps(acc, _mm_mul_ps(_mm_loadu_ps(b.w[i]), v[3 * i + c]));
+    for (int i = 0; i < 3; ++i) acc = _mm_add_ps(acc, _mm_mul_ps(_mm_loadu_ps(b.w[i]), _mm_loadu_ps(b.n[3 * i + c])));
     ns[c] = acc;
   }
-  const __m128* m = v + 9;
   __m128 t[3];
   for (int r = 0; r < 3; ++r)
-    t[r] = _mm_add_ps(_mm_add_ps(_mm_mul_ps(m[r], ns[0]), _mm_mul_ps(m[3 + r], ns[1])), _mm_mul_ps(m[6 + r], ns[2]));
+    t[r] = _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_loadu_ps(b.m[r]), ns[0]), _mm_mul_ps(_mm_loadu_ps(b.m[3 + r]), ns[1])),
+                      _mm_mul_ps(_mm_loadu_ps(b.m[6 + r]), ns[2]));
   const __m128 dot = _mm_add_ps(_mm_add_ps(_mm_mul_ps(t[0], t[0]), _mm_mul_ps(t[1], t[1])), _mm_mul_ps(t[2], t[2]));
   const __m128 l = _mm_sqrt_ps(dot);
   const __m128 ok = _mm_and_ps(_mm_cmpgt_ps(l, zero), _mm_cmple_ps(l, _mm_set1_ps(std::numeric_limits<float>::max())));
   for (int r = 0; r < 3; ++r) _mm_storeu_ps(b.out[r], _mm_div_ps(t[r], l));
   _mm_storeu_ps(b.out[3], _mm_and_ps(ok, _mm_set1_ps(1.0f)));
-}
-
-/// The FaceLanes of a face run: its vertex normals `normal` and the normal matrix `nm`.
-void addFaceLanes(std::vector<SurfaceQuery::FaceLanes>& faces, const glm::vec3 normal[3], const glm::mat3& nm) {
-  SurfaceQuery::FaceLanes& f = faces.emplace_back();
-  for (int i = 0; i < 3; ++i) f.v[3 * i] = normal[i].x, f.v[3 * i + 1] = normal[i].y, f.v[3 * i + 2] = normal[i].z;
-  for (int c = 0; c < 3; ++c)
-    for (int r = 0; r < 3; ++r) f.v[9 + 3 * c + r] = nm[c][r];
 }
 
 }  // namespace
@@ -561,7 +549,6 @@ void TraceScene::surfaces(const AccelRay* rays, const SurfaceRef* refs, size_t n
   }
   query.laneOf.resize(n);
   query.lanes.resize((n + 3) / 4);
-  query.faceLanes.clear();
   int32_t lanes = 0;
   FaceRun run;
   for (size_t k = 0; k < n; ++k) {
@@ -570,32 +557,28 @@ void TraceScene::surfaces(const AccelRay* rays, const SurfaceRef* refs, size_t n
     float w[3];
     if (run.reusable && hit.instance == run.instance && hit.prim == run.prim) {
       w[0] = 1.0f - hit.u - hit.v, w[1] = hit.u, w[2] = hit.v;  // interpolate()'s triangle weights
-    } else {
-      if (!knownFace(hit, query, run, w)) {
-        if (!startFace(hit, run, w, ray.time)) {
-          query.laneOf[k] = -1;
-          out[k] = surface(ray, hit);
-          continue;
-        }
-        if (run.reusable) {  // kept for the next hits on the face
-          SurfaceQuery::Face& face = query.faces[SurfaceQuery::slot(hit.instance, hit.prim)];
-          face.instance = hit.instance, face.prim = hit.prim;
-          for (int i = 0; i < 3; ++i) face.idx[i] = run.idx[i], face.normal[i] = run.normal[i];
-        }
+    } else if (!knownFace(hit, query, run, w)) {
+      if (!startFace(hit, run, w, ray.time)) {
+        query.laneOf[k] = -1;
+        out[k] = surface(ray, hit);
+        continue;
       }
-      addFaceLanes(query.faceLanes, run.normal, run.inst->normalMatrix);
+      if (run.reusable) {  // kept for the next hits on the face
+        SurfaceQuery::Face& face = query.faces[SurfaceQuery::slot(hit.instance, hit.prim)];
+        face.instance = hit.instance, face.prim = hit.prim;
+        for (int i = 0; i < 3; ++i) face.idx[i] = run.idx[i], face.normal[i] = run.normal[i];
+      }
     }
     query.laneOf[k] = lanes;
-    faceLane(ray, hit, run, w, query, query.lanes[static_cast<size_t>(lanes / 4)], lanes % 4,
-             static_cast<int32_t>(query.faceLanes.size() - 1), out[k]);
+    faceLane(ray, hit, run, w, query, query.lanes[static_cast<size_t>(lanes / 4)], lanes % 4, out[k]);
     ++lanes;
   }
-  for (int32_t j = lanes; j % 4 != 0; ++j) {  // the last block's unused lanes: weights 0, lane 0's face (not read)
+  for (int32_t j = lanes; j % 4 != 0; ++j) {  // the last block's unused lanes: zeros (no normal)
     SurfaceQuery::Lanes& b = query.lanes[static_cast<size_t>(j / 4)];
     for (int r = 0; r < 3; ++r) b.w[r][j % 4] = 0.0f;
-    b.face[j % 4] = b.face[0];
+    for (int r = 0; r < 9; ++r) b.n[r][j % 4] = b.m[r][j % 4] = 0.0f;
   }
-  for (int32_t b = 0; b * 4 < lanes; ++b) shadingNormals(query.lanes[static_cast<size_t>(b)], query.faceLanes.data());
+  for (int32_t b = 0; b * 4 < lanes; ++b) shadingNormals(query.lanes[static_cast<size_t>(b)]);
   for (size_t k = 0; k < n; ++k) {
     if (query.laneOf[k] < 0) continue;
     const SurfaceQuery::Lanes& b = query.lanes[static_cast<size_t>(query.laneOf[k] / 4)];

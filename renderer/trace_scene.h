@@ -48,21 +48,13 @@ struct SurfaceQuery {
   uint32_t instance[kSlots], prim[kSlots];
   glm::vec3 faceNormal[kSlots];
   /// TraceScene::surfaces()' shading normals, four hits to a block, in lanes: the
-  /// interpolation weights of each hit and the index of its face's FaceLanes in, the unit
-  /// shading normal and whether it has one (1) out. Reused (no allocation once warm).
+  /// interpolation weights, the three vertex normals and the normal matrix of each hit in,
+  /// the unit shading normal and whether it has one (1) out. Reused (no allocation once warm).
   struct Lanes {
-    float w[3][4];
-    int32_t face[4];
+    float w[3][4], n[9][4], m[9][4];
     float out[4][4];
   };
   std::vector<Lanes> lanes;
-  /// What the hits of one face run share: its three vertex normals (v[0..8], x y z of each)
-  /// and its instance's normal matrix (v[9..17], column by column); a block of four hits on
-  /// one face reads them once.
-  struct FaceLanes {
-    float v[18];
-  };
-  std::vector<FaceLanes> faceLanes;
   std::vector<int32_t> laneOf;  ///< per hit of the run: its lane (block * 4 + lane), -1 when computed alone
   /// surfaces()' triangles of still meshes in still instances met lately, by slot(instance,
   /// prim): the three vertex indices and their object-space normals (0 without normals), the
@@ -180,7 +172,7 @@ class TraceScene {
   inline bool startFace(const AccelHit& hit, FaceRun& run, float w[3], float time) const;
   inline bool knownFace(const AccelHit& hit, const SurfaceQuery& query, FaceRun& run, float w[3]) const;
   inline void faceLane(const AccelRay& ray, const AccelHit& hit, const FaceRun& run, const float w[3],
-                       SurfaceQuery& query, SurfaceQuery::Lanes& lanes, int lane, int32_t face, SurfacePoint& sp) const;
+                       SurfaceQuery& query, SurfaceQuery::Lanes& lanes, int lane, SurfacePoint& sp) const;
   inline SurfacePoint faceSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
                                   const MeshRecord& rec, const glm::mat4& xf, const glm::mat3& nm, SurfaceQuery* query) const;
   inline SurfacePoint pointSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
