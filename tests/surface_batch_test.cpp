@@ -198,6 +198,58 @@ TEST(SurfaceBatch, GivesSurfacesBitsOnRandomAndAdversarialHits) {
   EXPECT_GT(backFaces, compared / 8);
 }
 
+/// The classifier on instances whose hit kind is one for all their hits (OPAQUE, and MASK or
+/// BLEND with a constant alpha: known at load) and on one whose kind depends on the hit (vertex
+/// colours with alpha 0, 1, 1 at the triangle's corners: alpha = u + v), against the glTF rules
+/// worked out here: MASK opaque at alpha >= cutoff else cut out; BLEND cut out at 0, opaque at 1.
+TEST(SurfaceBatch, ClassifierGivesTheMaterialsHitKinds) {
+  Scene s;
+  const auto material = [&](Material::AlphaMode mode, float alpha) {
+    Material m;
+    m.name = "m" + std::to_string(s.materials.size());
+    m.alphaMode = mode;
+    m.baseColorFactor.a = alpha;
+    s.materials.push_back(m);
+  };
+  using Mode = Material::AlphaMode;
+  material(Mode::kOpaque, 0.2f);  // OPAQUE ignores alpha
+  material(Mode::kMask, 0.3f);
+  material(Mode::kMask, 0.5f);    // at the cutoff: kept
+  material(Mode::kBlend, 0.0f);
+  material(Mode::kBlend, 0.5f);
+  material(Mode::kBlend, 1.0f);
+  material(Mode::kBlend, 1.0f);   // with vertex colours
+  const HitKind expected[] = {HitKind::kOpaque, HitKind::kIgnore, HitKind::kOpaque, HitKind::kIgnore,
+                              HitKind::kTransparent, HitKind::kOpaque};
+  for (size_t m = 0; m < s.materials.size(); ++m) {
+    Mesh mesh;
+    mesh.name = "tri" + std::to_string(m);
+    mesh.positions = {glm::vec3(0.0f), glm::vec3(1.0f, 0.0f, 0.0f), glm::vec3(0.0f, 1.0f, 0.0f)};
+    mesh.indices = {0, 1, 2};
+    mesh.material = static_cast<int>(m);
+    if (m == 6) mesh.colors = {glm::vec4(1.0f, 1.0f, 1.0f, 0.0f), glm::vec4(1.0f), glm::vec4(1.0f)};
+    s.meshes.push_back(mesh);
+    Instance inst;
+    inst.name = "i" + std::to_string(m);
+    inst.mesh = static_cast<int>(m);
+    s.instances.push_back(inst);
+  }
+  TraceScene scene(s, glm::vec2(0.0f, 1.0f), 1);
+  scene.addSceneInstances();
+  scene.commit();
+  const HitClassifier& classifier = scene.classifier();
+  const float uvs[][2] = {{0.0f, 0.0f}, {0.25f, 0.25f}, {0.5f, 0.5f}, {0.1f, 0.0f}};
+  for (uint32_t i = 0; i < s.instances.size(); ++i)
+    for (const auto& uv : uvs) {
+      AccelHit hit;
+      hit.instance = i, hit.prim = 0, hit.u = uv[0], hit.v = uv[1];
+      const float a = uv[0] + uv[1];  // the vertex-coloured triangle's alpha
+      const HitKind want = i < 6 ? expected[i] : a <= 0.0f ? HitKind::kIgnore : a >= 1.0f ? HitKind::kOpaque
+                                                                                         : HitKind::kTransparent;
+      EXPECT_EQ(classifier.classify(hit), want) << "instance " << i << " at u " << uv[0] << " v " << uv[1];
+    }
+}
+
 /// One query used on two scenes of the same instances and face counts but other vertices,
 /// turn about: each scene's surfaces() gives its own surface() bits (the query's face slots
 /// of the other scene are not used).
