@@ -363,6 +363,10 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit, Surfa
   const InstanceRecord& inst = instances_[hit.instance];
   const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
   if (inst.animated || rec.mesh.kind != PrimitiveKind::kTriangles) return surface(ray, hit);
+  if (query.owner != this) {  // slots of another scene's faces
+    query.forget();
+    query.owner = this;
+  }
   return faceSurface(ray, hit, inst, rec, inst.transform, inst.normalMatrix, &query);
 }
 
@@ -527,20 +531,6 @@ void shadingNormals(SurfaceQuery::Lanes& b) {
 
 }  // namespace
 
-// The face of `hit` into `run` from the query's face slot, with interpolate()'s weights `w`;
-// false when the slot holds another face (the mesh's arrays are then read by startFace()).
-inline bool TraceScene::knownFace(const AccelHit& hit, const SurfaceQuery& query, FaceRun& run, float w[3]) const {
-  const SurfaceQuery::Face& face = query.faces[SurfaceQuery::slot(hit.instance, hit.prim)];
-  if (face.instance != hit.instance || face.prim != hit.prim) return false;
-  const InstanceRecord& inst = instances_[hit.instance];
-  run.instance = hit.instance, run.prim = hit.prim, run.inst = &inst;
-  run.rec = meshes_[static_cast<size_t>(inst.mesh)].get();
-  run.reusable = true;
-  for (int i = 0; i < 3; ++i) run.idx[i] = face.idx[i], run.normal[i] = face.normal[i];
-  w[0] = 1.0f - hit.u - hit.v, w[1] = hit.u, w[2] = hit.v;  // interpolate()'s triangle weights
-  return true;
-}
-
 void TraceScene::surfaces(const AccelRay* rays, const SurfaceRef* refs, size_t n, SurfaceQuery& query,
                           SurfacePoint* out) const {
   if (query.owner != this) {  // slots of another scene's faces
@@ -557,17 +547,10 @@ void TraceScene::surfaces(const AccelRay* rays, const SurfaceRef* refs, size_t n
     float w[3];
     if (run.reusable && hit.instance == run.instance && hit.prim == run.prim) {
       w[0] = 1.0f - hit.u - hit.v, w[1] = hit.u, w[2] = hit.v;  // interpolate()'s triangle weights
-    } else if (!knownFace(hit, query, run, w)) {
-      if (!startFace(hit, run, w, ray.time)) {
-        query.laneOf[k] = -1;
-        out[k] = surface(ray, hit);
-        continue;
-      }
-      if (run.reusable) {  // kept for the next hits on the face
-        SurfaceQuery::Face& face = query.faces[SurfaceQuery::slot(hit.instance, hit.prim)];
-        face.instance = hit.instance, face.prim = hit.prim;
-        for (int i = 0; i < 3; ++i) face.idx[i] = run.idx[i], face.normal[i] = run.normal[i];
-      }
+    } else if (!startFace(hit, run, w, ray.time)) {
+      query.laneOf[k] = -1;
+      out[k] = surface(ray, hit);
+      continue;
     }
     query.laneOf[k] = lanes;
     faceLane(ray, hit, run, w, query, query.lanes[static_cast<size_t>(lanes / 4)], lanes % 4, out[k]);

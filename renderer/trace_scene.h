@@ -56,22 +56,12 @@ struct SurfaceQuery {
   };
   std::vector<Lanes> lanes;
   std::vector<int32_t> laneOf;  ///< per hit of the run: its lane (block * 4 + lane), -1 when computed alone
-  /// surfaces()' triangles of still meshes in still instances met lately, by slot(instance,
-  /// prim): the three vertex indices and their object-space normals (0 without normals), the
-  /// same for every hit on the face, so that a face met again (a ray's next layers lie on other
-  /// faces, the next ray's on the same ones) skips the mesh's index and normal arrays.
-  struct Face {
-    uint32_t instance = ~0u, prim = ~0u;
-    uint32_t idx[3];
-    glm::vec3 normal[3];
-  };
-  Face faces[kSlots];
-  /// The TraceScene whose faces the slots hold: surfaces() empties them for another one.
+  /// The TraceScene whose face normals the slots hold: surfaces() and surface() empty them for another one.
   const void* owner = nullptr;
   SurfaceQuery() { forget(); }
-  /// Empties the face normal and face slots.
+  /// Empties the face normal slots.
   void forget() {
-    for (size_t k = 0; k < kSlots; ++k) instance[k] = prim[k] = faces[k].instance = faces[k].prim = ~0u;
+    for (size_t k = 0; k < kSlots; ++k) instance[k] = prim[k] = ~0u;
   }
 };
 
@@ -170,7 +160,6 @@ class TraceScene {
                               SurfaceQuery* query) const;
   struct FaceRun;
   inline bool startFace(const AccelHit& hit, FaceRun& run, float w[3], float time) const;
-  inline bool knownFace(const AccelHit& hit, const SurfaceQuery& query, FaceRun& run, float w[3]) const;
   inline void faceLane(const AccelRay& ray, const AccelHit& hit, const FaceRun& run, const float w[3],
                        SurfaceQuery& query, SurfaceQuery::Lanes& lanes, int lane, SurfacePoint& sp) const;
   inline SurfacePoint faceSurface(const AccelRay& ray, const AccelHit& hit, const InstanceRecord& inst,
