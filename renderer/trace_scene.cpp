@@ -61,12 +61,21 @@ struct TraceScene::InstanceRecord {
   glm::mat3 normalMatrix{1.0f};   // static instances: inverse transpose of its linear part
   std::vector<glm::vec3> vertexShades;  // shaded colour per mesh vertex and time step (vertex-shaded meshes)
   int shadeSteps = 1;                   // time steps in vertexShades, evenly over the shutter
+  /// What Classifier::classify() gives every hit on this instance when that does not depend on
+  /// the hit (an OPAQUE material, or a constant alpha), as a HitKind; -1 when it does.
+  int kind = -1;
 };
 
 struct TraceScene::Classifier : HitClassifier {
   const TraceScene* owner = nullptr;
   // alphaMode() and hitAlpha() written out with the inline helpers (no call per candidate).
   HitKind classify(const AccelHit& hit) const override {
+    const int kind = owner->instances_[hit.instance].kind;
+    if (kind >= 0) return static_cast<HitKind>(kind);
+    return classifyHit(hit);
+  }
+  /// classify() of a hit whose kind depends on the hit.
+  HitKind classifyHit(const AccelHit& hit) const {
     const MeshRecord& rec = *owner->meshes_[static_cast<size_t>(owner->instances_[hit.instance].mesh)];
     const Material& mat = owner->materialOf(rec);
     switch (mat.alphaMode) {
@@ -230,6 +239,11 @@ void TraceScene::addInstance(int meshIndex, const Instance& instance) {
   const uint32_t id = accel_->addInstance(mesh.accelMesh, steps);
   if (id != instances_.size()) throw Error("accel: instance numbering out of step");
   instances_.push_back(rec);
+  if (materialOf(mesh).alphaMode == Material::AlphaMode::kOpaque || mesh.constantAlpha) {
+    AccelHit any;  // the kind does not depend on the hit: any hit on the instance gives it
+    any.instance = id;
+    instances_.back().kind = static_cast<int>(classifier_->classifyHit(any));
+  }
 }
 
 void TraceScene::addSceneInstances(const std::vector<bool>& skipMeshes) {
@@ -349,6 +363,10 @@ SurfacePoint TraceScene::surface(const AccelRay& ray, const AccelHit& hit, Surfa
   const InstanceRecord& inst = instances_[hit.instance];
   const MeshRecord& rec = *meshes_[static_cast<size_t>(inst.mesh)];
   if (inst.animated || rec.mesh.kind != PrimitiveKind::kTriangles) return surface(ray, hit);
+  if (query.owner != this) {  // slots of another scene's faces
+    query.forget();
+    query.owner = this;
+  }
   return faceSurface(ray, hit, inst, rec, inst.transform, inst.normalMatrix, &query);
 }
 
@@ -515,6 +533,10 @@ void shadingNormals(SurfaceQuery::Lanes& b) {
 
 void TraceScene::surfaces(const AccelRay* rays, const SurfaceRef* refs, size_t n, SurfaceQuery& query,
                           SurfacePoint* out) const {
+  if (query.owner != this) {  // slots of another scene's faces
+    query.forget();
+    query.owner = this;
+  }
   query.laneOf.resize(n);
   query.lanes.resize((n + 3) / 4);
   int32_t lanes = 0;

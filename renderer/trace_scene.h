@@ -56,7 +56,11 @@ struct SurfaceQuery {
   };
   std::vector<Lanes> lanes;
   std::vector<int32_t> laneOf;  ///< per hit of the run: its lane (block * 4 + lane), -1 when computed alone
-  SurfaceQuery() {
+  /// The TraceScene whose face normals the slots hold: surfaces() and surface() empty them for another one.
+  const void* owner = nullptr;
+  SurfaceQuery() { forget(); }
+  /// Empties the face normal slots.
+  void forget() {
     for (size_t k = 0; k < kSlots; ++k) instance[k] = prim[k] = ~0u;
   }
 };
