@@ -21,6 +21,16 @@ using deepref::renderer::AccelRay;
 using deepref::renderer::HitClassifier;
 using deepref::renderer::HitKind;
 
+/// Floats in [-1, 1) from a 32-bit linear congruential generator seeded by `state`: the same
+/// random rays on every run.
+struct SignedUnitStream {
+  uint32_t state;
+  float operator()() {
+    state = state * 1664525u + 1013904223u;
+    return float(state >> 8) / 16777216.0f * 2.0f - 1.0f;
+  }
+};
+
 // The square [-1,1]^2 in the plane z = 0, as two triangles.
 const std::vector<glm::vec3> kSquare = {{-1, -1, 0}, {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}};
 const std::vector<uint32_t> kSquareTriangles = {0, 1, 2, 0, 2, 3};
@@ -355,11 +365,7 @@ TEST(Accel, OneIdentityInstanceGivesTheHitsOfTheInstancedMesh) {
   farMesh.indices = farIndex.data();
   farMesh.faceCount = 1;
   std::vector<AccelRay> rays;
-  uint32_t state = 12345u;
-  auto next = [&state] {
-    state = state * 1664525u + 1013904223u;
-    return float(state >> 8) / 16777216.0f * 2.0f - 1.0f;  // [-1, 1)
-  };
+  SignedUnitStream next{12345u};
   for (int i = 0; i < 700; ++i) {
     AccelRay r;
     const float reach = i < 350 ? 2.0f : 0.7f;  // the second half starts inside the sphere
@@ -456,11 +462,7 @@ TEST(Accel, BlockedGivesTheAnswerAndTheHitsOfAllHits) {
       }
     }
   } kinds;
-  uint32_t state = 777u;
-  auto next = [&state] {
-    state = state * 1664525u + 1013904223u;
-    return float(state >> 8) / 16777216.0f * 2.0f - 1.0f;
-  };
+  SignedUnitStream next{777u};
   int blockedRays = 0, seeThrough = 0, longest = 0;
   for (int i = 0; i < 3000; ++i) {
     AccelRay r;
@@ -581,11 +583,7 @@ TEST(Accel, SeveralIdentityInstancesGiveTheHitsOfTheInstancedScene) {
   flat.commit();
   instanced.commit(false);
   std::vector<AccelRay> rays;
-  uint32_t state = 4242u;
-  auto next = [&state] {
-    state = state * 1664525u + 1013904223u;
-    return float(state >> 8) / 16777216.0f * 2.0f - 1.0f;  // [-1, 1)
-  };
+  SignedUnitStream next{4242u};
   for (int i = 0; i < 1200; ++i) {
     AccelRay r;
     r.origin = glm::vec3(next(), next(), next()) * (i % 2 == 0 ? 2.5f : 0.5f);
