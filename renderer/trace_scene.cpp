@@ -454,8 +454,8 @@ struct TraceScene::FaceRun {
   bool reusable = false;
   const InstanceRecord* inst = nullptr;
   const MeshRecord* rec = nullptr;
-  uint32_t idx[4];
-  glm::vec3 normal[3];
+  uint32_t idx[4] = {0, 0, 0, 0};
+  glm::vec3 normal[3] = {};  // set by startFace() before any read (initialised for GCC's flow analysis)
 };
 
 // The face of `hit` into `run` with interpolate()'s weights `w`; false (run not reusable)
@@ -466,7 +466,7 @@ inline bool TraceScene::startFace(const AccelHit& hit, FaceRun& run, float w[3],
   run.instance = hit.instance, run.prim = hit.prim, run.inst = &inst, run.rec = &rec;
   run.reusable = false;
   if (inst.animated || rec.mesh.kind != PrimitiveKind::kTriangles) return false;
-  float w4[4];
+  float w4[4] = {0.0f, 0.0f, 0.0f, 0.0f};
   int n = 0;
   interpolate(rec, hit, run.idx, w4, n);  // n = 3 for faces
   w[0] = w4[0], w[1] = w4[1], w[2] = w4[2];

@@ -342,8 +342,9 @@ TEST(SurfaceBatch, PixelBatchGivesTheFragmentsOfEachRay) {
       }
       ASSERT_EQ(ends, oneEnds) << "pixel " << pixel;
       ASSERT_EQ(batch.size(), one.size());
-      if (!batch.empty())  // memcmp of an empty vector's null data is undefined (UBSan's nonnull check)
+      if (!batch.empty()) {  // memcmp of an empty vector's null data is undefined (UBSan's nonnull check)
         ASSERT_EQ(0, std::memcmp(batch.data(), one.data(), batch.size() * sizeof(deep::Fragment))) << "pixel " << pixel;
+      }
     }
     EXPECT_EQ(batchCounters.primaryRays, oneCounters.primaryRays);
     EXPECT_EQ(batchCounters.fragments, oneCounters.fragments);
