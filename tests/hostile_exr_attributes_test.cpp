@@ -11,6 +11,7 @@
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIDManifest.h>
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfStringVectorAttribute.h>
 
@@ -18,6 +19,8 @@
 #include <filesystem>
 #include <map>
 #include <optional>
+#include <random>
+#include <set>
 #include <cstdio>
 #include <cstring>
 #include <functional>
@@ -274,6 +277,66 @@ TEST(ExrAttributes, AnIdManifestsCountsAreHeldToItsBytesBeforeOpenExrAllocates) 
   for (size_t i = 0; i < std::size(cases); ++i) {
     const std::string path = withAttribute(dir, "case" + std::to_string(i) + ".exr", manifestAttribute(dir, cases[i].raw));
     EXPECT_EQ(errorOf([&] { exr::readDeep(path); }), path + ": header attribute 'idManifest' (idmanifest): " + cases[i].line);
+  }
+}
+
+// Manifests OpenEXR's own serializer writes (Imf::CompressedIDManifest of a random
+// Imf::IDManifest: one to three channel groups of one or two channels and one to three
+// components, every hash scheme and lifetime, ids from 0 to 2^64 - 1 so that each storage
+// scheme is used, texts empty, short, over 255 characters and sharing prefixes) pass the walk
+// and read back with every channel and id OpenEXR was given: the walk refuses nothing OpenEXR
+// writes.
+TEST(ExrAttributes, RandomManifestsWrittenByOpenExrPassTheWalk) {
+  const std::string dir = scratchDir("manifest_random");
+  std::mt19937_64 rng(20261218);
+  const std::vector<std::string> hashes = {Imf::IDManifest::NOTHASHED, Imf::IDManifest::MURMURHASH3_32,
+                                           Imf::IDManifest::MURMURHASH3_64, Imf::IDManifest::CUSTOMHASH};
+  const std::string longStem(300, 'm');
+  for (int trial = 0; trial < 40; ++trial) {
+    Imf::IDManifest manifest;
+    std::map<std::string, std::set<uint32_t>> expected;  // channel -> the ids (low words) it maps
+    const int groups = 1 + int(rng() % 3);
+    for (int g = 0; g < groups; ++g) {
+      std::set<std::string> channels;
+      const int channelCount = 1 + int(rng() % 2);
+      for (int c = 0; c < channelCount; ++c) channels.insert("c" + std::to_string(trial) + "_" + std::to_string(g) + "_" + std::to_string(c));
+      Imf::IDManifest::ChannelGroupManifest& group = manifest.add(channels);
+      std::vector<std::string> components;
+      for (int k = 0, n = 1 + int(rng() % 3); k < n; ++k) components.push_back("part" + std::to_string(k));
+      group.setComponents(components);
+      group.setHashScheme(hashes[rng() % hashes.size()]);
+      group.setEncodingScheme(channelCount == 2 ? Imf::IDManifest::ID2_SCHEME : Imf::IDManifest::ID_SCHEME);
+      group.setLifetime(Imf::IDManifest::IdLifetime(rng() % 3));
+      const uint64_t idRange = trial % 3 == 0 ? 200 : trial % 3 == 1 ? uint64_t(1) << 32 : ~uint64_t(0);
+      for (int e = 0, n = 1 + int(rng() % 40); e < n; ++e) {
+        const uint64_t id = rng() % idRange;
+        std::vector<std::string> text;
+        for (size_t k = 0; k < components.size(); ++k) {
+          const int form = int(rng() % 4);
+          text.push_back(form == 0 ? std::string() : form == 1 ? "t" + std::to_string(rng() % 50)
+                                                   : form == 2 ? longStem + std::to_string(rng() % 1000)
+                                                               : "shared/prefix/" + std::to_string(rng() % 7));
+        }
+        if (group.find(id) != group.end()) continue;  // one text per id
+        group.insert(id, text);
+        const bool split = channelCount == 2;
+        int word = 0;
+        for (const std::string& channel : channels)
+          expected[channel].insert(uint32_t(split && word++ == 1 ? id >> 32 : id));
+      }
+    }
+    const Imf::CompressedIDManifest compressed(manifest);
+    const uint64_t size = compressed._uncompressedDataSize;
+    const std::string value = std::string(reinterpret_cast<const char*>(&size), 8) +
+                              std::string(reinterpret_cast<const char*>(compressed._data), size_t(compressed._compressedDataSize));
+    const std::string path = withAttribute(dir, "random" + std::to_string(trial) + ".exr",
+                                           attribute("idManifest", "idmanifest", value));
+    DeepImage read;
+    ASSERT_NO_THROW(read = exr::readDeep(path)) << "trial " << trial << ": " << errorOf([&] { exr::readDeep(path); });
+    std::map<std::string, std::set<uint32_t>> got;
+    for (const auto& [channel, table] : read.idManifest())
+      for (const auto& entry : table) got[channel].insert(entry.first);
+    EXPECT_EQ(got, expected) << "trial " << trial;
   }
 }
 
