@@ -34,9 +34,7 @@ struct QueryContext {
   const HitClassifier* classifier = nullptr;  // null: accept every candidate
   std::vector<AccelHit>* hits = nullptr;       // one ray's list, or (batches) one list per ray id
   uint64_t candidates = 0;
-  /// The query traces a scene without the instance level (Accel::Impl::traced): a hit's
-  /// instance is its geometry ID.
-  bool flat = false;
+  bool flat = false;  // the query traces the only instance's mesh itself (Accel::Impl::traced): instance 0
 };
 
 // What the filter knows of a mesh (Embree's geometry user data).
@@ -77,7 +75,7 @@ void intersectFilter(const RTCFilterFunctionNArguments* args) {
     std::vector<AccelHit>& list = ctx->hits[RTCRayN_id(args->ray, n, i)];
     AccelHit hit;
     hit.t = RTCRayN_tfar(args->ray, n, i);  // Embree sets tfar to the candidate's distance
-    hit.instance = ctx->flat ? RTCHitN_geomID(args->hit, n, i) : RTCHitN_instID(args->hit, n, i, 0);
+    hit.instance = ctx->flat ? 0u : RTCHitN_instID(args->hit, n, i, 0);
     hit.prim = RTCHitN_primID(args->hit, n, i);
     hit.u = RTCHitN_u(args->hit, n, i);
     hit.v = RTCHitN_v(args->hit, n, i);
@@ -119,21 +117,13 @@ struct Accel::Impl {
   RTCDevice device = nullptr;
   RTCScene top = nullptr;
   /// What queries trace: `top`, or for a scene of one still instance placed by the identity
-  /// the instance's mesh itself, or for several such instances `flatScene` (see commit()).
+  /// the instance's mesh itself (see commit()), its hits then being instance 0's.
   RTCScene traced = nullptr;
-  /// `traced` has no instance level: a hit's instance is its geometry ID (the one mesh's
-  /// geometry has ID 0; in flatScene each instance's mesh has the instance's index).
   bool flat = false;
-  /// `traced` is flatScene: a ray that ends on a kept hit there is traced again in `top`
-  /// (with its whole 64-ray chunk), whose hit is then written in the flat form (its
-  /// instance as the geometry ID); see retraceChunk().
-  bool checked = false;
-  RTCScene flatScene = nullptr;  // every instance's mesh as geometry `instance`, no instance level
   std::vector<RTCScene> prototypes;
   std::vector<size_t> prototypeFaces;
   std::vector<bool> prototypeOpaque;
   std::vector<bool> prototypeLazyCull;
-  std::vector<bool> prototypeStill;  // one time step
   std::vector<std::unique_ptr<GeometryInfo>> geometryInfo;  // user data of the filter, stable addresses
   std::vector<RTCGeometry> instances;
   std::vector<int> instanceMesh;
@@ -168,15 +158,7 @@ struct Accel::Impl {
     ctx.flat = flat;
   }
   /// The instance of the hit Embree left in the ray (a hit there is assumed).
-  uint32_t instanceOf(const RTCRayHit& rh) const { return flat ? rh.hit.geomID : rh.hit.instID[0]; }
-  bool flattenable() const;
-  void buildFlatScene();
-  inline bool anyKept(const RTCRayHit* stream, size_t c, size_t n) const;
-  void retraceChunk(RTCRayHit* stream, const AccelRay* rays, size_t c, size_t n, QueryContext& ctx, bool single) const;
-  static void toFlatForm(RTCRayHit* stream, size_t c, size_t n);
-  inline bool traceTopItself() const;
-  void checkChunk(RTCRayHit* stream, const AccelRay* rays, size_t c, size_t n, QueryContext& ctx, bool direct,
-                  bool single) const;
+  uint32_t instanceOf(const RTCRayHit& rh) const { return flat ? 0u : rh.hit.instID[0]; }
   inline bool mayBeBackFace(const RTCRayHit& rh) const;
   void cullChunks(RTCRayHit* stream, const AccelRay* rays, size_t count, QueryContext& ctx) const;
   void cullChunk(RTCRayHit* stream, const AccelRay* rays, size_t c, size_t count, QueryContext& ctx) const;
@@ -185,7 +167,6 @@ struct Accel::Impl {
 
   ~Impl() {
     for (RTCGeometry g : instances) rtcReleaseGeometry(g);
-    if (flatScene) rtcReleaseScene(flatScene);
     if (top) rtcReleaseScene(top);
     for (RTCScene s : prototypes) rtcReleaseScene(s);
     if (device) rtcReleaseDevice(device);
@@ -346,7 +327,6 @@ int Accel::addMesh(const AccelMesh& mesh) {
   impl_->prototypeFaces.push_back(mesh.faceCount);
   impl_->prototypeOpaque.push_back(mesh.alwaysOpaque);
   impl_->prototypeLazyCull.push_back(lazyCull);
-  impl_->prototypeStill.push_back(mesh.timeSteps == 1);
   impl_->check("building the BVH of " + where);
   return static_cast<int>(impl_->prototypes.size() - 1);
 }
@@ -386,17 +366,13 @@ uint32_t Accel::addInstance(int mesh, const std::vector<glm::mat4>& transforms) 
 // instance level: Embree's transform of a ray into the instance's space by the identity
 // gives the same ray (up to the sign of a zero component), the mesh's BVH is the same one
 // the instance holds, so every hit is the same, at about 70% of the time (docs/renderer.md
-// "Branch speed6a"). Several such instances (flattenable()) are traced in one BVH over
-// their meshes, checked (buildFlatScene()). The top-level BVH is built all the same
-// (instanceTransform() and the checked retrace read it).
-void Accel::commit(bool flatten) {
+// "Branch speed6a"). The top-level BVH is built all the same (instanceTransform() reads it).
+void Accel::commit() {
   rtcCommitScene(impl_->top);
   impl_->committed = true;
   impl_->check("building the top-level BVH");
   impl_->traced = impl_->top;
   impl_->flat = false;
-  impl_->checked = false;
-  if (!flatten) return;
   if (impl_->instances.size() == 1 && !impl_->instanceMoves[0]) {
     glm::mat4 m(0.0f);
     rtcGetGeometryTransform(impl_->instances[0], 0.0f, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR, &m[0][0]);
@@ -404,49 +380,7 @@ void Accel::commit(bool flatten) {
       impl_->traced = impl_->prototypes[static_cast<size_t>(impl_->instanceMesh[0])];
       impl_->flat = true;
     }
-  } else if (impl_->flattenable()) {
-    impl_->buildFlatScene();
   }
-}
-
-// Several still instances, each of its own still mesh, every transform the identity, no
-// mesh always opaque (a scene whose rays mostly end on a kept hit would trace most chunks
-// twice; docs/renderer.md "Branch speed7a").
-bool Accel::Impl::flattenable() const {
-  if (instances.size() < 2) return false;
-  std::vector<uint8_t> used(prototypes.size(), 0);
-  for (size_t i = 0; i < instances.size(); ++i) {
-    const auto m = static_cast<size_t>(instanceMesh[i]);
-    if (instanceMoves[i] || instanceOpaque[i] || !prototypeStill[m] || used[m]) return false;
-    used[m] = 1;
-    glm::mat4 t(0.0f);
-    rtcGetGeometryTransform(instances[i], 0.0f, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR, &t[0][0]);
-    if (t != glm::mat4(1.0f)) return false;
-  }
-  return true;
-}
-
-// One BVH over every instance's mesh (geometry ID = instance), as the prototypes are built
-// (ROBUST, no context filter: no mesh is lazy-cull). Why a ray that keeps no hit there has
-// exactly the hits of the instanced scene: the filter rejects every candidate (transparent
-// or ignored), so the ray's tfar never shrinks and every face the ray meets in [tnear, tfar]
-// is a candidate, each computed by the same intersection of the same ray (the identity's
-// transform changes at most the sign of a zero) with the same face, and classified by the
-// same classifier; the instanced traversal then meets the same candidates, keeps none of
-// them either, and the sorted, de-duplicated lists are equal. Which of several hits at
-// one distance a ray keeps does depend on the order of traversal: a chunk holding a ray
-// that kept a hit is traced again in `top` (retraceChunk()).
-void Accel::Impl::buildFlatScene() {
-  flatScene = rtcNewScene(device);
-  rtcSetSceneFlags(flatScene, RTC_SCENE_FLAG_ROBUST);
-  for (size_t i = 0; i < instances.size(); ++i)
-    rtcAttachGeometryByID(flatScene, rtcGetGeometry(prototypes[static_cast<size_t>(instanceMesh[i])], 0),
-                          static_cast<unsigned>(i));
-  rtcCommitScene(flatScene);
-  check("building the BVH of the instances' meshes");
-  traced = flatScene;
-  flat = true;
-  checked = true;
 }
 
 size_t Accel::instanceCount() const { return impl_->instances.size(); }
@@ -578,78 +512,13 @@ void Accel::Impl::cullChunk(RTCRayHit* stream, const AccelRay* rays, size_t c, s
   ctx.base.filter = nullptr;
 }
 
-// Whether a ray of the chunk [c, c + n) kept a hit (the closest accepted candidate).
-inline bool Accel::Impl::anyKept(const RTCRayHit* stream, size_t c, size_t n) const {
-  bool kept = false;
-  for (size_t i = c; i < c + n; ++i) kept |= stream[i].hit.geomID != RTC_INVALID_GEOMETRY_ID;
-  return kept;
-}
-
-// The chunk [c, c + n) of a stream traced in flatScene, traced again in `top` as the
-// instanced scene traces it (the same rays, ids and chunk; rtcIntersect1 for a lone ray
-// of allHits()), its hit lists anew; each kept hit then in the flat form (geomID = instance).
-void Accel::Impl::retraceChunk(RTCRayHit* stream, const AccelRay* rays, size_t c, size_t n, QueryContext& ctx,
-                               bool single) const {
-  for (size_t i = c; i < c + n; ++i) {
-    const unsigned id = stream[i].ray.id;
-    fillCheckedRay(rays[i], stream[i]);  // checked when the stream was set up
-    stream[i].ray.id = id;
-    if (ctx.hits != nullptr) ctx.hits[id].clear();
-  }
-  ctx.flat = false;
-  if (single)
-    rtcIntersect1(top, &ctx.base, stream + c);
-  else
-    rtcIntersect1M(top, &ctx.base, stream + c, static_cast<unsigned>(n), sizeof(RTCRayHit));
-  ctx.flat = true;
-  toFlatForm(stream, c, n);
-}
-
-namespace {
-
-/// Per thread, what checked flat tracing has cost lately (it decides the time, never the
-/// result): a chunk traced again adds kRetraceDebt, a chunk traced once takes one off; from
-/// kFlatDebtLimit on, queries trace `top` itself (as retraced chunks are), so that scenes
-/// whose rays mostly keep a hit are not traced twice.
-thread_local unsigned flatDebt = 0;
-constexpr unsigned kFlatDebtLimit = 64, kRetraceDebt = 16, kFlatDebtCap = 1u << 16;
-
-}  // namespace
-
-// Whether a checked query traces `top` rather than flatScene (see flatDebt).
-inline bool Accel::Impl::traceTopItself() const { return checked && flatDebt >= kFlatDebtLimit; }
-
-// After a checked query's trace (`direct`: it traced `top`): the chunk [c, c + n) in the
-// flat form, traced again in `top` when one of its rays kept a hit in flatScene.
-void Accel::Impl::checkChunk(RTCRayHit* stream, const AccelRay* rays, size_t c, size_t n, QueryContext& ctx,
-                             bool direct, bool single) const {
-  if (direct) {
-    toFlatForm(stream, c, n);
-    if (flatDebt > 0) --flatDebt;
-  } else if (anyKept(stream, c, n)) {
-    retraceChunk(stream, rays, c, n, ctx, single);
-    flatDebt = std::min(kFlatDebtCap, flatDebt + kRetraceDebt);
-  } else if (flatDebt > 0) {
-    --flatDebt;
-  }
-}
-
-// Hits of `top` written as flatScene's: the instance as the geometry ID.
-void Accel::Impl::toFlatForm(RTCRayHit* stream, size_t c, size_t n) {
-  for (size_t i = c; i < c + n; ++i)
-    if (stream[i].hit.geomID != RTC_INVALID_GEOMETRY_ID) stream[i].hit.geomID = stream[i].hit.instID[0];
-}
-
 bool Accel::closestHit(const AccelRay& ray, AccelHit& hit, AccelCounters* counters) const {
   QueryContext ctx;
   impl_->initContext(ctx);
   ctx.cull = ray.cullBackFaces;
   RTCRayHit rh;
   fillRay(ray, rh);
-  // Checked flat: `top` itself (every candidate is kept, so a hit would be traced again).
-  ctx.flat = impl_->flat && !impl_->checked;
-  rtcIntersect1(impl_->checked ? impl_->top : impl_->traced, &ctx.base, &rh);
-  if (impl_->checked) Impl::toFlatForm(&rh, 0, 1);
+  rtcIntersect1(impl_->traced, &ctx.base, &rh);
   if (ctx.cull) impl_->cullChunks(&rh, &ray, 1, ctx);
   if (counters) ++counters->queries;
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
@@ -667,11 +536,7 @@ bool Accel::allHits(const AccelRay& ray, const HitClassifier& classifier, std::v
   ctx.hits = &hits;
   RTCRayHit rh;
   fillRay(ray, rh);
-  const bool direct = impl_->traceTopItself();
-  ctx.flat = impl_->flat && !direct;
-  rtcIntersect1(direct ? impl_->top : impl_->traced, &ctx.base, &rh);
-  ctx.flat = impl_->flat;
-  if (impl_->checked) impl_->checkChunk(&rh, &ray, 0, 1, ctx, direct, true);
+  rtcIntersect1(impl_->traced, &ctx.base, &rh);
   if (ctx.cull) impl_->cullChunks(&rh, &ray, 1, ctx);
   if (counters) {
     ++counters->queries;
@@ -729,23 +594,15 @@ void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier
   ctx.classifier = &classifier;
   ctx.cull = count == 0 || rays[0].cullBackFaces;
   ctx.hits = hits.data();
-  // A last chunk of one ray (after others) is traced by Embree's stream kernels, but a
-  // stream of one ray by its single-ray ones (rtcIntersect1M): it could not be traced again
-  // as it was, so such a stream is traced in `top` itself.
-  const bool direct = impl_->traceTopItself() || (impl_->checked && count > 1 && count % kEmbreeChunk == 1);
-  ctx.flat = impl_->flat && !direct;
   if (count > 0)
-    rtcIntersect1M(direct ? impl_->top : impl_->traced, &ctx.base, stream.data(), static_cast<unsigned>(count),
-                   sizeof(RTCRayHit));
-  ctx.flat = impl_->flat;
+    rtcIntersect1M(impl_->traced, &ctx.base, stream.data(), static_cast<unsigned>(count), sizeof(RTCRayHit));
   // Chunk by chunk (as Embree traced them): the culled result where a hit may be a back
   // face, then the chunk's hit lists while its rays are still in the cache. A chunk's
   // retrace touches only its own rays and lists, so the order changes nothing.
   const bool cull = ctx.cull && impl_->anyLazyCull;
   for (size_t c = 0; c < count; c += kEmbreeChunk) {
-    const size_t end = std::min(count, c + kEmbreeChunk);
-    if (impl_->checked) impl_->checkChunk(stream.data(), rays, c, end - c, ctx, direct, false);
     if (cull) impl_->cullChunk(stream.data(), rays, c, count, ctx);
+    const size_t end = std::min(count, c + kEmbreeChunk);
     for (size_t i = c; i < end; ++i) opaque[i] = finishHits(stream[i], classifier, hits[i]) ? 1 : 0;
   }
   if (counters) {

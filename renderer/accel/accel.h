@@ -126,11 +126,7 @@ class Accel {
   /// the shutter (one transform = static). Returns the instance index (0, 1, ...).
   uint32_t addInstance(int mesh, const std::vector<glm::mat4>& transformsOverShutter);
   /// Builds the top-level BVH. Call once, after every addInstance(), before any query.
-  /// Still instances placed by the identity are traced without Embree's instance level,
-  /// with the same hits (docs/renderer.md "Branch speed6a", "Branch speed7a");
-  /// `flatten` false keeps the instance level for every scene (for the tests that hold
-  /// those paths against it, and for bench_trace's measurement of them).
-  void commit(bool flatten = true);
+  void commit();
 
   size_t instanceCount() const;
   /// The object-to-world transform of `instance` at shutter time `time` in [0,1],
