@@ -58,19 +58,6 @@ uint64_t copyAll(int in, int out, const std::string& what) {
   }
 }
 
-}  // namespace
-
-std::string notRegularFileText(unsigned mode) {
-  const char* kind = S_ISFIFO(mode)   ? "a FIFO"
-                     : S_ISCHR(mode)  ? "a character device"
-                     : S_ISBLK(mode)  ? "a block device"
-                     : S_ISSOCK(mode) ? "a socket"
-                                      : nullptr;
-  return kind ? "is " + std::string(kind) + ", not a regular file" : "not a regular file";
-}
-
-namespace {
-
 /// The refusal of a path that cannot be opened (errno `err`), in the words of every input.
 [[noreturn]] void refuseUnopened(const std::string& what, int err) {
   if (err == ENOENT || err == ENOTDIR) throw Error(what + ": no such file");
@@ -84,6 +71,15 @@ namespace {
 }
 
 }  // namespace
+
+std::string notRegularFileText(unsigned mode) {
+  const char* kind = S_ISFIFO(mode)   ? "a FIFO"
+                     : S_ISCHR(mode)  ? "a character device"
+                     : S_ISBLK(mode)  ? "a block device"
+                     : S_ISSOCK(mode) ? "a socket"
+                                      : nullptr;
+  return kind ? "is " + std::string(kind) + ", not a regular file" : "not a regular file";
+}
 
 void checkRegularInputFile(const std::string& path, const std::string& what) {
   struct stat st {};

@@ -31,7 +31,6 @@ class ManifestReader {
   ManifestReader(std::string what, const std::vector<char>& bytes) : what_(std::move(what)), bytes_(bytes) {}
 
   [[noreturn]] void refuse(const std::string& why) const { throw Error(what_ + ": " + why); }
-  const std::string& what() const { return what_; }
   uint64_t left() const { return bytes_.size() - at_; }
 
   const char* take(uint64_t n, const std::string& item) {
