@@ -1,11 +1,30 @@
 #include "renderer/sampler.h"
 
+#include <atomic>
 #include <cmath>
 
 #include "common/error.h"
 #include "common/hash.h"
 
 namespace deepref::renderer {
+
+namespace {
+
+std::atomic<bool> avx2Allowed{true};  // allowAvx2LoopsForTesting()
+
+bool cpuHasAvx2() {
+  static const bool has = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") != 0;
+  }();
+  return has;
+}
+
+}  // namespace
+
+bool avx2Loops() { return cpuHasAvx2() && avx2Allowed.load(std::memory_order_relaxed); }
+
+void allowAvx2LoopsForTesting(bool allow) { avx2Allowed.store(allow, std::memory_order_relaxed); }
 
 namespace {
 
@@ -20,18 +39,36 @@ enum Dimension : uint32_t {
   kLensPermutation,
 };
 
+// Fisher-Yates's choices for permutation(): choice[i] in [0, i] for i in [1, n), mix32 of the
+// pixel's hash with i. Each is independent of the swaps before it, so all of them come out of
+// one loop the compiler vectorises (its 32-bit products are one instruction with AVX2).
+// (choice[0], 0, is never read: the loop starts at 0 so that its count is n = 64 x rays per cell,
+// whole vectors. The 32 x 32-bit products' high halves are one vector multiply, not a 64-bit one.)
+__attribute__((always_inline)) inline void fisherYatesChoices(uint32_t pixel, uint32_t n, uint16_t* choice) {
+  for (uint32_t i = 0; i < n; ++i) {
+    const uint32_t h = mix32(pixel ^ (i * 0x9e3779b9U));
+    choice[i] = static_cast<uint16_t>((static_cast<uint64_t>(h) * static_cast<uint64_t>(i + 1)) >> 32);  // <= i
+  }
+}
+void fisherYatesChoicesPlain(uint32_t pixel, uint32_t n, uint16_t* choice) { fisherYatesChoices(pixel, n, choice); }
+__attribute__((target("avx2"))) void fisherYatesChoicesAvx2(uint32_t pixel, uint32_t n, uint16_t* choice) {
+  fisherYatesChoices(pixel, n, choice);
+}
+
 // Fisher-Yates with hashed choices: a permutation of 0..n-1 for this pixel and
-// dimension, into `p` (resized; no allocation once it holds n). The choice for
-// element i is mix32 of the pixel's hash with i.
-void permutation(int n, int x, int y, uint32_t dimension, uint32_t seed, std::vector<uint16_t>& p) {
+// dimension, into `p` (resized, and `choices` as scratch; no allocation once they hold n).
+void permutation(int n, int x, int y, uint32_t dimension, uint32_t seed, std::vector<uint16_t>& p,
+                 std::vector<uint16_t>& choices) {
   p.resize(static_cast<size_t>(n));
+  choices.resize(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) p[static_cast<size_t>(i)] = static_cast<uint16_t>(i);
   const uint32_t pixel = sampleHash(static_cast<uint32_t>(x), static_cast<uint32_t>(y), 0xFFFFu, 0, dimension, seed);
-  for (int i = n - 1; i > 0; --i) {
-    const uint32_t h = mix32(pixel ^ (static_cast<uint32_t>(i) * 0x9e3779b9U));
-    const int j = static_cast<int>((static_cast<uint64_t>(h) * static_cast<uint64_t>(i + 1)) >> 32);
-    std::swap(p[static_cast<size_t>(i)], p[static_cast<size_t>(j)]);
+  if (avx2Loops()) {
+    fisherYatesChoicesAvx2(pixel, static_cast<uint32_t>(n), choices.data());
+  } else {
+    fisherYatesChoicesPlain(pixel, static_cast<uint32_t>(n), choices.data());
   }
+  for (int i = n - 1; i > 0; --i) std::swap(p[static_cast<size_t>(i)], p[choices[static_cast<size_t>(i)]]);
 }
 
 // The largest float below each cell's upper edge, (k + 1) / 8 for k = 0..7, and below 1:
@@ -45,6 +82,22 @@ struct CellLimits {
   }
 };
 const CellLimits kCellLimits;
+
+// Per cell (sy * 8 + sx) of the pixel: its column sx and raster row 7 - sy as floats and the
+// largest floats below their upper edges, as tables that the vectorised loops read lane by lane.
+struct CellTables {
+  float x[64], y[64], upperX[64], upperY[64];
+  CellTables() {
+    for (int cell = 0; cell < 64; ++cell) {
+      const int sx = cell % 8, row = 7 - cell / 8;
+      x[cell] = static_cast<float>(sx);
+      y[cell] = static_cast<float>(row);
+      upperX[cell] = kCellLimits.upper[sx];
+      upperY[cell] = kCellLimits.upper[row];
+    }
+  }
+};
+const CellTables kCellTables;
 
 // std::fmin(v, limit) for a limit that is never NaN, inlined.
 inline float atMost(float v, float limit) { return v < limit ? v : limit; }
@@ -96,8 +149,8 @@ void PixelSampler::moveTo(int pixelX, int pixelY) {
   x_ = pixelX;
   y_ = pixelY;
   pixelHash_ = hashPrefix(static_cast<uint32_t>(x_), static_cast<uint32_t>(y_), seed_);
-  permutation(rayCount(), x_, y_, kTimePermutation, seed_, timeStrata_);
-  if (lens_) permutation(rayCount(), x_, y_, kLensPermutation, seed_, lensStrata_);
+  permutation(rayCount(), x_, y_, kTimePermutation, seed_, timeStrata_, choices_);
+  if (lens_) permutation(rayCount(), x_, y_, kLensPermutation, seed_, lensStrata_, choices_);
 }
 
 SubpixelSample PixelSampler::sample(int cell, int ray) const { return sampleAt(cell, ray); }
@@ -142,17 +195,46 @@ void PixelSampler::samplePixel(SubpixelSample* out) const {
     for (int r = 0; r < raysPerCell_; ++r) out[k++] = sampleAt(cell, r);  // inlined: no call per ray
 }
 
-// sampleAt(cell, 0) for the 64 cells of a one-ray-per-cell pixel without lens samples,
-// as loops over arrays the compiler vectorises: the same integer hashes and the same
-// float operations in the same order, so the same bits.
+namespace {
+
+// samplePinholeCells()'s numbers of the 64 cells.
+struct PinholeCells {
+  float fx[64], fy[64], time[64];
+};
+
+// sampleAt(cell, 0)'s hashes and float operations for every cell, in their order, as one
+// loop over arrays that the compiler vectorises: the same integer hashes and the same
+// correctly rounded float operations lane by lane, so the same bits, 4 lanes plainly and 8
+// with AVX2 (where a 32-bit product is one instruction, not SSE2's shuffles of two).
+__attribute__((always_inline)) inline void pinholeCells(uint32_t pixelHash, const uint16_t* strata, float inverseRays,
+                                                        PinholeCells& out) {
+  const CellTables& c = kCellTables;
+  for (uint32_t k = 0; k < 64; ++k) {
+    const uint32_t hash = hashRest(pixelHash, k, 0, 0);
+    out.fx[k] = atMost((c.x[k] + rayFloat(hash, kJitterX)) * 0.125f, c.upperX[k]);
+    out.fy[k] = atMost((c.y[k] + rayFloat(hash, kJitterY)) * 0.125f, c.upperY[k]);
+    out.time[k] = atMost((static_cast<float>(strata[k]) + rayFloat(hash, kTimeJitter)) * inverseRays,
+                         kCellLimits.belowOne);
+  }
+}
+void pinholeCellsPlain(uint32_t pixelHash, const uint16_t* strata, float inverseRays, PinholeCells& out) {
+  pinholeCells(pixelHash, strata, inverseRays, out);
+}
+__attribute__((target("avx2"))) void pinholeCellsAvx2(uint32_t pixelHash, const uint16_t* strata, float inverseRays,
+                                                      PinholeCells& out) {
+  pinholeCells(pixelHash, strata, inverseRays, out);
+}
+
+}  // namespace
+
+// sampleAt(cell, 0) for the 64 cells of a one-ray-per-cell pixel without lens samples
+// (then rayCount() = 64, a power of two: time * inverseRays_), its numbers from pinholeCells().
 void PixelSampler::samplePinholeCells(SubpixelSample* out) const {
-  uint32_t hash[64];
-  float jitterX[64], jitterY[64], jitterT[64];
-  for (uint32_t k = 0; k < 64; ++k) hash[k] = hashRest(pixelHash_, k, 0, 0);
-  for (int k = 0; k < 64; ++k) {
-    jitterX[k] = rayFloat(hash[k], kJitterX);
-    jitterY[k] = rayFloat(hash[k], kJitterY);
-    jitterT[k] = rayFloat(hash[k], kTimeJitter);
+  PinholeCells cells;
+  if (avx2Loops()) {
+    pinholeCellsAvx2(pixelHash_, timeStrata_.data(), inverseRays_, cells);
+  } else {
+    pinholeCellsPlain(pixelHash_, timeStrata_.data(), inverseRays_, cells);
   }
   for (int cell = 0; cell < 64; ++cell) {
     SubpixelSample& s = out[cell];
@@ -160,11 +242,9 @@ void PixelSampler::samplePinholeCells(SubpixelSample* out) const {
     s.ray = 0;
     s.lensU = 0.5f;  // SubpixelSample's defaults: the camera reads no lens position
     s.lensV = 0.5f;
-    const int sx = cell % 8, sy = cell / 8;
-    s.fx = atMost((static_cast<float>(sx) + jitterX[cell]) * 0.125f, kCellLimits.upper[sx]);
-    s.fy = atMost((static_cast<float>(7 - sy) + jitterY[cell]) * 0.125f, kCellLimits.upper[7 - sy]);
-    s.time = atMost((static_cast<float>(timeStrata_[static_cast<size_t>(cell)]) + jitterT[cell]) * inverseRays_,
-                    kCellLimits.belowOne);
+    s.fx = cells.fx[cell];
+    s.fy = cells.fy[cell];
+    s.time = cells.time[cell];
   }
 }
 

@@ -63,7 +63,15 @@ class PixelSampler {
   float inverseRays_ = 1.0f, inverseRows_ = 1.0f;
   std::vector<uint16_t> timeStrata_;  ///< stratum of sample index cell*raysPerCell+ray
   std::vector<uint16_t> lensStrata_;
+  std::vector<uint16_t> choices_;  ///< the permutations' Fisher-Yates choices (scratch)
 };
+
+/// Whether the per-ray loops built twice, plainly (SSE2) and for AVX2 (8 lanes; no FMA, so
+/// the same operations round the same way), take their AVX2 build: the CPU has AVX2 (asked
+/// once) and no test turned it off. Both builds give the same bits.
+bool avx2Loops();
+/// For tests: false makes those loops take their plain build; true gives back the CPU's choice.
+void allowAvx2LoopsForTesting(bool allow);
 
 /// Concentric (Shirley-Chiu) map of [0,1)^2 onto the unit disk; writes x, y in [-1,1].
 void squareToDisk(float u, float v, float& x, float& y);

@@ -4,13 +4,17 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
+#include <random>
+#include <cstdio>
 #include <cstring>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "common/error.h"
+#include "common/hash.h"
 #include "deep/mask.h"
 #include "renderer/camera.h"
 #include "renderer/sampler.h"
@@ -126,6 +130,99 @@ TEST(PixelSampler, WithoutLensSamplesEveryOtherNumberIsTheSame) {
       }
     }
   }
+}
+
+// The sampler as sampler.h describes it, written out here with the one-at-a-time order of
+// operations (each Fisher-Yates choice hashed just before its swap; every division a
+// division): the independent reference of the batch paths and their AVX2 builds.
+class ReferenceSampler {
+ public:
+  ReferenceSampler(int x, int y, int raysPerCell, uint32_t seed, bool lens)
+      : x_(x), y_(y), rays_(raysPerCell), seed_(seed), lens_(lens), time_(permutation(6)), lensStrata_(permutation(7)) {}
+
+  SubpixelSample sample(int cell, int ray) const {
+    const uint32_t h = deepref::renderer::sampleHash(uint32_t(x_), uint32_t(y_), uint32_t(cell), uint32_t(ray), 0, seed_);
+    auto jitter = [h](uint32_t dimension) {
+      return float(deepref::mix32(h ^ (dimension * 0x632be5abU)) >> 8) * (1.0f / 16777216.0f);
+    };
+    auto below = [](float v, float edge) { return std::min(v, std::nextafter(edge, 0.0f)); };
+    SubpixelSample s;
+    s.cell = cell;
+    s.ray = ray;
+    const int sx = cell % 8, row = 7 - cell / 8;
+    s.fx = below((float(sx) + jitter(1)) * 0.125f, float(sx + 1) * 0.125f);
+    s.fy = below((float(row) + jitter(2)) * 0.125f, float(row + 1) * 0.125f);
+    const size_t index = size_t(cell) * size_t(rays_) + size_t(ray);
+    s.time = below((float(time_[index]) + jitter(3)) / float(64 * rays_), 1.0f);
+    if (lens_) {
+      const int stratum = lensStrata_[index];
+      s.lensU = below((float(stratum % 8) + jitter(4)) * 0.125f, 1.0f);
+      s.lensV = below((float(stratum / 8) + jitter(5)) / float(8 * rays_), 1.0f);
+    }
+    return s;
+  }
+
+ private:
+  std::vector<int> permutation(uint32_t dimension) const {
+    const int n = 64 * rays_;
+    std::vector<int> p(size_t(n), 0);
+    for (int i = 0; i < n; ++i) p[size_t(i)] = i;
+    const uint32_t pixel = deepref::renderer::sampleHash(uint32_t(x_), uint32_t(y_), 0xFFFFu, 0, dimension, seed_);
+    for (int i = n - 1; i > 0; --i) {
+      const uint32_t h = deepref::mix32(pixel ^ (uint32_t(i) * 0x9e3779b9U));
+      std::swap(p[size_t(i)], p[size_t((uint64_t(h) * uint64_t(i + 1)) >> 32)]);
+    }
+    return p;
+  }
+  int x_, y_, rays_;
+  uint32_t seed_;
+  bool lens_;
+  std::vector<int> time_, lensStrata_;
+};
+
+void expectSameSample(const SubpixelSample& got, const SubpixelSample& want, const std::string& where, size_t ray) {
+  ASSERT_EQ(got.cell, want.cell) << where << " ray " << ray;
+  ASSERT_EQ(got.ray, want.ray) << where << " ray " << ray;
+  const float g[5] = {got.fx, got.fy, got.time, got.lensU, got.lensV};
+  const float w[5] = {want.fx, want.fy, want.time, want.lensU, want.lensV};
+  for (int k = 0; k < 5; ++k) ASSERT_EQ(bitsOf(g[k]), bitsOf(w[k])) << where << " ray " << ray << " field " << k;
+}
+
+// samplePixel() and sample(), on the CPU's build of the hashing loops (AVX2 where it has it)
+// and on the plain one, against the reference: pixels at and near the int limits, negative
+// and random ones, seeds 0, ~0 and random, 1 to 255 rays per cell, lens samples on and off,
+// one sampler moved from pixel to pixel as the render loop does.
+TEST(PixelSampler, BothBuildsOfTheLoopsGiveTheReferenceBits) {
+  if (!deepref::renderer::avx2Loops()) std::printf("note: this CPU has no AVX2: only the plain build runs\n");
+  std::mt19937 random(12);
+  std::vector<std::pair<int, int>> pixels = {{0, 0},       {-1, -1},      {INT_MAX, INT_MIN}, {INT_MIN, INT_MAX},
+                                             {INT_MAX, 0}, {-7, INT_MAX}, {INT_MIN + 1, 3}};
+  for (int i = 0; i < 6; ++i) pixels.push_back({int(random()), int(random())});
+  for (int raysPerCell : {1, 2, 3, 4, 7, 255})
+    for (uint32_t seed : {0u, ~0u, uint32_t(random())})
+      for (bool lens : {true, false})
+        for (bool avx2 : {true, false}) {
+          deepref::renderer::allowAvx2LoopsForTesting(avx2);
+          PixelSampler sampler(0, 0, raysPerCell, seed);
+          sampler.setLensSamples(lens);
+          std::vector<SubpixelSample> out(size_t(sampler.rayCount()));
+          for (size_t p = 0; p < (raysPerCell == 255 ? size_t(3) : pixels.size()); ++p) {
+            const auto [x, y] = pixels[p];
+            sampler.moveTo(x, y);
+            sampler.samplePixel(out.data());
+            const ReferenceSampler reference(x, y, raysPerCell, seed, lens);
+            const std::string where = "pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") rays/cell " +
+                                      std::to_string(raysPerCell) + " seed " + std::to_string(seed) +
+                                      (lens ? " lens" : " pinhole") + (avx2 ? " cpu build" : " plain build");
+            for (size_t i = 0; i < out.size(); ++i) {
+              const int cell = int(i) / raysPerCell, ray = int(i) % raysPerCell;
+              expectSameSample(out[i], reference.sample(cell, ray), where, i);
+              expectSameSample(sampler.sample(cell, ray), out[i], where + " (sample())", i);
+              if (HasFatalFailure()) return deepref::renderer::allowAvx2LoopsForTesting(true);
+            }
+          }
+        }
+  deepref::renderer::allowAvx2LoopsForTesting(true);
 }
 
 TEST(CameraModel, GeneratePixelGivesTheRaysOfGenerate) {
