@@ -39,36 +39,18 @@ enum Dimension : uint32_t {
   kLensPermutation,
 };
 
-// Fisher-Yates's choices for permutation(): choice[i] in [0, i] for i in [1, n), mix32 of the
-// pixel's hash with i. Each is independent of the swaps before it, so all of them come out of
-// one loop the compiler vectorises (its 32-bit products are one instruction with AVX2).
-// (choice[0], 0, is never read: the loop starts at 0 so that its count is n = 64 x rays per cell,
-// whole vectors. The 32 x 32-bit products' high halves are one vector multiply, not a 64-bit one.)
-__attribute__((always_inline)) inline void fisherYatesChoices(uint32_t pixel, uint32_t n, uint16_t* choice) {
-  for (uint32_t i = 0; i < n; ++i) {
-    const uint32_t h = mix32(pixel ^ (i * 0x9e3779b9U));
-    choice[i] = static_cast<uint16_t>((static_cast<uint64_t>(h) * static_cast<uint64_t>(i + 1)) >> 32);  // <= i
-  }
-}
-void fisherYatesChoicesPlain(uint32_t pixel, uint32_t n, uint16_t* choice) { fisherYatesChoices(pixel, n, choice); }
-__attribute__((target("avx2"))) void fisherYatesChoicesAvx2(uint32_t pixel, uint32_t n, uint16_t* choice) {
-  fisherYatesChoices(pixel, n, choice);
-}
-
 // Fisher-Yates with hashed choices: a permutation of 0..n-1 for this pixel and
-// dimension, into `p` (resized, and `choices` as scratch; no allocation once they hold n).
-void permutation(int n, int x, int y, uint32_t dimension, uint32_t seed, std::vector<uint16_t>& p,
-                 std::vector<uint16_t>& choices) {
+// dimension, into `p` (resized; no allocation once it holds n). The choice for
+// element i is mix32 of the pixel's hash with i.
+void permutation(int n, int x, int y, uint32_t dimension, uint32_t seed, std::vector<uint16_t>& p) {
   p.resize(static_cast<size_t>(n));
-  choices.resize(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) p[static_cast<size_t>(i)] = static_cast<uint16_t>(i);
   const uint32_t pixel = sampleHash(static_cast<uint32_t>(x), static_cast<uint32_t>(y), 0xFFFFu, 0, dimension, seed);
-  if (avx2Loops()) {
-    fisherYatesChoicesAvx2(pixel, static_cast<uint32_t>(n), choices.data());
-  } else {
-    fisherYatesChoicesPlain(pixel, static_cast<uint32_t>(n), choices.data());
+  for (int i = n - 1; i > 0; --i) {
+    const uint32_t h = mix32(pixel ^ (static_cast<uint32_t>(i) * 0x9e3779b9U));
+    const int j = static_cast<int>((static_cast<uint64_t>(h) * static_cast<uint64_t>(i + 1)) >> 32);
+    std::swap(p[static_cast<size_t>(i)], p[static_cast<size_t>(j)]);
   }
-  for (int i = n - 1; i > 0; --i) std::swap(p[static_cast<size_t>(i)], p[choices[static_cast<size_t>(i)]]);
 }
 
 // The largest float below each cell's upper edge, (k + 1) / 8 for k = 0..7, and below 1:
@@ -149,8 +131,8 @@ void PixelSampler::moveTo(int pixelX, int pixelY) {
   x_ = pixelX;
   y_ = pixelY;
   pixelHash_ = hashPrefix(static_cast<uint32_t>(x_), static_cast<uint32_t>(y_), seed_);
-  permutation(rayCount(), x_, y_, kTimePermutation, seed_, timeStrata_, choices_);
-  if (lens_) permutation(rayCount(), x_, y_, kLensPermutation, seed_, lensStrata_, choices_);
+  permutation(rayCount(), x_, y_, kTimePermutation, seed_, timeStrata_);
+  if (lens_) permutation(rayCount(), x_, y_, kLensPermutation, seed_, lensStrata_);
 }
 
 SubpixelSample PixelSampler::sample(int cell, int ray) const { return sampleAt(cell, ray); }

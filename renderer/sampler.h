@@ -63,7 +63,6 @@ class PixelSampler {
   float inverseRays_ = 1.0f, inverseRows_ = 1.0f;
   std::vector<uint16_t> timeStrata_;  ///< stratum of sample index cell*raysPerCell+ray
   std::vector<uint16_t> lensStrata_;
-  std::vector<uint16_t> choices_;  ///< the permutations' Fisher-Yates choices (scratch)
 };
 
 /// Whether the per-ray loops built twice, plainly (SSE2) and for AVX2 (8 lanes; no FMA, so
