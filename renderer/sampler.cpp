@@ -184,15 +184,20 @@ struct PinholeCells {
   float fx[64], fy[64], time[64];
 };
 
-// sampleAt(cell, 0)'s hashes and float operations for every cell, in their order, as one
-// loop over arrays that the compiler vectorises: the same integer hashes and the same
-// correctly rounded float operations lane by lane, so the same bits, 4 lanes plainly and 8
-// with AVX2 (where a 32-bit product is one instruction, not SSE2's shuffles of two).
+// sampleAt(cell, 0)'s hashes and float operations for every cell, in their order, as loops
+// over arrays that the compiler vectorises: the same integer hashes and the same correctly
+// rounded float operations lane by lane, so the same bits, 4 lanes plainly and 8 with AVX2
+// (where a 32-bit product is one instruction, not SSE2's shuffles of two). The ray hashes
+// (three mix32 in a chain) have a loop of their own: its 8 vectors' chains overlap, where
+// one loop doing everything is bound by each vector's chain of products (152 -> 114 ns a
+// pixel alone).
 __attribute__((always_inline)) inline void pinholeCells(uint32_t pixelHash, const uint16_t* strata, float inverseRays,
                                                         PinholeCells& out) {
   const CellTables& c = kCellTables;
+  uint32_t hashes[64];
+  for (uint32_t k = 0; k < 64; ++k) hashes[k] = hashRest(pixelHash, k, 0, 0);
   for (uint32_t k = 0; k < 64; ++k) {
-    const uint32_t hash = hashRest(pixelHash, k, 0, 0);
+    const uint32_t hash = hashes[k];
     out.fx[k] = atMost((c.x[k] + rayFloat(hash, kJitterX)) * 0.125f, c.upperX[k]);
     out.fy[k] = atMost((c.y[k] + rayFloat(hash, kJitterY)) * 0.125f, c.upperY[k]);
     out.time[k] = atMost((static_cast<float>(strata[k]) + rayFloat(hash, kTimeJitter)) * inverseRays,
