@@ -16,6 +16,7 @@ namespace {
 
 using deepref::renderer::Accel;
 using deepref::renderer::AccelHit;
+using deepref::renderer::AccelHitStream;
 using deepref::renderer::AccelMesh;
 using deepref::renderer::AccelRay;
 using deepref::renderer::HitClassifier;
@@ -66,6 +67,24 @@ struct ByInstance : HitClassifier {
   std::vector<HitKind> kinds;
   HitKind classify(const AccelHit& hit) const override { return kinds.at(hit.instance); }
 };
+
+/// allHitsStream() over `count` rays as one list per ray, after checking the layout: one
+/// offset per ray and one more, from 0, non-decreasing, within the hit array.
+void streamLists(const Accel& accel, const AccelRay* rays, size_t count, const HitClassifier& c, AccelHitStream& stream,
+                 std::vector<std::vector<AccelHit>>& lists, std::vector<uint8_t>& opaque) {
+  accel.allHitsStream(rays, count, c, stream);
+  ASSERT_EQ(stream.offsets.size(), count + 1);
+  ASSERT_EQ(stream.opaque.size(), count);
+  ASSERT_EQ(stream.offsets[0], 0u);
+  ASSERT_LE(stream.offsets[count], stream.hits.size());
+  lists.assign(count, {});
+  for (size_t i = 0; i < count; ++i) {
+    ASSERT_LE(stream.offsets[i], stream.offsets[i + 1]);
+    ASSERT_EQ(stream.hitCount(i), stream.offsets[i + 1] - stream.offsets[i]);
+    lists[i].assign(stream.hitsOf(i), stream.hitsOf(i) + stream.hitCount(i));
+  }
+  opaque = stream.opaque;
+}
 
 // Three parallel squares at z = -2, -4, -6 (instances 0, 1, 2).
 void buildStack(Accel& accel) {
@@ -166,7 +185,8 @@ TEST(Accel, BatchQueryGivesTheSameHitsAsSingleQueries) {
   for (int i = 0; i < 37; ++i) rays.push_back(downZ(-1.5f + 0.08f * static_cast<float>(i), 0.3f));
   std::vector<std::vector<AccelHit>> batch;
   std::vector<uint8_t> opaque;
-  accel.allHitsBatch(rays.data(), rays.size(), c, batch, opaque);
+  AccelHitStream stream;
+  ASSERT_NO_FATAL_FAILURE(streamLists(accel, rays.data(), rays.size(), c, stream, batch, opaque));
   int hitting = 0;
   for (size_t i = 0; i < rays.size(); ++i) {
     std::vector<AccelHit> single;
@@ -275,7 +295,8 @@ TEST(Accel, AlwaysOpaqueSingleSidedMeshesCullBackFacesInEveryQuery) {
   }
   std::vector<std::vector<AccelHit>> batch;
   std::vector<uint8_t> opaque;
-  accel.allHitsBatch(rays.data(), rays.size(), c, batch, opaque);
+  AccelHitStream stream;
+  ASSERT_NO_FATAL_FAILURE(streamLists(accel, rays.data(), rays.size(), c, stream, batch, opaque));
   for (size_t i = 0; i < rays.size(); ++i) {
     ASSERT_EQ(batch[i].size(), 1u) << i;
     EXPECT_EQ(batch[i][0].instance, 2u) << i;
@@ -405,8 +426,9 @@ TEST(Accel, OneIdentityInstanceGivesTheHitsOfTheInstancedMesh) {
       for (AccelRay& r : same) r.cullBackFaces = cull;
       std::vector<std::vector<AccelHit>> ha, hb;
       std::vector<uint8_t> oa, ob;
-      flat.allHitsBatch(same.data(), same.size(), transparent, ha, oa);
-      instanced.allHitsBatch(same.data(), same.size(), transparent, hb, ob);
+      AccelHitStream sa, sb;
+      ASSERT_NO_FATAL_FAILURE(streamLists(flat, same.data(), same.size(), transparent, sa, ha, oa));
+      ASSERT_NO_FATAL_FAILURE(streamLists(instanced, same.data(), same.size(), transparent, sb, hb, ob));
       for (size_t i = 0; i < same.size(); ++i) {
         const std::string where = "batch ray " + std::to_string(i) + " cull " + std::to_string(cull);
         ASSERT_EQ(oa[i], ob[i]) << where;
@@ -487,4 +509,151 @@ TEST(Accel, BlockedGivesTheAnswerAndTheHitsOfAllHits) {
   EXPECT_GT(blockedRays, 200);
   EXPECT_GT(seeThrough, 200);
   EXPECT_GE(longest, 4);
+}
+
+namespace {
+
+/// What the rays of streamAgainstSingleRays() met.
+struct StreamTally {
+  size_t empty = 0, longest = 0, ties = 0, opaque = 0, backFirst = 0;
+};
+
+/// allHitsStream() against allHits() ray by ray, bit for bit, for streams of 1, 63, 64, 65
+/// and 337 rays (Embree's 64-ray chunks: one short, one full, one and a bit, several), culling
+/// and not, one AccelHitStream reused from a long stream to shorter ones (what lies beyond
+/// the last offset is an earlier stream's). backFirst counts the culling rays whose
+/// closest hit seen from both sides is a back face of instance `culled`.
+void streamAgainstSingleRays(const Accel& accel, const HitClassifier& kinds, const std::vector<AccelRay>& rays,
+                             uint32_t culled, StreamTally& tally) {
+  AccelHitStream stream;
+  for (const bool cull : {true, false})
+    for (const size_t count : {size_t(337), size_t(65), size_t(64), size_t(63), size_t(1)}) {
+      std::vector<AccelRay> part(rays.end() - std::ptrdiff_t(count), rays.end());  // the stream's rays from its end
+      for (AccelRay& r : part) r.cullBackFaces = cull;
+      std::vector<std::vector<AccelHit>> lists;
+      std::vector<uint8_t> opaque;
+      ASSERT_NO_FATAL_FAILURE(streamLists(accel, part.data(), count, kinds, stream, lists, opaque));
+      for (size_t i = 0; i < count; ++i) {
+        const std::string where = "stream of " + std::to_string(count) + " cull " + std::to_string(cull) + " ray " +
+                                  std::to_string(i);
+        std::vector<AccelHit> single;
+        ASSERT_EQ(accel.allHits(part[i], kinds, single), opaque[i] != 0) << where;
+        ASSERT_EQ(single.size(), lists[i].size()) << where;
+        for (size_t k = 0; k < single.size(); ++k) expectSameHit(single[k], lists[i][k], where + " hit " + std::to_string(k));
+        tally.empty += single.empty();
+        tally.longest = std::max(tally.longest, single.size());
+        for (size_t k = 1; k < single.size(); ++k) tally.ties += single[k].t == single[k - 1].t;
+        tally.opaque += opaque[i];
+        AccelRay both = part[i];
+        both.cullBackFaces = false;
+        AccelHit h;
+        if (cull && accel.closestHit(both, h) && h.instance == culled && glm::dot(both.direction, h.ng) > 0.0f)
+          ++tally.backFirst;
+      }
+    }
+}
+
+/// Random rays of five kinds: down a stack of squares at x in [3, 5] (with `diagonal` every other
+/// one exactly through their shared diagonal), away from everything, from inside a sphere about
+/// (1, 2.5, -3), and (two kinds) towards the spheres; every seventh ends at t = 3.9.
+std::vector<AccelRay> streamTestRays(bool diagonal) {
+  SignedUnitStream next{4242u};
+  std::vector<AccelRay> rays;
+  for (int i = 0; i < 337; ++i) {
+    AccelRay r;
+    switch (i % 5) {
+      case 0:
+        r.origin = glm::vec3(4.0f + next(), next(), 1.0f);
+        if (diagonal && i % 10 == 0) r.origin.y = r.origin.x - 4.0f;  // the diagonal from (3, -1) to (5, 1)
+        r.direction = glm::vec3(0.0f, 0.0f, -1.0f);
+        break;
+      case 1:
+        r.origin = glm::vec3(next(), next(), 5.0f);
+        r.direction = glm::vec3(0.1f * next(), 0.1f * next(), 1.0f);
+        break;
+      case 2:
+        r.origin = glm::vec3(1.0f, 2.5f, -3.0f) + 0.5f * glm::vec3(next(), next(), next());
+        r.direction = glm::vec3(next(), next(), next());
+        break;
+      default:
+        r.origin = glm::vec3(3.0f * next(), 3.0f * next(), 2.0f);
+        r.direction = glm::vec3(-1.5f + next(), 2.5f * next(), -7.0f) - 0.5f * r.origin;
+    }
+    r.tfar = i % 7 == 3 ? 3.9f : 1e30f;  // not 4: a square lies at t = 4, where single rays and streams differ
+    rays.push_back(r);
+  }
+  return rays;
+}
+
+}  // namespace
+
+// The stream's layout against single rays (streamAgainstSingleRays) in a scene of recorded
+// hits: a stack of 40 transparent squares (instances 0..39: up to 40 hits a ray, duplicates
+// on their diagonal), two transparent spheres placed by the same transform (40, 41: hits at
+// equal t, ties broken by instance), a sphere whose classifier ignores every third face (42),
+// a transparent single-sided one (43, culled in the filter: rays from inside it) and one
+// opaque by its classifier (44).
+TEST(Accel, StreamGivesEveryRaysHitsOfAllHitsBitForBit) {
+  const SphereMesh sphere(12);
+  Accel accel(1);
+  const int square = accel.addMesh(squareMesh(false));
+  const int g = accel.addMesh(sphere.mesh());
+  AccelMesh single = sphere.mesh();
+  single.cullBackFaces = true;
+  const int s = accel.addMesh(single);
+  for (int i = 0; i < 40; ++i) accel.addInstance(square, {translate(4.0f, 0, -0.25f * static_cast<float>(i + 1))});
+  accel.addInstance(g, {translate(-1.5f, 0, -3)});
+  accel.addInstance(g, {translate(-1.5f, 0, -3)});
+  accel.addInstance(g, {translate(-1.5f, 2.5f, -3)});
+  accel.addInstance(s, {translate(1.0f, 2.5f, -3)});
+  accel.addInstance(g, {translate(-1.5f, -2.5f, -4)});
+  accel.commit();
+  struct Kinds : HitClassifier {
+    HitKind classify(const AccelHit& h) const override {
+      if (h.instance == 42) return h.prim % 3 == 0 ? HitKind::kIgnore : HitKind::kTransparent;
+      return h.instance == 44 ? HitKind::kOpaque : HitKind::kTransparent;
+    }
+  } kinds;
+  StreamTally tally;
+  streamAgainstSingleRays(accel, kinds, streamTestRays(true), 43, tally);
+  EXPECT_GT(tally.empty, 50u);
+  EXPECT_EQ(tally.longest, 40u);
+  EXPECT_GT(tally.ties, 20u);
+  EXPECT_GT(tally.opaque, 10u);
+  EXPECT_GT(tally.backFirst, 20u);
+}
+
+// The same in a scene of lazy culling, where only the rays keep the hits (no filter runs):
+// the squares, the sphere about (1, 2.5, -3) (instance 40: rays from inside meet a back face
+// first, and their chunk is traced again) and another sphere (41), all always opaque and
+// single-sided. (Every mesh lazy-cull: a retrace's context filter meeting a mesh of a
+// prototype without Embree's context-filter flag trips an assertion in Debian's Embree.)
+TEST(Accel, StreamGivesEveryRaysHitsOfAllHitsUnderLazyCulling) {
+  const SphereMesh sphere(12);
+  Accel accel(1);
+  AccelMesh opaqueSquare = squareMesh(false);
+  opaqueSquare.alwaysOpaque = true;
+  opaqueSquare.cullBackFaces = true;
+  const int square = accel.addMesh(opaqueSquare);
+  AccelMesh solid = sphere.mesh();
+  solid.alwaysOpaque = true;
+  solid.cullBackFaces = true;
+  const int s = accel.addMesh(solid);
+  AccelMesh ball = sphere.mesh();
+  ball.alwaysOpaque = true;
+  ball.cullBackFaces = true;
+  const int b = accel.addMesh(ball);
+  for (int i = 0; i < 40; ++i) accel.addInstance(square, {translate(4.0f, 0, -0.25f * static_cast<float>(i + 1))});
+  accel.addInstance(s, {translate(1.0f, 2.5f, -3)});
+  accel.addInstance(b, {translate(-1.5f, 0, -3)});
+  accel.commit();
+  const AllTransparent kinds;  // never asked: every mesh is always opaque
+  StreamTally tally;
+  // No ray through the squares' diagonal: an always-opaque mesh keeps one closest hit, and
+  // there a single ray and a stream may find different faces of the edge (Embree's kernels).
+  streamAgainstSingleRays(accel, kinds, streamTestRays(false), 40, tally);
+  EXPECT_GT(tally.empty, 50u);
+  EXPECT_EQ(tally.longest, 1u);
+  EXPECT_GT(tally.opaque, 50u);
+  EXPECT_GT(tally.backFirst, 20u);
 }
