@@ -108,10 +108,18 @@ void PixelFilm::endRays(size_t first, const size_t* ends, size_t count) {
   }
 }
 
+void PixelFilm::addComposites(const RayComposite* composites, size_t count) {
+  for (size_t i = 0; i < count; ++i) add(composites[i]);
+}
+
 // The ray of fragments [first, end) into the pixel's sums.
 inline void PixelFilm::addRay(size_t first, size_t end) {
   const size_t count = end - first;
-  const RayComposite c = count == 1 ? compositeOne(fragments_[first]) : composite(fragments_.data() + first, count);
+  add(count == 1 ? compositeOne(fragments_[first]) : composite(fragments_.data() + first, count));
+}
+
+// One ray's composite into the pixel's sums.
+inline void PixelFilm::add(const RayComposite& c) {
   sum_[0] += c.r;
   sum_[1] += c.g;
   sum_[2] += c.b;

@@ -54,6 +54,9 @@ class PixelFilm {
   /// endRay() of `count` rays appended one after another from index `first`: ray i's
   /// fragments end at ends[i] (non-decreasing, the last at most fragments().size()).
   void endRays(size_t first, const size_t* ends, size_t count);
+  /// endRays() of `count` rays whose composites were made as their fragments were
+  /// (RayFragmentTracer::fragmentsFromHitsBatch): the same sums, in ray order.
+  void addComposites(const RayComposite* composites, size_t count);
   /// Averages the beauty over `rayCount` rays and clusters the fragments into `out`,
   /// within the settings' maxError of the beauty (deep::clusterPixelBounded).
   void finish(int rayCount, FilmPixel& out);
@@ -62,6 +65,7 @@ class PixelFilm {
   deep::ClusterSettings settings_;
   std::vector<deep::Fragment> fragments_;
   inline void addRay(size_t first, size_t end);
+  inline void add(const RayComposite& c);
   deep::ClusteredPixel clustered_;  ///< the pixel as clustered (with fragmentSample), reused
   double sum_[4] = {0, 0, 0, 0};
   float nearest_ = 0.0f;

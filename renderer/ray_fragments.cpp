@@ -256,11 +256,11 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
                  out, counters);
 }
 
-void RayFragmentTracer::fragmentsFromHitsBatch(const CameraRay* rays, const AccelRay* accelRays,
+bool RayFragmentTracer::fragmentsFromHitsBatch(const CameraRay* rays, const AccelRay* accelRays,
                                                const SubpixelSample* samples, const AccelHit* hits,
                                                const uint32_t* offsets, const uint8_t* opaque, size_t count,
                                                RayScratch& scratch, std::vector<deep::Fragment>& out, size_t* ends,
-                                               RayCounters& counters) const {
+                                               RayComposite* composites, RayCounters& counters) const {
   const size_t maxLayers = static_cast<size_t>(settings_.maxLayers);
   // Each ray's hits cut to maxLayers (a ray cut short is stopped by its last hit).
   const auto kept = [&](size_t i) { return std::min<size_t>(offsets[i + 1] - offsets[i], maxLayers); };
@@ -286,29 +286,35 @@ void RayFragmentTracer::fragmentsFromHitsBatch(const CameraRay* rays, const Acce
       points += nh;
       ends[i] = out.size();
     }
-    return;
+    return false;
   }
   // No volumes: emitRay() without them (nothing between or behind the hits), inline.
   out.reserve(out.size() + n);
   const size_t before = out.size();
   for (size_t i = 0; i < count; ++i) {
     const size_t nh = kept(i);
-    surfaceFragments(rays[i].depthPerT, accelRays[i], samples[i].cell, samples[i].ray, hits + offsets[i], nh, points,
-                     scratch, out, counters);
+    composites[i] = surfaceFragments(rays[i].depthPerT, accelRays[i], samples[i].cell, samples[i].ray,
+                                     hits + offsets[i], nh, points, scratch, out, counters);
     points += nh;
     ends[i] = out.size();
   }
   counters.primaryRays += count;
   counters.fragments += out.size() - before;
+  return true;
 }
 
 // emitRay()'s loop for a ray through no volume: its surfaces' fragments, front to back, until
 // the ray is full. Each fragment's colour is shaded before it is appended, so that the
-// compiler sees every field of the new fragment written right after its zeroing.
-inline void RayFragmentTracer::surfaceFragments(float depthPerT, const AccelRay& ray, int cell, int rayIndex,
-                                                const AccelHit* hits, size_t count, const SurfacePoint* points,
-                                                RayScratch& scratch, std::vector<deep::Fragment>& out,
-                                                RayCounters& counters) const {
+// compiler sees every field of the new fragment written right after its zeroing. Returns the
+// ray's composite, made fragment by fragment with compositeRay()'s operations on the same
+// values (hard surfaces only, so no coincident volume pieces; every fragment has alpha > 0).
+inline RayComposite RayFragmentTracer::surfaceFragments(float depthPerT, const AccelRay& ray, int cell, int rayIndex,
+                                                        const AccelHit* hits, size_t count,
+                                                        const SurfacePoint* points, RayScratch& scratch,
+                                                        std::vector<deep::Fragment>& out,
+                                                        RayCounters& counters) const {
+  RayComposite composite;
+  double behind = 1.0;  // compositeRay()'s transmittance in front of the next fragment
   float transmittance = 1.0f;
   uint16_t hitIndex = 0;
   for (size_t h = 0; h < count; ++h) {
@@ -337,7 +343,17 @@ inline void RayFragmentTracer::surfaceFragments(float depthPerT, const AccelRay&
     f.primId = sp.primId;
     f.flags = deep::SampleFlags(deep::SampleFlags::kHardSurface | (sp.matte ? deep::SampleFlags::kMatte : 0u));
     transmittance *= 1.0f - alpha;
+    const double a = std::clamp(static_cast<double>(alpha), 0.0, 1.0);
+    if (!sp.matte) {
+      if (!composite.hasZ) composite.z = f.z, composite.hasZ = true;
+      composite.r += behind * c.r;
+      composite.g += behind * c.g;
+      composite.b += behind * c.b;
+      composite.a += behind * a;
+    }
+    behind *= 1.0 - a;
   }
+  return composite;
 }
 
 size_t RayFragmentTracer::emitRay(const CameraRay& cray, const AccelRay& ray, int cell, int rayIndex,

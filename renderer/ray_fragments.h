@@ -17,6 +17,7 @@
 
 #include "deep/fragment.h"
 #include "renderer/camera.h"
+#include "renderer/film.h"
 #include "renderer/sampler.h"
 #include "renderer/shade.h"
 #include "renderer/trace_scene.h"
@@ -84,11 +85,13 @@ class RayFragmentTracer {
   /// hits[offsets[i] .. offsets[i + 1]) and opaque[i] what the accel returned for it, as
   /// Accel::allHitsStream lays them out), their surfaces computed together
   /// (TraceScene::surfaces): the same fragments in the same order. ends[i] = out.size()
-  /// after ray i's fragments. Thread safe (scratch per thread).
-  void fragmentsFromHitsBatch(const CameraRay* rays, const AccelRay* accelRays, const SubpixelSample* samples,
+  /// after ray i's fragments. In a scene without volumes also composites[i] = compositeRay()
+  /// of ray i's fragments, made as they are (one pass), and returns true; with volumes
+  /// returns false, composites untouched. Thread safe (scratch per thread).
+  bool fragmentsFromHitsBatch(const CameraRay* rays, const AccelRay* accelRays, const SubpixelSample* samples,
                               const AccelHit* hits, const uint32_t* offsets, const uint8_t* opaque, size_t count,
                               RayScratch& scratch, std::vector<deep::Fragment>& out, size_t* ends,
-                              RayCounters& counters) const;
+                              RayComposite* composites, RayCounters& counters) const;
 
  private:
   /// One ray's fragments from its hits (cut to maxLayers; `stopped`: the last one ends the
@@ -96,9 +99,10 @@ class RayFragmentTracer {
   size_t emitRay(const CameraRay& cray, const AccelRay& ray, int cell, int rayIndex, const AccelHit* hits,
                  size_t hitCount, bool stopped, const SurfacePoint* points, RayScratch& scratch,
                  std::vector<deep::Fragment>& out, RayCounters& counters) const;
-  inline void surfaceFragments(float depthPerT, const AccelRay& ray, int cell, int rayIndex, const AccelHit* hits,
-                               size_t count, const SurfacePoint* points, RayScratch& scratch,
-                               std::vector<deep::Fragment>& out, RayCounters& counters) const;
+  inline RayComposite surfaceFragments(float depthPerT, const AccelRay& ray, int cell, int rayIndex,
+                                       const AccelHit* hits, size_t count, const SurfacePoint* points,
+                                       RayScratch& scratch, std::vector<deep::Fragment>& out,
+                                       RayCounters& counters) const;
 
   const TraceScene& scene_;
   const Shader& shader_;

@@ -107,6 +107,7 @@ struct ThreadState {
   std::vector<SubpixelSample> samples;
   std::vector<CameraRay> cameraRays;
   std::vector<size_t> rayEnds;  ///< per ray of a pixel: the end of its fragments in the film's list
+  std::vector<RayComposite> composites;  ///< per ray of a pixel, made with its fragments
 };
 
 std::string formatProgress(size_t done, size_t total, double elapsed) {
@@ -204,10 +205,15 @@ class PixelTracer {
       const size_t p = static_cast<size_t>(x - x0), r0 = p * perPixel;
       st.film.begin();
       st.rayEnds.resize(perPixel);
-      tracer_.fragmentsFromHitsBatch(&st.cameraRays[r0], &st.scratch.batchRays[r0], &st.samples[r0], batch.hits.data(),
-                                     &batch.offsets[r0], &batch.opaque[r0], perPixel, st.scratch, st.film.fragments(),
-                                     st.rayEnds.data(), st.counters);
-      st.film.endRays(0, st.rayEnds.data(), perPixel);
+      st.composites.resize(perPixel);
+      const bool composited = tracer_.fragmentsFromHitsBatch(
+          &st.cameraRays[r0], &st.scratch.batchRays[r0], &st.samples[r0], batch.hits.data(), &batch.offsets[r0],
+          &batch.opaque[r0], perPixel, st.scratch, st.film.fragments(), st.rayEnds.data(), st.composites.data(),
+          st.counters);
+      if (composited)
+        st.film.addComposites(st.composites.data(), perPixel);
+      else
+        st.film.endRays(0, st.rayEnds.data(), perPixel);
       FilmPixel& px = out[p];
       st.film.finish(64 * raysPerCell_, px);
       flatOut[p] = {px.bound.flat[0], px.bound.flat[1], px.bound.flat[2], px.bound.flat[3]};

@@ -8,8 +8,10 @@
 
 #include <cstring>
 #include <random>
+#include <string>
 #include <vector>
 
+#include "renderer/film.h"
 #include "renderer/ray_fragments.h"
 #include "renderer/shade.h"
 #include "renderer/trace_scene.h"
@@ -339,8 +341,12 @@ TEST(SurfaceBatch, PixelBatchGivesTheFragmentsOfEachRay) {
       }
       std::vector<deep::Fragment> batch, one;
       std::vector<size_t> ends(count), oneEnds(count);
-      tracer.fragmentsFromHitsBatch(rays.data(), accelRays.data(), samples.data(), flatHits.data(), offsets.data(),
-                                    opaque.data(), count, batchScratch, batch, ends.data(), batchCounters);
+      std::vector<RayComposite> composites(count);
+      const bool composited = tracer.fragmentsFromHitsBatch(rays.data(), accelRays.data(), samples.data(),
+                                                            flatHits.data(), offsets.data(), opaque.data(), count,
+                                                            batchScratch, batch, ends.data(), composites.data(),
+                                                            batchCounters);
+      ASSERT_EQ(composited, !volumes);
       for (size_t i = 0; i < count; ++i) {
         tracer.fragmentsFromHits(rays[i], samples[i].time, samples[i].cell, 0, oneHits[i], opaque[i] != 0, oneScratch,
                                  one, oneCounters);
@@ -350,6 +356,15 @@ TEST(SurfaceBatch, PixelBatchGivesTheFragmentsOfEachRay) {
       ASSERT_EQ(batch.size(), one.size());
       if (!batch.empty()) {  // memcmp of an empty vector's null data is undefined (UBSan's nonnull check)
         ASSERT_EQ(0, std::memcmp(batch.data(), one.data(), batch.size() * sizeof(deep::Fragment))) << "pixel " << pixel;
+      }
+      for (size_t i = 0, first = 0; composited && i < count; first = ends[i++]) {
+        const RayComposite c = compositeRay(one.data() + first, ends[i] - first);  // the film's own composite
+        const std::string where = "pixel " + std::to_string(pixel) + " ray " + std::to_string(i);
+        ASSERT_EQ(0, std::memcmp(&c.r, &composites[i].r, 4 * sizeof(double))) << where;
+        ASSERT_EQ(c.hasZ, composites[i].hasZ) << where;
+        if (c.hasZ) {
+          ASSERT_EQ(0, std::memcmp(&c.z, &composites[i].z, sizeof(float))) << where;
+        }
       }
     }
     EXPECT_EQ(batchCounters.primaryRays, oneCounters.primaryRays);
