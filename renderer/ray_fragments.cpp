@@ -252,25 +252,30 @@ size_t RayFragmentTracer::fragmentsFromHits(const CameraRay& cray, float time, i
   scratch.surfacePoints.resize(hits.size());
   scratch.surface.position = shader_.readsPosition();
   scene_.surfaces(&ray, scratch.surfaceRefs.data(), hits.size(), scratch.surface, scratch.surfacePoints.data());
-  return emitRay(cray, ray, cell, rayIndex, hits.data(), hits.size(), stopped, scratch.surfacePoints.data(), scratch,
-                 out, counters);
+  return emitRay(cray, ray, cell, rayIndex, hits, stopped, scratch.surfacePoints.data(), scratch, out, counters);
 }
 
 bool RayFragmentTracer::fragmentsFromHitsBatch(const CameraRay* rays, const AccelRay* accelRays,
-                                               const SubpixelSample* samples, const AccelHit* hits,
-                                               const uint32_t* offsets, const uint8_t* opaque, size_t count,
-                                               RayScratch& scratch, std::vector<deep::Fragment>& out, size_t* ends,
+                                               const SubpixelSample* samples, std::vector<AccelHit>* hits,
+                                               const uint8_t* opaque, size_t count, RayScratch& scratch,
+                                               std::vector<deep::Fragment>& out, size_t* ends,
                                                RayComposite* composites, RayCounters& counters) const {
+  scratch.stopped.resize(count);
   const size_t maxLayers = static_cast<size_t>(settings_.maxLayers);
-  // Each ray's hits cut to maxLayers (a ray cut short is stopped by its last hit).
-  const auto kept = [&](size_t i) { return std::min<size_t>(offsets[i + 1] - offsets[i], maxLayers); };
   size_t n = 0;
-  for (size_t i = 0; i < count; ++i) n += kept(i);
+  for (size_t i = 0; i < count; ++i) {
+    scratch.stopped[i] = opaque[i];
+    if (hits[i].size() > maxLayers) {
+      hits[i].resize(maxLayers);
+      scratch.stopped[i] = 1;
+    }
+    n += hits[i].size();
+  }
   scratch.surfaceRefs.resize(n);
   for (size_t i = 0, k = 0; i < count; ++i)
-    for (size_t h = offsets[i], end = h + kept(i); h < end; ++h) {
+    for (const AccelHit& hit : hits[i]) {
       SurfaceRef& ref = scratch.surfaceRefs[k++];  // written in place (no copy of a stack temporary)
-      ref.hit = &hits[h];
+      ref.hit = &hit;
       ref.ray = static_cast<uint32_t>(i);
     }
   scratch.surfacePoints.resize(n);
@@ -279,11 +284,9 @@ bool RayFragmentTracer::fragmentsFromHitsBatch(const CameraRay* rays, const Acce
   const SurfacePoint* points = scratch.surfacePoints.data();
   if (!volumes_.empty()) {
     for (size_t i = 0; i < count; ++i) {
-      const size_t nh = kept(i);
-      const bool stopped = opaque[i] != 0 || nh < offsets[i + 1] - offsets[i];
-      emitRay(rays[i], accelRays[i], samples[i].cell, samples[i].ray, hits + offsets[i], nh, stopped, points, scratch,
-              out, counters);
-      points += nh;
+      emitRay(rays[i], accelRays[i], samples[i].cell, samples[i].ray, hits[i], scratch.stopped[i] != 0, points,
+              scratch, out, counters);
+      points += hits[i].size();
       ends[i] = out.size();
     }
     return false;
@@ -292,9 +295,9 @@ bool RayFragmentTracer::fragmentsFromHitsBatch(const CameraRay* rays, const Acce
   out.reserve(out.size() + n);
   const size_t before = out.size();
   for (size_t i = 0; i < count; ++i) {
-    const size_t nh = kept(i);
+    const size_t nh = hits[i].size();
     composites[i] = surfaceFragments(rays[i].depthPerT, accelRays[i], samples[i].cell, samples[i].ray,
-                                     hits + offsets[i], nh, points, scratch, out, counters);
+                                     hits[i].data(), nh, points, scratch, out, counters);
     points += nh;
     ends[i] = out.size();
   }
@@ -357,10 +360,10 @@ inline RayComposite RayFragmentTracer::surfaceFragments(float depthPerT, const A
 }
 
 size_t RayFragmentTracer::emitRay(const CameraRay& cray, const AccelRay& ray, int cell, int rayIndex,
-                                  const AccelHit* hits, size_t hitCount, bool stopped, const SurfacePoint* points,
+                                  const std::vector<AccelHit>& hits, bool stopped, const SurfacePoint* points,
                                   RayScratch& scratch, std::vector<deep::Fragment>& out, RayCounters& counters) const {
   ++counters.primaryRays;
-  const float tEnd = stopped && hitCount > 0 ? hits[hitCount - 1].t : ray.tfar;
+  const float tEnd = stopped && !hits.empty() ? hits.back().t : ray.tfar;
   const bool volumes = !volumes_.empty();
   if (volumes) collectVolumes(volumes_, ray, tEnd, scratch);
 
@@ -368,7 +371,7 @@ size_t RayFragmentTracer::emitRay(const CameraRay& cray, const AccelRay& ray, in
   const float maxOpticalDepth = maxOpticalDepth_;
   RayState st{out, out.size(), cell, rayIndex, cray.depthPerT};
   float position = ray.tnear;
-  for (size_t h = 0; h < hitCount; ++h) {
+  for (size_t h = 0; h < hits.size(); ++h) {
     const AccelHit& hit = hits[h];
     if (st.full()) break;
     if (volumes) emitVolumes(position, hit.t, dirLength, maxOpticalDepth, volumes_, lighting_, scratch, st);

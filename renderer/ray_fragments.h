@@ -44,7 +44,8 @@ struct RayCounters {
 /// Per-thread scratch space, so that tracing allocates nothing per ray once warm.
 struct RayScratch {
   std::vector<AccelHit> hits;
-  AccelHitStream batch;                      ///< the hits of a stream of rays (Accel::allHitsStream)
+  std::vector<std::vector<AccelHit>> batchHits;  ///< per ray of a batch
+  std::vector<uint8_t> batchOpaque;
   std::vector<AccelRay> batchRays;
   std::vector<AccelHit> shadowHits;
   std::vector<float> cuts;
@@ -57,6 +58,7 @@ struct RayScratch {
   SurfaceQuery surface;                      ///< the last face's normal, for TraceScene::surface
   std::vector<SurfaceRef> surfaceRefs;       ///< the run's hits
   std::vector<SurfacePoint> surfacePoints;   ///< their surfaces (TraceScene::surfaces)
+  std::vector<uint8_t> stopped;              ///< per ray of the run: its last hit ends it
 };
 
 class RayFragmentTracer {
@@ -81,24 +83,23 @@ class RayFragmentTracer {
                            RayCounters& counters) const;
 
   /// fragmentsFromHits() of `count` rays at once (camera ray i at samples[i]'s time, cell
-  /// and ray index; accelRays[i] = toAccelRay(rays[i], samples[i].time); its hits
-  /// hits[offsets[i] .. offsets[i + 1]) and opaque[i] what the accel returned for it, as
-  /// Accel::allHitsStream lays them out), their surfaces computed together
-  /// (TraceScene::surfaces): the same fragments in the same order. ends[i] = out.size()
-  /// after ray i's fragments. In a scene without volumes also composites[i] = compositeRay()
-  /// of ray i's fragments, made as they are (one pass), and returns true; with volumes
-  /// returns false, composites untouched. Thread safe (scratch per thread).
+  /// and ray index; accelRays[i] = toAccelRay(rays[i], samples[i].time), hits[i] and opaque[i]
+  /// what the accel returned for it), their surfaces computed together (TraceScene::surfaces):
+  /// the same fragments in the same order. ends[i] = out.size() after ray i's fragments. In a
+  /// scene without volumes also composites[i] = compositeRay() of ray i's fragments, made as
+  /// they are (one pass), and returns true; with volumes returns false, composites untouched.
+  /// Thread safe (scratch per thread).
   bool fragmentsFromHitsBatch(const CameraRay* rays, const AccelRay* accelRays, const SubpixelSample* samples,
-                              const AccelHit* hits, const uint32_t* offsets, const uint8_t* opaque, size_t count,
-                              RayScratch& scratch, std::vector<deep::Fragment>& out, size_t* ends,
-                              RayComposite* composites, RayCounters& counters) const;
+                              std::vector<AccelHit>* hits, const uint8_t* opaque, size_t count, RayScratch& scratch,
+                              std::vector<deep::Fragment>& out, size_t* ends, RayComposite* composites,
+                              RayCounters& counters) const;
 
  private:
   /// One ray's fragments from its hits (cut to maxLayers; `stopped`: the last one ends the
   /// ray) and their surfaces, volumes between them.
-  size_t emitRay(const CameraRay& cray, const AccelRay& ray, int cell, int rayIndex, const AccelHit* hits,
-                 size_t hitCount, bool stopped, const SurfacePoint* points, RayScratch& scratch,
-                 std::vector<deep::Fragment>& out, RayCounters& counters) const;
+  size_t emitRay(const CameraRay& cray, const AccelRay& ray, int cell, int rayIndex, const std::vector<AccelHit>& hits,
+                 bool stopped, const SurfacePoint* points, RayScratch& scratch, std::vector<deep::Fragment>& out,
+                 RayCounters& counters) const;
   inline RayComposite surfaceFragments(float depthPerT, const AccelRay& ray, int cell, int rayIndex,
                                        const AccelHit* hits, size_t count, const SurfacePoint* points,
                                        RayScratch& scratch, std::vector<deep::Fragment>& out,

@@ -198,8 +198,8 @@ class PixelTracer {
     const size_t perPixel = static_cast<size_t>(64 * raysPerCell_);
     const size_t k = generateRays(x0, x1, y, st);
     AccelCounters ac;
-    const AccelHitStream& batch = st.scratch.batch;
-    traceScene_.accel().allHitsStream(st.scratch.batchRays.data(), k, traceScene_.classifier(), st.scratch.batch, &ac);
+    traceScene_.accel().allHitsBatch(st.scratch.batchRays.data(), k, traceScene_.classifier(), st.scratch.batchHits,
+                                     st.scratch.batchOpaque, &ac);
     st.counters.candidates += ac.candidates;
     for (int x = x0; x < x1; ++x) {
       const size_t p = static_cast<size_t>(x - x0), r0 = p * perPixel;
@@ -207,9 +207,9 @@ class PixelTracer {
       st.rayEnds.resize(perPixel);
       st.composites.resize(perPixel);
       const bool composited = tracer_.fragmentsFromHitsBatch(
-          &st.cameraRays[r0], &st.scratch.batchRays[r0], &st.samples[r0], batch.hits.data(), &batch.offsets[r0],
-          &batch.opaque[r0], perPixel, st.scratch, st.film.fragments(), st.rayEnds.data(), st.composites.data(),
-          st.counters);
+          &st.cameraRays[r0], &st.scratch.batchRays[r0], &st.samples[r0], &st.scratch.batchHits[r0],
+          &st.scratch.batchOpaque[r0], perPixel, st.scratch, st.film.fragments(), st.rayEnds.data(),
+          st.composites.data(), st.counters);
       if (composited)
         st.film.addComposites(st.composites.data(), perPixel);
       else

@@ -16,7 +16,6 @@ namespace {
 
 using deepref::renderer::Accel;
 using deepref::renderer::AccelHit;
-using deepref::renderer::AccelHitStream;
 using deepref::renderer::AccelMesh;
 using deepref::renderer::AccelRay;
 using deepref::renderer::HitClassifier;
@@ -68,22 +67,12 @@ struct ByInstance : HitClassifier {
   HitKind classify(const AccelHit& hit) const override { return kinds.at(hit.instance); }
 };
 
-/// allHitsStream() over `count` rays as one list per ray, after checking the layout: one
-/// offset per ray and one more, from 0, non-decreasing, within the hit array.
-void streamLists(const Accel& accel, const AccelRay* rays, size_t count, const HitClassifier& c, AccelHitStream& stream,
+/// allHitsBatch() over `count` rays, after checking its output: one list and one flag per ray.
+void streamLists(const Accel& accel, const AccelRay* rays, size_t count, const HitClassifier& c,
                  std::vector<std::vector<AccelHit>>& lists, std::vector<uint8_t>& opaque) {
-  accel.allHitsStream(rays, count, c, stream);
-  ASSERT_EQ(stream.offsets.size(), count + 1);
-  ASSERT_EQ(stream.opaque.size(), count);
-  ASSERT_EQ(stream.offsets[0], 0u);
-  ASSERT_LE(stream.offsets[count], stream.hits.size());
-  lists.assign(count, {});
-  for (size_t i = 0; i < count; ++i) {
-    ASSERT_LE(stream.offsets[i], stream.offsets[i + 1]);
-    ASSERT_EQ(stream.hitCount(i), stream.offsets[i + 1] - stream.offsets[i]);
-    lists[i].assign(stream.hitsOf(i), stream.hitsOf(i) + stream.hitCount(i));
-  }
-  opaque = stream.opaque;
+  accel.allHitsBatch(rays, count, c, lists, opaque);
+  ASSERT_GE(lists.size(), count);
+  ASSERT_EQ(opaque.size(), count);
 }
 
 // Three parallel squares at z = -2, -4, -6 (instances 0, 1, 2).
@@ -185,8 +174,7 @@ TEST(Accel, BatchQueryGivesTheSameHitsAsSingleQueries) {
   for (int i = 0; i < 37; ++i) rays.push_back(downZ(-1.5f + 0.08f * static_cast<float>(i), 0.3f));
   std::vector<std::vector<AccelHit>> batch;
   std::vector<uint8_t> opaque;
-  AccelHitStream stream;
-  ASSERT_NO_FATAL_FAILURE(streamLists(accel, rays.data(), rays.size(), c, stream, batch, opaque));
+  ASSERT_NO_FATAL_FAILURE(streamLists(accel, rays.data(), rays.size(), c, batch, opaque));
   int hitting = 0;
   for (size_t i = 0; i < rays.size(); ++i) {
     std::vector<AccelHit> single;
@@ -295,8 +283,7 @@ TEST(Accel, AlwaysOpaqueSingleSidedMeshesCullBackFacesInEveryQuery) {
   }
   std::vector<std::vector<AccelHit>> batch;
   std::vector<uint8_t> opaque;
-  AccelHitStream stream;
-  ASSERT_NO_FATAL_FAILURE(streamLists(accel, rays.data(), rays.size(), c, stream, batch, opaque));
+  ASSERT_NO_FATAL_FAILURE(streamLists(accel, rays.data(), rays.size(), c, batch, opaque));
   for (size_t i = 0; i < rays.size(); ++i) {
     ASSERT_EQ(batch[i].size(), 1u) << i;
     EXPECT_EQ(batch[i][0].instance, 2u) << i;
@@ -426,9 +413,8 @@ TEST(Accel, OneIdentityInstanceGivesTheHitsOfTheInstancedMesh) {
       for (AccelRay& r : same) r.cullBackFaces = cull;
       std::vector<std::vector<AccelHit>> ha, hb;
       std::vector<uint8_t> oa, ob;
-      AccelHitStream sa, sb;
-      ASSERT_NO_FATAL_FAILURE(streamLists(flat, same.data(), same.size(), transparent, sa, ha, oa));
-      ASSERT_NO_FATAL_FAILURE(streamLists(instanced, same.data(), same.size(), transparent, sb, hb, ob));
+      ASSERT_NO_FATAL_FAILURE(streamLists(flat, same.data(), same.size(), transparent, ha, oa));
+      ASSERT_NO_FATAL_FAILURE(streamLists(instanced, same.data(), same.size(), transparent, hb, ob));
       for (size_t i = 0; i < same.size(); ++i) {
         const std::string where = "batch ray " + std::to_string(i) + " cull " + std::to_string(cull);
         ASSERT_EQ(oa[i], ob[i]) << where;
@@ -518,21 +504,20 @@ struct StreamTally {
   size_t empty = 0, longest = 0, ties = 0, opaque = 0, backFirst = 0;
 };
 
-/// allHitsStream() against allHits() ray by ray, bit for bit, for streams of 1, 63, 64, 65
+/// allHitsBatch() against allHits() ray by ray, bit for bit, for streams of 1, 63, 64, 65
 /// and 337 rays (Embree's 64-ray chunks: one short, one full, one and a bit, several), culling
-/// and not, one AccelHitStream reused from a long stream to shorter ones (what lies beyond
-/// the last offset is an earlier stream's). backFirst counts the culling rays whose
+/// and not, the same lists reused from a long stream to shorter ones (longer than the
+/// stream, with an earlier stream's hits in them). backFirst counts the culling rays whose
 /// closest hit seen from both sides is a back face of instance `culled`.
 void streamAgainstSingleRays(const Accel& accel, const HitClassifier& kinds, const std::vector<AccelRay>& rays,
                              uint32_t culled, StreamTally& tally) {
-  AccelHitStream stream;
+  std::vector<std::vector<AccelHit>> lists;
   for (const bool cull : {true, false})
     for (const size_t count : {size_t(337), size_t(65), size_t(64), size_t(63), size_t(1)}) {
       std::vector<AccelRay> part(rays.end() - std::ptrdiff_t(count), rays.end());  // the stream's rays from its end
       for (AccelRay& r : part) r.cullBackFaces = cull;
-      std::vector<std::vector<AccelHit>> lists;
       std::vector<uint8_t> opaque;
-      ASSERT_NO_FATAL_FAILURE(streamLists(accel, part.data(), count, kinds, stream, lists, opaque));
+      ASSERT_NO_FATAL_FAILURE(streamLists(accel, part.data(), count, kinds, lists, opaque));
       for (size_t i = 0; i < count; ++i) {
         const std::string where = "stream of " + std::to_string(count) + " cull " + std::to_string(cull) + " ray " +
                                   std::to_string(i);
@@ -587,7 +572,7 @@ std::vector<AccelRay> streamTestRays(bool diagonal) {
 
 }  // namespace
 
-// The stream's layout against single rays (streamAgainstSingleRays) in a scene of recorded
+// A stream's hits against single rays' (streamAgainstSingleRays) in a scene of recorded
 // hits: a stack of 40 transparent squares (instances 0..39: up to 40 hits a ray, duplicates
 // on their diagonal), two transparent spheres placed by the same transform (40, 41: hits at
 // equal t, ties broken by instance), a sphere whose classifier ignores every third face (42),

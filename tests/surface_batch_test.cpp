@@ -333,19 +333,12 @@ TEST(SurfaceBatch, PixelBatchGivesTheFragmentsOfEachRay) {
         opaque[i] = !hits[i].empty() && rng() % 2;
       }
       std::vector<std::vector<AccelHit>> oneHits = hits;
-      std::vector<AccelHit> flatHits;  // as Accel::allHitsStream lays them out: ray i's from offsets[i]
-      std::vector<uint32_t> offsets{0};
-      for (const std::vector<AccelHit>& h : hits) {
-        flatHits.insert(flatHits.end(), h.begin(), h.end());
-        offsets.push_back(static_cast<uint32_t>(flatHits.size()));
-      }
       std::vector<deep::Fragment> batch, one;
       std::vector<size_t> ends(count), oneEnds(count);
       std::vector<RayComposite> composites(count);
-      const bool composited = tracer.fragmentsFromHitsBatch(rays.data(), accelRays.data(), samples.data(),
-                                                            flatHits.data(), offsets.data(), opaque.data(), count,
-                                                            batchScratch, batch, ends.data(), composites.data(),
-                                                            batchCounters);
+      const bool composited =
+          tracer.fragmentsFromHitsBatch(rays.data(), accelRays.data(), samples.data(), hits.data(), opaque.data(),
+                                        count, batchScratch, batch, ends.data(), composites.data(), batchCounters);
       ASSERT_EQ(composited, !volumes);
       for (size_t i = 0; i < count; ++i) {
         tracer.fragmentsFromHits(rays[i], samples[i].time, samples[i].cell, 0, oneHits[i], opaque[i] != 0, oneScratch,

@@ -32,8 +32,7 @@ struct QueryContext {
   RTCIntersectContext base;
   bool cull = true;                            // back faces of culling meshes are no hits
   const HitClassifier* classifier = nullptr;  // null: accept every candidate
-  std::vector<AccelHit>* hits = nullptr;       // the recorded hits: one ray's, or (streams) every ray's
-  std::vector<uint32_t>* rayOf = nullptr;      // streams: the ray id of each recorded hit
+  std::vector<AccelHit>* hits = nullptr;       // one ray's list, or (batches) one list per ray id
   uint64_t candidates = 0;
   bool flat = false;  // the query traces the only instance's mesh itself (Accel::Impl::traced): instance 0
 };
@@ -73,7 +72,8 @@ void intersectFilter(const RTCFilterFunctionNArguments* args) {
       continue;
     }
     if (ctx->classifier == nullptr || (info != nullptr && info->opaque)) continue;
-    AccelHit& hit = ctx->hits->emplace_back();  // built in place, dropped again if ignored
+    std::vector<AccelHit>& list = ctx->hits[RTCRayN_id(args->ray, n, i)];
+    AccelHit hit;
     hit.t = RTCRayN_tfar(args->ray, n, i);  // Embree sets tfar to the candidate's distance
     hit.instance = ctx->flat ? 0u : RTCHitN_instID(args->hit, n, i, 0);
     hit.prim = RTCHitN_primID(args->hit, n, i);
@@ -83,11 +83,10 @@ void intersectFilter(const RTCFilterFunctionNArguments* args) {
     ++ctx->candidates;
     const HitKind kind = ctx->classifier->classify(hit);
     if (kind == HitKind::kIgnore) {
-      ctx->hits->pop_back();
       args->valid[i] = 0;
       continue;
     }
-    if (ctx->rayOf != nullptr) ctx->rayOf->push_back(RTCRayN_id(args->ray, n, i));
+    list.push_back(hit);
     if (kind == HitKind::kTransparent) args->valid[i] = 0;  // reject: traversal goes on behind it
   }
 }
@@ -453,26 +452,6 @@ void fillRay(const AccelRay& in, RTCRayHit& rh) {
   fillCheckedRay(in, rh);
 }
 
-/// The recorded hits of the rays with ids in [lo, hi) dropped (their chunk is traced again
-/// and records them anew), the others kept in their order.
-void dropRecords(QueryContext& ctx, uint32_t lo, uint32_t hi) {
-  if (ctx.hits == nullptr) return;
-  if (ctx.rayOf == nullptr) {  // one ray's list
-    ctx.hits->clear();
-    return;
-  }
-  std::vector<AccelHit>& hits = *ctx.hits;
-  std::vector<uint32_t>& rayOf = *ctx.rayOf;
-  size_t kept = 0;
-  for (size_t k = 0; k < rayOf.size(); ++k) {
-    if (rayOf[k] >= lo && rayOf[k] < hi) continue;
-    hits[kept] = hits[k];
-    rayOf[kept++] = rayOf[k];
-  }
-  hits.resize(kept);
-  rayOf.resize(kept);
-}
-
 /// Rays Embree traces together in a coherent stream (its MAX_INTERNAL_STREAM_SIZE): a
 /// stream is traced chunk by chunk from its start, each chunk on its own.
 constexpr size_t kEmbreeChunk = 64;
@@ -523,8 +502,8 @@ void Accel::Impl::cullChunk(RTCRayHit* stream, const AccelRay* rays, size_t c, s
     const unsigned id = stream[i].ray.id;
     fillCheckedRay(rays[i], stream[i]);  // checked when the stream was set up
     stream[i].ray.id = id;
+    if (ctx.hits != nullptr) ctx.hits[id].clear();
   }
-  dropRecords(ctx, static_cast<uint32_t>(c), static_cast<uint32_t>(c + n));  // ray ids are stream indices
   ctx.base.filter = &cullFilter;
   if (n == 1 && count == 1)
     rtcIntersect1(traced, &ctx.base, stream + c);
@@ -563,7 +542,7 @@ bool Accel::allHits(const AccelRay& ray, const HitClassifier& classifier, std::v
     ++counters->queries;
     counters->candidates += ctx.candidates;
   }
-  return finishList(rh, classifier, hits);
+  return finishHits(rh, classifier, hits);
 }
 
 // One occlusion query (rtcOccluded1, which ends at the first hit it keeps). The filter
@@ -590,126 +569,75 @@ bool Accel::blocked(const AccelRay& ray, const HitClassifier& classifier, std::v
   }
   if (rh.ray.tfar == -std::numeric_limits<float>::infinity()) return true;  // Embree's mark of an occluded ray
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;  // no opaque hit: finishHits() sorts and de-duplicates
-  return finishList(rh, classifier, hits);
+  return finishHits(rh, classifier, hits);
 }
 
-bool Accel::finishList(const RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const {
-  const size_t n = hits.size();
-  hits.emplace_back();  // the spare slot for the hit left in the ray
-  const Finished f = finishHits(rh, classifier, hits.data(), n, hits.data());
-  hits.resize(f.kept);
-  return f.opaque;
-}
-
-namespace {
-
-/// What a stream query records besides its output, per thread (no allocation once warm).
-struct StreamScratch {
-  std::vector<RTCRayHit> rays;
-  std::vector<AccelHit> recorded;    // the filter's hits of every ray, in the order it found them
-  std::vector<uint32_t> recordedRay;  // the ray of each
-  std::vector<uint32_t> start;        // where ray i's recorded hits are put in the output array
-};
-
-/// The stream's rays as Embree's records, ray id = index; every ray checked (one combined
-/// flag, then the first bad one named).
-void fillStream(const AccelRay* rays, size_t count, std::vector<RTCRayHit>& stream) {
+void Accel::allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier& classifier,
+                         std::vector<std::vector<AccelHit>>& hits, std::vector<uint8_t>& opaque,
+                         AccelCounters* counters) const {
+  thread_local std::vector<RTCRayHit> stream;
   stream.resize(count);
-  bool accepted = true;
+  if (hits.size() < count) hits.resize(count);
+  opaque.assign(count, 0);
+  bool accepted = true;  // every ray checked, one combined flag; the first bad one named
   for (size_t i = 0; i < count; ++i) {
+    hits[i].clear();
     accepted &= rayAccepted(rays[i]);
     fillCheckedRay(rays[i], stream[i]);
     stream[i].ray.id = static_cast<unsigned>(i);
   }
   if (!accepted)
     for (size_t i = 0; i < count; ++i) checkRay(rays[i]);
-}
-
-/// The recorded hits grouped by ray into `hits` (a counting sort, stable: each ray's in the
-/// order the filter found them), ray i's from s.start[i], one slot spare after each ray's for
-/// the hit left in the ray. `fill` is scratch.
-void groupByRay(StreamScratch& s, size_t count, std::vector<AccelHit>& hits, std::vector<uint32_t>& fill) {
-  s.start.assign(count + 1, 0);
-  for (const uint32_t r : s.recordedRay) ++s.start[r + 1];
-  for (size_t i = 0; i < count; ++i) s.start[i + 1] += s.start[i] + 1;
-  if (hits.size() < s.start[count]) hits.resize(s.start[count]);
-  if (s.recorded.empty()) return;
-  fill.assign(s.start.begin(), s.start.end() - 1);
-  for (size_t k = 0; k < s.recorded.size(); ++k) hits[fill[s.recordedRay[k]]++] = s.recorded[k];
-}
-
-}  // namespace
-
-// Each ray's hits are finished into the output array front to back: ray i's land at or
-// before where groupByRay() put them (every earlier ray keeps at most its recorded hits
-// and its spare slot), so the array is compacted in the same pass.
-void Accel::allHitsStream(const AccelRay* rays, size_t count, const HitClassifier& classifier, AccelHitStream& out,
-                          AccelCounters* counters) const {
-  thread_local StreamScratch s;
-  fillStream(rays, count, s.rays);
-  s.recorded.clear();
-  s.recordedRay.clear();
   QueryContext ctx;
   impl_->initContext(ctx);
   ctx.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   ctx.classifier = &classifier;
   ctx.cull = count == 0 || rays[0].cullBackFaces;
-  ctx.hits = &s.recorded;
-  ctx.rayOf = &s.recordedRay;
+  ctx.hits = hits.data();
   if (count > 0)
-    rtcIntersect1M(impl_->traced, &ctx.base, s.rays.data(), static_cast<unsigned>(count), sizeof(RTCRayHit));
-  if (ctx.cull) impl_->cullChunks(s.rays.data(), rays, count, ctx);
-  groupByRay(s, count, out.hits, out.offsets);
-  out.offsets.resize(count + 1);
-  out.opaque.resize(count);
-  AccelHit* hits = out.hits.data();
-  size_t written = 0;
-  for (size_t i = 0; i < count; ++i) {
-    const size_t first = s.start[i], recorded = s.start[i + 1] - first - 1;
-    const Finished f = finishHits(s.rays[i], classifier, hits + first, recorded, hits + written);
-    out.offsets[i] = static_cast<uint32_t>(written);
-    out.opaque[i] = f.opaque ? 1 : 0;
-    written += f.kept;
+    rtcIntersect1M(impl_->traced, &ctx.base, stream.data(), static_cast<unsigned>(count), sizeof(RTCRayHit));
+  // Chunk by chunk (as Embree traced them): the culled result where a hit may be a back
+  // face, then the chunk's hit lists while its rays are still in the cache. A chunk's
+  // retrace touches only its own rays and lists, so the order changes nothing.
+  const bool cull = ctx.cull && impl_->anyLazyCull;
+  for (size_t c = 0; c < count; c += kEmbreeChunk) {
+    if (cull) impl_->cullChunk(stream.data(), rays, c, count, ctx);
+    const size_t end = std::min(count, c + kEmbreeChunk);
+    for (size_t i = c; i < end; ++i) opaque[i] = finishHits(stream[i], classifier, hits[i]) ? 1 : 0;
   }
-  out.offsets[count] = static_cast<uint32_t>(written);
   if (counters) {
     counters->queries += count;
     counters->candidates += ctx.candidates;
   }
 }
 
-inline Accel::Finished Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, AccelHit* src, size_t n,
-                                         AccelHit* dst) const {
+inline bool Accel::finishHits(const RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const {
   const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
   // The common cases in short (the general path gives the same): a miss with at most
   // one recorded hit keeps it; a lone hit on an always-opaque mesh (which ran no filter,
   // so its hit is only in the ray) is the result.
   if (!opaque) {
-    if (n <= 1) {
-      if (n == 1) *dst = *src;
-      return {n, false};
-    }
-  } else if (n == 0 && impl_->instanceOpaque[impl_->instanceOf(rh)] != 0) {
-    rayHit(rh, impl_->instanceOf(rh), *dst);
-    return {1, true};
+    if (hits.size() <= 1) return false;
+  } else if (hits.empty() && impl_->instanceOpaque[impl_->instanceOf(rh)] != 0) {
+    rayHit(rh, impl_->instanceOf(rh), hits.emplace_back());
+    return true;
   }
-  return finishHitsInGeneral(rh, classifier, src, n, dst);
+  return finishHitsInGeneral(rh, classifier, hits);
 }
 
-Accel::Finished Accel::finishHitsInGeneral(const RTCRayHit& rh, const HitClassifier& classifier, AccelHit* src,
-                                           size_t n, AccelHit* dst) const {
+bool Accel::finishHitsInGeneral(const RTCRayHit& rh, const HitClassifier& classifier,
+                                std::vector<AccelHit>& hits) const {
   const bool opaque = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
   // An always-opaque mesh ran no filter, so its hit is only in the ray.
-  if (opaque && impl_->instanceOpaque[impl_->instanceOf(rh)] != 0) rayHit(rh, impl_->instanceOf(rh), src[n++]);
-  std::sort(src, src + n, HitLess{});
+  if (opaque && impl_->instanceOpaque[impl_->instanceOf(rh)] != 0) rayHit(rh, impl_->instanceOf(rh), hits.emplace_back());
+  std::sort(hits.begin(), hits.end(), HitLess{});
   // Keep what lies strictly in front of the accepted opaque hit, then that hit
   // (the first of equal ones in (t, instance, prim) order), so the result does
-  // not depend on the order in which Embree visited the candidates. dst <= src: a hit
-  // is written at or before where it is read, after it is read.
+  // not depend on the order in which Embree visited the candidates.
   size_t kept = 0;
   bool placedOpaque = false;
-  for (size_t i = 0; i < n && !placedOpaque; ++i) {
-    AccelHit h = src[i];
+  for (size_t i = 0; i < hits.size() && !placedOpaque; ++i) {
+    AccelHit h = hits[i];
     if (opaque && h.t >= rh.ray.tfar) {
       if (h.t > rh.ray.tfar) break;
       const bool alwaysOpaque = impl_->instanceOpaque[h.instance] != 0;
@@ -721,19 +649,20 @@ Accel::Finished Accel::finishHitsInGeneral(const RTCRayHit& rh, const HitClassif
     bool duplicate = false;
     for (size_t k = kept; k-- > 0;) {
       const float tolerance = 1e-6f * std::max(1.0f, std::fabs(h.t));
-      if (h.t - dst[k].t > tolerance) break;
-      if (dst[k].instance == h.instance) duplicate = true;
+      if (h.t - hits[k].t > tolerance) break;
+      if (hits[k].instance == h.instance) duplicate = true;
     }
     if (duplicate && !placedOpaque) continue;
     if (duplicate && placedOpaque) {
       // The opaque hit supersedes a transparent twin of itself just in front of it.
-      while (kept > 0 && dst[kept - 1].instance == h.instance &&
-             h.t - dst[kept - 1].t <= 1e-6f * std::max(1.0f, std::fabs(h.t)))
+      while (kept > 0 && hits[kept - 1].instance == h.instance &&
+             h.t - hits[kept - 1].t <= 1e-6f * std::max(1.0f, std::fabs(h.t)))
         --kept;
     }
-    dst[kept++] = h;
+    hits[kept++] = h;
   }
-  return {kept, opaque && placedOpaque};
+  hits.resize(kept);
+  return opaque && placedOpaque;
 }
 
 }  // namespace deepref::renderer

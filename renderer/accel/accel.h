@@ -74,7 +74,7 @@ struct AccelRay {
   float tfar = 1e30f;
   float time = 0.0f;
   /// Back faces of culling meshes (AccelMesh::cullBackFaces) are not hits. Camera rays
-  /// cull; shadow rays do not (docs/renderer.md). One stream (allHitsStream) shares rays[0]'s choice.
+  /// cull; shadow rays do not (docs/renderer.md). One batch (allHitsBatch) shares rays[0]'s choice.
   bool cullBackFaces = true;
 };
 
@@ -108,17 +108,6 @@ class HitClassifier {
 struct AccelCounters {
   uint64_t queries = 0;
   uint64_t candidates = 0;   ///< filter invocations
-};
-
-/// The hits of a stream of rays in one array (Accel::allHitsStream): ray i's front to back
-/// at hits[offsets[i] .. offsets[i + 1]); hits beyond offsets.back() are left over from
-/// earlier streams (the array only grows, so a warm stream allocates and initialises nothing).
-struct AccelHitStream {
-  std::vector<AccelHit> hits;
-  std::vector<uint32_t> offsets;  ///< count + 1 of them
-  std::vector<uint8_t> opaque;    ///< per ray: 1 when it ended on an opaque hit
-  size_t hitCount(size_t ray) const { return offsets[ray + 1] - offsets[ray]; }
-  const AccelHit* hitsOf(size_t ray) const { return hits.data() + offsets[ray]; }
 };
 
 class Accel {
@@ -161,28 +150,18 @@ class Accel {
   bool blocked(const AccelRay& ray, const HitClassifier& classifier, std::vector<AccelHit>& hits,
                AccelCounters* counters = nullptr) const;
   /// allHits() for `count` rays at once, as one Embree ray stream (coherent rays,
-  /// e.g. one pixel's, trace much faster together), into one hit array: ray i's hits at
-  /// [out.offsets[i], out.offsets[i + 1]), out.opaque[i] 1 when it ended on an opaque hit.
+  /// e.g. one pixel's, trace much faster together). hits[i] and opaque[i] (1 when
+  /// ray i ended on an opaque hit) get ray i's result; the vectors grow as needed.
   /// Same results as allHits() ray by ray. Thread safe after commit().
-  void allHitsStream(const AccelRay* rays, size_t count, const HitClassifier& classifier, AccelHitStream& out,
-                     AccelCounters* counters = nullptr) const;
+  void allHitsBatch(const AccelRay* rays, size_t count, const HitClassifier& classifier,
+                    std::vector<std::vector<AccelHit>>& hits, std::vector<uint8_t>& opaque,
+                    AccelCounters* counters = nullptr) const;
 
  private:
   struct Impl;
-  struct Finished {
-    size_t kept = 0;      ///< hits in dst
-    bool opaque = false;  ///< the ray ended on an opaque hit
-  };
-  /// One ray's recorded hits src[0, n) (reordered; src[n] is spare) finished into dst <= src,
-  /// front to back as allHits() gives them: the hit left in the ray added, sorted,
-  /// duplicates and what lies behind the opaque hit dropped.
-  inline Finished finishHits(const ::RTCRayHit& rh, const HitClassifier& classifier, AccelHit* src, size_t n,
-                             AccelHit* dst) const;
+  inline bool finishHits(const ::RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const;
   /// finishHits() beyond its common cases (sort, duplicates, the accepted opaque hit).
-  Finished finishHitsInGeneral(const ::RTCRayHit& rh, const HitClassifier& classifier, AccelHit* src, size_t n,
-                               AccelHit* dst) const;
-  /// allHits() and blocked() after the query: `hits` (the recorded ones) finished in place.
-  bool finishList(const ::RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const;
+  bool finishHitsInGeneral(const ::RTCRayHit& rh, const HitClassifier& classifier, std::vector<AccelHit>& hits) const;
   std::unique_ptr<Impl> impl_;
 };
 
