@@ -1,6 +1,7 @@
 #include "renderer/accel/accel.h"
 
 #include <embree3/rtcore.h>
+#include <emmintrin.h>
 
 #include <algorithm>
 #include <cmath>
@@ -59,36 +60,60 @@ bool backFacing(const RTCFilterFunctionNArguments* args, unsigned n, unsigned i)
   return d > 0.0f;
 }
 
+/// Bit k set when lane `first + k` of a filter call is one Embree asks about (valid == -1),
+/// for the up to 32 lanes from `first`: four lanes a compare (SSE2, every x86-64 has it), so
+/// that a call of 16 lanes with one candidate (Embree's stream kernels) is not 16 tests.
+inline uint32_t askedLanes(const int* valid, unsigned first, unsigned n) {
+  const unsigned end = std::min(n, first + 32);
+  uint32_t bits = 0;
+  unsigned i = first;
+  for (; i + 4 <= end; i += 4) {
+    const __m128i lanes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(valid + i));
+    const int mask = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(lanes, _mm_set1_epi32(-1))));
+    bits |= static_cast<uint32_t>(mask) << (i - first);
+  }
+  for (; i < end; ++i) bits |= static_cast<uint32_t>(valid[i] == -1) << (i - first);
+  return bits;
+}
+
+// intersectFilter()'s decision for lane i: culled, ignored, recorded and seen through, or
+// recorded and kept (the ray stops there).
+inline void filterLane(const RTCFilterFunctionNArguments* args, QueryContext* ctx, const GeometryInfo* info, bool cull,
+                       unsigned n, unsigned i) {
+  if (cull && backFacing(args, n, i)) {
+    args->valid[i] = 0;  // not there: traversal goes on behind it
+    return;
+  }
+  if (ctx->classifier == nullptr || (info != nullptr && info->opaque)) return;
+  std::vector<AccelHit>& list = ctx->hits[RTCRayN_id(args->ray, n, i)];
+  AccelHit hit;
+  hit.t = RTCRayN_tfar(args->ray, n, i);  // Embree sets tfar to the candidate's distance
+  hit.instance = ctx->flat ? 0u : RTCHitN_instID(args->hit, n, i, 0);
+  hit.prim = RTCHitN_primID(args->hit, n, i);
+  hit.u = RTCHitN_u(args->hit, n, i);
+  hit.v = RTCHitN_v(args->hit, n, i);
+  hit.ng = glm::vec3(RTCHitN_Ng_x(args->hit, n, i), RTCHitN_Ng_y(args->hit, n, i), RTCHitN_Ng_z(args->hit, n, i));
+  ++ctx->candidates;
+  const HitKind kind = ctx->classifier->classify(hit);
+  if (kind == HitKind::kIgnore) {
+    args->valid[i] = 0;
+    return;
+  }
+  list.push_back(hit);
+  if (kind == HitKind::kTransparent) args->valid[i] = 0;  // reject: traversal goes on behind it
+}
+
+// Each asked lane in increasing order, as a loop over every lane would take them (a lane's
+// decision writes only its own valid flag).
 void intersectFilter(const RTCFilterFunctionNArguments* args) {
   auto* ctx = reinterpret_cast<QueryContext*>(args->context);
   const auto* info = static_cast<const GeometryInfo*>(args->geometryUserPtr);
   const bool cull = info != nullptr && ((ctx->cull && info->cull) || info->frontOnly);
   if (!cull && (ctx->classifier == nullptr || (info != nullptr && info->opaque))) return;
   const unsigned n = args->N;
-  for (unsigned i = 0; i < n; ++i) {
-    if (args->valid[i] != -1) continue;
-    if (cull && backFacing(args, n, i)) {
-      args->valid[i] = 0;  // not there: traversal goes on behind it
-      continue;
-    }
-    if (ctx->classifier == nullptr || (info != nullptr && info->opaque)) continue;
-    std::vector<AccelHit>& list = ctx->hits[RTCRayN_id(args->ray, n, i)];
-    AccelHit hit;
-    hit.t = RTCRayN_tfar(args->ray, n, i);  // Embree sets tfar to the candidate's distance
-    hit.instance = ctx->flat ? 0u : RTCHitN_instID(args->hit, n, i, 0);
-    hit.prim = RTCHitN_primID(args->hit, n, i);
-    hit.u = RTCHitN_u(args->hit, n, i);
-    hit.v = RTCHitN_v(args->hit, n, i);
-    hit.ng = glm::vec3(RTCHitN_Ng_x(args->hit, n, i), RTCHitN_Ng_y(args->hit, n, i), RTCHitN_Ng_z(args->hit, n, i));
-    ++ctx->candidates;
-    const HitKind kind = ctx->classifier->classify(hit);
-    if (kind == HitKind::kIgnore) {
-      args->valid[i] = 0;
-      continue;
-    }
-    list.push_back(hit);
-    if (kind == HitKind::kTransparent) args->valid[i] = 0;  // reject: traversal goes on behind it
-  }
+  for (unsigned first = 0; first < n; first += 32)
+    for (uint32_t bits = askedLanes(args->valid, first, n); bits != 0; bits &= bits - 1)
+      filterLane(args, ctx, info, cull, n, first + static_cast<unsigned>(__builtin_ctz(bits)));
 }
 
 /// The context filter of a culling retrace: the back faces of lazy-cull meshes are
