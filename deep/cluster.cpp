@@ -602,11 +602,14 @@ void emitSamples(const Fragment* fragments, size_t count, const ClusterSettings&
 }
 
 /// What singleSurfacePixel() needs of a pixel's fragments, gathered in one pass; false when
-/// the pixel is not one hard surface of one object with one fragment per cell.
+/// the pixel is not one hard surface of one object with one fragment per cell, or when a
+/// fragment would fail detail::checkFragments() (one ray per cell): a pixel gather() accepts
+/// needs no other check, and clusterPixel() checks every other pixel before the general path.
 /// (In float: the min and max of floats are the floats the double min and max would give.)
 struct SurfaceExtent {
   static constexpr float kInf = std::numeric_limits<float>::infinity();
   uint64_t cells = 0;
+  bool cellOrder = true;  ///< the fragments come in increasing cell order (as traced)
   float zMin = kInf, zMax = -kInf;
   float lo[4] = {kInf, kInf, kInf, kInf}, hi[4] = {-kInf, -kInf, -kInf, -kInf};
 
@@ -614,18 +617,53 @@ struct SurfaceExtent {
     const Fragment& first = fragments[0];
     const uint32_t kind = first.flags.bits() & kKindBits;
     if (!(kind & SampleFlags::kHardSurface)) return false;
+    // R G B A in the lanes: minps(c, lo) is std::min(lo, c) and maxps(c, hi) std::max(hi, c),
+    // operand for operand; a lane is not finite when its exponent bits are all set.
+    __m128 lo4 = _mm_loadu_ps(lo), hi4 = _mm_loadu_ps(hi);
+    const __m128i exponent = _mm_set1_epi32(0x7f800000);
+    __m128i notFinite = _mm_setzero_si128();
+    int previous = -1;
     for (size_t i = 0; i < count; ++i) {
       const Fragment& f = fragments[i];
+      // Depths finite (so not NaN) and zBack >= z: z > -inf, zBack < inf and zBack >= z.
+      if (f.cell >= SubpixelMask::kBits || f.ray != 0 || !(f.z > -kInf && f.zBack < kInf && f.zBack >= f.z))
+        return false;
       const uint64_t bit = uint64_t{1} << f.cell;
       if ((cells & bit) || f.objectId != first.objectId || (f.flags.bits() & kKindBits) != kind) return false;
-      if (!std::isfinite(f.z) || !std::isfinite(f.zBack)) return false;
       cells |= bit;
+      cellOrder &= f.cell > previous;
+      previous = f.cell;
       zMin = std::min(zMin, f.z), zMax = std::max(zMax, f.zBack);
-      const float c[4] = {f.r, f.g, f.b, f.a};
-      for (int k = 0; k < 4; ++k) lo[k] = std::min(lo[k], c[k]), hi[k] = std::max(hi[k], c[k]);
+      const __m128 c = _mm_setr_ps(f.r, f.g, f.b, f.a);
+      notFinite = _mm_or_si128(notFinite, _mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(c), exponent), exponent));
+      lo4 = _mm_min_ps(c, lo4), hi4 = _mm_max_ps(c, hi4);
     }
-    return true;
+    _mm_storeu_ps(lo, lo4), _mm_storeu_ps(hi, hi4);
+    return _mm_movemask_epi8(notFinite) == 0;
   }
+};
+
+/// The fast path's one coverage group, summed cell by cell as cellGroups() sums it (a
+/// cell's value is its one member's, 0 + v * 1 with alpha clamped to [0, 1]): R G and B A
+/// each in two double lanes, the same additions of the same values per channel.
+struct SurfaceSum {
+  __m128d rg = _mm_setzero_pd(), ba = _mm_setzero_pd();
+  int cells = 0;
+  float zMin = std::numeric_limits<float>::infinity(), zMax = -std::numeric_limits<float>::infinity();
+
+  void add(const Fragment& f) {
+    // std::clamp(v, 0, 1) is v < 0 ? 0 : (1 < v ? 1 : v): maxps(0, v) then minps(1, v), operand
+    // for operand; the colour lanes' bounds (-inf, inf) leave them as they are (finite).
+    const float inf = std::numeric_limits<float>::infinity();
+    const __m128 low = _mm_setr_ps(-inf, -inf, -inf, 0.0f), high = _mm_setr_ps(inf, inf, inf, 1.0f);
+    const __m128 c = _mm_min_ps(high, _mm_max_ps(low, _mm_setr_ps(f.r, f.g, f.b, f.a)));
+    // v * 1 is v, and 0 + v only turns -0 into +0, which a sum started at +0 does anyway.
+    rg = _mm_add_pd(rg, _mm_cvtps_pd(c));
+    ba = _mm_add_pd(ba, _mm_cvtps_pd(_mm_movehl_ps(c, c)));
+    cells += 1;
+    zMin = std::min(zMin, f.z), zMax = std::max(zMax, f.zBack);
+  }
+  void value(double v[4]) const { _mm_storeu_pd(v, rg), _mm_storeu_pd(v + 2, ba); }
 };
 
 /// Whether every normal is within half the angle limit of the first one, with room to
@@ -653,6 +691,28 @@ bool normalsWithinHalfLimit(const Fragment* fragments, size_t count, const Angle
   return ok && t2 < 1.0;
 }
 
+/// The fast path's group of the fragments e gathered, summed in cell order: in the fragments'
+/// own order when they come in it (as traced), else through a table by cell. False when a
+/// fragment lies outside the first depth band (bandWidth > 0).
+bool sumInCellOrder(const Fragment* fragments, size_t count, const SurfaceExtent& e, double zMin, double bandWidth,
+                    SurfaceSum& sum) {
+  const auto add = [&](const Fragment& f) {
+    if (bandWidth > 0.0 && static_cast<long>(std::floor((f.z - zMin) / bandWidth)) != 0) return false;
+    sum.add(f);
+    return true;
+  };
+  if (e.cellOrder) {
+    for (size_t i = 0; i < count; ++i)
+      if (!add(fragments[i])) return false;
+    return true;
+  }
+  const Fragment* byCell[SubpixelMask::kBits];
+  for (size_t i = 0; i < count; ++i) byCell[fragments[i].cell] = &fragments[i];
+  for (uint64_t bits = e.cells; bits != 0; bits &= bits - 1)
+    if (!add(*byCell[__builtin_ctzll(bits)])) return false;
+  return true;
+}
+
 /// The common pixel, one ray per cell: every fragment one hard surface of one object,
 /// one fragment per cell, the depths, colours and normals close enough that best fit
 /// puts every fragment into the first cluster whatever their order (depth range within
@@ -673,27 +733,19 @@ bool singleSurfacePixel(const Fragment* fragments, size_t count, const ClusterSe
   for (int k = 0; k < 4; ++k)
     if (double(e.hi[k]) - double(e.lo[k]) > settings.colorTolerance) return false;
   if (!normalsWithinHalfLimit(fragments, count, AngleLimit(settings.normalAngleDegrees))) return false;
-  const Fragment* byCell[SubpixelMask::kBits];
-  for (size_t i = 0; i < count; ++i) byCell[fragments[i].cell] = &fragments[i];
-  CellGroup g;
   const double bandWidth = settings.depthBand > 0.0f ? settings.depthBand * std::max(std::fabs(zMin), 1e-6) : 0.0;
-  for (uint64_t bits = e.cells; bits != 0; bits &= bits - 1) {
-    const Fragment& f = *byCell[__builtin_ctzll(bits)];
-    if (bandWidth > 0.0 && static_cast<long>(std::floor((f.z - zMin) / bandWidth)) != 0) return false;
-    const double cell[4] = {0.0 + f.r * 1.0, 0.0 + f.g * 1.0, 0.0 + f.b * 1.0,
-                            0.0 + std::clamp(f.a, 0.0f, 1.0f) * 1.0};
-    for (int k = 0; k < 4; ++k) g.value[k] += cell[k];
-    g.cells += 1;
-    g.zMin = std::min(g.zMin, f.z), g.zMax = std::max(g.zMax, f.zBack);
-  }
+  SurfaceSum g;
+  if (!sumInCellOrder(fragments, count, e, zMin, bandWidth, g)) return false;
+  double value[4];
+  g.value(value);
   DeepSample s;
   s.z = g.zMin;
   s.zBack = g.zMax;
   s.mask = SubpixelMask(e.cells);
-  s.r = static_cast<float>(g.value[0] / g.cells);
-  s.g = static_cast<float>(g.value[1] / g.cells);
-  s.b = static_cast<float>(g.value[2] / g.cells);
-  s.a = std::min(1.0f, static_cast<float>(g.value[3] / g.cells));
+  s.r = static_cast<float>(value[0] / g.cells);
+  s.g = static_cast<float>(value[1] / g.cells);
+  s.b = static_cast<float>(value[2] / g.cells);
+  s.a = std::min(1.0f, static_cast<float>(value[3] / g.cells));
   s.flags = SampleFlags(fragments[0].flags.bits() & kKindBits).withCoverageCount(0);
   out.samples.push_back(s);
   out.objectIds.push_back(fragments[0].objectId);
@@ -706,8 +758,9 @@ bool singleSurfacePixel(const Fragment* fragments, size_t count, const ClusterSe
 void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings,
                   ClusteredPixel& out) {
   out.clear();
-  detail::checkFragments(fragments, count, settings.raysPerCell);
+  // The fast path takes only fragments that pass the checks (SurfaceExtent::gather).
   if (singleSurfacePixel(fragments, count, settings, out)) return;
+  detail::checkFragments(fragments, count, settings.raysPerCell);
   cluster_paths::general(fragments, count, settings, out);
 }
 

@@ -11,11 +11,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <numeric>
 #include <random>
 #include <tuple>
 #include <vector>
 
+#include "common/error.h"
 #include "deep/cluster.h"
 
 namespace deepref::deep {
@@ -77,7 +79,7 @@ Case randomCase(uint32_t seed) {
   const float colorSpread = s.colorTolerance * pick({0.0f, 0.3f, 0.999f, 1.0f, 1.001f, 3.0f});
   const float halfLimit = 0.5f * s.normalAngleDegrees * 3.14159265f / 180.0f;
   const float spreadAngle = halfLimit * pick({0.0f, 0.3f, 0.9f, 0.999f, 1.0f, 1.01f, 2.0f});
-  const float alpha = pick({1.0f, 1.0f, 0.5f, 1.25f, 0.0f});
+  const float alpha = pick({1.0f, 1.0f, 0.5f, 1.25f, 0.0f, -0.0f, -0.25f});
   const float rgb[3] = {u(rng), u(rng), u(rng)};
   const float theta = 3.14159265f * u(rng), phi = 6.2831853f * u(rng);
   const float axis[3] = {std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta)};
@@ -119,12 +121,30 @@ Case randomCase(uint32_t seed) {
     f.z = f.zBack = f.z + depthSpread * 0.5f;
     c.fragments.push_back(f);
   }
-  std::shuffle(c.fragments.begin(), c.fragments.end(), rng);
+  if (count > 0 && chance(0.1f)) {  // -0 in a channel: 0 + v makes it +0 in the sums
+    Fragment& f = c.fragments[rng() % c.fragments.size()];
+    (chance(0.5f) ? f.r : f.a) = -0.0f;
+  }
+  if (chance(0.5f)) {
+    std::shuffle(c.fragments.begin(), c.fragments.end(), rng);
+  } else {  // as traced: cell by cell, a ray's hits in order (the fast path sums in this order)
+    std::stable_sort(c.fragments.begin(), c.fragments.end(), [](const Fragment& x, const Fragment& y) {
+      return std::tie(x.cell, x.ray, x.hit) < std::tie(y.cell, y.ray, y.hit);
+    });
+  }
   return c;
 }
 
+/// Whether the fragments come in strictly increasing cell order (the fast path's sum then
+/// takes them in their own order, else through a table by cell).
+bool inCellOrder(const std::vector<Fragment>& fragments) {
+  for (size_t i = 1; i < fragments.size(); ++i)
+    if (fragments[i].cell <= fragments[i - 1].cell) return false;
+  return true;
+}
+
 TEST(ClusterFastPath, GivesTheGeneralPathsBytesOnRandomAndAdversarialPixels) {
-  int taken = 0, declined = 0;
+  int taken = 0, declined = 0, takenInCellOrder = 0, takenOutOfOrder = 0;
   ClusteredPixel fast, general, full;
   for (uint32_t seed = 1; seed <= 40000; ++seed) {
     const Case c = randomCase(seed);
@@ -135,6 +155,7 @@ TEST(ClusterFastPath, GivesTheGeneralPathsBytesOnRandomAndAdversarialPixels) {
     ASSERT_EQ(difference(full, general), "") << "clusterPixel, seed " << seed;
     if (cluster_paths::singleSurface(f, n, c.settings, fast)) {
       ++taken;
+      if (n > 1) ++(inCellOrder(c.fragments) ? takenInCellOrder : takenOutOfOrder);
       ASSERT_EQ(difference(fast, general), "") << "fast path, seed " << seed;
       ASSERT_LE(general.samples.size(), 1u) << "seed " << seed;
     } else {
@@ -145,6 +166,8 @@ TEST(ClusterFastPath, GivesTheGeneralPathsBytesOnRandomAndAdversarialPixels) {
   // Both sides of the fast path's conditions are exercised many times.
   EXPECT_GT(taken, 3000);
   EXPECT_GT(declined, 8000);
+  EXPECT_GT(takenInCellOrder, 500);
+  EXPECT_GT(takenOutOfOrder, 500) << takenInCellOrder;
 }
 
 // The canonical order (keys of depth and cell/ray/hit, the full fragment order for ties):
@@ -402,6 +425,60 @@ TEST(ClusterFastPath, OneOpaqueSurfaceIsOneFullSample) {
   fragments.push_back(fragments[0]);
   fragments.back().hit = 1;
   EXPECT_FALSE(cluster_paths::singleSurface(fragments.data(), fragments.size(), ClusterSettings{}, out));
+}
+
+// clusterPixel() checks the fast path's pixels inside the fast path's own pass: a pixel it
+// would take but for one bad fragment (first, in the middle, last; each check of
+// clusterPixel()'s contract) must still throw, naming that fragment, and a valid pixel at
+// the edges of the checks (infinite depths, a range fragment) must give the general path's
+// output.
+TEST(ClusterFastPath, BadFragmentsOfFastPathPixelsAreRejected) {
+  std::vector<Fragment> good;
+  for (int cell = 0; cell < 64; ++cell) {
+    Fragment f;
+    f.cell = static_cast<uint8_t>(cell);
+    f.z = f.zBack = 2.0f;
+    f.r = 0.25f, f.g = 0.5f, f.b = 0.75f, f.a = 1.0f;
+    f.nz = 1.0f;
+    f.flags = SampleFlags(SampleFlags::kHardSurface);
+    good.push_back(f);
+  }
+  ClusteredPixel out, general;
+  ASSERT_TRUE(cluster_paths::singleSurface(good.data(), good.size(), ClusterSettings{}, out));
+  const float nan = std::nanf(""), inf = INFINITY;
+  const std::vector<std::function<void(Fragment&)>> breakages = {
+      [](Fragment& f) { f.ray = 1; },        [](Fragment& f) { f.cell = 64; },
+      [](Fragment& f) { f.cell = 255; },     [&](Fragment& f) { f.z = nan; },
+      [&](Fragment& f) { f.zBack = nan; },   [&](Fragment& f) { f.z = f.zBack = nan; },
+      [](Fragment& f) { f.zBack = 1.0f; },   [&](Fragment& f) { f.r = inf; },
+      [&](Fragment& f) { f.g = -inf; },      [&](Fragment& f) { f.b = nan; },
+      [&](Fragment& f) { f.a = inf; },       [&](Fragment& f) { f.a = -nan; },
+  };
+  for (size_t k = 0; k < breakages.size(); ++k) {
+    for (size_t at : {size_t{0}, size_t{31}, size_t{63}}) {
+      std::vector<Fragment> bad = good;
+      breakages[k](bad[at]);
+      try {
+        clusterPixel(bad.data(), bad.size(), ClusterSettings{}, out);
+        ADD_FAILURE() << "breakage " << k << " at " << at << ": no error";
+      } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("fragment " + std::to_string(at) + " "), std::string::npos)
+            << "breakage " << k << " at " << at << ": " << e.what();
+      }
+    }
+  }
+  const std::vector<std::function<void(Fragment&)>> edges = {
+      [&](Fragment& f) { f.z = -inf; },  [&](Fragment& f) { f.zBack = inf; },
+      [&](Fragment& f) { f.z = f.zBack = inf; }, [&](Fragment& f) { f.z = f.zBack = -inf; },
+      [](Fragment& f) { f.zBack = 2.01f; }, [](Fragment& f) { f.r = -0.0f, f.a = -0.0f; },
+  };
+  for (size_t k = 0; k < edges.size(); ++k) {
+    std::vector<Fragment> edge = good;
+    edges[k](edge[17]);
+    clusterPixel(edge.data(), edge.size(), ClusterSettings{}, out);
+    cluster_paths::general(edge.data(), edge.size(), ClusterSettings{}, general);
+    EXPECT_EQ(difference(out, general), "") << "edge " << k;
+  }
 }
 
 }  // namespace
