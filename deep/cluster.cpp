@@ -233,6 +233,30 @@ void absorb(Cluster& into, Cluster& from) {
   into.members.insert(into.members.end(), from.members.begin(), from.members.end());
 }
 
+/// One coverage group of cells with one fragment each (oneRayGroup(), the fast path), summed
+/// cell by cell as cellGroups() sums it (a cell's value is its one member's, 0 + v * 1 with
+/// alpha clamped to [0, 1]): R G and B A each in two double lanes, the same additions of
+/// the same values per channel.
+struct SurfaceSum {
+  __m128d rg = _mm_setzero_pd(), ba = _mm_setzero_pd();
+  int cells = 0;
+  float zMin = std::numeric_limits<float>::infinity(), zMax = -std::numeric_limits<float>::infinity();
+
+  void add(const Fragment& f) {
+    // std::clamp(v, 0, 1) is v < 0 ? 0 : (1 < v ? 1 : v): maxps(0, v) then minps(1, v), operand
+    // for operand; the colour lanes' bounds (-inf, inf) leave them as they are (finite).
+    const float inf = std::numeric_limits<float>::infinity();
+    const __m128 low = _mm_setr_ps(-inf, -inf, -inf, 0.0f), high = _mm_setr_ps(inf, inf, inf, 1.0f);
+    const __m128 c = _mm_min_ps(high, _mm_max_ps(low, _mm_setr_ps(f.r, f.g, f.b, f.a)));
+    // v * 1 is v, and 0 + v only turns -0 into +0, which a sum started at +0 does anyway.
+    rg = _mm_add_pd(rg, _mm_cvtps_pd(c));
+    ba = _mm_add_pd(ba, _mm_cvtps_pd(_mm_movehl_ps(c, c)));
+    cells += 1;
+    zMin = std::min(zMin, f.z), zMax = std::max(zMax, f.zBack);
+  }
+  void value(double v[4]) const { _mm_storeu_pd(v, rg), _mm_storeu_pd(v + 2, ba); }
+};
+
 /// cellGroups() for one ray per cell without depth bands: every cell's share is 1 (count
 /// 0, band 0), so the cluster is one group. When no two members share a cell (always, but
 /// for clusters merged by the sample cap) it is summed here cell by cell in cell order with
@@ -248,16 +272,15 @@ bool oneRayGroup(Cluster& c, const Fragment* fragments) {
     touched |= bit;
     byCell[f.cell] = &f;
   }
+  SurfaceSum sum;
+  for (uint64_t bits = touched; bits != 0; bits &= bits - 1) sum.add(*byCell[__builtin_ctzll(bits)]);
+  // The general loop's weight is a sum of one 1.0 per cell, its depths min(inf, z) and
+  // max(-inf, zBack) per cell: the cell count and the members' own depths, exactly.
   CellGroup g;
-  for (uint64_t bits = touched; bits != 0; bits &= bits - 1) {
-    const Fragment& f = *byCell[__builtin_ctzll(bits)];
-    const double value[4] = {0.0 + f.r * 1.0, 0.0 + f.g * 1.0, 0.0 + f.b * 1.0, 0.0 + std::clamp(f.a, 0.0f, 1.0f) * 1.0};
-    for (int k = 0; k < 4; ++k) g.value[k] += value[k];
-    g.weight += 0.0 + 1.0;
-    g.cells += 1;
-    g.zMin = std::min(g.zMin, std::min(std::numeric_limits<float>::infinity(), f.z));
-    g.zMax = std::max(g.zMax, std::max(-std::numeric_limits<float>::infinity(), f.zBack));
-  }
+  sum.value(g.value);
+  g.weight = sum.cells;
+  g.cells = sum.cells;
+  g.zMin = sum.zMin, g.zMax = sum.zMax;
   g.mask = SubpixelMask(touched);
   c.groups.clear();
   c.groups.push_back(g);
@@ -370,28 +393,31 @@ inline uint32_t keyByte(const SortKey& k, int offset) {
 }
 
 /// Which bits differ between a pixel's keys (each against the first), gathered as they are built.
-/// Also whether the keys come in cellRayHit order (the tracer appends a pixel's rays cell by
-/// cell, each ray's hits in order): then the passes over those bytes would not move a key.
+/// Also whether the keys come in strictly increasing cellRayHit order (the tracer appends a
+/// pixel's rays cell by cell, each ray's hits in order): then the passes over those bytes would
+/// not move a key, and no two keys are equal.
 struct KeySpread {
   uint64_t depths = 0, surface = 0;  ///< surface: z's bits against zBack's, 0 when every zBack is its z
   uint32_t cellRayHit = 0;
-  bool cellRayHitOrdered = true;
+  bool cellRayHitIncreasing = true;
+  explicit KeySpread(const SortKey& first) : surface((first.depths >> 32) ^ (first.depths & 0xffffffffu)) {}
+  /// A key after the first; `previous` is the one before it.
   void add(const SortKey& k, const SortKey& first, const SortKey& previous) {
     depths |= k.depths ^ first.depths;
     cellRayHit |= k.cellRayHit ^ first.cellRayHit;
     surface |= (k.depths >> 32) ^ (k.depths & 0xffffffffu);
-    cellRayHitOrdered &= k.cellRayHit >= previous.cellRayHit;
+    cellRayHitIncreasing &= k.cellRayHit > previous.cellRayHit;
   }
 };
 
 /// The key bytes (memory offsets) a least-significant-digit radix sort must pass over:
 /// those that differ between keys, least significant first (cellRayHit's, then depths');
-/// cellRayHit's left out when the keys already come in its order (a stable pass would keep
-/// them as they are), zBack's (depths' bytes 0..3) when every key's zBack equals its z (then
+/// cellRayHit's left out when the keys already come in its increasing order (a stable pass
+/// would keep them as they are), zBack's (depths' bytes 0..3) when every key's zBack equals its z (then
 /// (z, zBack) orders as z alone). Returns their number.
 int radixDigits(const KeySpread& spread, int digits[12]) {
   int n = 0;
-  for (int d = 0; d < 4 && !spread.cellRayHitOrdered; ++d)
+  for (int d = 0; d < 4 && !spread.cellRayHitIncreasing; ++d)
     if ((spread.cellRayHit >> (8 * d)) & 0xffu) digits[n++] = 8 + d;
   for (int d = spread.surface == 0 ? 4 : 0; d < 8; ++d)
     if ((spread.depths >> (8 * d)) & 0xffu) digits[n++] = d;
@@ -400,8 +426,9 @@ int radixDigits(const KeySpread& spread, int digits[12]) {
 
 /// Sorts keys (built in index order) by SortKeyLess: a stable radix sort on the varying
 /// bytes of (depths, cellRayHit), so keys equal in those stay in index order, and runs of
-/// such equal keys (several fragments of one cell, ray and hit at one depth: never traced)
-/// sorted by the full order. `spare` is the second buffer.
+/// such equal keys (several fragments of one cell, ray and hit at one depth: never traced,
+/// and impossible when the keys came in increasing cellRayHit order) sorted by the full
+/// order. `spare` is the second buffer.
 void radixSortKeys(std::vector<SortKey>& keys, std::vector<SortKey>& spare, const KeySpread& spread,
                    const Fragment* fragments) {
   int digits[12];
@@ -427,7 +454,7 @@ void radixSortKeys(std::vector<SortKey>& keys, std::vector<SortKey>& spare, cons
     std::swap(src, dst);
   }
   if (src != keys.data()) keys.swap(spare);
-  for (size_t a = 0; a < n;) {
+  for (size_t a = 0; a < n && !spread.cellRayHitIncreasing;) {
     size_t b = a + 1;
     while (b < n && keys[b].depths == keys[a].depths && keys[b].cellRayHit == keys[a].cellRayHit) ++b;
     if (b - a > 1) std::sort(keys.begin() + static_cast<long>(a), keys.begin() + static_cast<long>(b), SortKeyLess{fragments});
@@ -454,8 +481,8 @@ void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
   }
   s.keys.resize(n);
   if (s.shortcuts && n >= kRadixMinKeys) {
-    KeySpread spread;
-    for (size_t k = 0; k < n; ++k) spread.add(keys[k], keys[0], keys[k > 0 ? k - 1 : 0]);
+    KeySpread spread(keys[0]);
+    for (size_t k = 1; k < n; ++k) spread.add(keys[k], keys[0], keys[k - 1]);
     radixSortKeys(s.keys, s.spareKeys, spread, fragments);
   } else {
     std::sort(s.keys.begin(), s.keys.end(), SortKeyLess{fragments});
@@ -618,9 +645,8 @@ struct SurfaceExtent {
     const uint32_t kind = first.flags.bits() & kKindBits;
     if (!(kind & SampleFlags::kHardSurface)) return false;
     // R G B A in the lanes: minps(c, lo) is std::min(lo, c) and maxps(c, hi) std::max(hi, c),
-    // operand for operand; a lane is not finite when its exponent bits are all set.
+    // operand for operand.
     __m128 lo4 = _mm_loadu_ps(lo), hi4 = _mm_loadu_ps(hi);
-    const __m128i exponent = _mm_set1_epi32(0x7f800000);
     __m128i notFinite = _mm_setzero_si128();
     int previous = -1;
     for (size_t i = 0; i < count; ++i) {
@@ -635,35 +661,12 @@ struct SurfaceExtent {
       previous = f.cell;
       zMin = std::min(zMin, f.z), zMax = std::max(zMax, f.zBack);
       const __m128 c = _mm_setr_ps(f.r, f.g, f.b, f.a);
-      notFinite = _mm_or_si128(notFinite, _mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(c), exponent), exponent));
+      notFinite = _mm_or_si128(notFinite, detail::notFiniteColour(f));
       lo4 = _mm_min_ps(c, lo4), hi4 = _mm_max_ps(c, hi4);
     }
     _mm_storeu_ps(lo, lo4), _mm_storeu_ps(hi, hi4);
     return _mm_movemask_epi8(notFinite) == 0;
   }
-};
-
-/// The fast path's one coverage group, summed cell by cell as cellGroups() sums it (a
-/// cell's value is its one member's, 0 + v * 1 with alpha clamped to [0, 1]): R G and B A
-/// each in two double lanes, the same additions of the same values per channel.
-struct SurfaceSum {
-  __m128d rg = _mm_setzero_pd(), ba = _mm_setzero_pd();
-  int cells = 0;
-  float zMin = std::numeric_limits<float>::infinity(), zMax = -std::numeric_limits<float>::infinity();
-
-  void add(const Fragment& f) {
-    // std::clamp(v, 0, 1) is v < 0 ? 0 : (1 < v ? 1 : v): maxps(0, v) then minps(1, v), operand
-    // for operand; the colour lanes' bounds (-inf, inf) leave them as they are (finite).
-    const float inf = std::numeric_limits<float>::infinity();
-    const __m128 low = _mm_setr_ps(-inf, -inf, -inf, 0.0f), high = _mm_setr_ps(inf, inf, inf, 1.0f);
-    const __m128 c = _mm_min_ps(high, _mm_max_ps(low, _mm_setr_ps(f.r, f.g, f.b, f.a)));
-    // v * 1 is v, and 0 + v only turns -0 into +0, which a sum started at +0 does anyway.
-    rg = _mm_add_pd(rg, _mm_cvtps_pd(c));
-    ba = _mm_add_pd(ba, _mm_cvtps_pd(_mm_movehl_ps(c, c)));
-    cells += 1;
-    zMin = std::min(zMin, f.z), zMax = std::max(zMax, f.zBack);
-  }
-  void value(double v[4]) const { _mm_storeu_pd(v, rg), _mm_storeu_pd(v + 2, ba); }
 };
 
 /// Whether every normal is within half the angle limit of the first one, with room to

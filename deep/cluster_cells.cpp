@@ -45,6 +45,20 @@ std::string describe(const Fragment& f, size_t index) {
   return s.str();
 }
 
+/// Whether every fragment passes checkFragments()'s tests, in one pass without a branch per
+/// test (a pixel's fragments almost always do; the naming loop runs only when one does not).
+/// !(zBack >= z) is a NaN depth or zBack < z.
+bool allValid(const Fragment* fragments, size_t count, int raysPerCell) {
+  bool ok = true;
+  __m128i notFinite = _mm_setzero_si128();
+  for (size_t i = 0; i < count; ++i) {
+    const Fragment& f = fragments[i];
+    ok &= (f.cell < 64) & (f.ray < raysPerCell) & (f.zBack >= f.z);
+    notFinite = _mm_or_si128(notFinite, notFiniteColour(f));
+  }
+  return ok && _mm_movemask_epi8(notFinite) == 0;
+}
+
 }  // namespace
 
 bool fragmentLess(const Fragment& x, const Fragment& y) {
@@ -59,6 +73,7 @@ void checkFragments(const Fragment* fragments, size_t count, int raysPerCell) {
     throw Error("clusterPixel: raysPerCell " + std::to_string(raysPerCell) + " outside 1.." +
                 std::to_string(kMaxRaysPerCell));
   }
+  if (allValid(fragments, count, raysPerCell)) return;
   for (size_t i = 0; i < count; ++i) {
     const Fragment& f = fragments[i];
     if (f.cell >= 64) throw Error(describe(f, i) + ": cell outside 0..63");

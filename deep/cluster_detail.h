@@ -7,6 +7,8 @@
 // depth. Not part of the public API.
 #pragma once
 
+#include <emmintrin.h>
+
 #include <cstddef>
 #include <cstdint>
 #include <utility>
@@ -22,8 +24,17 @@ namespace deepref::deep::detail {
 bool fragmentLess(const Fragment& x, const Fragment& y);
 
 /// Throws deepref::Error naming the fragment when its cell is not in 0..63,
-/// its ray index not below raysPerCell, a depth is NaN or zBack < z.
+/// its ray index not below raysPerCell, a depth is NaN, zBack < z or a colour or
+/// alpha is not finite.
 void checkFragments(const Fragment* fragments, size_t count, int raysPerCell);
+
+/// The lanes (R G B A) of f's colour and alpha that are not finite (exponent bits all set),
+/// all bits set; OR-ed over fragments, one test at the end tells whether all are finite.
+inline __m128i notFiniteColour(const Fragment& f) {
+  const __m128i exponent = _mm_set1_epi32(0x7f800000);
+  const __m128i bits = _mm_castps_si128(_mm_setr_ps(f.r, f.g, f.b, f.a));
+  return _mm_cmpeq_epi32(_mm_and_si128(bits, exponent), exponent);
+}
 
 /// The rays of a pixel's cells, for holdout queries: which fragments each ray
 /// of each cell holds, in its front-to-back order. Reusable: reset() keeps the

@@ -427,39 +427,30 @@ TEST(ClusterFastPath, OneOpaqueSurfaceIsOneFullSample) {
   EXPECT_FALSE(cluster_paths::singleSurface(fragments.data(), fragments.size(), ClusterSettings{}, out));
 }
 
-// clusterPixel() checks the fast path's pixels inside the fast path's own pass: a pixel it
-// would take but for one bad fragment (first, in the middle, last; each check of
-// clusterPixel()'s contract) must still throw, naming that fragment, and a valid pixel at
-// the edges of the checks (infinite depths, a range fragment) must give the general path's
-// output.
-TEST(ClusterFastPath, BadFragmentsOfFastPathPixelsAreRejected) {
-  std::vector<Fragment> good;
-  for (int cell = 0; cell < 64; ++cell) {
-    Fragment f;
-    f.cell = static_cast<uint8_t>(cell);
-    f.z = f.zBack = 2.0f;
-    f.r = 0.25f, f.g = 0.5f, f.b = 0.75f, f.a = 1.0f;
-    f.nz = 1.0f;
-    f.flags = SampleFlags(SampleFlags::kHardSurface);
-    good.push_back(f);
-  }
-  ClusteredPixel out, general;
-  ASSERT_TRUE(cluster_paths::singleSurface(good.data(), good.size(), ClusterSettings{}, out));
+/// Every fragment breakage clusterPixel() must reject, one field each, and ray `badRay`.
+std::vector<std::function<void(Fragment&)>> breakages(uint8_t badRay) {
   const float nan = std::nanf(""), inf = INFINITY;
-  const std::vector<std::function<void(Fragment&)>> breakages = {
-      [](Fragment& f) { f.ray = 1; },        [](Fragment& f) { f.cell = 64; },
-      [](Fragment& f) { f.cell = 255; },     [&](Fragment& f) { f.z = nan; },
-      [&](Fragment& f) { f.zBack = nan; },   [&](Fragment& f) { f.z = f.zBack = nan; },
-      [](Fragment& f) { f.zBack = 1.0f; },   [&](Fragment& f) { f.r = inf; },
-      [&](Fragment& f) { f.g = -inf; },      [&](Fragment& f) { f.b = nan; },
-      [&](Fragment& f) { f.a = inf; },       [&](Fragment& f) { f.a = -nan; },
+  return {
+      [=](Fragment& f) { f.ray = badRay; }, [](Fragment& f) { f.cell = 64; },
+      [](Fragment& f) { f.cell = 255; },    [=](Fragment& f) { f.z = nan; },
+      [=](Fragment& f) { f.zBack = nan; },  [=](Fragment& f) { f.z = f.zBack = nan; },
+      [](Fragment& f) { f.zBack = 1.0f; },  [=](Fragment& f) { f.r = inf; },
+      [=](Fragment& f) { f.g = -inf; },     [=](Fragment& f) { f.b = nan; },
+      [=](Fragment& f) { f.a = inf; },      [=](Fragment& f) { f.a = -nan; },
   };
-  for (size_t k = 0; k < breakages.size(); ++k) {
-    for (size_t at : {size_t{0}, size_t{31}, size_t{63}}) {
+}
+
+/// Each breakage of one fragment of `good` (the first, one in the middle, the last) must
+/// throw, naming that fragment.
+void expectEveryBreakageRejected(const std::vector<Fragment>& good, const ClusterSettings& settings) {
+  ClusteredPixel out;
+  const auto broken = breakages(static_cast<uint8_t>(settings.raysPerCell));
+  for (size_t k = 0; k < broken.size(); ++k) {
+    for (size_t at : {size_t{0}, good.size() / 2, good.size() - 1}) {
       std::vector<Fragment> bad = good;
-      breakages[k](bad[at]);
+      broken[k](bad[at]);
       try {
-        clusterPixel(bad.data(), bad.size(), ClusterSettings{}, out);
+        clusterPixel(bad.data(), bad.size(), settings, out);
         ADD_FAILURE() << "breakage " << k << " at " << at << ": no error";
       } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("fragment " + std::to_string(at) + " "), std::string::npos)
@@ -467,10 +458,48 @@ TEST(ClusterFastPath, BadFragmentsOfFastPathPixelsAreRejected) {
       }
     }
   }
+}
+
+/// 64 cells of one flat surface at depth 2, `rays` rays each.
+std::vector<Fragment> flatSurface(int rays) {
+  std::vector<Fragment> fragments;
+  for (int cell = 0; cell < 64; ++cell) {
+    for (int ray = 0; ray < rays; ++ray) {
+      Fragment f;
+      f.cell = static_cast<uint8_t>(cell), f.ray = static_cast<uint8_t>(ray);
+      f.z = f.zBack = 2.0f;
+      f.r = 0.25f, f.g = 0.5f, f.b = 0.75f, f.a = 1.0f;
+      f.nz = 1.0f;
+      f.flags = SampleFlags(SampleFlags::kHardSurface);
+      fragments.push_back(f);
+    }
+  }
+  return fragments;
+}
+
+// clusterPixel() checks the fast path's pixels inside the fast path's own pass, and the
+// others in one pass without a branch per test before the naming loop: a pixel but for one
+// bad fragment (each check of clusterPixel()'s contract, in every colour lane) must throw,
+// naming that fragment, whether it would be the fast path's, the general path's (two
+// objects) or have two rays per cell; a valid pixel at the edges of the checks (infinite
+// depths, a range fragment, -0) must give the general path's output.
+TEST(ClusterFastPath, BadFragmentsAreRejectedOnEveryPath) {
+  const std::vector<Fragment> good = flatSurface(1);
+  ClusteredPixel out, general;
+  ASSERT_TRUE(cluster_paths::singleSurface(good.data(), good.size(), ClusterSettings{}, out));
+  expectEveryBreakageRejected(good, ClusterSettings{});
+  std::vector<Fragment> twoObjects = good;
+  for (size_t i = 0; i < twoObjects.size(); i += 2) twoObjects[i].objectId = 9;
+  ASSERT_FALSE(cluster_paths::singleSurface(twoObjects.data(), twoObjects.size(), ClusterSettings{}, out));
+  expectEveryBreakageRejected(twoObjects, ClusterSettings{});
+  ClusterSettings twoRays;
+  twoRays.raysPerCell = 2;
+  expectEveryBreakageRejected(flatSurface(2), twoRays);
+  const float inf = INFINITY;
   const std::vector<std::function<void(Fragment&)>> edges = {
-      [&](Fragment& f) { f.z = -inf; },  [&](Fragment& f) { f.zBack = inf; },
-      [&](Fragment& f) { f.z = f.zBack = inf; }, [&](Fragment& f) { f.z = f.zBack = -inf; },
-      [](Fragment& f) { f.zBack = 2.01f; }, [](Fragment& f) { f.r = -0.0f, f.a = -0.0f; },
+      [&](Fragment& f) { f.z = -inf; },           [&](Fragment& f) { f.zBack = inf; },
+      [&](Fragment& f) { f.z = f.zBack = inf; },  [&](Fragment& f) { f.z = f.zBack = -inf; },
+      [](Fragment& f) { f.zBack = 2.01f; },       [](Fragment& f) { f.r = -0.0f, f.a = -0.0f; },
   };
   for (size_t k = 0; k < edges.size(); ++k) {
     std::vector<Fragment> edge = good;
