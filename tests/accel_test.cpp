@@ -362,6 +362,66 @@ void expectSameHit(const AccelHit& a, const AccelHit& b, const std::string& wher
 // away (so that the instance level stays). Random rays from inside and outside the sphere,
 // culling and not, for a lazy-cull mesh, an always-opaque double-sided one and a
 // transparent one.
+// A culling ray whose unculled closest hit is the back face of a lazy-cull mesh is traced
+// again with the culling test as Embree's context filter; behind that back face it meets a
+// mesh of another kind: a double-sided opaque one (no filter), a transparent one (a geometry
+// filter) or spheres. Embree (built with its assertions, as Debian's is) requires every scene
+// the retrace enters to allow a context filter; without that it aborted the process. The
+// expected hits follow from the layout: a ray up +z from z = -10 meets the lazy-cull square's
+// back at z = -4 (culled), then the other mesh at z = -2 (t = 8).
+TEST(Accel, CullingRetraceMeetsMeshesOfEveryOtherKind) {
+  const std::vector<glm::vec4> sphere = {{0.0f, 0.0f, -2.0f, 0.5f}};
+  for (int kind = 0; kind < 3; ++kind) {
+    SCOPED_TRACE(kind);
+    Accel accel(1);
+    AccelMesh lazy = squareMesh(false);
+    lazy.alwaysOpaque = true;
+    lazy.cullBackFaces = true;
+    AccelMesh other = squareMesh(false);
+    other.alwaysOpaque = kind == 0;  // 0: double-sided opaque; 1: transparent; 2: spheres
+    if (kind == 2) {
+      other.shape = deepref::renderer::AccelShape::kSpheres;
+      other.points = sphere.data();
+      other.positions = nullptr;
+      other.vertexCount = other.faceCount = 1;
+      other.indices = nullptr;
+    }
+    const int l = accel.addMesh(lazy), o = accel.addMesh(other);
+    accel.addInstance(l, {translate(0, 0, -4)});
+    accel.addInstance(o, {kind == 2 ? glm::mat4(1.0f) : translate(0, 0, -2)});
+    accel.commit();
+    ByInstance c;
+    c.kinds = {HitKind::kOpaque, kind == 1 ? HitKind::kTransparent : HitKind::kOpaque};
+    std::vector<AccelRay> rays;
+    for (int i = 0; i < 70; ++i) {  // a full Embree chunk and a short one
+      AccelRay r;
+      r.origin = glm::vec3(-0.05f + 0.1f * static_cast<float>(i) / 69.0f, 0.02f, -10.0f);
+      r.direction = glm::vec3(0.0f, 0.0f, 1.0f);
+      r.origin.x *= kind == 2 ? 0.01f : 1.0f;
+      rays.push_back(r);
+    }
+    std::vector<std::vector<AccelHit>> batch;
+    std::vector<uint8_t> opaque;
+    ASSERT_NO_FATAL_FAILURE(streamLists(accel, rays.data(), rays.size(), c, batch, opaque));
+    for (size_t i = 0; i < rays.size(); ++i) {
+      ASSERT_EQ(batch[i].size(), 1u) << i;
+      EXPECT_EQ(batch[i][0].instance, 1u) << i;
+      // The square at z = -2: t = 8; the sphere (centre z = -2, radius 0.5) from below.
+      const glm::vec3 o = rays[i].origin;
+      const float expectT = kind == 2 ? 8.0f - std::sqrt(0.25f - o.x * o.x - o.y * o.y) : 8.0f;
+      EXPECT_NEAR(batch[i][0].t, expectT, 1e-4f) << i;
+      EXPECT_EQ(opaque[i] != 0, kind != 1) << i;
+      std::vector<AccelHit> single;
+      accel.allHits(rays[i], c, single);
+      ASSERT_EQ(single.size(), 1u) << i;
+      EXPECT_EQ(single[0].instance, 1u) << i;
+      AccelHit h;
+      ASSERT_TRUE(accel.closestHit(rays[i], h));
+      EXPECT_EQ(h.instance, 1u) << i;
+    }
+  }
+}
+
 TEST(Accel, OneIdentityInstanceGivesTheHitsOfTheInstancedMesh) {
   const SphereMesh sphere(20);
   const std::vector<glm::vec3> far = {{0, 0, 0}, {0.1f, 0, 0}, {0, 0.1f, 0}};

@@ -146,6 +146,7 @@ struct Accel::Impl {
   RTCScene traced = nullptr;
   bool flat = false;
   std::vector<RTCScene> prototypes;
+  std::vector<std::string> prototypeNames;  // "mesh 'NAME'", for the errors of its BVH build
   std::vector<size_t> prototypeFaces;
   std::vector<bool> prototypeOpaque;
   std::vector<bool> prototypeLazyCull;
@@ -341,18 +342,14 @@ int Accel::addMesh(const AccelMesh& mesh) {
   }
   rtcCommitGeometry(geom);
   RTCScene scene = rtcNewScene(impl_->device);
-  // A lazy-cull mesh has no geometry filter; the flag lets a culling retrace run cullFilter
-  // as the context filter (and keeps Embree's filter-capable kernels, as with a geometry filter).
-  rtcSetSceneFlags(scene, lazyCull ? RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION
-                                   : RTC_SCENE_FLAG_ROBUST);
   rtcAttachGeometryByID(scene, geom, 0);
-  rtcReleaseGeometry(geom);  // the scene holds it now
-  rtcCommitScene(scene);
+  rtcReleaseGeometry(geom);  // the scene holds it now; its BVH is built by commit()
   impl_->prototypes.push_back(scene);
+  impl_->prototypeNames.push_back(where);
   impl_->prototypeFaces.push_back(mesh.faceCount);
   impl_->prototypeOpaque.push_back(mesh.alwaysOpaque);
   impl_->prototypeLazyCull.push_back(lazyCull);
-  impl_->check("building the BVH of " + where);
+  impl_->check("adding " + where);
   return static_cast<int>(impl_->prototypes.size() - 1);
 }
 
@@ -392,7 +389,23 @@ uint32_t Accel::addInstance(int mesh, const std::vector<glm::mat4>& transforms) 
 // gives the same ray (up to the sign of a zero component), the mesh's BVH is the same one
 // the instance holds, so every hit is the same, at about 70% of the time (docs/renderer.md
 // "Branch speed6a"). The top-level BVH is built all the same (instanceTransform() reads it).
+// Every prototype's BVH, then the top level's. A culling retrace (cullChunk) sets cullFilter
+// as the context filter, and Embree (built with its assertions, as Debian's is) aborts when
+// that traversal runs a filter in a scene without RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION: a
+// lazy-cull mesh's own scene, and any other mesh's the retrace enters (one with a geometry
+// filter, or an always-opaque double-sided one). So when some instance is lazy-cull every
+// prototype has the flag (it keeps the filter-capable kernels, as a geometry filter does);
+// otherwise no query sets a context filter and none needs it.
 void Accel::commit() {
+  if (impl_->committed) throw Error("accel: commit() called twice");
+  const RTCSceneFlags flags = impl_->anyLazyCull
+                                  ? RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION
+                                  : RTC_SCENE_FLAG_ROBUST;
+  for (size_t p = 0; p < impl_->prototypes.size(); ++p) {
+    rtcSetSceneFlags(impl_->prototypes[p], flags);
+    rtcCommitScene(impl_->prototypes[p]);
+    impl_->check("building the BVH of " + impl_->prototypeNames[p]);
+  }
   rtcCommitScene(impl_->top);
   impl_->committed = true;
   impl_->check("building the top-level BVH");

@@ -118,14 +118,14 @@ class Accel {
   Accel(const Accel&) = delete;
   Accel& operator=(const Accel&) = delete;
 
-  /// Builds a BVH for `mesh` (object space); returns its prototype index. The
-  /// data is copied. Throws deepref::Error naming the mesh for non-finite
+  /// Adds `mesh` (object space) as a prototype, its BVH built by commit(); returns its
+  /// prototype index. The data is copied. Throws deepref::Error naming the mesh for non-finite
   /// positions, out-of-range indices or a bad face size.
   int addMesh(const AccelMesh& mesh);
   /// Places prototype `mesh` with object-to-world transforms evenly spaced over
   /// the shutter (one transform = static). Returns the instance index (0, 1, ...).
   uint32_t addInstance(int mesh, const std::vector<glm::mat4>& transformsOverShutter);
-  /// Builds the top-level BVH. Call once, after every addInstance(), before any query.
+  /// Builds every mesh's BVH and the top-level one. Call once, after every addInstance(), before any query.
   void commit();
 
   size_t instanceCount() const;
