@@ -112,6 +112,27 @@ TEST(RenderCull, TransparentBackFacesAreNotGathered) {
   EXPECT_EQ(deepSamples(deep), 64u * 64u);
 }
 
+TEST(RenderCull, MeshesOfOtherKindsAreSeenBehindAnOpaqueBackFace) {
+  // An OPAQUE single-sided square seen from behind (culled: camera rays pass it) in front of
+  // a double-sided OPAQUE square or a BLEND one (alpha 0.5), each covering the same 4x4
+  // pixels: the far square is all that is seen. The culled near square makes the tracer
+  // trace those rays again with the culling test as Embree's context filter, through the
+  // far square's BVH; that aborted the process before the far square's scene allowed it.
+  const std::string dir = deepref::testing::scratchDir("render_cull_kinds");
+  renderer::Camera cam = orthoCamera();
+  cam.transform[3] = glm::vec4(0.0f, 0.0f, 5.0f, 1.0f);
+  for (const bool blend : {false, true}) {
+    renderer::Scene scene = backFacingSquare(false);
+    const int far = addMaterial(scene, glm::vec4(0.0f, 1.0f, 0.0f, blend ? 0.5f : 1.0f),
+                                blend ? renderer::Material::AlphaMode::kBlend : renderer::Material::AlphaMode::kOpaque);
+    scene.materials[size_t(far)].doubleSided = true;
+    addRect(scene, -0.5f, 0.5f, -0.5f, 0.5f, -1.0f, far);
+    const auto r = renderToFile(scene, cam, tinyOptions(8, 8), dir + (blend ? "/blend.exr" : "/opaque.exr"));
+    EXPECT_NEAR(alphaSum(r, 8, 8), blend ? 8.0f : 16.0f, 1e-4f) << blend;
+    EXPECT_NEAR(r.beauty.at(3, 3, 0), 0.0f, 1e-6f) << blend;  // none of the near square's red
+  }
+}
+
 TEST(RenderCull, ShadowRaysSeeSingleSidedBackFaces) {
   // A directional light travelling along (1, 0, -1)/sqrt(2) onto a floor at z = 0 (seen
   // through [-1, 1]^2 from +Z); outside the view, at z = 1 and x in [-2.5, -1.5], a
