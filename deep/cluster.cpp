@@ -466,6 +466,26 @@ void radixSortKeys(std::vector<SortKey>& keys, std::vector<SortKey>& spare, cons
 /// histogram per byte).
 constexpr size_t kRadixMinKeys = 48;
 
+/// Fragment i's sort key.
+SortKey keyOf(const Fragment& f, size_t i) {
+  const uint32_t packed = (uint32_t{f.cell} << 24) | (uint32_t{f.ray} << 16) | uint32_t{f.hit};
+  const uint64_t depths = (uint64_t{orderedBits(f.z)} << 32) | orderedBits(f.zBack);
+  return SortKey{depths, packed, static_cast<uint32_t>(i)};
+}
+
+/// Sorts s.keys (the visible fragments' keys in index order) into s.order: by the radix sort
+/// (with the keys' spread) when there are enough of them and `spread` is given, else std::sort.
+void sortKeys(const Fragment* fragments, const KeySpread* spread, ClusterScratch& s) {
+  const size_t n = s.keys.size();
+  if (spread != nullptr && n >= kRadixMinKeys) {
+    radixSortKeys(s.keys, s.spareKeys, *spread, fragments);
+  } else {
+    std::sort(s.keys.begin(), s.keys.end(), SortKeyLess{fragments});
+  }
+  s.order.resize(n);
+  for (size_t k = 0; k < n; ++k) s.order[k] = s.keys[k].index;
+}
+
 /// The fragments not hidden behind opaque hits of their own ray, in canonical order
 /// (detail::fragmentLess; fragments equal in every field in index order).
 void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
@@ -473,22 +493,40 @@ void visibleOrder(const Fragment* fragments, size_t count, ClusterScratch& s) {
   SortKey* keys = s.keys.data();
   size_t n = 0;
   for (size_t i = 0; i < count; ++i) {
-    if (!(s.rays.ownHoldout(i) > 0.0)) continue;
-    const Fragment& f = fragments[i];
-    const uint32_t packed = (uint32_t{f.cell} << 24) | (uint32_t{f.ray} << 16) | uint32_t{f.hit};
-    const uint64_t depths = (uint64_t{orderedBits(f.z)} << 32) | orderedBits(f.zBack);
-    keys[n++] = SortKey{depths, packed, static_cast<uint32_t>(i)};
+    if (s.rays.ownHoldout(i) > 0.0) keys[n++] = keyOf(fragments[i], i);
   }
   s.keys.resize(n);
-  if (s.shortcuts && n >= kRadixMinKeys) {
-    KeySpread spread(keys[0]);
-    for (size_t k = 1; k < n; ++k) spread.add(keys[k], keys[0], keys[k - 1]);
-    radixSortKeys(s.keys, s.spareKeys, spread, fragments);
-  } else {
-    std::sort(s.keys.begin(), s.keys.end(), SortKeyLess{fragments});
+  if (!s.shortcuts || n < kRadixMinKeys) {
+    sortKeys(fragments, nullptr, s);
+    return;
   }
-  s.order.resize(n);
-  for (size_t k = 0; k < n; ++k) s.order[k] = s.keys[k].index;
+  KeySpread spread(keys[0]);
+  for (size_t k = 1; k < n; ++k) spread.add(keys[k], keys[0], keys[k - 1]);
+  sortKeys(fragments, &spread, s);
+}
+
+/// s.rays.reset(), detail::checkFragments() and visibleOrder() in one pass over fragments in
+/// traced order (detail::CellRays::resetTraced): the same lists, keys (in index order, so the
+/// same sort) and spread. False when the fragments are not in that order or one would fail
+/// the checks; then none of the three is done.
+bool tracedVisibleOrder(const Fragment* fragments, size_t count, int raysPerCell, ClusterScratch& s) {
+  s.keys.resize(count);
+  SortKey* keys = s.keys.data();
+  size_t n = 0;
+  KeySpread spread(SortKey{});  // (keys, n and spread locals: the pass's stores cannot alias them)
+  const auto visible = [&](size_t i) {
+    keys[n] = keyOf(fragments[i], i);
+    if (n == 0) {
+      spread = KeySpread(keys[0]);
+    } else {
+      spread.add(keys[n], keys[0], keys[n - 1]);
+    }
+    ++n;
+  };
+  if (!s.rays.resetTraced(fragments, count, raysPerCell, visible)) return false;
+  s.keys.resize(n);
+  sortKeys(fragments, &spread, s);
+  return true;
 }
 
 /// lengthOf() of every visible fragment's normal, in canonical order, into s.lengths: two at
@@ -756,15 +794,47 @@ bool singleSurfacePixel(const Fragment* fragments, size_t count, const ClusterSe
   return true;
 }
 
+/// cluster_paths::general(); `checked`: the fragments have passed detail::checkFragments(),
+/// else it is run here where the traced pass (which checks them) does not take the pixel.
+void generalPath(const Fragment* fragments, size_t count, const ClusterSettings& settings, bool checked,
+                 ClusteredPixel& out) {
+  out.clear();
+  ClusterScratch& s = threadScratch();
+  if (!settings.enabled) {
+    if (!checked) detail::checkFragments(fragments, count, settings.raysPerCell);
+    detail::unclusteredPixel(fragments, count, settings, s.rays, s.unclustered, s.sort, out);
+    return;
+  }
+  if (!(s.shortcuts && tracedVisibleOrder(fragments, count, settings.raysPerCell, s))) {
+    if (!checked) detail::checkFragments(fragments, count, settings.raysPerCell);
+    s.rays.reset(fragments, count, settings.raysPerCell);
+    visibleOrder(fragments, count, s);
+  }
+  buildClusters(fragments, settings, s);
+  // Coverage groups (= output samples) of each cluster; the cap counts those.
+  size_t total = 0;
+  for (size_t k = 0; k < s.count; ++k) {
+    cellGroups(s.clusters[k], fragments, s.rays, settings.depthBand, s.shortcuts);
+    total += s.clusters[k].groups.size();
+  }
+  const size_t cap = settings.maxSamples > 0 ? static_cast<size_t>(settings.maxSamples) : 0;
+  s.alive.assign(s.count, 1);
+  capSamples(fragments, settings, cap, total, s);
+  emitSamples(fragments, count, settings, cap > 0 && total > cap, s, out);
+  if (settings.raysPerCell > 1) detail::resolveCoincidentShares(fragments, s.unclustered.shares, s.unclustered.coincident, out);
+  // Sort by (z, zBack); ties keep the deterministic construction order.
+  detail::sortByDepth(out, s.sort);
+}
+
 }  // namespace
 
 void clusterPixel(const Fragment* fragments, size_t count, const ClusterSettings& settings,
                   ClusteredPixel& out) {
   out.clear();
-  // The fast path takes only fragments that pass the checks (SurfaceExtent::gather).
+  // The fast path takes only fragments that pass the checks (SurfaceExtent::gather), the
+  // general path checks the rest.
   if (singleSurfacePixel(fragments, count, settings, out)) return;
-  detail::checkFragments(fragments, count, settings.raysPerCell);
-  cluster_paths::general(fragments, count, settings, out);
+  generalPath(fragments, count, settings, false, out);
 }
 
 void cluster_paths::generalReference(const Fragment* fragments, size_t count, const ClusterSettings& settings,
@@ -792,30 +862,16 @@ void cluster_paths::canonicalOrder(const Fragment* fragments, size_t count, int 
   order = s.order;
 }
 
+bool cluster_paths::tracedOrder(const Fragment* fragments, size_t count, int raysPerCell, std::vector<size_t>& order) {
+  ClusterScratch& s = threadScratch();
+  if (!tracedVisibleOrder(fragments, count, raysPerCell, s)) return false;
+  order = s.order;
+  return true;
+}
+
 void cluster_paths::general(const Fragment* fragments, size_t count, const ClusterSettings& settings,
                             ClusteredPixel& out) {
-  out.clear();
-  ClusterScratch& s = threadScratch();
-  if (!settings.enabled) {
-    detail::unclusteredPixel(fragments, count, settings, s.rays, s.unclustered, s.sort, out);
-    return;
-  }
-  s.rays.reset(fragments, count, settings.raysPerCell);
-  visibleOrder(fragments, count, s);
-  buildClusters(fragments, settings, s);
-  // Coverage groups (= output samples) of each cluster; the cap counts those.
-  size_t total = 0;
-  for (size_t k = 0; k < s.count; ++k) {
-    cellGroups(s.clusters[k], fragments, s.rays, settings.depthBand, s.shortcuts);
-    total += s.clusters[k].groups.size();
-  }
-  const size_t cap = settings.maxSamples > 0 ? static_cast<size_t>(settings.maxSamples) : 0;
-  s.alive.assign(s.count, 1);
-  capSamples(fragments, settings, cap, total, s);
-  emitSamples(fragments, count, settings, cap > 0 && total > cap, s, out);
-  if (settings.raysPerCell > 1) detail::resolveCoincidentShares(fragments, s.unclustered.shares, s.unclustered.coincident, out);
-  // Sort by (z, zBack); ties keep the deterministic construction order.
-  detail::sortByDepth(out, s.sort);
+  generalPath(fragments, count, settings, true, out);
 }
 
 }  // namespace deepref::deep

@@ -72,6 +72,12 @@ bool singleSurface(const Fragment* fragments, size_t count, const ClusterSetting
 /// opaque hits of their own ray, sorted by (z, zBack, cell, ray, hit, then every other
 /// field, then index), -0 as +0.
 void canonicalOrder(const Fragment* fragments, size_t count, int raysPerCell, std::vector<size_t>& order);
+/// canonicalOrder() by the general path's one pass over fragments in traced order (list by
+/// list in increasing cell * raysPerCell + ray, each ray's hits strictly increasing in (z,
+/// zBack, hit)) that also checks them: true with `order` canonicalOrder()'s when the fragments
+/// come so and pass clusterPixel()'s checks; false otherwise (then clusterPixel() takes the
+/// separate checks, lists and order).
+bool tracedOrder(const Fragment* fragments, size_t count, int raysPerCell, std::vector<size_t>& order);
 }  // namespace cluster_paths
 
 /// What clusterPixelBounded() did to one pixel.

@@ -34,10 +34,6 @@ double cumulativeValue(const Fragment& p, double v, double z) {
   return colourInFront(shape(p), v, z, PointAtDepth::kBehind);
 }
 
-bool rayOrderLess(const Fragment& x, const Fragment& y) {
-  return std::tie(x.z, x.zBack, x.hit) < std::tie(y.z, y.zBack, y.hit);
-}
-
 std::string describe(const Fragment& f, size_t index) {
   std::ostringstream s;
   s << "clusterPixel: fragment " << index << " (cell " << int(f.cell) << ", ray " << int(f.ray)
@@ -122,7 +118,7 @@ void CellRays::reset(const Fragment* fragments, size_t count, int raysPerCell) {
     double h = 1.0;
     for (const size_t* i = first; i != last; ++i) {
       own_[*i] = h;
-      h *= 1.0 - clampAlpha(fragments[*i].a);
+      h *= transmittanceOf(fragments[*i].a);
     }
   }
 }

@@ -11,6 +11,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -43,6 +44,14 @@ class CellRays {
  public:
   /// Rebuilds the lists for a pixel's fragments (which must outlive the queries).
   void reset(const Fragment* fragments, size_t count, int raysPerCell);
+  /// reset() and checkFragments() in one pass for fragments in traced order (list by list,
+  /// cell * raysPerCell + ray increasing, each ray's hits strictly increasing in (z, zBack,
+  /// hit)), calling visible(i) for each fragment i whose ownHoldout(i) > 0, in index order.
+  /// The lists and holdouts are reset()'s exactly: a list already strictly in ray order is
+  /// what reset()'s sort leaves it. False when the fragments are not in that order or one
+  /// would fail checkFragments() (then the lists are unusable: reset() them).
+  template <class Visible>
+  bool resetTraced(const Fragment* fragments, size_t count, int raysPerCell, Visible&& visible);
   /// H_r(f-): the holdout transmittance of fragment i's own ray in front of it
   /// (the product of (1 - alpha) of the ray's earlier hits).
   double ownHoldout(size_t i) const { return own_[i]; }
@@ -70,6 +79,53 @@ class CellRays {
   std::vector<size_t> items_;  ///< fragment indices, each list in ray order
   std::vector<double> own_;
 };
+
+/// The factor 1 - alpha by which a fragment holds out its own ray behind it, alpha clamped to [0, 1].
+inline double transmittanceOf(float a) { return 1.0 - (a < 0.0f ? 0.0 : (a > 1.0f ? 1.0 : static_cast<double>(a))); }
+
+/// The order of a ray's hits in CellRays' lists: (z, zBack, hit).
+inline bool rayOrderLess(const Fragment& x, const Fragment& y) {
+  return std::tie(x.z, x.zBack, x.hit) < std::tie(y.z, y.zBack, y.hit);
+}
+
+template <class Visible>
+bool CellRays::resetTraced(const Fragment* fragments, size_t count, int raysPerCell, Visible&& visible) {
+  if (raysPerCell < 1 || raysPerCell > kMaxRaysPerCell) return false;
+  fragments_ = fragments;
+  n_ = static_cast<size_t>(raysPerCell);
+  const size_t n = n_, lists = 64 * n;
+  start_.resize(lists + 1);
+  items_.resize(count);
+  own_.resize(count);
+  // Local pointers: the stores through them (size_t, double) could alias the members, which
+  // the loop would otherwise read again after each one.
+  size_t* start = start_.data();
+  size_t* items = items_.data();
+  double* own = own_.data();
+  size_t next = 0;  // the first list whose start is not written yet
+  double h = 1.0;   // the current list's holdout in front of fragment i
+  bool ok = true;
+  __m128i notFinite = _mm_setzero_si128();
+  for (size_t i = 0; i < count; ++i) {
+    const Fragment& f = fragments[i];
+    if (f.cell >= 64 || f.ray >= raysPerCell) return false;  // before the cell is used as an index
+    const size_t list = f.cell * n + f.ray;
+    if (list >= next) {  // a new list (the lists between it and the previous one are empty)
+      for (; next <= list; ++next) start[next] = i;
+      h = 1.0;
+    } else if (list + 1 != next || !rayOrderLess(fragments[i - 1], f)) {
+      return false;  // an earlier list, or the same ray not strictly in order
+    }
+    ok &= f.zBack >= f.z;  // false for a NaN depth, as in checkFragments()
+    notFinite = _mm_or_si128(notFinite, notFiniteColour(f));
+    items[i] = i;
+    own[i] = h;
+    if (h > 0.0) visible(i);
+    h *= transmittanceOf(f.a);
+  }
+  for (; next <= lists; ++next) start[next] = count;
+  return ok && _mm_movemask_epi8(notFinite) == 0;
+}
 
 /// The partial-coverage count c = round(256 s) for a share s, or 0 (no count,
 /// full coverage) when s rounds to 256. Never 0 for s > 0 that is partial.

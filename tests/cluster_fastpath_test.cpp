@@ -315,6 +315,109 @@ TEST(ClusterCanonicalOrder, RadixOrderIsTheComparisonOrderOnAdversarialPixels) {
   EXPECT_GT(radixPixels, 2000);
 }
 
+/// A pixel as traced (cells, then rays, then hits in increasing order; `rays` rays per cell),
+/// broken in one of eight ways chosen by `pixel`: none; two neighbours swapped; a fragment
+/// repeated in place; -0 and +0 depths on one ray; one check failed (a NaN depth, zBack < z,
+/// a cell or ray out of range, a colour not finite); hits of one ray out of depth order;
+/// opaque and over-opaque hits hiding the hits behind them (with alpha -0.25).
+std::vector<Fragment> tracedPixel(int pixel, int rays, std::mt19937& rng) {
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  const int way = pixel % 8;
+  std::vector<Fragment> fragments;
+  for (int cell = 0; cell < 64; ++cell) {
+    for (int ray = 0; ray < rays; ++ray) {
+      if (u(rng) < 0.2f) continue;  // a ray without hits
+      float z = 1.0f + u(rng);
+      const int hits = 1 + static_cast<int>(rng() % 4);
+      for (int hit = 0; hit < hits; ++hit) {
+        Fragment f;
+        f.cell = static_cast<uint8_t>(cell), f.ray = static_cast<uint8_t>(ray), f.hit = static_cast<uint16_t>(hit);
+        f.z = z, f.zBack = u(rng) < 0.3f ? z + 0.1f * u(rng) : z;
+        z = f.zBack + (u(rng) < 0.3f ? 0.0f : 0.2f * u(rng));  // ties in depth: the hit orders them
+        f.a = way == 7 ? std::initializer_list<float>{1.0f, 1.25f, 0.5f, -0.25f}.begin()[rng() % 4] : 0.5f * u(rng);
+        f.r = f.g = f.b = 0.5f * u(rng);
+        f.nz = 1.0f, f.objectId = 1 + rng() % 2;
+        f.flags = SampleFlags(f.zBack > f.z ? 0u : SampleFlags::kHardSurface);
+        fragments.push_back(f);
+      }
+    }
+  }
+  if (fragments.size() < 2) return fragments;
+  const size_t at = rng() % (fragments.size() - 1);
+  const float nan = std::nanf("");
+  if (way == 1) std::swap(fragments[at], fragments[at + 1]);
+  if (way == 2) fragments.insert(fragments.begin() + static_cast<long>(at), fragments[at]);
+  if (way == 3) fragments[at].z = fragments[at].zBack = -0.0f, fragments[at + 1].z = fragments[at + 1].zBack = 0.0f;
+  if (way == 4) {
+    const std::vector<std::function<void(Fragment&)>> checks = {
+        [&](Fragment& f) { f.z = nan; },     [&](Fragment& f) { f.zBack = nan; },
+        [](Fragment& f) { f.zBack = -1.0f; }, [](Fragment& f) { f.cell = 64; },
+        [&](Fragment& f) { f.ray = static_cast<uint8_t>(rays); }, [](Fragment& f) { f.g = INFINITY; },
+        [&](Fragment& f) { f.a = nan; }};
+    checks[rng() % checks.size()](fragments[at]);
+  }
+  if (way == 5 && fragments[at + 1].hit > 0) fragments[at + 1].z = fragments[at + 1].zBack = fragments[at].z - 0.01f;
+  return fragments;
+}
+
+/// What tracedOrder() must take, written out from its contract: every fragment passes the
+/// checks, and each comes after the one before it in a later list or later on the same ray.
+bool isTracedAndValid(const std::vector<Fragment>& fragments, int rays) {
+  for (size_t i = 0; i < fragments.size(); ++i) {
+    const Fragment& f = fragments[i];
+    if (f.cell >= 64 || f.ray >= rays || std::isnan(f.z) || std::isnan(f.zBack) || f.zBack < f.z) return false;
+    if (!std::isfinite(f.r) || !std::isfinite(f.g) || !std::isfinite(f.b) || !std::isfinite(f.a)) return false;
+    if (i == 0) continue;
+    const Fragment& p = fragments[i - 1];
+    const int list = f.cell * rays + f.ray, previous = p.cell * rays + p.ray;
+    if (list < previous) return false;
+    if (list == previous && !(std::tie(p.z, p.zBack, p.hit) < std::tie(f.z, f.zBack, f.hit))) return false;
+  }
+  return true;
+}
+
+/// The reference order without the fragments hidden behind an opaque earlier hit of their
+/// own ray (in traced order the earlier hits of a ray are the fragments before it).
+std::vector<size_t> visibleReferenceOrder(const std::vector<Fragment>& fragments) {
+  std::vector<bool> hidden(fragments.size(), false);
+  for (size_t i = 1; i < fragments.size(); ++i) {
+    const Fragment& f = fragments[i];
+    const Fragment& p = fragments[i - 1];
+    hidden[i] = p.cell == f.cell && p.ray == f.ray && (hidden[i - 1] || p.a >= 1.0f);
+  }
+  std::vector<size_t> order;
+  for (size_t i : referenceOrder(fragments))
+    if (!hidden[i]) order.push_back(i);
+  return order;
+}
+
+// The general path's one pass for traced input (the checks, the rays' lists and the sort
+// keys together) takes exactly the pixels in traced order that pass the checks, and gives
+// the reference order of their visible fragments: on traced pixels with one to three rays
+// per cell, each broken in one way (neighbours swapped, a repeat, -0 and +0, each check
+// failed, a ray's hits out of order, opaque hits).
+TEST(ClusterCanonicalOrder, TracedPassTakesTracedPixelsAndGivesTheReferenceOrder) {
+  std::mt19937 rng(80);
+  std::vector<size_t> order, canonical;
+  int taken = 0, declined = 0;
+  for (int pixel = 0; pixel < 4000; ++pixel) {
+    const int rays = 1 + pixel % 3;
+    const std::vector<Fragment> fragments = tracedPixel(pixel, rays, rng);
+    const bool traced = cluster_paths::tracedOrder(fragments.data(), fragments.size(), rays, order);
+    ASSERT_EQ(traced, isTracedAndValid(fragments, rays)) << "pixel " << pixel;
+    if (!traced) {
+      ++declined;
+      continue;
+    }
+    ++taken;
+    ASSERT_EQ(order, visibleReferenceOrder(fragments)) << "pixel " << pixel;
+    cluster_paths::canonicalOrder(fragments.data(), fragments.size(), rays, canonical);
+    ASSERT_EQ(order, canonical) << "pixel " << pixel;
+  }
+  EXPECT_GT(taken, 1500);
+  EXPECT_GT(declined, 1000);
+}
+
 /// A pixel of stacked layers as the tracer gives them: each ray of each cell meets up to
 /// seven layers (surfaces, mattes, volume pieces; one to three objects), in depth order ray
 /// by ray or shuffled, with depth, colour and normal spreads around the tolerances.
